@@ -1,0 +1,224 @@
+//! The agent: perception, attention, Global Workspace, Procedural Memory, Action Selection and
+//! the Sensory Motor System with its FSM network, reward schedules and learning-rate policy.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A whole agent file, after merging it over its `extends` base.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentConfig {
+    /// Condition name (e.g. `dynamic`); used in tables, plots and file names.
+    pub name: String,
+    /// One line saying what this condition is.
+    #[serde(default)]
+    pub description: String,
+    /// Feature detectors, PAM and the Current Situational Model.
+    pub perception: PerceptionConfig,
+    /// The attention codelet.
+    pub attention: AttentionConfig,
+    /// The Global Workspace competition.
+    pub global_workspace: GlobalWorkspaceConfig,
+    /// Procedural Memory.
+    pub procedural_memory: ProceduralMemoryConfig,
+    /// Action Selection.
+    pub action_selection: ActionSelectionConfig,
+    /// The Sensory Motor System.
+    pub sms: SmsConfig,
+}
+
+/// Feature detectors and PAM (one node per sensory bit) and the structure-building codelets of
+/// the Current Situational Model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceptionConfig {
+    /// Activation a feature detector gives a PAM node whose bit is on.
+    pub node_activation: f64,
+    /// A PAM node takes part in the percept when its activation reaches this threshold.
+    pub perception_threshold: f64,
+    /// Structure-building codelets (`[[perception.structure]]`), each building one structure.
+    #[serde(default, rename = "structure")]
+    pub structures: Vec<StructureConfig>,
+}
+
+/// A structure-building codelet: builds the structure `name` over the nodes when `when` holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StructureConfig {
+    /// Name of the structure (usable in conditions beside node names).
+    pub name: String,
+    /// When the codelet builds it (over node names).
+    pub when: Condition,
+}
+
+/// A condition over named features: node (bit) names and, where allowed, structure names.
+/// Empty lists hold trivially.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Condition {
+    /// At least one of these is active (ignored when empty).
+    #[serde(default)]
+    pub any: Vec<String>,
+    /// All of these are active.
+    #[serde(default)]
+    pub all: Vec<String>,
+    /// None of these is active.
+    #[serde(default)]
+    pub none: Vec<String>,
+}
+
+/// The attention codelet concerned with the whole current situation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttentionConfig {
+    /// Activation of the coalition it forms.
+    pub base_activation: f64,
+    /// Added to the activation per active structure (salience of an organised situation).
+    pub structure_bonus: f64,
+}
+
+/// The Global Workspace's competition for consciousness.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GlobalWorkspaceConfig {
+    /// A coalition wins only with at least this activation.
+    pub activation_threshold: f64,
+    /// Cycles after a broadcast during which no new broadcast happens.
+    pub refractory_cycles: u32,
+}
+
+/// Procedural Memory: schemes recruited by the conscious broadcast.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProceduralMemoryConfig {
+    /// The schemes (`[[procedural_memory.scheme]]`).
+    #[serde(rename = "scheme")]
+    pub schemes: Vec<SchemeConfig>,
+}
+
+/// A scheme: context → behaviour.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SchemeConfig {
+    /// Scheme name.
+    pub name: String,
+    /// The context the broadcast content must match (node and structure names).
+    #[serde(default)]
+    pub context: Condition,
+    /// The behaviour it instantiates.
+    pub behaviour: String,
+    /// Base-level activation of the scheme.
+    pub base_activation: f64,
+}
+
+/// Action Selection.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionSelectionConfig {
+    /// A behaviour is selected only with at least this activation.
+    pub selection_threshold: f64,
+}
+
+/// How the FSMs choose their commands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SelectionMode {
+    /// ε-greedy over the rewards database; rewards update it.
+    Learned,
+    /// A uniformly random command of the FSM.
+    Random,
+    /// The FSM's handcoded rules; a random command where none matches.
+    Handcoded,
+}
+
+/// The Sensory Motor System.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SmsConfig {
+    /// The behaviour whose motor plan this FSM network executes.
+    pub behaviour: String,
+    /// FSM names from highest to lowest priority: each suppresses all after it.
+    pub priority: Vec<String>,
+    /// How commands are chosen.
+    pub selection: SelectionMode,
+    /// Discount γ of eq. (1).
+    pub gamma: f64,
+    /// Probability of a random command in the learned mode.
+    pub epsilon: f64,
+    /// Initial value of every Q entry.
+    #[serde(default)]
+    pub initial_q: f64,
+    /// The learning-rate policy, shared by every FSM (each with its own errors database).
+    pub learning_rate: LearningRateConfig,
+    /// The FSMs by name (`[sms.fsm.<name>]`).
+    pub fsm: BTreeMap<String, FsmConfig>,
+}
+
+/// A learning-rate policy by its registered name, with its parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearningRateConfig {
+    /// Registered policy name (`constant`, `dynamic`, ...).
+    pub policy: String,
+    /// The policy's numeric parameters (`beta` for constant, `theta` for dynamic, ...).
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+}
+
+/// One FSM of the priority network.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FsmConfig {
+    /// Sensory bit that activates it (none: always active, the lowest layer).
+    #[serde(default)]
+    pub trigger: Option<String>,
+    /// Steps it keeps control after its trigger drops.
+    #[serde(default)]
+    pub persistence_steps: u32,
+    /// Sensory bits that make up its state (its rewards database is over these × commands).
+    pub state_bits: Vec<String>,
+    /// Commands it may issue (names from the world).
+    pub commands: Vec<String>,
+    /// Its immediate rewards.
+    pub rewards: RewardSchedule,
+    /// Rules for the handcoded mode.
+    #[serde(default)]
+    pub handcoded: Vec<HandcodedRule>,
+}
+
+/// An FSM's reward schedule: ordered rules, the first that matches gives the reward.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardSchedule {
+    /// Reward when no rule matches.
+    pub default: f64,
+    /// The rules (`[[sms.fsm.<name>.rewards.rule]]`).
+    #[serde(default, rename = "rule")]
+    pub rules: Vec<RewardRule>,
+}
+
+/// A reward rule over the executed command and the percepts that followed it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardRule {
+    /// The executed command is one of these (empty: any command).
+    #[serde(default)]
+    pub commands: Vec<String>,
+    /// The percepts that followed (broadcast content: node and structure names).
+    #[serde(default)]
+    pub when: Condition,
+    /// The immediate reward.
+    pub reward: f64,
+}
+
+/// A handcoded rule: in states matching `when` (current sensory bits), pick uniformly among
+/// `choose`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandcodedRule {
+    /// Condition over the current sensory bits.
+    #[serde(default)]
+    pub when: Condition,
+    /// Commands to choose from, uniformly.
+    pub choose: Vec<String>,
+}

@@ -1,0 +1,156 @@
+//! The typed messages of one cognitive cycle, in the order they flow (see DESIGN.md).
+//!
+//! Every message is a serde struct carrying the [`Stamp`] of the sensory cycle it belongs to.
+//! The documented wire encoding is JSON with these field names; bit sets are unsigned integers
+//! whose bit `i` is the `i`-th name of the run's [`crate::BitLayout`] (or of the agent's node
+//! and structure lists, for percepts and situations).
+
+use crate::{BitSet, Stamp};
+use serde::{Deserialize, Serialize};
+
+/// Pose of a body in the arena: position in metres, heading in radians (counter-clockwise
+/// from +x).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose2 {
+    /// x in metres.
+    pub x: f64,
+    /// y in metres.
+    pub y: f64,
+    /// Heading in radians.
+    pub heading: f64,
+}
+
+/// What the environment's sensors report at the end of a step (environment → Sensory Memory).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorFrame {
+    /// The sensory cycle.
+    pub stamp: Stamp,
+    /// The sensor bits: NEAR/FAR per distance sensor, bump, stuck.
+    pub bits: BitSet,
+    /// Distance to the nearest hit per distance sensor, in metres (`None`: nothing in range).
+    pub ranges: Vec<Option<f64>>,
+    /// The robot's pose when sensed.
+    pub robot: Pose2,
+}
+
+/// The boolean array held by Sensory Memory (Sensory Memory → SMS dorsal stream, → FD/PAM).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensoryData {
+    /// The sensory cycle.
+    pub stamp: Stamp,
+    /// The current bits.
+    pub bits: BitSet,
+}
+
+/// The PAM nodes that feature detectors activated (PAM → CSM). Node `i` is bit `i`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Percept {
+    /// The sensory cycle.
+    pub stamp: Stamp,
+    /// Active PAM nodes.
+    pub nodes: BitSet,
+}
+
+/// The agent's understanding of the current situation (CSM → attention codelet): the active
+/// nodes and the node structures the structure-building codelets built over them.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Situation {
+    /// Active PAM nodes.
+    pub nodes: BitSet,
+    /// Structures built by structure-building codelets; bit `i` is the agent's `i`-th structure.
+    pub structures: BitSet,
+}
+
+/// A coalition an attention codelet brings to the Global Workspace.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Coalition {
+    /// The sensory cycle.
+    pub stamp: Stamp,
+    /// Name of the attention codelet that formed it.
+    pub codelet: String,
+    /// The content brought to consciousness.
+    pub content: Situation,
+    /// Activation with which it competes.
+    pub activation: f64,
+}
+
+/// The conscious broadcast (Global Workspace → SMS, → Procedural Memory).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Broadcast {
+    /// The sensory cycle.
+    pub stamp: Stamp,
+    /// The winning coalition's content.
+    pub content: Situation,
+    /// The winning coalition's activation.
+    pub activation: f64,
+}
+
+/// A behaviour: instantiated by Procedural Memory, selected by Action Selection.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Behaviour {
+    /// The sensory cycle.
+    pub stamp: Stamp,
+    /// The behaviour's name (the motor plan the SMS executes for it).
+    pub name: String,
+    /// Activation of the scheme that instantiated it.
+    pub activation: f64,
+}
+
+/// A motor command (SMS → environment). Index into the world's command list.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MotorCommand {
+    /// The sensory cycle the command answers.
+    pub stamp: Stamp,
+    /// Index of the command in the world's command list.
+    pub command: usize,
+    /// Index (in priority order) of the FSM that issued it.
+    pub fsm: usize,
+}
+
+/// One reward update of an FSM's rewards database (eq. 1 of the paper), with the error memory
+/// as it was before this error was added.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RewardUpdate {
+    /// Trial of the update (the cycle whose broadcast cued it).
+    pub trial: u32,
+    /// Step of the command being rewarded.
+    pub step: u32,
+    /// Name of the FSM that issued the command and learns from it.
+    pub fsm: String,
+    /// That FSM's state when the command was chosen (its state bits, packed).
+    pub state: u64,
+    /// Command name.
+    pub command: String,
+    /// Immediate reward from the FSM's reward schedule.
+    pub reward: f64,
+    /// That FSM's state in the percepts that followed.
+    pub next_state: u64,
+    /// Q(x, m) before the update.
+    pub q_before: f64,
+    /// E(y) = max over commands of Q(y, m).
+    pub max_next_q: f64,
+    /// The reward error r + γE(y) − Q(x, m).
+    pub delta: f64,
+    /// The learning rate used.
+    pub beta: f64,
+    /// Errors in memory before this one.
+    pub n: u64,
+    /// Sign switches in memory before this one.
+    pub s: u64,
+    /// Q(x, m) after the update.
+    pub q_after: f64,
+}
+
+/// An immediate reward obtained by an FSM for a command (every selection mode earns rewards,
+/// only the learned one updates Q).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RewardEvent {
+    /// The cycle whose broadcast cued it.
+    pub stamp: Stamp,
+    /// Index of the FSM in priority order.
+    pub fsm: usize,
+    /// The reward.
+    pub reward: f64,
+    /// The Q update, in the learned mode.
+    pub update: Option<RewardUpdate>,
+}
