@@ -8,6 +8,7 @@
 
 pub mod bits;
 pub mod component;
+pub mod condition;
 pub mod config;
 pub mod messages;
 pub mod seed;
@@ -15,6 +16,8 @@ pub mod stamp;
 
 pub use bits::{BitLayout, BitSet};
 pub use component::Component;
+pub use condition::{CompiledCondition, FeatureNames, UnknownFeature};
+pub use config::InvalidConfig;
 pub use messages::*;
 pub use seed::derive_seed;
 pub use stamp::{RunId, Stamp};

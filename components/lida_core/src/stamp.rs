@@ -46,6 +46,10 @@ pub struct Stamp {
     pub step: u32,
     /// Virtual time since the start of the run, in nanoseconds. Monotonic across trials.
     pub virtual_ns: u64,
+    /// The trial's closing cycle: the world is sensed and the last command rewarded, but no
+    /// new command is issued.
+    #[serde(default)]
+    pub closing: bool,
 }
 
 impl Stamp {

@@ -1,1 +1,225 @@
-//! (being written)
+//! The simulated world of the box-pushing robot: a top-down rapier2d arena closed by static
+//! walls, movable boxes, and a two-wheeled disc robot with eight distance sensors, a front
+//! bump sensor and a stuck sensor (paper, section 2.1).
+//!
+//! [`World`] is the whole environment. A sensory cycle is [`World::sense`] (read the sensors
+//! at the current state) followed by [`World::apply`] (run one step of `time.step_s` virtual
+//! seconds, split into `time.substeps` physics steps, with one motor command).
+//!
+//! Control is velocity-based. At every substep the robot's velocity is set from the command:
+//! a forward command sets the linear velocity to `forward_speed` along the current heading,
+//! a turn command sets the angular velocity to `turn_deg / step_s` (a command with both does
+//! both; without `forward` the linear velocity is zero, without a turn the angular velocity
+//! is zero). After the last substep the robot's velocities are zeroed, so between steps the
+//! robot is at rest; the boxes keep their momentum (damped by their ground friction). The
+//! robot dominates the boxes (they never deflect it) but static walls stop it.
+//!
+//! Everything is deterministic: the same config and the same command sequence give
+//! bit-identical poses and metrics, in one world or across worlds and resets. No clock, no
+//! random numbers, no hash-order dependence.
+//!
+//! Files: `scene.rs` builds the rapier sets from the config, `sensors.rs` holds the
+//! distance, bump and stuck sensors, `metrics.rs` the trial metrics, `error.rs` the error type
+//! and the config checks.
+
+mod error;
+mod metrics;
+mod scene;
+mod sensors;
+
+pub use error::WorldError;
+pub use metrics::TrialMetrics;
+
+use lida_core::config::WorldConfig;
+use lida_core::{BitLayout, BitSet, Pose2, SensorFrame, Stamp};
+use rapier2d::prelude::Vector;
+
+use metrics::MetricsTracker;
+use scene::Scene;
+use sensors::{SensorArray, StuckDetector};
+
+/// A motor command as the physics applies it.
+#[derive(Clone, Copy, Debug)]
+struct Motion {
+    /// Linear speed along the heading (m/s) during the step.
+    speed: f32,
+    /// Angular velocity (rad/s) during the step.
+    angvel: f32,
+}
+
+/// The whole environment: physics, robot, sensors and trial metrics.
+pub struct World {
+    config: WorldConfig,
+    layout: BitLayout,
+    motions: Vec<Motion>,
+    scene: Scene,
+    sensors: SensorArray,
+    stuck: StuckDetector,
+    metrics: MetricsTracker,
+}
+
+fn box_centres<'a>(scene: &'a Scene) -> impl Iterator<Item = Vector> + 'a {
+    scene
+        .boxes
+        .iter()
+        .map(|&b| scene.physics.bodies[b].translation())
+}
+
+impl World {
+    /// Builds the world in its initial configuration.
+    ///
+    /// `config` is normally validated already; anything the simulation cannot run with (more
+    /// than [`lida_core::bits::MAX_SENSORS`] sensors, zero substeps, a non-positive size or
+    /// mass, a non-finite number, ...) is still an error rather than a panic.
+    pub fn new(config: &WorldConfig) -> Result<World, WorldError> {
+        error::validate(config)?;
+        let robot = &config.robot;
+        let names: Vec<&str> = robot.sensors.iter().map(|s| s.name.as_str()).collect();
+        let step_s = config.time.step_s;
+        let motions = robot
+            .commands
+            .iter()
+            .map(|c| Motion {
+                speed: if c.forward {
+                    robot.forward_speed as f32
+                } else {
+                    0.0
+                },
+                angvel: (c.turn_deg.to_radians() / step_s) as f32,
+            })
+            .collect();
+        let scene = Scene::build(config);
+        let metrics = MetricsTracker::new(box_centres(&scene).collect());
+        Ok(World {
+            layout: BitLayout::from_sensor_names(&names),
+            motions,
+            sensors: SensorArray::new(robot),
+            stuck: StuckDetector::new(robot),
+            metrics,
+            scene,
+            config: config.clone(),
+        })
+    }
+
+    /// The config this world was built from.
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+
+    /// Names of the sensor bits: `<sensor>.near`, `<sensor>.far` in sensor order, then `bump`
+    /// and `stuck`.
+    pub fn layout(&self) -> &BitLayout {
+        &self.layout
+    }
+
+    /// Names of the motor commands; [`World::apply`] takes an index into this list.
+    pub fn command_names(&self) -> Vec<&str> {
+        self.config
+            .robot
+            .commands
+            .iter()
+            .map(|c| c.name.as_str())
+            .collect()
+    }
+
+    /// Names of the boxes, in the order of [`World::box_poses`] and the per-box metrics.
+    pub fn box_names(&self) -> Vec<&str> {
+        self.config.boxes.iter().map(|b| b.name.as_str()).collect()
+    }
+
+    /// Back to the exact initial configuration: the physics is rebuilt from the config, the
+    /// stuck history and the trial metrics are cleared.
+    pub fn reset(&mut self) {
+        self.scene = Scene::build(&self.config);
+        self.stuck.clear();
+        self.metrics = MetricsTracker::new(box_centres(&self.scene).collect());
+    }
+
+    /// Reads every sensor at the current state and records the pose in the stuck history.
+    /// Does not change the physics.
+    pub fn sense(&mut self, stamp: Stamp) -> SensorFrame {
+        let mut ranges = Vec::with_capacity(self.sensors.len());
+        self.sensors.ranges(&self.scene, &mut ranges);
+        let mut bits = BitSet::EMPTY;
+        for (i, range) in ranges.iter().enumerate() {
+            let (near, far) = self.sensors.zones(*range);
+            bits.set(self.layout.near(i), near);
+            bits.set(self.layout.far(i), far);
+        }
+        bits.set(self.layout.bump(), self.sensors.bump(&self.scene));
+        let robot = self.robot_pose();
+        bits.set(self.layout.stuck(), self.stuck.push(robot));
+        SensorFrame {
+            stamp,
+            bits,
+            ranges,
+            robot,
+        }
+    }
+
+    /// Runs one step (`time.substeps` physics steps) with motor command `command` and adds it
+    /// to the trial metrics.
+    pub fn apply(&mut self, command: usize) -> Result<(), WorldError> {
+        let motion = *self
+            .motions
+            .get(command)
+            .ok_or(WorldError::CommandOutOfRange {
+                index: command,
+                count: self.motions.len(),
+            })?;
+        self.metrics.begin_step(box_centres(&self.scene));
+        let robot = self.scene.robot;
+        for _ in 0..self.config.time.substeps {
+            let body = &mut self.scene.physics.bodies[robot];
+            let heading = *body.rotation();
+            body.set_linvel(heading * Vector::X * motion.speed, true);
+            body.set_angvel(motion.angvel, true);
+            self.scene.physics.step();
+        }
+        let body = &mut self.scene.physics.bodies[robot];
+        body.set_linvel(Vector::ZERO, true);
+        body.set_angvel(0.0, true);
+        self.metrics.end_step(box_centres(&self.scene));
+        Ok(())
+    }
+
+    /// The robot's pose now.
+    pub fn robot_pose(&self) -> Pose2 {
+        self.scene.pose(self.scene.robot)
+    }
+
+    /// The boxes' poses now, in config order.
+    pub fn box_poses(&self) -> Vec<Pose2> {
+        self.scene
+            .boxes
+            .iter()
+            .map(|&b| self.scene.pose(b))
+            .collect()
+    }
+
+    /// The trial metrics since the last reset.
+    pub fn metrics(&self) -> TrialMetrics {
+        self.metrics.snapshot(box_centres(&self.scene))
+    }
+
+    /// Teleports the robot to `pose` at rest (for tests and tools). Not counted in the
+    /// distance metric; does not touch the stuck history.
+    pub fn set_robot_pose(&mut self, pose: Pose2) {
+        let robot = self.scene.robot;
+        self.scene.teleport(robot, &pose);
+    }
+
+    /// Teleports box `index` (config order) to `pose` at rest; out-of-range indices are
+    /// ignored. Not counted in the distance metric, but the displacement is measured from the
+    /// reset pose.
+    pub fn set_box_pose(&mut self, index: usize, pose: Pose2) {
+        if let Some(&handle) = self.scene.boxes.get(index) {
+            self.scene.teleport(handle, &pose);
+        }
+    }
+
+    /// Duration of one step (`time.step_s`) in whole nanoseconds of virtual time.
+    pub fn step_duration_ns(&self) -> u64 {
+        (self.config.time.step_s * 1e9).round() as u64
+    }
+}

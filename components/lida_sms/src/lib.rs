@@ -1,1 +1,22 @@
-//! (being written)
+//! The Sensory Motor System (SMS) of the paper's figure 3, as plain structs with no transport.
+//!
+//! - [`network`]: the priority network of FSMs (higher suppresses lower), triggers, persistence.
+//! - [`rewards`]: one rewards database (a Q table) per FSM and the update of eq. (1).
+//! - [`errors`]: one errors database (n errors, s sign switches) per FSM.
+//! - [`policy`]: learning-rate policies behind a trait, in a registry keyed by TOML name.
+//! - [`schedule`]: reward schedules and handcoded rules, compiled from the agent config.
+//! - [`sms`]: the module itself: behaviour in, dorsal-stream bits in, conscious broadcast in,
+//!   motor command and reward events out.
+
+pub mod errors;
+pub mod fsm;
+pub mod network;
+pub mod policy;
+pub mod rewards;
+pub mod schedule;
+pub mod sms;
+
+pub use errors::ErrorMemory;
+pub use policy::{LearningRatePolicy, PolicyRegistry};
+pub use rewards::QTable;
+pub use sms::{SensoryMotorSystem, SmsInput, SmsOutput};

@@ -9,3 +9,48 @@ pub mod world;
 
 pub use agent::*;
 pub use world::*;
+
+/// A config value that a module could not use, located by its path in the agent or world
+/// file (e.g. `sms.fsm.pusher.state_bits[2]`). The loader turns the path into file and line.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InvalidConfig {
+    /// Dotted path of the offending field, with `[i]` for array elements.
+    pub path: String,
+    /// What is wrong with it.
+    pub message: String,
+    /// For an unknown name: the names that would have been accepted (for "did you mean").
+    pub candidates: Vec<String>,
+}
+
+impl InvalidConfig {
+    /// An invalid value at `path`.
+    pub fn new(path: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            path: path.into(),
+            message: message.into(),
+            candidates: Vec::new(),
+        }
+    }
+
+    /// An unknown name at `path`, with the names that exist.
+    pub fn unknown<'a>(
+        path: impl Into<String>,
+        what: &str,
+        name: &str,
+        candidates: impl IntoIterator<Item = &'a str>,
+    ) -> Self {
+        Self {
+            path: path.into(),
+            message: format!("unknown {what} `{name}`"),
+            candidates: candidates.into_iter().map(str::to_owned).collect(),
+        }
+    }
+}
+
+impl std::fmt::Display for InvalidConfig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path, self.message)
+    }
+}
+
+impl std::error::Error for InvalidConfig {}

@@ -1,0 +1,160 @@
+//! Building the rapier2d world from a [`WorldConfig`]: walls, boxes and the robot.
+//!
+//! The scene is rebuilt from scratch (same insertion order, fresh pipeline and caches) on every
+//! reset, so every trial starts from a bit-identical physics state.
+//!
+//! Physics choices that the config does not spell out:
+//! - Top-down world: gravity is zero; ground friction is the boxes' linear and angular damping.
+//! - `IntegrationParameters::length_unit` is [`LENGTH_UNIT`] (0.1 m) because the bodies are
+//!   centimetre-sized: rapier's slop, prediction distance and contact-recycling distance are
+//!   scaled to it. Contact recycling is off so contacts are recomputed every substep.
+//! - Nothing sleeps: a handful of bodies costs nothing awake, and never sleeping keeps
+//!   teleports and wake-ups out of the picture.
+//! - The robot is in dominance group [`ROBOT_DOMINANCE`], the boxes in 0: boxes never push the
+//!   robot, walls (fixed) still stop it.
+
+use lida_core::config::{PoseConfig, WorldConfig};
+use rapier2d::prelude::*;
+
+/// Length scale handed to rapier (metres): the size of the robot and the boxes.
+pub(crate) const LENGTH_UNIT: f32 = 0.1;
+
+/// Dominance group of the robot; boxes are in group 0.
+pub(crate) const ROBOT_DOMINANCE: i8 = 1;
+
+/// The rapier state of one trial and the handles of the bodies the environment drives and reads.
+pub(crate) struct Scene {
+    /// All of rapier's sets and pipelines.
+    pub physics: PhysicsWorld,
+    /// The robot's body.
+    pub robot: RigidBodyHandle,
+    /// The boxes' bodies, in config order.
+    pub boxes: Vec<RigidBodyHandle>,
+    /// Physics time step (one substep) in seconds.
+    pub dt: f32,
+}
+
+fn pose_of(pose: &PoseConfig) -> Pose {
+    Pose::new(
+        Vector::new(pose.x as f32, pose.y as f32),
+        pose.heading_deg.to_radians() as f32,
+    )
+}
+
+impl Scene {
+    /// Builds the scene of `config` (already validated) in its initial configuration, with
+    /// broad and narrow phase up to date so that it can be sensed before the first step.
+    pub fn build(config: &WorldConfig) -> Scene {
+        let dt = (config.time.step_s / f64::from(config.time.substeps)) as f32;
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::ZERO;
+        physics.integration_parameters = IntegrationParameters {
+            dt,
+            length_unit: LENGTH_UNIT,
+            contact_recycling: false,
+            ..IntegrationParameters::default()
+        };
+
+        // Boundary walls: four static cuboids just outside [0, width] x [0, height], long
+        // enough to close the corners.
+        let arena = &config.arena;
+        let (w, h, t) = (
+            arena.width as f32,
+            arena.height as f32,
+            arena.wall_thickness as f32,
+        );
+        let wall_friction = arena.wall_friction as f32;
+        let boundary = [
+            // (centre x, centre y, half x, half y)
+            (w / 2.0, -t / 2.0, w / 2.0 + t, t / 2.0),
+            (w / 2.0, h + t / 2.0, w / 2.0 + t, t / 2.0),
+            (-t / 2.0, h / 2.0, t / 2.0, h / 2.0 + t),
+            (w + t / 2.0, h / 2.0, t / 2.0, h / 2.0 + t),
+        ];
+        for (x, y, hx, hy) in boundary {
+            physics.insert_collider(
+                ColliderBuilder::cuboid(hx, hy)
+                    .translation(Vector::new(x, y))
+                    .friction(wall_friction),
+                None,
+            );
+        }
+        for wall in &config.walls {
+            physics.insert_collider(
+                ColliderBuilder::cuboid(wall.width as f32 / 2.0, wall.height as f32 / 2.0)
+                    .translation(Vector::new(wall.x as f32, wall.y as f32))
+                    .rotation(wall.rotation_deg.to_radians() as f32)
+                    .friction(wall_friction),
+                None,
+            );
+        }
+
+        let boxes = config
+            .boxes
+            .iter()
+            .map(|b| {
+                let body = RigidBodyBuilder::dynamic()
+                    .pose(pose_of(&b.pose))
+                    .linear_damping(b.linear_damping as f32)
+                    .angular_damping(b.angular_damping as f32)
+                    .can_sleep(false);
+                let collider = ColliderBuilder::cuboid(b.width as f32 / 2.0, b.height as f32 / 2.0)
+                    .mass(b.mass as f32)
+                    .friction(b.friction as f32);
+                physics.insert(body, collider).0
+            })
+            .collect();
+
+        let r = &config.robot;
+        let robot_body = RigidBodyBuilder::dynamic()
+            .pose(pose_of(&r.pose))
+            .dominance_group(ROBOT_DOMINANCE)
+            .can_sleep(false);
+        let robot_collider = ColliderBuilder::ball(r.radius as f32)
+            .mass(r.mass as f32)
+            .friction(r.friction as f32);
+        let (robot, _) = physics.insert(robot_body, robot_collider);
+
+        let mut scene = Scene {
+            physics,
+            robot,
+            boxes,
+            dt,
+        };
+        scene.refresh();
+        scene
+    }
+
+    /// Brings broad phase, narrow phase and collider poses up to date with user changes
+    /// (insertions, teleports) without letting time pass: a zero-length physics step.
+    pub fn refresh(&mut self) {
+        self.physics.integration_parameters.dt = 0.0;
+        self.physics.step();
+        self.physics.integration_parameters.dt = self.dt;
+    }
+
+    /// Teleports `body` to `pose` at rest and refreshes the collision state.
+    pub fn teleport(&mut self, body: RigidBodyHandle, pose: &lida_core::Pose2) {
+        let rb = &mut self.physics.bodies[body];
+        rb.set_position(
+            Pose::new(
+                Vector::new(pose.x as f32, pose.y as f32),
+                pose.heading as f32,
+            ),
+            true,
+        );
+        rb.set_linvel(Vector::ZERO, true);
+        rb.set_angvel(0.0, true);
+        self.refresh();
+    }
+
+    /// Pose of `body` in lida's terms.
+    pub fn pose(&self, body: RigidBodyHandle) -> lida_core::Pose2 {
+        let p = self.physics.bodies[body].position();
+        lida_core::Pose2 {
+            x: f64::from(p.translation.x),
+            y: f64::from(p.translation.y),
+            heading: f64::from(p.rotation.angle()),
+        }
+    }
+}

@@ -1,0 +1,299 @@
+//! The Sensory Motor System as one module: it executes the selected behaviour's motor plan
+//! (the FSM priority network) on the dorsal stream's bits, and learns when the conscious
+//! broadcast arrives.
+//!
+//! Per cycle k: (1) if a broadcast arrived, the command of cycle k−1 is rewarded from the
+//! broadcast content (the percepts it led to) by the FSM that issued it, and that FSM's rewards
+//! and errors databases are updated (learned mode); without a broadcast the pending transition
+//! is dropped: no broadcast, no update. (2) If the cycle is not the trial's closing one, the
+//! network picks the FSM in control and that FSM chooses a command.
+
+use crate::fsm::Fsm;
+use crate::network::{Layer, PriorityNetwork};
+use crate::policy::PolicyRegistry;
+use lida_core::config::{SelectionMode, SmsConfig};
+use lida_core::{
+    BitLayout, BitSet, Behaviour, Broadcast, Component, InvalidConfig, MotorCommand, RewardEvent,
+    RewardUpdate, SensoryData, Stamp, derive_seed,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Name of the SMS component (key expressions, random stream).
+pub const NAME: &str = "sms";
+
+/// Inputs of one cycle.
+#[derive(Clone, Copy, Debug)]
+pub struct SmsInput<'a> {
+    /// Sensory Memory's bits (dorsal stream).
+    pub dorsal: &'a SensoryData,
+    /// The conscious broadcast of this cycle, if any.
+    pub broadcast: Option<&'a Broadcast>,
+    /// The behaviour Action Selection sent this cycle, if any.
+    pub behaviour: Option<&'a Behaviour>,
+}
+
+/// Outputs of one cycle.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SmsOutput {
+    /// The motor command for the environment (none on a closing cycle or with no behaviour).
+    pub command: Option<MotorCommand>,
+    /// The reward obtained by the previous command, if a broadcast cued it.
+    pub reward: Option<RewardEvent>,
+}
+
+/// Counters over the whole run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SmsStats {
+    /// Rewards computed (one per broadcast that found a pending command).
+    pub rewards: u64,
+    /// Q updates made (learned mode).
+    pub updates: u64,
+    /// Pending commands dropped because no broadcast came.
+    pub missed: u64,
+}
+
+#[derive(Clone, Debug)]
+struct Pending {
+    stamp: Stamp,
+    fsm: usize,
+    state: usize,
+    local_command: usize,
+}
+
+/// The Sensory Motor System.
+#[derive(Debug)]
+pub struct SensoryMotorSystem {
+    fsms: Vec<Fsm>,
+    network: PriorityNetwork,
+    mode: SelectionMode,
+    gamma: f64,
+    epsilon: f64,
+    behaviour: String,
+    command_names: Vec<String>,
+    executing: bool,
+    pending: Option<Pending>,
+    seed: u64,
+    rng: ChaCha8Rng,
+    stats: SmsStats,
+}
+
+impl SensoryMotorSystem {
+    /// Builds the SMS from its config. `structures` are the agent's structure names (usable in
+    /// reward rules), `world_commands` the world's command names. Errors carry config paths.
+    pub fn new(
+        config: &SmsConfig,
+        layout: &BitLayout,
+        structures: &[String],
+        world_commands: &[&str],
+        registry: &PolicyRegistry,
+        seed: u64,
+    ) -> Result<Self, InvalidConfig> {
+        if config.priority.is_empty() {
+            return Err(InvalidConfig::new("sms.priority", "the FSM network is empty"));
+        }
+        let mut fsms = Vec::with_capacity(config.priority.len());
+        let mut layers = Vec::with_capacity(config.priority.len());
+        for (i, name) in config.priority.iter().enumerate() {
+            if config.priority[..i].contains(name) {
+                return Err(InvalidConfig::new(format!("sms.priority[{i}]"), format!("`{name}` listed twice")));
+            }
+            let fsm_config = config.fsm.get(name).ok_or_else(|| {
+                InvalidConfig::unknown(format!("sms.priority[{i}]"), "FSM", name, config.fsm.keys().map(String::as_str))
+            })?;
+            let path = format!("sms.fsm.{name}");
+            let trigger = match &fsm_config.trigger {
+                None => None,
+                Some(bit) => Some(layout.index_of(bit).ok_or_else(|| {
+                    InvalidConfig::unknown(format!("{path}.trigger"), "sensory bit", bit, layout.names().iter().map(String::as_str))
+                })?),
+            };
+            layers.push(Layer::new(trigger, fsm_config.persistence_steps));
+            fsms.push(Fsm::build(
+                &path,
+                name,
+                fsm_config,
+                layout,
+                structures,
+                world_commands,
+                config.initial_q,
+                &config.learning_rate,
+                registry,
+            )?);
+        }
+        if let Some(unused) = config.fsm.keys().find(|k| !config.priority.contains(k)) {
+            return Err(InvalidConfig::new(
+                format!("sms.fsm.{unused}"),
+                format!("FSM `{unused}` is defined but not in sms.priority"),
+            ));
+        }
+        if layers.last().is_some_and(|l| l.trigger.is_some()) {
+            let last = &config.priority[config.priority.len() - 1];
+            return Err(InvalidConfig::new(
+                format!("sms.fsm.{last}.trigger"),
+                "the lowest-priority FSM must have no trigger, so that some FSM is always in control",
+            ));
+        }
+        if !(0.0..=1.0).contains(&config.gamma) {
+            return Err(InvalidConfig::new("sms.gamma", format!("must lie in [0, 1], got {}", config.gamma)));
+        }
+        if !(0.0..=1.0).contains(&config.epsilon) {
+            return Err(InvalidConfig::new("sms.epsilon", format!("must lie in [0, 1], got {}", config.epsilon)));
+        }
+        if !config.initial_q.is_finite() {
+            return Err(InvalidConfig::new("sms.initial_q", "must be finite"));
+        }
+        Ok(Self {
+            fsms,
+            network: PriorityNetwork::new(layers),
+            mode: config.selection,
+            gamma: config.gamma,
+            epsilon: config.epsilon,
+            behaviour: config.behaviour.clone(),
+            command_names: world_commands.iter().map(|c| c.to_string()).collect(),
+            executing: false,
+            pending: None,
+            seed,
+            rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, NAME, 0)),
+            stats: SmsStats::default(),
+        })
+    }
+
+    /// The FSMs in priority order.
+    pub fn fsms(&self) -> &[Fsm] {
+        &self.fsms
+    }
+
+    /// Index of the FSM called `name`.
+    pub fn fsm_index(&self, name: &str) -> Option<usize> {
+        self.fsms.iter().position(|f| f.name == name)
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> SmsStats {
+        self.stats
+    }
+
+    fn learn(&mut self, broadcast: &Broadcast) -> Option<RewardEvent> {
+        let pending = self.pending.take()?;
+        let fsm = &mut self.fsms[pending.fsm];
+        let command = fsm.commands[pending.local_command];
+        let content = &broadcast.content;
+        let reward = fsm.schedule.reward(command, content.nodes, content.structures);
+        self.stats.rewards += 1;
+        let update = (self.mode == SelectionMode::Learned).then(|| {
+            let next_state = fsm.state(content.nodes);
+            let memory = fsm.errors;
+            let beta = fsm.policy.beta(&memory);
+            let step = fsm.q.update(pending.state, pending.local_command, reward, next_state, self.gamma, beta);
+            fsm.errors.record(step.delta);
+            self.stats.updates += 1;
+            RewardUpdate {
+                trial: broadcast.stamp.trial,
+                step: pending.stamp.step,
+                fsm: fsm.name.clone(),
+                state: pending.state as u64,
+                command: self.command_names[command].clone(),
+                reward,
+                next_state: next_state as u64,
+                q_before: step.q_before,
+                max_next_q: step.max_next_q,
+                delta: step.delta,
+                beta,
+                n: memory.n,
+                s: memory.s,
+                q_after: step.q_after,
+            }
+        });
+        Some(RewardEvent {
+            stamp: broadcast.stamp.clone(),
+            fsm: pending.fsm,
+            reward,
+            update,
+        })
+    }
+
+    fn choose(&mut self, fsm: usize, bits: BitSet, state: usize) -> usize {
+        let fsm = &self.fsms[fsm];
+        let n = fsm.commands.len();
+        match self.mode {
+            SelectionMode::Random => self.rng.random_range(0..n),
+            SelectionMode::Handcoded => match fsm.handcoded.candidates(bits) {
+                Some(choose) => choose[self.rng.random_range(0..choose.len())],
+                None => self.rng.random_range(0..n),
+            },
+            SelectionMode::Learned => {
+                let explore = self.rng.random::<f64>() < self.epsilon;
+                if explore {
+                    return self.rng.random_range(0..n);
+                }
+                let row = fsm.q.row(state);
+                let best = fsm.q.max(state);
+                let ties = row.iter().filter(|&&q| q == best).count();
+                let pick = if ties > 1 { self.rng.random_range(0..ties) } else { 0 };
+                row.iter()
+                    .enumerate()
+                    .filter(|(_, q)| **q == best)
+                    .nth(pick)
+                    .map_or(0, |(i, _)| i)
+            }
+        }
+    }
+}
+
+impl Component for SensoryMotorSystem {
+    type Input<'a> = SmsInput<'a>;
+    type Output = SmsOutput;
+
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn start_trial(&mut self, trial: u32) {
+        self.network.reset();
+        self.pending = None;
+        self.executing = false;
+        self.rng = ChaCha8Rng::seed_from_u64(derive_seed(self.seed, NAME, trial));
+    }
+
+    fn process(&mut self, input: SmsInput<'_>) -> SmsOutput {
+        let reward = match input.broadcast {
+            Some(broadcast) => self.learn(broadcast),
+            None => {
+                if self.pending.take().is_some() {
+                    self.stats.missed += 1;
+                }
+                None
+            }
+        };
+        if let Some(b) = input.behaviour
+            && b.name == self.behaviour
+        {
+            self.executing = true;
+        }
+        let stamp = &input.dorsal.stamp;
+        if stamp.closing || !self.executing {
+            return SmsOutput { command: None, reward };
+        }
+        let bits = input.dorsal.bits;
+        let Some(fsm) = self.network.step(bits) else {
+            return SmsOutput { command: None, reward };
+        };
+        let state = self.fsms[fsm].state(bits);
+        let local_command = self.choose(fsm, bits, state);
+        self.pending = Some(Pending {
+            stamp: stamp.clone(),
+            fsm,
+            state,
+            local_command,
+        });
+        SmsOutput {
+            command: Some(MotorCommand {
+                stamp: stamp.clone(),
+                command: self.fsms[fsm].commands[local_command],
+                fsm,
+            }),
+            reward,
+        }
+    }
+}
