@@ -1,1 +1,86 @@
-//! (being written)
+//! Configuration loading: parse, then validate, then use.
+//!
+//! 1. [`load_agent`] / [`load_world`] read a TOML file; an agent file may say
+//!    `extends = "base.toml"` (relative to itself) and then states only what differs: its
+//!    tables are merged over the base's, key by key; any other value (arrays included) replaces
+//!    the base's.
+//! 2. The merged document is deserialized into the typed config (unknown keys, wrong types and
+//!    missing fields are errors naming the field).
+//! 3. [`validate_world`] and [`validate_agent`] check every value and cross reference by building
+//!    the modules once; what passes is used downstream without further checks.
+//!
+//! Every error is a [`ConfigError`] naming the file, the line and the field.
+
+mod error;
+mod locate;
+mod merge;
+mod modules;
+mod validate;
+
+pub use error::ConfigError;
+pub use modules::{AgentModules, layout_of};
+pub use validate::{check_world, validate_agent, validate_world};
+
+use lida_core::config::{AgentConfig, WorldConfig};
+use serde::de::DeserializeOwned;
+use std::path::{Path, PathBuf};
+
+/// A source file read for a config.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SourceFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// Its text.
+    pub text: String,
+}
+
+/// A parsed config with the files it came from (the file named first, then its bases).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Loaded<T> {
+    /// The typed config.
+    pub config: T,
+    /// The files, most derived first.
+    pub sources: Vec<SourceFile>,
+}
+
+impl<T> Loaded<T> {
+    /// Turns a module's complaint about a field into an error located in the sources.
+    pub fn locate(&self, invalid: &lida_core::InvalidConfig) -> ConfigError {
+        locate::locate_invalid(&self.sources, invalid)
+    }
+
+    /// The file named on the command line.
+    pub fn path(&self) -> &Path {
+        &self.sources[0].path
+    }
+}
+
+/// Loads and parses an agent file (following `extends`). Does not validate cross references:
+/// see [`validate_agent`].
+pub fn load_agent(path: impl AsRef<Path>) -> Result<Loaded<AgentConfig>, ConfigError> {
+    load(path.as_ref(), true)
+}
+
+/// Loads and parses a world file.
+pub fn load_world(path: impl AsRef<Path>) -> Result<Loaded<WorldConfig>, ConfigError> {
+    load(path.as_ref(), false)
+}
+
+/// Loads, parses and validates an agent and a world together.
+pub fn load_pair(
+    agent: impl AsRef<Path>,
+    world: impl AsRef<Path>,
+) -> Result<(Loaded<AgentConfig>, Loaded<WorldConfig>), ConfigError> {
+    let world = load_world(world)?;
+    validate_world(&world)?;
+    let agent = load_agent(agent)?;
+    validate_agent(&agent, &world.config)?;
+    Ok((agent, world))
+}
+
+fn load<T: DeserializeOwned>(path: &Path, allow_extends: bool) -> Result<Loaded<T>, ConfigError> {
+    let (table, sources) = merge::read_merged(path, allow_extends)?;
+    let config = serde_path_to_error::deserialize(toml::Value::Table(table))
+        .map_err(|e| locate::locate_serde(&sources, &e))?;
+    Ok(Loaded { config, sources })
+}

@@ -124,10 +124,16 @@ pub(crate) fn validate(config: &WorldConfig) -> Result<(), WorldError> {
     non_negative("robot.sensing.near_m", sensing.near_m)?;
     non_negative("robot.sensing.far_m", sensing.far_m)?;
     if sensing.rays_per_sensor == 0 {
-        return Err(invalid("robot.sensing.rays_per_sensor", "must be at least 1"));
+        return Err(invalid(
+            "robot.sensing.rays_per_sensor",
+            "must be at least 1",
+        ));
     }
     non_negative("robot.bump.half_arc_deg", robot.bump.half_arc_deg)?;
-    non_negative("robot.bump.contact_distance_m", robot.bump.contact_distance_m)?;
+    non_negative(
+        "robot.bump.contact_distance_m",
+        robot.bump.contact_distance_m,
+    )?;
     non_negative(
         "robot.stuck.position_tolerance_m",
         robot.stuck.position_tolerance_m,

@@ -223,3 +223,68 @@ impl World {
         (self.config.time.step_s * 1e9).round() as u64
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PAPER_ARENA: &str = include_str!("../../../world_configs/paper_arena.toml");
+
+    fn paper() -> WorldConfig {
+        toml::from_str(PAPER_ARENA).expect("paper_arena.toml parses as a WorldConfig")
+    }
+
+    #[test]
+    fn paper_arena_parses_and_builds() {
+        let config = paper();
+        let world = World::new(&config).expect("paper arena builds");
+        assert_eq!(
+            world.command_names(),
+            ["forward", "left_13", "left_22", "right_13", "right_22"]
+        );
+        assert_eq!(world.layout().sensors(), 8);
+        assert_eq!(world.layout().len(), 18);
+        assert_eq!(world.layout().names()[0], "front_r2.near");
+        assert_eq!(world.layout().names()[15], "right_rear.far");
+        assert_eq!(world.box_poses().len(), 3);
+        assert_eq!(world.step_duration_ns(), 50_000_000);
+        let robot = world.robot_pose();
+        assert!((robot.x - 0.5).abs() < 1e-6 && (robot.y - 0.2).abs() < 1e-6);
+        assert!((robot.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn paper_robot_driving_forward_finds_and_pushes_the_middle_box() {
+        let mut world = World::new(&paper()).unwrap();
+        let layout = world.layout().clone();
+        let front_near = ["front_r1.near", "front_l1.near"].map(|n| layout.index_of(n).unwrap());
+        let first = world.sense(Stamp::default());
+        assert_eq!(
+            first.bits,
+            BitSet::EMPTY,
+            "{:?}",
+            layout.describe(first.bits)
+        );
+        // The rim starts 0.455 m below box_middle: NEAR after about 61 steps of 5 mm.
+        let mut near_at = None;
+        let mut bump_at = None;
+        for step in 0..150 {
+            world.apply(0).unwrap();
+            let frame = world.sense(Stamp::default());
+            if near_at.is_none() && front_near.iter().all(|&b| frame.bits.get(b)) {
+                near_at = Some(step);
+            }
+            if bump_at.is_none() && frame.bits.get(layout.bump()) {
+                bump_at = Some(step);
+            }
+        }
+        let near_at = near_at.expect("box seen");
+        let bump_at = bump_at.expect("box touched");
+        assert!((58..=64).contains(&near_at), "{near_at}");
+        assert!((88..=93).contains(&bump_at), "{bump_at}");
+        let m = world.metrics();
+        assert!(m.per_box_distance_m[1] > 0.2, "{m:?}");
+        assert_eq!(m.per_box_distance_m[0], 0.0);
+        assert_eq!(m.per_box_distance_m[2], 0.0);
+    }
+}

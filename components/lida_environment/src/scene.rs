@@ -8,6 +8,8 @@
 //! - `IntegrationParameters::length_unit` is [`LENGTH_UNIT`] (0.1 m) because the bodies are
 //!   centimetre-sized: rapier's slop, prediction distance and contact-recycling distance are
 //!   scaled to it. Contact recycling is off so contacts are recomputed every substep.
+//! - The broad phase's incremental BVH optimizer is off (see `Scene::build`), so scene queries
+//!   are valid after every step, including the zero-length refresh after a teleport.
 //! - Nothing sleeps: a handful of bodies costs nothing awake, and never sleeping keeps
 //!   teleports and wake-ups out of the picture.
 //! - The robot is in dominance group [`ROBOT_DOMINANCE`], the boxes in 0: boxes never push the
@@ -46,8 +48,14 @@ impl Scene {
     /// broad and narrow phase up to date so that it can be sensed before the first step.
     pub fn build(config: &WorldConfig) -> Scene {
         let dt = (config.time.step_s / f64::from(config.time.substeps)) as f32;
-        let mut physics = PhysicsWorld::new();
-        physics.gravity = Vector::ZERO;
+        let mut physics = PhysicsWorld {
+            gravity: Vector::ZERO,
+            // The default optimizer may move the BVH out of the broad phase for a deferred
+            // pass that a zero-length step (see `refresh`) never joins, leaving scene queries
+            // blind until the next real step. With a dozen colliders tree quality is moot.
+            broad_phase: BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None),
+            ..PhysicsWorld::default()
+        };
         physics.integration_parameters = IntegrationParameters {
             dt,
             length_unit: LENGTH_UNIT,

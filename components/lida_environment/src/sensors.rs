@@ -68,7 +68,11 @@ impl SensorArray {
             }
         }
         let contact_distance = robot.bump.contact_distance_m as f32;
-        let half_arc = robot.bump.half_arc_deg.to_radians().min(std::f64::consts::PI);
+        let half_arc = robot
+            .bump
+            .half_arc_deg
+            .to_radians()
+            .min(std::f64::consts::PI);
         SensorArray {
             mounts,
             rays,
@@ -127,8 +131,12 @@ impl SensorArray {
             .intersect_shape(pose, &self.bump_reach)
             .any(|(_, collider)| {
                 let pos12 = pose.inv_mul(collider.position());
-                match dispatcher.contact(&pos12, &self.body, collider.shape(), self.contact_distance)
-                {
+                match dispatcher.contact(
+                    &pos12,
+                    &self.body,
+                    collider.shape(),
+                    self.contact_distance,
+                ) {
                     // `point1` is on the robot's rim in the robot's frame (x: heading).
                     Ok(Some(contact)) => {
                         let dir = contact.point1.normalize_or_zero();

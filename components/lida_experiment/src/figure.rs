@@ -8,6 +8,7 @@ use crate::stats::{MeanCi, mean_curve};
 use crate::{ConditionResult, ExperimentError, Protocol};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{FontStyle, register_font};
 use std::path::Path;
 use std::sync::OnceLock;
@@ -50,7 +51,11 @@ fn ensure_font() -> Result<(), ExperimentError> {
         register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
             && register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok()
     });
-    if ok { Ok(()) } else { Err(ExperimentError::Font) }
+    if ok {
+        Ok(())
+    } else {
+        Err(ExperimentError::Font)
+    }
 }
 
 /// The figure's curves: per condition the point-wise mean across seeds,
@@ -120,14 +125,19 @@ fn ranges(series: &[Series]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     (0.0..x_max, y)
 }
 
-/// Draws the figure onto `root` (any plotters backend).
+/// Width of the legend column right of the plot, in pixels.
+const LEGEND_WIDTH: u32 = 190;
+
+/// Draws the figure onto `root` (any plotters backend): the plot on the
+/// left, the legend in a column on the right, where it cannot hide a curve.
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     series: &[Series],
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     root.fill(&WHITE)?;
+    let (plot, legend) = root.split_horizontally(FIGURE_SIZE.0 - LEGEND_WIDTH);
     let (x_range, y_range) = ranges(series);
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(&plot)
         .caption(TITLE, (FONT, 26))
         .margin(20)
         .x_label_area_size(55)
@@ -158,21 +168,28 @@ fn draw<DB: DrawingBackend>(
     }
     for (i, s) in series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        chart
-            .draw_series(LineSeries::new(
-                s.points.iter().map(|(x, m)| (*x, m.mean)),
-                color.stroke_width(2),
-            ))?
-            .label(s.name.as_str())
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], color.stroke_width(3)));
+        chart.draw_series(LineSeries::new(
+            s.points.iter().map(|(x, m)| (*x, m.mean)),
+            color.stroke_width(2),
+        ))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .label_font((FONT, 15))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+
+    let label = TextStyle::from((FONT, 15).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    legend.draw(&Text::new(
+        "mean ± 95% CI",
+        (0, 62),
+        label.color(&RGBColor(90, 90, 90)),
+    ))?;
+    for (i, s) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let y = 90 + 26 * i as i32;
+        legend.draw(&Rectangle::new(
+            [(0, y - 7), (26, y + 7)],
+            color.mix(0.2).filled(),
+        ))?;
+        legend.draw(&PathElement::new([(0, y), (26, y)], color.stroke_width(3)))?;
+        legend.draw(&Text::new(s.name.as_str(), (34, y), label.clone()))?;
+    }
     root.present()
 }
 

@@ -62,12 +62,11 @@ pub fn write_outputs(
         &runs_header(protocol.trials),
         conditions.iter().flat_map(|c| &c.runs).map(run_row),
     )?;
-    let mut json = serde_json::to_string_pretty(&summary).map_err(|source| {
-        ExperimentError::Json {
+    let mut json =
+        serde_json::to_string_pretty(&summary).map_err(|source| ExperimentError::Json {
             path: path("summary.json"),
             source,
-        }
-    })?;
+        })?;
     json.push('\n');
     let svg = render_svg(&series, &path("figure5.svg"))?;
 
@@ -83,7 +82,8 @@ pub fn write_outputs(
         ("figure5.svg", svg.as_bytes()),
     ] {
         let file = path(name);
-        std::fs::write(&file, bytes).map_err(|source| ExperimentError::Io { path: file, source })?;
+        std::fs::write(&file, bytes)
+            .map_err(|source| ExperimentError::Io { path: file, source })?;
     }
     write_png(&series, &path("figure5.png"))?;
     Ok(summary)
@@ -171,7 +171,10 @@ mod tests {
         conditions[1].runs[0].pusher_reward_curve.push(0.0);
         let err = write_outputs(&out, &test_support::protocol(), &conditions)
             .expect_err("curve lengths differ");
-        assert!(matches!(err, ExperimentError::CurveLengthMismatch { .. }), "{err}");
+        assert!(
+            matches!(err, ExperimentError::CurveLengthMismatch { .. }),
+            "{err}"
+        );
         assert!(!out.exists());
     }
 }

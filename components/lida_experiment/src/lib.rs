@@ -276,7 +276,9 @@ pub(crate) mod test_support {
             .enumerate()
             .map(|(k, name)| ConditionResult {
                 name: (*name).into(),
-                runs: (7..10).map(|seed| run(name, seed, 1.0 + k as f64)).collect(),
+                runs: (7..10)
+                    .map(|seed| run(name, seed, 1.0 + k as f64))
+                    .collect(),
             })
             .collect()
     }
@@ -292,10 +294,7 @@ mod tests {
         assert!((r.total_box_distance_m() - 0.4).abs() < 1e-12);
         assert!((r.total_box_displacement_m() - 0.16).abs() < 1e-12);
         assert!((r.pusher_avg_reward_final() - 15.0 / 20.0).abs() < 1e-12);
-        let none = RunRecord {
-            steps_run: 0,
-            ..r
-        };
+        let none = RunRecord { steps_run: 0, ..r };
         assert_eq!(none.pusher_avg_reward_final(), 0.0);
     }
 
@@ -307,6 +306,9 @@ mod tests {
         };
         assert!(e.to_string().contains("/x/table1.md"), "{e}");
         let c = ExperimentError::EmptySample.context("condition `a`");
-        assert_eq!(c.to_string(), "condition `a`: no values to take the mean of");
+        assert_eq!(
+            c.to_string(),
+            "condition `a`: no values to take the mean of"
+        );
     }
 }

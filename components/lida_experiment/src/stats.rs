@@ -147,8 +147,16 @@ mod tests {
 
     #[test]
     fn t_quantile_for_many_dof_tends_to_normal() {
-        assert!(close(t_quantile_975(30).expect("dof > 0"), 2.042_272_456, 1e-6));
-        assert!(close(t_quantile_975(10_000).expect("dof > 0"), 1.960_201, 1e-4));
+        assert!(close(
+            t_quantile_975(30).expect("dof > 0"),
+            2.042_272_456,
+            1e-6
+        ));
+        assert!(close(
+            t_quantile_975(10_000).expect("dof > 0"),
+            1.960_201,
+            1e-4
+        ));
     }
 
     #[test]

@@ -358,7 +358,11 @@ mod tests {
         assert!(md.contains("Sum over 2 trials of the boxes' travelled distance"));
         let rows: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
         assert_eq!(rows.len(), 4);
-        assert!(rows[2].starts_with("| dynamic | 3 | 0.3800 |"), "{}", rows[2]);
+        assert!(
+            rows[2].starts_with("| dynamic | 3 | 0.3800 |"),
+            "{}",
+            rows[2]
+        );
         assert!(rows[2].contains("| 1.6002 |"));
         assert!(rows[3].contains("|  | 0.")); // no paper value
     }

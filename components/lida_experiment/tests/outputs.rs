@@ -28,8 +28,12 @@ fn run(condition: &str, seed: u64, skill: f64) -> RunRecord {
     RunRecord {
         condition: condition.into(),
         seed,
-        trial_box_distance_m: (0..3).map(|t| skill * 0.1 + 0.003 * s + 0.01 * t as f64).collect(),
-        trial_box_displacement_m: (0..3).map(|t| skill * 0.05 + 0.001 * (s + t as f64)).collect(),
+        trial_box_distance_m: (0..3)
+            .map(|t| skill * 0.1 + 0.003 * s + 0.01 * t as f64)
+            .collect(),
+        trial_box_displacement_m: (0..3)
+            .map(|t| skill * 0.05 + 0.001 * (s + t as f64))
+            .collect(),
         pusher_reward_curve: (0..points)
             .map(|i| skill * (i as f64 + 1.0) / points as f64 + 0.01 * s)
             .collect(),
@@ -56,7 +60,12 @@ fn read(path: &Path) -> Vec<u8> {
 
 fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let mut r = csv::Reader::from_path(path).expect("readable csv");
-    let header = r.headers().expect("header").iter().map(String::from).collect();
+    let header = r
+        .headers()
+        .expect("header")
+        .iter()
+        .map(String::from)
+        .collect();
     let rows = r
         .records()
         .map(|rec| rec.expect("record").iter().map(String::from).collect())
@@ -159,7 +168,10 @@ fn writes_all_six_files() {
     assert_eq!(c0["name"], "dynamic");
     assert_eq!(c0["seeds"], 4);
     assert!(c0["box_distance_m"]["mean"].is_f64());
-    assert_eq!(c0["box_distance_m"]["ci95"].as_array().map(Vec::len), Some(2));
+    assert_eq!(
+        c0["box_distance_m"]["ci95"].as_array().map(Vec::len),
+        Some(2)
+    );
     assert!(c0["pusher_avg_reward_final"]["ci95"].is_array());
     assert_eq!(c0["paper_box_distance_m"], 1.6002);
     assert!(v["conditions"][2]["paper_box_distance_m"].is_null());
@@ -204,7 +216,10 @@ fn mismatched_curve_lengths_are_an_error() {
             expected,
             found,
             ..
-        } => assert_eq!((condition.as_str(), *seed, *expected, *found), ("constant_0.3", 4, 12, 5)),
+        } => assert_eq!(
+            (condition.as_str(), *seed, *expected, *found),
+            ("constant_0.3", 4, 12, 5)
+        ),
         other => panic!("expected CurveLengthMismatch, got {other:?}"),
     }
     assert!(err.to_string().contains("constant_0.3"));

@@ -107,7 +107,7 @@ pub fn config_with(boxes: Vec<BoxConfig>) -> WorldConfig {
     }
 }
 
-/// [`config_with`] and one paper box far away in a corner (so the world has a box).
+/// [`config_with`] no boxes.
 pub fn config() -> WorldConfig {
     config_with(Vec::new())
 }
