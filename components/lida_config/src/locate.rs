@@ -125,7 +125,12 @@ pub(crate) fn locate_serde(
     if let Some(rest) = message.strip_prefix("unknown field `")
         && let Some((field, expected)) = rest.split_once('`')
     {
-        path = if path.is_empty() { field.to_owned() } else { format!("{path}.{field}") };
+        // Depending on the deserializer, the path may already end with the unknown key.
+        if path.is_empty() {
+            path = field.to_owned();
+        } else if path.rsplit('.').next() != Some(field) {
+            path = format!("{path}.{field}");
+        }
         let candidates: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
         suggestion = did_you_mean(field, candidates);
     }
@@ -135,7 +140,17 @@ pub(crate) fn locate_serde(
         let candidates: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
         suggestion = did_you_mean(variant, candidates);
     }
+    // "missing field `x`": locate the table that lacks it, but name the field.
+    let mut field = None;
+    if let Some(rest) = message.strip_prefix("missing field `")
+        && let Some((missing, _)) = rest.split_once('`')
+    {
+        field = Some(if path.is_empty() { missing.to_owned() } else { format!("{path}.{missing}") });
+    }
     let mut located = locate_path(sources, &path, message);
+    if field.is_some() {
+        located.field = field;
+    }
     located.suggestion = suggestion;
     located
 }

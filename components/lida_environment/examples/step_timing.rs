@@ -26,7 +26,9 @@ fn main() {
     for _ in 0..trials {
         world.reset();
         for i in 0..steps {
-            bits ^= world.sense(stamp.clone()).bits.0;
+            bits = bits
+                .wrapping_mul(31)
+                .wrapping_add(world.sense(stamp.clone()).bits.0);
             world
                 .apply(pattern[i % pattern.len()])
                 .expect("valid command");
@@ -41,7 +43,9 @@ fn main() {
     );
     let start = Instant::now();
     for _ in 0..cycles {
-        bits ^= world.sense(stamp.clone()).bits.0;
+        bits = bits
+            .wrapping_mul(31)
+            .wrapping_add(world.sense(stamp.clone()).bits.0);
     }
     println!(
         "sense alone: {:.2} us ({bits:x})",

@@ -11,8 +11,11 @@
 //! a turn command sets the angular velocity to `turn_deg / step_s` (a command with both does
 //! both; without `forward` the linear velocity is zero, without a turn the angular velocity
 //! is zero). After the last substep the robot's velocities are zeroed, so between steps the
-//! robot is at rest; the boxes keep their momentum (damped by their ground friction). The
-//! robot dominates the boxes (they never deflect it) but static walls stop it.
+//! robot is at rest; the boxes keep their momentum (damped by their ground friction). Within
+//! a substep contacts act on the robot like on any body of its mass: walls stop it, a box
+//! pinned against a wall stops it, a pushed box slows it a little (~2 % for the paper's
+//! 0.1 kg box) and an off-centre box or a wall met at an angle can turn it slightly (see
+//! `scene.rs` for why the robot does not dominate the boxes).
 //!
 //! Everything is deterministic: the same config and the same command sequence give
 //! bit-identical poses and metrics, in one world or across worlds and resets. No clock, no
@@ -167,6 +170,20 @@ impl World {
                 index: command,
                 count: self.motions.len(),
             })?;
+        self.run_step(motion);
+        Ok(())
+    }
+
+    /// Runs one step with the robot's motors off (no command reached the world this step);
+    /// boxes still coast and the metrics still count the step.
+    pub fn idle(&mut self) {
+        self.run_step(Motion {
+            speed: 0.0,
+            angvel: 0.0,
+        });
+    }
+
+    fn run_step(&mut self, motion: Motion) {
         self.metrics.begin_step(box_centres(&self.scene));
         let robot = self.scene.robot;
         for _ in 0..self.config.time.substeps {
@@ -180,7 +197,6 @@ impl World {
         body.set_linvel(Vector::ZERO, true);
         body.set_angvel(0.0, true);
         self.metrics.end_step(box_centres(&self.scene));
-        Ok(())
     }
 
     /// The robot's pose now.
@@ -282,8 +298,11 @@ mod tests {
         let bump_at = bump_at.expect("box touched");
         assert!((58..=64).contains(&near_at), "{near_at}");
         assert!((88..=93).contains(&bump_at), "{bump_at}");
+        // Pushed from y = 0.75 up against the top wall (y = 1): its centre stops at 0.95.
+        let middle = world.box_poses()[1];
+        assert!((middle.y - 0.95).abs() < 0.002, "{middle:?}");
         let m = world.metrics();
-        assert!(m.per_box_distance_m[1] > 0.2, "{m:?}");
+        assert!((m.per_box_distance_m[1] - 0.2).abs() < 0.005, "{m:?}");
         assert_eq!(m.per_box_distance_m[0], 0.0);
         assert_eq!(m.per_box_distance_m[2], 0.0);
     }

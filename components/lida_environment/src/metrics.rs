@@ -2,10 +2,10 @@
 //! from where they started.
 
 use rapier2d::prelude::Vector;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What a trial did to the boxes, since the last reset.
-#[derive(Clone, Debug, PartialEq, Default, Serialize)]
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct TrialMetrics {
     /// Sum over steps and boxes of how far each box's centre moved during the step (metres):
     /// the distance the boxes were pushed, the quantity of the paper's Table 1.

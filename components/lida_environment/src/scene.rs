@@ -12,8 +12,14 @@
 //!   are valid after every step, including the zero-length refresh after a teleport.
 //! - Nothing sleeps: a handful of bodies costs nothing awake, and never sleeping keeps
 //!   teleports and wake-ups out of the picture.
-//! - The robot is in dominance group [`ROBOT_DOMINANCE`], the boxes in 0: boxes never push the
-//!   robot, walls (fixed) still stop it.
+//! - The robot is in the same dominance group as the boxes ([`ROBOT_DOMINANCE`]): it is a
+//!   finite mass whose velocity is re-imposed at every substep (a strong velocity-controlled
+//!   drive). A higher group would make the boxes weightless to it, and a box caught between
+//!   the robot and a wall is then squeezed into the wall while the robot drives through it
+//!   (measured: the paper robot ends with its rim at the wall and the box half inside it; a
+//!   freely pushed box also sinks ~6 mm into the robot). In the same group the chain
+//!   robot-box-wall stops the robot (≤ 1 mm overlap), which is what makes it stuck; the price
+//!   is that an off-centre box turns the robot slightly while pushed (~1° over 40 steps).
 
 use lida_core::config::{PoseConfig, WorldConfig};
 use rapier2d::prelude::*;
@@ -21,8 +27,8 @@ use rapier2d::prelude::*;
 /// Length scale handed to rapier (metres): the size of the robot and the boxes.
 pub(crate) const LENGTH_UNIT: f32 = 0.1;
 
-/// Dominance group of the robot; boxes are in group 0.
-pub(crate) const ROBOT_DOMINANCE: i8 = 1;
+/// Dominance group of the robot; boxes are in group 0. Kept at 0 on purpose (module docs).
+pub(crate) const ROBOT_DOMINANCE: i8 = 0;
 
 /// The rapier state of one trial and the handles of the bodies the environment drives and reads.
 pub(crate) struct Scene {

@@ -144,3 +144,28 @@ fn stuck_needs_all_of_more_cycles() {
     assert!(!sense(&mut world).bits.get(stuck));
     assert!(sense(&mut world).bits.get(stuck));
 }
+
+#[test]
+fn pushing_a_box_into_a_wall_stops_the_robot_without_crushing_the_box() {
+    // Top wall at y = 3: the box (half side 0.05) can go no further than y = 2.95.
+    let mut world = World::new(&config_with(vec![paper_box("b", 1.5, 2.8)])).unwrap();
+    world.set_robot_pose(pose(1.5, 2.8 - 0.05 - 0.045 - 0.005, 90.0));
+    let forward = command_index(&world, "forward");
+    let (bump, stuck) = (world.layout().bump(), world.layout().stuck());
+    let mut last = sense(&mut world);
+    for _ in 0..80 {
+        world.apply(forward).unwrap();
+        last = sense(&mut world);
+    }
+    let robot = world.robot_pose();
+    let b = world.box_poses()[0];
+    assert!(b.y <= 2.95 + 0.001, "box pushed into the wall: {b:?}");
+    assert!(b.y > 2.94, "box not pushed to the wall: {b:?}");
+    let overlap = (robot.y + 0.045) - (b.y - 0.05);
+    assert!(overlap < 0.002, "robot drove into the box: {overlap}");
+    assert!(
+        last.bits.get(bump) && last.bits.get(stuck),
+        "{:?}",
+        world.layout().describe(last.bits)
+    );
+}

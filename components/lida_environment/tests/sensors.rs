@@ -96,7 +96,7 @@ fn box_ahead_beyond_far_but_in_range_gives_ranges_and_no_bits() {
                 (range - front_range(mount, 0.28)).abs() < 1e-4,
                 "{name}: {range}"
             );
-            assert!(range >= 0.25 && range < 0.3, "{name}: {range}");
+            assert!((0.25..0.3).contains(&range), "{name}: {range}");
         }
     }
 }

@@ -165,7 +165,6 @@ fn worlds_without_boxes_work() {
 fn worlds_with_five_boxes_work() {
     let boxes = (0..5)
         .map(|i| paper_box(&format!("b{i}"), 0.3 + 0.3 * i as f64, 2.5))
-        .chain([])
         .collect();
     let mut config = config_with(boxes);
     config.boxes[2].pose = lida_core::config::PoseConfig {

@@ -25,8 +25,8 @@ pub struct Fsm {
     pub q: QTable,
     /// Errors database.
     pub errors: ErrorMemory,
-    /// Learning-rate policy.
-    pub policy: Box<dyn LearningRatePolicy>,
+    /// Learning-rate policy (none unless the SMS learns).
+    pub policy: Option<Box<dyn LearningRatePolicy>>,
     /// Reward schedule.
     pub schedule: CompiledSchedule,
     /// Handcoded rules.
@@ -44,7 +44,7 @@ impl Fsm {
         structures: &[String],
         world_commands: &[&str],
         initial_q: f64,
-        learning_rate: &LearningRateConfig,
+        learning_rate: Option<&LearningRateConfig>,
         registry: &PolicyRegistry,
     ) -> Result<Self, InvalidConfig> {
         if config.state_bits.len() > MAX_STATE_BITS {
@@ -79,10 +79,13 @@ impl Fsm {
         let dorsal = FeatureNames { nodes: layout, structures: &[] };
         let handcoded =
             CompiledHandcoded::compile(&format!("{path}.handcoded"), &config.handcoded, world_commands, &commands, dorsal)?;
-        let policy = registry.build(&learning_rate.policy, &learning_rate.params).map_err(|mut e| {
-            e.path = format!("sms.learning_rate.{}", e.path);
-            e
-        })?;
+        let policy = learning_rate
+            .map(|lr| registry.build(&lr.policy, &lr.params))
+            .transpose()
+            .map_err(|mut e| {
+                e.path = format!("sms.learning_rate.{}", e.path);
+                e
+            })?;
         Ok(Self {
             name: name.to_owned(),
             q: QTable::new(1 << state_bits.len(), commands.len(), initial_q),

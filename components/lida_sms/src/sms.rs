@@ -92,6 +92,13 @@ impl SensoryMotorSystem {
         if config.priority.is_empty() {
             return Err(InvalidConfig::new("sms.priority", "the FSM network is empty"));
         }
+        let learning_rate = match (config.selection, &config.learning_rate) {
+            (SelectionMode::Learned, None) => {
+                return Err(InvalidConfig::new("sms.learning_rate", "required when selection = \"learned\""));
+            }
+            (SelectionMode::Learned, Some(lr)) => Some(lr),
+            _ => None,
+        };
         let mut fsms = Vec::with_capacity(config.priority.len());
         let mut layers = Vec::with_capacity(config.priority.len());
         for (i, name) in config.priority.iter().enumerate() {
@@ -117,15 +124,9 @@ impl SensoryMotorSystem {
                 structures,
                 world_commands,
                 config.initial_q,
-                &config.learning_rate,
+                learning_rate,
                 registry,
             )?);
-        }
-        if let Some(unused) = config.fsm.keys().find(|k| !config.priority.contains(k)) {
-            return Err(InvalidConfig::new(
-                format!("sms.fsm.{unused}"),
-                format!("FSM `{unused}` is defined but not in sms.priority"),
-            ));
         }
         if layers.last().is_some_and(|l| l.trigger.is_some()) {
             let last = &config.priority[config.priority.len() - 1];
@@ -184,7 +185,7 @@ impl SensoryMotorSystem {
         let update = (self.mode == SelectionMode::Learned).then(|| {
             let next_state = fsm.state(content.nodes);
             let memory = fsm.errors;
-            let beta = fsm.policy.beta(&memory);
+            let beta = fsm.policy.as_ref().map_or(0.0, |p| p.beta(&memory));
             let step = fsm.q.update(pending.state, pending.local_command, reward, next_state, self.gamma, beta);
             fsm.errors.record(step.delta);
             self.stats.updates += 1;

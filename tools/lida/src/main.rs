@@ -1,1 +1,53 @@
-fn main() {}
+//! `lida`: the command users run. Thin `main`: parse arguments, set up logs, call the command,
+//! map errors to exit codes (2 for bad input such as a config error, 1 otherwise).
+
+mod defaults;
+mod experiment;
+mod run;
+mod trace;
+
+use clap::{Parser, Subcommand};
+use lida_config::ConfigError;
+use std::process::ExitCode;
+
+/// Sensorimotor learning in LIDA: a box-pushing robot that learns with a dynamic learning rate.
+#[derive(Parser, Debug)]
+#[command(name = "lida", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one agent in one world under the paper's protocol, in one process.
+    Run(run::RunArgs),
+    /// Run the paper's six conditions (or the given agents) over many seeds, in parallel, and
+    /// write Table 1, Figure 5, runs.csv and summary.json.
+    Experiment(experiment::ExperimentArgs),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Experiment(args) => experiment::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            if let Some(config) = error.downcast_ref::<ConfigError>() {
+                eprintln!("error: {config}");
+                return ExitCode::from(2);
+            }
+            eprintln!("error: {error:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -149,7 +149,9 @@ pub struct SmsConfig {
     #[serde(default)]
     pub initial_q: f64,
     /// The learning-rate policy, shared by every FSM (each with its own errors database).
-    pub learning_rate: LearningRateConfig,
+    /// Required when `selection = "learned"`, ignored otherwise.
+    #[serde(default)]
+    pub learning_rate: Option<LearningRateConfig>,
     /// The FSMs by name (`[sms.fsm.<name>]`).
     pub fsm: BTreeMap<String, FsmConfig>,
 }

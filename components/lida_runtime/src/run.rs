@@ -1,0 +1,211 @@
+//! The run protocol (paper section 4): `trials` consecutive trials of `steps` steps; the world
+//! is reset at each trial, the agent's rewards and errors databases are kept. Each trial has
+//! `steps + 1` sensory cycles: the last one only senses, so that the command of the last step
+//! is rewarded too.
+
+use crate::cycle::CognitiveCycle;
+use lida_config::AgentModules;
+use lida_core::config::{AgentConfig, WorldConfig};
+use lida_core::{InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp};
+use lida_environment::{TrialMetrics, World, WorldError};
+use serde::{Deserialize, Serialize};
+
+/// How a run goes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Protocol {
+    /// The run id stamped on every message.
+    pub run_id: RunId,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Trials.
+    pub trials: u32,
+    /// Steps (commands) per trial.
+    pub steps: u32,
+    /// The tracked FSM's average reward is sampled every this many steps.
+    pub sample_every: u32,
+    /// The FSM whose average reward is tracked (the paper's Figure 5 tracks the pusher).
+    pub tracked_fsm: String,
+}
+
+impl Default for Protocol {
+    /// The paper's protocol: 10 trials of 500 steps, sampled every 50 steps, seed 0.
+    fn default() -> Self {
+        Self {
+            run_id: RunId::default(),
+            seed: 0,
+            trials: 10,
+            steps: 500,
+            sample_every: 50,
+            tracked_fsm: "pusher".into(),
+        }
+    }
+}
+
+/// Watches a run as it goes. Every method defaults to doing nothing.
+pub trait Observer {
+    /// A sensory frame was sensed.
+    fn on_frame(&mut self, _frame: &SensorFrame) {}
+    /// A motor command was applied.
+    fn on_command(&mut self, _command: &MotorCommand) {}
+    /// An FSM earned a reward (with its Q update in the learned mode).
+    fn on_reward(&mut self, _event: &RewardEvent) {}
+    /// A trial ended.
+    fn on_trial_end(&mut self, _trial: &TrialReport) {}
+}
+
+impl Observer for () {}
+
+/// One trial's outcome.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialReport {
+    /// Trial index.
+    pub trial: u32,
+    /// The world's metrics at the trial's end.
+    pub metrics: TrialMetrics,
+    /// Sum of the tracked FSM's rewards in this trial.
+    pub tracked_reward_sum: f64,
+    /// Commands executed in this trial.
+    pub steps: u32,
+}
+
+/// A whole run's outcome.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// Per trial.
+    pub trials: Vec<TrialReport>,
+    /// The tracked FSM's average reward so far (sum of its rewards / steps run), every
+    /// `sample_every` steps.
+    pub tracked_reward_curve: Vec<f64>,
+    /// Sum of the tracked FSM's rewards.
+    pub tracked_reward_sum: f64,
+    /// Commands executed.
+    pub steps_run: u64,
+    /// Q updates made.
+    pub reward_updates: u64,
+    /// Conscious broadcasts.
+    pub broadcasts: u64,
+    /// Commands never rewarded because no broadcast followed them.
+    pub missed_updates: u64,
+}
+
+impl RunReport {
+    /// The tracked FSM's average reward over the run.
+    pub fn tracked_avg_reward(&self) -> f64 {
+        if self.steps_run == 0 { 0.0 } else { self.tracked_reward_sum / self.steps_run as f64 }
+    }
+}
+
+/// Why a run could not go.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The agent config does not fit the world (normally caught by validation first).
+    #[error("invalid agent config: {0}")]
+    Agent(#[from] InvalidConfig),
+    /// The world could not be built or stepped.
+    #[error("world: {0}")]
+    World(#[from] WorldError),
+    /// The tracked FSM is not in the network.
+    #[error("protocol: FSM `{0}` (to track) is not in the agent's network")]
+    UnknownTrackedFsm(String),
+    /// Sampling interval of zero.
+    #[error("protocol: sample_every must be at least 1")]
+    ZeroSampling,
+}
+
+/// Runs `agent` in `world` under `protocol`, in one process, lockstep.
+pub fn run_in_process(
+    agent: &AgentConfig,
+    world: &WorldConfig,
+    protocol: &Protocol,
+    observer: &mut impl Observer,
+) -> Result<RunReport, RunError> {
+    let modules = AgentModules::build(agent, world, protocol.seed)?;
+    let mut world = World::new(world)?;
+    run_with(CognitiveCycle::new(modules), &mut world, protocol, observer)
+}
+
+/// Runs an already-built cycle in an already-built world (benchmarks reuse them).
+pub fn run_with(
+    mut cycle: CognitiveCycle,
+    world: &mut World,
+    protocol: &Protocol,
+    observer: &mut impl Observer,
+) -> Result<RunReport, RunError> {
+    if protocol.sample_every == 0 {
+        return Err(RunError::ZeroSampling);
+    }
+    let tracked = cycle
+        .modules
+        .sms
+        .fsm_index(&protocol.tracked_fsm)
+        .ok_or_else(|| RunError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
+    let step_ns = world.step_duration_ns();
+    let mut report = RunReport {
+        trials: Vec::with_capacity(protocol.trials as usize),
+        tracked_reward_curve: Vec::new(),
+        tracked_reward_sum: 0.0,
+        steps_run: 0,
+        reward_updates: 0,
+        broadcasts: 0,
+        missed_updates: 0,
+    };
+    let mut cycles: u64 = 0;
+    let mut last_sample = 0;
+    for trial in 0..protocol.trials {
+        world.reset();
+        cycle.start_trial(trial);
+        let mut trial_reward = 0.0;
+        let mut trial_steps = 0;
+        for step in 0..=protocol.steps {
+            let stamp = Stamp {
+                run_id: protocol.run_id.clone(),
+                trial,
+                step,
+                virtual_ns: cycles * step_ns,
+                closing: step == protocol.steps,
+            };
+            cycles += 1;
+            let frame = world.sense(stamp);
+            observer.on_frame(&frame);
+            let out = cycle.step(&frame);
+            report.broadcasts += u64::from(out.broadcast);
+            if let Some(event) = &out.reward {
+                if event.fsm == tracked {
+                    trial_reward += event.reward;
+                    report.tracked_reward_sum += event.reward;
+                }
+                observer.on_reward(event);
+            }
+            if report.steps_run > last_sample && report.steps_run % u64::from(protocol.sample_every) == 0 {
+                last_sample = report.steps_run;
+                report
+                    .tracked_reward_curve
+                    .push(report.tracked_reward_sum / report.steps_run as f64);
+            }
+            if frame.stamp.closing {
+                break;
+            }
+            match &out.command {
+                Some(command) => {
+                    world.apply(command.command)?;
+                    observer.on_command(command);
+                }
+                None => world.idle(),
+            }
+            report.steps_run += 1;
+            trial_steps += 1;
+        }
+        let trial_report = TrialReport {
+            trial,
+            metrics: world.metrics(),
+            tracked_reward_sum: trial_reward,
+            steps: trial_steps,
+        };
+        observer.on_trial_end(&trial_report);
+        report.trials.push(trial_report);
+    }
+    let stats = cycle.modules.sms.stats();
+    report.reward_updates = stats.updates;
+    report.missed_updates = stats.missed;
+    Ok(report)
+}

@@ -1,0 +1,122 @@
+//! The config corpus: every file under tests/data/configs is loaded and validated against the
+//! paper's arena. `*-valid-*` files must pass; each `*-invalid-*` file states in its header the
+//! field its error must name (`# expect-field:`, `-` for none), optionally the line
+//! (`# expect-line:`) and the "did you mean" suggestion (`# expect-suggestion:`).
+
+use lida_config::{ConfigError, load_agent, load_world, validate_agent, validate_world};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn paper_world() -> lida_core::config::WorldConfig {
+    let world = load_world(root().join("world_configs/paper_arena.toml")).expect("paper arena parses");
+    validate_world(&world).expect("paper arena is valid");
+    world.config
+}
+
+fn check(path: &Path) -> Result<(), ConfigError> {
+    let name = path.file_name().unwrap().to_string_lossy();
+    if name.starts_with("world-") {
+        let world = load_world(path)?;
+        validate_world(&world)
+    } else {
+        let agent = load_agent(path)?;
+        validate_agent(&agent, &paper_world())
+    }
+}
+
+fn header(text: &str, key: &str) -> Option<String> {
+    text.lines()
+        .filter_map(|l| l.strip_prefix(&format!("# {key}:")))
+        .map(|v| v.trim().to_owned())
+        .next()
+}
+
+#[test]
+fn every_corpus_file_passes_or_fails_as_it_says() {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("tests/data/configs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let (mut valid, mut invalid) = (0, 0);
+    for path in &files {
+        let text = std::fs::read_to_string(path).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let result = check(path);
+        if name.contains("-valid-") {
+            valid += 1;
+            if let Err(e) = result {
+                panic!("{name} should be valid, got: {e}");
+            }
+            continue;
+        }
+        assert!(name.contains("-invalid-"), "{name}: corpus files are *-valid-* or *-invalid-*");
+        invalid += 1;
+        let error = result.expect_err(&format!("{name} should be rejected"));
+        let rendered = error.to_string();
+        let field = header(&text, "expect-field").unwrap_or_else(|| panic!("{name}: no expect-field header"));
+        if field == "-" {
+            assert_eq!(error.field, None, "{name}: {rendered}");
+        } else {
+            assert_eq!(error.field.as_deref(), Some(field.as_str()), "{name}: {rendered}");
+            assert!(rendered.contains(&format!("`{field}`")), "{name}: the message names the field: {rendered}");
+        }
+        assert_eq!(error.file.file_name(), path.file_name(), "{name}: the error names this file: {rendered}");
+        assert!(error.line.is_some(), "{name}: the error names a line: {rendered}");
+        if let Some(line) = header(&text, "expect-line") {
+            assert_eq!(error.line, Some(line.parse().unwrap()), "{name}: {rendered}");
+        } else if field != "-" {
+            // The line the error names holds the last key of the field (or its table).
+            let line = text.lines().nth(error.line.unwrap() - 1).unwrap();
+            let last = field.rsplit('.').next().unwrap().split('[').next().unwrap();
+            assert!(line.contains(last) || line.contains('['), "{name}: line {line:?} should hold `{last}`");
+        }
+        if let Some(s) = header(&text, "expect-suggestion") {
+            assert_eq!(error.suggestion.as_deref(), Some(s.as_str()), "{name}: {rendered}");
+        }
+    }
+    assert!(valid >= 3 && invalid >= 15, "corpus has {valid} valid and {invalid} invalid files");
+}
+
+#[test]
+fn the_six_conditions_load_and_differ_only_where_they_say() {
+    let world = paper_world();
+    let load = |name: &str| {
+        let agent = load_agent(root().join(format!("agent_configs/{name}.toml"))).unwrap();
+        validate_agent(&agent, &world).unwrap();
+        agent.config
+    };
+    let dynamic = load("dynamic");
+    assert_eq!(dynamic.sms.learning_rate.policy, "dynamic");
+    for (name, beta) in [("constant_0.1", 0.1), ("constant_0.5", 0.5), ("constant_0.9", 0.9)] {
+        let c = load(name);
+        assert_eq!(c.name, name);
+        assert_eq!(c.sms.learning_rate.policy, "constant");
+        assert_eq!(c.sms.learning_rate.params["beta"], beta);
+        assert_eq!(c.sms.fsm, dynamic.sms.fsm, "{name}: same network as the base");
+    }
+    assert_eq!(load("random").sms.selection, lida_core::config::SelectionMode::Random);
+    assert_eq!(load("handcoded").sms.selection, lida_core::config::SelectionMode::Handcoded);
+}
+
+#[test]
+fn the_commented_reference_parses_and_equals_the_dynamic_condition() {
+    let reference = load_agent(root().join("agent_configs/reference.toml")).unwrap();
+    validate_agent(&reference, &paper_world()).unwrap();
+    let dynamic = load_agent(root().join("agent_configs/dynamic.toml")).unwrap();
+    assert_eq!(reference.config, dynamic.config);
+}
+
+#[test]
+fn unreadable_and_cyclic_files_are_errors_not_panics() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = load_agent(dir.path().join("nope.toml")).unwrap_err();
+    assert!(missing.to_string().contains("nope.toml"), "{missing}");
+    std::fs::write(dir.path().join("a.toml"), "extends = \"b.toml\"\n").unwrap();
+    std::fs::write(dir.path().join("b.toml"), "extends = \"a.toml\"\n").unwrap();
+    let cycle = load_agent(dir.path().join("a.toml")).unwrap_err();
+    assert!(cycle.message.contains("cycle"), "{cycle}");
+}

@@ -1,1 +1,0 @@
-//! placeholder until end-to-end tests land

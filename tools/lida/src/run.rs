@@ -1,0 +1,87 @@
+//! `lida run`: one agent, one world, the paper's protocol, in one process.
+
+use crate::defaults;
+use crate::trace::TraceWriter;
+use anyhow::Result;
+use clap::Args;
+use lida_core::RunId;
+use lida_runtime::{Protocol, RunReport, run_in_process};
+use std::path::PathBuf;
+
+/// Arguments of `lida run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Agent config (TOML).
+    #[arg(long, default_value_os_t = defaults::condition("dynamic"))]
+    agent: PathBuf,
+    /// World config (TOML).
+    #[arg(long, default_value_os_t = defaults::world())]
+    world: PathBuf,
+    /// Seed of every random stream.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Consecutive trials (the world is reset at each; memories are kept).
+    #[arg(long, default_value_t = 10)]
+    trials: u32,
+    /// Steps per trial.
+    #[arg(long, default_value_t = 500)]
+    steps: u32,
+    /// Write every reward update as a JSON line to this file.
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Print the report as JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `lida run`.
+pub fn run(args: RunArgs) -> Result<()> {
+    let (agent, world) = lida_config::load_pair(&args.agent, &args.world)?;
+    let protocol = Protocol {
+        run_id: RunId::new(format!("run-{}", args.seed)),
+        seed: args.seed,
+        trials: args.trials,
+        steps: args.steps,
+        ..Protocol::default()
+    };
+    let report = match &args.trace {
+        Some(path) => {
+            let mut trace = TraceWriter::create(path)?;
+            let report = run_in_process(&agent.config, &world.config, &protocol, &mut trace)?;
+            trace.finish()?;
+            report
+        }
+        None => run_in_process(&agent.config, &world.config, &protocol, &mut ())?,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_report(&agent.config.name, &protocol, &report);
+    }
+    Ok(())
+}
+
+fn print_report(name: &str, protocol: &Protocol, report: &RunReport) {
+    println!("agent {name}, seed {}, {} trials × {} steps", protocol.seed, protocol.trials, protocol.steps);
+    println!("{:>5}  {:>14}  {:>16}  {:>20}", "trial", "box dist (m)", "box displ. (m)", "pusher avg reward");
+    for t in &report.trials {
+        let avg = if t.steps == 0 { 0.0 } else { t.tracked_reward_sum / f64::from(t.steps) };
+        println!(
+            "{:>5}  {:>14.4}  {:>16.4}  {:>20.4}",
+            t.trial + 1,
+            t.metrics.box_distance_m,
+            t.metrics.box_displacement_m,
+            avg
+        );
+    }
+    let total: f64 = report.trials.iter().map(|t| t.metrics.box_distance_m).sum();
+    println!(
+        "total  {total:>14.4}  {:>16}  {:>20.4}",
+        "",
+        report.tracked_avg_reward()
+    );
+    println!(
+        "{} steps, {} broadcasts, {} reward updates, {} commands unrewarded",
+        report.steps_run, report.broadcasts, report.reward_updates, report.missed_updates
+    );
+}
