@@ -90,12 +90,13 @@ fn the_six_conditions_load_and_differ_only_where_they_say() {
         agent.config
     };
     let dynamic = load("dynamic");
-    assert_eq!(dynamic.sms.learning_rate.policy, "dynamic");
+    assert_eq!(dynamic.sms.learning_rate.as_ref().unwrap().policy, "dynamic");
     for (name, beta) in [("constant_0.1", 0.1), ("constant_0.5", 0.5), ("constant_0.9", 0.9)] {
         let c = load(name);
         assert_eq!(c.name, name);
-        assert_eq!(c.sms.learning_rate.policy, "constant");
-        assert_eq!(c.sms.learning_rate.params["beta"], beta);
+        let lr = c.sms.learning_rate.as_ref().unwrap();
+        assert_eq!(lr.policy, "constant");
+        assert_eq!(lr.params["beta"], beta);
         assert_eq!(c.sms.fsm, dynamic.sms.fsm, "{name}: same network as the base");
     }
     assert_eq!(load("random").sms.selection, lida_core::config::SelectionMode::Random);

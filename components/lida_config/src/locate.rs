@@ -150,6 +150,10 @@ pub(crate) fn locate_serde(
     let mut located = locate_path(sources, &path, message);
     if field.is_some() {
         located.field = field;
+        // A field missing from the top level: its table is the whole file.
+        if located.line.is_none() {
+            (located.line, located.column) = (Some(1), Some(1));
+        }
     }
     located.suggestion = suggestion;
     located

@@ -265,7 +265,7 @@ mod tests {
         assert_eq!(world.box_poses().len(), 3);
         assert_eq!(world.step_duration_ns(), 50_000_000);
         let robot = world.robot_pose();
-        assert!((robot.x - 0.5).abs() < 1e-6 && (robot.y - 0.2).abs() < 1e-6);
+        assert!((robot.x - 0.5).abs() < 1e-6 && (robot.y - 0.3).abs() < 1e-6);
         assert!((robot.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
     }
 
@@ -275,34 +275,29 @@ mod tests {
         let layout = world.layout().clone();
         let front_near = ["front_r1.near", "front_l1.near"].map(|n| layout.index_of(n).unwrap());
         let first = world.sense(Stamp::default());
-        assert_eq!(
-            first.bits,
-            BitSet::EMPTY,
+        // box_middle starts 0.105 m ahead of the rim: in the front NEAR zone.
+        assert!(
+            front_near.iter().all(|&b| first.bits.get(b)),
             "{:?}",
             layout.describe(first.bits)
         );
-        // The rim starts 0.455 m below box_middle: NEAR after about 61 steps of 5 mm.
-        let mut near_at = None;
+        assert!(!first.bits.get(layout.bump()));
+        // The gap of 0.105 m closes after about 21 steps of 5 mm.
         let mut bump_at = None;
         for step in 0..150 {
             world.apply(0).unwrap();
             let frame = world.sense(Stamp::default());
-            if near_at.is_none() && front_near.iter().all(|&b| frame.bits.get(b)) {
-                near_at = Some(step);
-            }
             if bump_at.is_none() && frame.bits.get(layout.bump()) {
                 bump_at = Some(step);
             }
         }
-        let near_at = near_at.expect("box seen");
         let bump_at = bump_at.expect("box touched");
-        assert!((58..=64).contains(&near_at), "{near_at}");
-        assert!((88..=93).contains(&bump_at), "{bump_at}");
-        // Pushed from y = 0.75 up against the top wall (y = 1): its centre stops at 0.95.
+        assert!((19..=23).contains(&bump_at), "{bump_at}");
+        // Pushed from y = 0.5 up against the top wall (y = 1): its centre stops at 0.95.
         let middle = world.box_poses()[1];
         assert!((middle.y - 0.95).abs() < 0.002, "{middle:?}");
         let m = world.metrics();
-        assert!((m.per_box_distance_m[1] - 0.2).abs() < 0.005, "{m:?}");
+        assert!((m.per_box_distance_m[1] - 0.45).abs() < 0.005, "{m:?}");
         assert_eq!(m.per_box_distance_m[0], 0.0);
         assert_eq!(m.per_box_distance_m[2], 0.0);
     }
