@@ -11,11 +11,13 @@ fn root() -> PathBuf {
 }
 
 fn paper_world() -> lida_core::config::WorldConfig {
-    let world = load_world(root().join("world_configs/paper_arena.toml")).expect("paper arena parses");
+    let world =
+        load_world(root().join("world_configs/paper_arena.toml")).expect("paper arena parses");
     validate_world(&world).expect("paper arena is valid");
     world.config
 }
 
+#[allow(clippy::result_large_err)] // a test helper; see lida_config
 fn check(path: &Path) -> Result<(), ConfigError> {
     let name = path.file_name().unwrap().to_string_lossy();
     if name.starts_with("world-") {
@@ -53,32 +55,64 @@ fn every_corpus_file_passes_or_fails_as_it_says() {
             }
             continue;
         }
-        assert!(name.contains("-invalid-"), "{name}: corpus files are *-valid-* or *-invalid-*");
+        assert!(
+            name.contains("-invalid-"),
+            "{name}: corpus files are *-valid-* or *-invalid-*"
+        );
         invalid += 1;
         let error = result.expect_err(&format!("{name} should be rejected"));
         let rendered = error.to_string();
-        let field = header(&text, "expect-field").unwrap_or_else(|| panic!("{name}: no expect-field header"));
+        let field = header(&text, "expect-field")
+            .unwrap_or_else(|| panic!("{name}: no expect-field header"));
         if field == "-" {
             assert_eq!(error.field, None, "{name}: {rendered}");
         } else {
-            assert_eq!(error.field.as_deref(), Some(field.as_str()), "{name}: {rendered}");
-            assert!(rendered.contains(&format!("`{field}`")), "{name}: the message names the field: {rendered}");
+            assert_eq!(
+                error.field.as_deref(),
+                Some(field.as_str()),
+                "{name}: {rendered}"
+            );
+            assert!(
+                rendered.contains(&format!("`{field}`")),
+                "{name}: the message names the field: {rendered}"
+            );
         }
-        assert_eq!(error.file.file_name(), path.file_name(), "{name}: the error names this file: {rendered}");
-        assert!(error.line.is_some(), "{name}: the error names a line: {rendered}");
+        assert_eq!(
+            error.file.file_name(),
+            path.file_name(),
+            "{name}: the error names this file: {rendered}"
+        );
+        assert!(
+            error.line.is_some(),
+            "{name}: the error names a line: {rendered}"
+        );
         if let Some(line) = header(&text, "expect-line") {
-            assert_eq!(error.line, Some(line.parse().unwrap()), "{name}: {rendered}");
+            assert_eq!(
+                error.line,
+                Some(line.parse().unwrap()),
+                "{name}: {rendered}"
+            );
         } else if field != "-" {
             // The line the error names holds the last key of the field (or its table).
             let line = text.lines().nth(error.line.unwrap() - 1).unwrap();
             let last = field.rsplit('.').next().unwrap().split('[').next().unwrap();
-            assert!(line.contains(last) || line.contains('['), "{name}: line {line:?} should hold `{last}`");
+            assert!(
+                line.contains(last) || line.contains('['),
+                "{name}: line {line:?} should hold `{last}`"
+            );
         }
         if let Some(s) = header(&text, "expect-suggestion") {
-            assert_eq!(error.suggestion.as_deref(), Some(s.as_str()), "{name}: {rendered}");
+            assert_eq!(
+                error.suggestion.as_deref(),
+                Some(s.as_str()),
+                "{name}: {rendered}"
+            );
         }
     }
-    assert!(valid >= 3 && invalid >= 15, "corpus has {valid} valid and {invalid} invalid files");
+    assert!(
+        valid >= 3 && invalid >= 15,
+        "corpus has {valid} valid and {invalid} invalid files"
+    );
 }
 
 #[test]
@@ -90,17 +124,33 @@ fn the_six_conditions_load_and_differ_only_where_they_say() {
         agent.config
     };
     let dynamic = load("dynamic");
-    assert_eq!(dynamic.sms.learning_rate.as_ref().unwrap().policy, "dynamic");
-    for (name, beta) in [("constant_0.1", 0.1), ("constant_0.5", 0.5), ("constant_0.9", 0.9)] {
+    assert_eq!(
+        dynamic.sms.learning_rate.as_ref().unwrap().policy,
+        "dynamic"
+    );
+    for (name, beta) in [
+        ("constant_0.1", 0.1),
+        ("constant_0.5", 0.5),
+        ("constant_0.9", 0.9),
+    ] {
         let c = load(name);
         assert_eq!(c.name, name);
         let lr = c.sms.learning_rate.as_ref().unwrap();
         assert_eq!(lr.policy, "constant");
         assert_eq!(lr.params["beta"], beta);
-        assert_eq!(c.sms.fsm, dynamic.sms.fsm, "{name}: same network as the base");
+        assert_eq!(
+            c.sms.fsm, dynamic.sms.fsm,
+            "{name}: same network as the base"
+        );
     }
-    assert_eq!(load("random").sms.selection, lida_core::config::SelectionMode::Random);
-    assert_eq!(load("handcoded").sms.selection, lida_core::config::SelectionMode::Handcoded);
+    assert_eq!(
+        load("random").sms.selection,
+        lida_core::config::SelectionMode::Random
+    );
+    assert_eq!(
+        load("handcoded").sms.selection,
+        lida_core::config::SelectionMode::Handcoded
+    );
 }
 
 #[test]

@@ -16,9 +16,20 @@ impl Observer for Trace {
 }
 
 fn run(condition: &str, seed: u64) -> (RunReport, Vec<String>) {
-    let protocol = Protocol { seed, trials: 3, steps: 200, ..Protocol::default() };
+    let protocol = Protocol {
+        seed,
+        trials: 3,
+        steps: 200,
+        ..Protocol::default()
+    };
     let mut trace = Trace::default();
-    let report = run_in_process(&common::condition(condition), &common::paper_world(), &protocol, &mut trace).unwrap();
+    let report = run_in_process(
+        &common::condition(condition),
+        &common::paper_world(),
+        &protocol,
+        &mut trace,
+    )
+    .unwrap();
     (report, trace.0)
 }
 
@@ -27,7 +38,11 @@ fn the_same_seed_gives_identical_runs() {
     for condition in ["dynamic", "handcoded"] {
         let (a, trace_a) = run(condition, 5);
         let (b, trace_b) = run(condition, 5);
-        assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap(), "{condition}");
+        assert_eq!(
+            serde_json::to_string(&a).unwrap(),
+            serde_json::to_string(&b).unwrap(),
+            "{condition}"
+        );
         assert_eq!(trace_a, trace_b, "{condition}");
         let (c, trace_c) = run(condition, 6);
         assert_ne!(trace_a, trace_c, "{condition}: another seed, another run");
@@ -39,11 +54,21 @@ fn the_same_seed_gives_identical_runs() {
 fn the_protocol_shapes_the_report() {
     let (report, _) = run("dynamic", 0);
     assert_eq!(report.trials.len(), 3);
-    assert!(report.trials.iter().all(|t| t.steps == 200 && t.metrics.steps == 200));
+    assert!(
+        report
+            .trials
+            .iter()
+            .all(|t| t.steps == 200 && t.metrics.steps == 200)
+    );
     assert_eq!(report.steps_run, 600);
     // 600 steps sampled every 50: 12 points; each is an average of rewards in [-3, 1].
     assert_eq!(report.tracked_reward_curve.len(), 12);
-    assert!(report.tracked_reward_curve.iter().all(|r| (-3.0..=1.0).contains(r)));
+    assert!(
+        report
+            .tracked_reward_curve
+            .iter()
+            .all(|r| (-3.0..=1.0).contains(r))
+    );
     // Every cycle broadcasts (201 per trial: the closing one too) and every command is rewarded.
     assert_eq!(report.broadcasts, 603);
     assert_eq!(report.reward_updates, 600);

@@ -4,7 +4,7 @@
 
 use lida_core::config::{ActionSelectionConfig, ProceduralMemoryConfig};
 use lida_core::{
-    BitLayout, Behaviour, Broadcast, CompiledCondition, Component, FeatureNames, InvalidConfig,
+    Behaviour, BitLayout, Broadcast, CompiledCondition, Component, FeatureNames, InvalidConfig,
 };
 
 /// A compiled scheme.
@@ -29,15 +29,25 @@ impl ProceduralMemory {
         structures: &[String],
     ) -> Result<Self, InvalidConfig> {
         if config.schemes.is_empty() {
-            return Err(InvalidConfig::new("procedural_memory.scheme", "Procedural Memory needs at least one scheme"));
+            return Err(InvalidConfig::new(
+                "procedural_memory.scheme",
+                "Procedural Memory needs at least one scheme",
+            ));
         }
-        let names = FeatureNames { nodes: layout, structures };
+        let names = FeatureNames {
+            nodes: layout,
+            structures,
+        };
         let mut schemes = Vec::with_capacity(config.schemes.len());
         for (i, s) in config.schemes.iter().enumerate() {
             let path = format!("procedural_memory.scheme[{i}]");
-            let context = CompiledCondition::compile(&s.context, names).map_err(|e| e.at(&format!("{path}.context"), names))?;
+            let context = CompiledCondition::compile(&s.context, names)
+                .map_err(|e| e.at(&format!("{path}.context"), names))?;
             if !s.base_activation.is_finite() {
-                return Err(InvalidConfig::new(format!("{path}.base_activation"), "must be finite"));
+                return Err(InvalidConfig::new(
+                    format!("{path}.base_activation"),
+                    "must be finite",
+                ));
             }
             schemes.push(Scheme {
                 context,
@@ -86,7 +96,10 @@ impl ActionSelection {
     /// Builds Action Selection.
     pub fn new(config: &ActionSelectionConfig) -> Result<Self, InvalidConfig> {
         if !config.selection_threshold.is_finite() {
-            return Err(InvalidConfig::new("action_selection.selection_threshold", "must be finite"));
+            return Err(InvalidConfig::new(
+                "action_selection.selection_threshold",
+                "must be finite",
+            ));
         }
         Ok(Self {
             threshold: config.selection_threshold,
@@ -126,7 +139,10 @@ mod tests {
         let structures = vec!["ahead".to_string()];
         let scheme = |name: &str, any: &[&str], activation| SchemeConfig {
             name: name.into(),
-            context: Condition { any: any.iter().map(|s| s.to_string()).collect(), ..Condition::default() },
+            context: Condition {
+                any: any.iter().map(|s| s.to_string()).collect(),
+                ..Condition::default()
+            },
             behaviour: name.into(),
             base_activation: activation,
         };
@@ -134,16 +150,28 @@ mod tests {
             schemes: vec![scheme("wander", &[], 0.4), scheme("push", &["ahead"], 0.9)],
         };
         let mut pm = ProceduralMemory::new(&config, &layout, &structures).unwrap();
-        let mut broadcast = Broadcast { stamp: Stamp::default(), content: Situation::default(), activation: 1.0 };
+        let mut broadcast = Broadcast {
+            stamp: Stamp::default(),
+            content: Situation::default(),
+            activation: 1.0,
+        };
         let names = |v: &[Behaviour]| v.iter().map(|b| b.name.clone()).collect::<Vec<_>>();
         assert_eq!(names(&pm.process(&broadcast)), ["wander"]);
         broadcast.content.structures.set(0, true);
         let candidates = pm.process(&broadcast);
         assert_eq!(names(&candidates), ["wander", "push"]);
-        let mut selection = ActionSelection::new(&ActionSelectionConfig { selection_threshold: 0.5 }).unwrap();
+        let mut selection = ActionSelection::new(&ActionSelectionConfig {
+            selection_threshold: 0.5,
+        })
+        .unwrap();
         assert_eq!(selection.process(&candidates).unwrap().name, "push");
-        assert!(selection.process(&candidates[..1]).is_none(), "below threshold");
-        let bad = ProceduralMemoryConfig { schemes: vec![scheme("x", &["nope"], 1.0)] };
+        assert!(
+            selection.process(&candidates[..1]).is_none(),
+            "below threshold"
+        );
+        let bad = ProceduralMemoryConfig {
+            schemes: vec![scheme("x", &["nope"], 1.0)],
+        };
         let err = ProceduralMemory::new(&bad, &layout, &structures).unwrap_err();
         assert_eq!(err.path, "procedural_memory.scheme[0].context.any[0]");
     }

@@ -11,6 +11,10 @@
 //!
 //! Every error is a [`ConfigError`] naming the file, the line and the field.
 
+// Config errors happen once, at start-up, and carry file, line and field: boxing them buys
+// nothing but indirection.
+#![allow(clippy::result_large_err)]
+
 mod error;
 mod locate;
 mod merge;

@@ -31,7 +31,9 @@ fn segments(path: &str) -> Vec<Segment> {
             }
             rest = &rest[open..];
             while let Some(stripped) = rest.strip_prefix('[') {
-                let Some(close) = stripped.find(']') else { break };
+                let Some(close) = stripped.find(']') else {
+                    break;
+                };
                 if let Ok(i) = stripped[..close].parse() {
                     out.push(Segment::Index(i));
                 }
@@ -56,7 +58,9 @@ fn find(text: &str, path: &[Segment]) -> Option<(usize, usize)> {
                 .iter()
                 .find(|(key, _)| key.get_ref() == k)
                 .map(|(key, v)| (key.span().start, v.get_ref())),
-            (Segment::Index(i), _, Some(DeValue::Array(a))) => a.get(*i).map(|v| (v.span().start, v.get_ref())),
+            (Segment::Index(i), _, Some(DeValue::Array(a))) => {
+                a.get(*i).map(|v| (v.span().start, v.get_ref()))
+            }
             _ => None,
         };
         let Some((offset, v)) = found else { break };
@@ -145,7 +149,11 @@ pub(crate) fn locate_serde(
     if let Some(rest) = message.strip_prefix("missing field `")
         && let Some((missing, _)) = rest.split_once('`')
     {
-        field = Some(if path.is_empty() { missing.to_owned() } else { format!("{path}.{missing}") });
+        field = Some(if path.is_empty() {
+            missing.to_owned()
+        } else {
+            format!("{path}.{missing}")
+        });
     }
     let mut located = locate_path(sources, &path, message);
     if field.is_some() {
@@ -167,7 +175,12 @@ mod tests {
     fn paths_split_into_keys_and_indices() {
         assert_eq!(
             segments("robot.sensor[2].name"),
-            [Segment::Key("robot".into()), Segment::Key("sensor".into()), Segment::Index(2), Segment::Key("name".into())]
+            [
+                Segment::Key("robot".into()),
+                Segment::Key("sensor".into()),
+                Segment::Index(2),
+                Segment::Key("name".into())
+            ]
         );
     }
 

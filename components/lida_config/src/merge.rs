@@ -1,8 +1,8 @@
 //! Reading a config file and the chain of bases it `extends`, merged into one TOML table.
 
+use crate::SourceFile;
 use crate::error::ConfigError;
 use crate::locate::line_column;
-use crate::SourceFile;
 use std::path::{Path, PathBuf};
 use toml::{Table, Value};
 
@@ -13,16 +13,25 @@ pub const EXTENDS: &str = "extends";
 const MAX_DEPTH: usize = 16;
 
 /// Reads `path` and its bases; returns the merged table and the files, most derived first.
-pub(crate) fn read_merged(path: &Path, allow_extends: bool) -> Result<(Table, Vec<SourceFile>), ConfigError> {
+pub(crate) fn read_merged(
+    path: &Path,
+    allow_extends: bool,
+) -> Result<(Table, Vec<SourceFile>), ConfigError> {
     let mut chain: Vec<(Table, SourceFile)> = Vec::new();
     let mut next = Some(path.to_path_buf());
     while let Some(current) = next.take() {
         let canonical = current.canonicalize().unwrap_or_else(|_| current.clone());
-        if chain.iter().any(|(_, s)| s.path.canonicalize().ok().as_ref() == Some(&canonical)) {
+        if chain
+            .iter()
+            .any(|(_, s)| s.path.canonicalize().ok().as_ref() == Some(&canonical))
+        {
             return Err(ConfigError::file(&current, "`extends` forms a cycle"));
         }
         if chain.len() == MAX_DEPTH {
-            return Err(ConfigError::file(&current, format!("more than {MAX_DEPTH} levels of `extends`")));
+            return Err(ConfigError::file(
+                &current,
+                format!("more than {MAX_DEPTH} levels of `extends`"),
+            ));
         }
         let source = read(&current)?;
         let mut table = parse(&source)?;
@@ -32,10 +41,16 @@ pub(crate) fn read_merged(path: &Path, allow_extends: bool) -> Result<(Table, Ve
                 ..ConfigError::file(&current, "")
             };
             if !allow_extends {
-                return Err(ConfigError { message: "a world file cannot extend another".into(), ..here });
+                return Err(ConfigError {
+                    message: "a world file cannot extend another".into(),
+                    ..here
+                });
             }
             let Value::String(base) = base else {
-                return Err(ConfigError { message: "must be a file name (a string)".into(), ..here });
+                return Err(ConfigError {
+                    message: "must be a file name (a string)".into(),
+                    ..here
+                });
             };
             let dir = current.parent().map(Path::to_path_buf).unwrap_or_default();
             next = Some(dir.join(base));
@@ -53,8 +68,12 @@ pub(crate) fn read_merged(path: &Path, allow_extends: bool) -> Result<(Table, Ve
 }
 
 fn read(path: &PathBuf) -> Result<SourceFile, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::file(path, format!("cannot read: {e}")))?;
-    Ok(SourceFile { path: path.clone(), text })
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ConfigError::file(path, format!("cannot read: {e}")))?;
+    Ok(SourceFile {
+        path: path.clone(),
+        text,
+    })
 }
 
 fn parse(source: &SourceFile) -> Result<Table, ConfigError> {
@@ -87,10 +106,14 @@ mod tests {
 
     #[test]
     fn tables_merge_and_other_values_replace() {
-        let mut base: Table = "a = 1\nlist = [1, 2]\n[t]\nx = 1\ny = 2\n[t.deep]\nz = 3".parse().unwrap();
+        let mut base: Table = "a = 1\nlist = [1, 2]\n[t]\nx = 1\ny = 2\n[t.deep]\nz = 3"
+            .parse()
+            .unwrap();
         let over: Table = "list = [9]\n[t]\ny = 20\n[t.deep]\nw = 4".parse().unwrap();
         merge_into(&mut base, over);
-        let want: Table = "a = 1\nlist = [9]\n[t]\nx = 1\ny = 20\n[t.deep]\nz = 3\nw = 4".parse().unwrap();
+        let want: Table = "a = 1\nlist = [9]\n[t]\nx = 1\ny = 20\n[t.deep]\nz = 3\nw = 4"
+            .parse()
+            .unwrap();
         assert_eq!(base, want);
     }
 }

@@ -4,7 +4,9 @@
 use lida_action::{ActionSelection, ProceduralMemory};
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{BitLayout, InvalidConfig};
-use lida_perception::{AttentionCodelet, CurrentSituationalModel, GlobalWorkspace, Pam, SensoryMemory};
+use lida_perception::{
+    AttentionCodelet, CurrentSituationalModel, GlobalWorkspace, Pam, SensoryMemory,
+};
 use lida_sms::{PolicyRegistry, SensoryMotorSystem};
 
 /// The modules of one agent, not yet wired.
@@ -30,13 +32,22 @@ pub struct AgentModules {
 
 /// The bit layout a world's sensors give.
 pub fn layout_of(world: &WorldConfig) -> BitLayout {
-    let names: Vec<&str> = world.robot.sensors.iter().map(|s| s.name.as_str()).collect();
+    let names: Vec<&str> = world
+        .robot
+        .sensors
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect();
     BitLayout::from_sensor_names(&names)
 }
 
 impl AgentModules {
     /// Builds every module with the built-in learning-rate policies.
-    pub fn build(agent: &AgentConfig, world: &WorldConfig, seed: u64) -> Result<Self, InvalidConfig> {
+    pub fn build(
+        agent: &AgentConfig,
+        world: &WorldConfig,
+        seed: u64,
+    ) -> Result<Self, InvalidConfig> {
         Self::build_with(agent, world, seed, &PolicyRegistry::with_builtins())
     }
 
@@ -48,11 +59,20 @@ impl AgentModules {
         registry: &PolicyRegistry,
     ) -> Result<Self, InvalidConfig> {
         let layout = layout_of(world);
-        let commands: Vec<&str> = world.robot.commands.iter().map(|c| c.name.as_str()).collect();
+        let commands: Vec<&str> = world
+            .robot
+            .commands
+            .iter()
+            .map(|c| c.name.as_str())
+            .collect();
         let csm = CurrentSituationalModel::new(&agent.perception, &layout)?;
         let structures = csm.structure_names().to_vec();
-        let procedural_memory = ProceduralMemory::new(&agent.procedural_memory, &layout, &structures)?;
-        if !procedural_memory.behaviours().any(|b| b == agent.sms.behaviour) {
+        let procedural_memory =
+            ProceduralMemory::new(&agent.procedural_memory, &layout, &structures)?;
+        if !procedural_memory
+            .behaviours()
+            .any(|b| b == agent.sms.behaviour)
+        {
             return Err(InvalidConfig::unknown(
                 "sms.behaviour",
                 "behaviour (no scheme of procedural_memory instantiates it)",
@@ -66,7 +86,14 @@ impl AgentModules {
             attention: AttentionCodelet::new(&agent.attention)?,
             workspace: GlobalWorkspace::new(&agent.global_workspace)?,
             action_selection: ActionSelection::new(&agent.action_selection)?,
-            sms: SensoryMotorSystem::new(&agent.sms, &layout, &structures, &commands, registry, seed)?,
+            sms: SensoryMotorSystem::new(
+                &agent.sms,
+                &layout,
+                &structures,
+                &commands,
+                registry,
+                seed,
+            )?,
             csm,
             procedural_memory,
         })

@@ -5,6 +5,7 @@ use crate::{ConfigError, Loaded};
 use lida_core::InvalidConfig;
 use lida_core::bits::MAX_SENSORS;
 use lida_core::config::{AgentConfig, WorldConfig};
+use std::cmp::Ordering;
 
 /// Validates an agent against the world it will live in, by building its modules.
 pub fn validate_agent(agent: &Loaded<AgentConfig>, world: &WorldConfig) -> Result<(), ConfigError> {
@@ -22,7 +23,10 @@ fn positive(path: &str, v: f64) -> Result<(), InvalidConfig> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(InvalidConfig::new(path, format!("must be a finite number > 0, got {v}")))
+        Err(InvalidConfig::new(
+            path,
+            format!("must be a finite number > 0, got {v}"),
+        ))
     }
 }
 
@@ -30,7 +34,10 @@ fn non_negative(path: &str, v: f64) -> Result<(), InvalidConfig> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(InvalidConfig::new(path, format!("must be a finite number ≥ 0, got {v}")))
+        Err(InvalidConfig::new(
+            path,
+            format!("must be a finite number ≥ 0, got {v}"),
+        ))
     }
 }
 
@@ -38,10 +45,16 @@ fn unique_names<'a>(path: &str, names: impl Iterator<Item = &'a str>) -> Result<
     let mut seen = Vec::new();
     for (i, name) in names.enumerate() {
         if name.is_empty() || name.contains(['.', ' ']) {
-            return Err(InvalidConfig::new(format!("{path}[{i}].name"), format!("`{name}`: names are non-empty, without dots or spaces")));
+            return Err(InvalidConfig::new(
+                format!("{path}[{i}].name"),
+                format!("`{name}`: names are non-empty, without dots or spaces"),
+            ));
         }
         if seen.contains(&name) {
-            return Err(InvalidConfig::new(format!("{path}[{i}].name"), format!("`{name}` is used twice")));
+            return Err(InvalidConfig::new(
+                format!("{path}[{i}].name"),
+                format!("`{name}` is used twice"),
+            ));
         }
         seen.push(name);
     }
@@ -53,7 +66,13 @@ fn inside(path: &str, world: &WorldConfig, x: f64, y: f64) -> Result<(), Invalid
     if (0.0..=a.width).contains(&x) && (0.0..=a.height).contains(&y) {
         Ok(())
     } else {
-        Err(InvalidConfig::new(path, format!("({x}, {y}) lies outside the arena [0, {}] × [0, {}]", a.width, a.height)))
+        Err(InvalidConfig::new(
+            path,
+            format!(
+                "({x}, {y}) lies outside the arena [0, {}] × [0, {}]",
+                a.width, a.height
+            ),
+        ))
     }
 }
 
@@ -70,9 +89,16 @@ pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
     for (i, wall) in w.walls.iter().enumerate() {
         positive(&format!("wall[{i}].width"), wall.width)?;
         positive(&format!("wall[{i}].height"), wall.height)?;
-        for (f, v) in [("x", wall.x), ("y", wall.y), ("rotation_deg", wall.rotation_deg)] {
+        for (f, v) in [
+            ("x", wall.x),
+            ("y", wall.y),
+            ("rotation_deg", wall.rotation_deg),
+        ] {
             if !v.is_finite() {
-                return Err(InvalidConfig::new(format!("wall[{i}].{f}"), "must be finite"));
+                return Err(InvalidConfig::new(
+                    format!("wall[{i}].{f}"),
+                    "must be finite",
+                ));
             }
         }
     }
@@ -94,7 +120,10 @@ pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
     non_negative("robot.forward_speed", r.forward_speed)?;
     inside("robot.pose", w, r.pose.x, r.pose.y)?;
     if r.commands.is_empty() {
-        return Err(InvalidConfig::new("robot.command", "the robot needs at least one command"));
+        return Err(InvalidConfig::new(
+            "robot.command",
+            "the robot needs at least one command",
+        ));
     }
     if r.commands.len() > 64 {
         return Err(InvalidConfig::new("robot.command", "at most 64 commands"));
@@ -102,40 +131,73 @@ pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
     unique_names("robot.command", r.commands.iter().map(|c| c.name.as_str()))?;
     for (i, c) in r.commands.iter().enumerate() {
         if !c.turn_deg.is_finite() || c.turn_deg.abs() > 180.0 {
-            return Err(InvalidConfig::new(format!("robot.command[{i}].turn_deg"), "must lie in [-180, 180]"));
+            return Err(InvalidConfig::new(
+                format!("robot.command[{i}].turn_deg"),
+                "must lie in [-180, 180]",
+            ));
         }
     }
     let s = &r.sensing;
     positive("robot.sensing.fov_deg", s.fov_deg)?;
     positive("robot.sensing.near_m", s.near_m)?;
-    if !(s.far_m > s.near_m) {
-        return Err(InvalidConfig::new("robot.sensing.far_m", format!("must exceed near_m ({})", s.near_m)));
+    if s.far_m.partial_cmp(&s.near_m) != Some(Ordering::Greater) {
+        return Err(InvalidConfig::new(
+            "robot.sensing.far_m",
+            format!("must exceed near_m ({})", s.near_m),
+        ));
     }
-    if !(s.range_m >= s.far_m) {
-        return Err(InvalidConfig::new("robot.sensing.range_m", format!("must be at least far_m ({})", s.far_m)));
+    if s.range_m.partial_cmp(&s.far_m).is_none_or(Ordering::is_lt) {
+        return Err(InvalidConfig::new(
+            "robot.sensing.range_m",
+            format!("must be at least far_m ({})", s.far_m),
+        ));
     }
     if s.rays_per_sensor == 0 {
-        return Err(InvalidConfig::new("robot.sensing.rays_per_sensor", "must be at least 1"));
+        return Err(InvalidConfig::new(
+            "robot.sensing.rays_per_sensor",
+            "must be at least 1",
+        ));
     }
     if r.sensors.len() > MAX_SENSORS {
-        return Err(InvalidConfig::new("robot.sensor", format!("at most {MAX_SENSORS} sensors")));
+        return Err(InvalidConfig::new(
+            "robot.sensor",
+            format!("at most {MAX_SENSORS} sensors"),
+        ));
     }
     unique_names("robot.sensor", r.sensors.iter().map(|s| s.name.as_str()))?;
     for (i, sensor) in r.sensors.iter().enumerate() {
-        for (f, v) in [("mount_deg", sensor.mount_deg), ("facing_deg", sensor.facing_deg)] {
+        for (f, v) in [
+            ("mount_deg", sensor.mount_deg),
+            ("facing_deg", sensor.facing_deg),
+        ] {
             if !v.is_finite() {
-                return Err(InvalidConfig::new(format!("robot.sensor[{i}].{f}"), "must be finite"));
+                return Err(InvalidConfig::new(
+                    format!("robot.sensor[{i}].{f}"),
+                    "must be finite",
+                ));
             }
         }
     }
     if !(r.bump.half_arc_deg > 0.0 && r.bump.half_arc_deg <= 180.0) {
-        return Err(InvalidConfig::new("robot.bump.half_arc_deg", "must lie in (0, 180]"));
+        return Err(InvalidConfig::new(
+            "robot.bump.half_arc_deg",
+            "must lie in (0, 180]",
+        ));
     }
     non_negative("robot.bump.contact_distance_m", r.bump.contact_distance_m)?;
-    non_negative("robot.stuck.position_tolerance_m", r.stuck.position_tolerance_m)?;
-    non_negative("robot.stuck.heading_tolerance_deg", r.stuck.heading_tolerance_deg)?;
+    non_negative(
+        "robot.stuck.position_tolerance_m",
+        r.stuck.position_tolerance_m,
+    )?;
+    non_negative(
+        "robot.stuck.heading_tolerance_deg",
+        r.stuck.heading_tolerance_deg,
+    )?;
     if r.stuck.cycles < 2 {
-        return Err(InvalidConfig::new("robot.stuck.cycles", "must be at least 2 (a pose is compared with an earlier one)"));
+        return Err(InvalidConfig::new(
+            "robot.stuck.cycles",
+            "must be at least 2 (a pose is compared with an earlier one)",
+        ));
     }
     Ok(())
 }

@@ -136,7 +136,10 @@ mod tests {
     #[test]
     fn layout_names_follow_sensor_order() {
         let layout = BitLayout::from_sensor_names(&["a", "b"]);
-        assert_eq!(layout.names(), ["a.near", "a.far", "b.near", "b.far", "bump", "stuck"]);
+        assert_eq!(
+            layout.names(),
+            ["a.near", "a.far", "b.near", "b.far", "bump", "stuck"]
+        );
         assert_eq!(layout.index_of("b.far"), Some(3));
         assert_eq!(layout.stuck(), 5);
         let mut bits = BitSet::EMPTY;

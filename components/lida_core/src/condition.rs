@@ -69,10 +69,7 @@ pub struct CompiledCondition {
 impl CompiledCondition {
     /// Resolves every name in `condition`; the error carries the list (`any`, `all` or `none`),
     /// the position in it and the unknown name.
-    pub fn compile(
-        condition: &Condition,
-        names: FeatureNames<'_>,
-    ) -> Result<Self, UnknownFeature> {
+    pub fn compile(condition: &Condition, names: FeatureNames<'_>) -> Result<Self, UnknownFeature> {
         let mask = |list: &'static str, items: &[String]| -> Result<FeatureMask, UnknownFeature> {
             let mut mask = FeatureMask::default();
             for (index, name) in items.iter().enumerate() {
@@ -154,8 +151,11 @@ mod tests {
             nodes: &layout,
             structures: &structures,
         };
-        let c = CompiledCondition::compile(&condition(&["a.near", "ahead"], &["bump"], &["stuck"]), names)
-            .unwrap();
+        let c = CompiledCondition::compile(
+            &condition(&["a.near", "ahead"], &["bump"], &["stuck"]),
+            names,
+        )
+        .unwrap();
         let bits = |xs: &[usize]| {
             let mut b = BitSet::EMPTY;
             xs.iter().for_each(|&i| b.set(i, true));
@@ -165,9 +165,13 @@ mod tests {
         assert!(c.holds(bits(&[4]), bits(&[0])));
         assert!(!c.holds(bits(&[4]), BitSet::EMPTY), "no `any` feature");
         assert!(!c.holds(bits(&[0]), BitSet::EMPTY), "missing `all` feature");
-        assert!(!c.holds(bits(&[0, 4, 5]), BitSet::EMPTY), "a `none` feature");
+        assert!(
+            !c.holds(bits(&[0, 4, 5]), BitSet::EMPTY),
+            "a `none` feature"
+        );
         assert!(CompiledCondition::default().holds(BitSet::EMPTY, BitSet::EMPTY));
-        let err = CompiledCondition::compile(&condition(&[], &["bump", "nope"], &[]), names).unwrap_err();
+        let err =
+            CompiledCondition::compile(&condition(&[], &["bump", "nope"], &[]), names).unwrap_err();
         assert_eq!((err.list, err.index, err.name.as_str()), ("all", 1, "nope"));
     }
 }

@@ -17,9 +17,15 @@ pub struct AttentionCodelet {
 impl AttentionCodelet {
     /// Builds the codelet.
     pub fn new(config: &AttentionConfig) -> Result<Self, InvalidConfig> {
-        for (field, v) in [("base_activation", config.base_activation), ("structure_bonus", config.structure_bonus)] {
+        for (field, v) in [
+            ("base_activation", config.base_activation),
+            ("structure_bonus", config.structure_bonus),
+        ] {
             if !v.is_finite() || v < 0.0 {
-                return Err(InvalidConfig::new(format!("attention.{field}"), format!("must be finite and ≥ 0, got {v}")));
+                return Err(InvalidConfig::new(
+                    format!("attention.{field}"),
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
             }
         }
         Ok(Self {
@@ -42,7 +48,8 @@ impl Component for AttentionCodelet {
             stamp: stamp.clone(),
             codelet: CODELET.to_owned(),
             content: situation.clone(),
-            activation: self.base_activation + self.structure_bonus * f64::from(situation.structures.count()),
+            activation: self.base_activation
+                + self.structure_bonus * f64::from(situation.structures.count()),
         }
     }
 }

@@ -4,7 +4,8 @@
 
 use lida_core::config::PerceptionConfig;
 use lida_core::{
-    BitLayout, BitSet, CompiledCondition, Component, FeatureNames, InvalidConfig, Percept, Situation,
+    BitLayout, BitSet, CompiledCondition, Component, FeatureNames, InvalidConfig, Percept,
+    Situation,
 };
 
 /// Highest number of structure-building codelets (structures are a 64-bit set).
@@ -24,16 +25,25 @@ impl CurrentSituationalModel {
         if config.structures.len() > MAX_STRUCTURES {
             return Err(InvalidConfig::new(
                 "perception.structure",
-                format!("{} structures, at most {MAX_STRUCTURES}", config.structures.len()),
+                format!(
+                    "{} structures, at most {MAX_STRUCTURES}",
+                    config.structures.len()
+                ),
             ));
         }
-        let nodes_only = FeatureNames { nodes: layout, structures: &[] };
+        let nodes_only = FeatureNames {
+            nodes: layout,
+            structures: &[],
+        };
         let mut names = Vec::with_capacity(config.structures.len());
         let mut codelets = Vec::with_capacity(config.structures.len());
         for (i, s) in config.structures.iter().enumerate() {
             let path = format!("perception.structure[{i}]");
             if names.contains(&s.name) || layout.index_of(&s.name).is_some() {
-                return Err(InvalidConfig::new(format!("{path}.name"), format!("`{}` is already a node or structure name", s.name)));
+                return Err(InvalidConfig::new(
+                    format!("{path}.name"),
+                    format!("`{}` is already a node or structure name", s.name),
+                ));
             }
             let condition = CompiledCondition::compile(&s.when, nodes_only)
                 .map_err(|e| e.at(&format!("{path}.when"), nodes_only))?;

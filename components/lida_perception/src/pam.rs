@@ -24,7 +24,10 @@ impl Pam {
             ));
         }
         if !config.perception_threshold.is_finite() {
-            return Err(InvalidConfig::new("perception.perception_threshold", "must be finite"));
+            return Err(InvalidConfig::new(
+                "perception.perception_threshold",
+                "must be finite",
+            ));
         }
         Ok(Self {
             node_count,
@@ -50,9 +53,18 @@ impl Component for Pam {
 
     fn process(&mut self, data: &SensoryData) -> Percept {
         let mut nodes = BitSet::EMPTY;
-        for (i, activation) in self.activations.iter_mut().enumerate().take(self.node_count) {
+        for (i, activation) in self
+            .activations
+            .iter_mut()
+            .enumerate()
+            .take(self.node_count)
+        {
             // Feature detector i: its bit drives node i.
-            *activation = if data.bits.get(i) { self.node_activation } else { 0.0 };
+            *activation = if data.bits.get(i) {
+                self.node_activation
+            } else {
+                0.0
+            };
             nodes.set(i, *activation > 0.0 && *activation >= self.threshold);
         }
         Percept {

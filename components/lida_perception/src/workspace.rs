@@ -18,7 +18,10 @@ impl GlobalWorkspace {
     /// Builds the workspace.
     pub fn new(config: &GlobalWorkspaceConfig) -> Result<Self, InvalidConfig> {
         if !config.activation_threshold.is_finite() {
-            return Err(InvalidConfig::new("global_workspace.activation_threshold", "must be finite"));
+            return Err(InvalidConfig::new(
+                "global_workspace.activation_threshold",
+                "must be finite",
+            ));
         }
         Ok(Self {
             threshold: config.activation_threshold,
@@ -79,7 +82,10 @@ mod tests {
 
     fn coalition(step: u32, activation: f64) -> Coalition {
         Coalition {
-            stamp: Stamp { step, ..Stamp::default() },
+            stamp: Stamp {
+                step,
+                ..Stamp::default()
+            },
             codelet: "c".into(),
             content: Situation::default(),
             activation,
@@ -88,18 +94,34 @@ mod tests {
 
     #[test]
     fn threshold_and_refractory_period_gate_broadcasts() {
-        let mut gw = GlobalWorkspace::new(&GlobalWorkspaceConfig { activation_threshold: 0.5, refractory_cycles: 2 }).unwrap();
+        let mut gw = GlobalWorkspace::new(&GlobalWorkspaceConfig {
+            activation_threshold: 0.5,
+            refractory_cycles: 2,
+        })
+        .unwrap();
         let mut fired = vec![];
         for step in 0..7 {
             fired.push(gw.process(&[coalition(step, 1.0)]).is_some());
         }
         // Broadcast, then two refractory cycles, then broadcast again.
         assert_eq!(fired, [true, false, false, true, false, false, true]);
-        assert!(gw.process(&[coalition(7, 0.4)]).is_none(), "below threshold");
-        let mut gw = GlobalWorkspace::new(&GlobalWorkspaceConfig { activation_threshold: 0.0, refractory_cycles: 0 }).unwrap();
-        let b = gw.process(&[coalition(0, 0.2), coalition(0, 0.9), coalition(0, 0.9)]).unwrap();
+        assert!(
+            gw.process(&[coalition(7, 0.4)]).is_none(),
+            "below threshold"
+        );
+        let mut gw = GlobalWorkspace::new(&GlobalWorkspaceConfig {
+            activation_threshold: 0.0,
+            refractory_cycles: 0,
+        })
+        .unwrap();
+        let b = gw
+            .process(&[coalition(0, 0.2), coalition(0, 0.9), coalition(0, 0.9)])
+            .unwrap();
         assert_eq!(b.activation, 0.9);
-        assert!(gw.process(&[coalition(1, 0.2)]).is_some(), "no refractory period: every cycle");
+        assert!(
+            gw.process(&[coalition(1, 0.2)]).is_some(),
+            "no refractory period: every cycle"
+        );
         assert_eq!(gw.broadcasts(), 2);
     }
 }

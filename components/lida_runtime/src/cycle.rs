@@ -56,7 +56,8 @@ impl CognitiveCycle {
         let percept = m.pam.process(&data);
         let situation = m.csm.process(&percept);
         self.coalitions.clear();
-        self.coalitions.push(m.attention.process((&data.stamp, &situation)));
+        self.coalitions
+            .push(m.attention.process((&data.stamp, &situation)));
         let broadcast: Option<Broadcast> = m.workspace.process(&self.coalitions);
         let behaviour = broadcast.as_ref().and_then(|b| {
             let candidates = m.procedural_memory.process(b);

@@ -91,7 +91,11 @@ pub struct RunReport {
 impl RunReport {
     /// The tracked FSM's average reward over the run.
     pub fn tracked_avg_reward(&self) -> f64 {
-        if self.steps_run == 0 { 0.0 } else { self.tracked_reward_sum / self.steps_run as f64 }
+        if self.steps_run == 0 {
+            0.0
+        } else {
+            self.tracked_reward_sum / self.steps_run as f64
+        }
     }
 }
 
@@ -176,7 +180,11 @@ pub fn run_with(
                 }
                 observer.on_reward(event);
             }
-            if report.steps_run > last_sample && report.steps_run % u64::from(protocol.sample_every) == 0 {
+            if report.steps_run > last_sample
+                && report
+                    .steps_run
+                    .is_multiple_of(u64::from(protocol.sample_every))
+            {
                 last_sample = report.steps_run;
                 report
                     .tracked_reward_curve

@@ -50,35 +50,68 @@ impl Fsm {
         if config.state_bits.len() > MAX_STATE_BITS {
             return Err(InvalidConfig::new(
                 format!("{path}.state_bits"),
-                format!("{} bits declared, at most {MAX_STATE_BITS}", config.state_bits.len()),
+                format!(
+                    "{} bits declared, at most {MAX_STATE_BITS}",
+                    config.state_bits.len()
+                ),
             ));
         }
         let mut state_bits = Vec::with_capacity(config.state_bits.len());
         for (i, bit) in config.state_bits.iter().enumerate() {
             let index = layout.index_of(bit).ok_or_else(|| {
-                InvalidConfig::unknown(format!("{path}.state_bits[{i}]"), "sensory bit", bit, layout.names().iter().map(String::as_str))
+                InvalidConfig::unknown(
+                    format!("{path}.state_bits[{i}]"),
+                    "sensory bit",
+                    bit,
+                    layout.names().iter().map(String::as_str),
+                )
             })?;
             if state_bits.contains(&index) {
-                return Err(InvalidConfig::new(format!("{path}.state_bits[{i}]"), format!("`{bit}` listed twice")));
+                return Err(InvalidConfig::new(
+                    format!("{path}.state_bits[{i}]"),
+                    format!("`{bit}` listed twice"),
+                ));
             }
             state_bits.push(index);
         }
         if config.commands.is_empty() {
-            return Err(InvalidConfig::new(format!("{path}.commands"), "an FSM needs at least one command"));
+            return Err(InvalidConfig::new(
+                format!("{path}.commands"),
+                "an FSM needs at least one command",
+            ));
         }
         let mut commands = Vec::with_capacity(config.commands.len());
         for (i, c) in config.commands.iter().enumerate() {
             let index = command_index(format!("{path}.commands[{i}]"), c, world_commands)?;
             if commands.contains(&index) {
-                return Err(InvalidConfig::new(format!("{path}.commands[{i}]"), format!("`{c}` listed twice")));
+                return Err(InvalidConfig::new(
+                    format!("{path}.commands[{i}]"),
+                    format!("`{c}` listed twice"),
+                ));
             }
             commands.push(index);
         }
-        let percepts = FeatureNames { nodes: layout, structures };
-        let schedule = CompiledSchedule::compile(&format!("{path}.rewards"), &config.rewards, world_commands, percepts)?;
-        let dorsal = FeatureNames { nodes: layout, structures: &[] };
-        let handcoded =
-            CompiledHandcoded::compile(&format!("{path}.handcoded"), &config.handcoded, world_commands, &commands, dorsal)?;
+        let percepts = FeatureNames {
+            nodes: layout,
+            structures,
+        };
+        let schedule = CompiledSchedule::compile(
+            &format!("{path}.rewards"),
+            &config.rewards,
+            world_commands,
+            percepts,
+        )?;
+        let dorsal = FeatureNames {
+            nodes: layout,
+            structures: &[],
+        };
+        let handcoded = CompiledHandcoded::compile(
+            &format!("{path}.handcoded"),
+            &config.handcoded,
+            world_commands,
+            &commands,
+            dorsal,
+        )?;
         let policy = learning_rate
             .map(|lr| registry.build(&lr.policy, &lr.params))
             .transpose()

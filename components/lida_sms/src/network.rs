@@ -108,8 +108,16 @@ mod tests {
     fn higher_layers_suppress_lower_ones() {
         let mut n = network();
         assert_eq!(n.step(bits(false, false)), Some(2), "finder by default");
-        assert_eq!(n.step(bits(true, false)), Some(1), "pusher suppresses finder");
-        assert_eq!(n.step(bits(true, true)), Some(0), "unwedger suppresses pusher");
+        assert_eq!(
+            n.step(bits(true, false)),
+            Some(1),
+            "pusher suppresses finder"
+        );
+        assert_eq!(
+            n.step(bits(true, true)),
+            Some(0),
+            "unwedger suppresses pusher"
+        );
     }
 
     #[test]
@@ -129,10 +137,18 @@ mod tests {
         assert_eq!(n.step(bits(true, true)), Some(0));
         assert_eq!(n.step(bits(false, false)), Some(0));
         assert_eq!(n.step(bits(false, false)), Some(0));
-        assert_eq!(n.step(bits(false, false)), Some(1), "pusher's third persistent step");
+        assert_eq!(
+            n.step(bits(false, false)),
+            Some(1),
+            "pusher's third persistent step"
+        );
         assert_eq!(n.step(bits(false, false)), Some(2));
         n.step(bits(true, false));
         n.reset();
-        assert_eq!(n.step(bits(false, false)), Some(2), "reset clears persistence");
+        assert_eq!(
+            n.step(bits(false, false)),
+            Some(2),
+            "reset clears persistence"
+        );
     }
 }

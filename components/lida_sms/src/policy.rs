@@ -65,10 +65,9 @@ impl PolicyRegistry {
         name: &str,
         params: &BTreeMap<String, f64>,
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
-        let factory = self
-            .factories
-            .get(name)
-            .ok_or_else(|| InvalidConfig::unknown("policy", "learning-rate policy", name, self.names()))?;
+        let factory = self.factories.get(name).ok_or_else(|| {
+            InvalidConfig::unknown("policy", "learning-rate policy", name, self.names())
+        })?;
         factory(params)
     }
 }
@@ -99,9 +98,15 @@ impl<'a> Params<'a> {
         debug_assert!(self.known.contains(&name));
         match (self.params.get(name), default) {
             (Some(v), _) if v.is_finite() => Ok(*v),
-            (Some(v), _) => Err(InvalidConfig::new(format!("params.{name}"), format!("must be finite, got {v}"))),
+            (Some(v), _) => Err(InvalidConfig::new(
+                format!("params.{name}"),
+                format!("must be finite, got {v}"),
+            )),
             (None, Some(d)) => Ok(d),
-            (None, None) => Err(InvalidConfig::new(format!("params.{name}"), "missing parameter")),
+            (None, None) => Err(InvalidConfig::new(
+                format!("params.{name}"),
+                "missing parameter",
+            )),
         }
     }
 }
@@ -117,7 +122,10 @@ impl Constant {
     fn build(params: &BTreeMap<String, f64>) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let beta = Params::new(params, &["beta"])?.get("beta", None)?;
         if !(0.0..=1.0).contains(&beta) {
-            return Err(InvalidConfig::new("params.beta", format!("must lie in [0, 1], got {beta}")));
+            return Err(InvalidConfig::new(
+                "params.beta",
+                format!("must lie in [0, 1], got {beta}"),
+            ));
         }
         Ok(Box::new(Self { beta }))
     }
@@ -161,13 +169,19 @@ mod tests {
     fn dynamic_beta_matches_hand_computed_values() {
         let registry = PolicyRegistry::with_builtins();
         let p = registry.build("dynamic", &params(&[])).unwrap();
-        let memory = |n, s| ErrorMemory { n, s, last_positive: None };
+        let memory = |n, s| ErrorMemory {
+            n,
+            s,
+            last_positive: None,
+        };
         assert_eq!(p.beta(&memory(0, 0)), 0.5);
         // t = 3 - 2 = 1: 1 / (1 + e^-1) = 0.7310585786300049
         assert!((p.beta(&memory(3, 1)) - 0.731_058_578_630_004_9).abs() < 1e-15);
         // t = 4 - 8 = -4: 1 / (1 + e^4) = 0.01798620996209156
         assert!((p.beta(&memory(4, 4)) - 0.017_986_209_962_091_56).abs() < 1e-15);
-        let p = registry.build("dynamic", &params(&[("theta", 0.5)])).unwrap();
+        let p = registry
+            .build("dynamic", &params(&[("theta", 0.5)]))
+            .unwrap();
         // t = 2, θt = 1
         assert!((p.beta(&memory(2, 0)) - 0.731_058_578_630_004_9).abs() < 1e-15);
     }
@@ -177,7 +191,14 @@ mod tests {
         let p = PolicyRegistry::with_builtins()
             .build("constant", &params(&[("beta", 0.1)]))
             .unwrap();
-        assert_eq!(p.beta(&ErrorMemory { n: 9, s: 1, last_positive: Some(true) }), 0.1);
+        assert_eq!(
+            p.beta(&ErrorMemory {
+                n: 9,
+                s: 1,
+                last_positive: Some(true)
+            }),
+            0.1
+        );
     }
 
     #[test]
@@ -186,9 +207,22 @@ mod tests {
         let e = r.build("dynamc", &params(&[])).unwrap_err();
         assert_eq!(e.path, "policy");
         assert!(e.candidates.contains(&"dynamic".to_string()));
-        assert_eq!(r.build("constant", &params(&[])).unwrap_err().path, "params.beta");
-        assert_eq!(r.build("constant", &params(&[("beta", 1.5)])).unwrap_err().path, "params.beta");
-        assert_eq!(r.build("dynamic", &params(&[("tetha", 1.0)])).unwrap_err().path, "params.tetha");
+        assert_eq!(
+            r.build("constant", &params(&[])).unwrap_err().path,
+            "params.beta"
+        );
+        assert_eq!(
+            r.build("constant", &params(&[("beta", 1.5)]))
+                .unwrap_err()
+                .path,
+            "params.beta"
+        );
+        assert_eq!(
+            r.build("dynamic", &params(&[("tetha", 1.0)]))
+                .unwrap_err()
+                .path,
+            "params.tetha"
+        );
     }
 
     #[test]
@@ -203,6 +237,13 @@ mod tests {
         let mut r = PolicyRegistry::with_builtins();
         r.register("half", |_| Ok(Box::new(Half)));
         let p = r.build("half", &BTreeMap::new()).unwrap();
-        assert_eq!(p.beta(&ErrorMemory { n: 1, s: 0, last_positive: None }), 0.25);
+        assert_eq!(
+            p.beta(&ErrorMemory {
+                n: 1,
+                s: 0,
+                last_positive: None
+            }),
+            0.25
+        );
     }
 }

@@ -65,7 +65,10 @@ impl QTable {
     /// E(state): the largest Q over commands.
     #[inline]
     pub fn max(&self, state: usize) -> f64 {
-        self.row(state).iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        self.row(state)
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// The reward error of (x, m) given immediate reward `r` and next state `y`, without

@@ -5,11 +5,17 @@ use lida_core::config::{HandcodedRule, RewardSchedule};
 use lida_core::{BitSet, CompiledCondition, FeatureNames, InvalidConfig};
 
 /// Resolves a command name against the world's commands.
-pub(crate) fn command_index(path: String, name: &str, world_commands: &[&str]) -> Result<usize, InvalidConfig> {
+pub(crate) fn command_index(
+    path: String,
+    name: &str,
+    world_commands: &[&str],
+) -> Result<usize, InvalidConfig> {
     world_commands
         .iter()
         .position(|c| *c == name)
-        .ok_or_else(|| InvalidConfig::unknown(path, "command", name, world_commands.iter().copied()))
+        .ok_or_else(|| {
+            InvalidConfig::unknown(path, "command", name, world_commands.iter().copied())
+        })
 }
 
 /// One compiled reward rule.
@@ -45,14 +51,20 @@ impl CompiledSchedule {
             } else {
                 let mut mask = BitSet::EMPTY;
                 for (j, name) in rule.commands.iter().enumerate() {
-                    mask.set(command_index(format!("{rule_path}.commands[{j}]"), name, world_commands)?, true);
+                    mask.set(
+                        command_index(format!("{rule_path}.commands[{j}]"), name, world_commands)?,
+                        true,
+                    );
                 }
                 Some(mask)
             };
             let when = CompiledCondition::compile(&rule.when, names)
                 .map_err(|e| e.at(&format!("{rule_path}.when"), names))?;
             if !rule.reward.is_finite() {
-                return Err(InvalidConfig::new(format!("{rule_path}.reward"), "must be finite"));
+                return Err(InvalidConfig::new(
+                    format!("{rule_path}.reward"),
+                    "must be finite",
+                ));
             }
             rules.push(CompiledRewardRule {
                 commands,
@@ -61,7 +73,10 @@ impl CompiledSchedule {
             });
         }
         if !schedule.default.is_finite() {
-            return Err(InvalidConfig::new(format!("{path}.default"), "must be finite"));
+            return Err(InvalidConfig::new(
+                format!("{path}.default"),
+                "must be finite",
+            ));
         }
         Ok(Self {
             rules,
@@ -101,20 +116,26 @@ impl CompiledHandcoded {
             let when = CompiledCondition::compile(&rule.when, names)
                 .map_err(|e| e.at(&format!("{rule_path}.when"), names))?;
             if rule.choose.is_empty() {
-                return Err(InvalidConfig::new(format!("{rule_path}.choose"), "needs at least one command"));
+                return Err(InvalidConfig::new(
+                    format!("{rule_path}.choose"),
+                    "needs at least one command",
+                ));
             }
             let mut choose = Vec::with_capacity(rule.choose.len());
             for (j, name) in rule.choose.iter().enumerate() {
                 let cpath = format!("{rule_path}.choose[{j}]");
                 let world = command_index(cpath.clone(), name, world_commands)?;
-                let local = fsm_commands.iter().position(|&c| c == world).ok_or_else(|| {
-                    InvalidConfig::unknown(
-                        cpath,
-                        "command of this FSM",
-                        name,
-                        fsm_commands.iter().map(|&c| world_commands[c]),
-                    )
-                })?;
+                let local = fsm_commands
+                    .iter()
+                    .position(|&c| c == world)
+                    .ok_or_else(|| {
+                        InvalidConfig::unknown(
+                            cpath,
+                            "command of this FSM",
+                            name,
+                            fsm_commands.iter().map(|&c| world_commands[c]),
+                        )
+                    })?;
                 choose.push(local);
             }
             out.push((when, choose));

@@ -13,7 +13,7 @@ use crate::network::{Layer, PriorityNetwork};
 use crate::policy::PolicyRegistry;
 use lida_core::config::{SelectionMode, SmsConfig};
 use lida_core::{
-    BitLayout, BitSet, Behaviour, Broadcast, Component, InvalidConfig, MotorCommand, RewardEvent,
+    Behaviour, BitLayout, BitSet, Broadcast, Component, InvalidConfig, MotorCommand, RewardEvent,
     RewardUpdate, SensoryData, Stamp, derive_seed,
 };
 use rand::{Rng, SeedableRng};
@@ -90,11 +90,17 @@ impl SensoryMotorSystem {
         seed: u64,
     ) -> Result<Self, InvalidConfig> {
         if config.priority.is_empty() {
-            return Err(InvalidConfig::new("sms.priority", "the FSM network is empty"));
+            return Err(InvalidConfig::new(
+                "sms.priority",
+                "the FSM network is empty",
+            ));
         }
         let learning_rate = match (config.selection, &config.learning_rate) {
             (SelectionMode::Learned, None) => {
-                return Err(InvalidConfig::new("sms.learning_rate", "required when selection = \"learned\""));
+                return Err(InvalidConfig::new(
+                    "sms.learning_rate",
+                    "required when selection = \"learned\"",
+                ));
             }
             (SelectionMode::Learned, Some(lr)) => Some(lr),
             _ => None,
@@ -103,16 +109,29 @@ impl SensoryMotorSystem {
         let mut layers = Vec::with_capacity(config.priority.len());
         for (i, name) in config.priority.iter().enumerate() {
             if config.priority[..i].contains(name) {
-                return Err(InvalidConfig::new(format!("sms.priority[{i}]"), format!("`{name}` listed twice")));
+                return Err(InvalidConfig::new(
+                    format!("sms.priority[{i}]"),
+                    format!("`{name}` listed twice"),
+                ));
             }
             let fsm_config = config.fsm.get(name).ok_or_else(|| {
-                InvalidConfig::unknown(format!("sms.priority[{i}]"), "FSM", name, config.fsm.keys().map(String::as_str))
+                InvalidConfig::unknown(
+                    format!("sms.priority[{i}]"),
+                    "FSM",
+                    name,
+                    config.fsm.keys().map(String::as_str),
+                )
             })?;
             let path = format!("sms.fsm.{name}");
             let trigger = match &fsm_config.trigger {
                 None => None,
                 Some(bit) => Some(layout.index_of(bit).ok_or_else(|| {
-                    InvalidConfig::unknown(format!("{path}.trigger"), "sensory bit", bit, layout.names().iter().map(String::as_str))
+                    InvalidConfig::unknown(
+                        format!("{path}.trigger"),
+                        "sensory bit",
+                        bit,
+                        layout.names().iter().map(String::as_str),
+                    )
                 })?),
             };
             layers.push(Layer::new(trigger, fsm_config.persistence_steps));
@@ -136,10 +155,16 @@ impl SensoryMotorSystem {
             ));
         }
         if !(0.0..=1.0).contains(&config.gamma) {
-            return Err(InvalidConfig::new("sms.gamma", format!("must lie in [0, 1], got {}", config.gamma)));
+            return Err(InvalidConfig::new(
+                "sms.gamma",
+                format!("must lie in [0, 1], got {}", config.gamma),
+            ));
         }
         if !(0.0..=1.0).contains(&config.epsilon) {
-            return Err(InvalidConfig::new("sms.epsilon", format!("must lie in [0, 1], got {}", config.epsilon)));
+            return Err(InvalidConfig::new(
+                "sms.epsilon",
+                format!("must lie in [0, 1], got {}", config.epsilon),
+            ));
         }
         if !config.initial_q.is_finite() {
             return Err(InvalidConfig::new("sms.initial_q", "must be finite"));
@@ -180,13 +205,22 @@ impl SensoryMotorSystem {
         let fsm = &mut self.fsms[pending.fsm];
         let command = fsm.commands[pending.local_command];
         let content = &broadcast.content;
-        let reward = fsm.schedule.reward(command, content.nodes, content.structures);
+        let reward = fsm
+            .schedule
+            .reward(command, content.nodes, content.structures);
         self.stats.rewards += 1;
         let update = (self.mode == SelectionMode::Learned).then(|| {
             let next_state = fsm.state(content.nodes);
             let memory = fsm.errors;
             let beta = fsm.policy.as_ref().map_or(0.0, |p| p.beta(&memory));
-            let step = fsm.q.update(pending.state, pending.local_command, reward, next_state, self.gamma, beta);
+            let step = fsm.q.update(
+                pending.state,
+                pending.local_command,
+                reward,
+                next_state,
+                self.gamma,
+                beta,
+            );
             fsm.errors.record(step.delta);
             self.stats.updates += 1;
             RewardUpdate {
@@ -231,7 +265,11 @@ impl SensoryMotorSystem {
                 let row = fsm.q.row(state);
                 let best = fsm.q.max(state);
                 let ties = row.iter().filter(|&&q| q == best).count();
-                let pick = if ties > 1 { self.rng.random_range(0..ties) } else { 0 };
+                let pick = if ties > 1 {
+                    self.rng.random_range(0..ties)
+                } else {
+                    0
+                };
                 row.iter()
                     .enumerate()
                     .filter(|(_, q)| **q == best)
@@ -274,11 +312,17 @@ impl Component for SensoryMotorSystem {
         }
         let stamp = &input.dorsal.stamp;
         if stamp.closing || !self.executing {
-            return SmsOutput { command: None, reward };
+            return SmsOutput {
+                command: None,
+                reward,
+            };
         }
         let bits = input.dorsal.bits;
         let Some(fsm) = self.network.step(bits) else {
-            return SmsOutput { command: None, reward };
+            return SmsOutput {
+                command: None,
+                reward,
+            };
         };
         let state = self.fsms[fsm].state(bits);
         let local_command = self.choose(fsm, bits, state);

@@ -48,7 +48,10 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     let world = lida_config::load_world(&args.world)?;
     lida_config::validate_world(&world)?;
     let paths: Vec<PathBuf> = if args.agents.is_empty() {
-        defaults::CONDITIONS.iter().map(|c| defaults::condition(c)).collect()
+        defaults::CONDITIONS
+            .iter()
+            .map(|c| defaults::condition(c))
+            .collect()
     } else {
         args.agents.clone()
     };
@@ -57,7 +60,11 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
         let agent = lida_config::load_agent(path)?;
         lida_config::validate_agent(&agent, &world.config)?;
         if agents.iter().any(|a| a.name == agent.config.name) {
-            anyhow::bail!("two agents are named `{}` ({}): condition names must differ", agent.config.name, path.display());
+            anyhow::bail!(
+                "two agents are named `{}` ({}): condition names must differ",
+                agent.config.name,
+                path.display()
+            );
         }
         agents.push(agent.config);
     }
@@ -65,8 +72,10 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
         .flat_map(|c| (0..u64::from(args.seeds)).map(move |s| (c, args.first_seed + s)))
         .collect();
     let progress = ProgressBar::new(tasks.len() as u64).with_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs ({eta} left) {msg}")
-            .context("progress bar template")?,
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs ({eta} left) {msg}",
+        )
+        .context("progress bar template")?,
     );
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
@@ -94,11 +103,18 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     });
     progress.finish_and_clear();
     let elapsed = started.elapsed();
-    let mut conditions: Vec<ConditionResult> =
-        agents.iter().map(|a| ConditionResult { name: a.name.clone(), runs: Vec::new() }).collect();
+    let mut conditions: Vec<ConditionResult> = agents
+        .iter()
+        .map(|a| ConditionResult {
+            name: a.name.clone(),
+            runs: Vec::new(),
+        })
+        .collect();
     for (&(c, seed), report) in tasks.iter().zip(reports) {
         let report = report?;
-        conditions[c].runs.push(record(&agents[c].name, seed, &report));
+        conditions[c]
+            .runs
+            .push(record(&agents[c].name, seed, &report));
     }
     let protocol = OutputProtocol {
         world: args.world.display().to_string(),
@@ -130,8 +146,16 @@ fn record(condition: &str, seed: u64, report: &RunReport) -> RunRecord {
     RunRecord {
         condition: condition.to_owned(),
         seed,
-        trial_box_distance_m: report.trials.iter().map(|t| t.metrics.box_distance_m).collect(),
-        trial_box_displacement_m: report.trials.iter().map(|t| t.metrics.box_displacement_m).collect(),
+        trial_box_distance_m: report
+            .trials
+            .iter()
+            .map(|t| t.metrics.box_distance_m)
+            .collect(),
+        trial_box_displacement_m: report
+            .trials
+            .iter()
+            .map(|t| t.metrics.box_displacement_m)
+            .collect(),
         pusher_reward_curve: report.tracked_reward_curve.clone(),
         pusher_reward_sum: report.tracked_reward_sum,
         steps_run: report.steps_run,

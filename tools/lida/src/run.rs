@@ -62,10 +62,20 @@ pub fn run(args: RunArgs) -> Result<()> {
 }
 
 fn print_report(name: &str, protocol: &Protocol, report: &RunReport) {
-    println!("agent {name}, seed {}, {} trials × {} steps", protocol.seed, protocol.trials, protocol.steps);
-    println!("{:>5}  {:>14}  {:>16}  {:>20}", "trial", "box dist (m)", "box displ. (m)", "pusher avg reward");
+    println!(
+        "agent {name}, seed {}, {} trials × {} steps",
+        protocol.seed, protocol.trials, protocol.steps
+    );
+    println!(
+        "{:>5}  {:>14}  {:>16}  {:>20}",
+        "trial", "box dist (m)", "box displ. (m)", "pusher avg reward"
+    );
     for t in &report.trials {
-        let avg = if t.steps == 0 { 0.0 } else { t.tracked_reward_sum / f64::from(t.steps) };
+        let avg = if t.steps == 0 {
+            0.0
+        } else {
+            t.tracked_reward_sum / f64::from(t.steps)
+        };
         println!(
             "{:>5}  {:>14.4}  {:>16.4}  {:>20.4}",
             t.trial + 1,

@@ -19,8 +19,13 @@ pub struct TraceWriter {
 impl TraceWriter {
     /// Creates (truncates) the trace file.
     pub fn create(path: &Path) -> Result<Self> {
-        let file = File::create(path).with_context(|| format!("cannot create trace file {}", path.display()))?;
-        Ok(Self { path: path.to_path_buf(), out: BufWriter::new(file), error: None })
+        let file = File::create(path)
+            .with_context(|| format!("cannot create trace file {}", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            out: BufWriter::new(file),
+            error: None,
+        })
     }
 
     /// Flushes the file; reports the first write error, if any.
@@ -28,7 +33,9 @@ impl TraceWriter {
         if let Some(e) = self.error.take() {
             return Err(e).with_context(|| format!("writing trace file {}", self.path.display()));
         }
-        self.out.flush().with_context(|| format!("writing trace file {}", self.path.display()))
+        self.out
+            .flush()
+            .with_context(|| format!("writing trace file {}", self.path.display()))
     }
 }
 
