@@ -27,7 +27,9 @@ use std::path::PathBuf;
 
 pub use files::{OUTPUT_FILES, write_outputs};
 pub use stats::{MeanCi, mean_ci95, mean_curve};
-pub use table::{ConditionSummary, Summary, paper_table1_distance, render_table, summarize};
+pub use table::{
+    ConditionSummary, PAPER_TABLE1, Summary, paper_table1_distance, render_table, summarize,
+};
 
 /// Protocol of an experiment (goes into summary.json "protocol").
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

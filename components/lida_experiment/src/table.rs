@@ -34,19 +34,23 @@ pub struct ConditionSummary {
     pub paper_box_distance_m: Option<f64>,
 }
 
-/// The paper's Table 1 distance (m) for a condition name: dynamic 1.6002,
-/// handcoded 1.2023, constant_0.5 0.9521, constant_0.9 0.6357,
-/// constant_0.1 0.3223, random 0.2338; `None` for any other name.
+/// The paper's six conditions and their Table 1 distances (m), in the order `lida experiment`
+/// runs them: random, handcoded, the three constant rates, dynamic.
+pub const PAPER_TABLE1: [(&str, f64); 6] = [
+    ("random", 0.2338),
+    ("handcoded", 1.2023),
+    ("constant_0.1", 0.3223),
+    ("constant_0.5", 0.9521),
+    ("constant_0.9", 0.6357),
+    ("dynamic", 1.6002),
+];
+
+/// The paper's Table 1 distance (m) for a condition name; `None` for any other name.
 pub fn paper_table1_distance(condition: &str) -> Option<f64> {
-    match condition {
-        "dynamic" => Some(1.6002),
-        "handcoded" => Some(1.2023),
-        "constant_0.5" => Some(0.9521),
-        "constant_0.9" => Some(0.6357),
-        "constant_0.1" => Some(0.3223),
-        "random" => Some(0.2338),
-        _ => None,
-    }
+    PAPER_TABLE1
+        .iter()
+        .find(|(name, _)| *name == condition)
+        .map(|&(_, distance)| distance)
 }
 
 /// Aggregates each condition's runs, keeping the order of `conditions`.

@@ -97,15 +97,10 @@ fn main() {
         full / bare
     );
 
-    let conditions = [
-        "random",
-        "handcoded",
-        "constant_0.1",
-        "constant_0.5",
-        "constant_0.9",
-        "dynamic",
-    ];
-    let all: Vec<(AgentConfig, WorldConfig)> = conditions.iter().map(|c| configs(c)).collect();
+    let all: Vec<(AgentConfig, WorldConfig)> = lida_experiment::PAPER_TABLE1
+        .iter()
+        .map(|(c, _)| configs(c))
+        .collect();
     let sequential = median(
         (0..REPETITIONS)
             .map(|_| {

@@ -3,15 +3,10 @@
 
 use std::path::PathBuf;
 
-/// The paper's six conditions, in the order of the paper's Table 1 (bottom to top).
-pub const CONDITIONS: [&str; 6] = [
-    "random",
-    "handcoded",
-    "constant_0.1",
-    "constant_0.5",
-    "constant_0.9",
-    "dynamic",
-];
+/// The paper's six conditions, in the order `lida experiment` runs them.
+pub fn conditions() -> impl Iterator<Item = &'static str> {
+    lida_experiment::PAPER_TABLE1.iter().map(|&(name, _)| name)
+}
 
 fn shipped(relative: &str) -> PathBuf {
     let here = PathBuf::from(relative);

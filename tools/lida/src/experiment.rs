@@ -48,10 +48,7 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     let world = lida_config::load_world(&args.world)?;
     lida_config::validate_world(&world)?;
     let paths: Vec<PathBuf> = if args.agents.is_empty() {
-        defaults::CONDITIONS
-            .iter()
-            .map(|c| defaults::condition(c))
-            .collect()
+        defaults::conditions().map(defaults::condition).collect()
     } else {
         args.agents.clone()
     };

@@ -46,14 +46,7 @@ fn experiment_writes_every_output_and_is_deterministic() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a"), dir.path().join("b"));
     let table = experiment(&a);
-    for condition in [
-        "random",
-        "handcoded",
-        "constant_0.1",
-        "constant_0.5",
-        "constant_0.9",
-        "dynamic",
-    ] {
+    for (condition, _) in lida_experiment::PAPER_TABLE1 {
         assert!(
             table.contains(condition),
             "the table lists {condition}:\n{table}"
