@@ -6,7 +6,9 @@
 //!   kept), lockstep, with an [`Observer`] for traces and recordings, and its [`RunReport`].
 
 pub mod cycle;
+pub mod report;
 pub mod run;
 
 pub use cycle::{CognitiveCycle, CycleOutput};
+pub use report::ReportBuilder;
 pub use run::{Observer, Protocol, RunError, RunReport, TrialReport, run_in_process};

@@ -4,6 +4,7 @@
 //! is rewarded too.
 
 use crate::cycle::CognitiveCycle;
+use crate::report::ReportBuilder;
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp};
@@ -25,6 +26,19 @@ pub struct Protocol {
     pub sample_every: u32,
     /// The FSM whose average reward is tracked (the paper's Figure 5 tracks the pusher).
     pub tracked_fsm: String,
+}
+
+impl Protocol {
+    /// The stamp of cycle `step` of `trial` at virtual time `virtual_ns`.
+    pub fn stamp(&self, trial: u32, step: u32, virtual_ns: u64) -> Stamp {
+        Stamp {
+            run_id: self.run_id.clone(),
+            trial,
+            step,
+            virtual_ns,
+            closing: step == self.steps,
+        }
+    }
 }
 
 impl Default for Protocol {
@@ -144,52 +158,22 @@ pub fn run_with(
         .fsm_index(&protocol.tracked_fsm)
         .ok_or_else(|| RunError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
     let step_ns = world.step_duration_ns();
-    let mut report = RunReport {
-        trials: Vec::with_capacity(protocol.trials as usize),
-        tracked_reward_curve: Vec::new(),
-        tracked_reward_sum: 0.0,
-        steps_run: 0,
-        reward_updates: 0,
-        broadcasts: 0,
-        missed_updates: 0,
-    };
+    let mut report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
     let mut cycles: u64 = 0;
-    let mut last_sample = 0;
     for trial in 0..protocol.trials {
         world.reset();
         cycle.start_trial(trial);
-        let mut trial_reward = 0.0;
-        let mut trial_steps = 0;
+        report.start_trial();
         for step in 0..=protocol.steps {
-            let stamp = Stamp {
-                run_id: protocol.run_id.clone(),
-                trial,
-                step,
-                virtual_ns: cycles * step_ns,
-                closing: step == protocol.steps,
-            };
+            let stamp = protocol.stamp(trial, step, cycles * step_ns);
             cycles += 1;
             let frame = world.sense(stamp);
             observer.on_frame(&frame);
             let out = cycle.step(&frame);
-            report.broadcasts += u64::from(out.broadcast);
             if let Some(event) = &out.reward {
-                if event.fsm == tracked {
-                    trial_reward += event.reward;
-                    report.tracked_reward_sum += event.reward;
-                }
                 observer.on_reward(event);
             }
-            if report.steps_run > last_sample
-                && report
-                    .steps_run
-                    .is_multiple_of(u64::from(protocol.sample_every))
-            {
-                last_sample = report.steps_run;
-                report
-                    .tracked_reward_curve
-                    .push(report.tracked_reward_sum / report.steps_run as f64);
-            }
+            report.cycle(&frame.stamp, out.broadcast, out.reward.as_ref(), out.command.is_some());
             if frame.stamp.closing {
                 break;
             }
@@ -200,20 +184,8 @@ pub fn run_with(
                 }
                 None => world.idle(),
             }
-            report.steps_run += 1;
-            trial_steps += 1;
         }
-        let trial_report = TrialReport {
-            trial,
-            metrics: world.metrics(),
-            tracked_reward_sum: trial_reward,
-            steps: trial_steps,
-        };
-        observer.on_trial_end(&trial_report);
-        report.trials.push(trial_report);
+        observer.on_trial_end(report.end_trial(trial, world.metrics()));
     }
-    let stats = cycle.modules.sms.stats();
-    report.reward_updates = stats.updates;
-    report.missed_updates = stats.missed;
-    Ok(report)
+    Ok(report.finish())
 }

@@ -1,0 +1,753 @@
+//! Fixed-size sensor frames between processes on one host, over iceoryx2 shared memory.
+//!
+//! The environment process owns one [`FramePublisher`] per run; every process that needs the
+//! high-rate sensory stream (perception, loggers, ...) opens a [`FrameSubscriber`]. Both sides
+//! use the inter-process (`ipc_threadsafe`) iceoryx2 services
+//!
+//! - `lida/<run_id>/environment/frames` ([`service_name`]): publish-subscribe of [`RawFrame`],
+//! - `lida/<run_id>/environment/frames-ready` ([`ready_event_name`]): an event the publisher
+//!   notifies after every frame, so that [`FrameSubscriber::receive_timeout`] sleeps in the
+//!   kernel instead of polling.
+//!
+//! # Delivery guarantees (lockstep)
+//!
+//! - No safe overflow, publisher history 0, a subscriber buffer of [`SUBSCRIBER_BUFFER`]
+//!   frames. When a subscriber's buffer is full, [`FramePublisher::publish`] *blocks* (iceoryx2
+//!   retries with an adaptive wait: spin, yield, then short sleeps) until the subscriber has
+//!   consumed a frame. Only when a subscriber has not drained anything for the publisher's block
+//!   timeout ([`DEFAULT_BLOCK_TIMEOUT`], e.g. because it was killed) does `publish` give up and
+//!   return [`FrameError::Backpressure`]: a frame is never dropped silently for a subscriber
+//!   that is connected.
+//! - Frames published before a subscriber exists are lost (history 0). Call
+//!   [`FramePublisher::wait_for_subscribers`] (or poll [`FramePublisher::subscriber_count`])
+//!   before publishing the first frame.
+//!
+//! # Resources
+//!
+//! iceoryx2 keeps its management files under its root path (`/tmp/iceoryx2/` on Linux, a
+//! compile-time constant in 0.10, there is no environment variable for it) and the shared
+//! memory under `/dev/shm` (`iox2_*` names, hashed). Everything one side created is removed when
+//! it is dropped and the last owner of a service removes the service. A process killed with
+//! `kill -9` leaves a dead node behind: [`cleanup_stale`] (call it at start) removes it, and
+//! creating any node also cleans dead nodes up.
+//!
+//! The iceoryx2 configuration is built in code (so no "no config file" warning is printed) and
+//! iceoryx2's own log messages are forwarded to `tracing` (target `iceoryx2`) at level `Warn`
+//! and above, or the level in the `IOX2_LOG_LEVEL` environment variable.
+//!
+//! Across hosts the frame travels over Zenoh as bytes: [`RawFrame::to_bytes`] /
+//! [`RawFrame::from_bytes`].
+
+use std::fmt;
+use std::sync::{Once, OnceLock};
+use std::time::{Duration, Instant};
+
+use iceoryx2::config::Config;
+use iceoryx2::port::BackpressureAction;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe;
+
+/// The iceoryx2 service variant used: inter-process, with thread-safe ports (so that
+/// [`FramePublisher`] and [`FrameSubscriber`] are `Send` and `Sync`).
+type Ipc = ipc_threadsafe::Service;
+
+/// Maximum number of boxes in a [`RawFrame`].
+pub const MAX_BOXES: usize = 16;
+/// Maximum number of range sensors in a [`RawFrame`].
+pub const MAX_RANGES: usize = 31;
+/// [`RawFrame::flags`] bit: the end-of-step sensory frame ([`RawFrame::bits`] is valid).
+pub const FLAG_CYCLE: u32 = 1;
+/// [`RawFrame::flags`] bit: the trial's closing cycle.
+pub const FLAG_CLOSING: u32 = 2;
+
+/// First four bytes of [`RawFrame::to_bytes`].
+pub const WIRE_MAGIC: [u8; 4] = *b"LIDF";
+/// Version of the byte layout of [`RawFrame::to_bytes`] (bytes 4..8, little-endian `u32`).
+pub const WIRE_VERSION: u32 = 1;
+/// Length in bytes of [`RawFrame::to_bytes`]: an 8-byte header and 696 bytes of fields.
+pub const WIRE_SIZE: usize = 8 + 4 * 4 + 2 * 8 + 3 * 8 + 2 * 4 + MAX_BOXES * 3 * 8 + MAX_RANGES * 8;
+
+/// Depth of every subscriber's buffer, in frames.
+pub const SUBSCRIBER_BUFFER: usize = 4096;
+/// Maximum number of subscribers of one run's frame service.
+pub const MAX_SUBSCRIBERS: usize = 4;
+/// How long [`FramePublisher::publish`] blocks on a full subscriber buffer (by default) before
+/// it returns [`FrameError::Backpressure`].
+pub const DEFAULT_BLOCK_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// How long one kernel wait in [`FrameSubscriber::receive_timeout`] lasts at most before the
+/// buffer is checked again (a safety net; normally the publisher's event wakes it earlier).
+const MAX_WAIT_SLICE: Duration = Duration::from_millis(20);
+/// Longest run id accepted: the longest service name must fit iceoryx2's 255 characters.
+const MAX_RUN_ID_LEN: usize = 200;
+/// The `type_name` under which [`RawFrame`] is registered; both sides must agree.
+const FRAME_TYPE_NAME: &str = "lida_transport::frames::RawFrame.v1";
+
+/// A fixed-size, `#[repr(C)]` sensor frame for shared memory (no padding: 696 bytes).
+///
+/// Note that `PartialEq` follows `f64`: two frames holding `NaN` ranges are never equal;
+/// compare [`RawFrame::to_bytes`] for bit equality.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("lida_transport::frames::RawFrame.v1")]
+pub struct RawFrame {
+    /// Trial number.
+    pub trial: u32,
+    /// Step within the trial.
+    pub step: u32,
+    /// Physics substep within the step.
+    pub substep: u32,
+    /// [`FLAG_CYCLE`]: the end-of-step sensory frame (`bits` valid);
+    /// [`FLAG_CLOSING`]: the trial's closing cycle.
+    pub flags: u32,
+    /// Virtual (simulated) time in nanoseconds.
+    pub virtual_ns: u64,
+    /// Sensory bits (valid when [`FLAG_CYCLE`] is set).
+    pub bits: u64,
+    /// Robot pose: x, y, heading.
+    pub robot: [f64; 3],
+    /// Number of valid entries in `boxes` (at most [`MAX_BOXES`]).
+    pub box_count: u32,
+    /// Number of valid entries in `ranges` (at most [`MAX_RANGES`]).
+    pub sensor_count: u32,
+    /// Box poses: x, y, heading; the first `box_count` are valid.
+    pub boxes: [[f64; 3]; MAX_BOXES],
+    /// Range readings; the first `sensor_count` are valid; `f64::NAN` = nothing in range.
+    pub ranges: [f64; MAX_RANGES],
+}
+
+const _: () = assert!(core::mem::size_of::<RawFrame>() + 8 == WIRE_SIZE);
+
+impl Default for RawFrame {
+    fn default() -> Self {
+        Self::zeroed()
+    }
+}
+
+impl RawFrame {
+    /// A frame with every field zero (counts 0, so no box or range is valid).
+    pub fn zeroed() -> Self {
+        Self {
+            trial: 0,
+            step: 0,
+            substep: 0,
+            flags: 0,
+            virtual_ns: 0,
+            bits: 0,
+            robot: [0.0; 3],
+            box_count: 0,
+            sensor_count: 0,
+            boxes: [[0.0; 3]; MAX_BOXES],
+            ranges: [0.0; MAX_RANGES],
+        }
+    }
+
+    /// The frame as [`WIRE_SIZE`] bytes, for sending over Zenoh across hosts.
+    ///
+    /// Layout, all little-endian: [`WIRE_MAGIC`] (4 bytes), [`WIRE_VERSION`] (`u32`), then the
+    /// fields in declaration order: `trial`, `step`, `substep`, `flags` (`u32` each),
+    /// `virtual_ns`, `bits` (`u64`), `robot` (3 × `f64`), `box_count`, `sensor_count` (`u32`),
+    /// `boxes` (16 × 3 × `f64`, row by row), `ranges` (31 × `f64`). `f64`s are IEEE-754 bit
+    /// patterns, so `NaN` survives the round trip.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(WIRE_SIZE);
+        out.extend_from_slice(&WIRE_MAGIC);
+        out.extend_from_slice(&WIRE_VERSION.to_le_bytes());
+        for v in [self.trial, self.step, self.substep, self.flags] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend_from_slice(&self.virtual_ns.to_le_bytes());
+        out.extend_from_slice(&self.bits.to_le_bytes());
+        for v in self.robot {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend_from_slice(&self.box_count.to_le_bytes());
+        out.extend_from_slice(&self.sensor_count.to_le_bytes());
+        for v in self.boxes.iter().flatten() {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in self.ranges {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        debug_assert_eq!(out.len(), WIRE_SIZE);
+        out
+    }
+
+    /// Decodes [`RawFrame::to_bytes`]. Fails (never panics) on a wrong length, magic or
+    /// version, or counts above [`MAX_BOXES`] / [`MAX_RANGES`].
+    pub fn from_bytes(b: &[u8]) -> Result<Self, FrameError> {
+        if b.len() != WIRE_SIZE {
+            return Err(FrameError::Decode(format!(
+                "expected {WIRE_SIZE} bytes, got {}",
+                b.len()
+            )));
+        }
+        let mut r = Reader { b, pos: 0 };
+        let magic: [u8; 4] = r.take()?;
+        if magic != WIRE_MAGIC {
+            return Err(FrameError::Decode(format!(
+                "bad magic {magic:02x?}, expected {WIRE_MAGIC:02x?} (\"LIDF\")"
+            )));
+        }
+        let version = r.u32()?;
+        if version != WIRE_VERSION {
+            return Err(FrameError::Decode(format!(
+                "unsupported layout version {version}, expected {WIRE_VERSION}"
+            )));
+        }
+        let mut f = Self::zeroed();
+        f.trial = r.u32()?;
+        f.step = r.u32()?;
+        f.substep = r.u32()?;
+        f.flags = r.u32()?;
+        f.virtual_ns = r.u64()?;
+        f.bits = r.u64()?;
+        for v in &mut f.robot {
+            *v = r.f64()?;
+        }
+        f.box_count = r.u32()?;
+        f.sensor_count = r.u32()?;
+        for v in f.boxes.iter_mut().flatten() {
+            *v = r.f64()?;
+        }
+        for v in &mut f.ranges {
+            *v = r.f64()?;
+        }
+        if f.box_count as usize > MAX_BOXES {
+            return Err(FrameError::Decode(format!(
+                "box_count {} exceeds {MAX_BOXES}",
+                f.box_count
+            )));
+        }
+        if f.sensor_count as usize > MAX_RANGES {
+            return Err(FrameError::Decode(format!(
+                "sensor_count {} exceeds {MAX_RANGES}",
+                f.sensor_count
+            )));
+        }
+        Ok(f)
+    }
+}
+
+/// A bounds-checked little-endian reader over a byte slice.
+struct Reader<'a> {
+    b: &'a [u8],
+    pos: usize,
+}
+
+impl Reader<'_> {
+    fn take<const N: usize>(&mut self) -> Result<[u8; N], FrameError> {
+        let end = self.pos + N;
+        let bytes = self
+            .b
+            .get(self.pos..end)
+            .and_then(|s| <[u8; N]>::try_from(s).ok())
+            .ok_or_else(|| FrameError::Decode(format!("input ends before byte {end}")))?;
+        self.pos = end;
+        Ok(bytes)
+    }
+    fn u32(&mut self) -> Result<u32, FrameError> {
+        self.take().map(u32::from_le_bytes)
+    }
+    fn u64(&mut self) -> Result<u64, FrameError> {
+        self.take().map(u64::from_le_bytes)
+    }
+    fn f64(&mut self) -> Result<f64, FrameError> {
+        self.take().map(f64::from_le_bytes)
+    }
+}
+
+/// Errors of the frame transport. Messages name the iceoryx2 service concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum FrameError {
+    /// The run id cannot be part of an iceoryx2 service name.
+    #[error("invalid run id {run_id:?}: {reason}")]
+    InvalidRunId {
+        /// The rejected run id.
+        run_id: String,
+        /// Why it was rejected.
+        reason: &'static str,
+    },
+    /// Creating a node, service or port failed.
+    #[error("cannot {what} for iceoryx2 service \"{service}\": {detail}")]
+    Setup {
+        /// The service (or node) concerned.
+        service: String,
+        /// What was being done, e.g. "create the publisher".
+        what: &'static str,
+        /// The iceoryx2 error.
+        detail: String,
+    },
+    /// A subscriber's buffer stayed full for the whole block timeout; the frame was not
+    /// delivered to that subscriber (it is probably dead or stuck).
+    #[error(
+        "a subscriber of iceoryx2 service \"{service}\" did not consume a frame within {waited:?} \
+         (buffer of {SUBSCRIBER_BUFFER} full); the frame was not delivered to it"
+    )]
+    Backpressure {
+        /// The frame service.
+        service: String,
+        /// The block timeout that passed.
+        waited: Duration,
+    },
+    /// Sending failed for another reason.
+    #[error("cannot publish on iceoryx2 service \"{service}\": {detail}")]
+    Send {
+        /// The frame service.
+        service: String,
+        /// The iceoryx2 error.
+        detail: String,
+    },
+    /// Receiving or waiting failed.
+    #[error("cannot receive from iceoryx2 service \"{service}\": {detail}")]
+    Receive {
+        /// The frame service.
+        service: String,
+        /// The iceoryx2 error.
+        detail: String,
+    },
+    /// [`FramePublisher::wait_for_subscribers`] timed out.
+    #[error(
+        "iceoryx2 service \"{service}\": only {found} of {wanted} subscriber(s) connected \
+         after {waited:?}"
+    )]
+    NoSubscribers {
+        /// The frame service.
+        service: String,
+        /// Subscribers asked for.
+        wanted: usize,
+        /// Subscribers present at the timeout.
+        found: usize,
+        /// How long it waited.
+        waited: Duration,
+    },
+    /// Listing the iceoryx2 nodes (to clean up dead ones) failed.
+    #[error("cannot clean up stale iceoryx2 resources: {0}")]
+    Cleanup(String),
+    /// [`RawFrame::from_bytes`] got input that is not a frame.
+    #[error("cannot decode RawFrame: {0}")]
+    Decode(String),
+}
+
+/// The iceoryx2 service name for a run: `lida/<run_id>/environment/frames`.
+pub fn service_name(run_id: &str) -> String {
+    format!("lida/{run_id}/environment/frames")
+}
+
+/// The iceoryx2 event service the publisher notifies after each frame:
+/// `lida/<run_id>/environment/frames-ready`.
+pub fn ready_event_name(run_id: &str) -> String {
+    format!("lida/{run_id}/environment/frames-ready")
+}
+
+/// The iceoryx2 configuration used by this module: the defaults, built in code so that no
+/// config file is searched for (and no warning about a missing one is logged).
+fn iox_config() -> &'static Config {
+    static CONFIG: OnceLock<Config> = OnceLock::new();
+    CONFIG.get_or_init(Config::default)
+}
+
+/// Routes iceoryx2's log messages to `tracing`.
+struct TracingLogger;
+
+impl iceoryx2_log::Log for TracingLogger {
+    fn log(
+        &self,
+        log_level: LogLevel,
+        origin: fmt::Arguments,
+        formatted_message: fmt::Arguments,
+    ) {
+        match log_level {
+            LogLevel::Trace => {
+                tracing::trace!(target: "iceoryx2", origin = %origin, "{formatted_message}")
+            }
+            LogLevel::Debug => {
+                tracing::debug!(target: "iceoryx2", origin = %origin, "{formatted_message}")
+            }
+            LogLevel::Info => {
+                tracing::info!(target: "iceoryx2", origin = %origin, "{formatted_message}")
+            }
+            LogLevel::Warn => {
+                tracing::warn!(target: "iceoryx2", origin = %origin, "{formatted_message}")
+            }
+            LogLevel::Error | LogLevel::Fatal => {
+                tracing::error!(target: "iceoryx2", origin = %origin, "{formatted_message}")
+            }
+        }
+    }
+}
+
+/// Once per process: iceoryx2 logs through `tracing`, at `Warn` unless `IOX2_LOG_LEVEL` says
+/// otherwise.
+fn init_iceoryx2() {
+    static INIT: Once = Once::new();
+    static LOGGER: TracingLogger = TracingLogger;
+    INIT.call_once(|| {
+        // false when iceoryx2 already logged with its default logger: keep that one.
+        let _ = set_logger(&LOGGER);
+        set_log_level_from_env_or(LogLevel::Warn);
+    });
+}
+
+fn check_run_id(run_id: &str) -> Result<(), FrameError> {
+    let reject = |reason| {
+        Err(FrameError::InvalidRunId {
+            run_id: run_id.to_owned(),
+            reason,
+        })
+    };
+    if run_id.is_empty() {
+        return reject("it is empty");
+    }
+    if run_id.len() > MAX_RUN_ID_LEN {
+        return reject("it is longer than 200 bytes");
+    }
+    if !run_id.bytes().all(|c| c.is_ascii_graphic() && c != b'/') {
+        return reject("only printable ASCII without '/' or spaces is allowed");
+    }
+    Ok(())
+}
+
+fn setup_err(service: &str, what: &'static str, e: impl fmt::Debug) -> FrameError {
+    FrameError::Setup {
+        service: service.to_owned(),
+        what,
+        detail: format!("{e:?}"),
+    }
+}
+
+/// A node named `<prefix>-<run_id>` (cut to iceoryx2's 128 characters), without signal
+/// handlers (the process handles its own signals).
+fn create_node(prefix: &str, run_id: &str, service: &str) -> Result<Node<Ipc>, FrameError> {
+    let mut name = format!("{prefix}-{run_id}");
+    name.truncate(NodeName::max_len());
+    let name = NodeName::new(&name).map_err(|e| setup_err(service, "name the node", e))?;
+    NodeBuilder::new()
+        .name(&name)
+        .config(iox_config())
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| setup_err(service, "create the iceoryx2 node", e))
+}
+
+type FrameService = publish_subscribe::PortFactory<Ipc, RawFrame, ()>;
+type ReadyService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
+
+/// Opens or creates the frame service with the settings both sides must agree on.
+fn open_frame_service(node: &Node<Ipc>, service: &str) -> Result<FrameService, FrameError> {
+    let name = ServiceName::new(service).map_err(|e| setup_err(service, "name the service", e))?;
+    node.service_builder(&name)
+        .publish_subscribe::<RawFrame>()
+        .enable_safe_overflow(false)
+        .history_size(0)
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .max_publishers(1)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .open_or_create()
+        .map_err(|e| setup_err(service, "open or create the publish-subscribe service", e))
+}
+
+/// Opens or creates the frames-ready event service.
+fn open_ready_service(node: &Node<Ipc>, event: &str) -> Result<ReadyService, FrameError> {
+    let name = ServiceName::new(event).map_err(|e| setup_err(event, "name the service", e))?;
+    node.service_builder(&name)
+        .event()
+        .max_notifiers(2)
+        .max_listeners(MAX_SUBSCRIBERS + 2)
+        .open_or_create()
+        .map_err(|e| setup_err(event, "open or create the event service", e))
+}
+
+/// The publishing side: one per run, in the environment process.
+///
+/// Dropping it removes its port and node; the services go when their last user is dropped.
+pub struct FramePublisher {
+    // Fields drop in order: ports first, then services, then the node.
+    publisher: Publisher<Ipc, RawFrame, ()>,
+    notifier: Notifier<Ipc>,
+    frames: FrameService,
+    _ready: ReadyService,
+    _node: Node<Ipc>,
+    service: String,
+    block_timeout: Duration,
+}
+
+impl fmt::Debug for FramePublisher {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("FramePublisher")
+            .field("service", &self.service)
+            .field("block_timeout", &self.block_timeout)
+            .finish_non_exhaustive()
+    }
+}
+
+impl FramePublisher {
+    /// Creates (or opens, if a subscriber came first) the run's frame service and its publisher,
+    /// blocking at most [`DEFAULT_BLOCK_TIMEOUT`] on a full subscriber buffer.
+    pub fn create(run_id: &str) -> Result<Self, FrameError> {
+        Self::create_with_block_timeout(run_id, DEFAULT_BLOCK_TIMEOUT)
+    }
+
+    /// As [`FramePublisher::create`], with the time [`FramePublisher::publish`] may block on a
+    /// full subscriber buffer before it returns [`FrameError::Backpressure`].
+    pub fn create_with_block_timeout(
+        run_id: &str,
+        block_timeout: Duration,
+    ) -> Result<Self, FrameError> {
+        check_run_id(run_id)?;
+        init_iceoryx2();
+        let service = service_name(run_id);
+        let node = create_node("lida-frames-pub", run_id, &service)?;
+        let frames = open_frame_service(&node, &service)?;
+        let ready = open_ready_service(&node, &ready_event_name(run_id))?;
+        let notifier = ready
+            .notifier_builder()
+            .create()
+            .map_err(|e| setup_err(&service, "create the frames-ready notifier", e))?;
+        let publisher = frames
+            .publisher_builder()
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
+                if info.elapsed_time >= block_timeout {
+                    BackpressureAction::DiscardDataAndFail
+                } else {
+                    BackpressureAction::Retry
+                }
+            })
+            .create()
+            .map_err(|e| setup_err(&service, "create the publisher", e))?;
+        Ok(Self {
+            publisher,
+            notifier,
+            frames,
+            _ready: ready,
+            _node: node,
+            service,
+            block_timeout,
+        })
+    }
+
+    /// The iceoryx2 service name frames are published on.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// Number of subscribers currently registered with the service (including ones of dead
+    /// processes not yet cleaned up).
+    pub fn subscriber_count(&self) -> usize {
+        self.frames.dynamic_config().number_of_subscribers()
+    }
+
+    /// Waits (sleeping, 50 µs growing to 2 ms between checks) until at least `n` subscribers are
+    /// connected, so that the next frame reaches them. Errs with
+    /// [`FrameError::NoSubscribers`] after `timeout`.
+    pub fn wait_for_subscribers(&self, n: usize, timeout: Duration) -> Result<(), FrameError> {
+        let start = Instant::now();
+        let mut pause = Duration::from_micros(50);
+        loop {
+            let found = self.subscriber_count();
+            if found >= n {
+                return Ok(());
+            }
+            let waited = start.elapsed();
+            if waited >= timeout {
+                return Err(FrameError::NoSubscribers {
+                    service: self.service.clone(),
+                    wanted: n,
+                    found,
+                    waited,
+                });
+            }
+            std::thread::sleep(pause.min(timeout - waited));
+            pause = (pause * 2).min(Duration::from_millis(2));
+        }
+    }
+
+    /// Publishes one frame to every connected subscriber, then notifies the frames-ready event.
+    ///
+    /// Blocks while a subscriber's buffer is full; errs with [`FrameError::Backpressure`] if
+    /// that lasts the whole block timeout. Frames published while no subscriber exists are
+    /// lost.
+    pub fn publish(&self, frame: &RawFrame) -> Result<(), FrameError> {
+        match self.publisher.send_copy(*frame) {
+            Ok(_) => {}
+            Err(iceoryx2::port::SendError::UnableToDeliver) => {
+                return Err(FrameError::Backpressure {
+                    service: self.service.clone(),
+                    waited: self.block_timeout,
+                });
+            }
+            Err(e) => {
+                return Err(FrameError::Send {
+                    service: self.service.clone(),
+                    detail: format!("{e:?}"),
+                });
+            }
+        }
+        // The frame is delivered; a failed wake-up only delays a waiting subscriber by at most
+        // one wait slice, so it is logged, not returned (the caller must not publish again).
+        if let Err(e) = self.notifier.notify() {
+            tracing::debug!(service = %self.service, error = ?e, "frames-ready notification failed");
+        }
+        Ok(())
+    }
+}
+
+/// The receiving side: opens (or creates, if it comes first) the run's frame service.
+pub struct FrameSubscriber {
+    // Fields drop in order: ports first, then services, then the node.
+    subscriber: Subscriber<Ipc, RawFrame, ()>,
+    listener: Listener<Ipc>,
+    frames: FrameService,
+    _ready: ReadyService,
+    _node: Node<Ipc>,
+    service: String,
+}
+
+impl fmt::Debug for FrameSubscriber {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("FrameSubscriber")
+            .field("service", &self.service)
+            .finish_non_exhaustive()
+    }
+}
+
+impl FrameSubscriber {
+    /// Opens or creates the run's frame service and subscribes with a buffer of
+    /// [`SUBSCRIBER_BUFFER`] frames. The frames-ready listener is created first, so once the
+    /// publisher sees this subscriber, its notifications reach it too.
+    pub fn open(run_id: &str) -> Result<Self, FrameError> {
+        check_run_id(run_id)?;
+        init_iceoryx2();
+        let service = service_name(run_id);
+        let node = create_node("lida-frames-sub", run_id, &service)?;
+        let ready = open_ready_service(&node, &ready_event_name(run_id))?;
+        let listener = ready
+            .listener_builder()
+            .create()
+            .map_err(|e| setup_err(&service, "create the frames-ready listener", e))?;
+        let frames = open_frame_service(&node, &service)?;
+        let subscriber = frames
+            .subscriber_builder()
+            .buffer_size(SUBSCRIBER_BUFFER)
+            .create()
+            .map_err(|e| setup_err(&service, "create the subscriber", e))?;
+        Ok(Self {
+            subscriber,
+            listener,
+            frames,
+            _ready: ready,
+            _node: node,
+            service,
+        })
+    }
+
+    /// The iceoryx2 service name frames are received from.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// Number of publishers registered with the service (0 before the environment has created
+    /// its publisher or after it has gone).
+    pub fn publisher_count(&self) -> usize {
+        self.frames.dynamic_config().number_of_publishers()
+    }
+
+    /// The oldest frame not yet received, if any; never blocks.
+    pub fn try_receive(&self) -> Result<Option<RawFrame>, FrameError> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(FrameError::Receive {
+                service: self.service.clone(),
+                detail: format!("{e:?}"),
+            }),
+        }
+    }
+
+    /// Blocks until a frame arrives or `timeout` passes (`Ok(None)`).
+    ///
+    /// Waiting is event-driven: between checks of the buffer the thread sleeps in the kernel on
+    /// the frames-ready event (a unix datagram socket), which the publisher notifies after each
+    /// frame; each sleep lasts at most 20 ms, after which the buffer is checked again anyway. No
+    /// busy spinning.
+    pub fn receive_timeout(&self, timeout: Duration) -> Result<Option<RawFrame>, FrameError> {
+        let start = Instant::now();
+        loop {
+            if let Some(frame) = self.try_receive()? {
+                return Ok(Some(frame));
+            }
+            let elapsed = start.elapsed();
+            if elapsed >= timeout {
+                return Ok(None);
+            }
+            let slice = (timeout - elapsed).min(MAX_WAIT_SLICE);
+            match self.listener.timed_wait(|_| {}, slice) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => {
+                    return Err(FrameError::Receive {
+                        service: self.service.clone(),
+                        detail: format!("waiting on the frames-ready event failed: {e:?}"),
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// Removes the iceoryx2 resources of dead nodes (stale shared memory and files left by a killed
+/// run) and returns how many dead nodes were removed. Call it at start.
+///
+/// Nodes that cannot be removed (another process is cleaning them, they belong to another user
+/// or iceoryx2 version) are skipped with a warning; creating any node also cleans dead nodes.
+pub fn cleanup_stale() -> Result<usize, FrameError> {
+    init_iceoryx2();
+    let mut removed = 0;
+    Node::<Ipc>::list(iox_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            let id = format!("{:?}", view.id());
+            match view.blocking_remove_stale_resources(Duration::from_millis(500)) {
+                Ok(()) => removed += 1,
+                Err(e) => tracing::warn!(node = %id, error = ?e, "cannot remove dead iceoryx2 node"),
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| FrameError::Cleanup(format!("listing the nodes failed: {e:?}")))?;
+    Ok(removed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_send_sync<T: Send + Sync>() {}
+
+    #[test]
+    fn ports_are_send_and_sync() {
+        assert_send_sync::<FramePublisher>();
+        assert_send_sync::<FrameSubscriber>();
+    }
+
+    #[test]
+    fn type_name_matches() {
+        assert_eq!(
+            unsafe { <RawFrame as ZeroCopySend>::type_name() },
+            FRAME_TYPE_NAME
+        );
+    }
+
+    #[test]
+    fn run_ids_are_checked() {
+        assert!(check_run_id("run-1_2.3").is_ok());
+        assert!(check_run_id("").is_err());
+        assert!(check_run_id("a/b").is_err());
+        assert!(check_run_id("a b").is_err());
+        assert!(check_run_id(&"x".repeat(201)).is_err());
+    }
+}

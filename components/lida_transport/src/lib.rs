@@ -1,0 +1,17 @@
+//! The transport layer of the distributed runtime. LIDA modules never import this crate:
+//! adapters in `lida_node` put them on the bus.
+//!
+//! - [`keys`]: the key expressions of a run (`lida/<run-id>/<component>/<port>`, liveliness
+//!   under `lida/<run-id>/alive/<component>`).
+//! - [`session`]: opening Zenoh sessions (embedded router, peers, clients) with multicast
+//!   scouting off.
+//! - [`codec`]: the wire encoding of messages (JSON, the documented default).
+//! - [`frames`]: fixed-size sensor frames over iceoryx2 shared memory.
+
+pub mod codec;
+pub mod frames;
+pub mod keys;
+pub mod session;
+
+pub use codec::{DecodeError, decode, encode};
+pub use session::{Mode, SessionOptions, TransportError, open};

@@ -1,0 +1,155 @@
+//! Opening Zenoh sessions the way every lida process does: multicast scouting off (runs on one
+//! network never discover each other by accident), scouting delay 0 (a further session in one
+//! process otherwise stalls ~500 ms), explicit listen and connect endpoints.
+
+use std::path::PathBuf;
+use zenoh::{Config, Session, Wait};
+
+/// The role of a session.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// A router (the launcher embeds one): routes between peers and clients.
+    Router,
+    /// A peer: connects to the endpoints given and, through the router's gossip, directly to
+    /// the other peers.
+    Peer,
+    /// A client: all traffic through the router it connects to.
+    Client,
+}
+
+impl Mode {
+    fn as_str(self) -> &'static str {
+        match self {
+            Mode::Router => "router",
+            Mode::Peer => "peer",
+            Mode::Client => "client",
+        }
+    }
+}
+
+/// How to open a session.
+#[derive(Clone, Debug)]
+pub struct SessionOptions {
+    /// Role.
+    pub mode: Mode,
+    /// Endpoints to listen on (e.g. `tcp/127.0.0.1:7447`).
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
+    /// A Zenoh JSON5 config file to start from (our settings are applied over it).
+    pub config_file: Option<PathBuf>,
+}
+
+impl SessionOptions {
+    /// A peer connecting to `connect`, listening on an ephemeral loopback port.
+    pub fn peer(connect: Vec<String>) -> Self {
+        Self {
+            mode: Mode::Peer,
+            listen: vec!["tcp/127.0.0.1:0".into()],
+            connect,
+            config_file: None,
+        }
+    }
+
+    /// A client of the router at `connect`.
+    pub fn client(connect: Vec<String>) -> Self {
+        Self {
+            mode: Mode::Client,
+            listen: Vec::new(),
+            connect,
+            config_file: None,
+        }
+    }
+}
+
+/// A session could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// The config could not be built.
+    #[error("zenoh config {what}: {reason}")]
+    Config {
+        /// What was being set.
+        what: String,
+        /// Why it failed.
+        reason: String,
+    },
+    /// Zenoh refused to open the session (e.g. the listen port is taken).
+    #[error("cannot open a zenoh {mode} session (listen {listen:?}, connect {connect:?}): {reason}")]
+    Open {
+        /// The role.
+        mode: &'static str,
+        /// Listen endpoints.
+        listen: Vec<String>,
+        /// Connect endpoints.
+        connect: Vec<String>,
+        /// Zenoh's words.
+        reason: String,
+    },
+    /// A declaration (publisher, subscriber, token, queryable) failed.
+    #[error("zenoh: cannot declare {what} on `{key}`: {reason}")]
+    Declare {
+        /// Publisher, subscriber, ...
+        what: &'static str,
+        /// The key expression.
+        key: String,
+        /// Zenoh's words.
+        reason: String,
+    },
+}
+
+impl TransportError {
+    /// A failed declaration.
+    pub fn declare(what: &'static str, key: &str, reason: impl std::fmt::Display) -> Self {
+        Self::Declare {
+            what,
+            key: key.to_owned(),
+            reason: reason.to_string(),
+        }
+    }
+}
+
+fn set(config: &mut Config, key: &str, json5: &str) -> Result<(), TransportError> {
+    config.insert_json5(key, json5).map_err(|e| TransportError::Config {
+        what: format!("{key} = {json5}"),
+        reason: e.to_string(),
+    })
+}
+
+/// Builds the Zenoh config of `options`.
+pub fn config(options: &SessionOptions) -> Result<Config, TransportError> {
+    let mut config = match &options.config_file {
+        Some(path) => Config::from_file(path).map_err(|e| TransportError::Config {
+            what: format!("file {}", path.display()),
+            reason: e.to_string(),
+        })?,
+        None => Config::default(),
+    };
+    set(&mut config, "mode", &format!("\"{}\"", options.mode.as_str()))?;
+    set(&mut config, "scouting/multicast/enabled", "false")?;
+    set(&mut config, "scouting/delay", "0")?;
+    let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
+    set(&mut config, "listen/endpoints", &list(&options.listen))?;
+    set(&mut config, "connect/endpoints", &list(&options.connect))?;
+    Ok(config)
+}
+
+/// Opens a session.
+pub fn open(options: &SessionOptions) -> Result<Session, TransportError> {
+    zenoh::open(config(options)?).wait().map_err(|e| TransportError::Open {
+        mode: options.mode.as_str(),
+        listen: options.listen.clone(),
+        connect: options.connect.clone(),
+        reason: e.to_string(),
+    })
+}
+
+/// The endpoints a router session actually listens on (resolves port 0).
+pub fn listening_endpoints(session: &Session) -> Vec<String> {
+    session
+        .info()
+        .locators()
+        .wait()
+        .into_iter()
+        .map(|l| l.to_string())
+        .collect()
+}
