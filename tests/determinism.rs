@@ -77,11 +77,27 @@ fn the_protocol_shapes_the_report() {
 
 #[test]
 fn without_a_broadcast_a_command_goes_unrewarded() {
-    let agent = lida_config::load_agent(common::root().join("tests/data/configs/agent-valid-sparse-broadcasts.toml")).unwrap();
-    let protocol = Protocol { seed: 2, trials: 2, steps: 90, ..Protocol::default() };
+    let agent = lida_config::load_agent(
+        common::root().join("tests/data/configs/agent-valid-sparse-broadcasts.toml"),
+    )
+    .unwrap();
+    let protocol = Protocol {
+        seed: 2,
+        trials: 2,
+        steps: 90,
+        ..Protocol::default()
+    };
     let report = run_in_process(&agent.config, &common::paper_world(), &protocol, &mut ()).unwrap();
     // A broadcast every third cycle (refractory period 2): 31 of the 91 cycles of a trial.
     assert_eq!(report.broadcasts, 2 * 31);
-    assert_eq!(report.reward_updates + report.missed_updates, report.steps_run, "every command is rewarded or missed");
-    assert_eq!(report.reward_updates, 2 * 30, "a broadcast rewards the command just before it");
+    assert_eq!(
+        report.reward_updates + report.missed_updates,
+        report.steps_run,
+        "every command is rewarded or missed"
+    );
+    assert_eq!(
+        report.reward_updates,
+        2 * 30,
+        "a broadcast rewards the command just before it"
+    );
 }

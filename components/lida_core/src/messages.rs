@@ -154,3 +154,28 @@ pub struct RewardEvent {
     /// The Q update, in the learned mode.
     pub update: Option<RewardUpdate>,
 }
+
+/// A stamped body, for messages whose payload carries no stamp of its own (the CSM's situation,
+/// the Global Workspace's broadcast-or-none, Procedural Memory's candidates, Action Selection's
+/// choice). In lockstep every component publishes exactly one message per cycle on each port,
+/// so "nothing" is an explicit `null` body, never a missing message.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stamped<T> {
+    /// The sensory cycle.
+    pub stamp: Stamp,
+    /// The payload.
+    pub body: T,
+}
+
+/// What the SMS did in one cycle (SMS → environment, and anyone listening).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SmsCycle {
+    /// The sensory cycle.
+    pub stamp: Stamp,
+    /// Whether a conscious broadcast reached the SMS in this cycle.
+    pub broadcast: bool,
+    /// The motor command (none on a closing cycle or without a behaviour).
+    pub command: Option<MotorCommand>,
+    /// The reward the previous command earned, cued by this cycle's broadcast.
+    pub reward: Option<RewardEvent>,
+}

@@ -49,7 +49,13 @@ impl ReportBuilder {
 
     /// One cycle happened: whether it broadcast, the reward it cued, whether a command was
     /// executed.
-    pub fn cycle(&mut self, stamp: &Stamp, broadcast: bool, reward: Option<&RewardEvent>, commanded: bool) {
+    pub fn cycle(
+        &mut self,
+        stamp: &Stamp,
+        broadcast: bool,
+        reward: Option<&RewardEvent>,
+        commanded: bool,
+    ) {
         let r = &mut self.report;
         r.broadcasts += u64::from(broadcast);
         if self.pending && !broadcast {
@@ -64,7 +70,8 @@ impl ReportBuilder {
         }
         if r.steps_run > self.last_sample && r.steps_run.is_multiple_of(self.sample_every) {
             self.last_sample = r.steps_run;
-            r.tracked_reward_curve.push(r.tracked_reward_sum / r.steps_run as f64);
+            r.tracked_reward_curve
+                .push(r.tracked_reward_sum / r.steps_run as f64);
         }
         self.pending = commanded;
         if !stamp.closing {

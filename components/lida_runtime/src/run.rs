@@ -173,7 +173,12 @@ pub fn run_with(
             if let Some(event) = &out.reward {
                 observer.on_reward(event);
             }
-            report.cycle(&frame.stamp, out.broadcast, out.reward.as_ref(), out.command.is_some());
+            report.cycle(
+                &frame.stamp,
+                out.broadcast,
+                out.reward.as_ref(),
+                out.command.is_some(),
+            );
             if frame.stamp.closing {
                 break;
             }

@@ -39,10 +39,20 @@ mod tests {
 
     #[test]
     fn messages_round_trip_and_garbage_is_an_error() {
-        let data = SensoryData { stamp: Stamp { step: 3, virtual_ns: 150_000_000, ..Stamp::default() }, bits: BitSet(0b1010) };
+        let data = SensoryData {
+            stamp: Stamp {
+                step: 3,
+                virtual_ns: 150_000_000,
+                ..Stamp::default()
+            },
+            bits: BitSet(0b1010),
+        };
         let bytes = encode(&data);
         assert_eq!(decode::<SensoryData>("k", &bytes).unwrap(), data);
         let err = decode::<SensoryData>("lida/r/sensory_memory/data", b"\xff garbage").unwrap_err();
-        assert!(err.to_string().contains("lida/r/sensory_memory/data"), "{err}");
+        assert!(
+            err.to_string().contains("lida/r/sensory_memory/data"),
+            "{err}"
+        );
     }
 }

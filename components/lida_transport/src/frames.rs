@@ -7,7 +7,7 @@
 //! - `lida/<run_id>/environment/frames` ([`service_name`]): publish-subscribe of [`RawFrame`],
 //! - `lida/<run_id>/environment/frames-ready` ([`ready_event_name`]): an event the publisher
 //!   notifies after every frame, so that [`FrameSubscriber::receive_timeout`] sleeps in the
-//!   kernel instead of polling.
+//!   kernel instead of polling (after a 20 µs poll, [`DEFAULT_SPIN`]).
 //!
 //! # Delivery guarantees (lockstep)
 //!
@@ -21,13 +21,23 @@
 //! - Frames published before a subscriber exists are lost (history 0). Call
 //!   [`FramePublisher::wait_for_subscribers`] (or poll [`FramePublisher::subscriber_count`])
 //!   before publishing the first frame.
+//! - Frames still in a subscriber's buffer when the publisher is dropped stay readable only if
+//!   that subscriber has *connected* to this publisher, which iceoryx2 does lazily, in the
+//!   subscriber's first `try_receive` / `receive_timeout` after the publisher appeared (the
+//!   publisher notifies the event on creation to wake waiting subscribers for this). So the
+//!   environment must not drop its publisher right after the last frame unless it knows the
+//!   subscribers have received a frame from it; in lockstep, the agent's reply to the closing
+//!   cycle is that knowledge.
 //!
 //! # Resources
 //!
 //! iceoryx2 keeps its management files under its root path (`/tmp/iceoryx2/` on Linux, a
 //! compile-time constant in 0.10, there is no environment variable for it) and the shared
-//! memory under `/dev/shm` (`iox2_*` names, hashed). Everything one side created is removed when
-//! it is dropped and the last owner of a service removes the service. A process killed with
+//! memory under `/dev/shm` (`iox2_<hash>_<id>.*` names: service names are hashed, so no file
+//! name contains the run id). Everything one side created is removed when it is dropped and the
+//! last owner of a service removes the service; the only file that stays is iceoryx2's global
+//! management segment (`/dev/shm/iox2_*_node.0_10_0.global_mgmt`, 16 bytes, shared by all runs
+//! and created by the first node ever). A process killed with
 //! `kill -9` leaves a dead node behind: [`cleanup_stale`] (call it at start) removes it, and
 //! creating any node also cleans dead nodes up.
 //!
@@ -43,6 +53,7 @@ use std::sync::{Once, OnceLock};
 use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
+use iceoryx2::node::NodeView;
 use iceoryx2::port::BackpressureAction;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -79,13 +90,16 @@ pub const MAX_SUBSCRIBERS: usize = 4;
 /// it returns [`FrameError::Backpressure`].
 pub const DEFAULT_BLOCK_TIMEOUT: Duration = Duration::from_secs(30);
 
+/// How long [`FrameSubscriber::receive_timeout`] polls the buffer (yielding between checks)
+/// before it sleeps on the frames-ready event, unless changed with
+/// [`FrameSubscriber::set_spin`].
+pub const DEFAULT_SPIN: Duration = Duration::from_micros(20);
+
 /// How long one kernel wait in [`FrameSubscriber::receive_timeout`] lasts at most before the
 /// buffer is checked again (a safety net; normally the publisher's event wakes it earlier).
 const MAX_WAIT_SLICE: Duration = Duration::from_millis(20);
 /// Longest run id accepted: the longest service name must fit iceoryx2's 255 characters.
 const MAX_RUN_ID_LEN: usize = 200;
-/// The `type_name` under which [`RawFrame`] is registered; both sides must agree.
-const FRAME_TYPE_NAME: &str = "lida_transport::frames::RawFrame.v1";
 
 /// A fixed-size, `#[repr(C)]` sensor frame for shared memory (no padding: 696 bytes).
 ///
@@ -355,12 +369,7 @@ fn iox_config() -> &'static Config {
 struct TracingLogger;
 
 impl iceoryx2_log::Log for TracingLogger {
-    fn log(
-        &self,
-        log_level: LogLevel,
-        origin: fmt::Arguments,
-        formatted_message: fmt::Arguments,
-    ) {
+    fn log(&self, log_level: LogLevel, origin: fmt::Arguments, formatted_message: fmt::Arguments) {
         match log_level {
             LogLevel::Trace => {
                 tracing::trace!(target: "iceoryx2", origin = %origin, "{formatted_message}")
@@ -521,6 +530,10 @@ impl FramePublisher {
             })
             .create()
             .map_err(|e| setup_err(&service, "create the publisher", e))?;
+        // Wake subscribers already waiting, so that they connect to the new publisher at once.
+        if let Err(e) = notifier.notify() {
+            tracing::debug!(service = %service, error = ?e, "frames-ready notification failed");
+        }
         Ok(Self {
             publisher,
             notifier,
@@ -607,12 +620,14 @@ pub struct FrameSubscriber {
     _ready: ReadyService,
     _node: Node<Ipc>,
     service: String,
+    spin: Duration,
 }
 
 impl fmt::Debug for FrameSubscriber {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("FrameSubscriber")
             .field("service", &self.service)
+            .field("spin", &self.spin)
             .finish_non_exhaustive()
     }
 }
@@ -644,6 +659,7 @@ impl FrameSubscriber {
             _ready: ready,
             _node: node,
             service,
+            spin: DEFAULT_SPIN,
         })
     }
 
@@ -670,14 +686,33 @@ impl FrameSubscriber {
         }
     }
 
+    /// Sets how long [`FrameSubscriber::receive_timeout`] polls (yielding the CPU between
+    /// checks) before it sleeps on the event; [`DEFAULT_SPIN`] unless set. `Duration::ZERO`
+    /// sleeps at once (one-way latency then ~40 µs instead of ~1 µs).
+    pub fn set_spin(&mut self, spin: Duration) {
+        self.spin = spin;
+    }
+
     /// Blocks until a frame arrives or `timeout` passes (`Ok(None)`).
     ///
-    /// Waiting is event-driven: between checks of the buffer the thread sleeps in the kernel on
-    /// the frames-ready event (a unix datagram socket), which the publisher notifies after each
-    /// frame; each sleep lasts at most 20 ms, after which the buffer is checked again anyway. No
-    /// busy spinning.
+    /// Waiting is event-driven, after a short poll: for the first [`DEFAULT_SPIN`] (20 µs, see
+    /// [`FrameSubscriber::set_spin`]) the buffer is polled with `yield_now` between checks, which
+    /// catches a frame that follows quickly in lockstep at ~1 µs; then the thread sleeps in the
+    /// kernel on the frames-ready event (a unix datagram socket), which the publisher notifies
+    /// after each frame. Each sleep lasts at most 20 ms, after which the buffer is checked again
+    /// anyway. No long busy spinning.
     pub fn receive_timeout(&self, timeout: Duration) -> Result<Option<RawFrame>, FrameError> {
         let start = Instant::now();
+        let spin = self.spin.min(timeout);
+        loop {
+            if let Some(frame) = self.try_receive()? {
+                return Ok(Some(frame));
+            }
+            if start.elapsed() >= spin {
+                break;
+            }
+            std::thread::yield_now();
+        }
         loop {
             if let Some(frame) = self.try_receive()? {
                 return Ok(Some(frame));
@@ -713,7 +748,9 @@ pub fn cleanup_stale() -> Result<usize, FrameError> {
             let id = format!("{:?}", view.id());
             match view.blocking_remove_stale_resources(Duration::from_millis(500)) {
                 Ok(()) => removed += 1,
-                Err(e) => tracing::warn!(node = %id, error = ?e, "cannot remove dead iceoryx2 node"),
+                Err(e) => {
+                    tracing::warn!(node = %id, error = ?e, "cannot remove dead iceoryx2 node")
+                }
             }
         }
         CallbackProgression::Continue
@@ -738,7 +775,7 @@ mod tests {
     fn type_name_matches() {
         assert_eq!(
             unsafe { <RawFrame as ZeroCopySend>::type_name() },
-            FRAME_TYPE_NAME
+            "lida_transport::frames::RawFrame.v1"
         );
     }
 

@@ -41,7 +41,8 @@ pub struct SessionOptions {
 }
 
 impl SessionOptions {
-    /// A peer connecting to `connect`, listening on an ephemeral loopback port.
+    /// A peer connecting to `connect`, listening on an ephemeral loopback port so that the
+    /// other peers it learns of through gossip can link to it directly.
     pub fn peer(connect: Vec<String>) -> Self {
         Self {
             mode: Mode::Peer,
@@ -74,7 +75,9 @@ pub enum TransportError {
         reason: String,
     },
     /// Zenoh refused to open the session (e.g. the listen port is taken).
-    #[error("cannot open a zenoh {mode} session (listen {listen:?}, connect {connect:?}): {reason}")]
+    #[error(
+        "cannot open a zenoh {mode} session (listen {listen:?}, connect {connect:?}): {reason}"
+    )]
     Open {
         /// The role.
         mode: &'static str,
@@ -109,10 +112,12 @@ impl TransportError {
 }
 
 fn set(config: &mut Config, key: &str, json5: &str) -> Result<(), TransportError> {
-    config.insert_json5(key, json5).map_err(|e| TransportError::Config {
-        what: format!("{key} = {json5}"),
-        reason: e.to_string(),
-    })
+    config
+        .insert_json5(key, json5)
+        .map_err(|e| TransportError::Config {
+            what: format!("{key} = {json5}"),
+            reason: e.to_string(),
+        })
 }
 
 /// Builds the Zenoh config of `options`.
@@ -124,7 +129,11 @@ pub fn config(options: &SessionOptions) -> Result<Config, TransportError> {
         })?,
         None => Config::default(),
     };
-    set(&mut config, "mode", &format!("\"{}\"", options.mode.as_str()))?;
+    set(
+        &mut config,
+        "mode",
+        &format!("\"{}\"", options.mode.as_str()),
+    )?;
     set(&mut config, "scouting/multicast/enabled", "false")?;
     set(&mut config, "scouting/delay", "0")?;
     let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
@@ -135,21 +144,30 @@ pub fn config(options: &SessionOptions) -> Result<Config, TransportError> {
 
 /// Opens a session.
 pub fn open(options: &SessionOptions) -> Result<Session, TransportError> {
-    zenoh::open(config(options)?).wait().map_err(|e| TransportError::Open {
-        mode: options.mode.as_str(),
-        listen: options.listen.clone(),
-        connect: options.connect.clone(),
-        reason: e.to_string(),
-    })
+    zenoh::open(config(options)?)
+        .wait()
+        .map_err(|e| TransportError::Open {
+            mode: options.mode.as_str(),
+            listen: options.listen.clone(),
+            connect: options.connect.clone(),
+            reason: e.to_string(),
+        })
 }
 
-/// The endpoints a router session actually listens on (resolves port 0).
-pub fn listening_endpoints(session: &Session) -> Vec<String> {
-    session
-        .info()
-        .locators()
-        .wait()
-        .into_iter()
-        .map(|l| l.to_string())
-        .collect()
+/// A loopback TCP endpoint on a port that was free a moment ago (the OS picked it). Zenoh's
+/// own port-0 listening does not report the port it got through the stable API.
+pub fn free_loopback_endpoint() -> Result<String, TransportError> {
+    let listener =
+        std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| TransportError::Config {
+            what: "a free loopback port".into(),
+            reason: e.to_string(),
+        })?;
+    let port = listener
+        .local_addr()
+        .map(|a| a.port())
+        .map_err(|e| TransportError::Config {
+            what: "a free loopback port".into(),
+            reason: e.to_string(),
+        })?;
+    Ok(format!("tcp/127.0.0.1:{port}"))
 }

@@ -3,6 +3,8 @@
 
 mod defaults;
 mod experiment;
+mod launch;
+mod node;
 mod run;
 mod trace;
 
@@ -25,6 +27,11 @@ enum Command {
     /// Run the paper's six conditions (or the given agents) over many seeds, in parallel, and
     /// write Table 1, Figure 5, runs.csv and summary.json.
     Experiment(experiment::ExperimentArgs),
+    /// Start the whole graph as child processes over Zenoh (one per component by default),
+    /// run the protocol in lockstep and stop every child cleanly.
+    Launch(launch::LaunchArgs),
+    /// Run one or more components (comma-separated) as this process, joined to a run.
+    Node(node::NodeArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +45,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => experiment::run(args),
+        Command::Launch(args) => launch::run(args),
+        Command::Node(args) => node::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -61,7 +61,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_report(name: &str, protocol: &Protocol, report: &RunReport) {
+pub(crate) fn print_report(name: &str, protocol: &Protocol, report: &RunReport) {
     println!(
         "agent {name}, seed {}, {} trials × {} steps",
         protocol.seed, protocol.trials, protocol.steps

@@ -1,0 +1,174 @@
+//! The environment node: owns the world and time, and drives the lockstep. For each cycle it
+//! senses, publishes the frame, and waits for the SMS's output stamped with that cycle before
+//! it applies the command and advances. It accounts the run with the same `ReportBuilder` as
+//! the in-process executor, publishes each trial's metrics and, at the end, the run report.
+
+use crate::graph::ComponentKind;
+use crate::message::Message;
+use crate::node::{Event, NodeError, announce, subscribe_control, subscribe_inputs};
+use lida_config::AgentModules;
+use lida_core::config::{AgentConfig, WorldConfig};
+use lida_core::{SmsCycle, Stamp};
+use lida_environment::{TrialMetrics, World};
+use lida_runtime::{Protocol, ReportBuilder};
+use lida_transport::{TransportError, encode, keys};
+use serde::{Deserialize, Serialize};
+use std::sync::mpsc;
+use zenoh::{Session, Wait};
+
+/// The end of a trial (environment/trial).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialEnd {
+    /// The trial's closing cycle.
+    pub stamp: Stamp,
+    /// The world's metrics for the trial.
+    pub metrics: TrialMetrics,
+}
+
+struct Publishers<'a> {
+    run: String,
+    frame: zenoh::pubsub::Publisher<'a>,
+    trial: zenoh::pubsub::Publisher<'a>,
+    report: zenoh::pubsub::Publisher<'a>,
+}
+
+impl Publishers<'_> {
+    fn put(publisher: &zenoh::pubsub::Publisher<'_>, payload: Vec<u8>) -> Result<(), NodeError> {
+        publisher
+            .put(payload)
+            .wait()
+            .map_err(|e| NodeError::Publish {
+                key: publisher.key_expr().to_string(),
+                reason: e.to_string(),
+            })
+    }
+}
+
+fn publisher<'a>(
+    session: &'a Session,
+    run: &str,
+    port: &str,
+) -> Result<zenoh::pubsub::Publisher<'a>, TransportError> {
+    let key = keys::data(run, ComponentKind::Environment.name(), port);
+    session
+        .declare_publisher(key.clone())
+        .wait()
+        .map_err(|e| TransportError::declare("publisher", &key, e))
+}
+
+/// Runs the environment node until the launcher stops the run.
+pub fn run_environment(
+    session: &Session,
+    run: &str,
+    agent: &AgentConfig,
+    world: &WorldConfig,
+) -> Result<(), NodeError> {
+    let kind = ComponentKind::Environment;
+    let (tx, rx) = mpsc::channel();
+    let _control = subscribe_control(session, run, tx.clone())?;
+    let _inputs = subscribe_inputs(session, run, kind, &tx)?;
+    let publishers = Publishers {
+        run: run.to_owned(),
+        frame: publisher(session, run, "frame")?,
+        trial: publisher(session, run, "trial")?,
+        report: publisher(session, run, "report")?,
+    };
+    let _announced = announce(session, run, kind)?;
+    let protocol = loop {
+        match rx.recv().map_err(|_| NodeError::Closed)? {
+            Event::Start(p) => break p,
+            Event::Stop => return Ok(()),
+            Event::Input(..) => tracing::warn!("environment: SMS output before the start, ignored"),
+        }
+    };
+    if protocol.run_id.as_str() != publishers.run {
+        return Err(NodeError::Protocol(format!(
+            "start for run `{}` reached run `{}`",
+            protocol.run_id, publishers.run
+        )));
+    }
+    let modules = AgentModules::build(agent, world, protocol.seed)?;
+    let tracked = modules
+        .sms
+        .fsm_index(&protocol.tracked_fsm)
+        .ok_or_else(|| {
+            NodeError::Protocol(format!(
+                "FSM `{}` (to track) is not in the network",
+                protocol.tracked_fsm
+            ))
+        })?;
+    let mut world = World::new(world)?;
+    if drive(&mut world, &protocol, tracked, &publishers, &rx)? {
+        // Stay up (and alive) until the launcher says stop, so that late subscribers still
+        // find the report.
+        while !matches!(rx.recv(), Ok(Event::Stop) | Err(_)) {}
+    }
+    Ok(())
+}
+
+/// The lockstep loop; `Ok(false)` if stopped before the end.
+fn drive(
+    world: &mut World,
+    protocol: &Protocol,
+    tracked: usize,
+    publishers: &Publishers<'_>,
+    rx: &mpsc::Receiver<Event>,
+) -> Result<bool, NodeError> {
+    let step_ns = world.step_duration_ns();
+    let mut report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
+    let mut cycles: u64 = 0;
+    for trial in 0..protocol.trials {
+        world.reset();
+        report.start_trial();
+        for step in 0..=protocol.steps {
+            let stamp = protocol.stamp(trial, step, cycles * step_ns);
+            cycles += 1;
+            let frame = world.sense(stamp.clone());
+            Publishers::put(&publishers.frame, encode(&frame))?;
+            let Some(out) = wait_for_sms(rx, &stamp)? else {
+                return Ok(false);
+            };
+            report.cycle(
+                &stamp,
+                out.broadcast,
+                out.reward.as_ref(),
+                out.command.is_some(),
+            );
+            if stamp.closing {
+                let end = TrialEnd {
+                    stamp,
+                    metrics: world.metrics(),
+                };
+                Publishers::put(&publishers.trial, encode(&end))?;
+                report.end_trial(trial, end.metrics);
+                break;
+            }
+            match &out.command {
+                Some(command) => world.apply(command.command)?,
+                None => world.idle(),
+            }
+        }
+    }
+    Publishers::put(&publishers.report, encode(&report.finish()))?;
+    Ok(true)
+}
+
+/// Waits for the SMS output of the cycle `stamp`; `None` if the run is stopped first.
+fn wait_for_sms(rx: &mpsc::Receiver<Event>, stamp: &Stamp) -> Result<Option<SmsCycle>, NodeError> {
+    loop {
+        match rx.recv().map_err(|_| NodeError::Closed)? {
+            Event::Stop => return Ok(None),
+            Event::Start(_) => tracing::warn!("environment: a second start, ignored"),
+            Event::Input(_, Message::Sms(out)) => {
+                if (out.stamp.trial, out.stamp.step) == (stamp.trial, stamp.step) {
+                    return Ok(Some(out));
+                }
+                return Err(NodeError::Protocol(format!(
+                    "SMS output for trial {} step {} while waiting for trial {} step {}",
+                    out.stamp.trial, out.stamp.step, stamp.trial, stamp.step
+                )));
+            }
+            Event::Input(..) => {}
+        }
+    }
+}

@@ -1,0 +1,398 @@
+//! The launcher: embeds a Zenoh router on loopback, starts the graph as child processes (one
+//! per placement group), waits for every component's liveliness token, starts the run, follows
+//! it, and stops every child cleanly — at the end, on an interrupt, or when a component dies
+//! (noticed through its liveliness token).
+
+use crate::environment::TrialEnd;
+use crate::graph::ComponentKind;
+use crate::placement::Placement;
+use lida_core::SmsCycle;
+use lida_runtime::{Protocol, RunReport};
+use lida_transport::session::free_loopback_endpoint;
+use lida_transport::{Mode, SessionOptions, TransportError, decode, encode, keys};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use zenoh::sample::SampleKind;
+use zenoh::{Session, Wait};
+
+/// Where `lida launch` listens unless told otherwise, and where clients look first.
+pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
+/// The name of the launcher's own liveliness token: nodes exit when it goes away.
+pub const LAUNCHER: &str = "launcher";
+
+/// What to launch.
+#[derive(Clone, Debug)]
+pub struct LaunchOptions {
+    /// Agent config file (passed to the children).
+    pub agent: PathBuf,
+    /// World config file.
+    pub world: PathBuf,
+    /// Which components share a process.
+    pub placement: Placement,
+    /// The run (its `run_id` namespaces everything).
+    pub protocol: Protocol,
+    /// Where the embedded router listens (`None`: the default endpoint, or a free port if it is
+    /// taken).
+    pub listen: Option<String>,
+    /// The `lida` executable to start the nodes with.
+    pub exe: PathBuf,
+    /// How long components may take to come up.
+    pub ready_timeout: Duration,
+}
+
+/// Follows a launched run.
+pub trait LaunchObserver {
+    /// Every component is up; the run starts now.
+    fn on_ready(&mut self, _endpoint: &str, _startup: Duration) {}
+    /// The SMS finished a cycle.
+    fn on_sms(&mut self, _cycle: &SmsCycle) {}
+    /// A trial ended.
+    fn on_trial(&mut self, _end: &TrialEnd) {}
+}
+
+impl LaunchObserver for () {}
+
+/// Why a launch failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// The bus failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// A child could not be started.
+    #[error("cannot start `{command}`: {reason}")]
+    Spawn {
+        /// The command line.
+        command: String,
+        /// Why.
+        reason: String,
+    },
+    /// Components did not come up in time.
+    #[error("components not up after {seconds} s: {missing}")]
+    NotReady {
+        /// Seconds waited.
+        seconds: u64,
+        /// Which.
+        missing: String,
+    },
+    /// A component died during the run.
+    #[error("component `{component}` died during the run ({status})")]
+    ComponentDied {
+        /// Which.
+        component: String,
+        /// Its exit status, if known.
+        status: String,
+    },
+    /// A child exited with an error after the run.
+    #[error("process `{components}` exited with {status}")]
+    ChildFailed {
+        /// Its components.
+        components: String,
+        /// Its status.
+        status: String,
+    },
+    /// Interrupted (Ctrl-C); the children were stopped.
+    #[error("interrupted; every component was stopped")]
+    Interrupted,
+    /// A message could not be decoded.
+    #[error(transparent)]
+    Decode(#[from] lida_transport::DecodeError),
+}
+
+enum Event {
+    Alive(String),
+    Dead(String),
+    Sms(Vec<u8>),
+    Trial(Vec<u8>),
+    Report(Vec<u8>),
+}
+
+struct Children {
+    children: Vec<(String, Child)>,
+}
+
+impl Children {
+    /// The group whose process has exited, with its status.
+    fn exited(&mut self) -> Option<(String, String)> {
+        for (name, child) in &mut self.children {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Some((name.clone(), status.to_string()));
+            }
+        }
+        None
+    }
+
+    /// Waits up to `grace` for every child, then kills the rest. Returns the failures.
+    fn stop(&mut self, grace: Duration) -> Vec<(String, String)> {
+        let deadline = Instant::now() + grace;
+        let mut failures = Vec::new();
+        for (name, child) in &mut self.children {
+            loop {
+                match child.try_wait() {
+                    Ok(Some(status)) => {
+                        if !status.success() {
+                            failures.push((name.clone(), status.to_string()));
+                        }
+                        break;
+                    }
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(10))
+                    }
+                    _ => {
+                        tracing::warn!("`{name}` did not stop in time: killing it");
+                        let _ = child.kill();
+                        let _ = child.wait();
+                        failures.push((name.clone(), "killed after the grace period".into()));
+                        break;
+                    }
+                }
+            }
+        }
+        self.children.clear();
+        failures
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for (_, child) in &mut self.children {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+fn open_router(listen: Option<&str>) -> Result<(Session, String), TransportError> {
+    let options = |endpoint: &str| SessionOptions {
+        mode: Mode::Router,
+        listen: vec![endpoint.to_owned()],
+        connect: Vec::new(),
+        config_file: None,
+    };
+    if let Some(endpoint) = listen {
+        return Ok((
+            lida_transport::open(&options(endpoint))?,
+            endpoint.to_owned(),
+        ));
+    }
+    match lida_transport::open(&options(DEFAULT_ENDPOINT)) {
+        Ok(s) => Ok((s, DEFAULT_ENDPOINT.to_owned())),
+        Err(e) => {
+            tracing::info!("{DEFAULT_ENDPOINT} is taken ({e}); listening on a free port");
+            let endpoint = free_loopback_endpoint()?;
+            Ok((lida_transport::open(&options(&endpoint))?, endpoint))
+        }
+    }
+}
+
+fn subscribe(
+    session: &Session,
+    key: String,
+    tx: mpsc::Sender<Event>,
+    wrap: fn(Vec<u8>) -> Event,
+) -> Result<zenoh::pubsub::Subscriber<()>, TransportError> {
+    session
+        .declare_subscriber(&key)
+        .callback(move |sample| {
+            let _ = tx.send(wrap(sample.payload().to_bytes().into_owned()));
+        })
+        .wait()
+        .map_err(|e| TransportError::declare("subscriber", &key, e))
+}
+
+/// Launches the graph, runs the protocol and stops everything. Returns the run's report, as
+/// the environment node accounted it.
+pub fn launch(
+    options: &LaunchOptions,
+    observer: &mut dyn LaunchObserver,
+    interrupted: &AtomicBool,
+) -> Result<RunReport, LaunchError> {
+    let started = Instant::now();
+    let run = options.protocol.run_id.as_str().to_owned();
+    let (session, endpoint) = open_router(options.listen.as_deref())?;
+    let (tx, rx) = mpsc::channel();
+    let alive_tx = tx.clone();
+    let alive_key = keys::alive_all(&run);
+    let _alive = session
+        .liveliness()
+        .declare_subscriber(&alive_key)
+        .history(true)
+        .callback(move |sample| {
+            let name = sample
+                .key_expr()
+                .as_str()
+                .rsplit('/')
+                .next()
+                .unwrap_or_default()
+                .to_owned();
+            let _ = alive_tx.send(match sample.kind() {
+                SampleKind::Put => Event::Alive(name),
+                SampleKind::Delete => Event::Dead(name),
+            });
+        })
+        .wait()
+        .map_err(|e| TransportError::declare("liveliness subscriber", &alive_key, e))?;
+    let _token = session
+        .liveliness()
+        .declare_token(keys::alive(&run, LAUNCHER))
+        .wait()
+        .map_err(|e| {
+            TransportError::declare("liveliness token", &keys::alive(&run, LAUNCHER), e)
+        })?;
+    let env = ComponentKind::Environment.name();
+    let _subs = [
+        subscribe(
+            &session,
+            keys::data(&run, ComponentKind::Sms.name(), "output"),
+            tx.clone(),
+            Event::Sms,
+        )?,
+        subscribe(
+            &session,
+            keys::data(&run, env, "trial"),
+            tx.clone(),
+            Event::Trial,
+        )?,
+        subscribe(
+            &session,
+            keys::data(&run, env, "report"),
+            tx.clone(),
+            Event::Report,
+        )?,
+    ];
+    drop(tx);
+    let mut children = Children {
+        children: Vec::new(),
+    };
+    for group in &options.placement.processes {
+        let names = group.components.join(",");
+        let args = [
+            "node".to_owned(),
+            names.clone(),
+            "--agent".into(),
+            options.agent.display().to_string(),
+            "--world".into(),
+            options.world.display().to_string(),
+            "--run-id".into(),
+            run.clone(),
+            "--connect".into(),
+            endpoint.clone(),
+        ];
+        if group.host != "local" {
+            println!(
+                "on host {}: {} {}",
+                group.host,
+                options.exe.display(),
+                args.join(" ")
+            );
+            continue;
+        }
+        let child = Command::new(&options.exe)
+            .args(&args)
+            .stdin(Stdio::null())
+            .spawn()
+            .map_err(|e| LaunchError::Spawn {
+                command: format!("{} {}", options.exe.display(), args.join(" ")),
+                reason: e.to_string(),
+            })?;
+        children.children.push((names, child));
+    }
+    let result = follow(
+        options,
+        &session,
+        &endpoint,
+        &rx,
+        &mut children,
+        observer,
+        interrupted,
+        started,
+    );
+    // Stop: tell every node, give them a moment, then make sure.
+    let _ = session
+        .put(crate::node::control_key(&run, "stop"), Vec::<u8>::new())
+        .wait();
+    let failures = children.stop(Duration::from_secs(5));
+    let report = result?;
+    if let Some((components, status)) = failures.into_iter().next() {
+        return Err(LaunchError::ChildFailed { components, status });
+    }
+    Ok(report)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn follow(
+    options: &LaunchOptions,
+    session: &Session,
+    endpoint: &str,
+    rx: &mpsc::Receiver<Event>,
+    children: &mut Children,
+    observer: &mut dyn LaunchObserver,
+    interrupted: &AtomicBool,
+    started: Instant,
+) -> Result<RunReport, LaunchError> {
+    let run = options.protocol.run_id.as_str();
+    let mut waiting: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
+    let deadline = Instant::now() + options.ready_timeout;
+    let mut running = false;
+    loop {
+        if interrupted.load(Ordering::Relaxed) {
+            return Err(LaunchError::Interrupted);
+        }
+        if let Some((components, status)) = children.exited() {
+            return Err(LaunchError::ComponentDied {
+                component: components,
+                status,
+            });
+        }
+        if !running && Instant::now() > deadline {
+            return Err(LaunchError::NotReady {
+                seconds: options.ready_timeout.as_secs(),
+                missing: waiting.join(", "),
+            });
+        }
+        let event = match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(e) => e,
+            Err(mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(mpsc::RecvTimeoutError::Disconnected) => return Err(LaunchError::Interrupted),
+        };
+        match event {
+            Event::Alive(name) => {
+                waiting.retain(|w| *w != name);
+                if waiting.is_empty() && !running {
+                    running = true;
+                    observer.on_ready(endpoint, started.elapsed());
+                    session
+                        .put(
+                            crate::node::control_key(run, "start"),
+                            encode(&options.protocol),
+                        )
+                        .wait()
+                        .map_err(|e| TransportError::declare("put", "control/start", e))?;
+                }
+            }
+            Event::Dead(name) if name != LAUNCHER => {
+                let status = children
+                    .exited()
+                    .map(|(_, s)| s)
+                    .unwrap_or_else(|| "liveliness lost".into());
+                return Err(LaunchError::ComponentDied {
+                    component: name,
+                    status,
+                });
+            }
+            Event::Dead(_) => {}
+            Event::Sms(bytes) => {
+                observer.on_sms(&decode(&keys::data(run, "sms", "output"), &bytes)?)
+            }
+            Event::Trial(bytes) => {
+                observer.on_trial(&decode(&keys::data(run, "environment", "trial"), &bytes)?)
+            }
+            Event::Report(bytes) => {
+                return Ok(decode(&keys::data(run, "environment", "report"), &bytes)?);
+            }
+        }
+    }
+}

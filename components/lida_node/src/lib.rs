@@ -1,0 +1,23 @@
+//! The distributed runtime: every component its own Zenoh participant, wired by the key
+//! expressions of `lida_transport::keys`, running the very module structs of the in-process
+//! executor through thin adapters.
+//!
+//! - [`graph`]: components, their ports and types (one table for nodes, launcher and tools).
+//! - [`message`]: the closed enum of bus messages, decoded by port.
+//! - [`adapters`]: one module of `AgentModules` per component, on the bus.
+//! - [`node`]: the lockstep node runner, liveliness, `@describe`.
+//! - [`environment`]: the environment node that owns time and drives the lockstep.
+//! - [`placement`]: which components share a process, and on which host.
+//! - [`launcher`]: the embedded router, child processes, start, collection, clean stop.
+
+pub mod adapters;
+pub mod environment;
+pub mod graph;
+pub mod launcher;
+pub mod message;
+pub mod node;
+pub mod placement;
+pub mod process;
+
+pub use graph::ComponentKind;
+pub use node::NodeError;

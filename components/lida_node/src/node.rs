@@ -1,0 +1,216 @@
+//! The node runner: one component of the agent as a Zenoh participant. It subscribes to its
+//! input ports, declares its liveliness token once it listens, waits for the launcher's start
+//! (which carries the protocol and seed), and then processes a cycle whenever every input port
+//! holds a message (lockstep: one message per port per cycle, FIFO per publisher).
+
+use crate::adapters::{Adapter, CycleError};
+use crate::graph::ComponentKind;
+use crate::message::Message;
+use lida_config::AgentModules;
+use lida_core::InvalidConfig;
+use lida_core::config::{AgentConfig, WorldConfig};
+use lida_runtime::Protocol;
+use lida_transport::{TransportError, keys};
+use std::collections::VecDeque;
+use std::sync::mpsc;
+use std::time::Duration;
+use zenoh::{Session, Wait};
+
+/// The control port of a run: `lida/<run>/control/start` (payload: the protocol as JSON) and
+/// `lida/<run>/control/stop`.
+pub fn control_key(run: &str, what: &str) -> String {
+    keys::data(run, "control", what)
+}
+
+/// Why a node stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// The bus failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// The configs do not fit (normally caught before launch).
+    #[error("config: {0}")]
+    Config(#[from] InvalidConfig),
+    /// Inputs of one cycle did not match.
+    #[error(transparent)]
+    Cycle(#[from] CycleError),
+    /// The world failed.
+    #[error("world: {0}")]
+    World(#[from] lida_environment::WorldError),
+    /// The run's protocol could not be used.
+    #[error("protocol: {0}")]
+    Protocol(String),
+    /// Publishing failed.
+    #[error("publish on `{key}`: {reason}")]
+    Publish {
+        /// The key.
+        key: String,
+        /// Zenoh's words.
+        reason: String,
+    },
+    /// The session ended under the node.
+    #[error("the session closed")]
+    Closed,
+}
+
+/// What reaches a node's loop.
+#[derive(Debug)]
+pub(crate) enum Event {
+    /// A decoded message on input `index`.
+    Input(usize, Message),
+    /// The launcher started the run.
+    Start(Protocol),
+    /// The launcher stopped the run.
+    Stop,
+}
+
+/// Subscribes to the control port; start/stop become events.
+pub(crate) fn subscribe_control(
+    session: &Session,
+    run: &str,
+    tx: mpsc::Sender<Event>,
+) -> Result<zenoh::pubsub::Subscriber<()>, TransportError> {
+    let key = keys::data(run, "control", "*");
+    let start_key = control_key(run, "start");
+    session
+        .declare_subscriber(&key)
+        .callback(move |sample| {
+            let k = sample.key_expr().as_str();
+            let event = if k == start_key {
+                match lida_transport::decode::<Protocol>(k, &sample.payload().to_bytes()) {
+                    Ok(p) => Event::Start(p),
+                    Err(e) => {
+                        tracing::error!("{e}");
+                        return;
+                    }
+                }
+            } else {
+                Event::Stop
+            };
+            let _ = tx.send(event);
+        })
+        .wait()
+        .map_err(|e| TransportError::declare("subscriber", &key, e))
+}
+
+/// Subscribes to every input port of `kind`; decoded messages become events.
+pub(crate) fn subscribe_inputs(
+    session: &Session,
+    run: &str,
+    kind: ComponentKind,
+    tx: &mpsc::Sender<Event>,
+) -> Result<Vec<zenoh::pubsub::Subscriber<()>>, TransportError> {
+    let mut subscribers = Vec::new();
+    for (index, &(from, port)) in kind.inputs().iter().enumerate() {
+        let key = keys::data(run, from.name(), port);
+        let tx = tx.clone();
+        let subscriber = session
+            .declare_subscriber(&key)
+            .callback(move |sample| {
+                let k = sample.key_expr().as_str();
+                match Message::decode((from, port), k, &sample.payload().to_bytes()) {
+                    Ok(message) => {
+                        let _ = tx.send(Event::Input(index, message));
+                    }
+                    Err(e) => tracing::error!("dropped a message: {e}"),
+                }
+            })
+            .wait()
+            .map_err(|e| TransportError::declare("subscriber", &key, e))?;
+        subscribers.push(subscriber);
+    }
+    Ok(subscribers)
+}
+
+/// Declares the liveliness token and the `@describe` queryable of `kind`.
+pub(crate) fn announce(
+    session: &Session,
+    run: &str,
+    kind: ComponentKind,
+) -> Result<
+    (
+        zenoh::liveliness::LivelinessToken,
+        zenoh::query::Queryable<()>,
+    ),
+    TransportError,
+> {
+    let describe_key = keys::describe(run, kind.name());
+    let description = serde_json::json!({
+        "component": kind.name(),
+        "pid": std::process::id(),
+        "inputs": kind.inputs().iter().map(|(c, p)| keys::data(run, c.name(), p)).collect::<Vec<_>>(),
+        "outputs": kind.outputs().iter().map(|p| serde_json::json!({
+            "key": keys::data(run, kind.name(), p),
+            "type": kind.message_type(p),
+        })).collect::<Vec<_>>(),
+    })
+    .to_string();
+    let reply_key = describe_key.clone();
+    let queryable = session
+        .declare_queryable(&describe_key)
+        .callback(move |query| {
+            if let Err(e) = query.reply(&reply_key, description.clone()).wait() {
+                tracing::warn!("describe reply failed: {e}");
+            }
+        })
+        .wait()
+        .map_err(|e| TransportError::declare("queryable", &describe_key, e))?;
+    let alive = keys::alive(run, kind.name());
+    let token = session
+        .liveliness()
+        .declare_token(&alive)
+        .wait()
+        .map_err(|e| TransportError::declare("liveliness token", &alive, e))?;
+    Ok((token, queryable))
+}
+
+/// Runs one agent component (not the environment) until the launcher stops the run.
+pub fn run_component(
+    session: &Session,
+    run: &str,
+    kind: ComponentKind,
+    agent: &AgentConfig,
+    world: &WorldConfig,
+) -> Result<(), NodeError> {
+    let (tx, rx) = mpsc::channel();
+    let _control = subscribe_control(session, run, tx.clone())?;
+    let _inputs = subscribe_inputs(session, run, kind, &tx)?;
+    let output_key = keys::data(run, kind.name(), kind.outputs()[0]);
+    let publisher = session
+        .declare_publisher(output_key.clone())
+        .wait()
+        .map_err(|e| TransportError::declare("publisher", &output_key, e))?;
+    let _announced = announce(session, run, kind)?;
+    let mut adapter: Option<Adapter> = None;
+    let mut queues: Vec<VecDeque<Message>> = vec![VecDeque::new(); kind.inputs().len()];
+    loop {
+        let event = match rx.recv_timeout(Duration::from_secs(1)) {
+            Ok(e) => e,
+            Err(mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(mpsc::RecvTimeoutError::Disconnected) => return Err(NodeError::Closed),
+        };
+        match event {
+            Event::Stop => return Ok(()),
+            Event::Start(protocol) => {
+                let modules = AgentModules::build(agent, world, protocol.seed)?;
+                adapter = Some(Adapter::new(kind, modules));
+            }
+            Event::Input(index, message) => queues[index].push_back(message),
+        }
+        let Some(adapter) = adapter.as_mut() else {
+            continue;
+        };
+        while queues.iter().all(|q| !q.is_empty()) {
+            let inputs: Vec<Message> = queues.iter_mut().filter_map(VecDeque::pop_front).collect();
+            for payload in adapter.cycle(&inputs)? {
+                publisher
+                    .put(payload)
+                    .wait()
+                    .map_err(|e| NodeError::Publish {
+                        key: output_key.clone(),
+                        reason: e.to_string(),
+                    })?;
+            }
+        }
+    }
+}

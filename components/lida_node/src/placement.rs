@@ -1,0 +1,141 @@
+//! Placements: which components share a process and which host runs it. A placement file:
+//!
+//! ```toml
+//! [[process]]
+//! components = ["environment"]
+//! [[process]]
+//! components = ["sensory_memory", "pam", "csm", "attention", "global_workspace",
+//!               "procedural_memory", "action_selection", "sms"]
+//! host = "agent-host"   # not "local": the launcher prints the command to run there
+//! ```
+//!
+//! Every component appears exactly once. Without a file, every component is its own local
+//! process.
+
+use crate::graph::ComponentKind;
+use serde::Deserialize;
+use std::path::Path;
+
+/// One process of a placement.
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProcessGroup {
+    /// Components it runs, one thread each.
+    pub components: Vec<String>,
+    /// Host name; `local` (the default) means the launcher starts it.
+    #[serde(default = "local")]
+    pub host: String,
+}
+
+fn local() -> String {
+    "local".into()
+}
+
+/// A placement file.
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Placement {
+    /// The processes (`[[process]]`).
+    #[serde(rename = "process")]
+    pub processes: Vec<ProcessGroup>,
+}
+
+/// A placement that cannot be used.
+#[derive(Debug, thiserror::Error)]
+#[error("placement {file}: {message}")]
+pub struct PlacementError {
+    /// The file (or `default`).
+    pub file: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl Placement {
+    /// One local process per component.
+    pub fn one_per_component() -> Self {
+        Self {
+            processes: ComponentKind::ALL
+                .iter()
+                .map(|c| ProcessGroup {
+                    components: vec![c.name().into()],
+                    host: local(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Every component in one local process.
+    pub fn single_process() -> Self {
+        Self {
+            processes: vec![ProcessGroup {
+                components: ComponentKind::ALL.iter().map(|c| c.name().into()).collect(),
+                host: local(),
+            }],
+        }
+    }
+
+    /// Reads and checks a placement file.
+    pub fn load(path: &Path) -> Result<Self, PlacementError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| PlacementError {
+            file: file.clone(),
+            message: format!("cannot read: {e}"),
+        })?;
+        let placement: Placement = toml::from_str(&text).map_err(|e| PlacementError {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        placement
+            .check()
+            .map_err(|message| PlacementError { file, message })?;
+        Ok(placement)
+    }
+
+    /// Every component exactly once, every name known.
+    pub fn check(&self) -> Result<(), String> {
+        let mut seen = Vec::new();
+        for (i, p) in self.processes.iter().enumerate() {
+            if p.components.is_empty() {
+                return Err(format!("process[{i}] has no components"));
+            }
+            for (j, name) in p.components.iter().enumerate() {
+                let kind = ComponentKind::from_name(name).ok_or_else(|| {
+                    let names: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
+                    format!(
+                        "process[{i}].components[{j}]: unknown component `{name}` (one of {})",
+                        names.join(", ")
+                    )
+                })?;
+                if seen.contains(&kind) {
+                    return Err(format!(
+                        "process[{i}].components[{j}]: `{name}` is placed twice"
+                    ));
+                }
+                seen.push(kind);
+            }
+        }
+        if let Some(missing) = ComponentKind::ALL.iter().find(|c| !seen.contains(c)) {
+            return Err(format!("component `{}` is not placed", missing.name()));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn placements_must_place_every_component_once() {
+        assert!(Placement::one_per_component().check().is_ok());
+        assert!(Placement::single_process().check().is_ok());
+        let mut p = Placement::one_per_component();
+        p.processes.pop();
+        assert!(p.check().unwrap_err().contains("`sms` is not placed"));
+        let mut p = Placement::one_per_component();
+        p.processes[1].components.push("pam".into());
+        assert!(p.check().unwrap_err().contains("placed twice"));
+        p.processes[1].components[1] = "pamm".into();
+        assert!(p.check().unwrap_err().contains("unknown component `pamm`"));
+    }
+}

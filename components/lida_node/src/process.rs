@@ -1,0 +1,55 @@
+//! One node process: a Zenoh session shared by the components placed in it, one thread each.
+//! The process exits when the launcher stops the run, or — so that no orphan survives a dead
+//! launcher — when the launcher's liveliness token disappears.
+
+use crate::environment::run_environment;
+use crate::graph::ComponentKind;
+use crate::launcher::LAUNCHER;
+use crate::node::{NodeError, run_component};
+use lida_core::config::{AgentConfig, WorldConfig};
+use lida_transport::{SessionOptions, TransportError, keys};
+use zenoh::Wait;
+use zenoh::sample::SampleKind;
+
+/// Exit code of a node whose launcher vanished.
+pub const LAUNCHER_GONE: i32 = 3;
+
+/// Runs `components` in this process until the run ends.
+pub fn run_process(
+    components: &[ComponentKind],
+    run: &str,
+    agent: &AgentConfig,
+    world: &WorldConfig,
+    session: &SessionOptions,
+) -> Result<(), NodeError> {
+    let session = lida_transport::open(session)?;
+    let launcher_key = keys::alive(run, LAUNCHER);
+    let _watch = session
+        .liveliness()
+        .declare_subscriber(&launcher_key)
+        .callback(|sample| {
+            if sample.kind() == SampleKind::Delete {
+                tracing::error!("the launcher is gone: exiting");
+                std::process::exit(LAUNCHER_GONE);
+            }
+        })
+        .wait()
+        .map_err(|e| TransportError::declare("liveliness subscriber", &launcher_key, e))?;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = components
+            .iter()
+            .map(|&kind| {
+                let session = session.clone();
+                scope.spawn(move || match kind {
+                    ComponentKind::Environment => run_environment(&session, run, agent, world),
+                    _ => run_component(&session, run, kind, agent, world),
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or(Err(NodeError::Closed)))
+            .collect::<Result<Vec<()>, NodeError>>()
+            .map(drop)
+    })
+}

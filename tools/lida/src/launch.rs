@@ -1,0 +1,143 @@
+//! `lida launch`: the whole graph as child processes over Zenoh, lockstep, from the configs.
+
+use crate::defaults;
+use crate::run::print_report;
+use crate::trace::TraceWriter;
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use lida_core::{RunId, SmsCycle};
+use lida_node::environment::TrialEnd;
+use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
+use lida_node::placement::Placement;
+use lida_runtime::{Observer, Protocol};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Arguments of `lida launch`.
+#[derive(Args, Debug)]
+pub struct LaunchArgs {
+    /// Agent config (TOML).
+    #[arg(long, default_value_os_t = defaults::condition("dynamic"))]
+    agent: PathBuf,
+    /// World config (TOML).
+    #[arg(long, default_value_os_t = defaults::world())]
+    world: PathBuf,
+    /// Placement file: which components share a process, on which host (default: one local
+    /// process per component).
+    #[arg(long)]
+    placement: Option<PathBuf>,
+    /// Seed of every random stream.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Trials.
+    #[arg(long, default_value_t = 10)]
+    trials: u32,
+    /// Steps per trial.
+    #[arg(long, default_value_t = 500)]
+    steps: u32,
+    /// Write every reward update as a JSON line to this file.
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Where the embedded Zenoh router listens (default tcp/127.0.0.1:7447, or a free port if
+    /// that one is taken).
+    #[arg(long)]
+    listen: Option<String>,
+    /// Run id (default: a fresh one).
+    #[arg(long)]
+    run_id: Option<String>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+struct Follow {
+    trace: Option<TraceWriter>,
+    progress: ProgressBar,
+}
+
+impl LaunchObserver for Follow {
+    fn on_ready(&mut self, endpoint: &str, startup: Duration) {
+        eprintln!(
+            "all components up in {:.0} ms; router at {endpoint}",
+            startup.as_secs_f64() * 1e3
+        );
+    }
+
+    fn on_sms(&mut self, cycle: &SmsCycle) {
+        if let (Some(trace), Some(event)) = (self.trace.as_mut(), &cycle.reward) {
+            trace.on_reward(event);
+        }
+        self.progress.inc(1);
+    }
+
+    fn on_trial(&mut self, end: &TrialEnd) {
+        self.progress
+            .set_message(format!("trial {} done", end.stamp.trial + 1));
+    }
+}
+
+/// A run id that no other run on this machine uses.
+pub fn fresh_run_id() -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    format!("r{}-{nanos:x}", std::process::id())
+}
+
+/// Runs `lida launch`.
+pub fn run(args: LaunchArgs) -> Result<()> {
+    // Validate before starting anything, so bad configs exit 2 from here.
+    let (agent, _world) = lida_config::load_pair(&args.agent, &args.world)?;
+    let placement = match &args.placement {
+        Some(p) => Placement::load(p)?,
+        None => Placement::one_per_component(),
+    };
+    let run_id = args.run_id.clone().unwrap_or_else(fresh_run_id);
+    let protocol = Protocol {
+        run_id: RunId::new(&run_id),
+        seed: args.seed,
+        trials: args.trials,
+        steps: args.steps,
+        ..Protocol::default()
+    };
+    let options = LaunchOptions {
+        agent: std::path::absolute(&args.agent).unwrap_or(args.agent.clone()),
+        world: std::path::absolute(&args.world).unwrap_or(args.world.clone()),
+        placement,
+        protocol: protocol.clone(),
+        listen: args.listen.clone(),
+        exe: std::env::current_exe().context("locating the lida executable")?,
+        ready_timeout: Duration::from_secs(30),
+    };
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let cycles = u64::from(args.trials) * (u64::from(args.steps) + 1);
+    let progress = ProgressBar::new(cycles).with_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} cycles {msg}",
+        )
+        .context("progress bar template")?,
+    );
+    let mut follow = Follow {
+        trace: args.trace.as_deref().map(TraceWriter::create).transpose()?,
+        progress,
+    };
+    eprintln!("run {run_id}");
+    let report =
+        launch(&options, &mut follow, &interrupted).with_context(|| format!("run {run_id}"))?;
+    follow.progress.finish_and_clear();
+    if let Some(trace) = follow.trace.take() {
+        trace.finish()?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_report(&agent.config.name, &protocol, &report);
+    }
+    Ok(())
+}

@@ -1,0 +1,59 @@
+//! `lida node`: one process of a distributed run, holding one or more components.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use lida_node::ComponentKind;
+use lida_node::launcher::DEFAULT_ENDPOINT;
+use lida_transport::SessionOptions;
+use std::path::PathBuf;
+
+/// Arguments of `lida node`.
+#[derive(Args, Debug)]
+pub struct NodeArgs {
+    /// Component(s) to run, comma-separated (environment, sensory_memory, pam, csm, attention,
+    /// global_workspace, procedural_memory, action_selection, sms).
+    components: String,
+    /// Agent config (TOML).
+    #[arg(long)]
+    agent: PathBuf,
+    /// World config (TOML).
+    #[arg(long)]
+    world: PathBuf,
+    /// The run to join.
+    #[arg(long)]
+    run_id: String,
+    /// Zenoh endpoints to connect to (default: where `lida launch` listens by default).
+    #[arg(long)]
+    connect: Vec<String>,
+    /// A Zenoh JSON5 config to start from.
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
+}
+
+/// Runs `lida node`.
+pub fn run(args: NodeArgs) -> Result<()> {
+    let mut kinds = Vec::new();
+    for name in args.components.split(',') {
+        let Some(kind) = ComponentKind::from_name(name.trim()) else {
+            let names: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
+            bail!("unknown component `{name}` (one of {})", names.join(", "));
+        };
+        kinds.push(kind);
+    }
+    if !lida_transport::keys::valid_chunk(&args.run_id) {
+        bail!(
+            "run id `{}` must be non-empty, without / * $ ? # @ or spaces",
+            args.run_id
+        );
+    }
+    let (agent, world) = lida_config::load_pair(&args.agent, &args.world)?;
+    let connect = if args.connect.is_empty() {
+        vec![DEFAULT_ENDPOINT.to_owned()]
+    } else {
+        args.connect
+    };
+    let mut session = SessionOptions::client(connect);
+    session.config_file = args.zenoh_config;
+    lida_node::process::run_process(&kinds, &args.run_id, &agent.config, &world.config, &session)
+        .with_context(|| format!("node {}", args.components))
+}
