@@ -5,7 +5,7 @@
 
 use crate::graph::ComponentKind;
 use crate::message::Message;
-use crate::node::{Event, NodeError, announce, subscribe_control, subscribe_inputs};
+use crate::node::{Event, NodeError, Presence, announce, subscribe_control, subscribe_inputs};
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{SmsCycle, Stamp};
@@ -73,6 +73,7 @@ pub fn run_environment(
         trial: publisher(session, run, "trial")?,
         report: publisher(session, run, "report")?,
     };
+    let presence = Presence::watch(session, run)?;
     let _announced = announce(session, run, kind)?;
     let protocol = loop {
         match rx.recv().map_err(|_| NodeError::Closed)? {
@@ -87,6 +88,7 @@ pub fn run_environment(
             protocol.run_id, publishers.run
         )));
     }
+    presence.wait_for_all(std::time::Duration::from_secs(10))?;
     let modules = AgentModules::build(agent, world, protocol.seed)?;
     let tracked = modules
         .sms

@@ -164,6 +164,57 @@ pub(crate) fn announce(
     Ok((token, queryable))
 }
 
+/// Watches the run's liveliness tokens as this session sees them. A node declares its token
+/// only after its subscribers, so once this session has seen a component's token it also
+/// knows that component's subscriptions: waiting for every token before the first publish
+/// means no early message goes to a subscriber not yet known here.
+pub(crate) struct Presence {
+    seen: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+}
+
+impl Presence {
+    pub(crate) fn watch(session: &Session, run: &str) -> Result<Self, TransportError> {
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let inner = seen.clone();
+        let key = keys::alive_all(run);
+        let subscriber = session
+            .liveliness()
+            .declare_subscriber(&key)
+            .history(true)
+            .callback(move |sample| {
+                let name = sample.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_owned();
+                if let Ok(mut seen) = inner.lock() {
+                    match sample.kind() {
+                        zenoh::sample::SampleKind::Put => seen.push(name),
+                        zenoh::sample::SampleKind::Delete => seen.retain(|n| *n != name),
+                    }
+                }
+            })
+            .wait()
+            .map_err(|e| TransportError::declare("liveliness subscriber", &key, e))?;
+        Ok(Self { seen, _subscriber: subscriber })
+    }
+
+    /// Waits until every component's token is visible here.
+    pub(crate) fn wait_for_all(&self, timeout: Duration) -> Result<(), NodeError> {
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            let missing: Vec<&str> = {
+                let seen = self.seen.lock().map_err(|_| NodeError::Closed)?;
+                ComponentKind::ALL.iter().map(|c| c.name()).filter(|n| !seen.iter().any(|s| s == n)).collect()
+            };
+            if missing.is_empty() {
+                return Ok(());
+            }
+            if std::time::Instant::now() > deadline {
+                return Err(NodeError::Protocol(format!("components never became visible: {}", missing.join(", "))));
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
 /// Runs one agent component (not the environment) until the launcher stops the run.
 pub fn run_component(
     session: &Session,
@@ -180,6 +231,7 @@ pub fn run_component(
         .declare_publisher(output_key.clone())
         .wait()
         .map_err(|e| TransportError::declare("publisher", &output_key, e))?;
+    let presence = Presence::watch(session, run)?;
     let _announced = announce(session, run, kind)?;
     let mut adapter: Option<Adapter> = None;
     let mut queues: Vec<VecDeque<Message>> = vec![VecDeque::new(); kind.inputs().len()];
@@ -192,6 +244,7 @@ pub fn run_component(
         match event {
             Event::Stop => return Ok(()),
             Event::Start(protocol) => {
+                presence.wait_for_all(Duration::from_secs(10))?;
                 let modules = AgentModules::build(agent, world, protocol.seed)?;
                 adapter = Some(Adapter::new(kind, modules));
             }

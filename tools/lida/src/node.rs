@@ -52,7 +52,7 @@ pub fn run(args: NodeArgs) -> Result<()> {
     } else {
         args.connect
     };
-    let mut session = SessionOptions::client(connect);
+    let mut session = SessionOptions::peer(connect);
     session.config_file = args.zenoh_config;
     lida_node::process::run_process(&kinds, &args.run_id, &agent.config, &world.config, &session)
         .with_context(|| format!("node {}", args.components))

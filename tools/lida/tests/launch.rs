@@ -1,0 +1,145 @@
+//! The distributed runtime end to end, with real Zenoh sessions and one process per
+//! component: lockstep runs are bit-identical to `lida run`, two launches at once do not hear
+//! each other, a component killed with SIGKILL is noticed and the run stopped, and no process
+//! of a run outlives it.
+
+use std::path::PathBuf;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn lida() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lida"));
+    c.current_dir(root()).env("RUST_LOG", "error");
+    c
+}
+
+fn run_id(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos();
+    format!("t{}-{tag}-{nanos:x}", std::process::id())
+}
+
+/// Processes whose command line mentions `run`.
+fn processes_of(run: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
+        if let Ok(cmdline) = std::fs::read(entry.path().join("cmdline"))
+            && String::from_utf8_lossy(&cmdline).contains(run)
+        {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+fn assert_no_orphans(run: &str) {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !processes_of(run).is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(processes_of(run), Vec::<u32>::new(), "processes of run {run} outlived it");
+}
+
+fn ok(out: Output, what: &str) -> String {
+    assert!(out.status.success(), "{what}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn in_process(seed: &str, trace: &std::path::Path) -> String {
+    let out = lida()
+        .args(["run", "--seed", seed, "--trials", "2", "--steps", "80", "--json", "--trace", trace.to_str().unwrap()])
+        .output()
+        .unwrap();
+    ok(out, "lida run")
+}
+
+fn launched(seed: &str, run: &str, trace: &std::path::Path) -> std::process::Child {
+    lida()
+        .args(["launch", "--seed", seed, "--trials", "2", "--steps", "80", "--json", "--run-id", run, "--trace", trace.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn lockstep_launch_is_bit_identical_to_run_and_two_runs_do_not_collide() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ra, rb) = (run_id("a"), run_id("b"));
+    // Two launches at once: the second finds the default port taken and listens elsewhere.
+    let a = launched("7", &ra, &dir.path().join("a.jsonl"));
+    let b = launched("8", &rb, &dir.path().join("b.jsonl"));
+    let report_a = ok(a.wait_with_output().unwrap(), "launch a");
+    let report_b = ok(b.wait_with_output().unwrap(), "launch b");
+    let expect_a = in_process("7", &dir.path().join("ra.jsonl"));
+    let expect_b = in_process("8", &dir.path().join("rb.jsonl"));
+    let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
+    assert_eq!(json(&report_a), json(&expect_a), "per-trial metrics and counters, seed 7");
+    assert_eq!(json(&report_b), json(&expect_b), "seed 8");
+    assert_ne!(json(&report_a), json(&report_b));
+    for (launch, run) in [("a.jsonl", "ra.jsonl"), ("b.jsonl", "rb.jsonl")] {
+        let l = std::fs::read(dir.path().join(launch)).unwrap();
+        let r = std::fs::read(dir.path().join(run)).unwrap();
+        assert!(!l.is_empty() && l == r, "{launch}: the reward-update trace equals lida run's");
+    }
+    assert_no_orphans(&ra);
+    assert_no_orphans(&rb);
+}
+
+#[test]
+fn a_component_killed_mid_run_is_named_and_the_run_stopped() {
+    let run = run_id("kill");
+    let mut launch = lida()
+        .args(["launch", "--trials", "1000", "--steps", "500", "--run-id", &run])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the csm node runs, then SIGKILL it.
+    let watchdog = Instant::now() + Duration::from_secs(60);
+    let victim = loop {
+        assert!(Instant::now() < watchdog, "the csm node never started");
+        let found = processes_of(&run).into_iter().find(|pid| {
+            let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+            let args: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+            args.len() > 2 && args[1] == b"node" && args[2] == b"csm"
+        });
+        if let Some(pid) = found {
+            break pid;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
+    // The launcher must notice, stop the others and exit non-zero well before 1000 trials end.
+    let out = loop {
+        if let Some(_status) = launch.try_wait().unwrap() {
+            break launch.wait_with_output().unwrap();
+        }
+        if Instant::now() > watchdog {
+            let _ = launch.kill();
+            panic!("the launcher did not notice the killed component");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("`csm` died"), "the launcher names the dead component: {err}");
+    assert_no_orphans(&run);
+}
+
+#[test]
+fn bad_placements_and_configs_are_refused_before_anything_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let placement = dir.path().join("p.toml");
+    std::fs::write(&placement, "[[process]]\ncomponents = [\"environment\", \"pamm\"]\n").unwrap();
+    let out = lida().args(["launch", "--placement", placement.to_str().unwrap()]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown component `pamm`"));
+    let out = lida().args(["launch", "--agent", "nope.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
