@@ -183,7 +183,13 @@ impl Presence {
             .declare_subscriber(&key)
             .history(true)
             .callback(move |sample| {
-                let name = sample.key_expr().as_str().rsplit('/').next().unwrap_or_default().to_owned();
+                let name = sample
+                    .key_expr()
+                    .as_str()
+                    .rsplit('/')
+                    .next()
+                    .unwrap_or_default()
+                    .to_owned();
                 if let Ok(mut seen) = inner.lock() {
                     match sample.kind() {
                         zenoh::sample::SampleKind::Put => seen.push(name),
@@ -193,7 +199,10 @@ impl Presence {
             })
             .wait()
             .map_err(|e| TransportError::declare("liveliness subscriber", &key, e))?;
-        Ok(Self { seen, _subscriber: subscriber })
+        Ok(Self {
+            seen,
+            _subscriber: subscriber,
+        })
     }
 
     /// Waits until every component's token is visible here.
@@ -202,13 +211,20 @@ impl Presence {
         loop {
             let missing: Vec<&str> = {
                 let seen = self.seen.lock().map_err(|_| NodeError::Closed)?;
-                ComponentKind::ALL.iter().map(|c| c.name()).filter(|n| !seen.iter().any(|s| s == n)).collect()
+                ComponentKind::ALL
+                    .iter()
+                    .map(|c| c.name())
+                    .filter(|n| !seen.iter().any(|s| s == n))
+                    .collect()
             };
             if missing.is_empty() {
                 return Ok(());
             }
             if std::time::Instant::now() > deadline {
-                return Err(NodeError::Protocol(format!("components never became visible: {}", missing.join(", "))));
+                return Err(NodeError::Protocol(format!(
+                    "components never became visible: {}",
+                    missing.join(", ")
+                )));
             }
             std::thread::sleep(Duration::from_millis(2));
         }

@@ -6,6 +6,7 @@ mod experiment;
 mod launch;
 mod node;
 mod run;
+mod topic;
 mod trace;
 
 use clap::{Parser, Subcommand};
@@ -32,12 +33,17 @@ enum Command {
     Launch(launch::LaunchArgs),
     /// Run one or more components (comma-separated) as this process, joined to a run.
     Node(node::NodeArgs),
+    /// Look at the topics of live runs: list, echo, hz.
+    Topic(topic::TopicArgs),
+    /// Print the running components, their liveliness and their wiring (text and Graphviz DOT).
+    Graph(topic::GraphArgs),
 }
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "warn,zenoh=error".into()),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -47,6 +53,8 @@ fn main() -> ExitCode {
         Command::Experiment(args) => experiment::run(args),
         Command::Launch(args) => launch::run(args),
         Command::Node(args) => node::run(args),
+        Command::Topic(args) => topic::topic(args),
+        Command::Graph(args) => topic::graph(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -54,6 +62,20 @@ fn main() -> ExitCode {
             if let Some(config) = error.downcast_ref::<ConfigError>() {
                 eprintln!("error: {config}");
                 return ExitCode::from(2);
+            }
+            if error
+                .downcast_ref::<lida_node::placement::PlacementError>()
+                .is_some()
+            {
+                eprintln!("error: {error:#}");
+                return ExitCode::from(2);
+            }
+            // A reader that went away (`lida topic echo ... | head`) is not an error.
+            if error.chain().any(|e| {
+                e.downcast_ref::<std::io::Error>()
+                    .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+            }) {
+                return ExitCode::SUCCESS;
             }
             eprintln!("error: {error:#}");
             ExitCode::from(1)

@@ -18,7 +18,10 @@ fn lida() -> Command {
 }
 
 fn run_id(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().subsec_nanos();
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos();
     format!("t{}-{tag}-{nanos:x}", std::process::id())
 }
 
@@ -26,7 +29,9 @@ fn run_id(tag: &str) -> String {
 fn processes_of(run: &str) -> Vec<u32> {
     let mut pids = Vec::new();
     for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
         if let Ok(cmdline) = std::fs::read(entry.path().join("cmdline"))
             && String::from_utf8_lossy(&cmdline).contains(run)
         {
@@ -41,17 +46,36 @@ fn assert_no_orphans(run: &str) {
     while !processes_of(run).is_empty() && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert_eq!(processes_of(run), Vec::<u32>::new(), "processes of run {run} outlived it");
+    assert_eq!(
+        processes_of(run),
+        Vec::<u32>::new(),
+        "processes of run {run} outlived it"
+    );
 }
 
 fn ok(out: Output, what: &str) -> String {
-    assert!(out.status.success(), "{what}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
 fn in_process(seed: &str, trace: &std::path::Path) -> String {
     let out = lida()
-        .args(["run", "--seed", seed, "--trials", "2", "--steps", "80", "--json", "--trace", trace.to_str().unwrap()])
+        .args([
+            "run",
+            "--seed",
+            seed,
+            "--trials",
+            "2",
+            "--steps",
+            "80",
+            "--json",
+            "--trace",
+            trace.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     ok(out, "lida run")
@@ -59,7 +83,20 @@ fn in_process(seed: &str, trace: &std::path::Path) -> String {
 
 fn launched(seed: &str, run: &str, trace: &std::path::Path) -> std::process::Child {
     lida()
-        .args(["launch", "--seed", seed, "--trials", "2", "--steps", "80", "--json", "--run-id", run, "--trace", trace.to_str().unwrap()])
+        .args([
+            "launch",
+            "--seed",
+            seed,
+            "--trials",
+            "2",
+            "--steps",
+            "80",
+            "--json",
+            "--run-id",
+            run,
+            "--trace",
+            trace.to_str().unwrap(),
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -78,13 +115,20 @@ fn lockstep_launch_is_bit_identical_to_run_and_two_runs_do_not_collide() {
     let expect_a = in_process("7", &dir.path().join("ra.jsonl"));
     let expect_b = in_process("8", &dir.path().join("rb.jsonl"));
     let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
-    assert_eq!(json(&report_a), json(&expect_a), "per-trial metrics and counters, seed 7");
+    assert_eq!(
+        json(&report_a),
+        json(&expect_a),
+        "per-trial metrics and counters, seed 7"
+    );
     assert_eq!(json(&report_b), json(&expect_b), "seed 8");
     assert_ne!(json(&report_a), json(&report_b));
     for (launch, run) in [("a.jsonl", "ra.jsonl"), ("b.jsonl", "rb.jsonl")] {
         let l = std::fs::read(dir.path().join(launch)).unwrap();
         let r = std::fs::read(dir.path().join(run)).unwrap();
-        assert!(!l.is_empty() && l == r, "{launch}: the reward-update trace equals lida run's");
+        assert!(
+            !l.is_empty() && l == r,
+            "{launch}: the reward-update trace equals lida run's"
+        );
     }
     assert_no_orphans(&ra);
     assert_no_orphans(&rb);
@@ -94,7 +138,9 @@ fn lockstep_launch_is_bit_identical_to_run_and_two_runs_do_not_collide() {
 fn a_component_killed_mid_run_is_named_and_the_run_stopped() {
     let run = run_id("kill");
     let mut launch = lida()
-        .args(["launch", "--trials", "1000", "--steps", "500", "--run-id", &run])
+        .args([
+            "launch", "--trials", "1000", "--steps", "500", "--run-id", &run,
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -114,7 +160,13 @@ fn a_component_killed_mid_run_is_named_and_the_run_stopped() {
         std::thread::sleep(Duration::from_millis(20));
     };
     std::thread::sleep(Duration::from_millis(300));
-    assert!(Command::new("kill").args(["-KILL", &victim.to_string()]).status().unwrap().success());
+    assert!(
+        Command::new("kill")
+            .args(["-KILL", &victim.to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
     // The launcher must notice, stop the others and exit non-zero well before 1000 trials end.
     let out = loop {
         if let Some(_status) = launch.try_wait().unwrap() {
@@ -128,7 +180,10 @@ fn a_component_killed_mid_run_is_named_and_the_run_stopped() {
     };
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("`csm` died"), "the launcher names the dead component: {err}");
+    assert!(
+        err.contains("`csm` died"),
+        "the launcher names the dead component: {err}"
+    );
     assert_no_orphans(&run);
 }
 
@@ -136,10 +191,189 @@ fn a_component_killed_mid_run_is_named_and_the_run_stopped() {
 fn bad_placements_and_configs_are_refused_before_anything_starts() {
     let dir = tempfile::tempdir().unwrap();
     let placement = dir.path().join("p.toml");
-    std::fs::write(&placement, "[[process]]\ncomponents = [\"environment\", \"pamm\"]\n").unwrap();
-    let out = lida().args(["launch", "--placement", placement.to_str().unwrap()]).output().unwrap();
+    std::fs::write(
+        &placement,
+        "[[process]]\ncomponents = [\"environment\", \"pamm\"]\n",
+    )
+    .unwrap();
+    let out = lida()
+        .args(["launch", "--placement", placement.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown component `pamm`"));
-    let out = lida().args(["launch", "--agent", "nope.toml"]).output().unwrap();
+    let out = lida()
+        .args(["launch", "--agent", "nope.toml"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+fn free_endpoint() -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
+}
+
+/// A long run listening on its own endpoint; interrupted (SIGINT, like Ctrl-C) on drop.
+pub struct LiveRun {
+    pub run: String,
+    pub endpoint: String,
+    child: std::process::Child,
+}
+
+impl LiveRun {
+    pub fn start(tag: &str) -> Self {
+        let (run, endpoint) = (run_id(tag), free_endpoint());
+        let child = lida()
+            .args([
+                "launch", "--trials", "1000", "--steps", "500", "--run-id", &run, "--listen",
+                &endpoint,
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait until the SMS publishes.
+        let deadline = Instant::now() + Duration::from_secs(60);
+        loop {
+            let out = lida()
+                .args([
+                    "topic",
+                    "echo",
+                    &format!("lida/{run}/sms/output"),
+                    "--count",
+                    "1",
+                    "--connect",
+                    &endpoint,
+                ])
+                .output()
+                .unwrap();
+            if out.status.success() && !out.stdout.is_empty() {
+                break;
+            }
+            assert!(Instant::now() < deadline, "the run never started");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        Self {
+            run,
+            endpoint,
+            child,
+        }
+    }
+
+    /// Ctrl-C: the launcher stops every child and exits.
+    pub fn interrupt(mut self) -> Output {
+        assert!(
+            Command::new("kill")
+                .args(["-INT", &self.child.id().to_string()])
+                .status()
+                .unwrap()
+                .success()
+        );
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while self.child.try_wait().unwrap().is_none() {
+            assert!(Instant::now() < deadline, "the launcher ignored Ctrl-C");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let child = std::mem::replace(&mut self.child, Command::new("true").spawn().unwrap());
+        child.wait_with_output().unwrap()
+    }
+}
+
+impl Drop for LiveRun {
+    fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-INT", &self.child.id().to_string()])
+            .status();
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn topic_and_graph_see_a_live_run_and_ctrl_c_stops_it_cleanly() {
+    let live = LiveRun::start("topic");
+    let connect = ["--connect", live.endpoint.as_str()];
+    let list = ok(
+        lida()
+            .args(["topic", "list"])
+            .args(connect)
+            .output()
+            .unwrap(),
+        "topic list",
+    );
+    for key in [
+        "environment/frame",
+        "sensory_memory/data",
+        "global_workspace/broadcast",
+        "sms/output",
+    ] {
+        assert!(
+            list.contains(&format!("lida/{}/{key}", live.run)),
+            "{key} in\n{list}"
+        );
+    }
+    let echo = ok(
+        lida()
+            .args([
+                "topic",
+                "echo",
+                &format!("lida/{}/pam/percept", live.run),
+                "--count",
+                "3",
+            ])
+            .args(connect)
+            .output()
+            .unwrap(),
+        "topic echo",
+    );
+    let lines: Vec<&str> = echo.lines().collect();
+    assert_eq!(lines.len(), 3, "{echo}");
+    for line in lines {
+        let (_, json) = line.split_once(' ').unwrap();
+        let v: serde_json::Value = serde_json::from_str(json).unwrap();
+        assert!(v["nodes"].is_u64() && v["stamp"]["step"].is_u64(), "{line}");
+    }
+    let hz = ok(
+        lida()
+            .args([
+                "topic",
+                "hz",
+                &format!("lida/{}/environment/frame", live.run),
+                "--seconds",
+                "2",
+            ])
+            .args(connect)
+            .output()
+            .unwrap(),
+        "topic hz",
+    );
+    let rate: f64 = hz
+        .lines()
+        .next()
+        .unwrap()
+        .rsplit(": ")
+        .next()
+        .unwrap()
+        .trim_end_matches(" Hz")
+        .parse()
+        .unwrap();
+    assert!(rate > 0.0, "{hz}");
+    let graph = ok(
+        lida().args(["graph"]).args(connect).output().unwrap(),
+        "graph",
+    );
+    assert!(graph.contains("digraph lida"), "{graph}");
+    assert!(
+        graph.contains(&format!(
+            "\"{0}/global_workspace\" -> \"{0}/sms\" [label=\"broadcast\"]",
+            live.run
+        )),
+        "{graph}"
+    );
+    assert_eq!(graph.matches(" alive pid ").count(), 9, "{graph}");
+    let run = live.run.clone();
+    let out = live.interrupt();
+    assert!(!out.status.success(), "an interrupted run is not a success");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    assert_no_orphans(&run);
 }

@@ -1,0 +1,245 @@
+//! `lida topic` and `lida graph`: look at live runs from outside, as a Zenoh client of the
+//! launcher's router. Components answer `lida/<run>/<component>/@describe` with their ports.
+
+use anyhow::{Context, Result, anyhow};
+use clap::{Args, Subcommand};
+use lida_node::launcher::DEFAULT_ENDPOINT;
+use lida_transport::{SessionOptions, keys};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::time::{Duration, Instant};
+use zenoh::{Session, Wait};
+
+/// Where to connect.
+#[derive(Args, Debug, Clone)]
+pub struct ConnectArgs {
+    /// Zenoh endpoint of a launcher's router (default: where `lida launch` listens by default).
+    #[arg(long, global = true, default_value = DEFAULT_ENDPOINT)]
+    connect: Vec<String>,
+}
+
+impl ConnectArgs {
+    fn open(&self) -> Result<Session> {
+        let session = lida_transport::open(&SessionOptions::client(self.connect.clone()))
+            .with_context(|| {
+                format!(
+                    "connecting to {:?} (is a `lida launch` running?)",
+                    self.connect
+                )
+            })?;
+        Ok(session)
+    }
+}
+
+/// `lida topic ...`
+#[derive(Args, Debug)]
+pub struct TopicArgs {
+    #[command(subcommand)]
+    command: TopicCommand,
+    #[command(flatten)]
+    connect: ConnectArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum TopicCommand {
+    /// List the data keys of every live run, with their message types.
+    List,
+    /// Print every message on KEY (a key expression) as a JSON line.
+    Echo {
+        /// Key expression, e.g. `lida/<run>/sms/output` or `lida/*/environment/frame`.
+        key: String,
+        /// Stop after this many messages.
+        #[arg(long)]
+        count: Option<u64>,
+    },
+    /// Print the message rate on KEY once a second.
+    Hz {
+        /// Key expression.
+        key: String,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        seconds: Option<u64>,
+    },
+}
+
+/// The `@describe` answers of every live component: (run, component) → description.
+fn describe_all(session: &Session) -> Result<BTreeMap<(String, String), Value>> {
+    let replies = session
+        .get("lida/*/*/@describe")
+        .timeout(Duration::from_secs(2))
+        .wait()
+        .map_err(|e| anyhow!("query lida/*/*/@describe: {e}"))?;
+    let mut out = BTreeMap::new();
+    while let Ok(reply) = replies.recv() {
+        let Ok(sample) = reply.result() else { continue };
+        let Some((run, component, _)) = keys::parse(sample.key_expr().as_str()) else {
+            continue;
+        };
+        let (run, component) = (run.to_owned(), component.to_owned());
+        let text = sample
+            .payload()
+            .try_to_string()
+            .map(|s| s.into_owned())
+            .unwrap_or_default();
+        let value: Value = serde_json::from_str(&text).unwrap_or(Value::Null);
+        out.insert((run, component), value);
+    }
+    Ok(out)
+}
+
+/// Runs `lida topic`.
+pub fn topic(args: TopicArgs) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    let session = args.connect.open()?;
+    match args.command {
+        TopicCommand::List => {
+            let all = describe_all(&session)?;
+            if all.is_empty() {
+                writeln!(out, "no live run at {:?}", args.connect.connect)?;
+            }
+            for ((_, _), d) in all {
+                for o in d["outputs"].as_array().into_iter().flatten() {
+                    writeln!(
+                        out,
+                        "{}  [{}]",
+                        o["key"].as_str().unwrap_or("?"),
+                        o["type"].as_str().unwrap_or("?")
+                    )?;
+                }
+            }
+        }
+        TopicCommand::Echo { key, count } => {
+            let subscriber = session
+                .declare_subscriber(&key)
+                .wait()
+                .map_err(|e| anyhow!("subscribe {key}: {e}"))?;
+            let mut seen = 0;
+            while count.is_none_or(|c| seen < c) {
+                let sample = subscriber.recv().map_err(|e| anyhow!("{e}"))?;
+                let text = sample
+                    .payload()
+                    .try_to_string()
+                    .map(|s| s.into_owned())
+                    .unwrap_or_else(|_| "<binary>".into());
+                writeln!(out, "{} {text}", sample.key_expr())?;
+                seen += 1;
+            }
+        }
+        TopicCommand::Hz { key, seconds } => {
+            let subscriber = session
+                .declare_subscriber(&key)
+                .wait()
+                .map_err(|e| anyhow!("subscribe {key}: {e}"))?;
+            let start = Instant::now();
+            let (mut window, mut count) = (Instant::now(), 0u64);
+            while seconds.is_none_or(|s| start.elapsed() < Duration::from_secs(s)) {
+                if let Ok(Some(_)) = subscriber.recv_timeout(Duration::from_millis(100)) {
+                    count += 1;
+                }
+                if window.elapsed() >= Duration::from_secs(1) {
+                    writeln!(
+                        out,
+                        "{key}: {:.1} Hz",
+                        count as f64 / window.elapsed().as_secs_f64()
+                    )?;
+                    (window, count) = (Instant::now(), 0);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `lida graph`.
+#[derive(Args, Debug)]
+pub struct GraphArgs {
+    #[command(flatten)]
+    connect: ConnectArgs,
+    /// Print only the Graphviz DOT.
+    #[arg(long)]
+    dot: bool,
+}
+
+/// Runs `lida graph`: components with their liveliness, and the wiring, as text and DOT.
+pub fn graph(args: GraphArgs) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    let session = args.connect.open()?;
+    let all = describe_all(&session)?;
+    let alive = session
+        .liveliness()
+        .get(keys::ALL_ALIVE)
+        .timeout(Duration::from_secs(2))
+        .wait()
+        .map_err(|e| anyhow!("liveliness query: {e}"))?;
+    let mut tokens = Vec::new();
+    while let Ok(reply) = alive.recv() {
+        if let Ok(sample) = reply.result() {
+            tokens.push(sample.key_expr().as_str().to_owned());
+        }
+    }
+    let mut runs: BTreeMap<&str, Vec<(&str, &Value)>> = BTreeMap::new();
+    for ((run, component), d) in &all {
+        runs.entry(run).or_default().push((component, d));
+    }
+    let mut dot = String::from("digraph lida {\n  rankdir=LR;\n");
+    for (run, components) in &runs {
+        if !args.dot {
+            writeln!(out, "run {run}")?;
+        }
+        dot.push_str(&format!(
+            "  subgraph \"cluster_{run}\" {{\n    label=\"run {run}\";\n"
+        ));
+        let producer_of: BTreeMap<&str, &str> = components
+            .iter()
+            .flat_map(|(c, d)| {
+                d["outputs"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .filter_map(move |o| o["key"].as_str().map(|k| (k, *c)))
+            })
+            .collect();
+        for (component, d) in components {
+            let live = tokens.iter().any(|t| t == &keys::alive(run, component));
+            if !args.dot {
+                writeln!(
+                    out,
+                    "  {component:<18} {} pid {}",
+                    if live { "alive" } else { "NOT ALIVE" },
+                    d["pid"]
+                )?;
+            }
+            dot.push_str(&format!(
+                "    \"{run}/{component}\" [label=\"{component}\"{}];\n",
+                if live { "" } else { ", style=dashed" }
+            ));
+            for input in d["inputs"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(Value::as_str)
+            {
+                if let Some(from) = producer_of.get(input) {
+                    let port = input.rsplit('/').next().unwrap_or_default();
+                    if !args.dot {
+                        writeln!(out, "    ← {from}/{port}")?;
+                    }
+                    dot.push_str(&format!(
+                        "    \"{run}/{from}\" -> \"{run}/{component}\" [label=\"{port}\"];\n"
+                    ));
+                }
+            }
+        }
+        dot.push_str("  }\n");
+    }
+    dot.push_str("}\n");
+    if runs.is_empty() && !args.dot {
+        writeln!(out, "no live run at {:?}", args.connect.connect)?;
+    }
+    if !args.dot {
+        writeln!(out, "\n# Graphviz DOT")?;
+    }
+    write!(out, "{dot}")?;
+    Ok(())
+}
