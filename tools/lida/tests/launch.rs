@@ -377,3 +377,26 @@ fn topic_and_graph_see_a_live_run_and_ctrl_c_stops_it_cleanly() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
     assert_no_orphans(&run);
 }
+
+#[test]
+fn a_python_zenoh_client_decodes_every_message_kind_of_a_live_run() {
+    // Short trials so that trial ends come by quickly.
+    let (run, endpoint) = (run_id("py"), free_endpoint());
+    let mut child = lida()
+        .args(["launch", "--trials", "1000", "--steps", "20", "--run-id", &run, "--listen", &endpoint])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let script = root().join("tests/python/subscribe_all.py");
+    let out = Command::new("python3").arg(&script).args([&endpoint, &run, "20"]).output().unwrap();
+    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let _ = child.wait();
+    let summary = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "python: {summary} {}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(summary.trim()).unwrap();
+    for (port, count) in v["counts"].as_object().unwrap() {
+        assert!(count.as_u64().unwrap() >= 1, "{port}: {summary}");
+    }
+    assert_no_orphans(&run);
+}
