@@ -183,15 +183,38 @@ impl World {
         });
     }
 
+    /// Like [`World::apply`] (or [`World::idle`] for `None`), calling `on_substep(substep,
+    /// world)` after every physics substep: the source of the high-rate raw frames.
+    pub fn apply_observed(
+        &mut self,
+        command: Option<usize>,
+        mut on_substep: impl FnMut(u32, &World),
+    ) -> Result<(), WorldError> {
+        let motion = match command {
+            None => Motion { speed: 0.0, angvel: 0.0 },
+            Some(c) => *self.motions.get(c).ok_or(WorldError::CommandOutOfRange {
+                index: c,
+                count: self.motions.len(),
+            })?,
+        };
+        self.run_step_observed(motion, &mut on_substep);
+        Ok(())
+    }
+
     fn run_step(&mut self, motion: Motion) {
+        self.run_step_observed(motion, &mut |_, _| {});
+    }
+
+    fn run_step_observed(&mut self, motion: Motion, on_substep: &mut dyn FnMut(u32, &World)) {
         self.metrics.begin_step(box_centres(&self.scene));
         let robot = self.scene.robot;
-        for _ in 0..self.config.time.substeps {
+        for substep in 0..self.config.time.substeps {
             let body = &mut self.scene.physics.bodies[robot];
             let heading = *body.rotation();
             body.set_linvel(heading * Vector::X * motion.speed, true);
             body.set_angvel(motion.angvel, true);
             self.scene.physics.step();
+            on_substep(substep, self);
         }
         let body = &mut self.scene.physics.bodies[robot];
         body.set_linvel(Vector::ZERO, true);

@@ -3,6 +3,7 @@
 //! it applies the command and advances. It accounts the run with the same `ReportBuilder` as
 //! the in-process executor, publishes each trial's metrics and, at the end, the run report.
 
+use crate::frames::{FramesMode, cycle_frame, substep_frame};
 use crate::graph::ComponentKind;
 use crate::message::Message;
 use crate::node::{Event, NodeError, Presence, announce, subscribe_control, subscribe_inputs};
@@ -11,6 +12,7 @@ use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{SmsCycle, Stamp};
 use lida_environment::{TrialMetrics, World};
 use lida_runtime::{Protocol, ReportBuilder};
+use lida_transport::frames::FramePublisher;
 use lida_transport::{TransportError, encode, keys};
 use serde::{Deserialize, Serialize};
 use std::sync::mpsc;
@@ -25,8 +27,26 @@ pub struct TrialEnd {
     pub metrics: TrialMetrics,
 }
 
+/// Where the raw frames go.
+enum FrameSink<'a> {
+    /// iceoryx2 shared memory: substep frames and the cycle frame.
+    Shm(FramePublisher),
+    /// Zenoh: substep frames as `RawFrame` bytes on `environment/substeps`.
+    Zenoh(zenoh::pubsub::Publisher<'a>),
+}
+
+impl FrameSink<'_> {
+    fn raw(&self, frame: &lida_transport::frames::RawFrame) -> Result<(), NodeError> {
+        match self {
+            FrameSink::Shm(p) => p.publish(frame).map_err(|e| NodeError::Publish { key: p.service().to_owned(), reason: e.to_string() }),
+            FrameSink::Zenoh(p) => Publishers::put(p, frame.to_bytes()),
+        }
+    }
+}
+
 struct Publishers<'a> {
     run: String,
+    frames: FrameSink<'a>,
     frame: zenoh::pubsub::Publisher<'a>,
     trial: zenoh::pubsub::Publisher<'a>,
     report: zenoh::pubsub::Publisher<'a>,
@@ -62,13 +82,21 @@ pub fn run_environment(
     run: &str,
     agent: &AgentConfig,
     world: &WorldConfig,
+    frames: FramesMode,
 ) -> Result<(), NodeError> {
     let kind = ComponentKind::Environment;
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
     let _inputs = subscribe_inputs(session, run, kind, &tx)?;
+    let frames = match frames {
+        FramesMode::Shm => FrameSink::Shm(
+            FramePublisher::create(run).map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?,
+        ),
+        FramesMode::Zenoh => FrameSink::Zenoh(publisher(session, run, "substeps")?),
+    };
     let publishers = Publishers {
         run: run.to_owned(),
+        frames,
         frame: publisher(session, run, "frame")?,
         trial: publisher(session, run, "trial")?,
         report: publisher(session, run, "report")?,
@@ -89,6 +117,10 @@ pub fn run_environment(
         )));
     }
     presence.wait_for_all(std::time::Duration::from_secs(10))?;
+    if let FrameSink::Shm(p) = &publishers.frames {
+        p.wait_for_subscribers(1, std::time::Duration::from_secs(10))
+            .map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?;
+    }
     let modules = AgentModules::build(agent, world, protocol.seed)?;
     let tracked = modules
         .sms
@@ -126,6 +158,9 @@ fn drive(
             let stamp = protocol.stamp(trial, step, cycles * step_ns);
             cycles += 1;
             let frame = world.sense(stamp.clone());
+            if matches!(publishers.frames, FrameSink::Shm(_)) {
+                publishers.frames.raw(&cycle_frame(&frame))?;
+            }
             Publishers::put(&publishers.frame, encode(&frame))?;
             let Some(out) = wait_for_sms(rx, &stamp)? else {
                 return Ok(false);
@@ -145,10 +180,13 @@ fn drive(
                 report.end_trial(trial, end.metrics);
                 break;
             }
-            match &out.command {
-                Some(command) => world.apply(command.command)?,
-                None => world.idle(),
-            }
+            let mut sent = Ok(());
+            world.apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {
+                if sent.is_ok() {
+                    sent = publishers.frames.raw(&substep_frame(&stamp, substep, w.robot_pose(), &w.box_poses()));
+                }
+            })?;
+            sent?;
         }
     }
     Publishers::put(&publishers.report, encode(&report.finish()))?;

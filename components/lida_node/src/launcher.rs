@@ -264,6 +264,13 @@ pub fn launch(
         )?,
     ];
     drop(tx);
+    // A killed earlier run may have left iceoryx2 resources behind.
+    match lida_transport::frames::cleanup_stale() {
+        Ok(0) => {}
+        Ok(n) => tracing::info!("removed {n} stale iceoryx2 node(s)"),
+        Err(e) => tracing::warn!("iceoryx2 cleanup: {e}"),
+    }
+    let frames = options.placement.frames_mode();
     let mut children = Children {
         children: Vec::new(),
     };
@@ -280,6 +287,8 @@ pub fn launch(
             run.clone(),
             "--connect".into(),
             endpoint.clone(),
+            "--frames".into(),
+            frames.name().into(),
         ];
         if group.host != "local" {
             println!(

@@ -12,6 +12,7 @@
 
 pub mod adapters;
 pub mod environment;
+pub mod frames;
 pub mod graph;
 pub mod launcher;
 pub mod message;

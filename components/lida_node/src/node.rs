@@ -4,6 +4,7 @@
 //! holds a message (lockstep: one message per port per cycle, FIFO per publisher).
 
 use crate::adapters::{Adapter, CycleError};
+use crate::frames::{FramesMode, sensor_frame};
 use crate::graph::ComponentKind;
 use crate::message::Message;
 use lida_config::AgentModules;
@@ -231,6 +232,53 @@ impl Presence {
     }
 }
 
+/// Sensory Memory's frame input over iceoryx2: a thread that turns cycle frames into input
+/// events and counts the substep frames.
+pub(crate) struct ShmReader {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<u64>>,
+}
+
+impl ShmReader {
+    fn start(run: &str, tx: mpsc::Sender<Event>) -> Result<Self, NodeError> {
+        use lida_transport::frames::{FLAG_CYCLE, FrameSubscriber};
+        let subscriber = FrameSubscriber::open(run).map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?;
+        let run_id = lida_core::RunId::new(run);
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let mut substeps = 0u64;
+            while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+                match subscriber.receive_timeout(Duration::from_millis(50)) {
+                    Ok(Some(raw)) if raw.flags & FLAG_CYCLE != 0 => {
+                        if tx.send(Event::Input(0, Message::Frame(sensor_frame(&raw, &run_id)))).is_err() {
+                            break;
+                        }
+                    }
+                    Ok(Some(_)) => substeps += 1,
+                    Ok(None) => {}
+                    Err(e) => {
+                        tracing::error!("sensory_memory: {e}");
+                        break;
+                    }
+                }
+            }
+            tracing::info!("sensory_memory: {substeps} substep frames over iceoryx2");
+            substeps
+        });
+        Ok(Self { stop, thread: Some(thread) })
+    }
+}
+
+impl Drop for ShmReader {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 /// Runs one agent component (not the environment) until the launcher stops the run.
 pub fn run_component(
     session: &Session,
@@ -238,10 +286,13 @@ pub fn run_component(
     kind: ComponentKind,
     agent: &AgentConfig,
     world: &WorldConfig,
+    frames: FramesMode,
 ) -> Result<(), NodeError> {
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
-    let _inputs = subscribe_inputs(session, run, kind, &tx)?;
+    let shm = kind == ComponentKind::SensoryMemory && frames == FramesMode::Shm;
+    let _inputs = if shm { Vec::new() } else { subscribe_inputs(session, run, kind, &tx)? };
+    let _reader = if shm { Some(ShmReader::start(run, tx.clone())?) } else { None };
     let output_key = keys::data(run, kind.name(), kind.outputs()[0]);
     let publisher = session
         .declare_publisher(output_key.clone())

@@ -35,6 +35,10 @@ fn local() -> String {
 #[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Placement {
+    /// How frames reach Sensory Memory: `shm` or `zenoh`; default: `shm` when the environment
+    /// and Sensory Memory run on the same host, `zenoh` otherwise.
+    #[serde(default)]
+    pub frames: Option<String>,
     /// The processes (`[[process]]`).
     #[serde(rename = "process")]
     pub processes: Vec<ProcessGroup>,
@@ -54,6 +58,7 @@ impl Placement {
     /// One local process per component.
     pub fn one_per_component() -> Self {
         Self {
+            frames: None,
             processes: ComponentKind::ALL
                 .iter()
                 .map(|c| ProcessGroup {
@@ -67,6 +72,7 @@ impl Placement {
     /// Every component in one local process.
     pub fn single_process() -> Self {
         Self {
+            frames: None,
             processes: vec![ProcessGroup {
                 components: ComponentKind::ALL.iter().map(|c| c.name().into()).collect(),
                 host: local(),
@@ -91,8 +97,28 @@ impl Placement {
         Ok(placement)
     }
 
+    /// The host that runs `kind`.
+    pub fn host_of(&self, kind: ComponentKind) -> Option<&str> {
+        self.processes.iter().find(|p| p.components.iter().any(|c| c == kind.name())).map(|p| p.host.as_str())
+    }
+
+    /// How frames travel in this placement.
+    pub fn frames_mode(&self) -> crate::frames::FramesMode {
+        use crate::frames::FramesMode;
+        match self.frames.as_deref().and_then(FramesMode::parse) {
+            Some(mode) => mode,
+            None if self.host_of(ComponentKind::Environment) == self.host_of(ComponentKind::SensoryMemory) => FramesMode::Shm,
+            None => FramesMode::Zenoh,
+        }
+    }
+
     /// Every component exactly once, every name known.
     pub fn check(&self) -> Result<(), String> {
+        if let Some(f) = &self.frames
+            && crate::frames::FramesMode::parse(f).is_none()
+        {
+            return Err(format!("frames = `{f}`: one of `shm`, `zenoh`"));
+        }
         let mut seen = Vec::new();
         for (i, p) in self.processes.iter().enumerate() {
             if p.components.is_empty() {

@@ -3,6 +3,7 @@
 //! launcher — when the launcher's liveliness token disappears.
 
 use crate::environment::run_environment;
+use crate::frames::FramesMode;
 use crate::graph::ComponentKind;
 use crate::launcher::LAUNCHER;
 use crate::node::{NodeError, run_component};
@@ -21,6 +22,7 @@ pub fn run_process(
     agent: &AgentConfig,
     world: &WorldConfig,
     session: &SessionOptions,
+    frames: FramesMode,
 ) -> Result<(), NodeError> {
     let session = lida_transport::open(session)?;
     let launcher_key = keys::alive(run, LAUNCHER);
@@ -41,8 +43,8 @@ pub fn run_process(
             .map(|&kind| {
                 let session = session.clone();
                 scope.spawn(move || match kind {
-                    ComponentKind::Environment => run_environment(&session, run, agent, world),
-                    _ => run_component(&session, run, kind, agent, world),
+                    ComponentKind::Environment => run_environment(&session, run, agent, world, frames),
+                    _ => run_component(&session, run, kind, agent, world, frames),
                 })
             })
             .collect();

@@ -28,6 +28,10 @@ pub struct NodeArgs {
     /// A Zenoh JSON5 config to start from.
     #[arg(long)]
     zenoh_config: Option<PathBuf>,
+    /// How frames reach Sensory Memory: `shm` (iceoryx2, environment and Sensory Memory on
+    /// this host) or `zenoh`.
+    #[arg(long, default_value = "zenoh")]
+    frames: String,
 }
 
 /// Runs `lida node`.
@@ -54,6 +58,8 @@ pub fn run(args: NodeArgs) -> Result<()> {
     };
     let mut session = SessionOptions::peer(connect);
     session.config_file = args.zenoh_config;
-    lida_node::process::run_process(&kinds, &args.run_id, &agent.config, &world.config, &session)
+    let frames = lida_node::frames::FramesMode::parse(&args.frames)
+        .ok_or_else(|| anyhow::anyhow!("--frames `{}`: one of shm, zenoh", args.frames))?;
+    lida_node::process::run_process(&kinds, &args.run_id, &agent.config, &world.config, &session, frames)
         .with_context(|| format!("node {}", args.components))
 }

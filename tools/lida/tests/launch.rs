@@ -135,6 +135,34 @@ fn lockstep_launch_is_bit_identical_to_run_and_two_runs_do_not_collide() {
 }
 
 #[test]
+fn grouped_processes_with_frames_over_zenoh_and_shm_frames_give_the_same_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let expect = in_process("9", &dir.path().join("r.jsonl"));
+    let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
+    // Two processes, frames over Zenoh.
+    let run = run_id("grouped");
+    let out = lida()
+        .args(["launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run])
+        .args(["--placement", "examples/placements/two_processes.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(json(&ok(out, "grouped launch")), json(&expect));
+    assert_no_orphans(&run);
+    // One process per component, frames over iceoryx2: every substep frame reached Sensory Memory.
+    let run = run_id("shm");
+    let out = lida()
+        .env("RUST_LOG", "error,lida_node=info")
+        .args(["launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(json(&ok(out, "shm launch")), json(&expect));
+    // 2 trials × 80 steps × 5 substeps (paper_arena.toml).
+    assert!(stderr.contains("800 substep frames over iceoryx2"), "{stderr}");
+    assert_no_orphans(&run);
+}
+
+#[test]
 fn a_component_killed_mid_run_is_named_and_the_run_stopped() {
     let run = run_id("kill");
     let mut launch = lida()

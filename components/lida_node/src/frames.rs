@@ -1,0 +1,102 @@
+//! The high-rate frame stream between the environment and Sensory Memory. On one host the
+//! frames travel over iceoryx2 shared memory (fixed-size `RawFrame`s: one per physics substep,
+//! then the cycle's sensory frame); across hosts the cycle frame goes over Zenoh as JSON and the
+//! substep frames as `RawFrame` bytes on `environment/substeps`. The placement decides.
+
+use lida_core::{BitSet, Pose2, RunId, SensorFrame, Stamp};
+use lida_transport::frames::{FLAG_CLOSING, FLAG_CYCLE, MAX_BOXES, MAX_RANGES, RawFrame};
+
+/// How frames reach Sensory Memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FramesMode {
+    /// iceoryx2 shared memory (environment and Sensory Memory on one host).
+    Shm,
+    /// Zenoh (any placement).
+    Zenoh,
+}
+
+impl FramesMode {
+    /// Parses `shm` or `zenoh`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "shm" => Some(Self::Shm),
+            "zenoh" => Some(Self::Zenoh),
+            _ => None,
+        }
+    }
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Shm => "shm",
+            Self::Zenoh => "zenoh",
+        }
+    }
+}
+
+fn pose(p: Pose2) -> [f64; 3] {
+    [p.x, p.y, p.heading]
+}
+
+/// The raw frame of a substep: poses only.
+pub fn substep_frame(stamp: &Stamp, substep: u32, robot: Pose2, boxes: &[Pose2]) -> RawFrame {
+    let mut f = RawFrame::zeroed();
+    f.trial = stamp.trial;
+    f.step = stamp.step;
+    f.substep = substep;
+    f.virtual_ns = stamp.virtual_ns;
+    f.robot = pose(robot);
+    f.box_count = boxes.len().min(MAX_BOXES) as u32;
+    for (slot, b) in f.boxes.iter_mut().zip(boxes) {
+        *slot = pose(*b);
+    }
+    f.ranges = [f64::NAN; MAX_RANGES];
+    f
+}
+
+/// The raw form of a cycle's sensory frame (exact: every f64 is carried as is).
+pub fn cycle_frame(frame: &SensorFrame) -> RawFrame {
+    let mut f = substep_frame(&frame.stamp, 0, frame.robot, &[]);
+    f.flags = FLAG_CYCLE | if frame.stamp.closing { FLAG_CLOSING } else { 0 };
+    f.bits = frame.bits.0;
+    f.sensor_count = frame.ranges.len().min(MAX_RANGES) as u32;
+    for (slot, r) in f.ranges.iter_mut().zip(&frame.ranges) {
+        *slot = r.unwrap_or(f64::NAN);
+    }
+    f
+}
+
+/// The sensory frame a raw cycle frame carries.
+pub fn sensor_frame(raw: &RawFrame, run_id: &RunId) -> SensorFrame {
+    SensorFrame {
+        stamp: Stamp {
+            run_id: run_id.clone(),
+            trial: raw.trial,
+            step: raw.step,
+            virtual_ns: raw.virtual_ns,
+            closing: raw.flags & FLAG_CLOSING != 0,
+        },
+        bits: BitSet(raw.bits),
+        ranges: raw.ranges[..raw.sensor_count as usize]
+            .iter()
+            .map(|r| (!r.is_nan()).then_some(*r))
+            .collect(),
+        robot: Pose2 { x: raw.robot[0], y: raw.robot[1], heading: raw.robot[2] },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cycle_frames_round_trip_exactly() {
+        let frame = SensorFrame {
+            stamp: Stamp { run_id: RunId::new("r"), trial: 2, step: 500, virtual_ns: 7, closing: true },
+            bits: BitSet(0b1011),
+            ranges: vec![Some(0.123_456_789_012_345_6), None, Some(0.0)],
+            robot: Pose2 { x: 0.1, y: 0.2, heading: -3.0 },
+        };
+        assert_eq!(sensor_frame(&cycle_frame(&frame), &RunId::new("r")), frame);
+    }
+}
