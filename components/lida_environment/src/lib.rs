@@ -191,7 +191,10 @@ impl World {
         mut on_substep: impl FnMut(u32, &World),
     ) -> Result<(), WorldError> {
         let motion = match command {
-            None => Motion { speed: 0.0, angvel: 0.0 },
+            None => Motion {
+                speed: 0.0,
+                angvel: 0.0,
+            },
             Some(c) => *self.motions.get(c).ok_or(WorldError::CommandOutOfRange {
                 index: c,
                 count: self.motions.len(),

@@ -6,7 +6,9 @@
 use crate::frames::{FramesMode, cycle_frame, substep_frame};
 use crate::graph::ComponentKind;
 use crate::message::Message;
-use crate::node::{Event, NodeError, Presence, announce, subscribe_control, subscribe_inputs};
+use crate::node::{
+    Event, NodeError, Presence, announce, channel_sink, subscribe_control, subscribe_inputs,
+};
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{SmsCycle, Stamp};
@@ -38,7 +40,10 @@ enum FrameSink<'a> {
 impl FrameSink<'_> {
     fn raw(&self, frame: &lida_transport::frames::RawFrame) -> Result<(), NodeError> {
         match self {
-            FrameSink::Shm(p) => p.publish(frame).map_err(|e| NodeError::Publish { key: p.service().to_owned(), reason: e.to_string() }),
+            FrameSink::Shm(p) => p.publish(frame).map_err(|e| NodeError::Publish {
+                key: p.service().to_owned(),
+                reason: e.to_string(),
+            }),
             FrameSink::Zenoh(p) => Publishers::put(p, frame.to_bytes()),
         }
     }
@@ -87,10 +92,11 @@ pub fn run_environment(
     let kind = ComponentKind::Environment;
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
-    let _inputs = subscribe_inputs(session, run, kind, &tx)?;
+    let _inputs = subscribe_inputs(session, run, kind, &channel_sink(&tx))?;
     let frames = match frames {
         FramesMode::Shm => FrameSink::Shm(
-            FramePublisher::create(run).map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?,
+            FramePublisher::create(run)
+                .map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?,
         ),
         FramesMode::Zenoh => FrameSink::Zenoh(publisher(session, run, "substeps")?),
     };
@@ -108,6 +114,7 @@ pub fn run_environment(
             Event::Start(p) => break p,
             Event::Stop => return Ok(()),
             Event::Input(..) => tracing::warn!("environment: SMS output before the start, ignored"),
+            Event::Failed(e) => return Err(e),
         }
     };
     if protocol.run_id.as_str() != publishers.run {
@@ -183,7 +190,12 @@ fn drive(
             let mut sent = Ok(());
             world.apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {
                 if sent.is_ok() {
-                    sent = publishers.frames.raw(&substep_frame(&stamp, substep, w.robot_pose(), &w.box_poses()));
+                    sent = publishers.frames.raw(&substep_frame(
+                        &stamp,
+                        substep,
+                        w.robot_pose(),
+                        &w.box_poses(),
+                    ));
                 }
             })?;
             sent?;
@@ -199,7 +211,7 @@ fn wait_for_sms(rx: &mpsc::Receiver<Event>, stamp: &Stamp) -> Result<Option<SmsC
         match rx.recv().map_err(|_| NodeError::Closed)? {
             Event::Stop => return Ok(None),
             Event::Start(_) => tracing::warn!("environment: a second start, ignored"),
-            Event::Input(_, Message::Sms(out)) => {
+            Event::Input(0, Message::Sms(out)) => {
                 if (out.stamp.trial, out.stamp.step) == (stamp.trial, stamp.step) {
                     return Ok(Some(out));
                 }
@@ -209,6 +221,7 @@ fn wait_for_sms(rx: &mpsc::Receiver<Event>, stamp: &Stamp) -> Result<Option<SmsC
                 )));
             }
             Event::Input(..) => {}
+            Event::Failed(e) => return Err(e),
         }
     }
 }

@@ -81,7 +81,11 @@ pub fn sensor_frame(raw: &RawFrame, run_id: &RunId) -> SensorFrame {
             .iter()
             .map(|r| (!r.is_nan()).then_some(*r))
             .collect(),
-        robot: Pose2 { x: raw.robot[0], y: raw.robot[1], heading: raw.robot[2] },
+        robot: Pose2 {
+            x: raw.robot[0],
+            y: raw.robot[1],
+            heading: raw.robot[2],
+        },
     }
 }
 
@@ -92,10 +96,20 @@ mod tests {
     #[test]
     fn cycle_frames_round_trip_exactly() {
         let frame = SensorFrame {
-            stamp: Stamp { run_id: RunId::new("r"), trial: 2, step: 500, virtual_ns: 7, closing: true },
+            stamp: Stamp {
+                run_id: RunId::new("r"),
+                trial: 2,
+                step: 500,
+                virtual_ns: 7,
+                closing: true,
+            },
             bits: BitSet(0b1011),
             ranges: vec![Some(0.123_456_789_012_345_6), None, Some(0.0)],
-            robot: Pose2 { x: 0.1, y: 0.2, heading: -3.0 },
+            robot: Pose2 {
+                x: 0.1,
+                y: 0.2,
+                heading: -3.0,
+            },
         };
         assert_eq!(sensor_frame(&cycle_frame(&frame), &RunId::new("r")), frame);
     }

@@ -63,6 +63,8 @@ pub(crate) enum Event {
     Start(Protocol),
     /// The launcher stopped the run.
     Stop,
+    /// Processing failed (in a subscriber's callback).
+    Failed(NodeError),
 }
 
 /// Subscribes to the control port; start/stop become events.
@@ -95,24 +97,35 @@ pub(crate) fn subscribe_control(
 }
 
 /// Subscribes to every input port of `kind`; decoded messages become events.
+/// Where decoded input messages go: (input index, message).
+pub(crate) type Sink = std::sync::Arc<dyn Fn(usize, Message) + Send + Sync>;
+
+/// A sink that forwards inputs to a node loop's channel.
+pub(crate) fn channel_sink(tx: &mpsc::Sender<Event>) -> Sink {
+    let tx = std::sync::Mutex::new(tx.clone());
+    std::sync::Arc::new(move |index, message| {
+        if let Ok(tx) = tx.lock() {
+            let _ = tx.send(Event::Input(index, message));
+        }
+    })
+}
+
 pub(crate) fn subscribe_inputs(
     session: &Session,
     run: &str,
     kind: ComponentKind,
-    tx: &mpsc::Sender<Event>,
+    sink: &Sink,
 ) -> Result<Vec<zenoh::pubsub::Subscriber<()>>, TransportError> {
     let mut subscribers = Vec::new();
     for (index, &(from, port)) in kind.inputs().iter().enumerate() {
         let key = keys::data(run, from.name(), port);
-        let tx = tx.clone();
+        let sink = sink.clone();
         let subscriber = session
             .declare_subscriber(&key)
             .callback(move |sample| {
                 let k = sample.key_expr().as_str();
                 match Message::decode((from, port), k, &sample.payload().to_bytes()) {
-                    Ok(message) => {
-                        let _ = tx.send(Event::Input(index, message));
-                    }
+                    Ok(message) => sink(index, message),
                     Err(e) => tracing::error!("dropped a message: {e}"),
                 }
             })
@@ -240,9 +253,10 @@ pub(crate) struct ShmReader {
 }
 
 impl ShmReader {
-    fn start(run: &str, tx: mpsc::Sender<Event>) -> Result<Self, NodeError> {
+    fn start(run: &str, sink: Sink) -> Result<Self, NodeError> {
         use lida_transport::frames::{FLAG_CYCLE, FrameSubscriber};
-        let subscriber = FrameSubscriber::open(run).map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?;
+        let subscriber = FrameSubscriber::open(run)
+            .map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?;
         let run_id = lida_core::RunId::new(run);
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let flag = stop.clone();
@@ -251,9 +265,7 @@ impl ShmReader {
             while !flag.load(std::sync::atomic::Ordering::Relaxed) {
                 match subscriber.receive_timeout(Duration::from_millis(50)) {
                     Ok(Some(raw)) if raw.flags & FLAG_CYCLE != 0 => {
-                        if tx.send(Event::Input(0, Message::Frame(sensor_frame(&raw, &run_id)))).is_err() {
-                            break;
-                        }
+                        sink(0, Message::Frame(sensor_frame(&raw, &run_id)))
                     }
                     Ok(Some(_)) => substeps += 1,
                     Ok(None) => {}
@@ -266,7 +278,10 @@ impl ShmReader {
             tracing::info!("sensory_memory: {substeps} substep frames over iceoryx2");
             substeps
         });
-        Ok(Self { stop, thread: Some(thread) })
+        Ok(Self {
+            stop,
+            thread: Some(thread),
+        })
     }
 }
 
@@ -290,18 +305,46 @@ pub fn run_component(
 ) -> Result<(), NodeError> {
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
-    let shm = kind == ComponentKind::SensoryMemory && frames == FramesMode::Shm;
-    let _inputs = if shm { Vec::new() } else { subscribe_inputs(session, run, kind, &tx)? };
-    let _reader = if shm { Some(ShmReader::start(run, tx.clone())?) } else { None };
     let output_key = keys::data(run, kind.name(), kind.outputs()[0]);
     let publisher = session
         .declare_publisher(output_key.clone())
         .wait()
         .map_err(|e| TransportError::declare("publisher", &output_key, e))?;
+    // Cycles run in the callback that delivers the last missing input: no thread hand-off
+    // on the critical path.
+    let state = std::sync::Arc::new(std::sync::Mutex::new(Lockstep {
+        adapter: None,
+        queues: vec![VecDeque::new(); kind.inputs().len()],
+        publisher,
+        output_key,
+        failed: false,
+    }));
+    let sink: Sink = {
+        let state = state.clone();
+        let tx = std::sync::Mutex::new(tx.clone());
+        std::sync::Arc::new(move |index, message| {
+            let Ok(mut state) = state.lock() else { return };
+            state.queues[index].push_back(message);
+            if let Err(e) = state.run_ready_cycles()
+                && let Ok(tx) = tx.lock()
+            {
+                let _ = tx.send(Event::Failed(e));
+            }
+        })
+    };
+    let shm = kind == ComponentKind::SensoryMemory && frames == FramesMode::Shm;
+    let _inputs = if shm {
+        Vec::new()
+    } else {
+        subscribe_inputs(session, run, kind, &sink)?
+    };
+    let _reader = if shm {
+        Some(ShmReader::start(run, sink.clone())?)
+    } else {
+        None
+    };
     let presence = Presence::watch(session, run)?;
     let _announced = announce(session, run, kind)?;
-    let mut adapter: Option<Adapter> = None;
-    let mut queues: Vec<VecDeque<Message>> = vec![VecDeque::new(); kind.inputs().len()];
     loop {
         let event = match rx.recv_timeout(Duration::from_secs(1)) {
             Ok(e) => e,
@@ -310,27 +353,55 @@ pub fn run_component(
         };
         match event {
             Event::Stop => return Ok(()),
+            Event::Failed(e) => return Err(e),
             Event::Start(protocol) => {
                 presence.wait_for_all(Duration::from_secs(10))?;
                 let modules = AgentModules::build(agent, world, protocol.seed)?;
-                adapter = Some(Adapter::new(kind, modules));
+                let mut state = state.lock().map_err(|_| NodeError::Closed)?;
+                state.adapter = Some(Adapter::new(kind, modules));
+                state.run_ready_cycles()?;
             }
-            Event::Input(index, message) => queues[index].push_back(message),
+            Event::Input(..) => {}
         }
-        let Some(adapter) = adapter.as_mut() else {
-            continue;
+    }
+}
+
+/// A component's lockstep state: its module (once started), a FIFO per input port, its
+/// output publisher.
+struct Lockstep {
+    adapter: Option<Adapter>,
+    queues: Vec<VecDeque<Message>>,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    output_key: String,
+    failed: bool,
+}
+
+impl Lockstep {
+    /// Runs every cycle whose inputs are all in.
+    fn run_ready_cycles(&mut self) -> Result<(), NodeError> {
+        if self.failed {
+            return Ok(());
+        }
+        let Some(adapter) = self.adapter.as_mut() else {
+            return Ok(());
         };
-        while queues.iter().all(|q| !q.is_empty()) {
-            let inputs: Vec<Message> = queues.iter_mut().filter_map(VecDeque::pop_front).collect();
-            for payload in adapter.cycle(&inputs)? {
-                publisher
+        while self.queues.iter().all(|q| !q.is_empty()) {
+            let inputs: Vec<Message> = self
+                .queues
+                .iter_mut()
+                .filter_map(VecDeque::pop_front)
+                .collect();
+            let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
+            for payload in outputs {
+                self.publisher
                     .put(payload)
                     .wait()
                     .map_err(|e| NodeError::Publish {
-                        key: output_key.clone(),
+                        key: self.output_key.clone(),
                         reason: e.to_string(),
                     })?;
             }
         }
+        Ok(())
     }
 }

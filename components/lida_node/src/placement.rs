@@ -99,7 +99,10 @@ impl Placement {
 
     /// The host that runs `kind`.
     pub fn host_of(&self, kind: ComponentKind) -> Option<&str> {
-        self.processes.iter().find(|p| p.components.iter().any(|c| c == kind.name())).map(|p| p.host.as_str())
+        self.processes
+            .iter()
+            .find(|p| p.components.iter().any(|c| c == kind.name()))
+            .map(|p| p.host.as_str())
     }
 
     /// How frames travel in this placement.
@@ -107,7 +110,11 @@ impl Placement {
         use crate::frames::FramesMode;
         match self.frames.as_deref().and_then(FramesMode::parse) {
             Some(mode) => mode,
-            None if self.host_of(ComponentKind::Environment) == self.host_of(ComponentKind::SensoryMemory) => FramesMode::Shm,
+            None if self.host_of(ComponentKind::Environment)
+                == self.host_of(ComponentKind::SensoryMemory) =>
+            {
+                FramesMode::Shm
+            }
             None => FramesMode::Zenoh,
         }
     }

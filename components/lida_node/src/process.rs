@@ -43,7 +43,9 @@ pub fn run_process(
             .map(|&kind| {
                 let session = session.clone();
                 scope.spawn(move || match kind {
-                    ComponentKind::Environment => run_environment(&session, run, agent, world, frames),
+                    ComponentKind::Environment => {
+                        run_environment(&session, run, agent, world, frames)
+                    }
                     _ => run_component(&session, run, kind, agent, world, frames),
                 })
             })

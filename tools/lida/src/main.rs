@@ -1,6 +1,7 @@
 //! `lida`: the command users run. Thin `main`: parse arguments, set up logs, call the command,
 //! map errors to exit codes (2 for bad input such as a config error, 1 otherwise).
 
+mod bench;
 mod defaults;
 mod experiment;
 mod launch;
@@ -37,6 +38,9 @@ enum Command {
     Topic(topic::TopicArgs),
     /// Print the running components, their liveliness and their wiring (text and Graphviz DOT).
     Graph(topic::GraphArgs),
+    /// Measure the distributed runtime: Zenoh hop, iceoryx2 frame, lockstep cycle over
+    /// processes, in-process cycle, their ratio, launch to first cycle.
+    Bench(bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -55,6 +59,7 @@ fn main() -> ExitCode {
         Command::Node(args) => node::run(args),
         Command::Topic(args) => topic::topic(args),
         Command::Graph(args) => topic::graph(args),
+        Command::Bench(args) => bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

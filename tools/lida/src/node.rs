@@ -60,6 +60,13 @@ pub fn run(args: NodeArgs) -> Result<()> {
     session.config_file = args.zenoh_config;
     let frames = lida_node::frames::FramesMode::parse(&args.frames)
         .ok_or_else(|| anyhow::anyhow!("--frames `{}`: one of shm, zenoh", args.frames))?;
-    lida_node::process::run_process(&kinds, &args.run_id, &agent.config, &world.config, &session, frames)
-        .with_context(|| format!("node {}", args.components))
+    lida_node::process::run_process(
+        &kinds,
+        &args.run_id,
+        &agent.config,
+        &world.config,
+        &session,
+        frames,
+    )
+    .with_context(|| format!("node {}", args.components))
 }

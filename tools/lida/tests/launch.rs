@@ -142,7 +142,9 @@ fn grouped_processes_with_frames_over_zenoh_and_shm_frames_give_the_same_run() {
     // Two processes, frames over Zenoh.
     let run = run_id("grouped");
     let out = lida()
-        .args(["launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run])
+        .args([
+            "launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run,
+        ])
         .args(["--placement", "examples/placements/two_processes.toml"])
         .output()
         .unwrap();
@@ -152,13 +154,18 @@ fn grouped_processes_with_frames_over_zenoh_and_shm_frames_give_the_same_run() {
     let run = run_id("shm");
     let out = lida()
         .env("RUST_LOG", "error,lida_node=info")
-        .args(["launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run])
+        .args([
+            "launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run,
+        ])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     assert_eq!(json(&ok(out, "shm launch")), json(&expect));
     // 2 trials × 80 steps × 5 substeps (paper_arena.toml).
-    assert!(stderr.contains("800 substep frames over iceoryx2"), "{stderr}");
+    assert!(
+        stderr.contains("800 substep frames over iceoryx2"),
+        "{stderr}"
+    );
     assert_no_orphans(&run);
 }
 
@@ -411,17 +418,29 @@ fn a_python_zenoh_client_decodes_every_message_kind_of_a_live_run() {
     // Short trials so that trial ends come by quickly.
     let (run, endpoint) = (run_id("py"), free_endpoint());
     let mut child = lida()
-        .args(["launch", "--trials", "1000", "--steps", "20", "--run-id", &run, "--listen", &endpoint])
+        .args([
+            "launch", "--trials", "1000", "--steps", "20", "--run-id", &run, "--listen", &endpoint,
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let script = root().join("tests/python/subscribe_all.py");
-    let out = Command::new("python3").arg(&script).args([&endpoint, &run, "20"]).output().unwrap();
-    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let out = Command::new("python3")
+        .arg(&script)
+        .args([&endpoint, &run, "20"])
+        .output()
+        .unwrap();
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
     let _ = child.wait();
     let summary = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "python: {summary} {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "python: {summary} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_str(summary.trim()).unwrap();
     for (port, count) in v["counts"].as_object().unwrap() {
         assert!(count.as_u64().unwrap() >= 1, "{port}: {summary}");

@@ -1,0 +1,230 @@
+//! `lida bench`: the distributed runtime's speed, measured in one run on this machine.
+//!
+//! Prints: the raw one-way latency of one Zenoh hop on loopback (ping-pong between two peer
+//! sessions over TCP, halved), of one iceoryx2 frame (ping-pong over two frame services,
+//! halved), the lockstep cycle with every module in its own process (`lida launch`), the
+//! in-process cycle, the ratio cycle / (hops on the critical path × raw hop), and the time
+//! from launch to the first cycle. Medians; nothing is asserted.
+
+use crate::defaults;
+use anyhow::{Context, Result, anyhow};
+use clap::Args;
+use lida_core::{RunId, SmsCycle};
+use lida_node::graph::CRITICAL_PATH_HOPS;
+use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
+use lida_node::placement::Placement;
+use lida_runtime::{Protocol, run_in_process};
+use lida_transport::frames::{FramePublisher, FrameSubscriber, RawFrame};
+use lida_transport::session::free_loopback_endpoint;
+use lida_transport::{Mode, SessionOptions};
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+/// Arguments of `lida bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Round trips per latency measurement.
+    #[arg(long, default_value_t = 2000)]
+    round_trips: usize,
+    /// Steps of the launched lockstep run (one trial).
+    #[arg(long, default_value_t = 3000)]
+    steps: u32,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn zenoh_hop(round_trips: usize) -> Result<f64> {
+    let endpoint = free_loopback_endpoint()?;
+    let a = lida_transport::open(&SessionOptions {
+        mode: Mode::Peer,
+        listen: vec![endpoint.clone()],
+        connect: vec![],
+        config_file: None,
+    })?;
+    let b = lida_transport::open(&SessionOptions {
+        mode: Mode::Peer,
+        listen: vec![],
+        connect: vec![endpoint],
+        config_file: None,
+    })?;
+    let run = crate::launch::fresh_run_id();
+    let (ping, pong) = (format!("bench/{run}/ping"), format!("bench/{run}/pong"));
+    let echo_pub = b
+        .declare_publisher(pong.clone())
+        .wait()
+        .map_err(|e| anyhow!("{e}"))?;
+    let _echo = b
+        .declare_subscriber(&ping)
+        .callback(move |s| {
+            let _ = echo_pub.put(s.payload().clone()).wait();
+        })
+        .wait()
+        .map_err(|e| anyhow!("{e}"))?;
+    let replies = a
+        .declare_subscriber(&pong)
+        .wait()
+        .map_err(|e| anyhow!("{e}"))?;
+    let publisher = a
+        .declare_publisher(ping)
+        .wait()
+        .map_err(|e| anyhow!("{e}"))?;
+    let payload = vec![0u8; 64];
+    // Warm up until the route exists.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        publisher
+            .put(payload.clone())
+            .wait()
+            .map_err(|e| anyhow!("{e}"))?;
+        if replies
+            .recv_timeout(Duration::from_millis(50))
+            .map_err(|e| anyhow!("{e}"))?
+            .is_some()
+        {
+            break;
+        }
+        if Instant::now() > deadline {
+            return Err(anyhow!("zenoh ping-pong never answered"));
+        }
+    }
+    while replies.try_recv().map_err(|e| anyhow!("{e}"))?.is_some() {}
+    let mut samples = Vec::with_capacity(round_trips);
+    for _ in 0..round_trips {
+        let t = Instant::now();
+        publisher
+            .put(payload.clone())
+            .wait()
+            .map_err(|e| anyhow!("{e}"))?;
+        replies.recv().map_err(|e| anyhow!("{e}"))?;
+        samples.push(t.elapsed().as_secs_f64() / 2.0);
+    }
+    Ok(median(samples))
+}
+
+fn iceoryx2_hop(round_trips: usize) -> Result<f64> {
+    let run = crate::launch::fresh_run_id();
+    let (ping_run, pong_run) = (format!("{run}-ping"), format!("{run}-pong"));
+    let ping = FramePublisher::create(&ping_run)?;
+    let pong_sub = FrameSubscriber::open(&pong_run)?;
+    let echo = std::thread::spawn({
+        let (ping_run, pong_run) = (ping_run.clone(), pong_run.clone());
+        move || -> Result<()> {
+            let sub = FrameSubscriber::open(&ping_run)?;
+            let publisher = FramePublisher::create(&pong_run)?;
+            loop {
+                if let Some(f) = sub.receive_timeout(Duration::from_secs(5))? {
+                    if f.step == u32::MAX {
+                        return Ok(());
+                    }
+                    publisher.publish(&f)?;
+                } else {
+                    return Ok(());
+                }
+            }
+        }
+    });
+    ping.wait_for_subscribers(1, Duration::from_secs(5))?;
+    let mut frame = RawFrame::zeroed();
+    let mut samples = Vec::with_capacity(round_trips);
+    for i in 0..round_trips + 10 {
+        frame.step = i as u32;
+        let t = Instant::now();
+        ping.publish(&frame)?;
+        while pong_sub.receive_timeout(Duration::from_secs(5))?.is_none() {}
+        if i >= 10 {
+            samples.push(t.elapsed().as_secs_f64() / 2.0);
+        }
+    }
+    frame.step = u32::MAX;
+    ping.publish(&frame)?;
+    echo.join().map_err(|_| anyhow!("echo thread panicked"))??;
+    Ok(median(samples))
+}
+
+#[derive(Default)]
+struct Timing {
+    ready: Option<Instant>,
+    first_cycle: Option<Instant>,
+    last_cycle: Option<Instant>,
+    cycles: u64,
+}
+
+impl LaunchObserver for Timing {
+    fn on_ready(&mut self, _endpoint: &str, _startup: Duration) {
+        self.ready = Some(Instant::now());
+    }
+    fn on_sms(&mut self, _cycle: &SmsCycle) {
+        let now = Instant::now();
+        self.first_cycle.get_or_insert(now);
+        self.last_cycle = Some(now);
+        self.cycles += 1;
+    }
+}
+
+/// Runs `lida bench`.
+pub fn run(args: BenchArgs) -> Result<()> {
+    let zenoh = zenoh_hop(args.round_trips).context("zenoh hop")?;
+    println!(
+        "zenoh one-way hop, 64 B, loopback          {:>9.1} µs",
+        zenoh * 1e6
+    );
+    let shm = iceoryx2_hop(args.round_trips).context("iceoryx2 hop")?;
+    println!(
+        "iceoryx2 one-way frame ({} B)             {:>9.1} µs",
+        std::mem::size_of::<RawFrame>(),
+        shm * 1e6
+    );
+
+    let (agent, world) = (defaults::condition("dynamic"), defaults::world());
+    let protocol = Protocol {
+        run_id: RunId::new(crate::launch::fresh_run_id()),
+        trials: 1,
+        steps: args.steps,
+        ..Protocol::default()
+    };
+    let options = LaunchOptions {
+        agent: std::path::absolute(&agent)?,
+        world: std::path::absolute(&world)?,
+        placement: Placement::one_per_component(),
+        protocol: protocol.clone(),
+        listen: Some(free_loopback_endpoint()?),
+        exe: std::env::current_exe()?,
+        ready_timeout: Duration::from_secs(30),
+    };
+    let started = Instant::now();
+    let mut timing = Timing::default();
+    launch(&options, &mut timing, &AtomicBool::new(false))?;
+    let (first, last) = (
+        timing.first_cycle.context("no cycle")?,
+        timing.last_cycle.context("no cycle")?,
+    );
+    let cycle = (last - first).as_secs_f64() / (timing.cycles.saturating_sub(1).max(1)) as f64;
+    println!(
+        "lockstep cycle, 9 processes                 {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000)",
+        cycle * 1e6,
+        1.0 / cycle
+    );
+
+    let (agent_cfg, world_cfg) = lida_config::load_pair(&agent, &world)?;
+    let t = Instant::now();
+    let report = run_in_process(&agent_cfg.config, &world_cfg.config, &protocol, &mut ())?;
+    let in_process = t.elapsed().as_secs_f64() / (report.steps_run + 1) as f64;
+    println!(
+        "in-process cycle                            {:>9.1} µs",
+        in_process * 1e6
+    );
+    let ratio = cycle / (f64::from(CRITICAL_PATH_HOPS) * zenoh);
+    println!(
+        "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                 {ratio:>9.2}   (goal ≤ 1.5)"
+    );
+    println!(
+        "launch to first cycle                       {:>9.1} ms  (goal < 1000; components up after {:.1} ms)",
+        (first - started).as_secs_f64() * 1e3,
+        (timing.ready.context("never ready")? - started).as_secs_f64() * 1e3
+    );
+    Ok(())
+}
