@@ -46,6 +46,8 @@ pub struct Adapter {
     kind: ComponentKind,
     modules: AgentModules,
     trial: Option<u32>,
+    /// Free-run: inputs of different cycles may be combined (no stamp check).
+    pub asynchronous: bool,
 }
 
 impl Adapter {
@@ -55,6 +57,7 @@ impl Adapter {
             kind,
             modules,
             trial: None,
+            asynchronous: false,
         }
     }
 
@@ -93,7 +96,7 @@ impl Adapter {
             .clone();
         for (port, input) in inputs.iter().enumerate() {
             let s = input.stamp();
-            if (s.trial, s.step) != (first.trial, first.step) {
+            if !self.asynchronous && (s.trial, s.step) != (first.trial, first.step) {
                 return Err(CycleError::OutOfStep {
                     component,
                     port,

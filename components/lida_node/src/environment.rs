@@ -139,12 +139,84 @@ pub fn run_environment(
             ))
         })?;
     let mut world = World::new(world)?;
-    if drive(&mut world, &protocol, tracked, &publishers, &rx)? {
+    let (finished, missed) = match protocol.free_run {
+        Some(factor) => drive_free_run(&mut world, &protocol, factor, tracked, &publishers, &rx)?,
+        None => (drive(&mut world, &protocol, tracked, &publishers, &rx)?, 0),
+    };
+    let steps = u64::from(protocol.trials) * u64::from(protocol.steps);
+    if finished {
         // Stay up (and alive) until the launcher says stop, so that late subscribers still
         // find the report.
         while !matches!(rx.recv(), Ok(Event::Stop) | Err(_)) {}
     }
+    crate::node::publish_stats(session, run, kind, steps - missed, missed);
     Ok(())
+}
+
+/// Free-run: the world advances every `step_s / factor` of wall time whatever the agent does;
+/// each step applies the newest command that arrived during it (none: the motors idle, and the
+/// step counts as missed). Returns (finished, missed steps).
+fn drive_free_run(
+    world: &mut World,
+    protocol: &Protocol,
+    factor: f64,
+    tracked: usize,
+    publishers: &Publishers<'_>,
+    rx: &mpsc::Receiver<Event>,
+) -> Result<(bool, u64), NodeError> {
+    if !(factor.is_finite() && factor > 0.0) {
+        return Err(NodeError::Protocol(format!("free-run real-time factor must be > 0, got {factor}")));
+    }
+    let step_ns = world.step_duration_ns();
+    let period = std::time::Duration::from_secs_f64(world.config().time.step_s / factor);
+    let mut report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
+    let (mut cycles, mut missed) = (0u64, 0u64);
+    let mut next = std::time::Instant::now();
+    for trial in 0..protocol.trials {
+        world.reset();
+        report.start_trial();
+        for step in 0..=protocol.steps {
+            let stamp = protocol.stamp(trial, step, cycles * step_ns);
+            cycles += 1;
+            let frame = world.sense(stamp.clone());
+            if matches!(publishers.frames, FrameSink::Shm(_)) {
+                publishers.frames.raw(&cycle_frame(&frame))?;
+            }
+            Publishers::put(&publishers.frame, encode(&frame))?;
+            next += period;
+            let mut command = None;
+            loop {
+                let now = std::time::Instant::now();
+                if now >= next {
+                    break;
+                }
+                match rx.recv_timeout(next - now) {
+                    Ok(Event::Stop) => return Ok((false, missed)),
+                    Ok(Event::Input(0, Message::Sms(out))) => {
+                        report.cycle(&out.stamp, out.broadcast, out.reward.as_ref(), out.command.is_some());
+                        if out.stamp.trial == trial
+                            && let Some(c) = out.command
+                        {
+                            command = Some(c.command);
+                        }
+                    }
+                    Ok(Event::Failed(e)) => return Err(e),
+                    Ok(_) | Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    Err(mpsc::RecvTimeoutError::Disconnected) => return Err(NodeError::Closed),
+                }
+            }
+            if stamp.closing {
+                let end = TrialEnd { stamp, metrics: world.metrics() };
+                Publishers::put(&publishers.trial, encode(&end))?;
+                report.end_trial(trial, end.metrics);
+                break;
+            }
+            missed += u64::from(command.is_none());
+            world.apply_observed(command, |_, _| {})?;
+        }
+    }
+    Publishers::put(&publishers.report, encode(&report.finish()))?;
+    Ok((true, missed))
 }
 
 /// The lockstep loop; `Ok(false)` if stopped before the end.

@@ -5,6 +5,7 @@
 
 use crate::environment::TrialEnd;
 use crate::graph::ComponentKind;
+use crate::node::NodeStats;
 use crate::placement::Placement;
 use lida_core::SmsCycle;
 use lida_runtime::{Protocol, RunReport};
@@ -108,6 +109,7 @@ enum Event {
     Sms(Vec<u8>),
     Trial(Vec<u8>),
     Report(Vec<u8>),
+    Stats(Vec<u8>),
 }
 
 struct Children {
@@ -209,7 +211,7 @@ pub fn launch(
     options: &LaunchOptions,
     observer: &mut dyn LaunchObserver,
     interrupted: &AtomicBool,
-) -> Result<RunReport, LaunchError> {
+) -> Result<Launched, LaunchError> {
     let started = Instant::now();
     let run = options.protocol.run_id.as_str().to_owned();
     let (session, endpoint) = open_router(options.listen.as_deref())?;
@@ -261,6 +263,12 @@ pub fn launch(
             keys::data(&run, env, "report"),
             tx.clone(),
             Event::Report,
+        )?,
+        subscribe(
+            &session,
+            keys::data(&run, "*", "stats"),
+            tx.clone(),
+            Event::Stats,
         )?,
     ];
     drop(tx);
@@ -328,7 +336,27 @@ pub fn launch(
     if let Some((components, status)) = failures.into_iter().next() {
         return Err(LaunchError::ChildFailed { components, status });
     }
-    Ok(report)
+    // Every node sent its stats before exiting; they are in the channel by now or soon.
+    let mut stats = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while stats.len() < ComponentKind::ALL.len() && Instant::now() < deadline {
+        if let Ok(Event::Stats(bytes)) = rx.recv_timeout(Duration::from_millis(20))
+            && let Ok(s) = decode::<NodeStats>("stats", &bytes)
+        {
+            stats.push(s);
+        }
+    }
+    stats.sort_by_key(|s| ComponentKind::from_name(&s.component));
+    Ok(Launched { report, stats })
+}
+
+/// What a launch returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Launched {
+    /// The run's report, as the environment accounted it.
+    pub report: RunReport,
+    /// Per component: cycles processed and steps missed.
+    pub stats: Vec<NodeStats>,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -402,6 +430,7 @@ fn follow(
             Event::Report(bytes) => {
                 return Ok(decode(&keys::data(run, "environment", "report"), &bytes)?);
             }
+            Event::Stats(_) => {}
         }
     }
 }

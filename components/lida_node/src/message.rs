@@ -48,6 +48,15 @@ impl Message {
         })
     }
 
+    /// Free-run: an explicit "nothing came" for the SMS's input `index` (1: broadcast,
+    /// 2: behaviour) at `stamp`.
+    pub fn nothing_like(index: usize, stamp: &Stamp) -> Self {
+        match index {
+            1 => Message::Broadcast(Stamped { stamp: stamp.clone(), body: None }),
+            _ => Message::Behaviour(Stamped { stamp: stamp.clone(), body: None }),
+        }
+    }
+
     /// The stamp it carries.
     pub fn stamp(&self) -> &Stamp {
         match self {

@@ -136,6 +136,26 @@ pub(crate) fn subscribe_inputs(
     Ok(subscribers)
 }
 
+/// What a component did over a run (`lida/<run>/<component>/stats`, sent at stop).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct NodeStats {
+    /// The component.
+    pub component: String,
+    /// Cycles processed.
+    pub processed: u64,
+    /// Steps it skipped (free-run: inputs superseded before it got to them; the environment:
+    /// steps with no command in time).
+    pub missed: u64,
+}
+
+/// Publishes a component's stats.
+pub(crate) fn publish_stats(session: &Session, run: &str, kind: ComponentKind, processed: u64, missed: u64) {
+    let stats = NodeStats { component: kind.name().to_owned(), processed, missed };
+    if let Err(e) = session.put(keys::data(run, kind.name(), "stats"), lida_transport::encode(&stats)).wait() {
+        tracing::warn!("{}: cannot publish stats: {e}", kind.name());
+    }
+}
+
 /// Declares the liveliness token and the `@describe` queryable of `kind`.
 pub(crate) fn announce(
     session: &Session,
@@ -318,6 +338,8 @@ pub fn run_component(
         publisher,
         output_key,
         failed: false,
+        processed: 0,
+        missed: 0,
     }));
     let sink: Sink = {
         let state = state.clone();
@@ -352,13 +374,19 @@ pub fn run_component(
             Err(mpsc::RecvTimeoutError::Disconnected) => return Err(NodeError::Closed),
         };
         match event {
-            Event::Stop => return Ok(()),
+            Event::Stop => {
+                let state = state.lock().map_err(|_| NodeError::Closed)?;
+                publish_stats(session, run, kind, state.processed, state.missed);
+                return Ok(());
+            }
             Event::Failed(e) => return Err(e),
             Event::Start(protocol) => {
                 presence.wait_for_all(Duration::from_secs(10))?;
                 let modules = AgentModules::build(agent, world, protocol.seed)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
-                state.adapter = Some(Adapter::new(kind, modules));
+                let mut adapter = Adapter::new(kind, modules);
+                adapter.asynchronous = protocol.free_run.is_some();
+                state.adapter = Some(adapter);
                 state.run_ready_cycles()?;
             }
             Event::Input(..) => {}
@@ -374,32 +402,53 @@ struct Lockstep {
     publisher: zenoh::pubsub::Publisher<'static>,
     output_key: String,
     failed: bool,
+    processed: u64,
+    missed: u64,
 }
 
 impl Lockstep {
-    /// Runs every cycle whose inputs are all in.
+    /// The inputs of the next cycle, if it can run. Lockstep: one message from every port, in
+    /// order. Free-run: the newest message of the first port (older ones are missed steps);
+    /// the newest of the others, or an explicit "nothing" where none came since the last cycle.
+    fn next_inputs(&mut self, asynchronous: bool) -> Option<Vec<Message>> {
+        if !asynchronous {
+            if self.queues.iter().any(VecDeque::is_empty) {
+                return None;
+            }
+            return Some(self.queues.iter_mut().filter_map(VecDeque::pop_front).collect());
+        }
+        let first = self.queues[0].pop_back()?;
+        self.missed += self.queues[0].len() as u64;
+        self.queues[0].clear();
+        let stamp = first.stamp().clone();
+        let mut inputs = vec![first];
+        for (index, queue) in self.queues.iter_mut().enumerate().skip(1) {
+            let newest = queue.pop_back();
+            queue.clear();
+            inputs.push(newest.unwrap_or_else(|| Message::nothing_like(index, &stamp)));
+        }
+        Some(inputs)
+    }
+
+    /// Runs every cycle whose inputs are in.
     fn run_ready_cycles(&mut self) -> Result<(), NodeError> {
         if self.failed {
             return Ok(());
         }
-        let Some(adapter) = self.adapter.as_mut() else {
+        let Some(asynchronous) = self.adapter.as_ref().map(|a| a.asynchronous) else {
             return Ok(());
         };
-        while self.queues.iter().all(|q| !q.is_empty()) {
-            let inputs: Vec<Message> = self
-                .queues
-                .iter_mut()
-                .filter_map(VecDeque::pop_front)
-                .collect();
+        while let Some(inputs) = self.next_inputs(asynchronous) {
+            let Some(adapter) = self.adapter.as_mut() else {
+                return Ok(());
+            };
+            self.processed += 1;
             let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
             for payload in outputs {
-                self.publisher
-                    .put(payload)
-                    .wait()
-                    .map_err(|e| NodeError::Publish {
-                        key: self.output_key.clone(),
-                        reason: e.to_string(),
-                    })?;
+                self.publisher.put(payload).wait().map_err(|e| NodeError::Publish {
+                    key: self.output_key.clone(),
+                    reason: e.to_string(),
+                })?;
             }
         }
         Ok(())

@@ -26,6 +26,11 @@ pub struct Protocol {
     pub sample_every: u32,
     /// The FSM whose average reward is tracked (the paper's Figure 5 tracks the pusher).
     pub tracked_fsm: String,
+    /// Distributed runs only: free-run at this real-time factor instead of lockstep (the
+    /// environment advances on its own clock; a command applies when it arrives). The
+    /// in-process executor is always lockstep.
+    #[serde(default)]
+    pub free_run: Option<f64>,
 }
 
 impl Protocol {
@@ -51,6 +56,7 @@ impl Default for Protocol {
             steps: 500,
             sample_every: 50,
             tracked_fsm: "pusher".into(),
+            free_run: None,
         }
     }
 }

@@ -197,7 +197,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     };
     let started = Instant::now();
     let mut timing = Timing::default();
-    launch(&options, &mut timing, &AtomicBool::new(false))?;
+    launch(&options, &mut timing, &AtomicBool::new(false))?.report;
     let (first, last) = (
         timing.first_cycle.context("no cycle")?,
         timing.last_cycle.context("no cycle")?,

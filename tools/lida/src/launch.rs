@@ -51,6 +51,10 @@ pub struct LaunchArgs {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
+    /// Free-run at this real-time factor instead of lockstep (1.0: real time): the environment
+    /// advances on its own clock and a command applies when it arrives.
+    #[arg(long)]
+    free_run: Option<f64>,
 }
 
 struct Follow {
@@ -101,6 +105,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         seed: args.seed,
         trials: args.trials,
         steps: args.steps,
+        free_run: args.free_run,
         ..Protocol::default()
     };
     let options = LaunchOptions {
@@ -128,16 +133,23 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         progress,
     };
     eprintln!("run {run_id}");
-    let report =
+    let launched =
         launch(&options, &mut follow, &interrupted).with_context(|| format!("run {run_id}"))?;
+    let report = &launched.report;
     follow.progress.finish_and_clear();
     if let Some(trace) = follow.trace.take() {
         trace.finish()?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        println!("{}", serde_json::to_string_pretty(report)?);
     } else {
-        print_report(&agent.config.name, &protocol, &report);
+        print_report(&agent.config.name, &protocol, report);
+        if protocol.free_run.is_some() {
+            println!("free-run: cycles processed and steps missed per component");
+            for s in &launched.stats {
+                println!("  {:<18} {:>8} processed {:>8} missed", s.component, s.processed, s.missed);
+            }
+        }
     }
     Ok(())
 }

@@ -447,3 +447,27 @@ fn a_python_zenoh_client_decodes_every_message_kind_of_a_live_run() {
     }
     assert_no_orphans(&run);
 }
+
+#[test]
+fn free_run_reports_the_steps_each_module_missed() {
+    let run = run_id("free");
+    // 1000× real time: a step every 50 µs of wall time, faster than any cycle over 9 hops.
+    let out = lida()
+        .args(["launch", "--trials", "1", "--steps", "400", "--free-run", "1000", "--run-id", &run])
+        .output()
+        .unwrap();
+    let printed = ok(out, "free-run launch");
+    let row = |component: &str| -> (u64, u64) {
+        let line = printed.lines().find(|l| l.trim_start().starts_with(component)).unwrap_or_else(|| panic!("{component} in\n{printed}"));
+        let n: Vec<u64> = line.split_whitespace().filter_map(|w| w.parse().ok()).collect();
+        (n[0], n[1])
+    };
+    let (processed, missed) = row("environment");
+    assert_eq!(processed + missed, 400, "every step is either commanded or missed\n{printed}");
+    assert!(missed > 0, "the agent cannot keep up with 1000× real time\n{printed}");
+    for component in ["sensory_memory", "pam", "csm", "attention", "global_workspace", "procedural_memory", "action_selection", "sms"] {
+        let (processed, _missed) = row(component);
+        assert!(processed > 0, "{component}\n{printed}");
+    }
+    assert_no_orphans(&run);
+}
