@@ -165,7 +165,9 @@ fn drive_free_run(
     rx: &mpsc::Receiver<Event>,
 ) -> Result<(bool, u64), NodeError> {
     if !(factor.is_finite() && factor > 0.0) {
-        return Err(NodeError::Protocol(format!("free-run real-time factor must be > 0, got {factor}")));
+        return Err(NodeError::Protocol(format!(
+            "free-run real-time factor must be > 0, got {factor}"
+        )));
     }
     let step_ns = world.step_duration_ns();
     let period = std::time::Duration::from_secs_f64(world.config().time.step_s / factor);
@@ -193,7 +195,12 @@ fn drive_free_run(
                 match rx.recv_timeout(next - now) {
                     Ok(Event::Stop) => return Ok((false, missed)),
                     Ok(Event::Input(0, Message::Sms(out))) => {
-                        report.cycle(&out.stamp, out.broadcast, out.reward.as_ref(), out.command.is_some());
+                        report.cycle(
+                            &out.stamp,
+                            out.broadcast,
+                            out.reward.as_ref(),
+                            out.command.is_some(),
+                        );
                         if out.stamp.trial == trial
                             && let Some(c) = out.command
                         {
@@ -206,7 +213,10 @@ fn drive_free_run(
                 }
             }
             if stamp.closing {
-                let end = TrialEnd { stamp, metrics: world.metrics() };
+                let end = TrialEnd {
+                    stamp,
+                    metrics: world.metrics(),
+                };
                 Publishers::put(&publishers.trial, encode(&end))?;
                 report.end_trial(trial, end.metrics);
                 break;

@@ -39,6 +39,9 @@ pub struct LaunchOptions {
     /// Where the embedded router listens (`None`: the default endpoint, or a free port if it is
     /// taken).
     pub listen: Option<String>,
+    /// Join this existing router (e.g. `zenohd`) instead of embedding one; the nodes connect
+    /// to it too.
+    pub connect: Option<String>,
     /// The `lida` executable to start the nodes with.
     pub exe: PathBuf,
     /// How long components may take to come up.
@@ -214,7 +217,14 @@ pub fn launch(
 ) -> Result<Launched, LaunchError> {
     let started = Instant::now();
     let run = options.protocol.run_id.as_str().to_owned();
-    let (session, endpoint) = open_router(options.listen.as_deref())?;
+    let (session, endpoint) = match &options.connect {
+        // An existing router (e.g. zenohd for a multi-host run): join it as a peer.
+        Some(router) => (
+            lida_transport::open(&SessionOptions::peer(vec![router.clone()]))?,
+            router.clone(),
+        ),
+        None => open_router(options.listen.as_deref())?,
+    };
     let (tx, rx) = mpsc::channel();
     let alive_tx = tx.clone();
     let alive_key = keys::alive_all(&run);
@@ -421,15 +431,20 @@ fn follow(
                 });
             }
             Event::Dead(_) => {}
-            Event::Sms(bytes) => {
-                observer.on_sms(&decode(&keys::data(run, "sms", "output"), &bytes)?)
-            }
-            Event::Trial(bytes) => {
-                observer.on_trial(&decode(&keys::data(run, "environment", "trial"), &bytes)?)
-            }
-            Event::Report(bytes) => {
-                return Ok(decode(&keys::data(run, "environment", "report"), &bytes)?);
-            }
+            // A payload that does not decode is reported and dropped, never fatal.
+            Event::Sms(bytes) => match decode(&keys::data(run, "sms", "output"), &bytes) {
+                Ok(cycle) => observer.on_sms(&cycle),
+                Err(e) => tracing::error!("dropped a message: {e}"),
+            },
+            Event::Trial(bytes) => match decode(&keys::data(run, "environment", "trial"), &bytes) {
+                Ok(end) => observer.on_trial(&end),
+                Err(e) => tracing::error!("dropped a message: {e}"),
+            },
+            Event::Report(bytes) => match decode(&keys::data(run, "environment", "report"), &bytes)
+            {
+                Ok(report) => return Ok(report),
+                Err(e) => tracing::error!("dropped a message: {e}"),
+            },
             Event::Stats(_) => {}
         }
     }

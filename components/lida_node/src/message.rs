@@ -52,8 +52,14 @@ impl Message {
     /// 2: behaviour) at `stamp`.
     pub fn nothing_like(index: usize, stamp: &Stamp) -> Self {
         match index {
-            1 => Message::Broadcast(Stamped { stamp: stamp.clone(), body: None }),
-            _ => Message::Behaviour(Stamped { stamp: stamp.clone(), body: None }),
+            1 => Message::Broadcast(Stamped {
+                stamp: stamp.clone(),
+                body: None,
+            }),
+            _ => Message::Behaviour(Stamped {
+                stamp: stamp.clone(),
+                body: None,
+            }),
         }
     }
 

@@ -149,9 +149,25 @@ pub struct NodeStats {
 }
 
 /// Publishes a component's stats.
-pub(crate) fn publish_stats(session: &Session, run: &str, kind: ComponentKind, processed: u64, missed: u64) {
-    let stats = NodeStats { component: kind.name().to_owned(), processed, missed };
-    if let Err(e) = session.put(keys::data(run, kind.name(), "stats"), lida_transport::encode(&stats)).wait() {
+pub(crate) fn publish_stats(
+    session: &Session,
+    run: &str,
+    kind: ComponentKind,
+    processed: u64,
+    missed: u64,
+) {
+    let stats = NodeStats {
+        component: kind.name().to_owned(),
+        processed,
+        missed,
+    };
+    if let Err(e) = session
+        .put(
+            keys::data(run, kind.name(), "stats"),
+            lida_transport::encode(&stats),
+        )
+        .wait()
+    {
         tracing::warn!("{}: cannot publish stats: {e}", kind.name());
     }
 }
@@ -415,7 +431,12 @@ impl Lockstep {
             if self.queues.iter().any(VecDeque::is_empty) {
                 return None;
             }
-            return Some(self.queues.iter_mut().filter_map(VecDeque::pop_front).collect());
+            return Some(
+                self.queues
+                    .iter_mut()
+                    .filter_map(VecDeque::pop_front)
+                    .collect(),
+            );
         }
         let first = self.queues[0].pop_back()?;
         self.missed += self.queues[0].len() as u64;
@@ -445,10 +466,13 @@ impl Lockstep {
             self.processed += 1;
             let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
             for payload in outputs {
-                self.publisher.put(payload).wait().map_err(|e| NodeError::Publish {
-                    key: self.output_key.clone(),
-                    reason: e.to_string(),
-                })?;
+                self.publisher
+                    .put(payload)
+                    .wait()
+                    .map_err(|e| NodeError::Publish {
+                        key: self.output_key.clone(),
+                        reason: e.to_string(),
+                    })?;
             }
         }
         Ok(())

@@ -192,6 +192,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         placement: Placement::one_per_component(),
         protocol: protocol.clone(),
         listen: Some(free_loopback_endpoint()?),
+        connect: None,
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
     };

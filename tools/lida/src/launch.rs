@@ -45,6 +45,10 @@ pub struct LaunchArgs {
     /// that one is taken).
     #[arg(long)]
     listen: Option<String>,
+    /// Use this existing Zenoh router (e.g. `zenohd` for runs across machines) instead of the
+    /// embedded one; every node connects to it.
+    #[arg(long, conflicts_with = "listen")]
+    connect: Option<String>,
     /// Run id (default: a fresh one).
     #[arg(long)]
     run_id: Option<String>,
@@ -114,6 +118,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         placement,
         protocol: protocol.clone(),
         listen: args.listen.clone(),
+        connect: args.connect.clone(),
         exe: std::env::current_exe().context("locating the lida executable")?,
         ready_timeout: Duration::from_secs(30),
     };
@@ -147,7 +152,10 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         if protocol.free_run.is_some() {
             println!("free-run: cycles processed and steps missed per component");
             for s in &launched.stats {
-                println!("  {:<18} {:>8} processed {:>8} missed", s.component, s.processed, s.missed);
+                println!(
+                    "  {:<18} {:>8} processed {:>8} missed",
+                    s.component, s.processed, s.missed
+                );
             }
         }
     }

@@ -453,21 +453,125 @@ fn free_run_reports_the_steps_each_module_missed() {
     let run = run_id("free");
     // 1000× real time: a step every 50 µs of wall time, faster than any cycle over 9 hops.
     let out = lida()
-        .args(["launch", "--trials", "1", "--steps", "400", "--free-run", "1000", "--run-id", &run])
+        .args([
+            "launch",
+            "--trials",
+            "1",
+            "--steps",
+            "400",
+            "--free-run",
+            "1000",
+            "--run-id",
+            &run,
+        ])
         .output()
         .unwrap();
     let printed = ok(out, "free-run launch");
     let row = |component: &str| -> (u64, u64) {
-        let line = printed.lines().find(|l| l.trim_start().starts_with(component)).unwrap_or_else(|| panic!("{component} in\n{printed}"));
-        let n: Vec<u64> = line.split_whitespace().filter_map(|w| w.parse().ok()).collect();
+        let line = printed
+            .lines()
+            .find(|l| l.trim_start().starts_with(component))
+            .unwrap_or_else(|| panic!("{component} in\n{printed}"));
+        let n: Vec<u64> = line
+            .split_whitespace()
+            .filter_map(|w| w.parse().ok())
+            .collect();
         (n[0], n[1])
     };
     let (processed, missed) = row("environment");
-    assert_eq!(processed + missed, 400, "every step is either commanded or missed\n{printed}");
-    assert!(missed > 0, "the agent cannot keep up with 1000× real time\n{printed}");
-    for component in ["sensory_memory", "pam", "csm", "attention", "global_workspace", "procedural_memory", "action_selection", "sms"] {
+    assert_eq!(
+        processed + missed,
+        400,
+        "every step is either commanded or missed\n{printed}"
+    );
+    assert!(
+        missed > 0,
+        "the agent cannot keep up with 1000× real time\n{printed}"
+    );
+    for component in [
+        "sensory_memory",
+        "pam",
+        "csm",
+        "attention",
+        "global_workspace",
+        "procedural_memory",
+        "action_selection",
+        "sms",
+    ] {
         let (processed, _missed) = row(component);
         assert!(processed > 0, "{component}\n{printed}");
     }
     assert_no_orphans(&run);
+}
+
+#[test]
+fn garbage_on_the_bus_is_reported_and_dropped_and_changes_nothing() {
+    use zenoh::Wait;
+    let dir = tempfile::tempdir().unwrap();
+    let _ = dir;
+    let expect = ok(
+        lida()
+            .args([
+                "run", "--seed", "4", "--trials", "2", "--steps", "600", "--json",
+            ])
+            .output()
+            .unwrap(),
+        "lida run",
+    );
+    let (run, endpoint) = (run_id("garbage"), free_endpoint());
+    let launch = lida()
+        .args([
+            "launch", "--seed", "4", "--trials", "2", "--steps", "600", "--json", "--run-id", &run,
+            "--listen", &endpoint,
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut config = zenoh::Config::default();
+    config.insert_json5("mode", "\"client\"").unwrap();
+    config
+        .insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    config
+        .insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
+        .unwrap();
+    // One connection attempt at a time, until the launcher's router is up.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let session = loop {
+        match zenoh::open(config.clone()).wait() {
+            Ok(s) => break s,
+            Err(e) => assert!(Instant::now() < deadline, "cannot reach the launcher: {e}"),
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let pid = launch.id();
+    let injector = std::thread::spawn(move || {
+        let mut sent = 0;
+        while std::fs::metadata(format!("/proc/{pid}")).is_ok() && sent < 2000 {
+            for port in ["pam/percept", "sms/output", "global_workspace/broadcast"] {
+                session
+                    .put(format!("lida/{run}/{port}"), "{not json")
+                    .wait()
+                    .unwrap();
+            }
+            sent += 1;
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        sent
+    });
+    let out = launch.wait_with_output().unwrap();
+    let sent = injector.join().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(sent > 0);
+    let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
+    assert_eq!(
+        json(&ok(out, "launch with garbage")),
+        json(&expect),
+        "garbage changed the run"
+    );
+    assert!(
+        stderr.contains("dropped a message") && stderr.contains("/pam/percept"),
+        "the error names the key: {stderr}"
+    );
 }
