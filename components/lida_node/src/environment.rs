@@ -32,7 +32,7 @@ pub struct TrialEnd {
 /// Where the raw frames go.
 enum FrameSink<'a> {
     /// iceoryx2 shared memory: substep frames and the cycle frame.
-    Shm(FramePublisher),
+    Shm(Box<FramePublisher>),
     /// Zenoh: substep frames as `RawFrame` bytes on `environment/substeps`.
     Zenoh(zenoh::pubsub::Publisher<'a>),
 }
@@ -94,10 +94,10 @@ pub fn run_environment(
     let _control = subscribe_control(session, run, tx.clone())?;
     let _inputs = subscribe_inputs(session, run, kind, &channel_sink(&tx))?;
     let frames = match frames {
-        FramesMode::Shm => FrameSink::Shm(
+        FramesMode::Shm => FrameSink::Shm(Box::new(
             FramePublisher::create(run)
                 .map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?,
-        ),
+        )),
         FramesMode::Zenoh => FrameSink::Zenoh(publisher(session, run, "substeps")?),
     };
     let publishers = Publishers {

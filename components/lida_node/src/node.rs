@@ -56,6 +56,7 @@ pub enum NodeError {
 
 /// What reaches a node's loop.
 #[derive(Debug)]
+#[allow(clippy::large_enum_variant)] // inputs are the common case; boxing them costs an allocation each
 pub(crate) enum Event {
     /// A decoded message on input `index`.
     Input(usize, Message),

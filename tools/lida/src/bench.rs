@@ -198,7 +198,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     };
     let started = Instant::now();
     let mut timing = Timing::default();
-    launch(&options, &mut timing, &AtomicBool::new(false))?.report;
+    launch(&options, &mut timing, &AtomicBool::new(false))?;
     let (first, last) = (
         timing.first_cycle.context("no cycle")?,
         timing.last_cycle.context("no cycle")?,
