@@ -289,6 +289,18 @@ pub fn launch(
         Err(e) => tracing::warn!("iceoryx2 cleanup: {e}"),
     }
     let frames = options.placement.frames_mode();
+    // Across hosts, peers cannot reach each other's loopback links: everything goes through
+    // the router.
+    let session_role = if options
+        .placement
+        .processes
+        .iter()
+        .all(|p| p.host == "local")
+    {
+        "peer"
+    } else {
+        "client"
+    };
     let mut children = Children {
         children: Vec::new(),
     };
@@ -307,6 +319,8 @@ pub fn launch(
             endpoint.clone(),
             "--frames".into(),
             frames.name().into(),
+            "--session".into(),
+            session_role.into(),
         ];
         if group.host != "local" {
             println!(

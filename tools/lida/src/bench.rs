@@ -1,7 +1,7 @@
 //! `lida bench`: the distributed runtime's speed, measured in one run on this machine.
 //!
 //! Prints: the raw one-way latency of one Zenoh hop on loopback (ping-pong between two peer
-//! sessions over TCP, halved), of one iceoryx2 frame (ping-pong over two frame services,
+//! processes over TCP, halved), of one iceoryx2 frame (ping-pong over two frame services,
 //! halved), the lockstep cycle with every module in its own process (`lida launch`), the
 //! in-process cycle, the ratio cycle / (hops on the critical path × raw hop), and the time
 //! from launch to the first cycle. Medians; nothing is asserted.
@@ -30,6 +30,9 @@ pub struct BenchArgs {
     /// Steps of the launched lockstep run (one trial).
     #[arg(long, default_value_t = 3000)]
     steps: u32,
+    /// Internal: be the echo process of the Zenoh hop measurement (endpoint, key prefix).
+    #[arg(long, hide = true, num_args = 2)]
+    echo: Option<Vec<String>>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -37,6 +40,30 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// The echo side of the hop measurement, in its own process: every `<prefix>/ping` comes
+/// back on `<prefix>/pong`, until `<prefix>/stop`.
+fn echo(endpoint: &str, prefix: &str) -> Result<()> {
+    let session = lida_transport::open(&SessionOptions::peer(vec![endpoint.to_owned()]))?;
+    let pong = session
+        .declare_publisher(format!("{prefix}/pong"))
+        .wait()
+        .map_err(|e| anyhow!("{e}"))?;
+    let _echo = session
+        .declare_subscriber(format!("{prefix}/ping"))
+        .callback(move |s| {
+            let _ = pong.put(s.payload().clone()).wait();
+        })
+        .wait()
+        .map_err(|e| anyhow!("{e}"))?;
+    let stop = session
+        .declare_subscriber(format!("{prefix}/stop"))
+        .wait()
+        .map_err(|e| anyhow!("{e}"))?;
+    let _ = stop.recv_timeout(Duration::from_secs(120));
+    Ok(())
+}
+
+/// One Zenoh hop between two processes: ping-pong with an echo child, halved.
 fn zenoh_hop(round_trips: usize) -> Result<f64> {
     let endpoint = free_loopback_endpoint()?;
     let a = lida_transport::open(&SessionOptions {
@@ -45,31 +72,24 @@ fn zenoh_hop(round_trips: usize) -> Result<f64> {
         connect: vec![],
         config_file: None,
     })?;
-    let b = lida_transport::open(&SessionOptions {
-        mode: Mode::Peer,
-        listen: vec![],
-        connect: vec![endpoint],
-        config_file: None,
-    })?;
-    let run = crate::launch::fresh_run_id();
-    let (ping, pong) = (format!("bench/{run}/ping"), format!("bench/{run}/pong"));
-    let echo_pub = b
-        .declare_publisher(pong.clone())
-        .wait()
-        .map_err(|e| anyhow!("{e}"))?;
-    let _echo = b
-        .declare_subscriber(&ping)
-        .callback(move |s| {
-            let _ = echo_pub.put(s.payload().clone()).wait();
-        })
-        .wait()
-        .map_err(|e| anyhow!("{e}"))?;
+    let prefix = format!("bench/{}", crate::launch::fresh_run_id());
+    let mut child = std::process::Command::new(std::env::current_exe()?)
+        .args(["bench", "--echo", &endpoint, &prefix])
+        .spawn()
+        .context("starting the echo process")?;
+    let result = hop_round_trips(&a, &prefix, round_trips);
+    let _ = a.put(format!("{prefix}/stop"), "").wait();
+    let _ = child.wait();
+    result
+}
+
+fn hop_round_trips(a: &zenoh::Session, prefix: &str, round_trips: usize) -> Result<f64> {
     let replies = a
-        .declare_subscriber(&pong)
+        .declare_subscriber(format!("{prefix}/pong"))
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
     let publisher = a
-        .declare_publisher(ping)
+        .declare_publisher(format!("{prefix}/ping"))
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
     let payload = vec![0u8; 64];
@@ -167,9 +187,12 @@ impl LaunchObserver for Timing {
 
 /// Runs `lida bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
+    if let Some(echo_args) = &args.echo {
+        return echo(&echo_args[0], &echo_args[1]);
+    }
     let zenoh = zenoh_hop(args.round_trips).context("zenoh hop")?;
     println!(
-        "zenoh one-way hop, 64 B, loopback          {:>9.1} µs",
+        "zenoh one-way hop, 64 B, two processes    {:>9.1} µs",
         zenoh * 1e6
     );
     let shm = iceoryx2_hop(args.round_trips).context("iceoryx2 hop")?;

@@ -32,6 +32,11 @@ pub struct NodeArgs {
     /// this host) or `zenoh`.
     #[arg(long, default_value = "zenoh")]
     frames: String,
+    /// Zenoh role: `peer` (direct links between the nodes of one host) or `client` (everything
+    /// through the router: for runs across hosts, where peers cannot reach each other's
+    /// loopback links).
+    #[arg(long, default_value = "peer")]
+    session: String,
 }
 
 /// Runs `lida node`.
@@ -56,7 +61,11 @@ pub fn run(args: NodeArgs) -> Result<()> {
     } else {
         args.connect
     };
-    let mut session = SessionOptions::peer(connect);
+    let mut session = match args.session.as_str() {
+        "peer" => SessionOptions::peer(connect),
+        "client" => SessionOptions::client(connect),
+        other => bail!("--session `{other}`: one of peer, client"),
+    };
     session.config_file = args.zenoh_config;
     let frames = lida_node::frames::FramesMode::parse(&args.frames)
         .ok_or_else(|| anyhow::anyhow!("--frames `{}`: one of shm, zenoh", args.frames))?;

@@ -268,18 +268,23 @@ impl LiveRun {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        // Wait until the SMS publishes.
+        // From here on, a failing assertion still stops the run (Drop).
+        let live = Self {
+            run,
+            endpoint,
+            child,
+        };
         let deadline = Instant::now() + Duration::from_secs(60);
         loop {
             let out = lida()
                 .args([
                     "topic",
                     "echo",
-                    &format!("lida/{run}/sms/output"),
+                    &format!("lida/{}/sms/output", live.run),
                     "--count",
                     "1",
                     "--connect",
-                    &endpoint,
+                    &live.endpoint,
                 ])
                 .output()
                 .unwrap();
@@ -289,11 +294,7 @@ impl LiveRun {
             assert!(Instant::now() < deadline, "the run never started");
             std::thread::sleep(Duration::from_millis(100));
         }
-        Self {
-            run,
-            endpoint,
-            child,
-        }
+        live
     }
 
     /// Ctrl-C: the launcher stops every child and exits.
