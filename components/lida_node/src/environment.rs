@@ -77,6 +77,7 @@ fn publisher<'a>(
     let key = keys::data(run, ComponentKind::Environment.name(), port);
     session
         .declare_publisher(key.clone())
+        .express(true)
         .wait()
         .map_err(|e| TransportError::declare("publisher", &key, e))
 }

@@ -345,6 +345,7 @@ pub fn run_component(
     let output_key = keys::data(run, kind.name(), kind.outputs()[0]);
     let publisher = session
         .declare_publisher(output_key.clone())
+        .express(true)
         .wait()
         .map_err(|e| TransportError::declare("publisher", &output_key, e))?;
     // Cycles run in the callback that delivers the last missing input: no thread hand-off

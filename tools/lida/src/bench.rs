@@ -12,7 +12,7 @@ use clap::Args;
 use lida_core::{RunId, SmsCycle};
 use lida_node::graph::CRITICAL_PATH_HOPS;
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
-use lida_node::placement::Placement;
+use lida_node::placement::{Placement, ProcessGroup};
 use lida_runtime::{Protocol, run_in_process};
 use lida_transport::frames::{FramePublisher, FrameSubscriber, RawFrame};
 use lida_transport::session::free_loopback_endpoint;
@@ -185,6 +185,19 @@ impl LaunchObserver for Timing {
     }
 }
 
+/// Launches `options` and returns (seconds per cycle, first cycle, ready, start).
+fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, Instant, Instant)> {
+    let started = Instant::now();
+    let mut timing = Timing::default();
+    launch(options, &mut timing, &AtomicBool::new(false))?;
+    let (first, last) = (
+        timing.first_cycle.context("no cycle")?,
+        timing.last_cycle.context("no cycle")?,
+    );
+    let cycle = (last - first).as_secs_f64() / (timing.cycles.saturating_sub(1).max(1)) as f64;
+    Ok((cycle, first, timing.ready.context("never ready")?, started))
+}
+
 /// Runs `lida bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
     if let Some(echo_args) = &args.echo {
@@ -219,18 +232,41 @@ pub fn run(args: BenchArgs) -> Result<()> {
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
     };
-    let started = Instant::now();
-    let mut timing = Timing::default();
-    launch(&options, &mut timing, &AtomicBool::new(false))?;
-    let (first, last) = (
-        timing.first_cycle.context("no cycle")?,
-        timing.last_cycle.context("no cycle")?,
-    );
-    let cycle = (last - first).as_secs_f64() / (timing.cycles.saturating_sub(1).max(1)) as f64;
+    let (cycle, first, ready, started) = launched_cycle(&options)?;
     println!(
         "lockstep cycle, 9 processes                 {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000)",
         cycle * 1e6,
         1.0 / cycle
+    );
+    let grouped = LaunchOptions {
+        placement: Placement {
+            frames: None,
+            processes: vec![
+                ProcessGroup {
+                    components: vec!["environment".into()],
+                    host: "local".into(),
+                },
+                ProcessGroup {
+                    components: lida_node::ComponentKind::ALL[1..]
+                        .iter()
+                        .map(|c| c.name().to_owned())
+                        .collect(),
+                    host: "local".into(),
+                },
+            ],
+        },
+        protocol: Protocol {
+            run_id: RunId::new(crate::launch::fresh_run_id()),
+            ..protocol.clone()
+        },
+        listen: Some(free_loopback_endpoint()?),
+        ..options.clone()
+    };
+    let (grouped_cycle, ..) = launched_cycle(&grouped)?;
+    println!(
+        "lockstep cycle, 2 processes (env | agent)   {:>9.1} µs  ({:.0} cycles/s)",
+        grouped_cycle * 1e6,
+        1.0 / grouped_cycle
     );
 
     let (agent_cfg, world_cfg) = lida_config::load_pair(&agent, &world)?;
@@ -248,7 +284,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     println!(
         "launch to first cycle                       {:>9.1} ms  (goal < 1000; components up after {:.1} ms)",
         (first - started).as_secs_f64() * 1e3,
-        (timing.ready.context("never ready")? - started).as_secs_f64() * 1e3
+        (ready - started).as_secs_f64() * 1e3
     );
     Ok(())
 }
