@@ -58,6 +58,32 @@ struct Publishers<'a> {
 }
 
 impl Publishers<'_> {
+    /// Senses the world and publishes the cycle frame: over shared memory when that is the
+    /// frame path, and always on Zenoh (`environment/frame`) for every other listener.
+    fn sense_and_publish(&self, world: &mut World, stamp: &Stamp) -> Result<(), NodeError> {
+        let frame = world.sense(stamp.clone());
+        if matches!(self.frames, FrameSink::Shm(_)) {
+            self.frames.raw(&cycle_frame(&frame))?;
+        }
+        Self::put(&self.frame, encode(&frame))
+    }
+
+    /// Publishes the end of a trial and closes it in the report.
+    fn end_trial(
+        &self,
+        world: &World,
+        stamp: Stamp,
+        report: &mut ReportBuilder,
+    ) -> Result<(), NodeError> {
+        let end = TrialEnd {
+            stamp,
+            metrics: world.metrics(),
+        };
+        Self::put(&self.trial, encode(&end))?;
+        report.end_trial(end.stamp.trial, end.metrics);
+        Ok(())
+    }
+
     fn put(publisher: &zenoh::pubsub::Publisher<'_>, payload: Vec<u8>) -> Result<(), NodeError> {
         publisher
             .put(payload)
@@ -181,11 +207,7 @@ fn drive_free_run(
         for step in 0..=protocol.steps {
             let stamp = protocol.stamp(trial, step, cycles * step_ns);
             cycles += 1;
-            let frame = world.sense(stamp.clone());
-            if matches!(publishers.frames, FrameSink::Shm(_)) {
-                publishers.frames.raw(&cycle_frame(&frame))?;
-            }
-            Publishers::put(&publishers.frame, encode(&frame))?;
+            publishers.sense_and_publish(world, &stamp)?;
             next += period;
             let mut command = None;
             loop {
@@ -214,12 +236,7 @@ fn drive_free_run(
                 }
             }
             if stamp.closing {
-                let end = TrialEnd {
-                    stamp,
-                    metrics: world.metrics(),
-                };
-                Publishers::put(&publishers.trial, encode(&end))?;
-                report.end_trial(trial, end.metrics);
+                publishers.end_trial(world, stamp, &mut report)?;
                 break;
             }
             missed += u64::from(command.is_none());
@@ -247,11 +264,7 @@ fn drive(
         for step in 0..=protocol.steps {
             let stamp = protocol.stamp(trial, step, cycles * step_ns);
             cycles += 1;
-            let frame = world.sense(stamp.clone());
-            if matches!(publishers.frames, FrameSink::Shm(_)) {
-                publishers.frames.raw(&cycle_frame(&frame))?;
-            }
-            Publishers::put(&publishers.frame, encode(&frame))?;
+            publishers.sense_and_publish(world, &stamp)?;
             let Some(out) = wait_for_sms(rx, &stamp)? else {
                 return Ok(false);
             };
@@ -262,12 +275,7 @@ fn drive(
                 out.command.is_some(),
             );
             if stamp.closing {
-                let end = TrialEnd {
-                    stamp,
-                    metrics: world.metrics(),
-                };
-                Publishers::put(&publishers.trial, encode(&end))?;
-                report.end_trial(trial, end.metrics);
+                publishers.end_trial(world, stamp, &mut report)?;
                 break;
             }
             let mut sent = Ok(());

@@ -233,13 +233,7 @@ pub fn launch(
         .declare_subscriber(&alive_key)
         .history(true)
         .callback(move |sample| {
-            let name = sample
-                .key_expr()
-                .as_str()
-                .rsplit('/')
-                .next()
-                .unwrap_or_default()
-                .to_owned();
+            let name = keys::component_of_alive(sample.key_expr().as_str()).to_owned();
             let _ = alive_tx.send(match sample.kind() {
                 SampleKind::Put => Event::Alive(name),
                 SampleKind::Delete => Event::Dead(name),

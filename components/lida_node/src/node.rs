@@ -234,13 +234,7 @@ impl Presence {
             .declare_subscriber(&key)
             .history(true)
             .callback(move |sample| {
-                let name = sample
-                    .key_expr()
-                    .as_str()
-                    .rsplit('/')
-                    .next()
-                    .unwrap_or_default()
-                    .to_owned();
+                let name = keys::component_of_alive(sample.key_expr().as_str()).to_owned();
                 if let Ok(mut seen) = inner.lock() {
                     match sample.kind() {
                         zenoh::sample::SampleKind::Put => seen.push(name),

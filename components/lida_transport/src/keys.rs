@@ -39,6 +39,11 @@ pub fn parse(key: &str) -> Option<(&str, &str, &str)> {
     Some((run, component, port))
 }
 
+/// The component a liveliness key `lida/<run>/alive/<component>` names.
+pub fn component_of_alive(key: &str) -> &str {
+    key.rsplit('/').next().unwrap_or_default()
+}
+
 /// Whether `id` may be used as a run id or component name: non-empty, no `/`, `*`, `$`,
 /// `?`, `#`, `@` (characters with meaning in key expressions).
 pub fn valid_chunk(id: &str) -> bool {

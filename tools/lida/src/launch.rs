@@ -1,7 +1,6 @@
 //! `lida launch`: the whole graph as child processes over Zenoh, lockstep, from the configs.
 
-use crate::defaults;
-use crate::run::print_report;
+use crate::run::{RunArgs, print_report};
 use crate::trace::TraceWriter;
 use anyhow::{Context, Result};
 use clap::Args;
@@ -19,28 +18,12 @@ use std::time::Duration;
 /// Arguments of `lida launch`.
 #[derive(Args, Debug)]
 pub struct LaunchArgs {
-    /// Agent config (TOML).
-    #[arg(long, default_value_os_t = defaults::condition("dynamic"))]
-    agent: PathBuf,
-    /// World config (TOML).
-    #[arg(long, default_value_os_t = defaults::world())]
-    world: PathBuf,
+    #[command(flatten)]
+    run: RunArgs,
     /// Placement file: which components share a process, on which host (default: one local
     /// process per component).
     #[arg(long)]
     placement: Option<PathBuf>,
-    /// Seed of every random stream.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Trials.
-    #[arg(long, default_value_t = 10)]
-    trials: u32,
-    /// Steps per trial.
-    #[arg(long, default_value_t = 500)]
-    steps: u32,
-    /// Write every reward update as a JSON line to this file.
-    #[arg(long)]
-    trace: Option<PathBuf>,
     /// Where the embedded Zenoh router listens (default tcp/127.0.0.1:7447, or a free port if
     /// that one is taken).
     #[arg(long)]
@@ -52,9 +35,6 @@ pub struct LaunchArgs {
     /// Run id (default: a fresh one).
     #[arg(long)]
     run_id: Option<String>,
-    /// Print the report as JSON.
-    #[arg(long)]
-    json: bool,
     /// Free-run at this real-time factor instead of lockstep (1.0: real time): the environment
     /// advances on its own clock and a command applies when it arrives.
     #[arg(long)]
@@ -98,7 +78,7 @@ pub fn fresh_run_id() -> String {
 /// Runs `lida launch`.
 pub fn run(args: LaunchArgs) -> Result<()> {
     // Validate before starting anything, so bad configs exit 2 from here.
-    let (agent, _world) = lida_config::load_pair(&args.agent, &args.world)?;
+    let (agent, _world) = lida_config::load_pair(&args.run.agent, &args.run.world)?;
     let placement = match &args.placement {
         Some(p) => Placement::load(p)?,
         None => Placement::one_per_component(),
@@ -106,15 +86,15 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     let run_id = args.run_id.clone().unwrap_or_else(fresh_run_id);
     let protocol = Protocol {
         run_id: RunId::new(&run_id),
-        seed: args.seed,
-        trials: args.trials,
-        steps: args.steps,
+        seed: args.run.seed,
+        trials: args.run.trials,
+        steps: args.run.steps,
         free_run: args.free_run,
         ..Protocol::default()
     };
     let options = LaunchOptions {
-        agent: std::path::absolute(&args.agent).unwrap_or(args.agent.clone()),
-        world: std::path::absolute(&args.world).unwrap_or(args.world.clone()),
+        agent: std::path::absolute(&args.run.agent).unwrap_or(args.run.agent.clone()),
+        world: std::path::absolute(&args.run.world).unwrap_or(args.run.world.clone()),
         placement,
         protocol: protocol.clone(),
         listen: args.listen.clone(),
@@ -126,7 +106,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     let flag = interrupted.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
-    let cycles = u64::from(args.trials) * (u64::from(args.steps) + 1);
+    let cycles = u64::from(args.run.trials) * (u64::from(args.run.steps) + 1);
     let progress = ProgressBar::new(cycles).with_style(
         ProgressStyle::with_template(
             "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} cycles {msg}",
@@ -134,7 +114,12 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         .context("progress bar template")?,
     );
     let mut follow = Follow {
-        trace: args.trace.as_deref().map(TraceWriter::create).transpose()?,
+        trace: args
+            .run
+            .trace
+            .as_deref()
+            .map(TraceWriter::create)
+            .transpose()?,
         progress,
     };
     eprintln!("run {run_id}");
@@ -145,7 +130,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     if let Some(trace) = follow.trace.take() {
         trace.finish()?;
     }
-    if args.json {
+    if args.run.json {
         println!("{}", serde_json::to_string_pretty(report)?);
     } else {
         print_report(&agent.config.name, &protocol, report);

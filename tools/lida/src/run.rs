@@ -8,30 +8,30 @@ use lida_core::RunId;
 use lida_runtime::{Protocol, RunReport, run_in_process};
 use std::path::PathBuf;
 
-/// Arguments of `lida run`.
+/// The arguments `lida run` and `lida launch` share: what to run, and how long.
 #[derive(Args, Debug)]
 pub struct RunArgs {
     /// Agent config (TOML).
     #[arg(long, default_value_os_t = defaults::condition("dynamic"))]
-    agent: PathBuf,
+    pub agent: PathBuf,
     /// World config (TOML).
     #[arg(long, default_value_os_t = defaults::world())]
-    world: PathBuf,
+    pub world: PathBuf,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub seed: u64,
     /// Consecutive trials (the world is reset at each; memories are kept).
     #[arg(long, default_value_t = 10)]
-    trials: u32,
+    pub trials: u32,
     /// Steps per trial.
     #[arg(long, default_value_t = 500)]
-    steps: u32,
+    pub steps: u32,
     /// Write every reward update as a JSON line to this file.
     #[arg(long)]
-    trace: Option<PathBuf>,
+    pub trace: Option<PathBuf>,
     /// Print the report as JSON instead of a table.
     #[arg(long)]
-    json: bool,
+    pub json: bool,
 }
 
 /// Runs `lida run`.
