@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 /// A set of up to 64 boolean features, addressed by index.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(transparent)]
 pub struct BitSet(pub u64);

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 /// Pose of a body in the arena: position in metres, heading in radians (counter-clockwise
 /// from +x).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Pose2 {
     /// x in metres.
@@ -21,6 +22,7 @@ pub struct Pose2 {
 }
 
 /// What the environment's sensors report at the end of a step (environment → Sensory Memory).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensorFrame {
     /// The sensory cycle.
@@ -34,6 +36,7 @@ pub struct SensorFrame {
 }
 
 /// The boolean array held by Sensory Memory (Sensory Memory → SMS dorsal stream, → FD/PAM).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensoryData {
     /// The sensory cycle.
@@ -43,6 +46,7 @@ pub struct SensoryData {
 }
 
 /// The PAM nodes that feature detectors activated (PAM → CSM). Node `i` is bit `i`.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Percept {
     /// The sensory cycle.
@@ -53,6 +57,7 @@ pub struct Percept {
 
 /// The agent's understanding of the current situation (CSM → attention codelet): the active
 /// nodes and the node structures the structure-building codelets built over them.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Situation {
     /// Active PAM nodes.
@@ -62,6 +67,7 @@ pub struct Situation {
 }
 
 /// A coalition an attention codelet brings to the Global Workspace.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Coalition {
     /// The sensory cycle.
@@ -75,6 +81,7 @@ pub struct Coalition {
 }
 
 /// The conscious broadcast (Global Workspace → SMS, → Procedural Memory).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Broadcast {
     /// The sensory cycle.
@@ -86,6 +93,7 @@ pub struct Broadcast {
 }
 
 /// A behaviour: instantiated by Procedural Memory, selected by Action Selection.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Behaviour {
     /// The sensory cycle.
@@ -97,6 +105,7 @@ pub struct Behaviour {
 }
 
 /// A motor command (SMS → environment). Index into the world's command list.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MotorCommand {
     /// The sensory cycle the command answers.
@@ -109,6 +118,7 @@ pub struct MotorCommand {
 
 /// One reward update of an FSM's rewards database (eq. 1 of the paper), with the error memory
 /// as it was before this error was added.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RewardUpdate {
     /// Trial of the update (the cycle whose broadcast cued it).
@@ -143,6 +153,7 @@ pub struct RewardUpdate {
 
 /// An immediate reward obtained by an FSM for a command (every selection mode earns rewards,
 /// only the learned one updates Q).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RewardEvent {
     /// The cycle whose broadcast cued it.
@@ -159,6 +170,7 @@ pub struct RewardEvent {
 /// the Global Workspace's broadcast-or-none, Procedural Memory's candidates, Action Selection's
 /// choice). In lockstep every component publishes exactly one message per cycle on each port,
 /// so "nothing" is an explicit `null` body, never a missing message.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Stamped<T> {
     /// The sensory cycle.
@@ -168,6 +180,7 @@ pub struct Stamped<T> {
 }
 
 /// What the SMS did in one cycle (SMS → environment, and anyone listening).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SmsCycle {
     /// The sensory cycle.

@@ -5,6 +5,7 @@ use std::fmt;
 use std::sync::Arc;
 
 /// Identifier of one run. Namespaces everything a run touches (keys, services, files).
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(transparent)]
 pub struct RunId(pub Arc<str>);
@@ -35,6 +36,7 @@ impl Default for RunId {
 
 /// Where a message sits in a run. The environment owns time: it creates stamps and every
 /// downstream message copies the stamp of the frame it was computed from.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 pub struct Stamp {
     /// The run this message belongs to.

@@ -150,7 +150,7 @@ pub fn run_environment(
             protocol.run_id, publishers.run
         )));
     }
-    presence.wait_for_all(std::time::Duration::from_secs(10))?;
+    presence.wait_for_all(&protocol.wait_for, std::time::Duration::from_secs(10))?;
     if let FrameSink::Shm(p) = &publishers.frames {
         p.wait_for_subscribers(1, std::time::Duration::from_secs(10))
             .map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?;

@@ -44,6 +44,8 @@ pub struct LaunchOptions {
     pub connect: Option<String>,
     /// The `lida` executable to start the nodes with.
     pub exe: PathBuf,
+    /// Record the run to this MCAP file (a `lida record` child, up before the run starts).
+    pub record: Option<PathBuf>,
     /// How long components may take to come up.
     pub ready_timeout: Duration,
 }
@@ -298,6 +300,38 @@ pub fn launch(
     let mut children = Children {
         children: Vec::new(),
     };
+    // The recorder first: the run starts only once its liveliness token (declared after it
+    // subscribed) is up, so it misses nothing.
+    let mut recorder = match &options.record {
+        Some(path) => {
+            let args = [
+                "record".to_owned(),
+                "--run-id".into(),
+                run.clone(),
+                "-o".into(),
+                path.display().to_string(),
+                "--connect".into(),
+                endpoint.clone(),
+                "--agent".into(),
+                options.agent.display().to_string(),
+                "--world".into(),
+                options.world.display().to_string(),
+                "--seed".into(),
+                options.protocol.seed.to_string(),
+            ];
+            Some(
+                Command::new(&options.exe)
+                    .args(&args)
+                    .stdin(Stdio::null())
+                    .spawn()
+                    .map_err(|e| LaunchError::Spawn {
+                        command: format!("{} {}", options.exe.display(), args.join(" ")),
+                        reason: e.to_string(),
+                    })?,
+            )
+        }
+        None => None,
+    };
     for group in &options.placement.processes {
         let names = group.components.join(",");
         let args = [
@@ -345,6 +379,11 @@ pub fn launch(
         interrupted,
         started,
     );
+    // The recorder drains the bus first, while every node is still up (a node that exits may
+    // take its last messages in flight with it).
+    if let Some(child) = recorder.as_mut() {
+        finish_recorder(child, result.is_ok());
+    }
     // Stop: tell every node, give them a moment, then make sure.
     let _ = session
         .put(crate::node::control_key(&run, "stop"), Vec::<u8>::new())
@@ -366,6 +405,33 @@ pub fn launch(
     }
     stats.sort_by_key(|s| ComponentKind::from_name(&s.component));
     Ok(Launched { report, stats })
+}
+
+/// Lets the recorder finish its file: it stops by itself after the report; otherwise (an
+/// interrupted or failed run) it is asked to stop like Ctrl-C would.
+fn finish_recorder(child: &mut Child, completed: bool) {
+    let deadline = Instant::now() + Duration::from_secs(if completed { 10 } else { 0 });
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    tracing::warn!(
+        "the recorder did not finish in time: killing it (its finished chunks stay readable)"
+    );
+    let _ = child.kill();
+    let _ = child.wait();
 }
 
 /// What a launch returns.
@@ -390,6 +456,9 @@ fn follow(
 ) -> Result<RunReport, LaunchError> {
     let run = options.protocol.run_id.as_str();
     let mut waiting: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
+    if options.record.is_some() {
+        waiting.push("recorder");
+    }
     let deadline = Instant::now() + options.ready_timeout;
     let mut running = false;
     loop {
@@ -419,16 +488,17 @@ fn follow(
                 if waiting.is_empty() && !running {
                     running = true;
                     observer.on_ready(endpoint, started.elapsed());
+                    let mut protocol = options.protocol.clone();
+                    if options.record.is_some() {
+                        protocol.wait_for.push("recorder".into());
+                    }
                     session
-                        .put(
-                            crate::node::control_key(run, "start"),
-                            encode(&options.protocol),
-                        )
+                        .put(crate::node::control_key(run, "start"), encode(&protocol))
                         .wait()
                         .map_err(|e| TransportError::declare("put", "control/start", e))?;
                 }
             }
-            Event::Dead(name) if name != LAUNCHER => {
+            Event::Dead(name) if name != LAUNCHER && name != "recorder" => {
                 let status = children
                     .exited()
                     .map(|(_, s)| s)

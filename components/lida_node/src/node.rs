@@ -250,8 +250,12 @@ impl Presence {
         })
     }
 
-    /// Waits until every component's token is visible here.
-    pub(crate) fn wait_for_all(&self, timeout: Duration) -> Result<(), NodeError> {
+    /// Waits until every component's token, and those of `extra` participants, is visible here.
+    pub(crate) fn wait_for_all(
+        &self,
+        extra: &[String],
+        timeout: Duration,
+    ) -> Result<(), NodeError> {
         let deadline = std::time::Instant::now() + timeout;
         loop {
             let missing: Vec<&str> = {
@@ -259,6 +263,7 @@ impl Presence {
                 ComponentKind::ALL
                     .iter()
                     .map(|c| c.name())
+                    .chain(extra.iter().map(String::as_str))
                     .filter(|n| !seen.iter().any(|s| s == n))
                     .collect()
             };
@@ -393,7 +398,7 @@ pub fn run_component(
             }
             Event::Failed(e) => return Err(e),
             Event::Start(protocol) => {
-                presence.wait_for_all(Duration::from_secs(10))?;
+                presence.wait_for_all(&protocol.wait_for, Duration::from_secs(10))?;
                 let modules = AgentModules::build(agent, world, protocol.seed)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
                 let mut adapter = Adapter::new(kind, modules);

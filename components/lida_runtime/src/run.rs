@@ -31,6 +31,10 @@ pub struct Protocol {
     /// in-process executor is always lockstep.
     #[serde(default)]
     pub free_run: Option<f64>,
+    /// Distributed runs only: further participants (e.g. `recorder`) whose liveliness token
+    /// every node must see before it publishes, so that they miss no message.
+    #[serde(default)]
+    pub wait_for: Vec<String>,
 }
 
 impl Protocol {
@@ -57,6 +61,7 @@ impl Default for Protocol {
             sample_every: 50,
             tracked_fsm: "pusher".into(),
             free_run: None,
+            wait_for: Vec::new(),
         }
     }
 }
@@ -71,9 +76,67 @@ pub trait Observer {
     fn on_reward(&mut self, _event: &RewardEvent) {}
     /// A trial ended.
     fn on_trial_end(&mut self, _trial: &TrialReport) {}
+    /// Whether it wants every message of every cycle ([`Observer::on_message`]): encoding them
+    /// costs time, so only recorders say yes.
+    fn wants_messages(&self) -> bool {
+        false
+    }
+    /// A message of the cycle, as JSON, with the component and port the distributed runtime
+    /// would publish it on.
+    fn on_message(
+        &mut self,
+        _component: &'static str,
+        _port: &'static str,
+        _virtual_ns: u64,
+        _json: &[u8],
+    ) {
+    }
+}
+
+/// Hands every message of a cycle to an observer, encoded as JSON.
+struct ObserverTap<'a, O: Observer> {
+    observer: &'a mut O,
+    virtual_ns: u64,
+}
+
+impl<O: Observer> crate::cycle::Tap for ObserverTap<'_, O> {
+    fn message<T: Serialize>(&mut self, component: &'static str, port: &'static str, message: &T) {
+        match serde_json::to_vec(message) {
+            Ok(json) => self
+                .observer
+                .on_message(component, port, self.virtual_ns, &json),
+            Err(e) => tracing::error!("cannot encode {component}/{port}: {e}"),
+        }
+    }
 }
 
 impl Observer for () {}
+
+/// Forwards every call to each observer it holds (`&mut O`, `Option<O>`, `(A, B)`).
+macro_rules! forward_observer {
+    ($($call:ident($($arg:ident: $ty:ty),*)),*) => {
+        impl<O: Observer + ?Sized> Observer for &mut O {
+            fn wants_messages(&self) -> bool { (**self).wants_messages() }
+            $(fn $call(&mut self, $($arg: $ty),*) { (**self).$call($($arg),*) })*
+        }
+        impl<O: Observer> Observer for Option<O> {
+            fn wants_messages(&self) -> bool { self.as_ref().is_some_and(Observer::wants_messages) }
+            $(fn $call(&mut self, $($arg: $ty),*) { if let Some(o) = self { o.$call($($arg),*) } })*
+        }
+        impl<A: Observer, B: Observer> Observer for (A, B) {
+            fn wants_messages(&self) -> bool { self.0.wants_messages() || self.1.wants_messages() }
+            $(fn $call(&mut self, $($arg: $ty),*) { self.0.$call($($arg),*); self.1.$call($($arg),*) })*
+        }
+    };
+}
+
+forward_observer!(
+    on_frame(frame: &SensorFrame),
+    on_command(command: &MotorCommand),
+    on_reward(event: &RewardEvent),
+    on_trial_end(trial: &TrialReport),
+    on_message(component: &'static str, port: &'static str, virtual_ns: u64, json: &[u8])
+);
 
 /// One trial's outcome.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -175,7 +238,18 @@ pub fn run_with(
             cycles += 1;
             let frame = world.sense(stamp);
             observer.on_frame(&frame);
-            let out = cycle.step(&frame);
+            let out = if observer.wants_messages() {
+                let virtual_ns = frame.stamp.virtual_ns;
+                cycle.step_with(
+                    &frame,
+                    &mut ObserverTap {
+                        observer,
+                        virtual_ns,
+                    },
+                )
+            } else {
+                cycle.step(&frame)
+            };
             if let Some(event) = &out.reward {
                 observer.on_reward(event);
             }

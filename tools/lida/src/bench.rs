@@ -229,6 +229,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         protocol: protocol.clone(),
         listen: Some(free_loopback_endpoint()?),
         connect: None,
+        record: None,
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
     };

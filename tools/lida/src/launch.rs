@@ -100,6 +100,11 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         listen: args.listen.clone(),
         connect: args.connect.clone(),
         exe: std::env::current_exe().context("locating the lida executable")?,
+        record: args
+            .run
+            .record
+            .as_ref()
+            .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
         ready_timeout: Duration::from_secs(30),
     };
     let interrupted = Arc::new(AtomicBool::new(false));

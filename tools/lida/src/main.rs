@@ -6,6 +6,7 @@ mod defaults;
 mod experiment;
 mod launch;
 mod node;
+mod record;
 mod run;
 mod topic;
 mod trace;
@@ -41,6 +42,10 @@ enum Command {
     /// Measure the distributed runtime: Zenoh hop, iceoryx2 frame, lockstep cycle over
     /// processes, in-process cycle, their ratio, launch to first cycle.
     Bench(bench::BenchArgs),
+    /// Record a live run (every key under lida/<run-id>/**) to an MCAP file.
+    Record(record::RecordArgs),
+    /// Channels, schemas, message counts, time range, gaps and configs of a recording.
+    Inspect(record::InspectArgs),
 }
 
 fn main() -> ExitCode {
@@ -60,6 +65,8 @@ fn main() -> ExitCode {
         Command::Topic(args) => topic::topic(args),
         Command::Graph(args) => topic::graph(args),
         Command::Bench(args) => bench::run(args),
+        Command::Record(args) => record::record(args),
+        Command::Inspect(args) => record::inspect(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -32,6 +32,9 @@ pub struct RunArgs {
     /// Print the report as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Record the run to this MCAP file (every message of every cycle, the configs, the seed).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
 }
 
 /// Runs `lida run`.
@@ -44,15 +47,33 @@ pub fn run(args: RunArgs) -> Result<()> {
         steps: args.steps,
         ..Protocol::default()
     };
-    let report = match &args.trace {
-        Some(path) => {
-            let mut trace = TraceWriter::create(path)?;
-            let report = run_in_process(&agent.config, &world.config, &protocol, &mut trace)?;
-            trace.finish()?;
-            report
-        }
-        None => run_in_process(&agent.config, &world.config, &protocol, &mut ())?,
+    let mut trace = args.trace.as_deref().map(TraceWriter::create).transpose()?;
+    let mut recorder = match &args.record {
+        Some(path) => Some(lida_record::Recorder::create(
+            path,
+            &crate::record::run_info(&protocol, &agent, &world, "in-process"),
+        )?),
+        None => None,
     };
+    let report = run_in_process(
+        &agent.config,
+        &world.config,
+        &protocol,
+        &mut (&mut trace, &mut recorder),
+    )?;
+    if let Some(trace) = trace {
+        trace.finish()?;
+    }
+    if let Some(recorder) = recorder {
+        let n = recorder.finish()?;
+        eprintln!(
+            "recorded {n} messages to {}",
+            args.record
+                .as_deref()
+                .unwrap_or(std::path::Path::new("?"))
+                .display()
+        );
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -1,0 +1,16 @@
+//! Recording runs to MCAP, and reading recordings back.
+//!
+//! - [`Recorder`]: one channel per key `lida/<run>/<component>/<port>`, JSON messages with a
+//!   `jsonschema` schema per message type (generated from the Rust types with schemars), log
+//!   and publish times from the virtual clock, per-channel sequence numbers, zstd chunks,
+//!   summary and indexes, and a metadata record holding the configs, the seed and the git
+//!   revision.
+//! - [`inspect`]: channels, schemas, counts, time range, sequence gaps and configs of a file.
+
+mod inspect;
+mod recorder;
+mod schemas;
+
+pub use inspect::{ChannelReport, Inspection, inspect};
+pub use recorder::{RecordError, Recorder, RunInfo};
+pub use schemas::schema_for_port;

@@ -1,0 +1,242 @@
+//! The MCAP writer of a run.
+
+use crate::schemas::schema_for_port;
+use lida_core::{MotorCommand, RewardEvent, SensorFrame};
+use lida_runtime::{Observer, TrialReport};
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// What a recording says about its run (the metadata record `lida.run`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunInfo {
+    /// The run id.
+    pub run_id: String,
+    /// The seed.
+    pub seed: u64,
+    /// The agent config as used (merged over its bases), as TOML.
+    pub agent_config: String,
+    /// The world config, as TOML.
+    pub world_config: String,
+    /// The git revision of the code that ran (empty if unknown).
+    pub git_revision: String,
+    /// Which placement recorded it (`in-process`, `distributed`).
+    pub placement: String,
+}
+
+/// A recording could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The file could not be created.
+    #[error("cannot create {path}: {source}")]
+    Create {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// MCAP refused a record.
+    #[error("writing {path}: {reason}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// What mcap said.
+        reason: String,
+    },
+}
+
+/// Chunks are flushed at this size, so that little is lost if the recorder is killed.
+const CHUNK_SIZE: u64 = 256 * 1024;
+
+struct Channel {
+    id: u16,
+    sequence: u32,
+}
+
+/// Writes one run to an MCAP file.
+pub struct Recorder {
+    path: PathBuf,
+    writer: mcap::Writer<BufWriter<File>>,
+    schemas: HashMap<String, u16>,
+    channels: HashMap<String, Channel>,
+    run_id: String,
+    last_time: u64,
+    messages: u64,
+    error: Option<RecordError>,
+    last_stamp: lida_core::Stamp,
+}
+
+impl Recorder {
+    /// Creates the file and writes the run's metadata.
+    pub fn create(path: &Path, info: &RunInfo) -> Result<Self, RecordError> {
+        let file = File::create(path).map_err(|source| RecordError::Create {
+            path: path.to_owned(),
+            source,
+        })?;
+        let mcap_err = |e: mcap::McapError| RecordError::Mcap {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        };
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(CHUNK_SIZE))
+            .profile("lida")
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
+        let metadata: BTreeMap<String, String> = [
+            ("run_id", info.run_id.clone()),
+            ("seed", info.seed.to_string()),
+            ("agent_config", info.agent_config.clone()),
+            ("world_config", info.world_config.clone()),
+            ("git_revision", info.git_revision.clone()),
+            ("placement", info.placement.clone()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_owned(), v))
+        .collect();
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "lida.run".into(),
+                metadata,
+            })
+            .map_err(mcap_err)?;
+        Ok(Self {
+            path: path.to_owned(),
+            writer,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            run_id: info.run_id.clone(),
+            last_time: 0,
+            messages: 0,
+            error: None,
+            last_stamp: lida_core::Stamp::default(),
+        })
+    }
+
+    fn mcap_err(&self, e: mcap::McapError) -> RecordError {
+        RecordError::Mcap {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        }
+    }
+
+    /// Writes the JSON message that arrived on `key` at virtual time `virtual_ns` (`None`: the
+    /// time of the last message).
+    pub fn write(
+        &mut self,
+        key: &str,
+        virtual_ns: Option<u64>,
+        json: &[u8],
+    ) -> Result<(), RecordError> {
+        if !self.channels.contains_key(key) {
+            let mut parts = key.splitn(4, '/').skip(2);
+            let (component, port) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
+            let (schema_name, schema) = schema_for_port(component, port);
+            let schema_id = match self.schemas.get(&schema_name) {
+                Some(id) => *id,
+                None => {
+                    let id = self
+                        .writer
+                        .add_schema(&schema_name, "jsonschema", schema.as_bytes())
+                        .map_err(|e| self.mcap_err(e))?;
+                    self.schemas.insert(schema_name, id);
+                    id
+                }
+            };
+            let id = self
+                .writer
+                .add_channel(schema_id, key, "json", &BTreeMap::new())
+                .map_err(|e| self.mcap_err(e))?;
+            self.channels
+                .insert(key.to_owned(), Channel { id, sequence: 0 });
+        }
+        let time = virtual_ns.unwrap_or(self.last_time).max(self.last_time);
+        self.last_time = time;
+        let Some(channel) = self.channels.get_mut(key) else {
+            return Ok(());
+        };
+        channel.sequence += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel.id,
+            sequence: channel.sequence,
+            log_time: time,
+            publish_time: time,
+        };
+        self.writer
+            .write_to_known_channel(&header, json)
+            .map_err(|e| RecordError::Mcap {
+                path: self.path.clone(),
+                reason: e.to_string(),
+            })?;
+        self.messages += 1;
+        Ok(())
+    }
+
+    /// Messages written so far.
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    /// Writes the summary and indexes and closes the file; returns the message count.
+    pub fn finish(mut self) -> Result<u64, RecordError> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.writer.finish().map_err(|e| self.mcap_err(e))?;
+        Ok(self.messages)
+    }
+
+    fn keep(&mut self, result: Result<(), RecordError>) {
+        if let Err(e) = result
+            && self.error.is_none()
+        {
+            tracing::error!("{e}");
+            self.error = Some(e);
+        }
+    }
+}
+
+impl Observer for Recorder {
+    fn wants_messages(&self) -> bool {
+        true
+    }
+
+    fn on_message(
+        &mut self,
+        component: &'static str,
+        port: &'static str,
+        virtual_ns: u64,
+        json: &[u8],
+    ) {
+        if (component, port) == ("environment", "frame")
+            && let Ok(frame) = serde_json::from_slice::<SensorFrame>(json)
+        {
+            self.last_stamp = frame.stamp;
+        }
+        let key = format!("lida/{}/{component}/{port}", self.run_id);
+        let result = self.write(&key, Some(virtual_ns), json);
+        self.keep(result);
+    }
+
+    fn on_trial_end(&mut self, trial: &TrialReport) {
+        // The same message as the distributed environment's `environment/trial` (TrialEnd).
+        let key = format!("lida/{}/environment/trial", self.run_id);
+        #[derive(serde::Serialize)]
+        struct TrialEnd<'a> {
+            stamp: &'a lida_core::Stamp,
+            metrics: &'a lida_environment::TrialMetrics,
+        }
+        let end = TrialEnd {
+            stamp: &self.last_stamp,
+            metrics: &trial.metrics,
+        };
+        let json = serde_json::to_vec(&end).unwrap_or_default();
+        let result = self.write(&key, None, &json);
+        self.keep(result);
+    }
+
+    fn on_frame(&mut self, _frame: &SensorFrame) {}
+    fn on_command(&mut self, _command: &MotorCommand) {}
+    fn on_reward(&mut self, _event: &RewardEvent) {}
+}

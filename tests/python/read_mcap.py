@@ -1,0 +1,64 @@
+"""Read a lida MCAP recording back with the independent Python `mcap` reader.
+
+usage: read_mcap.py FILE [--truncated]
+
+Validates every chunk's CRC, decodes every message as JSON, checks the schema encoding and
+the metadata, and prints {"counts": {topic: n}, "metadata": {...}, "schemas": [...]} as JSON.
+With --truncated (a recorder killed before finishing), reads the file as a stream and counts
+the messages of the chunks that were completely written.
+"""
+
+import hashlib
+import json
+import sys
+
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Message, Schema
+
+
+def read_finished(path):
+    counts, schemas, metadata, digests = {}, set(), {}, {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        for schema, channel, message in reader.iter_messages():
+            assert schema.encoding == "jsonschema", schema.encoding
+            assert isinstance(json.loads(schema.data), dict)
+            assert channel.message_encoding == "json"
+            body = json.loads(message.data)
+            assert isinstance(body, dict), channel.topic
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            digests.setdefault(channel.topic, hashlib.sha256()).update(message.data)
+            schemas.add(schema.name)
+        for record in reader.iter_metadata():
+            metadata[record.name] = record.metadata
+    return {
+        "counts": counts,
+        "schemas": sorted(schemas),
+        "metadata": metadata,
+        "sha256": {t: d.hexdigest() for t, d in digests.items()},
+    }
+
+
+def read_truncated(path):
+    counts = {}
+    channels = {}
+    with open(path, "rb") as f:
+        reader = StreamReader(f, skip_magic=False, emit_chunks=False, validate_crcs=True)
+        try:
+            for record in reader.records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Message):
+                    json.loads(record.data)
+                    topic = channels[record.channel_id]
+                    counts[topic] = counts.get(topic, 0) + 1
+        except Exception as e:  # noqa: BLE001 - the unfinished tail
+            return {"counts": counts, "tail_error": type(e).__name__}
+    return {"counts": counts, "tail_error": None}
+
+
+if __name__ == "__main__":
+    path = sys.argv[1]
+    result = read_truncated(path) if "--truncated" in sys.argv else read_finished(path)
+    print(json.dumps(result))

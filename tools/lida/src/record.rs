@@ -1,0 +1,201 @@
+//! Recording: the run info every recording carries, `lida inspect`, and `lida record` (a live
+//! run's bus, to MCAP).
+
+use anyhow::{Context, Result, anyhow};
+use clap::Args;
+use lida_config::Loaded;
+use lida_core::config::{AgentConfig, WorldConfig};
+use lida_node::launcher::DEFAULT_ENDPOINT;
+use lida_record::{Recorder, RunInfo};
+use lida_runtime::Protocol;
+use lida_transport::{SessionOptions, keys};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use zenoh::Wait;
+
+/// The git revision of the working directory's checkout, if any.
+fn git_revision() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
+        .unwrap_or_default()
+}
+
+/// What a recording says about its run.
+pub fn run_info(
+    protocol: &Protocol,
+    agent: &Loaded<AgentConfig>,
+    world: &Loaded<WorldConfig>,
+    placement: &str,
+) -> RunInfo {
+    RunInfo {
+        run_id: protocol.run_id.to_string(),
+        seed: protocol.seed,
+        agent_config: toml::to_string(&agent.config).unwrap_or_default(),
+        world_config: toml::to_string(&world.config).unwrap_or_default(),
+        git_revision: git_revision(),
+        placement: placement.to_owned(),
+    }
+}
+
+/// `lida inspect F.mcap`.
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    /// The recording.
+    file: PathBuf,
+    /// Print as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `lida inspect`.
+pub fn inspect(args: InspectArgs) -> Result<()> {
+    let report = lida_record::inspect(&args.file).map_err(|e| anyhow!(e))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!(
+        "{}: {} messages on {} channels{}",
+        args.file.display(),
+        report.messages,
+        report.channels.len(),
+        if report.has_summary {
+            ""
+        } else {
+            " (no summary: the recorder did not finish)"
+        }
+    );
+    println!(
+        "{:<52} {:<34} {:>8} {:>5} {:>24}",
+        "channel", "schema", "messages", "gaps", "virtual time (s)"
+    );
+    for c in &report.channels {
+        println!(
+            "{:<52} {:<34} {:>8} {:>5} {:>11.2} – {:>10.2}",
+            c.topic,
+            c.schema,
+            c.messages,
+            c.gaps,
+            c.time_range.0 as f64 * 1e-9,
+            c.time_range.1 as f64 * 1e-9
+        );
+    }
+    for (name, values) in &report.metadata {
+        println!("metadata {name}:");
+        for (k, v) in values {
+            let first = v.lines().next().unwrap_or_default();
+            let more = if v.lines().count() > 1 {
+                format!(" … ({} lines)", v.lines().count())
+            } else {
+                String::new()
+            };
+            println!("  {k} = {first}{more}");
+        }
+    }
+    Ok(())
+}
+
+/// `lida record`.
+#[derive(Args, Debug)]
+pub struct RecordArgs {
+    /// The run to record.
+    #[arg(long)]
+    run_id: String,
+    /// Output file.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Zenoh endpoint of the run's router.
+    #[arg(long, default_value = DEFAULT_ENDPOINT)]
+    connect: Vec<String>,
+    /// The run's agent config, to store in the recording (optional).
+    #[arg(long, requires = "world")]
+    agent: Option<PathBuf>,
+    /// The run's world config, to store in the recording (optional).
+    #[arg(long, requires = "agent")]
+    world: Option<PathBuf>,
+    /// The run's seed, to store in the recording.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// Runs `lida record` until Ctrl-C (or until the run's environment publishes its report).
+pub fn record(args: RecordArgs) -> Result<()> {
+    // A peer: declarations and tokens reach each node over one direct link, in order, so a
+    // node that has seen the recorder's token also knows its subscription.
+    let session = lida_transport::open(&SessionOptions::peer(args.connect.clone()))
+        .with_context(|| format!("connecting to {:?}", args.connect))?;
+    let mut info = RunInfo {
+        run_id: args.run_id.clone(),
+        seed: args.seed,
+        placement: "distributed (lida record)".into(),
+        git_revision: git_revision(),
+        ..RunInfo::default()
+    };
+    if let (Some(agent), Some(world)) = (&args.agent, &args.world) {
+        let (agent, world) = lida_config::load_pair(agent, world)?;
+        info.agent_config = toml::to_string(&agent.config).unwrap_or_default();
+        info.world_config = toml::to_string(&world.config).unwrap_or_default();
+    }
+    let mut recorder = Recorder::create(&args.output, &info)?;
+    let (tx, rx) = std::sync::mpsc::channel::<(String, Vec<u8>)>();
+    let key = keys::run_all(&args.run_id);
+    let _subscriber = session
+        .declare_subscriber(&key)
+        .callback(move |s| {
+            let _ = tx.send((
+                s.key_expr().as_str().to_owned(),
+                s.payload().to_bytes().into_owned(),
+            ));
+        })
+        .wait()
+        .map_err(|e| anyhow!("subscribe {key}: {e}"))?;
+    // Announce only once subscribed: a launcher waits for this token before starting the run.
+    let alive = keys::alive(&args.run_id, "recorder");
+    let _token = session
+        .liveliness()
+        .declare_token(&alive)
+        .wait()
+        .map_err(|e| anyhow!("token {alive}: {e}"))?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let report_key = keys::data(&args.run_id, "environment", "report");
+    eprintln!(
+        "recording {key} to {} (Ctrl-C to stop)",
+        args.output.display()
+    );
+    // After the report, messages of the last cycle may still be on their way from other
+    // publishers (no order holds across publishers): drain until the bus is quiet.
+    let mut reported = false;
+    while !stop.load(Ordering::Relaxed) {
+        let quiet = if reported {
+            Duration::from_millis(300)
+        } else {
+            Duration::from_millis(100)
+        };
+        let Ok((key, payload)) = rx.recv_timeout(quiet) else {
+            if reported {
+                break;
+            }
+            continue;
+        };
+        if key.contains("/control/") {
+            continue;
+        }
+        let virtual_ns = serde_json::from_slice::<serde_json::Value>(&payload)
+            .ok()
+            .and_then(|v| v["stamp"]["virtual_ns"].as_u64());
+        recorder.write(&key, virtual_ns, &payload)?;
+        reported |= key == report_key;
+    }
+    let n = recorder.finish()?;
+    eprintln!("recorded {n} messages to {}", args.output.display());
+    Ok(())
+}

@@ -1,0 +1,225 @@
+//! Recordings, read back by the independent Python `mcap` reader (with CRC validation):
+//! `lida run --record` and `lida launch --record` write every message of every cycle, and the
+//! two placements record byte-identical messages; `lida record` of a live run finishes its
+//! file on Ctrl-C, and after SIGKILL the chunks already written stay readable.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn lida() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lida"));
+    c.current_dir(root()).env("RUST_LOG", "error");
+    c
+}
+
+fn python_read(file: &Path, truncated: bool) -> serde_json::Value {
+    let mut cmd = Command::new("python3");
+    cmd.arg(root().join("tests/python/read_mcap.py")).arg(file);
+    if truncated {
+        cmd.arg("--truncated");
+    }
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "python mcap: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn run_id(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos();
+    format!("t{}-{tag}-{nanos:x}", std::process::id())
+}
+
+const PORTS: [&str; 9] = [
+    "environment/frame",
+    "sensory_memory/data",
+    "pam/percept",
+    "csm/situation",
+    "attention/coalition",
+    "global_workspace/broadcast",
+    "procedural_memory/behaviours",
+    "action_selection/behaviour",
+    "sms/output",
+];
+
+#[test]
+fn in_process_and_distributed_recordings_hold_the_same_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("run.mcap"), dir.path().join("launch.mcap"));
+    let common = ["--seed", "3", "--trials", "2", "--steps", "70"];
+    let out = lida()
+        .arg("run")
+        .args(common)
+        .arg("--record")
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // `lida run` stamps its messages with run id run-<seed>: launch under the same id.
+    let out = lida()
+        .arg("launch")
+        .args(common)
+        .args(["--run-id", "run-3", "--listen"])
+        .arg(free_endpoint())
+        .arg("--record")
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (ra, rb) = (python_read(&a, false), python_read(&b, false));
+    for port in PORTS {
+        let key = format!("lida/run-3/{port}");
+        assert_eq!(
+            ra["counts"][&key],
+            2 * 71,
+            "{key}: one message per cycle, in process"
+        );
+        assert_eq!(
+            rb["counts"][&key],
+            2 * 71,
+            "{key}: one message per cycle, distributed"
+        );
+        assert_eq!(
+            ra["sha256"][&key], rb["sha256"][&key],
+            "{key}: the same bytes in both placements"
+        );
+    }
+    assert_eq!(ra["counts"]["lida/run-3/environment/trial"], 2);
+    assert_eq!(
+        ra["sha256"]["lida/run-3/environment/trial"],
+        rb["sha256"]["lida/run-3/environment/trial"]
+    );
+    for r in [&ra, &rb] {
+        let meta = &r["metadata"]["lida.run"];
+        assert_eq!(meta["seed"], "3");
+        assert!(
+            meta["agent_config"]
+                .as_str()
+                .unwrap()
+                .contains("learning_rate"),
+            "{meta}"
+        );
+        assert!(
+            meta["world_config"].as_str().unwrap().contains("step_s"),
+            "{meta}"
+        );
+        assert_eq!(meta["git_revision"].as_str().unwrap().len(), 40, "{meta}");
+    }
+    // lida inspect agrees with the independent reader and finds no gap.
+    let out = lida().args(["inspect", "--json"]).arg(&b).output().unwrap();
+    let inspection: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(inspection["has_summary"], true);
+    for channel in inspection["channels"].as_array().unwrap() {
+        let topic = channel["topic"].as_str().unwrap();
+        assert_eq!(channel["messages"], rb["counts"][topic], "{topic}");
+        assert_eq!(channel["gaps"], 0, "{topic}");
+    }
+}
+
+fn free_endpoint() -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
+}
+
+/// A long launched run to record from outside; stopped on drop.
+struct Live(std::process::Child);
+
+impl Drop for Live {
+    fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-INT", &self.0.id().to_string()])
+            .status();
+        let _ = self.0.wait();
+    }
+}
+
+fn live(run: &str, endpoint: &str) -> Live {
+    Live(
+        lida()
+            .args([
+                "launch", "--trials", "1000", "--steps", "500", "--run-id", run, "--listen",
+                endpoint,
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+fn recorder(run: &str, endpoint: &str, file: &Path) -> std::process::Child {
+    lida()
+        .args(["record", "--run-id", run, "--connect", endpoint, "-o"])
+        .arg(file)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+fn wait_for_size(file: &Path, bytes: u64) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::metadata(file).map_or(0, |m| m.len()) < bytes {
+        assert!(Instant::now() < deadline, "the recording did not grow");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn ctrl_c_finishes_the_file_and_sigkill_keeps_finished_chunks() {
+    let dir = tempfile::tempdir().unwrap();
+    let (run, endpoint) = (run_id("rec"), free_endpoint());
+    let _live = live(&run, &endpoint);
+    std::thread::sleep(Duration::from_millis(500));
+    // Ctrl-C: summary and indexes written.
+    let finished = dir.path().join("finished.mcap");
+    let mut rec = recorder(&run, &endpoint, &finished);
+    wait_for_size(&finished, 100_000);
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &rec.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    assert!(rec.wait().unwrap().success());
+    let read = python_read(&finished, false);
+    let frames = read["counts"][format!("lida/{run}/environment/frame")]
+        .as_u64()
+        .unwrap();
+    assert!(frames > 10, "{read}");
+    // SIGKILL: no summary, but every finished chunk reads back with valid CRCs.
+    let killed = dir.path().join("killed.mcap");
+    let mut rec = recorder(&run, &endpoint, &killed);
+    wait_for_size(&killed, 300_000);
+    rec.kill().unwrap();
+    rec.wait().unwrap();
+    let read = python_read(&killed, true);
+    let total: u64 = read["counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert!(
+        total > 100,
+        "messages of finished chunks are readable: {read}"
+    );
+}
