@@ -6,11 +6,15 @@
 //!   summary and indexes, and a metadata record holding the configs, the seed and the git
 //!   revision.
 //! - [`inspect`]: channels, schemas, counts, time range, sequence gaps and configs of a file.
+//! - [`verify`]: rebuilds the agent from the recorded configs, feeds it the recorded frames and
+//!   checks every motor command and reward update against the recording.
 
 mod inspect;
 mod recorder;
 mod schemas;
+mod verify;
 
 pub use inspect::{ChannelReport, Inspection, inspect};
 pub use recorder::{RecordError, Recorder, RunInfo};
 pub use schemas::schema_for_port;
+pub use verify::{Divergence, Verification, verify};

@@ -46,6 +46,9 @@ enum Command {
     Record(record::RecordArgs),
     /// Channels, schemas, message counts, time range, gaps and configs of a recording.
     Inspect(record::InspectArgs),
+    /// Verify a recording: recompute every motor command and reward update from the recorded
+    /// configs and frames (`--verify`).
+    Replay(record::ReplayArgs),
 }
 
 fn main() -> ExitCode {
@@ -67,6 +70,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::Record(args) => record::record(args),
         Command::Inspect(args) => record::inspect(args),
+        Command::Replay(args) => record::replay(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

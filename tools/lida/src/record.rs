@@ -199,3 +199,42 @@ pub fn record(args: RecordArgs) -> Result<()> {
     eprintln!("recorded {n} messages to {}", args.output.display());
     Ok(())
 }
+
+/// `lida replay F.mcap --verify`.
+#[derive(Args, Debug)]
+pub struct ReplayArgs {
+    /// The recording.
+    file: PathBuf,
+    /// Rebuild the agent from the recorded configs, feed it the recorded frames and check every
+    /// motor command and reward update against the recording.
+    #[arg(long)]
+    verify: bool,
+}
+
+/// Runs `lida replay`.
+pub fn replay(args: ReplayArgs) -> Result<()> {
+    if !args.verify {
+        anyhow::bail!(
+            "republishing a recording live is not built yet; `lida replay F.mcap --verify` checks it"
+        );
+    }
+    let v = lida_record::verify(&args.file).map_err(|e| anyhow!(e))?;
+    match v.divergence {
+        None => {
+            println!(
+                "verified {} cycles: every motor command and reward update equals the recording",
+                v.cycles
+            );
+            Ok(())
+        }
+        Some(d) => anyhow::bail!(
+            "diverged at trial {} step {} (after {} equal cycles): field `{}` recorded {} recomputed {}",
+            d.trial,
+            d.step,
+            v.cycles,
+            d.field,
+            d.recorded,
+            d.recomputed
+        ),
+    }
+}

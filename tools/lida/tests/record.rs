@@ -123,6 +123,20 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
         );
         assert_eq!(meta["git_revision"].as_str().unwrap().len(), 40, "{meta}");
     }
+    // Both verify: every motor command and reward update recomputes from the recorded configs.
+    for file in [&a, &b] {
+        let out = lida()
+            .args(["replay", "--verify"])
+            .arg(file)
+            .output()
+            .unwrap();
+        let said = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && said.contains("verified 142 cycles"),
+            "{said} {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     // lida inspect agrees with the independent reader and finds no gap.
     let out = lida().args(["inspect", "--json"]).arg(&b).output().unwrap();
     let inspection: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

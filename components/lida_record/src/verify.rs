@@ -1,0 +1,151 @@
+//! `lida replay --verify`: rebuild the agent from the configs a recording holds, feed it the
+//! recorded frames in order, and check that every SMS output — motor command and reward update
+//! — equals the recorded one; report the first divergence.
+
+use lida_config::AgentModules;
+use lida_core::config::{AgentConfig, WorldConfig};
+use lida_core::{SensorFrame, SmsCycle};
+use lida_runtime::CognitiveCycle;
+use serde_json::Value;
+use std::path::Path;
+
+/// The first place where the recomputation differs from the recording.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Divergence {
+    /// Trial of the cycle.
+    pub trial: u32,
+    /// Step of the cycle.
+    pub step: u32,
+    /// Path of the differing field in the SMS output (`command.command`, `reward.update.q_after`).
+    pub field: String,
+    /// The recorded value (JSON).
+    pub recorded: String,
+    /// The recomputed value (JSON).
+    pub recomputed: String,
+}
+
+/// The outcome of a verification.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Verification {
+    /// Cycles checked.
+    pub cycles: u64,
+    /// The first divergence, if any.
+    pub divergence: Option<Divergence>,
+}
+
+/// The first differing path between two JSON values.
+fn first_difference(
+    path: &str,
+    recorded: &Value,
+    recomputed: &Value,
+) -> Option<(String, String, String)> {
+    match (recorded, recomputed) {
+        (Value::Object(a), Value::Object(b)) => {
+            let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            keys.into_iter().find_map(|k| {
+                let sub = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                first_difference(
+                    &sub,
+                    a.get(k).unwrap_or(&Value::Null),
+                    b.get(k).unwrap_or(&Value::Null),
+                )
+            })
+        }
+        _ if recorded == recomputed => None,
+        _ => Some((
+            path.to_owned(),
+            recorded.to_string(),
+            recomputed.to_string(),
+        )),
+    }
+}
+
+/// Verifies the recording at `path`.
+pub fn verify(path: &Path) -> Result<Verification, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let summary = mcap::Summary::read(&bytes)
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .ok_or_else(|| {
+            format!(
+                "{}: no summary (an unfinished recording cannot be verified)",
+                path.display()
+            )
+        })?;
+    let meta = summary
+        .metadata_indexes
+        .iter()
+        .filter_map(|i| mcap::read::metadata(&bytes, i).ok())
+        .find(|m| m.name == "lida.run")
+        .ok_or_else(|| format!("{}: no lida.run metadata", path.display()))?
+        .metadata;
+    let get = |k: &str| meta.get(k).cloned().unwrap_or_default();
+    let agent: AgentConfig =
+        toml::from_str(&get("agent_config")).map_err(|e| format!("recorded agent config: {e}"))?;
+    let world: WorldConfig =
+        toml::from_str(&get("world_config")).map_err(|e| format!("recorded world config: {e}"))?;
+    let seed: u64 = get("seed")
+        .parse()
+        .map_err(|e| format!("recorded seed: {e}"))?;
+    let mut frames = Vec::new();
+    let mut outputs = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())? {
+        let m = message.map_err(|e| format!("{}: {e}", path.display()))?;
+        if m.channel.topic.ends_with("/environment/frame") {
+            frames.push(
+                serde_json::from_slice::<SensorFrame>(&m.data)
+                    .map_err(|e| format!("frame: {e}"))?,
+            );
+        } else if m.channel.topic.ends_with("/sms/output") {
+            outputs.push(
+                serde_json::from_slice::<Value>(&m.data).map_err(|e| format!("sms output: {e}"))?,
+            );
+        }
+    }
+    if frames.len() != outputs.len() {
+        return Err(format!(
+            "{} frames but {} SMS outputs recorded",
+            frames.len(),
+            outputs.len()
+        ));
+    }
+    let modules =
+        AgentModules::build(&agent, &world, seed).map_err(|e| format!("recorded configs: {e}"))?;
+    let mut cycle = CognitiveCycle::new(modules);
+    let mut trial = None;
+    for (i, (frame, recorded)) in frames.iter().zip(&outputs).enumerate() {
+        if trial != Some(frame.stamp.trial) {
+            trial = Some(frame.stamp.trial);
+            cycle.start_trial(frame.stamp.trial);
+        }
+        let out = cycle.step(frame);
+        let recomputed = SmsCycle {
+            stamp: frame.stamp.clone(),
+            broadcast: out.broadcast,
+            command: out.command,
+            reward: out.reward,
+        };
+        let recomputed = serde_json::to_value(&recomputed).map_err(|e| e.to_string())?;
+        if let Some((field, recorded, recomputed)) = first_difference("", recorded, &recomputed) {
+            return Ok(Verification {
+                cycles: i as u64,
+                divergence: Some(Divergence {
+                    trial: frame.stamp.trial,
+                    step: frame.stamp.step,
+                    field,
+                    recorded,
+                    recomputed,
+                }),
+            });
+        }
+    }
+    Ok(Verification {
+        cycles: frames.len() as u64,
+        divergence: None,
+    })
+}

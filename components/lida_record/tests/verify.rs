@@ -1,0 +1,105 @@
+//! Verification recomputes a recording exactly, and names the first divergence when a
+//! recorded motor command was changed.
+
+use lida_record::{Recorder, RunInfo, verify};
+use lida_runtime::{Protocol, run_in_process};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn record(path: &Path) {
+    let (agent, world) = lida_config::load_pair(
+        root().join("agent_configs/dynamic.toml"),
+        root().join("world_configs/paper_arena.toml"),
+    )
+    .unwrap();
+    let protocol = Protocol {
+        seed: 2,
+        trials: 2,
+        steps: 40,
+        ..Protocol::default()
+    };
+    let info = RunInfo {
+        run_id: protocol.run_id.to_string(),
+        seed: 2,
+        agent_config: toml::to_string(&agent.config).unwrap(),
+        world_config: toml::to_string(&world.config).unwrap(),
+        ..RunInfo::default()
+    };
+    let mut recorder = Recorder::create(path, &info).unwrap();
+    run_in_process(&agent.config, &world.config, &protocol, &mut recorder).unwrap();
+    assert_eq!(recorder.finish().unwrap(), 2 * 41 * 9 + 2);
+}
+
+/// Copies `from` to `to`, with the SMS output of cycle `nth` passed through `edit`.
+fn rewrite(from: &Path, to: &Path, nth: usize, edit: impl Fn(&mut serde_json::Value)) {
+    let bytes = std::fs::read(from).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut writer =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(to).unwrap())).unwrap();
+    for index in &summary.metadata_indexes {
+        writer
+            .write_metadata(&mcap::read::metadata(&bytes, index).unwrap())
+            .unwrap();
+    }
+    let mut channels: BTreeMap<u16, u16> = BTreeMap::new();
+    let mut seen = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let id = *channels.entry(m.channel.id).or_insert_with(|| {
+            let schema = m.channel.schema.as_ref().unwrap();
+            let sid = writer
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .unwrap();
+            writer
+                .add_channel(
+                    sid,
+                    &m.channel.topic,
+                    &m.channel.message_encoding,
+                    &BTreeMap::new(),
+                )
+                .unwrap()
+        });
+        let mut data = m.data.to_vec();
+        if m.channel.topic.ends_with("/sms/output") {
+            if seen == nth {
+                let mut v: serde_json::Value = serde_json::from_slice(&data).unwrap();
+                edit(&mut v);
+                data = serde_json::to_vec(&v).unwrap();
+            }
+            seen += 1;
+        }
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        writer.write_to_known_channel(&header, &data).unwrap();
+    }
+    writer.finish().unwrap();
+}
+
+#[test]
+fn a_recording_verifies_and_a_changed_command_is_the_first_divergence() {
+    let dir = tempfile::tempdir().unwrap();
+    let (good, bad) = (dir.path().join("good.mcap"), dir.path().join("bad.mcap"));
+    record(&good);
+    let v = verify(&good).unwrap();
+    assert_eq!((v.cycles, v.divergence), (82, None));
+    // Cycle 50 = trial 1, step 9: change its command.
+    rewrite(&good, &bad, 50, |v| {
+        let c = v["command"]["command"].as_u64().unwrap();
+        v["command"]["command"] = serde_json::json!((c + 1) % 5);
+    });
+    let v = verify(&bad).unwrap();
+    let d = v.divergence.expect("the changed command is found");
+    assert_eq!(
+        (v.cycles, d.trial, d.step, d.field.as_str()),
+        (50, 1, 9, "command.command")
+    );
+    assert_ne!(d.recorded, d.recomputed);
+}
