@@ -172,7 +172,9 @@ impl Drop for Children {
     }
 }
 
-fn open_router(listen: Option<&str>) -> Result<(Session, String), TransportError> {
+/// Opens the embedded router at `listen`, or at [`DEFAULT_ENDPOINT`], or at a free port if that
+/// one is taken; returns it with the endpoint it listens on.
+pub fn open_router(listen: Option<&str>) -> Result<(Session, String), TransportError> {
     let options = |endpoint: &str| SessionOptions {
         mode: Mode::Router,
         listen: vec![endpoint.to_owned()],

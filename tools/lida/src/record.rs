@@ -209,14 +209,24 @@ pub struct ReplayArgs {
     /// motor command and reward update against the recording.
     #[arg(long)]
     verify: bool,
+    /// Republishing: speed relative to the recorded virtual time (0: as fast as possible).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Republishing: the new run id (default: a fresh one).
+    #[arg(long)]
+    run_id: Option<String>,
+    /// Republishing: where the embedded router listens (default as `lida launch`).
+    #[arg(long)]
+    listen: Option<String>,
+    /// Republishing: wait this long before the first message, so that subscribers can join.
+    #[arg(long, default_value_t = 1000)]
+    delay_ms: u64,
 }
 
 /// Runs `lida replay`.
 pub fn replay(args: ReplayArgs) -> Result<()> {
     if !args.verify {
-        anyhow::bail!(
-            "republishing a recording live is not built yet; `lida replay F.mcap --verify` checks it"
-        );
+        return republish(&args);
     }
     let v = lida_record::verify(&args.file).map_err(|e| anyhow!(e))?;
     match v.divergence {
@@ -237,4 +247,58 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
             d.recomputed
         ),
     }
+}
+
+/// Republishes a recording under a new run id, on the embedded router, at `--speed`.
+fn republish(args: &ReplayArgs) -> Result<()> {
+    let bytes =
+        std::fs::read(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
+    let run = args
+        .run_id
+        .clone()
+        .unwrap_or_else(crate::launch::fresh_run_id);
+    if !keys::valid_chunk(&run) {
+        anyhow::bail!("run id `{run}` must be non-empty, without / * $ ? # @ or spaces");
+    }
+    let (session, endpoint) = lida_node::launcher::open_router(args.listen.as_deref())?;
+    let alive = keys::alive(&run, "replay");
+    let _token = session
+        .liveliness()
+        .declare_token(&alive)
+        .wait()
+        .map_err(|e| anyhow!("token {alive}: {e}"))?;
+    eprintln!(
+        "replaying {} as run {run} on {endpoint}",
+        args.file.display()
+    );
+    std::thread::sleep(Duration::from_millis(args.delay_ms));
+    let start = std::time::Instant::now();
+    let mut first_time = None;
+    let mut published = 0u64;
+    for message in
+        mcap::MessageStream::new(&bytes).map_err(|e| anyhow!("{}: {e}", args.file.display()))?
+    {
+        let m = message.map_err(|e| anyhow!("{}: {e}", args.file.display()))?;
+        let Some((old_run, component, port)) = keys::parse(&m.channel.topic) else {
+            continue;
+        };
+        let t0 = *first_time.get_or_insert(m.log_time);
+        if args.speed > 0.0 {
+            let due = Duration::from_secs_f64((m.log_time - t0) as f64 * 1e-9 / args.speed);
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        let payload = String::from_utf8_lossy(&m.data).replace(
+            &format!("\"run_id\":\"{old_run}\""),
+            &format!("\"run_id\":\"{run}\""),
+        );
+        session
+            .put(keys::data(&run, component, port), payload)
+            .wait()
+            .map_err(|e| anyhow!("publish: {e}"))?;
+        published += 1;
+    }
+    eprintln!("replayed {published} messages");
+    Ok(())
 }

@@ -237,3 +237,76 @@ fn ctrl_c_finishes_the_file_and_sigkill_keeps_finished_chunks() {
         "messages of finished chunks are readable: {read}"
     );
 }
+
+#[test]
+fn replay_republishes_a_recording_under_a_new_run_id() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("run.mcap");
+    let out = lida()
+        .args([
+            "run", "--seed", "1", "--trials", "2", "--steps", "70", "--record",
+        ])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let (run, endpoint) = (run_id("replay"), free_endpoint());
+    let mut replay = lida()
+        .args([
+            "replay",
+            "--speed",
+            "0",
+            "--delay-ms",
+            "3000",
+            "--run-id",
+            &run,
+            "--listen",
+            &endpoint,
+        ])
+        .arg(&file)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Join while the replay waits for subscribers.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let echo = loop {
+        let child = lida()
+            .args([
+                "topic",
+                "echo",
+                &format!("lida/{run}/sms/output"),
+                "--count",
+                "142",
+                "--connect",
+                &endpoint,
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+        let mut child = child;
+        if child.try_wait().unwrap().is_none() {
+            break child;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "could not subscribe to the replay"
+        );
+    };
+    let out = echo.wait_with_output().unwrap();
+    replay.wait().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 142, "every SMS output is republished");
+    for line in lines {
+        let (key, json) = line.split_once(' ').unwrap();
+        assert_eq!(key, format!("lida/{run}/sms/output"));
+        let v: serde_json::Value = serde_json::from_str(json).unwrap();
+        assert_eq!(
+            v["stamp"]["run_id"],
+            run.as_str(),
+            "stamps carry the new run id"
+        );
+    }
+}
