@@ -270,6 +270,20 @@ pub fn run(args: BenchArgs) -> Result<()> {
         1.0 / grouped_cycle
     );
 
+    let dir = std::env::temp_dir().join(format!("lida-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let recorded = LaunchOptions {
+        protocol: Protocol { run_id: RunId::new(crate::launch::fresh_run_id()), ..protocol.clone() },
+        listen: Some(free_loopback_endpoint()?),
+        record: Some(dir.join("launch.mcap")),
+        ..options.clone()
+    };
+    let (recorded_cycle, ..) = launched_cycle(&recorded)?;
+    println!(
+        "lockstep cycle, 9 processes, recording      {:>9.1} µs  (recording costs {:+.1}%; goal ≤ 5%)",
+        recorded_cycle * 1e6,
+        (recorded_cycle / cycle - 1.0) * 100.0
+    );
     let (agent_cfg, world_cfg) = lida_config::load_pair(&agent, &world)?;
     let t = Instant::now();
     let report = run_in_process(&agent_cfg.config, &world_cfg.config, &protocol, &mut ())?;
@@ -278,6 +292,20 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "in-process cycle                            {:>9.1} µs",
         in_process * 1e6
     );
+    let mut recorder = lida_record::Recorder::create(&dir.join("run.mcap"), &lida_record::RunInfo::default())?;
+    let t = Instant::now();
+    run_in_process(&agent_cfg.config, &world_cfg.config, &protocol, &mut recorder)?;
+    let recorded_in_process = t.elapsed().as_secs_f64() / (report.steps_run + 1) as f64;
+    let messages = recorder.messages();
+    recorder.finish()?;
+    let written = messages as f64 / (recorded_in_process * (report.steps_run + 1) as f64);
+    println!(
+        "in-process cycle, recording                 {:>9.1} µs  ({:+.0}%; {:.0} messages/s written)",
+        recorded_in_process * 1e6,
+        (recorded_in_process / in_process - 1.0) * 100.0,
+        written
+    );
+    let _ = std::fs::remove_dir_all(&dir);
     let ratio = cycle / (f64::from(CRITICAL_PATH_HOPS) * zenoh);
     println!(
         "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                 {ratio:>9.2}   (goal ≤ 1.5)"
