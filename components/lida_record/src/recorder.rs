@@ -81,6 +81,8 @@ impl Recorder {
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(CHUNK_SIZE))
+            // The fastest zstd level: recording must stay cheap next to the cycle.
+            .compression_level(1)
             .profile("lida")
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;

@@ -273,7 +273,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let dir = std::env::temp_dir().join(format!("lida-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let recorded = LaunchOptions {
-        protocol: Protocol { run_id: RunId::new(crate::launch::fresh_run_id()), ..protocol.clone() },
+        protocol: Protocol {
+            run_id: RunId::new(crate::launch::fresh_run_id()),
+            ..protocol.clone()
+        },
         listen: Some(free_loopback_endpoint()?),
         record: Some(dir.join("launch.mcap")),
         ..options.clone()
@@ -292,9 +295,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "in-process cycle                            {:>9.1} µs",
         in_process * 1e6
     );
-    let mut recorder = lida_record::Recorder::create(&dir.join("run.mcap"), &lida_record::RunInfo::default())?;
+    let mut recorder =
+        lida_record::Recorder::create(&dir.join("run.mcap"), &lida_record::RunInfo::default())?;
     let t = Instant::now();
-    run_in_process(&agent_cfg.config, &world_cfg.config, &protocol, &mut recorder)?;
+    run_in_process(
+        &agent_cfg.config,
+        &world_cfg.config,
+        &protocol,
+        &mut recorder,
+    )?;
     let recorded_in_process = t.elapsed().as_secs_f64() / (report.steps_run + 1) as f64;
     let messages = recorder.messages();
     recorder.finish()?;
