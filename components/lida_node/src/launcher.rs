@@ -321,16 +321,7 @@ pub fn launch(
                 "--seed".into(),
                 options.protocol.seed.to_string(),
             ];
-            Some(
-                Command::new(&options.exe)
-                    .args(&args)
-                    .stdin(Stdio::null())
-                    .spawn()
-                    .map_err(|e| LaunchError::Spawn {
-                        command: format!("{} {}", options.exe.display(), args.join(" ")),
-                        reason: e.to_string(),
-                    })?,
-            )
+            Some(spawn(&options.exe, &args)?)
         }
         None => None,
     };
@@ -361,14 +352,7 @@ pub fn launch(
             );
             continue;
         }
-        let child = Command::new(&options.exe)
-            .args(&args)
-            .stdin(Stdio::null())
-            .spawn()
-            .map_err(|e| LaunchError::Spawn {
-                command: format!("{} {}", options.exe.display(), args.join(" ")),
-                reason: e.to_string(),
-            })?;
+        let child = spawn(&options.exe, &args)?;
         children.children.push((names, child));
     }
     let result = follow(
@@ -407,6 +391,18 @@ pub fn launch(
     }
     stats.sort_by_key(|s| ComponentKind::from_name(&s.component));
     Ok(Launched { report, stats })
+}
+
+/// Starts `exe args` as a child, with no standard input.
+fn spawn(exe: &std::path::Path, args: &[String]) -> Result<Child, LaunchError> {
+    Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .spawn()
+        .map_err(|e| LaunchError::Spawn {
+            command: format!("{} {}", exe.display(), args.join(" ")),
+            reason: e.to_string(),
+        })
 }
 
 /// Lets the recorder finish its file: it stops by itself after the report; otherwise (an
