@@ -33,6 +33,9 @@ pub struct SensorFrame {
     pub ranges: Vec<Option<f64>>,
     /// The robot's pose when sensed.
     pub robot: Pose2,
+    /// The boxes' poses when sensed, in world order (for viewers and recordings).
+    #[serde(default)]
+    pub boxes: Vec<Pose2>,
 }
 
 /// The boolean array held by Sensory Memory (Sensory Memory → SMS dorsal stream, → FD/PAM).

@@ -157,6 +157,7 @@ impl World {
             bits,
             ranges,
             robot,
+            boxes: self.box_poses(),
         }
     }
 

@@ -56,7 +56,7 @@ pub fn substep_frame(stamp: &Stamp, substep: u32, robot: Pose2, boxes: &[Pose2])
 
 /// The raw form of a cycle's sensory frame (exact: every f64 is carried as is).
 pub fn cycle_frame(frame: &SensorFrame) -> RawFrame {
-    let mut f = substep_frame(&frame.stamp, 0, frame.robot, &[]);
+    let mut f = substep_frame(&frame.stamp, 0, frame.robot, &frame.boxes);
     f.flags = FLAG_CYCLE | if frame.stamp.closing { FLAG_CLOSING } else { 0 };
     f.bits = frame.bits.0;
     f.sensor_count = frame.ranges.len().min(MAX_RANGES) as u32;
@@ -77,7 +77,7 @@ pub fn sensor_frame(raw: &RawFrame, run_id: &RunId) -> SensorFrame {
             closing: raw.flags & FLAG_CLOSING != 0,
         },
         bits: BitSet(raw.bits),
-        ranges: raw.ranges[..raw.sensor_count as usize]
+        ranges: raw.ranges[..(raw.sensor_count as usize).min(MAX_RANGES)]
             .iter()
             .map(|r| (!r.is_nan()).then_some(*r))
             .collect(),
@@ -86,6 +86,14 @@ pub fn sensor_frame(raw: &RawFrame, run_id: &RunId) -> SensorFrame {
             y: raw.robot[1],
             heading: raw.robot[2],
         },
+        boxes: raw.boxes[..(raw.box_count as usize).min(MAX_BOXES)]
+            .iter()
+            .map(|b| Pose2 {
+                x: b[0],
+                y: b[1],
+                heading: b[2],
+            })
+            .collect(),
     }
 }
 
@@ -110,6 +118,11 @@ mod tests {
                 y: 0.2,
                 heading: -3.0,
             },
+            boxes: vec![Pose2 {
+                x: 0.5,
+                y: 0.6,
+                heading: 0.1,
+            }],
         };
         assert_eq!(sensor_frame(&cycle_frame(&frame), &RunId::new("r")), frame);
     }

@@ -5,10 +5,13 @@
 //!   and publish times from the virtual clock, per-channel sequence numbers, zstd chunks,
 //!   summary and indexes, and a metadata record holding the configs, the seed and the git
 //!   revision.
+//! - [`foxglove`]: `foxglove.SceneUpdate` and `foxglove.FrameTransform` channels that draw the
+//!   arena, boxes, robot and sensor rays in Foxglove.
 //! - [`inspect`]: channels, schemas, counts, time range, sequence gaps and configs of a file.
 //! - [`verify`]: rebuilds the agent from the recorded configs, feeds it the recorded frames and
 //!   checks every motor command and reward update against the recording.
 
+pub mod foxglove;
 mod inspect;
 mod recorder;
 mod schemas;

@@ -65,6 +65,8 @@ pub struct Recorder {
     messages: u64,
     error: Option<RecordError>,
     last_stamp: lida_core::Stamp,
+    /// The world, when the run info holds it: frames then also draw a Foxglove scene.
+    world: Option<lida_core::config::WorldConfig>,
 }
 
 impl Recorder {
@@ -113,6 +115,7 @@ impl Recorder {
             messages: 0,
             error: None,
             last_stamp: lida_core::Stamp::default(),
+            world: toml::from_str(&info.world_config).ok(),
         })
     }
 
@@ -172,7 +175,28 @@ impl Recorder {
                 reason: e.to_string(),
             })?;
         self.messages += 1;
+        if key.ends_with("/environment/frame") && self.world.is_some() {
+            self.draw(key, json)?;
+        }
         Ok(())
+    }
+
+    /// The Foxglove scene and robot transform of a frame, on `lida/<run>/foxglove/{scene,tf}`.
+    fn draw(&mut self, frame_key: &str, json: &[u8]) -> Result<(), RecordError> {
+        let (Some(world), Ok(frame)) = (&self.world, serde_json::from_slice::<SensorFrame>(json))
+        else {
+            return Ok(());
+        };
+        let prefix = frame_key.trim_end_matches("/environment/frame");
+        let scene = serde_json::to_vec(&crate::foxglove::scene(world, &frame)).unwrap_or_default();
+        let tf = serde_json::to_vec(&crate::foxglove::robot_transform(
+            frame.stamp.virtual_ns,
+            &frame.robot,
+        ))
+        .unwrap_or_default();
+        let t = Some(frame.stamp.virtual_ns);
+        self.write(&format!("{prefix}/foxglove/scene"), t, &scene)?;
+        self.write(&format!("{prefix}/foxglove/tf"), t, &tf)
     }
 
     /// Messages written so far.

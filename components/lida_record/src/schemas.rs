@@ -27,6 +27,14 @@ pub fn schema_for_port(component: &str, port: &str) -> (String, String) {
             schema_for!(Stamped<Option<Behaviour>>),
         ),
         ("sms", "output") => ("lida.SmsCycle", schema_for!(SmsCycle)),
+        ("foxglove", "scene") => (
+            "foxglove.SceneUpdate",
+            schema_for!(crate::foxglove::SceneUpdate),
+        ),
+        ("foxglove", "tf") => (
+            "foxglove.FrameTransform",
+            schema_for!(crate::foxglove::FrameTransform),
+        ),
         _ => {
             // Ports whose types live above the core (trial ends, reports, stats): an object.
             let name = format!("lida.{component}.{port}");

@@ -31,7 +31,8 @@ fn record(path: &Path) {
     };
     let mut recorder = Recorder::create(path, &info).unwrap();
     run_in_process(&agent.config, &world.config, &protocol, &mut recorder).unwrap();
-    assert_eq!(recorder.finish().unwrap(), 2 * 41 * 9 + 2);
+    // 9 ports, plus the Foxglove scene and transform, per cycle; and the two trial ends.
+    assert_eq!(recorder.finish().unwrap(), 2 * 41 * 11 + 2);
 }
 
 /// Copies `from` to `to`, with the SMS output of cycle `nth` passed through `edit`.
@@ -102,4 +103,57 @@ fn a_recording_verifies_and_a_changed_command_is_the_first_divergence() {
         (50, 1, 9, "command.command")
     );
     assert_ne!(d.recorded, d.recomputed);
+}
+
+#[test]
+fn the_scene_draws_walls_boxes_robot_and_one_ray_per_sensor() {
+    let world = lida_config::load_world(root().join("world_configs/paper_arena.toml"))
+        .unwrap()
+        .config;
+    let mut w = lida_environment::World::new(&world).unwrap();
+    let frame = w.sense(lida_core::Stamp {
+        virtual_ns: 1_500_000_000,
+        ..Default::default()
+    });
+    let scene = serde_json::to_value(lida_record::foxglove::scene(&world, &frame)).unwrap();
+    let entities = scene["entities"].as_array().unwrap();
+    let ids: Vec<&str> = entities.iter().map(|e| e["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, ["walls", "boxes", "robot"]);
+    assert_eq!(
+        entities[0]["cubes"].as_array().unwrap().len(),
+        4 + world.walls.len()
+    );
+    assert_eq!(
+        entities[1]["cubes"].as_array().unwrap().len(),
+        world.boxes.len()
+    );
+    assert_eq!(
+        entities[2]["lines"].as_array().unwrap().len(),
+        world.robot.sensors.len()
+    );
+    assert_eq!(
+        entities[2]["timestamp"],
+        serde_json::json!({"sec": 1, "nsec": 500_000_000})
+    );
+    // Every field Foxglove's SceneEntity schema requires is there.
+    for field in [
+        "timestamp",
+        "frame_id",
+        "id",
+        "lifetime",
+        "frame_locked",
+        "metadata",
+        "arrows",
+        "cubes",
+        "spheres",
+        "cylinders",
+        "lines",
+        "triangles",
+        "texts",
+        "models",
+    ] {
+        assert!(entities.iter().all(|e| e.get(field).is_some()), "{field}");
+    }
+    let box0 = &entities[1]["cubes"][0]["pose"]["position"];
+    assert!((box0["x"].as_f64().unwrap() - world.boxes[0].pose.x).abs() < 1e-6);
 }

@@ -102,6 +102,26 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
             "{key}: the same bytes in both placements"
         );
     }
+    // Foxglove: a scene and a robot transform per frame, under Foxglove's schema names.
+    for r in [&ra, &rb] {
+        assert_eq!(r["counts"]["lida/run-3/foxglove/scene"], 2 * 71);
+        assert_eq!(r["counts"]["lida/run-3/foxglove/tf"], 2 * 71);
+        let schemas: Vec<&str> = r["schemas"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
+        assert!(
+            schemas.contains(&"foxglove.SceneUpdate")
+                && schemas.contains(&"foxglove.FrameTransform"),
+            "{schemas:?}"
+        );
+    }
+    assert_eq!(
+        ra["sha256"]["lida/run-3/foxglove/scene"],
+        rb["sha256"]["lida/run-3/foxglove/scene"]
+    );
     assert_eq!(ra["counts"]["lida/run-3/environment/trial"], 2);
     assert_eq!(
         ra["sha256"]["lida/run-3/environment/trial"],
