@@ -64,6 +64,7 @@ pub struct Recorder {
     last_time: u64,
     messages: u64,
     error: Option<RecordError>,
+    /// Stamp of the last frame written (the trial end of an in-process run carries it).
     last_stamp: lida_core::Stamp,
     /// The world, when the run info holds it: frames then also draw a Foxglove scene.
     world: Option<lida_core::config::WorldConfig>,
@@ -175,20 +176,23 @@ impl Recorder {
                 reason: e.to_string(),
             })?;
         self.messages += 1;
-        if key.ends_with("/environment/frame") && self.world.is_some() {
-            self.draw(key, json)?;
+        if key.ends_with("/environment/frame")
+            && let Ok(frame) = serde_json::from_slice::<SensorFrame>(json)
+        {
+            self.draw(key, &frame)?;
+            self.last_stamp = frame.stamp;
         }
         Ok(())
     }
 
-    /// The Foxglove scene and robot transform of a frame, on `lida/<run>/foxglove/{scene,tf}`.
-    fn draw(&mut self, frame_key: &str, json: &[u8]) -> Result<(), RecordError> {
-        let (Some(world), Ok(frame)) = (&self.world, serde_json::from_slice::<SensorFrame>(json))
-        else {
+    /// The Foxglove scene and robot transform of a frame, on `lida/<run>/foxglove/{scene,tf}`
+    /// (when the run info held the world).
+    fn draw(&mut self, frame_key: &str, frame: &SensorFrame) -> Result<(), RecordError> {
+        let Some(world) = &self.world else {
             return Ok(());
         };
         let prefix = frame_key.trim_end_matches("/environment/frame");
-        let scene = serde_json::to_vec(&crate::foxglove::scene(world, &frame)).unwrap_or_default();
+        let scene = serde_json::to_vec(&crate::foxglove::scene(world, frame)).unwrap_or_default();
         let tf = serde_json::to_vec(&crate::foxglove::robot_transform(
             frame.stamp.virtual_ns,
             &frame.robot,
@@ -235,11 +239,6 @@ impl Observer for Recorder {
         virtual_ns: u64,
         json: &[u8],
     ) {
-        if (component, port) == ("environment", "frame")
-            && let Ok(frame) = serde_json::from_slice::<SensorFrame>(json)
-        {
-            self.last_stamp = frame.stamp;
-        }
         let key = format!("lida/{}/{component}/{port}", self.run_id);
         let result = self.write(&key, Some(virtual_ns), json);
         self.keep(result);

@@ -2,17 +2,16 @@
 //! deterministic, `lida run --trace` writes the reward-update trace, bad input exits 2 with
 //! an error naming file, line and field.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use common::root;
+use std::path::Path;
+use std::process::Output;
 
 fn lida(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lida"))
+    common::lida()
+        .env_remove("RUST_LOG")
         .args(args)
-        .current_dir(root())
         .output()
         .expect("lida runs")
 }

@@ -3,27 +3,11 @@
 //! each other, a component killed with SIGKILL is noticed and the run stopped, and no process
 //! of a run outlives it.
 
-use std::path::PathBuf;
+mod common;
+
+use common::{free_endpoint, lida, root, run_id};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn lida() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_lida"));
-    c.current_dir(root()).env("RUST_LOG", "error");
-    c
-}
-
-fn run_id(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .subsec_nanos();
-    format!("t{}-{tag}-{nanos:x}", std::process::id())
-}
 
 /// Processes whose command line mentions `run`.
 fn processes_of(run: &str) -> Vec<u32> {
@@ -242,11 +226,6 @@ fn bad_placements_and_configs_are_refused_before_anything_starts() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
-}
-
-fn free_endpoint() -> String {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
 }
 
 /// A long run listening on its own endpoint; interrupted (SIGINT, like Ctrl-C) on drop.

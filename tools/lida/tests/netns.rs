@@ -4,14 +4,12 @@
 //! PATH (`.ci/run` installs it). The namespaces, the veth pair and every process are removed at
 //! the end, also when the test fails.
 
+mod common;
+
+use common::root;
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 fn ip(args: &[&str]) {
     let out = Command::new("ip")

@@ -3,19 +3,12 @@
 //! two placements record byte-identical messages; `lida record` of a live run finishes its
 //! file on Ctrl-C, and after SIGKILL the chunks already written stay readable.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::{free_endpoint, lida, root, run_id};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn lida() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_lida"));
-    c.current_dir(root()).env("RUST_LOG", "error");
-    c
-}
 
 fn python_read(file: &Path, truncated: bool) -> serde_json::Value {
     let mut cmd = Command::new("python3");
@@ -30,14 +23,6 @@ fn python_read(file: &Path, truncated: bool) -> serde_json::Value {
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).unwrap()
-}
-
-fn run_id(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .subsec_nanos();
-    format!("t{}-{tag}-{nanos:x}", std::process::id())
 }
 
 const PORTS: [&str; 9] = [
@@ -166,11 +151,6 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
         assert_eq!(channel["messages"], rb["counts"][topic], "{topic}");
         assert_eq!(channel["gaps"], 0, "{topic}");
     }
-}
-
-fn free_endpoint() -> String {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
 }
 
 /// A long launched run to record from outside; stopped on drop.
