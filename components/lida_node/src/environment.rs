@@ -104,6 +104,8 @@ fn publisher<'a>(
     session
         .declare_publisher(key.clone())
         .express(true)
+        // Lockstep cannot lose a message, and a recorder must not: wait, never drop.
+        .congestion_control(zenoh::qos::CongestionControl::Block)
         .wait()
         .map_err(|e| TransportError::declare("publisher", &key, e))
 }

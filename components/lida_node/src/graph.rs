@@ -118,6 +118,9 @@ impl ComponentKind {
 /// The critical path of one lockstep cycle, in hops: environment → sensory memory → PAM → CSM
 /// → attention → GW → PM → AS → SMS → environment.
 pub const CRITICAL_PATH_HOPS: u32 = 9;
+/// Of those, the hops over Zenoh when frames go over shared memory (the first one, environment
+/// → sensory memory, is an iceoryx2 frame).
+pub const CRITICAL_PATH_ZENOH_HOPS_WITH_SHM: u32 = CRITICAL_PATH_HOPS - 1;
 
 #[cfg(test)]
 mod tests {

@@ -345,6 +345,8 @@ pub fn run_component(
     let publisher = session
         .declare_publisher(output_key.clone())
         .express(true)
+        // Lockstep cannot lose a message, and a recorder must not: wait, never drop.
+        .congestion_control(zenoh::qos::CongestionControl::Block)
         .wait()
         .map_err(|e| TransportError::declare("publisher", &output_key, e))?;
     // Cycles run in the callback that delivers the last missing input: no thread hand-off

@@ -196,15 +196,47 @@ fn yaw(heading: f64) -> Quaternion {
     Quaternion {
         x: 0.0,
         y: 0.0,
-        z: (heading / 2.0).sin(),
-        w: (heading / 2.0).cos(),
+        z: ((heading / 2.0).sin() * 1e6).round() / 1e6,
+        w: ((heading / 2.0).cos() * 1e6).round() / 1e6,
     }
 }
 
 fn pose(x: f64, y: f64, z: f64, heading: f64) -> Pose {
     Pose {
-        position: Vector3 { x, y, z },
+        position: Vector3 {
+            x: display(x),
+            y: display(y),
+            z,
+        },
         orientation: yaw(heading),
+    }
+}
+
+/// Display precision: 0.1 mm. The exact poses are in `environment/frame`; shorter numbers keep
+/// the scene cheap to write.
+fn display(v: f64) -> f64 {
+    (v * 1e4).round() / 1e4
+}
+
+fn point(x: f64, y: f64) -> Vector3 {
+    Vector3 {
+        x: display(x),
+        y: display(y),
+        z: 0.0,
+    }
+}
+
+/// An empty list of ray segments (LINE_LIST: each pair of points is one ray).
+fn rays(color: Color) -> LinePrimitive {
+    LinePrimitive {
+        kind: 2,
+        pose: pose(0.0, 0.0, 0.06, 0.0),
+        thickness: 0.003,
+        scale_invariant: false,
+        points: Vec::new(),
+        color,
+        colors: Vec::new(),
+        indices: Vec::new(),
     }
 }
 
@@ -291,6 +323,10 @@ pub fn scene(world: &WorldConfig, frame: &SensorFrame) -> SceneUpdate {
         top_scale: 1.0,
         color: rgba(0.2, 0.4, 0.9, 1.0),
     });
+    // Two line lists (rays with something in range, rays without) rather than a line per
+    // ray: the scene of a frame stays a few hundred bytes of floats.
+    let mut hit = rays(rgba(0.1, 0.8, 0.2, 1.0));
+    let mut miss = rays(rgba(0.6, 0.6, 0.6, 0.5));
     for (sensor, range) in r.sensors.iter().zip(&frame.ranges) {
         let (mount, facing) = (
             sensor.mount_deg.to_radians(),
@@ -298,32 +334,17 @@ pub fn scene(world: &WorldConfig, frame: &SensorFrame) -> SceneUpdate {
         );
         let (sx, sy) = (r.radius * mount.cos(), r.radius * mount.sin());
         let length = range.unwrap_or(r.sensing.range_m);
-        robot.lines.push(LinePrimitive {
-            kind: 0,
-            pose: pose(0.0, 0.0, 0.06, 0.0),
-            thickness: 0.003,
-            scale_invariant: false,
-            points: vec![
-                Vector3 {
-                    x: sx,
-                    y: sy,
-                    z: 0.0,
-                },
-                Vector3 {
-                    x: sx + length * facing.cos(),
-                    y: sy + length * facing.sin(),
-                    z: 0.0,
-                },
-            ],
-            color: if range.is_some() {
-                rgba(0.1, 0.8, 0.2, 1.0)
-            } else {
-                rgba(0.6, 0.6, 0.6, 0.5)
-            },
-            colors: Vec::new(),
-            indices: Vec::new(),
-        });
+        let list = if range.is_some() { &mut hit } else { &mut miss };
+        list.points.push(point(sx, sy));
+        list.points.push(point(
+            sx + length * facing.cos(),
+            sy + length * facing.sin(),
+        ));
     }
+    robot.lines = [hit, miss]
+        .into_iter()
+        .filter(|l| !l.points.is_empty())
+        .collect();
     SceneUpdate {
         deletions: Vec::new(),
         entities: vec![walls, boxes, robot],
@@ -337,8 +358,8 @@ pub fn robot_transform(virtual_ns: u64, robot: &Pose2) -> FrameTransform {
         parent_frame_id: ARENA_FRAME.to_owned(),
         child_frame_id: ROBOT_FRAME.to_owned(),
         translation: Vector3 {
-            x: robot.x,
-            y: robot.y,
+            x: display(robot.x),
+            y: display(robot.y),
             z: 0.0,
         },
         rotation: yaw(robot.heading),

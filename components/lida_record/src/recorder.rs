@@ -2,11 +2,12 @@
 
 use crate::schemas::schema_for_port;
 use lida_core::{MotorCommand, RewardEvent, SensorFrame};
-use lida_runtime::{Observer, TrialReport};
+use lida_runtime::{CycleMessages, Observer, TrialReport};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// What a recording says about its run (the metadata record `lida.run`).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -44,6 +45,24 @@ pub enum RecordError {
         /// What mcap said.
         reason: String,
     },
+}
+
+/// The virtual time of a message's stamp (`{"stamp": {"virtual_ns": ..}, ..}`), read without
+/// building the message: every other field is skipped unparsed. `None` for messages without
+/// a stamp (stats, reports) or that are not JSON.
+pub fn stamp_time(json: &[u8]) -> Option<u64> {
+    #[derive(serde::Deserialize)]
+    struct Time {
+        virtual_ns: u64,
+    }
+    #[derive(serde::Deserialize)]
+    struct Stamped {
+        stamp: Option<Time>,
+    }
+    serde_json::from_slice::<Stamped>(json)
+        .ok()?
+        .stamp
+        .map(|t| t.virtual_ns)
 }
 
 /// Chunks are flushed at this size, so that little is lost if the recorder is killed.
@@ -86,6 +105,9 @@ impl Recorder {
             .chunk_size(Some(CHUNK_SIZE))
             // The fastest zstd level: recording must stay cheap next to the cycle.
             .compression_level(1)
+            // One thread: zstd's worker threads (mcap's default, one per core) hand every
+            // chunk across threads and compete with the run for the cores.
+            .compression_threads(0)
             .profile("lida")
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
@@ -127,9 +149,8 @@ impl Recorder {
         }
     }
 
-    /// Writes the JSON message that arrived on `key` at virtual time `virtual_ns` (`None`: the
-    /// time of the last message).
-    pub fn write(
+    /// Writes one message as it is.
+    fn write_message(
         &mut self,
         key: &str,
         virtual_ns: Option<u64>,
@@ -176,12 +197,30 @@ impl Recorder {
                 reason: e.to_string(),
             })?;
         self.messages += 1;
+        Ok(())
+    }
+
+    /// Writes the JSON message that arrived on `key` at virtual time `virtual_ns` (`None`: the
+    /// time of the last message). A sensory frame also draws the Foxglove scene.
+    pub fn write(
+        &mut self,
+        key: &str,
+        virtual_ns: Option<u64>,
+        json: &[u8],
+    ) -> Result<(), RecordError> {
+        self.write_message(key, virtual_ns, json)?;
         if key.ends_with("/environment/frame")
             && let Ok(frame) = serde_json::from_slice::<SensorFrame>(json)
         {
-            self.draw(key, &frame)?;
-            self.last_stamp = frame.stamp;
+            self.frame_written(key, &frame)?;
         }
+        Ok(())
+    }
+
+    /// After a frame: its scene, and its stamp for the trial end.
+    fn frame_written(&mut self, frame_key: &str, frame: &SensorFrame) -> Result<(), RecordError> {
+        self.draw(frame_key, frame)?;
+        self.last_stamp = frame.stamp.clone();
         Ok(())
     }
 
@@ -201,6 +240,27 @@ impl Recorder {
         let t = Some(frame.stamp.virtual_ns);
         self.write(&format!("{prefix}/foxglove/scene"), t, &scene)?;
         self.write(&format!("{prefix}/foxglove/tf"), t, &tf)
+    }
+
+    /// Writes every message of an in-process cycle on the key its node would publish it on.
+    pub fn write_cycle(&mut self, messages: &CycleMessages) -> Result<(), RecordError> {
+        let virtual_ns = Some(messages.virtual_ns());
+        let mut result = Ok(());
+        let encoded = messages.encode(&mut |component, port, json| {
+            if result.is_ok() {
+                let key = format!("lida/{}/{component}/{port}", self.run_id);
+                result = self.write_message(&key, virtual_ns, json);
+            }
+        });
+        if let Err(e) = encoded {
+            return Err(RecordError::Mcap {
+                path: self.path.clone(),
+                reason: format!("encoding a message of the cycle: {e}"),
+            });
+        }
+        result?;
+        let frame_key = format!("lida/{}/environment/frame", self.run_id);
+        self.frame_written(&frame_key, &messages.frame)
     }
 
     /// Messages written so far.
@@ -232,15 +292,8 @@ impl Observer for Recorder {
         true
     }
 
-    fn on_message(
-        &mut self,
-        component: &'static str,
-        port: &'static str,
-        virtual_ns: u64,
-        json: &[u8],
-    ) {
-        let key = format!("lida/{}/{component}/{port}", self.run_id);
-        let result = self.write(&key, Some(virtual_ns), json);
+    fn on_messages(&mut self, messages: &Arc<CycleMessages>) {
+        let result = self.write_cycle(messages);
         self.keep(result);
     }
 
@@ -264,4 +317,22 @@ impl Observer for Recorder {
     fn on_frame(&mut self, _frame: &SensorFrame) {}
     fn on_command(&mut self, _command: &MotorCommand) {}
     fn on_reward(&mut self, _event: &RewardEvent) {}
+}
+
+#[cfg(test)]
+mod tests {
+    use super::stamp_time;
+
+    #[test]
+    fn stamp_time_reads_the_stamp_and_skips_the_rest() {
+        let frame = br#"{"stamp":{"run_id":"r","trial":1,"step":2,"virtual_ns":150000000,"closing":false},"bits":3,"ranges":[0.1,null]}"#;
+        assert_eq!(stamp_time(frame), Some(150_000_000));
+        // Field order does not matter; messages without a stamp have no time.
+        assert_eq!(
+            stamp_time(br#"{"x":[1,2],"stamp":{"virtual_ns":7}}"#),
+            Some(7)
+        );
+        assert_eq!(stamp_time(br#"{"component":"pam","processed":3}"#), None);
+        assert_eq!(stamp_time(b"garbage"), None);
+    }
 }

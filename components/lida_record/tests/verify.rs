@@ -106,7 +106,7 @@ fn a_recording_verifies_and_a_changed_command_is_the_first_divergence() {
 }
 
 #[test]
-fn the_scene_draws_walls_boxes_robot_and_one_ray_per_sensor() {
+fn the_scene_draws_walls_boxes_robot_and_one_segment_per_sensor_ray() {
     let world = lida_config::load_world(root().join("world_configs/paper_arena.toml"))
         .unwrap()
         .config;
@@ -127,10 +127,20 @@ fn the_scene_draws_walls_boxes_robot_and_one_ray_per_sensor() {
         entities[1]["cubes"].as_array().unwrap().len(),
         world.boxes.len()
     );
-    assert_eq!(
-        entities[2]["lines"].as_array().unwrap().len(),
-        world.robot.sensors.len()
-    );
+    // Rays are LINE_LISTs (type 2): two points per sensor, green ones in range.
+    let lines = entities[2]["lines"].as_array().unwrap();
+    assert!(lines.iter().all(|l| l["type"] == 2));
+    let points: usize = lines
+        .iter()
+        .map(|l| l["points"].as_array().unwrap().len())
+        .sum();
+    assert_eq!(points, 2 * world.robot.sensors.len());
+    let in_range = frame.ranges.iter().filter(|r| r.is_some()).count();
+    let green = lines
+        .iter()
+        .find(|l| l["color"]["g"] == 0.8)
+        .map_or(0, |l| l["points"].as_array().unwrap().len() / 2);
+    assert_eq!(green, in_range);
     assert_eq!(
         entities[2]["timestamp"],
         serde_json::json!({"sec": 1, "nsec": 500_000_000})

@@ -4,21 +4,100 @@
 
 use lida_config::AgentModules;
 use lida_core::{
-    Broadcast, Component, MotorCommand, RewardEvent, SensorFrame, Situation, SmsCycle, Stamped,
+    Behaviour, Broadcast, Coalition, Component, MotorCommand, Percept, RewardEvent, SensorFrame,
+    SensoryData, Situation, SmsCycle, Stamp, Stamped,
 };
 use lida_sms::SmsInput;
-use serde::Serialize;
 
-/// Sees every message of a cycle, as the distributed runtime would put it on the bus
-/// (`component`, `port`, message). `()` sees nothing and costs nothing.
-pub trait Tap {
-    /// One message.
-    fn message<T: Serialize>(&mut self, component: &'static str, port: &'static str, message: &T);
+/// Every message of one cycle, owned, as the distributed runtime would put them on the bus.
+/// The cycle moves its intermediate results in here instead of dropping them, so building it
+/// costs a clone of the frame and of the situation; encoding happens wherever the holder wants
+/// (a recorder does it on its own thread).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CycleMessages {
+    /// `environment/frame`.
+    pub frame: SensorFrame,
+    /// `sensory_memory/data`.
+    pub data: SensoryData,
+    /// `pam/percept`.
+    pub percept: Percept,
+    /// `csm/situation` (stamped with the cycle's stamp).
+    pub situation: Situation,
+    /// `attention/coalition`.
+    pub coalition: Coalition,
+    /// `global_workspace/broadcast`.
+    pub broadcast: Option<Broadcast>,
+    /// `procedural_memory/behaviours`.
+    pub behaviours: Vec<Behaviour>,
+    /// `action_selection/behaviour`.
+    pub behaviour: Option<Behaviour>,
+    /// `sms/output`.
+    pub sms: SmsCycle,
 }
 
-impl Tap for () {
-    #[inline(always)]
-    fn message<T: Serialize>(&mut self, _: &'static str, _: &'static str, _: &T) {}
+impl CycleMessages {
+    /// The virtual time of the cycle.
+    pub fn virtual_ns(&self) -> u64 {
+        self.frame.stamp.virtual_ns
+    }
+
+    /// Encodes each message as the JSON its node publishes and hands it to `sink` with its
+    /// (component, port), in the order of the data flow.
+    pub fn encode(
+        &self,
+        sink: &mut impl FnMut(&'static str, &'static str, &[u8]),
+    ) -> Result<(), serde_json::Error> {
+        let stamp = &self.data.stamp;
+        let mut buffer = Vec::with_capacity(1024);
+        let mut put = |component, port, message: &dyn erased::Json| {
+            buffer.clear();
+            message.write_json(&mut buffer)?;
+            sink(component, port, &buffer);
+            Ok::<(), serde_json::Error>(())
+        };
+        put("environment", "frame", &self.frame)?;
+        put("sensory_memory", "data", &self.data)?;
+        put("pam", "percept", &self.percept)?;
+        put("csm", "situation", &stamped(stamp, &self.situation))?;
+        put("attention", "coalition", &self.coalition)?;
+        put(
+            "global_workspace",
+            "broadcast",
+            &stamped(stamp, &self.broadcast),
+        )?;
+        put(
+            "procedural_memory",
+            "behaviours",
+            &stamped(stamp, &self.behaviours),
+        )?;
+        put(
+            "action_selection",
+            "behaviour",
+            &stamped(stamp, &self.behaviour),
+        )?;
+        put("sms", "output", &self.sms)
+    }
+}
+
+fn stamped<'a, T>(stamp: &Stamp, body: &'a T) -> Stamped<&'a T> {
+    Stamped {
+        stamp: stamp.clone(),
+        body,
+    }
+}
+
+/// Writing any serialisable message through one non-generic closure.
+mod erased {
+    /// A message that writes itself as JSON.
+    pub trait Json {
+        fn write_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error>;
+    }
+
+    impl<T: serde::Serialize> Json for T {
+        fn write_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+            serde_json::to_writer(out, self)
+        }
+    }
 }
 
 /// What one cycle produced.
@@ -66,79 +145,85 @@ impl CognitiveCycle {
 
     /// Runs one cycle on `frame`.
     pub fn step(&mut self, frame: &SensorFrame) -> CycleOutput {
-        self.step_with(frame, &mut ())
+        self.run(frame).0
     }
 
-    /// Runs one cycle on `frame`, showing every message to `tap`.
-    pub fn step_with(&mut self, frame: &SensorFrame, tap: &mut impl Tap) -> CycleOutput {
+    /// Runs one cycle on `frame` and keeps every message it passed between modules.
+    pub fn step_with_messages(&mut self, frame: &SensorFrame) -> (CycleOutput, CycleMessages) {
+        let (out, parts) = self.run(frame);
+        let Parts {
+            data,
+            percept,
+            broadcast,
+            behaviours,
+            behaviour,
+            sms,
+        } = parts;
+        let messages = CycleMessages {
+            frame: frame.clone(),
+            data,
+            percept,
+            situation: out.situation.clone(),
+            coalition: self.coalitions[0].clone(),
+            broadcast,
+            behaviours,
+            behaviour,
+            sms,
+        };
+        (out, messages)
+    }
+
+    fn run(&mut self, frame: &SensorFrame) -> (CycleOutput, Parts) {
         let m = &mut self.modules;
-        tap.message("environment", "frame", frame);
         let data = m.sensory_memory.process(frame);
-        tap.message("sensory_memory", "data", &data);
         let percept = m.pam.process(&data);
-        tap.message("pam", "percept", &percept);
         let situation = m.csm.process(&percept);
-        tap.message(
-            "csm",
-            "situation",
-            &Stamped {
-                stamp: data.stamp.clone(),
-                body: &situation,
-            },
-        );
         self.coalitions.clear();
         self.coalitions
             .push(m.attention.process((&data.stamp, &situation)));
-        tap.message("attention", "coalition", &self.coalitions[0]);
         let broadcast: Option<Broadcast> = m.workspace.process(&self.coalitions);
-        tap.message(
-            "global_workspace",
-            "broadcast",
-            &Stamped {
-                stamp: data.stamp.clone(),
-                body: &broadcast,
-            },
-        );
-        let candidates = broadcast
+        let behaviours = broadcast
             .as_ref()
             .map(|b| m.procedural_memory.process(b))
             .unwrap_or_default();
-        tap.message(
-            "procedural_memory",
-            "behaviours",
-            &Stamped {
-                stamp: data.stamp.clone(),
-                body: &candidates,
-            },
-        );
         let behaviour = broadcast
             .as_ref()
-            .and_then(|_| m.action_selection.process(&candidates));
-        tap.message(
-            "action_selection",
-            "behaviour",
-            &Stamped {
-                stamp: data.stamp.clone(),
-                body: &behaviour,
-            },
-        );
+            .and_then(|_| m.action_selection.process(&behaviours));
         let out = m.sms.process(SmsInput {
             dorsal: &data,
             broadcast: broadcast.as_ref(),
             behaviour: behaviour.as_ref(),
         });
-        let cycle = SmsCycle {
+        let sms = SmsCycle {
             stamp: data.stamp.clone(),
             broadcast: broadcast.is_some(),
             command: out.command,
             reward: out.reward,
         };
-        tap.message("sms", "output", &cycle);
-        CycleOutput {
-            command: cycle.command,
-            reward: cycle.reward,
-            broadcast: cycle.broadcast,
+        let output = CycleOutput {
+            command: sms.command.clone(),
+            reward: sms.reward.clone(),
+            broadcast: sms.broadcast,
             situation,
-        }
+        };
+        let parts = Parts {
+            data,
+            percept,
+            broadcast,
+            behaviours,
+            behaviour,
+            sms,
+        };
+        (output, parts)
     }
+}
+
+/// The intermediate results of a cycle that [`CycleMessages`] carries.
+struct Parts {
+    data: SensoryData,
+    percept: Percept,
+    broadcast: Option<Broadcast>,
+    behaviours: Vec<Behaviour>,
+    behaviour: Option<Behaviour>,
+    sms: SmsCycle,
 }

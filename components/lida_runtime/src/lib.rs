@@ -9,6 +9,6 @@ pub mod cycle;
 pub mod report;
 pub mod run;
 
-pub use cycle::{CognitiveCycle, CycleOutput};
+pub use cycle::{CognitiveCycle, CycleMessages, CycleOutput};
 pub use report::ReportBuilder;
 pub use run::{Observer, Protocol, RunError, RunReport, TrialReport, run_in_process};

@@ -3,13 +3,14 @@
 //! `steps + 1` sensory cycles: the last one only senses, so that the command of the last step
 //! is rewarded too.
 
-use crate::cycle::CognitiveCycle;
+use crate::cycle::{CognitiveCycle, CycleMessages};
 use crate::report::ReportBuilder;
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp};
 use lida_environment::{TrialMetrics, World, WorldError};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// How a run goes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -76,38 +77,15 @@ pub trait Observer {
     fn on_reward(&mut self, _event: &RewardEvent) {}
     /// A trial ended.
     fn on_trial_end(&mut self, _trial: &TrialReport) {}
-    /// Whether it wants every message of every cycle ([`Observer::on_message`]): encoding them
-    /// costs time, so only recorders say yes.
+    /// Whether it wants every message of every cycle ([`Observer::on_messages`]): keeping
+    /// them costs a clone of the frame and the situation a cycle, so only recorders say yes.
     fn wants_messages(&self) -> bool {
         false
     }
-    /// A message of the cycle, as JSON, with the component and port the distributed runtime
-    /// would publish it on.
-    fn on_message(
-        &mut self,
-        _component: &'static str,
-        _port: &'static str,
-        _virtual_ns: u64,
-        _json: &[u8],
-    ) {
-    }
-}
-
-/// Hands every message of a cycle to an observer, encoded as JSON.
-struct ObserverTap<'a, O: Observer> {
-    observer: &'a mut O,
-    virtual_ns: u64,
-}
-
-impl<O: Observer> crate::cycle::Tap for ObserverTap<'_, O> {
-    fn message<T: Serialize>(&mut self, component: &'static str, port: &'static str, message: &T) {
-        match serde_json::to_vec(message) {
-            Ok(json) => self
-                .observer
-                .on_message(component, port, self.virtual_ns, &json),
-            Err(e) => tracing::error!("cannot encode {component}/{port}: {e}"),
-        }
-    }
+    /// Every message of a cycle, as the distributed runtime would put them on the bus
+    /// ([`CycleMessages::encode`] gives the JSON with its component and port). Shared, so that
+    /// an observer can keep it (e.g. hand it to a writer thread) without a copy.
+    fn on_messages(&mut self, _messages: &Arc<CycleMessages>) {}
 }
 
 impl Observer for () {}
@@ -135,7 +113,7 @@ forward_observer!(
     on_command(command: &MotorCommand),
     on_reward(event: &RewardEvent),
     on_trial_end(trial: &TrialReport),
-    on_message(component: &'static str, port: &'static str, virtual_ns: u64, json: &[u8])
+    on_messages(messages: &Arc<CycleMessages>)
 );
 
 /// One trial's outcome.
@@ -239,14 +217,9 @@ pub fn run_with(
             let frame = world.sense(stamp);
             observer.on_frame(&frame);
             let out = if observer.wants_messages() {
-                let virtual_ns = frame.stamp.virtual_ns;
-                cycle.step_with(
-                    &frame,
-                    &mut ObserverTap {
-                        observer,
-                        virtual_ns,
-                    },
-                )
+                let (out, messages) = cycle.step_with_messages(&frame);
+                observer.on_messages(&Arc::new(messages));
+                out
             } else {
                 cycle.step(&frame)
             };

@@ -10,7 +10,7 @@ use crate::defaults;
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use lida_core::{RunId, SmsCycle};
-use lida_node::graph::CRITICAL_PATH_HOPS;
+use lida_node::graph::{CRITICAL_PATH_HOPS, CRITICAL_PATH_ZENOH_HOPS_WITH_SHM};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
 use lida_node::placement::{Placement, ProcessGroup};
 use lida_runtime::{Protocol, run_in_process};
@@ -30,6 +30,9 @@ pub struct BenchArgs {
     /// Steps of the launched lockstep run (one trial).
     #[arg(long, default_value_t = 3000)]
     steps: u32,
+    /// Rounds of (plain, recorded) launched runs; medians are reported.
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
     /// Internal: be the echo process of the Zenoh hop measurement (endpoint, key prefix).
     #[arg(long, hide = true, num_args = 2)]
     echo: Option<Vec<String>>,
@@ -40,12 +43,21 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Microseconds of each run, for the record of the spread.
+fn list_us(v: &[f64]) -> String {
+    v.iter()
+        .map(|c| format!("{:.0}", c * 1e6))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// The echo side of the hop measurement, in its own process: every `<prefix>/ping` comes
 /// back on `<prefix>/pong`, until `<prefix>/stop`.
 fn echo(endpoint: &str, prefix: &str) -> Result<()> {
     let session = lida_transport::open(&SessionOptions::peer(vec![endpoint.to_owned()]))?;
     let pong = session
         .declare_publisher(format!("{prefix}/pong"))
+        .express(true)
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
     let _echo = session
@@ -90,6 +102,7 @@ fn hop_round_trips(a: &zenoh::Session, prefix: &str, round_trips: usize) -> Resu
         .map_err(|e| anyhow!("{e}"))?;
     let publisher = a
         .declare_publisher(format!("{prefix}/ping"))
+        .express(true)
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
     let payload = vec![0u8; 64];
@@ -233,11 +246,45 @@ pub fn run(args: BenchArgs) -> Result<()> {
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
     };
-    let (cycle, first, ready, started) = launched_cycle(&options)?;
+    // Recording's cost is a difference of a few percent between runs whose own spread is
+    // larger: plain and recorded runs alternate, and the medians are compared.
+    let dir = std::env::temp_dir().join(format!("lida-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let (mut plain, mut recorded) = (Vec::new(), Vec::new());
+    let mut first_launch = None;
+    for round in 0..args.rounds.max(1) {
+        let fresh = |record: Option<std::path::PathBuf>| -> Result<LaunchOptions> {
+            Ok(LaunchOptions {
+                protocol: Protocol {
+                    run_id: RunId::new(crate::launch::fresh_run_id()),
+                    ..protocol.clone()
+                },
+                listen: Some(free_loopback_endpoint()?),
+                record,
+                ..options.clone()
+            })
+        };
+        let (cycle, first, ready, started) = launched_cycle(&fresh(None)?)?;
+        first_launch.get_or_insert((first, ready, started));
+        plain.push(cycle);
+        let path = dir.join(format!("launch-{round}.mcap"));
+        recorded.push(launched_cycle(&fresh(Some(path.clone()))?)?.0);
+        let _ = std::fs::remove_file(path);
+    }
+    let (first, ready, started) = first_launch.context("no launch")?;
+    let cycle = median(plain.clone());
+    let recorded_cycle = median(recorded.clone());
     println!(
-        "lockstep cycle, 9 processes                 {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000)",
+        "lockstep cycle, 9 processes                 {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000; runs: {})",
         cycle * 1e6,
-        1.0 / cycle
+        1.0 / cycle,
+        list_us(&plain)
+    );
+    println!(
+        "lockstep cycle, 9 processes, recording      {:>9.1} µs  (recording costs {:+.1}%; goal ≤ 5%; runs: {})",
+        recorded_cycle * 1e6,
+        (recorded_cycle / cycle - 1.0) * 100.0,
+        list_us(&recorded)
     );
     let grouped = LaunchOptions {
         placement: Placement {
@@ -270,23 +317,6 @@ pub fn run(args: BenchArgs) -> Result<()> {
         1.0 / grouped_cycle
     );
 
-    let dir = std::env::temp_dir().join(format!("lida-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    let recorded = LaunchOptions {
-        protocol: Protocol {
-            run_id: RunId::new(crate::launch::fresh_run_id()),
-            ..protocol.clone()
-        },
-        listen: Some(free_loopback_endpoint()?),
-        record: Some(dir.join("launch.mcap")),
-        ..options.clone()
-    };
-    let (recorded_cycle, ..) = launched_cycle(&recorded)?;
-    println!(
-        "lockstep cycle, 9 processes, recording      {:>9.1} µs  (recording costs {:+.1}%; goal ≤ 5%)",
-        recorded_cycle * 1e6,
-        (recorded_cycle / cycle - 1.0) * 100.0
-    );
     let (agent_cfg, world_cfg) = lida_config::load_pair(&agent, &world)?;
     let t = Instant::now();
     let report = run_in_process(&agent_cfg.config, &world_cfg.config, &protocol, &mut ())?;
@@ -295,8 +325,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "in-process cycle                            {:>9.1} µs",
         in_process * 1e6
     );
-    let mut recorder =
-        lida_record::Recorder::create(&dir.join("run.mcap"), &lida_record::RunInfo::default())?;
+    let mut recorder = lida_record::BackgroundRecorder::create(
+        &dir.join("run.mcap"),
+        &lida_record::RunInfo::default(),
+    )?;
     let t = Instant::now();
     run_in_process(
         &agent_cfg.config,
@@ -304,9 +336,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         &protocol,
         &mut recorder,
     )?;
+    // The file is complete only once the writer has caught up: that time counts.
+    let messages = recorder.finish()?;
     let recorded_in_process = t.elapsed().as_secs_f64() / (report.steps_run + 1) as f64;
-    let messages = recorder.messages();
-    recorder.finish()?;
     let written = messages as f64 / (recorded_in_process * (report.steps_run + 1) as f64);
     println!(
         "in-process cycle, recording                 {:>9.1} µs  ({:+.0}%; {:.0} messages/s written)",
@@ -315,9 +347,18 @@ pub fn run(args: BenchArgs) -> Result<()> {
         written
     );
     let _ = std::fs::remove_dir_all(&dir);
-    let ratio = cycle / (f64::from(CRITICAL_PATH_HOPS) * zenoh);
+    // The critical path's first hop is an iceoryx2 frame, the other eight Zenoh messages:
+    // the ratio divides by what those hops cost raw, and also, as the issue words it, by
+    // every hop at the Zenoh price.
+    let zenoh_hops = CRITICAL_PATH_ZENOH_HOPS_WITH_SHM;
+    let raw_path = f64::from(zenoh_hops) * zenoh + shm;
     println!(
-        "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                 {ratio:>9.2}   (goal ≤ 1.5)"
+        "cycle / ({zenoh_hops} zenoh hops + 1 iceoryx2 hop)         {:>9.2}   (goal ≤ 1.5)",
+        cycle / raw_path
+    );
+    println!(
+        "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                 {:>9.2}",
+        cycle / (f64::from(CRITICAL_PATH_HOPS) * zenoh)
     );
     println!(
         "launch to first cycle                       {:>9.1} ms  (goal < 1000; components up after {:.1} ms)",

@@ -122,10 +122,34 @@ pub struct RecordArgs {
     /// The run's seed, to store in the recording.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// CPU priority of the recorder (nice, 0–19). By default the lowest, so that recording
+    /// takes the CPU the run leaves idle; the run's publishers wait for a recorder that falls
+    /// behind rather than drop messages.
+    #[arg(long, default_value_t = 19, value_parser = clap::value_parser!(u8).range(0..=19))]
+    nice: u8,
 }
+
+/// Lowers this process's CPU priority to `nice` (0–19) before any thread starts, so that every
+/// thread of the recorder inherits it: the recorder then mostly takes CPU the run leaves
+/// idle.
+fn lower_priority(nice: u8) {
+    // SAFETY: setpriority has no memory-safety preconditions; it only changes a number the
+    // scheduler reads (of this thread; threads created afterwards inherit it).
+    let result = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, libc::c_int::from(nice)) };
+    if result != 0 {
+        tracing::warn!(
+            "cannot lower the recorder's priority to nice {nice}: {}",
+            std::io::Error::last_os_error()
+        );
+    }
+}
+
+/// How often the live recorder drains what its subscription received.
+const DRAIN_PERIOD: Duration = Duration::from_millis(5);
 
 /// Runs `lida record` until Ctrl-C (or until the run's environment publishes its report).
 pub fn record(args: RecordArgs) -> Result<()> {
+    lower_priority(args.nice);
     // A peer: declarations and tokens reach each node over one direct link, in order, so a
     // node that has seen the recorder's token also knows its subscription.
     let session = lida_transport::open(&SessionOptions::peer(args.connect.clone()))
@@ -173,27 +197,36 @@ pub fn record(args: RecordArgs) -> Result<()> {
     );
     // After the report, messages of the last cycle may still be on their way from other
     // publishers (no order holds across publishers): drain until the bus is quiet.
+    // The loop wakes on a timer and drains whatever arrived, rather than on every message: a
+    // blocking receive would wake this thread ~11 times a cycle, on cores the run needs.
     let mut reported = false;
+    let mut quiet_since = std::time::Instant::now();
     while !stop.load(Ordering::Relaxed) {
-        let quiet = if reported {
-            Duration::from_millis(300)
-        } else {
-            Duration::from_millis(100)
-        };
-        let Ok((key, payload)) = rx.recv_timeout(quiet) else {
-            if reported {
-                break;
+        std::thread::sleep(DRAIN_PERIOD);
+        let mut got = false;
+        loop {
+            match rx.try_recv() {
+                Ok((key, payload)) => {
+                    got = true;
+                    if key.contains("/control/") {
+                        continue;
+                    }
+                    recorder.write(&key, lida_record::stamp_time(&payload), &payload)?;
+                    reported |= key == report_key;
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    // Cannot happen while the subscriber lives; finish the file anyway.
+                    stop.store(true, Ordering::Relaxed);
+                    break;
+                }
             }
-            continue;
-        };
-        if key.contains("/control/") {
-            continue;
         }
-        let virtual_ns = serde_json::from_slice::<serde_json::Value>(&payload)
-            .ok()
-            .and_then(|v| v["stamp"]["virtual_ns"].as_u64());
-        recorder.write(&key, virtual_ns, &payload)?;
-        reported |= key == report_key;
+        if got {
+            quiet_since = std::time::Instant::now();
+        } else if reported && quiet_since.elapsed() >= Duration::from_millis(300) {
+            break;
+        }
     }
     let n = recorder.finish()?;
     eprintln!("recorded {n} messages to {}", args.output.display());

@@ -49,7 +49,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let mut trace = args.trace.as_deref().map(TraceWriter::create).transpose()?;
     let mut recorder = match &args.record {
-        Some(path) => Some(lida_record::Recorder::create(
+        Some(path) => Some(lida_record::BackgroundRecorder::create(
             path,
             &crate::record::run_info(&protocol, &agent, &world, "in-process"),
         )?),
