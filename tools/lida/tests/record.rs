@@ -1,6 +1,7 @@
 //! Recordings, read back by the independent Python `mcap` reader (with CRC validation):
 //! `lida run --record` and `lida launch --record` write every message of every cycle, and the
-//! two placements record byte-identical messages; `lida record` of a live run finishes its
+//! two placements record byte-identical messages; the Foxglove channels pass Foxglove's own
+//! SDK; `lida record` of a live run finishes its
 //! file on Ctrl-C, and after SIGKILL the chunks already written stay readable.
 
 mod common;
@@ -107,6 +108,21 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
         ra["sha256"]["lida/run-3/foxglove/scene"],
         rb["sha256"]["lida/run-3/foxglove/scene"]
     );
+    // Foxglove's own SDK (PyPI foxglove-sdk) rebuilds and encodes every scene and transform:
+    // field names, required fields, types and enum values as Foxglove defines them.
+    let out = Command::new("python3")
+        .arg(root().join("tests/python/check_foxglove.py"))
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "foxglove-sdk: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let checked: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(checked["checked"]["foxglove.SceneUpdate"], 2 * 71);
+    assert_eq!(checked["checked"]["foxglove.FrameTransform"], 2 * 71);
     assert_eq!(ra["counts"]["lida/run-3/environment/trial"], 2);
     assert_eq!(
         ra["sha256"]["lida/run-3/environment/trial"],
