@@ -25,7 +25,8 @@ enum Item {
     TrialEnd(Box<TrialReport>),
 }
 
-/// Cycles on their way to the writer. The writer sends emptied batches back for reuse.
+/// Cycles on their way to the writer. The writer sends batches back, for the cycle thread to
+/// free their messages and reuse them.
 type Batch = Vec<Item>;
 
 /// A [`Recorder`] on its own thread.
@@ -46,13 +47,15 @@ impl BackgroundRecorder {
         let writer = std::thread::Builder::new()
             .name("mcap-writer".into())
             .spawn(move || {
-                for mut batch in receiver {
-                    for item in batch.drain(..) {
+                for batch in receiver {
+                    for item in &batch {
                         match item {
-                            Item::Cycle(messages) => recorder.on_messages(&messages),
-                            Item::TrialEnd(report) => recorder.on_trial_end(&report),
+                            Item::Cycle(messages) => recorder.on_messages(messages),
+                            Item::TrialEnd(report) => recorder.on_trial_end(report),
                         }
                     }
+                    // Back whole: the cycle thread, which allocated the messages, frees them
+                    // (frees across threads contend on the allocator's arena lock).
                     let _ = give_back.send(batch);
                 }
                 recorder.finish()
@@ -73,10 +76,13 @@ impl BackgroundRecorder {
         if self.batch.is_empty() {
             return;
         }
-        let next = self
-            .spare
-            .try_recv()
-            .unwrap_or_else(|_| Batch::with_capacity(BATCH));
+        let next = match self.spare.try_recv() {
+            Ok(mut used) => {
+                used.clear();
+                used
+            }
+            Err(_) => Batch::with_capacity(BATCH),
+        };
         let batch = std::mem::replace(&mut self.batch, next);
         // A send fails only if the writer thread ended; `finish` then reports why.
         if let Some(sender) = &self.sender {

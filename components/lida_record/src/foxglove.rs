@@ -267,6 +267,60 @@ fn entity(id: &str, frame: &str, t: Time) -> SceneEntity {
 /// something is in range, grey otherwise).
 pub fn scene(world: &WorldConfig, frame: &SensorFrame) -> SceneUpdate {
     let t = Time::from_ns(frame.stamp.virtual_ns);
+    SceneUpdate {
+        deletions: Vec::new(),
+        entities: vec![
+            walls(world, t),
+            boxes(world, frame, t),
+            robot(world, frame, t),
+        ],
+    }
+}
+
+/// Writes the JSON of [`scene`] for frame after frame, cheaply: the walls never move, so their
+/// entity is serialised once and each frame writes only its timestamp in front of it. The
+/// bytes are those of `serde_json::to_vec(&scene(world, frame))`.
+pub struct SceneWriter {
+    world: WorldConfig,
+    /// The walls entity's JSON after its timestamp (`"frame_id":...}`), if it could be split.
+    walls_after_timestamp: Option<Vec<u8>>,
+}
+
+impl SceneWriter {
+    /// Serialises the walls of `world` once.
+    pub fn new(world: WorldConfig) -> Self {
+        const HEAD: &[u8] = br#"{"timestamp":{"sec":0,"nsec":0},"#;
+        let walls_after_timestamp = serde_json::to_vec(&walls(&world, Time { sec: 0, nsec: 0 }))
+            .ok()
+            .and_then(|json| json.strip_prefix(HEAD).map(<[u8]>::to_vec));
+        Self {
+            world,
+            walls_after_timestamp,
+        }
+    }
+
+    /// The scene of `frame`, as JSON, into `out` (cleared first).
+    pub fn write(&self, frame: &SensorFrame, out: &mut Vec<u8>) -> serde_json::Result<()> {
+        out.clear();
+        let Some(walls_tail) = &self.walls_after_timestamp else {
+            return serde_json::to_writer(out, &scene(&self.world, frame));
+        };
+        let t = Time::from_ns(frame.stamp.virtual_ns);
+        out.extend_from_slice(br#"{"deletions":[],"entities":[{"timestamp":"#);
+        serde_json::to_writer(&mut *out, &t)?;
+        out.push(b',');
+        out.extend_from_slice(walls_tail);
+        out.push(b',');
+        serde_json::to_writer(&mut *out, &boxes(&self.world, frame, t))?;
+        out.push(b',');
+        serde_json::to_writer(&mut *out, &robot(&self.world, frame, t))?;
+        out.extend_from_slice(b"]}");
+        Ok(())
+    }
+}
+
+/// The arena's walls and the world's inner walls.
+fn walls(world: &WorldConfig, t: Time) -> SceneEntity {
     let a = &world.arena;
     let (w, h, th) = (a.width, a.height, a.wall_thickness);
     let mut walls = entity("walls", ARENA_FRAME, t);
@@ -298,6 +352,11 @@ pub fn scene(world: &WorldConfig, frame: &SensorFrame) -> SceneUpdate {
             color: grey,
         });
     }
+    walls
+}
+
+/// The boxes where the frame saw them.
+fn boxes(world: &WorldConfig, frame: &SensorFrame, t: Time) -> SceneEntity {
     let mut boxes = entity("boxes", ARENA_FRAME, t);
     for (b, p) in world.boxes.iter().zip(&frame.boxes) {
         boxes.cubes.push(CubePrimitive {
@@ -310,6 +369,11 @@ pub fn scene(world: &WorldConfig, frame: &SensorFrame) -> SceneUpdate {
             color: rgba(0.85, 0.55, 0.2, 1.0),
         });
     }
+    boxes
+}
+
+/// The robot and its sensor rays, in the robot's frame.
+fn robot(world: &WorldConfig, frame: &SensorFrame, t: Time) -> SceneEntity {
     let r = &world.robot;
     let mut robot = entity("robot", ROBOT_FRAME, t);
     robot.cylinders.push(CylinderPrimitive {
@@ -345,10 +409,7 @@ pub fn scene(world: &WorldConfig, frame: &SensorFrame) -> SceneUpdate {
         .into_iter()
         .filter(|l| !l.points.is_empty())
         .collect();
-    SceneUpdate {
-        deletions: Vec::new(),
-        entities: vec![walls, boxes, robot],
-    }
+    robot
 }
 
 /// The robot's frame in the arena's.

@@ -86,7 +86,9 @@ pub struct Recorder {
     /// Stamp of the last frame written (the trial end of an in-process run carries it).
     last_stamp: lida_core::Stamp,
     /// The world, when the run info holds it: frames then also draw a Foxglove scene.
-    world: Option<lida_core::config::WorldConfig>,
+    scenes: Option<crate::foxglove::SceneWriter>,
+    /// Reused for each scene's JSON.
+    scene_buffer: Vec<u8>,
 }
 
 impl Recorder {
@@ -138,7 +140,10 @@ impl Recorder {
             messages: 0,
             error: None,
             last_stamp: lida_core::Stamp::default(),
-            world: toml::from_str(&info.world_config).ok(),
+            scenes: toml::from_str(&info.world_config)
+                .ok()
+                .map(crate::foxglove::SceneWriter::new),
+            scene_buffer: Vec::new(),
         })
     }
 
@@ -227,19 +232,24 @@ impl Recorder {
     /// The Foxglove scene and robot transform of a frame, on `lida/<run>/foxglove/{scene,tf}`
     /// (when the run info held the world).
     fn draw(&mut self, frame_key: &str, frame: &SensorFrame) -> Result<(), RecordError> {
-        let Some(world) = &self.world else {
+        let Some(scenes) = &self.scenes else {
             return Ok(());
         };
         let prefix = frame_key.trim_end_matches("/environment/frame");
-        let scene = serde_json::to_vec(&crate::foxglove::scene(world, frame)).unwrap_or_default();
+        let mut scene = std::mem::take(&mut self.scene_buffer);
+        if let Err(e) = scenes.write(frame, &mut scene) {
+            tracing::warn!("cannot draw the scene of step {}: {e}", frame.stamp.step);
+        }
         let tf = serde_json::to_vec(&crate::foxglove::robot_transform(
             frame.stamp.virtual_ns,
             &frame.robot,
         ))
         .unwrap_or_default();
         let t = Some(frame.stamp.virtual_ns);
-        self.write(&format!("{prefix}/foxglove/scene"), t, &scene)?;
-        self.write(&format!("{prefix}/foxglove/tf"), t, &tf)
+        let written = self.write_message(&format!("{prefix}/foxglove/scene"), t, &scene);
+        self.scene_buffer = scene;
+        written?;
+        self.write_message(&format!("{prefix}/foxglove/tf"), t, &tf)
     }
 
     /// Writes every message of an in-process cycle on the key its node would publish it on.

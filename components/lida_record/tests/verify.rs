@@ -167,3 +167,27 @@ fn the_scene_draws_walls_boxes_robot_and_one_segment_per_sensor_ray() {
     let box0 = &entities[1]["cubes"][0]["pose"]["position"];
     assert!((box0["x"].as_f64().unwrap() - world.boxes[0].pose.x).abs() < 1e-6);
 }
+
+#[test]
+fn the_scene_writer_writes_exactly_the_scene() {
+    let world = lida_config::load_world(root().join("world_configs/paper_arena.toml"))
+        .unwrap()
+        .config;
+    let writer = lida_record::foxglove::SceneWriter::new(world.clone());
+    let mut w = lida_environment::World::new(&world).unwrap();
+    let mut out = Vec::new();
+    for step in 0..30u32 {
+        let frame = w.sense(lida_core::Stamp {
+            step,
+            virtual_ns: u64::from(step) * 1_700_000_123,
+            ..Default::default()
+        });
+        writer.write(&frame, &mut out).unwrap();
+        let expected = serde_json::to_vec(&lida_record::foxglove::scene(&world, &frame)).unwrap();
+        assert_eq!(
+            String::from_utf8_lossy(&out),
+            String::from_utf8_lossy(&expected)
+        );
+        w.apply(step as usize % 3).unwrap();
+    }
+}

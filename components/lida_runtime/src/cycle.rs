@@ -148,9 +148,10 @@ impl CognitiveCycle {
         self.run(frame).0
     }
 
-    /// Runs one cycle on `frame` and keeps every message it passed between modules.
-    pub fn step_with_messages(&mut self, frame: &SensorFrame) -> (CycleOutput, CycleMessages) {
-        let (out, parts) = self.run(frame);
+    /// Runs one cycle on `frame` and keeps every message it passed between modules (the frame
+    /// among them: it is moved in, not copied).
+    pub fn step_with_messages(&mut self, frame: SensorFrame) -> (CycleOutput, CycleMessages) {
+        let (out, parts) = self.run(&frame);
         let Parts {
             data,
             percept,
@@ -160,7 +161,7 @@ impl CognitiveCycle {
             sms,
         } = parts;
         let messages = CycleMessages {
-            frame: frame.clone(),
+            frame,
             data,
             percept,
             situation: out.situation.clone(),

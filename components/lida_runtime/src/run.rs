@@ -216,23 +216,25 @@ pub fn run_with(
             cycles += 1;
             let frame = world.sense(stamp);
             observer.on_frame(&frame);
-            let out = if observer.wants_messages() {
-                let (out, messages) = cycle.step_with_messages(&frame);
-                observer.on_messages(&Arc::new(messages));
-                out
+            let closing = frame.stamp.closing;
+            let (out, stamp) = if observer.wants_messages() {
+                let (out, messages) = cycle.step_with_messages(frame);
+                let messages = Arc::new(messages);
+                observer.on_messages(&messages);
+                (out, messages.frame.stamp.clone())
             } else {
-                cycle.step(&frame)
+                (cycle.step(&frame), frame.stamp)
             };
             if let Some(event) = &out.reward {
                 observer.on_reward(event);
             }
             report.cycle(
-                &frame.stamp,
+                &stamp,
                 out.broadcast,
                 out.reward.as_ref(),
                 out.command.is_some(),
             );
-            if frame.stamp.closing {
+            if closing {
                 break;
             }
             match &out.command {

@@ -46,7 +46,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Microseconds of each run, for the record of the spread.
 fn list_us(v: &[f64]) -> String {
     v.iter()
-        .map(|c| format!("{:.0}", c * 1e6))
+        .map(|c| format!("{:.1}", c * 1e6))
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -318,33 +318,42 @@ pub fn run(args: BenchArgs) -> Result<()> {
     );
 
     let (agent_cfg, world_cfg) = lida_config::load_pair(&agent, &world)?;
-    let t = Instant::now();
-    let report = run_in_process(&agent_cfg.config, &world_cfg.config, &protocol, &mut ())?;
-    let in_process = t.elapsed().as_secs_f64() / (report.steps_run + 1) as f64;
+    // In process, too, plain and recorded runs alternate (five of each) and medians compare.
+    let (mut plain_in, mut recorded_in, mut rates) = (Vec::new(), Vec::new(), Vec::new());
+    for round in 0..5 {
+        let t = Instant::now();
+        let report = run_in_process(&agent_cfg.config, &world_cfg.config, &protocol, &mut ())?;
+        let cycles = (report.steps_run + 1) as f64;
+        plain_in.push(t.elapsed().as_secs_f64() / cycles);
+        let path = dir.join(format!("run-{round}.mcap"));
+        let mut recorder =
+            lida_record::BackgroundRecorder::create(&path, &lida_record::RunInfo::default())?;
+        let t = Instant::now();
+        run_in_process(
+            &agent_cfg.config,
+            &world_cfg.config,
+            &protocol,
+            &mut recorder,
+        )?;
+        // The file is complete only once the writer has caught up: that time counts.
+        let messages = recorder.finish()?;
+        let took = t.elapsed().as_secs_f64();
+        recorded_in.push(took / cycles);
+        rates.push(messages as f64 / took);
+        let _ = std::fs::remove_file(path);
+    }
+    let (in_process, recorded_in_process) = (median(plain_in.clone()), median(recorded_in.clone()));
     println!(
-        "in-process cycle                            {:>9.1} µs",
-        in_process * 1e6
+        "in-process cycle                            {:>9.1} µs  (runs: {})",
+        in_process * 1e6,
+        list_us(&plain_in)
     );
-    let mut recorder = lida_record::BackgroundRecorder::create(
-        &dir.join("run.mcap"),
-        &lida_record::RunInfo::default(),
-    )?;
-    let t = Instant::now();
-    run_in_process(
-        &agent_cfg.config,
-        &world_cfg.config,
-        &protocol,
-        &mut recorder,
-    )?;
-    // The file is complete only once the writer has caught up: that time counts.
-    let messages = recorder.finish()?;
-    let recorded_in_process = t.elapsed().as_secs_f64() / (report.steps_run + 1) as f64;
-    let written = messages as f64 / (recorded_in_process * (report.steps_run + 1) as f64);
     println!(
-        "in-process cycle, recording                 {:>9.1} µs  ({:+.0}%; {:.0} messages/s written)",
+        "in-process cycle, recording                 {:>9.1} µs  ({:+.1}%; {:.0} messages/s written; runs: {})",
         recorded_in_process * 1e6,
         (recorded_in_process / in_process - 1.0) * 100.0,
-        written
+        median(rates),
+        list_us(&recorded_in)
     );
     let _ = std::fs::remove_dir_all(&dir);
     // The critical path's first hop is an iceoryx2 frame, the other eight Zenoh messages:
