@@ -7,7 +7,7 @@ use crate::frames::{FramesMode, cycle_frame, substep_frame};
 use crate::graph::ComponentKind;
 use crate::message::Message;
 use crate::node::{
-    Event, NodeError, Presence, announce, channel_sink, subscribe_control, subscribe_inputs,
+    Event, NodeError, Presence, Sink, announce, channel_sink, subscribe_control, subscribe_inputs,
 };
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
@@ -17,7 +17,7 @@ use lida_runtime::{Protocol, ReportBuilder};
 use lida_transport::frames::FramePublisher;
 use lida_transport::{TransportError, encode, keys};
 use serde::{Deserialize, Serialize};
-use std::sync::mpsc;
+use std::sync::{Arc, Mutex, mpsc};
 use zenoh::{Session, Wait};
 
 /// The end of a trial (environment/trial).
@@ -95,11 +95,11 @@ impl Publishers<'_> {
     }
 }
 
-fn publisher<'a>(
-    session: &'a Session,
+fn publisher(
+    session: &Session,
     run: &str,
     port: &str,
-) -> Result<zenoh::pubsub::Publisher<'a>, TransportError> {
+) -> Result<zenoh::pubsub::Publisher<'static>, TransportError> {
     let key = keys::data(run, ComponentKind::Environment.name(), port);
     session
         .declare_publisher(key.clone())
@@ -121,7 +121,36 @@ pub fn run_environment(
     let kind = ComponentKind::Environment;
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
-    let _inputs = subscribe_inputs(session, run, kind, &channel_sink(&tx))?;
+    // Lockstep steps the world in the callback that delivers the SMS's output: no thread
+    // hand-off on the critical path. Until the driver exists (and in free-run) outputs go to
+    // this thread's channel.
+    let driver: Arc<Mutex<Option<Lockstep>>> = Arc::new(Mutex::new(None));
+    let sink: Sink = {
+        let (driver, forward, tx) = (driver.clone(), channel_sink(&tx), Mutex::new(tx.clone()));
+        Arc::new(move |index, message| {
+            let Ok(mut guard) = driver.lock() else { return };
+            let Some(lockstep) = guard.as_mut() else {
+                drop(guard);
+                return forward(index, message);
+            };
+            let Message::Sms(out) = message else { return };
+            if lockstep.ended {
+                return;
+            }
+            let event = match lockstep.on_sms(out) {
+                Ok(true) => Event::Finished,
+                Ok(false) => return,
+                Err(e) => Event::Failed(e),
+            };
+            // Finished or failed: the driver's work is over either way (it is dropped with the
+            // node, not here in the session's callback).
+            lockstep.ended = true;
+            if let Ok(tx) = tx.lock() {
+                let _ = tx.send(event);
+            }
+        })
+    };
+    let _inputs = subscribe_inputs(session, run, kind, &sink)?;
     let frames = match frames {
         FramesMode::Shm => FrameSink::Shm(Box::new(
             FramePublisher::create(run)
@@ -144,6 +173,7 @@ pub fn run_environment(
             Event::Stop => return Ok(()),
             Event::Input(..) => tracing::warn!("environment: SMS output before the start, ignored"),
             Event::Failed(e) => return Err(e),
+            Event::Finished => {}
         }
     };
     if protocol.run_id.as_str() != publishers.run {
@@ -170,7 +200,13 @@ pub fn run_environment(
     let mut world = World::new(world)?;
     let (finished, missed) = match protocol.free_run {
         Some(factor) => drive_free_run(&mut world, &protocol, factor, tracked, &publishers, &rx)?,
-        None => (drive(&mut world, &protocol, tracked, &publishers, &rx)?, 0),
+        None => {
+            let lockstep = Lockstep::start(world, protocol.clone(), tracked, publishers)?;
+            // No trial at all: the report is out already.
+            let over = lockstep.report.is_none();
+            *driver.lock().map_err(|_| NodeError::Closed)? = Some(lockstep);
+            (over || wait_for_the_end(&rx)?, 0)
+        }
     };
     let steps = u64::from(protocol.trials) * u64::from(protocol.steps);
     if finished {
@@ -249,41 +285,125 @@ fn drive_free_run(
     Ok((true, missed))
 }
 
-/// The lockstep loop; `Ok(false)` if stopped before the end.
-fn drive(
-    world: &mut World,
-    protocol: &Protocol,
-    tracked: usize,
-    publishers: &Publishers<'_>,
-    rx: &mpsc::Receiver<Event>,
-) -> Result<bool, NodeError> {
-    let step_ns = world.step_duration_ns();
-    let mut report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
-    let mut cycles: u64 = 0;
-    for trial in 0..protocol.trials {
-        world.reset();
-        report.start_trial();
-        for step in 0..=protocol.steps {
-            let stamp = protocol.stamp(trial, step, cycles * step_ns);
-            cycles += 1;
-            publishers.sense_and_publish(world, &stamp)?;
-            let Some(out) = wait_for_sms(rx, &stamp)? else {
-                return Ok(false);
-            };
-            report.cycle(
-                &stamp,
-                out.broadcast,
-                out.reward.as_ref(),
-                out.command.is_some(),
-            );
-            if stamp.closing {
-                publishers.end_trial(world, stamp, &mut report)?;
-                break;
+/// Waits until the lockstep driver has finished the run (`true`) or the launcher stops it
+/// first (`false`).
+fn wait_for_the_end(rx: &mpsc::Receiver<Event>) -> Result<bool, NodeError> {
+    loop {
+        match rx.recv().map_err(|_| NodeError::Closed)? {
+            Event::Finished => return Ok(true),
+            Event::Stop => return Ok(false),
+            Event::Failed(e) => return Err(e),
+            Event::Start(_) => tracing::warn!("environment: a second start, ignored"),
+            Event::Input(..) => {}
+        }
+    }
+}
+
+/// The lockstep run as a state machine stepped by the SMS's outputs: each output of the cycle
+/// in flight is accounted, its command applied (publishing the substep frames), and the next
+/// cycle's frame sensed and published.
+struct Lockstep {
+    world: World,
+    protocol: Protocol,
+    report: Option<ReportBuilder>,
+    publishers: Publishers<'static>,
+    /// The cycle whose SMS output is awaited.
+    stamp: Stamp,
+    cycles: u64,
+    step_ns: u64,
+    /// Finished or failed: later messages are ignored.
+    ended: bool,
+}
+
+impl Lockstep {
+    /// Starts the first trial and publishes its first frame.
+    fn start(
+        world: World,
+        protocol: Protocol,
+        tracked: usize,
+        publishers: Publishers<'static>,
+    ) -> Result<Self, NodeError> {
+        let step_ns = world.step_duration_ns();
+        let report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
+        let mut lockstep = Self {
+            world,
+            stamp: protocol.stamp(0, 0, 0),
+            protocol,
+            report: Some(report),
+            publishers,
+            cycles: 0,
+            step_ns,
+            ended: false,
+        };
+        if lockstep.protocol.trials == 0 {
+            lockstep.finish()?;
+            return Ok(lockstep);
+        }
+        lockstep.start_trial(0)?;
+        Ok(lockstep)
+    }
+
+    fn report(&mut self) -> Result<&mut ReportBuilder, NodeError> {
+        self.report
+            .as_mut()
+            .ok_or_else(|| NodeError::Protocol("SMS output after the run's end".into()))
+    }
+
+    fn start_trial(&mut self, trial: u32) -> Result<(), NodeError> {
+        self.world.reset();
+        self.report()?.start_trial();
+        self.next_cycle(trial, 0)
+    }
+
+    fn next_cycle(&mut self, trial: u32, step: u32) -> Result<(), NodeError> {
+        self.stamp = self.protocol.stamp(trial, step, self.cycles * self.step_ns);
+        self.cycles += 1;
+        self.publishers
+            .sense_and_publish(&mut self.world, &self.stamp)
+    }
+
+    fn finish(&mut self) -> Result<(), NodeError> {
+        if let Some(report) = self.report.take() {
+            Publishers::put(&self.publishers.report, encode(&report.finish()))?;
+        }
+        Ok(())
+    }
+
+    /// The SMS's output for the cycle in flight; `Ok(true)` once the run is over.
+    fn on_sms(&mut self, out: SmsCycle) -> Result<bool, NodeError> {
+        let stamp = self.stamp.clone();
+        if (out.stamp.trial, out.stamp.step) != (stamp.trial, stamp.step) {
+            return Err(NodeError::Protocol(format!(
+                "SMS output for trial {} step {} while waiting for trial {} step {}",
+                out.stamp.trial, out.stamp.step, stamp.trial, stamp.step
+            )));
+        }
+        self.report()?.cycle(
+            &stamp,
+            out.broadcast,
+            out.reward.as_ref(),
+            out.command.is_some(),
+        );
+        if stamp.closing {
+            let report = self
+                .report
+                .as_mut()
+                .ok_or_else(|| NodeError::Protocol("trial end after the run's end".into()))?;
+            self.publishers
+                .end_trial(&self.world, stamp.clone(), report)?;
+            if stamp.trial + 1 >= self.protocol.trials {
+                self.finish()?;
+                return Ok(true);
             }
-            let mut sent = Ok(());
-            world.apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {
+            self.start_trial(stamp.trial + 1)?;
+            return Ok(false);
+        }
+        let frames = &self.publishers.frames;
+        let mut sent = Ok(());
+        self.world
+            .apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {
                 if sent.is_ok() {
-                    sent = publishers.frames.raw(&substep_frame(
+                    sent = frames.raw(&substep_frame(
                         &stamp,
                         substep,
                         w.robot_pose(),
@@ -291,30 +411,8 @@ fn drive(
                     ));
                 }
             })?;
-            sent?;
-        }
-    }
-    Publishers::put(&publishers.report, encode(&report.finish()))?;
-    Ok(true)
-}
-
-/// Waits for the SMS output of the cycle `stamp`; `None` if the run is stopped first.
-fn wait_for_sms(rx: &mpsc::Receiver<Event>, stamp: &Stamp) -> Result<Option<SmsCycle>, NodeError> {
-    loop {
-        match rx.recv().map_err(|_| NodeError::Closed)? {
-            Event::Stop => return Ok(None),
-            Event::Start(_) => tracing::warn!("environment: a second start, ignored"),
-            Event::Input(0, Message::Sms(out)) => {
-                if (out.stamp.trial, out.stamp.step) == (stamp.trial, stamp.step) {
-                    return Ok(Some(out));
-                }
-                return Err(NodeError::Protocol(format!(
-                    "SMS output for trial {} step {} while waiting for trial {} step {}",
-                    out.stamp.trial, out.stamp.step, stamp.trial, stamp.step
-                )));
-            }
-            Event::Input(..) => {}
-            Event::Failed(e) => return Err(e),
-        }
+        sent?;
+        self.next_cycle(stamp.trial, stamp.step + 1)?;
+        Ok(false)
     }
 }

@@ -64,6 +64,8 @@ pub(crate) enum Event {
     Start(Protocol),
     /// The launcher stopped the run.
     Stop,
+    /// The environment's lockstep driver finished the run.
+    Finished,
     /// Processing failed (in a subscriber's callback).
     Failed(NodeError),
 }
@@ -408,7 +410,7 @@ pub fn run_component(
                 state.adapter = Some(adapter);
                 state.run_ready_cycles()?;
             }
-            Event::Input(..) => {}
+            Event::Input(..) | Event::Finished => {}
         }
     }
 }
