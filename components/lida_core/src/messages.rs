@@ -38,6 +38,22 @@ pub struct SensorFrame {
     pub boxes: Vec<Pose2>,
 }
 
+/// The world after one physics substep (`environment/substeps`): the high-rate frame stream,
+/// `time.substeps` of them per applied command. Between processes it travels as a `RawFrame`
+/// (iceoryx2 or Zenoh bytes); recordings hold it as this JSON message.
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SubstepFrame {
+    /// The cycle whose command is being applied.
+    pub stamp: Stamp,
+    /// Physics substep within the step, from 0.
+    pub substep: u32,
+    /// The robot's pose.
+    pub robot: Pose2,
+    /// The boxes' poses, in world order.
+    pub boxes: Vec<Pose2>,
+}
+
 /// The boolean array held by Sensory Memory (Sensory Memory → SMS dorsal stream, → FD/PAM).
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -3,7 +3,7 @@
 //! then the cycle's sensory frame); across hosts the cycle frame goes over Zenoh as JSON and the
 //! substep frames as `RawFrame` bytes on `environment/substeps`. The placement decides.
 
-use lida_core::{BitSet, Pose2, RunId, SensorFrame, Stamp};
+use lida_core::{BitSet, Pose2, RunId, SensorFrame, Stamp, SubstepFrame};
 use lida_transport::frames::{FLAG_CLOSING, FLAG_CYCLE, MAX_BOXES, MAX_RANGES, RawFrame};
 
 /// How frames reach Sensory Memory.
@@ -64,6 +64,17 @@ pub fn cycle_frame(frame: &SensorFrame) -> RawFrame {
         *slot = r.unwrap_or(f64::NAN);
     }
     f
+}
+
+/// The substep frame a raw substep frame carries (as recordings hold it).
+pub fn substep_message(raw: &RawFrame, run_id: &RunId) -> SubstepFrame {
+    let frame = sensor_frame(raw, run_id);
+    SubstepFrame {
+        stamp: frame.stamp,
+        substep: raw.substep,
+        robot: frame.robot,
+        boxes: frame.boxes,
+    }
 }
 
 /// The sensory frame a raw cycle frame carries.

@@ -321,6 +321,14 @@ pub fn launch(
                 "--seed".into(),
                 options.protocol.seed.to_string(),
             ];
+            // Frames over shared memory on this host: the recorder reads the substep frames
+            // there too.
+            let shm = frames == crate::frames::FramesMode::Shm
+                && options.placement.host_of(ComponentKind::Environment) == Some("local");
+            let args: Vec<String> = args
+                .into_iter()
+                .chain(shm.then(|| "--shm-frames".to_owned()))
+                .collect();
             Some(spawn(&options.exe, &args)?)
         }
         None => None,

@@ -5,6 +5,7 @@
 //! run wait: nothing is dropped.
 
 use crate::recorder::{RecordError, Recorder, RunInfo};
+use lida_core::SubstepFrame;
 use lida_runtime::{CycleMessages, Observer, TrialReport};
 use std::path::Path;
 use std::sync::Arc;
@@ -21,6 +22,8 @@ const BATCHES_IN_FLIGHT: usize = 64;
 enum Item {
     /// Every message of a cycle (as [`Observer::on_messages`]).
     Cycle(Arc<CycleMessages>),
+    /// The substep frames of a step (as [`Observer::on_substeps`]).
+    Substeps(Vec<SubstepFrame>),
     /// A trial ended (as [`Observer::on_trial_end`]).
     TrialEnd(Box<TrialReport>),
 }
@@ -51,6 +54,7 @@ impl BackgroundRecorder {
                     for item in &batch {
                         match item {
                             Item::Cycle(messages) => recorder.on_messages(messages),
+                            Item::Substeps(frames) => recorder.on_substeps(frames),
                             Item::TrialEnd(report) => recorder.on_trial_end(report),
                         }
                     }
@@ -134,6 +138,10 @@ impl Observer for BackgroundRecorder {
         }
     }
 
+    fn on_substeps(&mut self, frames: &[SubstepFrame]) {
+        self.batch.push(Item::Substeps(frames.to_vec()));
+    }
+
     fn on_trial_end(&mut self, trial: &TrialReport) {
         self.batch.push(Item::TrialEnd(Box::new(trial.clone())));
         self.flush();
@@ -172,8 +180,9 @@ mod tests {
         lida_runtime::run_in_process(&agent.config, &world.config, &protocol, &mut recorder)
             .unwrap();
         assert_eq!(recorder.finish().unwrap(), n);
-        // 11 channels a cycle (9 messages, scene, transform) and the trial ends.
-        assert_eq!(n, 2 * 61 * 11 + 2);
+        // 11 channels a cycle (9 messages, scene, transform), 5 substep frames a step
+        // applied, and the trial ends.
+        assert_eq!(n, 2 * 61 * 11 + 2 * 60 * 5 + 2);
         assert!(std::fs::read(&inline).unwrap() == std::fs::read(&background).unwrap());
     }
 

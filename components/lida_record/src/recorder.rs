@@ -1,7 +1,7 @@
 //! The MCAP writer of a run.
 
 use crate::schemas::schema_for_port;
-use lida_core::{MotorCommand, RewardEvent, SensorFrame};
+use lida_core::{MotorCommand, RewardEvent, SensorFrame, SubstepFrame};
 use lida_runtime::{CycleMessages, Observer, TrialReport};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -273,6 +273,16 @@ impl Recorder {
         self.frame_written(&frame_key, &messages.frame)
     }
 
+    /// Writes one substep frame on `lida/<run>/environment/substeps`.
+    pub fn write_substep(&mut self, frame: &SubstepFrame) -> Result<(), RecordError> {
+        let json = serde_json::to_vec(frame).map_err(|e| RecordError::Mcap {
+            path: self.path.clone(),
+            reason: format!("encoding a substep frame: {e}"),
+        })?;
+        let key = format!("lida/{}/environment/substeps", self.run_id);
+        self.write_message(&key, Some(frame.stamp.virtual_ns), &json)
+    }
+
     /// Messages written so far.
     pub fn messages(&self) -> u64 {
         self.messages
@@ -305,6 +315,13 @@ impl Observer for Recorder {
     fn on_messages(&mut self, messages: &Arc<CycleMessages>) {
         let result = self.write_cycle(messages);
         self.keep(result);
+    }
+
+    fn on_substeps(&mut self, frames: &[SubstepFrame]) {
+        for frame in frames {
+            let result = self.write_substep(frame);
+            self.keep(result);
+        }
     }
 
     fn on_trial_end(&mut self, trial: &TrialReport) {

@@ -2,7 +2,7 @@
 
 use lida_core::{
     Behaviour, Broadcast, Coalition, Percept, SensorFrame, SensoryData, Situation, SmsCycle,
-    Stamped,
+    Stamped, SubstepFrame,
 };
 use schemars::schema_for;
 
@@ -10,6 +10,7 @@ use schemars::schema_for;
 pub fn schema_for_port(component: &str, port: &str) -> (String, String) {
     let (name, schema) = match (component, port) {
         ("environment", "frame") => ("lida.SensorFrame", schema_for!(SensorFrame)),
+        ("environment", "substeps") => ("lida.SubstepFrame", schema_for!(SubstepFrame)),
         ("sensory_memory", "data") => ("lida.SensoryData", schema_for!(SensoryData)),
         ("pam", "percept") => ("lida.Percept", schema_for!(Percept)),
         ("csm", "situation") => ("lida.Stamped<Situation>", schema_for!(Stamped<Situation>)),

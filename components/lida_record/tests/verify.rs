@@ -31,8 +31,9 @@ fn record(path: &Path) {
     };
     let mut recorder = Recorder::create(path, &info).unwrap();
     run_in_process(&agent.config, &world.config, &protocol, &mut recorder).unwrap();
-    // 9 ports, plus the Foxglove scene and transform, per cycle; and the two trial ends.
-    assert_eq!(recorder.finish().unwrap(), 2 * 41 * 11 + 2);
+    // 9 ports, plus the Foxglove scene and transform, per cycle; 5 substep frames per applied
+    // step; and the two trial ends.
+    assert_eq!(recorder.finish().unwrap(), 2 * 41 * 11 + 2 * 40 * 5 + 2);
 }
 
 /// Copies `from` to `to`, with the SMS output of cycle `nth` passed through `edit`.

@@ -7,7 +7,9 @@ use crate::cycle::{CognitiveCycle, CycleMessages};
 use crate::report::ReportBuilder;
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
-use lida_core::{InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp};
+use lida_core::{
+    InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp, SubstepFrame,
+};
 use lida_environment::{TrialMetrics, World, WorldError};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -86,6 +88,9 @@ pub trait Observer {
     /// ([`CycleMessages::encode`] gives the JSON with its component and port). Shared, so that
     /// an observer can keep it (e.g. hand it to a writer thread) without a copy.
     fn on_messages(&mut self, _messages: &Arc<CycleMessages>) {}
+    /// The substep frames of the step just applied (only for observers that want messages:
+    /// `environment/substeps`, as the distributed environment publishes them).
+    fn on_substeps(&mut self, _frames: &[SubstepFrame]) {}
 }
 
 impl Observer for () {}
@@ -113,7 +118,8 @@ forward_observer!(
     on_command(command: &MotorCommand),
     on_reward(event: &RewardEvent),
     on_trial_end(trial: &TrialReport),
-    on_messages(messages: &Arc<CycleMessages>)
+    on_messages(messages: &Arc<CycleMessages>),
+    on_substeps(frames: &[SubstepFrame])
 );
 
 /// One trial's outcome.
@@ -236,6 +242,22 @@ pub fn run_with(
             );
             if closing {
                 break;
+            }
+            if observer.wants_messages() {
+                let mut substeps = Vec::with_capacity(world.config().time.substeps as usize);
+                world.apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {
+                    substeps.push(SubstepFrame {
+                        stamp: stamp.clone(),
+                        substep,
+                        robot: w.robot_pose(),
+                        boxes: w.box_poses(),
+                    });
+                })?;
+                observer.on_substeps(&substeps);
+                if let Some(command) = &out.command {
+                    observer.on_command(command);
+                }
+                continue;
             }
             match &out.command {
                 Some(command) => {

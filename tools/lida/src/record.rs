@@ -4,10 +4,13 @@
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use lida_config::Loaded;
+use lida_core::SubstepFrame;
 use lida_core::config::{AgentConfig, WorldConfig};
+use lida_node::frames::substep_message;
 use lida_node::launcher::DEFAULT_ENDPOINT;
 use lida_record::{Recorder, RunInfo};
 use lida_runtime::Protocol;
+use lida_transport::frames::{FLAG_CYCLE, RawFrame};
 use lida_transport::{SessionOptions, keys};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -122,6 +125,11 @@ pub struct RecordArgs {
     /// The run's seed, to store in the recording.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Also read the high-rate substep frames from the run's iceoryx2 shared memory (the
+    /// environment runs on this host with frames over shared memory; `lida launch --record`
+    /// says so). Over Zenoh they arrive on `environment/substeps` anyway.
+    #[arg(long)]
+    shm_frames: bool,
     /// CPU priority of the recorder (nice, 0–19). By default the lowest, so that recording
     /// takes the CPU the run leaves idle; the run's publishers wait for a recorder that falls
     /// behind rather than drop messages.
@@ -179,6 +187,16 @@ pub fn record(args: RecordArgs) -> Result<()> {
         })
         .wait()
         .map_err(|e| anyhow!("subscribe {key}: {e}"))?;
+    let frames = if args.shm_frames {
+        Some(
+            lida_transport::frames::FrameSubscriber::open(&args.run_id)
+                .map_err(|e| anyhow!("substep frames over iceoryx2: {e}"))?,
+        )
+    } else {
+        None
+    };
+    let run_id = lida_core::RunId::new(args.run_id.clone());
+    let substeps_key = keys::data(&args.run_id, "environment", "substeps");
     // Announce only once subscribed: a launcher waits for this token before starting the run.
     let alive = keys::alive(&args.run_id, "recorder");
     let _token = session
@@ -211,6 +229,20 @@ pub fn record(args: RecordArgs) -> Result<()> {
                     if key.contains("/control/") {
                         continue;
                     }
+                    if key == substeps_key {
+                        // Raw frames (Zenoh placement): recorded as JSON like every message.
+                        // A replay republishes them as JSON: kept as they are.
+                        match RawFrame::from_bytes(&payload) {
+                            Ok(raw) => recorder.write_substep(&substep_message(&raw, &run_id))?,
+                            Err(_) if serde_json::from_slice::<SubstepFrame>(&payload).is_ok() => {
+                                recorder.write(&key, lida_record::stamp_time(&payload), &payload)?
+                            }
+                            Err(e) => {
+                                tracing::warn!("{key}: not a substep frame, not recorded: {e}")
+                            }
+                        }
+                        continue;
+                    }
                     recorder.write(&key, lida_record::stamp_time(&payload), &payload)?;
                     reported |= key == report_key;
                 }
@@ -219,6 +251,16 @@ pub fn record(args: RecordArgs) -> Result<()> {
                     // Cannot happen while the subscriber lives; finish the file anyway.
                     stop.store(true, Ordering::Relaxed);
                     break;
+                }
+            }
+        }
+        if let Some(frames) = &frames {
+            while let Some(raw) = frames
+                .try_receive()
+                .map_err(|e| anyhow!("substep frames over iceoryx2: {e}"))?
+            {
+                if raw.flags & FLAG_CYCLE == 0 {
+                    recorder.write_substep(&substep_message(&raw, &run_id))?;
                 }
             }
         }

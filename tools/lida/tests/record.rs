@@ -1,6 +1,6 @@
 //! Recordings, read back by the independent Python `mcap` reader (with CRC validation):
-//! `lida run --record` and `lida launch --record` write every message of every cycle, and the
-//! two placements record byte-identical messages; the Foxglove channels pass Foxglove's own
+//! `lida run --record` and `lida launch --record` write every message of every cycle and every
+//! substep frame, and the placements record byte-identical messages; the Foxglove channels pass Foxglove's own
 //! SDK; `lida record` of a live run finishes its
 //! file on Ctrl-C, and after SIGKILL the chunks already written stay readable.
 
@@ -70,7 +70,45 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // A third: frames over Zenoh (substep frames as raw bytes on `environment/substeps`).
+    let c = dir.path().join("zenoh-frames.mcap");
+    let placement = dir.path().join("zenoh-frames.toml");
+    std::fs::write(
+        &placement,
+        "frames = \"zenoh\"\n[[process]]\ncomponents = [\"environment\"]\n[[process]]\n\
+         components = [\"sensory_memory\", \"pam\", \"csm\", \"attention\", \
+         \"global_workspace\", \"procedural_memory\", \"action_selection\", \"sms\"]\n",
+    )
+    .unwrap();
+    let out = lida()
+        .arg("launch")
+        .args(common)
+        .args(["--run-id", "run-3", "--listen"])
+        .arg(free_endpoint())
+        .arg("--placement")
+        .arg(&placement)
+        .arg("--record")
+        .arg(&c)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let (ra, rb) = (python_read(&a, false), python_read(&b, false));
+    // The high-rate frames: five substeps per applied step, the same in every placement
+    // (in process, over shared memory, over Zenoh).
+    let rc = python_read(&c, false);
+    let substeps = "lida/run-3/environment/substeps";
+    for r in [&ra, &rb, &rc] {
+        assert_eq!(r["counts"][substeps], 2 * 70 * 5, "{substeps}");
+        assert_eq!(r["sha256"][substeps], ra["sha256"][substeps], "{substeps}");
+        assert_eq!(
+            r["sha256"]["lida/run-3/sms/output"],
+            ra["sha256"]["lida/run-3/sms/output"]
+        );
+    }
     for port in PORTS {
         let key = format!("lida/run-3/{port}");
         assert_eq!(
