@@ -1,6 +1,7 @@
 //! The environment node: owns the world and time, and drives the lockstep. For each cycle it
 //! senses, publishes the frame, and waits for the SMS's output stamped with that cycle before
-//! it applies the command and advances. It accounts the run with the same `ReportBuilder` as
+//! it applies the command and advances; in lockstep a `Lockstep` state machine does this in the
+//! callback that delivers the output (no thread hand-off), in free-run a loop on the wall clock. It accounts the run with the same `ReportBuilder` as
 //! the in-process executor, publishes each trial's metrics and, at the end, the run report.
 
 use crate::frames::{FramesMode, cycle_frame, substep_frame};
