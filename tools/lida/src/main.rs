@@ -6,6 +6,7 @@ mod defaults;
 mod experiment;
 mod launch;
 mod node;
+mod priority;
 mod record;
 mod run;
 mod topic;

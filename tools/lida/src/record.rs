@@ -1,6 +1,7 @@
 //! Recording: the run info every recording carries, `lida inspect`, and `lida record` (a live
 //! run's bus, to MCAP).
 
+use crate::priority::{Priority, PriorityControl};
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use lida_config::Loaded;
@@ -130,26 +131,12 @@ pub struct RecordArgs {
     /// says so). Over Zenoh they arrive on `environment/substeps` anyway.
     #[arg(long)]
     shm_frames: bool,
-    /// CPU priority of the recorder (nice, 0–19). By default the lowest, so that recording
-    /// takes the CPU the run leaves idle; the run's publishers wait for a recorder that falls
-    /// behind rather than drop messages.
-    #[arg(long, default_value_t = 19, value_parser = clap::value_parser!(u8).range(0..=19))]
-    nice: u8,
-}
-
-/// Lowers this process's CPU priority to `nice` (0–19) before any thread starts, so that every
-/// thread of the recorder inherits it: the recorder then mostly takes CPU the run leaves
-/// idle.
-fn lower_priority(nice: u8) {
-    // SAFETY: setpriority has no memory-safety preconditions; it only changes a number the
-    // scheduler reads (of this thread; threads created afterwards inherit it).
-    let result = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, libc::c_int::from(nice)) };
-    if result != 0 {
-        tracing::warn!(
-            "cannot lower the recorder's priority to nice {nice}: {}",
-            std::io::Error::last_os_error()
-        );
-    }
+    /// How the recorder shares the CPU with the run: `background` (the default) takes only CPU
+    /// time nothing else wants while it keeps up, and nice 19 while it catches up; `low` is
+    /// nice 19 throughout. The run's publishers wait for a recorder that falls behind rather
+    /// than drop messages.
+    #[arg(long, value_enum, default_value_t = Priority::Background)]
+    priority: Priority,
 }
 
 /// How often the live recorder drains what its subscription received.
@@ -157,7 +144,8 @@ const DRAIN_PERIOD: Duration = Duration::from_millis(5);
 
 /// Runs `lida record` until Ctrl-C (or until the run's environment publishes its report).
 pub fn record(args: RecordArgs) -> Result<()> {
-    lower_priority(args.nice);
+    // Before any thread starts, so that every thread of the recorder inherits it.
+    let mut priority = PriorityControl::start(args.priority);
     // A peer: declarations and tokens reach each node over one direct link, in order, so a
     // node that has seen the recorder's token also knows its subscription.
     let session = lida_transport::open(&SessionOptions::peer(args.connect.clone()))
@@ -221,11 +209,11 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let mut quiet_since = std::time::Instant::now();
     while !stop.load(Ordering::Relaxed) {
         std::thread::sleep(DRAIN_PERIOD);
-        let mut got = false;
+        let mut drained = 0usize;
         loop {
             match rx.try_recv() {
                 Ok((key, payload)) => {
-                    got = true;
+                    drained += 1;
                     if key.contains("/control/") {
                         continue;
                     }
@@ -264,7 +252,8 @@ pub fn record(args: RecordArgs) -> Result<()> {
                 }
             }
         }
-        if got {
+        priority.drained(drained);
+        if drained > 0 {
             quiet_since = std::time::Instant::now();
         } else if reported && quiet_since.elapsed() >= Duration::from_millis(300) {
             break;

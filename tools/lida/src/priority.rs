@@ -1,0 +1,174 @@
+//! The live recorder's CPU priority. A recorder that competes with the run for two cores slows
+//! it, so by default it runs in the background (`SCHED_IDLE`: only on CPU time nothing else
+//! wants) while it keeps up, and at nice 19 under the normal scheduler while it catches up;
+//! the run's publishers wait for it rather than drop, so falling behind loses nothing.
+//! Leaving `SCHED_IDLE` needs `CAP_SYS_NICE` or an `RLIMIT_NICE` of at least 1; where it is
+//! not allowed (a probe on a throwaway thread says), the recorder stays at nice 19.
+
+use clap::ValueEnum;
+
+/// How the recorder shares the CPU with the run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Priority {
+    /// `SCHED_IDLE` while keeping up, nice 19 while catching up (the default).
+    Background,
+    /// Nice 19 under the normal scheduler.
+    Low,
+    /// Unchanged.
+    Normal,
+}
+
+/// Messages drained in one tick above which the recorder counts as behind, and below which
+/// it counts as caught up again.
+const BEHIND: usize = 2000;
+const CAUGHT_UP: usize = 200;
+
+/// Applies a [`Priority`] to the recorder's threads and adapts it to the recorder's lag.
+pub struct PriorityControl {
+    priority: Priority,
+    catching_up: bool,
+}
+
+impl PriorityControl {
+    /// Applies `priority` to the calling thread: call it before any other thread starts, so
+    /// that every thread of the process inherits it.
+    pub fn start(priority: Priority) -> Self {
+        if priority != Priority::Normal {
+            // SAFETY: setpriority has no memory-safety preconditions.
+            if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, 19) } != 0 {
+                warn_once("nice 19");
+            }
+        }
+        let priority = match priority {
+            Priority::Background if can_leave_idle() => {
+                set_policy(0, libc::SCHED_IDLE);
+                Priority::Background
+            }
+            Priority::Background => {
+                tracing::info!(
+                    "the recorder could not return from SCHED_IDLE here: it runs at nice 19"
+                );
+                Priority::Low
+            }
+            other => other,
+        };
+        Self {
+            priority,
+            catching_up: false,
+        }
+    }
+
+    /// Tells how many messages the last tick drained: in the background, a recorder that
+    /// falls behind moves every thread to the normal scheduler until it has caught up.
+    pub fn drained(&mut self, messages: usize) {
+        if self.priority != Priority::Background {
+            return;
+        }
+        let policy = if !self.catching_up && messages > BEHIND {
+            self.catching_up = true;
+            libc::SCHED_OTHER
+        } else if self.catching_up && messages < CAUGHT_UP {
+            self.catching_up = false;
+            libc::SCHED_IDLE
+        } else {
+            return;
+        };
+        tracing::debug!(
+            "recorder {} ({messages} messages in one tick)",
+            if self.catching_up {
+                "catching up"
+            } else {
+                "back in the background"
+            }
+        );
+        for tid in threads() {
+            set_policy(tid, policy);
+        }
+    }
+
+    /// Whether the recorder is catching up (at the normal scheduler's lowest priority).
+    #[cfg(test)]
+    fn catching_up(&self) -> bool {
+        self.catching_up
+    }
+}
+
+/// Whether a thread may go to `SCHED_IDLE` and back, tried on a throwaway thread.
+fn can_leave_idle() -> bool {
+    std::thread::spawn(|| {
+        let param = libc::sched_param { sched_priority: 0 };
+        // SAFETY: `param` is a valid sched_param that outlives both calls.
+        unsafe {
+            libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) == 0
+                && libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) == 0
+        }
+    })
+    .join()
+    .unwrap_or(false)
+}
+
+/// The thread ids of this process.
+fn threads() -> Vec<libc::pid_t> {
+    std::fs::read_dir("/proc/self/task")
+        .map(|dir| {
+            dir.filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn set_policy(tid: libc::pid_t, policy: libc::c_int) {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: `param` is a valid sched_param that outlives the call.
+    if unsafe { libc::sched_setscheduler(tid, policy, &param) } != 0 {
+        warn_once(if policy == libc::SCHED_IDLE {
+            "SCHED_IDLE"
+        } else {
+            "SCHED_OTHER"
+        });
+    }
+}
+
+fn warn_once(what: &str) {
+    static WARNED: std::sync::Once = std::sync::Once::new();
+    WARNED.call_once(|| {
+        tracing::warn!(
+            "cannot set the recorder's CPU priority ({what}): {}; it runs at normal priority",
+            std::io::Error::last_os_error()
+        );
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn policy_of(tid: libc::pid_t) -> libc::c_int {
+        // SAFETY: no preconditions.
+        unsafe { libc::sched_getscheduler(tid) }
+    }
+
+    #[test]
+    fn background_goes_idle_and_catches_up_under_the_normal_scheduler() {
+        // In a thread of its own: the policy sticks to the thread.
+        std::thread::spawn(|| {
+            let mut control = PriorityControl::start(Priority::Background);
+            assert_eq!(policy_of(0), libc::SCHED_IDLE);
+            let helper = std::thread::spawn(|| {
+                // Threads started afterwards inherit the background policy.
+                assert_eq!(policy_of(0), libc::SCHED_IDLE);
+            });
+            helper.join().unwrap();
+            control.drained(BEHIND + 1);
+            assert!(control.catching_up());
+            assert_eq!(policy_of(0), libc::SCHED_OTHER);
+            control.drained(BEHIND);
+            assert!(control.catching_up(), "still behind");
+            control.drained(0);
+            assert!(!control.catching_up());
+            assert_eq!(policy_of(0), libc::SCHED_IDLE);
+        })
+        .join()
+        .unwrap();
+    }
+}
