@@ -467,7 +467,35 @@ fn follow(
     }
     let deadline = Instant::now() + options.ready_timeout;
     let mut running = false;
+    // The report comes from the environment, the SMS's outputs from the SMS: no order holds
+    // between two publishers, so the last outputs may arrive after the report. In lockstep the
+    // launcher knows how many there are; in free-run it waits for a quiet moment.
+    let p = &options.protocol;
+    let expected = p
+        .free_run
+        .is_none()
+        .then(|| u64::from(p.trials) * (u64::from(p.steps) + 1));
+    let mut outputs = 0u64;
+    let mut report: Option<(RunReport, Instant)> = None;
     loop {
+        if let Some((_, since)) = &report {
+            let complete = expected.is_some_and(|n| outputs >= n);
+            let waited = since.elapsed();
+            let give_up = match expected {
+                Some(_) => waited > Duration::from_secs(5),
+                None => waited > Duration::from_millis(200),
+            };
+            if complete || give_up {
+                if let (Some(n), false) = (expected, complete) {
+                    tracing::warn!(
+                        "saw {outputs} of the run's {n} SMS outputs: the trace and progress miss the rest"
+                    );
+                }
+                if let Some((r, _)) = report.take() {
+                    return Ok(r);
+                }
+            }
+        }
         if interrupted.load(Ordering::Relaxed) {
             return Err(LaunchError::Interrupted);
         }
@@ -517,7 +545,14 @@ fn follow(
             Event::Dead(_) => {}
             // A payload that does not decode is reported and dropped, never fatal.
             Event::Sms(bytes) => match decode(&keys::data(run, "sms", "output"), &bytes) {
-                Ok(cycle) => observer.on_sms(&cycle),
+                Ok(cycle) => {
+                    outputs += 1;
+                    observer.on_sms(&cycle);
+                    if let (Some(_), None) = (&report, expected) {
+                        // Free-run: quiet is counted from the last output.
+                        report = report.take().map(|(r, _)| (r, Instant::now()));
+                    }
+                }
                 Err(e) => tracing::error!("dropped a message: {e}"),
             },
             Event::Trial(bytes) => match decode(&keys::data(run, "environment", "trial"), &bytes) {
@@ -526,7 +561,7 @@ fn follow(
             },
             Event::Report(bytes) => match decode(&keys::data(run, "environment", "report"), &bytes)
             {
-                Ok(report) => return Ok(report),
+                Ok(r) => report = Some((r, Instant::now())),
                 Err(e) => tracing::error!("dropped a message: {e}"),
             },
             Event::Stats(_) => {}

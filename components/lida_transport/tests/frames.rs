@@ -517,3 +517,44 @@ fn killed_publisher_is_cleaned_up() {
         "left behind after kill -9 and cleanup: {left:?}"
     );
 }
+
+#[test]
+fn a_polling_subscriber_gets_every_frame_without_a_listener() {
+    let _guard = iox_lock();
+    let run = run_id("polling");
+    let waker = FrameSubscriber::open(&run).unwrap();
+    let poller = FrameSubscriber::open_polling(&run).unwrap();
+    let publisher = FramePublisher::create(&run).unwrap();
+    publisher
+        .wait_for_subscribers(2, Duration::from_secs(5))
+        .unwrap();
+    for i in 0..100 {
+        publisher.publish(&sample_frame(i)).unwrap();
+    }
+    for i in 0..100 {
+        // Compared as bytes: frames hold NaN ranges.
+        let expected = Some(sample_frame(i).to_bytes());
+        assert_eq!(waker.try_receive().unwrap().map(|f| f.to_bytes()), expected);
+        assert_eq!(
+            poller.try_receive().unwrap().map(|f| f.to_bytes()),
+            expected
+        );
+    }
+    // Nothing more: receive_timeout of a polling subscriber sleeps until its timeout.
+    let t = Instant::now();
+    assert!(
+        poller
+            .receive_timeout(Duration::from_millis(30))
+            .unwrap()
+            .is_none()
+    );
+    assert!(t.elapsed() >= Duration::from_millis(30));
+    publisher.publish(&sample_frame(7)).unwrap();
+    assert_eq!(
+        poller
+            .receive_timeout(Duration::from_secs(1))
+            .unwrap()
+            .map(|f| f.to_bytes()),
+        Some(sample_frame(7).to_bytes())
+    );
+}

@@ -250,7 +250,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     // larger: plain and recorded runs alternate, and the medians are compared.
     let dir = std::env::temp_dir().join(format!("lida-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    let (mut plain, mut recorded) = (Vec::new(), Vec::new());
+    let (mut plain, mut recorded, mut live_rates) = (Vec::new(), Vec::new(), Vec::new());
     let mut first_launch = None;
     for round in 0..args.rounds.max(1) {
         let fresh = |record: Option<std::path::PathBuf>| -> Result<LaunchOptions> {
@@ -268,7 +268,13 @@ pub fn run(args: BenchArgs) -> Result<()> {
         first_launch.get_or_insert((first, ready, started));
         plain.push(cycle);
         let path = dir.join(format!("launch-{round}.mcap"));
-        recorded.push(launched_cycle(&fresh(Some(path.clone()))?)?.0);
+        let recorded_cycle = launched_cycle(&fresh(Some(path.clone()))?)?.0;
+        recorded.push(recorded_cycle);
+        // Messages written per second of the run: what the file holds over the run's length.
+        let written = lida_record::inspect(&path)
+            .map_err(|e| anyhow!(e))?
+            .messages;
+        live_rates.push(written as f64 / (recorded_cycle * f64::from(args.steps + 1)));
         let _ = std::fs::remove_file(path);
     }
     let (first, ready, started) = first_launch.context("no launch")?;
@@ -281,9 +287,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
         list_us(&plain)
     );
     println!(
-        "lockstep cycle, 9 processes, recording      {:>9.1} µs  (recording costs {:+.1}%; goal ≤ 5%; runs: {})",
+        "lockstep cycle, 9 processes, recording      {:>9.1} µs  (recording costs {:+.1}%; goal ≤ 5%; {:.0} messages/s written; runs: {})",
         recorded_cycle * 1e6,
         (recorded_cycle / cycle - 1.0) * 100.0,
+        median(live_rates),
         list_us(&recorded)
     );
     let grouped = LaunchOptions {

@@ -177,7 +177,7 @@ pub fn record(args: RecordArgs) -> Result<()> {
         .map_err(|e| anyhow!("subscribe {key}: {e}"))?;
     let frames = if args.shm_frames {
         Some(
-            lida_transport::frames::FrameSubscriber::open(&args.run_id)
+            lida_transport::frames::FrameSubscriber::open_polling(&args.run_id)
                 .map_err(|e| anyhow!("substep frames over iceoryx2: {e}"))?,
         )
     } else {

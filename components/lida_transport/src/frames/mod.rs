@@ -359,7 +359,8 @@ impl FramePublisher {
 pub struct FrameSubscriber {
     // Fields drop in order: ports first, then services, then the node.
     subscriber: Subscriber<Ipc, RawFrame, ()>,
-    listener: Listener<Ipc>,
+    /// `None` for a polling subscriber: the publisher then has no one to wake for it.
+    listener: Option<Listener<Ipc>>,
     frames: FrameService,
     _ready: ReadyService,
     _node: Node<Ipc>,
@@ -381,15 +382,32 @@ impl FrameSubscriber {
     /// [`SUBSCRIBER_BUFFER`] frames. The frames-ready listener is created first, so once the
     /// publisher sees this subscriber, its notifications reach it too.
     pub fn open(run_id: &str) -> Result<Self, FrameError> {
+        Self::open_with(run_id, true)
+    }
+
+    /// Like [`FrameSubscriber::open`], for a reader that only polls ([`FrameSubscriber::try_receive`]
+    /// on its own timer, e.g. a recorder): no frames-ready listener, so the publisher wakes no
+    /// one for it, and [`FrameSubscriber::receive_timeout`] sleeps 1 ms between checks.
+    pub fn open_polling(run_id: &str) -> Result<Self, FrameError> {
+        Self::open_with(run_id, false)
+    }
+
+    fn open_with(run_id: &str, listen: bool) -> Result<Self, FrameError> {
         check_run_id(run_id)?;
         init_iceoryx2();
         let service = service_name(run_id);
         let node = create_node("lida-frames-sub", run_id, &service)?;
         let ready = open_ready_service(&node, &ready_event_name(run_id))?;
-        let listener = ready
-            .listener_builder()
-            .create()
-            .map_err(|e| setup_err(&service, "create the frames-ready listener", e))?;
+        let listener = if listen {
+            Some(
+                ready
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| setup_err(&service, "create the frames-ready listener", e))?,
+            )
+        } else {
+            None
+        };
         let frames = open_frame_service(&node, &service)?;
         let subscriber = frames
             .subscriber_builder()
@@ -466,7 +484,11 @@ impl FrameSubscriber {
                 return Ok(None);
             }
             let slice = (timeout - elapsed).min(MAX_WAIT_SLICE);
-            match self.listener.timed_wait(|_| {}, slice) {
+            let Some(listener) = &self.listener else {
+                std::thread::sleep(slice.min(Duration::from_millis(1)));
+                continue;
+            };
+            match listener.timed_wait(|_| {}, slice) {
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                 Err(e) => {
                     return Err(FrameError::Receive {
