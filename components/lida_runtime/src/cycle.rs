@@ -152,24 +152,16 @@ impl CognitiveCycle {
     /// among them: it is moved in, not copied).
     pub fn step_with_messages(&mut self, frame: SensorFrame) -> (CycleOutput, CycleMessages) {
         let (out, parts) = self.run(&frame);
-        let Parts {
-            data,
-            percept,
-            broadcast,
-            behaviours,
-            behaviour,
-            sms,
-        } = parts;
         let messages = CycleMessages {
             frame,
-            data,
-            percept,
+            data: parts.data,
+            percept: parts.percept,
             situation: out.situation.clone(),
             coalition: self.coalitions[0].clone(),
-            broadcast,
-            behaviours,
-            behaviour,
-            sms,
+            broadcast: parts.broadcast,
+            behaviours: parts.behaviours,
+            behaviour: parts.behaviour,
+            sms: parts.sms,
         };
         (out, messages)
     }

@@ -11,6 +11,16 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// Runs `cmd` and asserts it succeeded.
+fn succeed(cmd: &mut Command) {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn python_read(file: &Path, truncated: bool) -> serde_json::Value {
     let mut cmd = Command::new("python3");
     cmd.arg(root().join("tests/python/read_mcap.py")).arg(file);
@@ -43,33 +53,17 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("run.mcap"), dir.path().join("launch.mcap"));
     let common = ["--seed", "3", "--trials", "2", "--steps", "70"];
-    let out = lida()
-        .arg("run")
-        .args(common)
-        .arg("--record")
-        .arg(&a)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(lida().arg("run").args(common).arg("--record").arg(&a));
     // `lida run` stamps its messages with run id run-<seed>: launch under the same id.
-    let out = lida()
-        .arg("launch")
-        .args(common)
-        .args(["--run-id", "run-3", "--listen"])
-        .arg(free_endpoint())
-        .arg("--record")
-        .arg(&b)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let launch = || {
+        let mut cmd = lida();
+        cmd.arg("launch")
+            .args(common)
+            .args(["--run-id", "run-3", "--listen"])
+            .arg(free_endpoint());
+        cmd
+    };
+    succeed(launch().arg("--record").arg(&b));
     // A third: frames over Zenoh (substep frames as raw bytes on `environment/substeps`).
     let c = dir.path().join("zenoh-frames.mcap");
     let placement = dir.path().join("zenoh-frames.toml");
@@ -80,21 +74,12 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
          \"global_workspace\", \"procedural_memory\", \"action_selection\", \"sms\"]\n",
     )
     .unwrap();
-    let out = lida()
-        .arg("launch")
-        .args(common)
-        .args(["--run-id", "run-3", "--listen"])
-        .arg(free_endpoint())
-        .arg("--placement")
-        .arg(&placement)
-        .arg("--record")
-        .arg(&c)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        launch()
+            .arg("--placement")
+            .arg(&placement)
+            .arg("--record")
+            .arg(&c),
     );
     let (ra, rb) = (python_read(&a, false), python_read(&b, false));
     // The high-rate frames: five substeps per applied step, the same in every placement
