@@ -1,10 +1,11 @@
 //! `lida bench`: the distributed runtime's speed, measured in one run on this machine.
 //!
-//! Prints: the raw one-way latency of one Zenoh hop on loopback (ping-pong between two peer
-//! processes over TCP, halved), of one iceoryx2 frame (ping-pong over two frame services,
-//! halved), the lockstep cycle with every module in its own process (`lida launch`), the
-//! in-process cycle, the ratio cycle / (hops on the critical path × raw hop), and the time
-//! from launch to the first cycle. Medians; nothing is asserted.
+//! Prints: the raw one-way latency of one Zenoh hop on loopback (ping-pong between two
+//! processes over TCP, halved; back to back and after 1 ms idle), a bare Zenoh ring of as many
+//! processes as the cycle has, one iceoryx2 frame (ping-pong, halved), the lockstep cycle with
+//! every module in its own process (`lida launch`), with and without recording, the in-process
+//! cycle with and without recording, the ratios of cycle to raw hops, and the time from launch
+//! to the first cycle. Medians; nothing is asserted.
 
 use crate::defaults;
 use anyhow::{Context, Result, anyhow};
@@ -14,12 +15,12 @@ use lida_node::graph::{CRITICAL_PATH_HOPS, CRITICAL_PATH_ZENOH_HOPS_WITH_SHM};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
 use lida_node::placement::{Placement, ProcessGroup};
 use lida_runtime::{Protocol, run_in_process};
-use lida_transport::frames::{FramePublisher, FrameSubscriber, RawFrame};
+use lida_transport::frames::RawFrame;
 use lida_transport::session::free_loopback_endpoint;
-use lida_transport::{Mode, SessionOptions};
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
-use zenoh::Wait;
+
+mod hops;
 
 /// Arguments of `lida bench`.
 #[derive(Args, Debug)]
@@ -33,9 +34,9 @@ pub struct BenchArgs {
     /// Rounds of (plain, recorded) launched runs; medians are reported.
     #[arg(long, default_value_t = 3)]
     rounds: usize,
-    /// Internal: be the echo process of the Zenoh hop measurement (endpoint, key prefix).
-    #[arg(long, hide = true, num_args = 2)]
-    echo: Option<Vec<String>>,
+    /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
+    #[arg(long, hide = true, num_args = 3)]
+    relay: Option<Vec<String>>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -49,133 +50,6 @@ fn list_us(v: &[f64]) -> String {
         .map(|c| format!("{:.1}", c * 1e6))
         .collect::<Vec<_>>()
         .join(" ")
-}
-
-/// The echo side of the hop measurement, in its own process: every `<prefix>/ping` comes
-/// back on `<prefix>/pong`, until `<prefix>/stop`.
-fn echo(endpoint: &str, prefix: &str) -> Result<()> {
-    let session = lida_transport::open(&SessionOptions::peer(vec![endpoint.to_owned()]))?;
-    let pong = session
-        .declare_publisher(format!("{prefix}/pong"))
-        .express(true)
-        .wait()
-        .map_err(|e| anyhow!("{e}"))?;
-    let _echo = session
-        .declare_subscriber(format!("{prefix}/ping"))
-        .callback(move |s| {
-            let _ = pong.put(s.payload().clone()).wait();
-        })
-        .wait()
-        .map_err(|e| anyhow!("{e}"))?;
-    let stop = session
-        .declare_subscriber(format!("{prefix}/stop"))
-        .wait()
-        .map_err(|e| anyhow!("{e}"))?;
-    let _ = stop.recv_timeout(Duration::from_secs(120));
-    Ok(())
-}
-
-/// One Zenoh hop between two processes: ping-pong with an echo child, halved.
-fn zenoh_hop(round_trips: usize) -> Result<f64> {
-    let endpoint = free_loopback_endpoint()?;
-    let a = lida_transport::open(&SessionOptions {
-        mode: Mode::Peer,
-        listen: vec![endpoint.clone()],
-        connect: vec![],
-        config_file: None,
-    })?;
-    let prefix = format!("bench/{}", crate::launch::fresh_run_id());
-    let mut child = std::process::Command::new(std::env::current_exe()?)
-        .args(["bench", "--echo", &endpoint, &prefix])
-        .spawn()
-        .context("starting the echo process")?;
-    let result = hop_round_trips(&a, &prefix, round_trips);
-    let _ = a.put(format!("{prefix}/stop"), "").wait();
-    let _ = child.wait();
-    result
-}
-
-fn hop_round_trips(a: &zenoh::Session, prefix: &str, round_trips: usize) -> Result<f64> {
-    let replies = a
-        .declare_subscriber(format!("{prefix}/pong"))
-        .wait()
-        .map_err(|e| anyhow!("{e}"))?;
-    let publisher = a
-        .declare_publisher(format!("{prefix}/ping"))
-        .express(true)
-        .wait()
-        .map_err(|e| anyhow!("{e}"))?;
-    let payload = vec![0u8; 64];
-    // Warm up until the route exists.
-    let deadline = Instant::now() + Duration::from_secs(10);
-    loop {
-        publisher
-            .put(payload.clone())
-            .wait()
-            .map_err(|e| anyhow!("{e}"))?;
-        if replies
-            .recv_timeout(Duration::from_millis(50))
-            .map_err(|e| anyhow!("{e}"))?
-            .is_some()
-        {
-            break;
-        }
-        if Instant::now() > deadline {
-            return Err(anyhow!("zenoh ping-pong never answered"));
-        }
-    }
-    while replies.try_recv().map_err(|e| anyhow!("{e}"))?.is_some() {}
-    let mut samples = Vec::with_capacity(round_trips);
-    for _ in 0..round_trips {
-        let t = Instant::now();
-        publisher
-            .put(payload.clone())
-            .wait()
-            .map_err(|e| anyhow!("{e}"))?;
-        replies.recv().map_err(|e| anyhow!("{e}"))?;
-        samples.push(t.elapsed().as_secs_f64() / 2.0);
-    }
-    Ok(median(samples))
-}
-
-fn iceoryx2_hop(round_trips: usize) -> Result<f64> {
-    let run = crate::launch::fresh_run_id();
-    let (ping_run, pong_run) = (format!("{run}-ping"), format!("{run}-pong"));
-    let ping = FramePublisher::create(&ping_run)?;
-    let pong_sub = FrameSubscriber::open(&pong_run)?;
-    let echo = std::thread::spawn({
-        let (ping_run, pong_run) = (ping_run.clone(), pong_run.clone());
-        move || -> Result<()> {
-            let sub = FrameSubscriber::open(&ping_run)?;
-            let publisher = FramePublisher::create(&pong_run)?;
-            loop {
-                if let Some(f) = sub.receive_timeout(Duration::from_secs(5))? {
-                    if f.step == u32::MAX {
-                        return Ok(());
-                    }
-                    publisher.publish(&f)?;
-                } else {
-                    return Ok(());
-                }
-            }
-        }
-    });
-    ping.wait_for_subscribers(1, Duration::from_secs(5))?;
-    let mut frame = RawFrame::zeroed();
-    let mut samples = Vec::with_capacity(round_trips);
-    for i in 0..round_trips + 10 {
-        frame.step = i as u32;
-        let t = Instant::now();
-        ping.publish(&frame)?;
-        while pong_sub.receive_timeout(Duration::from_secs(5))?.is_none() {}
-        if i >= 10 {
-            samples.push(t.elapsed().as_secs_f64() / 2.0);
-        }
-    }
-    frame.step = u32::MAX;
-    ping.publish(&frame)?;
-    echo.join().map_err(|_| anyhow!("echo thread panicked"))??;
-    Ok(median(samples))
 }
 
 #[derive(Default)]
@@ -213,15 +87,39 @@ fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, Instant, Ins
 
 /// Runs `lida bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
-    if let Some(echo_args) = &args.echo {
-        return echo(&echo_args[0], &echo_args[1]);
+    if let Some(r) = &args.relay {
+        return hops::relay(&r[0], &r[1], &r[2]);
     }
-    let zenoh = zenoh_hop(args.round_trips).context("zenoh hop")?;
+    let back_to_back = |count| hops::Rounds {
+        count,
+        pause: Duration::ZERO,
+    };
+    let zenoh = hops::ring(1, back_to_back(args.round_trips)).context("zenoh hop")? / 2.0;
     println!(
         "zenoh one-way hop, 64 B, two processes    {:>9.1} µs",
         zenoh * 1e6
     );
-    let shm = iceoryx2_hop(args.round_trips).context("iceoryx2 hop")?;
+    // In the lockstep ring each process waits about a cycle between its inputs; a hop after
+    // such a pause costs more than one in a tight ping-pong (caches, idle CPUs).
+    let after_pause = hops::Rounds {
+        count: args.round_trips / 4,
+        pause: Duration::from_millis(1),
+    };
+    let idle_hop = hops::ring(1, after_pause).context("zenoh hop after a pause")? / 2.0;
+    println!(
+        "zenoh one-way hop after 1 ms idle         {:>9.1} µs",
+        idle_hop * 1e6
+    );
+    // The lockstep cycle's shape without any LIDA code: as many processes in a ring, each
+    // relaying at once.
+    let processes = lida_node::ComponentKind::ALL.len();
+    let bare_ring =
+        hops::ring(processes - 1, back_to_back(args.round_trips / 2)).context("zenoh ring")?;
+    println!(
+        "zenoh ring of {processes} processes, one round      {:>9.1} µs",
+        bare_ring * 1e6
+    );
+    let shm = hops::iceoryx2_hop(args.round_trips).context("iceoryx2 hop")?;
     println!(
         "iceoryx2 one-way frame ({} B)             {:>9.1} µs",
         std::mem::size_of::<RawFrame>(),
@@ -375,6 +273,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
     println!(
         "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                 {:>9.2}",
         cycle / (f64::from(CRITICAL_PATH_HOPS) * zenoh)
+    );
+    println!(
+        "cycle / bare ring of {processes} processes             {:>9.2}   (LIDA's cost over the transport)",
+        cycle / bare_ring
     );
     println!(
         "launch to first cycle                       {:>9.1} ms  (goal < 1000; components up after {:.1} ms)",
