@@ -202,10 +202,14 @@ pub fn run_environment(
     let (finished, missed) = match protocol.free_run {
         Some(factor) => drive_free_run(&mut world, &protocol, factor, tracked, &publishers, &rx)?,
         None => {
+            // Held while the first frame goes out: an SMS output that comes back before the
+            // driver is in place waits for it instead of missing it.
+            let mut slot = driver.lock().map_err(|_| NodeError::Closed)?;
             let lockstep = Lockstep::start(world, protocol.clone(), tracked, publishers)?;
             // No trial at all: the report is out already.
             let over = lockstep.report.is_none();
-            *driver.lock().map_err(|_| NodeError::Closed)? = Some(lockstep);
+            *slot = Some(lockstep);
+            drop(slot);
             (over || wait_for_the_end(&rx)?, 0)
         }
     };
