@@ -68,44 +68,55 @@ pub fn cycle_frame(frame: &SensorFrame) -> RawFrame {
 
 /// The substep frame a raw substep frame carries (as recordings hold it).
 pub fn substep_message(raw: &RawFrame, run_id: &RunId) -> SubstepFrame {
-    let frame = sensor_frame(raw, run_id);
     SubstepFrame {
-        stamp: frame.stamp,
+        stamp: stamp(raw, run_id),
         substep: raw.substep,
-        robot: frame.robot,
-        boxes: frame.boxes,
+        robot: robot(raw),
+        boxes: boxes(raw),
     }
 }
 
 /// The sensory frame a raw cycle frame carries.
 pub fn sensor_frame(raw: &RawFrame, run_id: &RunId) -> SensorFrame {
     SensorFrame {
-        stamp: Stamp {
-            run_id: run_id.clone(),
-            trial: raw.trial,
-            step: raw.step,
-            virtual_ns: raw.virtual_ns,
-            closing: raw.flags & FLAG_CLOSING != 0,
-        },
+        stamp: stamp(raw, run_id),
         bits: BitSet(raw.bits),
         ranges: raw.ranges[..(raw.sensor_count as usize).min(MAX_RANGES)]
             .iter()
             .map(|r| (!r.is_nan()).then_some(*r))
             .collect(),
-        robot: Pose2 {
-            x: raw.robot[0],
-            y: raw.robot[1],
-            heading: raw.robot[2],
-        },
-        boxes: raw.boxes[..(raw.box_count as usize).min(MAX_BOXES)]
-            .iter()
-            .map(|b| Pose2 {
-                x: b[0],
-                y: b[1],
-                heading: b[2],
-            })
-            .collect(),
+        robot: robot(raw),
+        boxes: boxes(raw),
     }
+}
+
+fn stamp(raw: &RawFrame, run_id: &RunId) -> Stamp {
+    Stamp {
+        run_id: run_id.clone(),
+        trial: raw.trial,
+        step: raw.step,
+        virtual_ns: raw.virtual_ns,
+        closing: raw.flags & FLAG_CLOSING != 0,
+    }
+}
+
+fn from_raw_pose(p: &[f64; 3]) -> Pose2 {
+    Pose2 {
+        x: p[0],
+        y: p[1],
+        heading: p[2],
+    }
+}
+
+fn robot(raw: &RawFrame) -> Pose2 {
+    from_raw_pose(&raw.robot)
+}
+
+fn boxes(raw: &RawFrame) -> Vec<Pose2> {
+    raw.boxes[..(raw.box_count as usize).min(MAX_BOXES)]
+        .iter()
+        .map(from_raw_pose)
+        .collect()
 }
 
 #[cfg(test)]

@@ -21,6 +21,6 @@ mod verify;
 
 pub use background::BackgroundRecorder;
 pub use inspect::{ChannelReport, Inspection, inspect};
-pub use recorder::{RecordError, Recorder, RunInfo, stamp_time};
+pub use recorder::{RecordError, Recorder, RunInfo};
 pub use schemas::schema_for_port;
 pub use verify::{Divergence, Verification, verify};

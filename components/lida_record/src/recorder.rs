@@ -50,7 +50,7 @@ pub enum RecordError {
 /// The virtual time of a message's stamp (`{"stamp": {"virtual_ns": ..}, ..}`), read without
 /// building the message: every other field is skipped unparsed. `None` for messages without
 /// a stamp (stats, reports) or that are not JSON.
-pub fn stamp_time(json: &[u8]) -> Option<u64> {
+pub(crate) fn stamp_time(json: &[u8]) -> Option<u64> {
     #[derive(serde::Deserialize)]
     struct Time {
         virtual_ns: u64,
@@ -205,18 +205,25 @@ impl Recorder {
         Ok(())
     }
 
-    /// Writes the JSON message that arrived on `key` at virtual time `virtual_ns` (`None`: the
-    /// time of the last message). A sensory frame also draws the Foxglove scene.
+    /// Writes the JSON message that arrived on `key` at virtual time `virtual_ns`; `None`: the
+    /// time of the message's own stamp, or of the last message if it has none. A sensory frame
+    /// also draws the Foxglove scene (it is parsed once, for both).
     pub fn write(
         &mut self,
         key: &str,
         virtual_ns: Option<u64>,
         json: &[u8],
     ) -> Result<(), RecordError> {
-        self.write_message(key, virtual_ns, json)?;
-        if key.ends_with("/environment/frame")
-            && let Ok(frame) = serde_json::from_slice::<SensorFrame>(json)
-        {
+        let frame = key
+            .ends_with("/environment/frame")
+            .then(|| serde_json::from_slice::<SensorFrame>(json).ok())
+            .flatten();
+        let time = match &frame {
+            Some(f) => virtual_ns.or(Some(f.stamp.virtual_ns)),
+            None => virtual_ns.or_else(|| stamp_time(json)),
+        };
+        self.write_message(key, time, json)?;
+        if let Some(frame) = frame {
             self.frame_written(key, &frame)?;
         }
         Ok(())

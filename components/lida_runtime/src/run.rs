@@ -213,6 +213,8 @@ pub fn run_with(
     let step_ns = world.step_duration_ns();
     let mut report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
     let mut cycles: u64 = 0;
+    // Keeping every message costs time: only for observers that want them (recorders).
+    let recording = observer.wants_messages();
     for trial in 0..protocol.trials {
         world.reset();
         cycle.start_trial(trial);
@@ -223,7 +225,7 @@ pub fn run_with(
             let frame = world.sense(stamp);
             observer.on_frame(&frame);
             let closing = frame.stamp.closing;
-            let (out, stamp) = if observer.wants_messages() {
+            let (out, stamp) = if recording {
                 let (out, messages) = cycle.step_with_messages(frame);
                 let messages = Arc::new(messages);
                 observer.on_messages(&messages);
@@ -243,28 +245,23 @@ pub fn run_with(
             if closing {
                 break;
             }
-            if observer.wants_messages() {
-                let mut substeps = Vec::with_capacity(world.config().time.substeps as usize);
-                world.apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {
+            // The substep frames only for an observer that records them.
+            let mut substeps = Vec::new();
+            world.apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {
+                if recording {
                     substeps.push(SubstepFrame {
                         stamp: stamp.clone(),
                         substep,
                         robot: w.robot_pose(),
                         boxes: w.box_poses(),
                     });
-                })?;
+                }
+            })?;
+            if recording {
                 observer.on_substeps(&substeps);
-                if let Some(command) = &out.command {
-                    observer.on_command(command);
-                }
-                continue;
             }
-            match &out.command {
-                Some(command) => {
-                    world.apply(command.command)?;
-                    observer.on_command(command);
-                }
-                None => world.idle(),
+            if let Some(command) = &out.command {
+                observer.on_command(command);
             }
         }
         observer.on_trial_end(report.end_trial(trial, world.metrics()));

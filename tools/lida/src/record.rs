@@ -223,7 +223,7 @@ pub fn record(args: RecordArgs) -> Result<()> {
                         match RawFrame::from_bytes(&payload) {
                             Ok(raw) => recorder.write_substep(&substep_message(&raw, &run_id))?,
                             Err(_) if serde_json::from_slice::<SubstepFrame>(&payload).is_ok() => {
-                                recorder.write(&key, lida_record::stamp_time(&payload), &payload)?
+                                recorder.write(&key, None, &payload)?
                             }
                             Err(e) => {
                                 tracing::warn!("{key}: not a substep frame, not recorded: {e}")
@@ -231,7 +231,7 @@ pub fn record(args: RecordArgs) -> Result<()> {
                         }
                         continue;
                     }
-                    recorder.write(&key, lida_record::stamp_time(&payload), &payload)?;
+                    recorder.write(&key, None, &payload)?;
                     reported |= key == report_key;
                 }
                 Err(std::sync::mpsc::TryRecvError::Empty) => break,

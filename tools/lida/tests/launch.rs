@@ -46,20 +46,16 @@ fn ok(out: Output, what: &str) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
+/// The protocol both placements run in the bit-identity test (JSON report).
+fn protocol(seed: &str) -> [&str; 7] {
+    ["--seed", seed, "--trials", "2", "--steps", "80", "--json"]
+}
+
 fn in_process(seed: &str, trace: &std::path::Path) -> String {
     let out = lida()
-        .args([
-            "run",
-            "--seed",
-            seed,
-            "--trials",
-            "2",
-            "--steps",
-            "80",
-            "--json",
-            "--trace",
-            trace.to_str().unwrap(),
-        ])
+        .arg("run")
+        .args(protocol(seed))
+        .args(["--trace", trace.to_str().unwrap()])
         .output()
         .unwrap();
     ok(out, "lida run")
@@ -67,20 +63,9 @@ fn in_process(seed: &str, trace: &std::path::Path) -> String {
 
 fn launched(seed: &str, run: &str, trace: &std::path::Path) -> std::process::Child {
     lida()
-        .args([
-            "launch",
-            "--seed",
-            seed,
-            "--trials",
-            "2",
-            "--steps",
-            "80",
-            "--json",
-            "--run-id",
-            run,
-            "--trace",
-            trace.to_str().unwrap(),
-        ])
+        .arg("launch")
+        .args(protocol(seed))
+        .args(["--run-id", run, "--trace", trace.to_str().unwrap()])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
