@@ -8,8 +8,10 @@ use crate::frames::{FramesMode, cycle_frame, substep_frame};
 use crate::graph::ComponentKind;
 use crate::message::Message;
 use crate::node::{
-    Event, NodeError, Presence, Sink, announce, channel_sink, subscribe_control, subscribe_inputs,
+    Event, NodeError, Presence, Reader, Sink, announce, channel_sink, subscribe_control,
+    subscribe_inputs,
 };
+use crate::wiring::Wiring;
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{SmsCycle, Stamp};
@@ -117,7 +119,7 @@ pub fn run_environment(
     run: &str,
     agent: &AgentConfig,
     world: &WorldConfig,
-    frames: FramesMode,
+    wiring: &Wiring,
 ) -> Result<(), NodeError> {
     let kind = ComponentKind::Environment;
     let (tx, rx) = mpsc::channel();
@@ -151,12 +153,13 @@ pub fn run_environment(
             }
         })
     };
-    let _inputs = subscribe_inputs(session, run, kind, &sink)?;
-    let frames = match frames {
-        FramesMode::Shm => FrameSink::Shm(Box::new(
-            FramePublisher::create(run)
-                .map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?,
-        )),
+    let _inputs = subscribe_inputs(session, run, kind, &sink, |i| {
+        let (from, port) = kind.inputs()[i];
+        !wiring.over_shm(from, port)
+    })?;
+    let _inbox = Reader::inbox(run, kind, wiring, sink.clone(), tx.clone())?;
+    let frames = match wiring.frames {
+        FramesMode::Shm => FrameSink::Shm(Box::new(FramePublisher::create(run)?)),
         FramesMode::Zenoh => FrameSink::Zenoh(publisher(session, run, "substeps")?),
     };
     let publishers = Publishers {

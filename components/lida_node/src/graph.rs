@@ -115,6 +115,16 @@ impl ComponentKind {
     }
 }
 
+impl ComponentKind {
+    /// The components that read `port` of this component.
+    pub fn consumers(self, port: &str) -> Vec<ComponentKind> {
+        ComponentKind::ALL
+            .into_iter()
+            .filter(|c| c.inputs().iter().any(|&(f, p)| f == self && p == port))
+            .collect()
+    }
+}
+
 /// The critical path of one lockstep cycle, in hops: environment → sensory memory → PAM → CSM
 /// → attention → GW → PM → AS → SMS → environment.
 pub const CRITICAL_PATH_HOPS: u32 = 9;

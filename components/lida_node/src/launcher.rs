@@ -325,17 +325,35 @@ pub fn launch(
             // there too.
             let shm = frames == crate::frames::FramesMode::Shm
                 && options.placement.host_of(ComponentKind::Environment) == Some("local");
-            let args: Vec<String> = args
+            let mut args: Vec<String> = args
                 .into_iter()
                 .chain(shm.then(|| "--shm-frames".to_owned()))
                 .collect();
+            // Ports carried over shared memory: read there too, so that the nodes' Zenoh
+            // publications of them have no subscriber to send to.
+            let ports: Vec<String> = options
+                .placement
+                .local_shm_ports()
+                .iter()
+                .map(|(kind, port)| format!("{}/{port}", kind.name()))
+                .collect();
+            if !ports.is_empty() {
+                args.extend(["--shm-ports".to_owned(), ports.join(",")]);
+            }
             Some(spawn(&options.exe, &args)?)
         }
         None => None,
     };
-    for group in &options.placement.processes {
+    for (index, group) in options.placement.processes.iter().enumerate() {
         let names = group.components.join(",");
-        let args = [
+        let peers: Vec<&str> = options
+            .placement
+            .wiring(index)
+            .shm_peers
+            .iter()
+            .map(|c| c.name())
+            .collect();
+        let mut args = vec![
             "node".to_owned(),
             names.clone(),
             "--agent".into(),
@@ -351,6 +369,9 @@ pub fn launch(
             "--session".into(),
             session_role.into(),
         ];
+        if !peers.is_empty() {
+            args.extend(["--shm-peers".to_owned(), peers.join(",")]);
+        }
         if group.host != "local" {
             println!(
                 "on host {}: {} {}",
@@ -542,7 +563,16 @@ fn follow(
                     status,
                 });
             }
-            Event::Dead(_) => {}
+            Event::Dead(name) => {
+                // A recorder that died holds shared-memory subscriptions whose full buffers
+                // would block the run's publishers: removing the dead node disconnects them.
+                if name == "recorder" {
+                    tracing::warn!("the recorder is gone; the run goes on without it");
+                    if let Err(e) = lida_transport::frames::cleanup_stale() {
+                        tracing::warn!("iceoryx2 cleanup: {e}");
+                    }
+                }
+            }
             // A payload that does not decode is reported and dropped, never fatal.
             Event::Sms(bytes) => match decode(&keys::data(run, "sms", "output"), &bytes) {
                 Ok(cycle) => {

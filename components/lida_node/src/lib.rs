@@ -8,6 +8,7 @@
 //! - [`node`]: the lockstep node runner, liveliness, `@describe`.
 //! - [`environment`]: the environment node that owns time and drives the lockstep.
 //! - [`placement`]: which components share a process, and on which host.
+//! - [`wiring`]: which messages of a process go over shared memory, which over Zenoh.
 //! - [`launcher`]: the embedded router, child processes, start, collection, clean stop.
 
 pub mod adapters;
@@ -19,6 +20,7 @@ pub mod message;
 pub mod node;
 pub mod placement;
 pub mod process;
+pub mod wiring;
 
 pub use graph::ComponentKind;
 pub use node::NodeError;

@@ -7,10 +7,12 @@ use crate::adapters::{Adapter, CycleError};
 use crate::frames::{FramesMode, sensor_frame};
 use crate::graph::ComponentKind;
 use crate::message::Message;
+use crate::wiring::Wiring;
 use lida_config::AgentModules;
 use lida_core::InvalidConfig;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_runtime::Protocol;
+use lida_transport::ports::{ShmInbox, ShmPublisher};
 use lida_transport::{TransportError, keys};
 use std::collections::VecDeque;
 use std::sync::mpsc;
@@ -49,6 +51,9 @@ pub enum NodeError {
         /// Zenoh's words.
         reason: String,
     },
+    /// Shared memory (frames or ports) failed.
+    #[error("iceoryx2: {0}")]
+    SharedMemory(#[from] lida_transport::frames::FrameError),
     /// The session ended under the node.
     #[error("the session closed")]
     Closed,
@@ -99,7 +104,6 @@ pub(crate) fn subscribe_control(
         .map_err(|e| TransportError::declare("subscriber", &key, e))
 }
 
-/// Subscribes to every input port of `kind`; decoded messages become events.
 /// Where decoded input messages go: (input index, message).
 pub(crate) type Sink = std::sync::Arc<dyn Fn(usize, Message) + Send + Sync>;
 
@@ -113,14 +117,19 @@ pub(crate) fn channel_sink(tx: &mpsc::Sender<Event>) -> Sink {
     })
 }
 
+/// Subscribes on Zenoh to the input ports of `kind` for which `over_zenoh(index)` holds.
 pub(crate) fn subscribe_inputs(
     session: &Session,
     run: &str,
     kind: ComponentKind,
     sink: &Sink,
+    over_zenoh: impl Fn(usize) -> bool,
 ) -> Result<Vec<zenoh::pubsub::Subscriber<()>>, TransportError> {
     let mut subscribers = Vec::new();
     for (index, &(from, port)) in kind.inputs().iter().enumerate() {
+        if !over_zenoh(index) {
+            continue;
+        }
         let key = keys::data(run, from.name(), port);
         let sink = sink.clone();
         let subscriber = session
@@ -283,24 +292,33 @@ impl Presence {
     }
 }
 
-/// Sensory Memory's frame input over iceoryx2: a thread that turns cycle frames into input
-/// events and counts the substep frames.
-pub(crate) struct ShmReader {
+/// A thread feeding a component's shared-memory inputs to its sink: Sensory Memory's frames
+/// or a component's inbox. Dropping it stops and joins the thread.
+pub(crate) struct Reader {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<u64>>,
+    thread: Option<std::thread::JoinHandle<()>>,
 }
 
-impl ShmReader {
-    fn start(run: &str, sink: Sink) -> Result<Self, NodeError> {
-        use lida_transport::frames::{FLAG_CYCLE, FrameSubscriber};
-        let subscriber = FrameSubscriber::open(run)
-            .map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?;
-        let run_id = lida_core::RunId::new(run);
+impl Reader {
+    fn spawn(body: impl FnOnce(&std::sync::atomic::AtomicBool) + Send + 'static) -> Self {
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let flag = stop.clone();
-        let thread = std::thread::spawn(move || {
+        let thread = std::thread::spawn(move || body(&flag));
+        Self {
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    /// Sensory Memory's frames over iceoryx2: cycle frames become input 0, substep frames are
+    /// counted.
+    fn frames(run: &str, sink: Sink) -> Result<Self, NodeError> {
+        use lida_transport::frames::{FLAG_CYCLE, FrameSubscriber};
+        let subscriber = FrameSubscriber::open(run)?;
+        let run_id = lida_core::RunId::new(run);
+        Ok(Self::spawn(move |stop| {
             let mut substeps = 0u64;
-            while !flag.load(std::sync::atomic::Ordering::Relaxed) {
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
                 match subscriber.receive_timeout(Duration::from_millis(50)) {
                     Ok(Some(raw)) if raw.flags & FLAG_CYCLE != 0 => {
                         sink(0, Message::Frame(sensor_frame(&raw, &run_id)))
@@ -314,16 +332,55 @@ impl ShmReader {
                 }
             }
             tracing::info!("sensory_memory: {substeps} substep frames over iceoryx2");
-            substeps
-        });
-        Ok(Self {
-            stop,
-            thread: Some(thread),
-        })
+        }))
+    }
+
+    /// `kind`'s inputs that `wiring` puts on shared memory, from its inbox; `None` if it has
+    /// none. Opened here, before the component announces itself, so no message misses it.
+    pub(crate) fn inbox(
+        run: &str,
+        kind: ComponentKind,
+        wiring: &Wiring,
+        sink: Sink,
+        failed: mpsc::Sender<Event>,
+    ) -> Result<Option<Self>, NodeError> {
+        let indices: Vec<usize> = (0..kind.inputs().len())
+            .filter(|&i| {
+                let (from, port) = kind.inputs()[i];
+                wiring.over_shm(from, port)
+            })
+            .collect();
+        if indices.is_empty() {
+            return Ok(None);
+        }
+        let ports: Vec<(&str, &str)> = indices
+            .iter()
+            .map(|&i| (kind.inputs()[i].0.name(), kind.inputs()[i].1))
+            .collect();
+        let inbox = ShmInbox::open(run, kind.name(), &ports)?;
+        let keys: Vec<String> = indices
+            .iter()
+            .map(|&i| keys::data(run, kind.inputs()[i].0.name(), kind.inputs()[i].1))
+            .collect();
+        Ok(Some(Self::spawn(move |stop| {
+            let mut each = |j: usize, bytes: &[u8]| {
+                let index = indices[j];
+                match Message::decode(kind.inputs()[index], &keys[j], bytes) {
+                    Ok(message) => sink(index, message),
+                    Err(e) => tracing::error!("dropped a message: {e}"),
+                }
+            };
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                if let Err(e) = inbox.receive_timeout(Duration::from_millis(50), &mut each) {
+                    let _ = failed.send(Event::Failed(e.into()));
+                    return;
+                }
+            }
+        })))
     }
 }
 
-impl Drop for ShmReader {
+impl Drop for Reader {
     fn drop(&mut self) {
         self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
         if let Some(t) = self.thread.take() {
@@ -339,14 +396,25 @@ pub fn run_component(
     kind: ComponentKind,
     agent: &AgentConfig,
     world: &WorldConfig,
-    frames: FramesMode,
+    wiring: &Wiring,
 ) -> Result<(), NodeError> {
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
-    let output_key = keys::data(run, kind.name(), kind.outputs()[0]);
+    let port = kind.outputs()[0];
+    let output_key = keys::data(run, kind.name(), port);
+    let consumers = wiring.shm_consumers(kind, port);
+    let shm = if consumers.is_empty() {
+        None
+    } else {
+        let names: Vec<&str> = consumers.iter().map(|c| c.name()).collect();
+        Some(ShmPublisher::create(run, kind.name(), port, &names)?)
+    };
+    // When every consumer reads the port over shared memory, Zenoh carries it for observers
+    // only (recorders, `lida topic`): batched, off the critical path.
+    let express = kind.consumers(port).len() > consumers.len();
     let publisher = session
         .declare_publisher(output_key.clone())
-        .express(true)
+        .express(express)
         // Lockstep cannot lose a message, and a recorder must not: wait, never drop.
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .wait()
@@ -356,6 +424,7 @@ pub fn run_component(
     let state = std::sync::Arc::new(std::sync::Mutex::new(Lockstep {
         adapter: None,
         queues: vec![VecDeque::new(); kind.inputs().len()],
+        shm,
         publisher,
         output_key,
         failed: false,
@@ -375,17 +444,17 @@ pub fn run_component(
             }
         })
     };
-    let shm = kind == ComponentKind::SensoryMemory && frames == FramesMode::Shm;
-    let _inputs = if shm {
-        Vec::new()
-    } else {
-        subscribe_inputs(session, run, kind, &sink)?
-    };
-    let _reader = if shm {
-        Some(ShmReader::start(run, sink.clone())?)
+    let shm_frames = kind == ComponentKind::SensoryMemory && wiring.frames == FramesMode::Shm;
+    let _inputs = subscribe_inputs(session, run, kind, &sink, |i| {
+        let (from, port) = kind.inputs()[i];
+        !shm_frames && !wiring.over_shm(from, port)
+    })?;
+    let _frames = if shm_frames {
+        Some(Reader::frames(run, sink.clone())?)
     } else {
         None
     };
+    let _inbox = Reader::inbox(run, kind, wiring, sink.clone(), tx.clone())?;
     let presence = Presence::watch(session, run)?;
     let _announced = announce(session, run, kind)?;
     loop {
@@ -416,10 +485,11 @@ pub fn run_component(
 }
 
 /// A component's lockstep state: its module (once started), a FIFO per input port, its
-/// output publisher.
+/// output publishers (shared memory for consumers on this host, if any, and Zenoh).
 struct Lockstep {
     adapter: Option<Adapter>,
     queues: Vec<VecDeque<Message>>,
+    shm: Option<ShmPublisher>,
     publisher: zenoh::pubsub::Publisher<'static>,
     output_key: String,
     failed: bool,
@@ -471,6 +541,13 @@ impl Lockstep {
             self.processed += 1;
             let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
             for payload in outputs {
+                // The consumers on this host first: they are the critical path.
+                if let Some(shm) = &self.shm {
+                    shm.publish(&payload).map_err(|e| NodeError::Publish {
+                        key: shm.service().to_owned(),
+                        reason: e.to_string(),
+                    })?;
+                }
                 self.publisher
                     .put(payload)
                     .wait()

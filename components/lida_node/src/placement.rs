@@ -39,6 +39,10 @@ pub struct Placement {
     /// and Sensory Memory run on the same host, `zenoh` otherwise.
     #[serde(default)]
     pub frames: Option<String>,
+    /// How messages travel between processes of one host: `shm` (iceoryx2, the default) or
+    /// `zenoh`. They always go on Zenoh too, for observers and other hosts.
+    #[serde(default)]
+    pub messages: Option<String>,
     /// The processes (`[[process]]`).
     #[serde(rename = "process")]
     pub processes: Vec<ProcessGroup>,
@@ -59,6 +63,7 @@ impl Placement {
     pub fn one_per_component() -> Self {
         Self {
             frames: None,
+            messages: None,
             processes: ComponentKind::ALL
                 .iter()
                 .map(|c| ProcessGroup {
@@ -73,6 +78,7 @@ impl Placement {
     pub fn single_process() -> Self {
         Self {
             frames: None,
+            messages: None,
             processes: vec![ProcessGroup {
                 components: ComponentKind::ALL.iter().map(|c| c.name().into()).collect(),
                 host: local(),
@@ -119,12 +125,58 @@ impl Placement {
         }
     }
 
+    /// The paths of process `index` (in `processes`): frames as [`Placement::frames_mode`]
+    /// says; messages over shared memory with the components of the other processes on its
+    /// host, unless `messages = "zenoh"`.
+    pub fn wiring(&self, index: usize) -> crate::wiring::Wiring {
+        let mut wiring = crate::wiring::Wiring::zenoh(self.frames_mode());
+        if self.messages.as_deref() == Some("zenoh") {
+            return wiring;
+        }
+        let host = &self.processes[index].host;
+        wiring.shm_peers = self
+            .processes
+            .iter()
+            .enumerate()
+            .filter(|(i, p)| *i != index && p.host == *host)
+            .flat_map(|(_, p)| p.components.iter())
+            .filter_map(|name| ComponentKind::from_name(name))
+            .collect();
+        wiring
+    }
+
+    /// The ports published over shared memory by the processes on the launcher's host
+    /// (`local`): a recorder there reads them from shared memory as well.
+    pub fn local_shm_ports(&self) -> Vec<(ComponentKind, &'static str)> {
+        let mut ports = Vec::new();
+        for (index, process) in self.processes.iter().enumerate() {
+            if process.host != "local" {
+                continue;
+            }
+            let wiring = self.wiring(index);
+            for kind in process
+                .components
+                .iter()
+                .filter_map(|n| ComponentKind::from_name(n))
+            {
+                for &port in kind.outputs() {
+                    if !wiring.shm_consumers(kind, port).is_empty() {
+                        ports.push((kind, port));
+                    }
+                }
+            }
+        }
+        ports
+    }
+
     /// Every component exactly once, every name known.
     pub fn check(&self) -> Result<(), String> {
-        if let Some(f) = &self.frames
-            && crate::frames::FramesMode::parse(f).is_none()
-        {
-            return Err(format!("frames = `{f}`: one of `shm`, `zenoh`"));
+        for (field, value) in [("frames", &self.frames), ("messages", &self.messages)] {
+            if let Some(v) = value
+                && crate::frames::FramesMode::parse(v).is_none()
+            {
+                return Err(format!("{field} = `{v}`: one of `shm`, `zenoh`"));
+            }
         }
         let mut seen = Vec::new();
         for (i, p) in self.processes.iter().enumerate() {
@@ -170,5 +222,32 @@ mod tests {
         assert!(p.check().unwrap_err().contains("placed twice"));
         p.processes[1].components[1] = "pamm".into();
         assert!(p.check().unwrap_err().contains("unknown component `pamm`"));
+        let mut p = Placement::one_per_component();
+        p.messages = Some("udp".into());
+        assert!(p.check().unwrap_err().contains("messages = `udp`"));
+    }
+
+    #[test]
+    fn processes_of_one_host_share_memory_unless_told_otherwise() {
+        let mut p = Placement::one_per_component();
+        let sms = p.wiring(8);
+        assert_eq!(sms.shm_peers.len(), 8);
+        assert!(!sms.shm_peers.contains(&ComponentKind::Sms));
+        p.processes[0].host = "env-host".into();
+        assert!(p.wiring(0).shm_peers.is_empty(), "alone on its host");
+        assert!(!p.wiring(8).shm_peers.contains(&ComponentKind::Environment));
+        p.messages = Some("zenoh".into());
+        assert!(p.wiring(8).shm_peers.is_empty());
+        let one = Placement::single_process();
+        assert!(
+            one.wiring(0).shm_peers.is_empty(),
+            "one process: Zenoh in-session"
+        );
+        assert!(one.local_shm_ports().is_empty());
+        // Every agent module's output, not the environment's frame (frames have their path).
+        let ports = Placement::one_per_component().local_shm_ports();
+        assert_eq!(ports.len(), 8);
+        assert!(ports.contains(&(ComponentKind::Sms, "output")));
+        assert!(!ports.iter().any(|(k, _)| *k == ComponentKind::Environment));
     }
 }

@@ -3,10 +3,10 @@
 //! launcher — when the launcher's liveliness token disappears.
 
 use crate::environment::run_environment;
-use crate::frames::FramesMode;
 use crate::graph::ComponentKind;
 use crate::launcher::LAUNCHER;
 use crate::node::{NodeError, run_component};
+use crate::wiring::Wiring;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_transport::{SessionOptions, TransportError, keys};
 use zenoh::Wait;
@@ -22,7 +22,7 @@ pub fn run_process(
     agent: &AgentConfig,
     world: &WorldConfig,
     session: &SessionOptions,
-    frames: FramesMode,
+    wiring: &Wiring,
 ) -> Result<(), NodeError> {
     let session = lida_transport::open(session)?;
     let launcher_key = keys::alive(run, LAUNCHER);
@@ -44,9 +44,9 @@ pub fn run_process(
                 let session = session.clone();
                 scope.spawn(move || match kind {
                     ComponentKind::Environment => {
-                        run_environment(&session, run, agent, world, frames)
+                        run_environment(&session, run, agent, world, wiring)
                     }
-                    _ => run_component(&session, run, kind, agent, world, frames),
+                    _ => run_component(&session, run, kind, agent, world, wiring),
                 })
             })
             .collect();

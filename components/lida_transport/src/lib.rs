@@ -7,10 +7,12 @@
 //!   scouting off.
 //! - [`codec`]: the wire encoding of messages (JSON, the documented default).
 //! - [`frames`]: fixed-size sensor frames over iceoryx2 shared memory.
+//! - [`ports`]: bus messages between processes of one host over iceoryx2 shared memory.
 
 pub mod codec;
 pub mod frames;
 pub mod keys;
+pub mod ports;
 pub mod session;
 
 pub use codec::{DecodeError, decode, encode};

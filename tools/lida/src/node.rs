@@ -37,18 +37,17 @@ pub struct NodeArgs {
     /// loopback links).
     #[arg(long, default_value = "peer")]
     session: String,
+    /// Components on this host in other processes, comma-separated: messages to and from them
+    /// travel over iceoryx2 shared memory (and still on Zenoh for everyone else). `lida launch`
+    /// passes the placement's choice.
+    #[arg(long, value_delimiter = ',')]
+    shm_peers: Vec<String>,
 }
 
 /// Runs `lida node`.
 pub fn run(args: NodeArgs) -> Result<()> {
-    let mut kinds = Vec::new();
-    for name in args.components.split(',') {
-        let Some(kind) = ComponentKind::from_name(name.trim()) else {
-            let names: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
-            bail!("unknown component `{name}` (one of {})", names.join(", "));
-        };
-        kinds.push(kind);
-    }
+    let kinds = components(args.components.split(','), "")?;
+    let shm_peers = components(args.shm_peers.iter().map(String::as_str), "--shm-peers: ")?;
     if !lida_transport::keys::valid_chunk(&args.run_id) {
         bail!(
             "run id `{}` must be non-empty, without / * $ ? # @ or spaces",
@@ -69,13 +68,29 @@ pub fn run(args: NodeArgs) -> Result<()> {
     session.config_file = args.zenoh_config;
     let frames = lida_node::frames::FramesMode::parse(&args.frames)
         .ok_or_else(|| anyhow::anyhow!("--frames `{}`: one of shm, zenoh", args.frames))?;
+    let wiring = lida_node::wiring::Wiring { frames, shm_peers };
     lida_node::process::run_process(
         &kinds,
         &args.run_id,
         &agent.config,
         &world.config,
         &session,
-        frames,
+        &wiring,
     )
     .with_context(|| format!("node {}", args.components))
+}
+
+/// Component names to kinds; an unknown name is an error naming it (after `what`).
+fn components<'a>(names: impl Iterator<Item = &'a str>, what: &str) -> Result<Vec<ComponentKind>> {
+    names
+        .map(|name| {
+            ComponentKind::from_name(name.trim()).ok_or_else(|| {
+                let known: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
+                anyhow::anyhow!(
+                    "{what}unknown component `{name}` (one of {})",
+                    known.join(", ")
+                )
+            })
+        })
+        .collect()
 }

@@ -7,7 +7,8 @@ use clap::Args;
 use lida_config::Loaded;
 use lida_core::SubstepFrame;
 use lida_core::config::{AgentConfig, WorldConfig};
-use lida_node::frames::substep_message;
+use lida_node::ComponentKind;
+use lida_node::frames::{sensor_frame, substep_message};
 use lida_node::launcher::DEFAULT_ENDPOINT;
 use lida_record::{Recorder, RunInfo};
 use lida_runtime::Protocol;
@@ -126,11 +127,17 @@ pub struct RecordArgs {
     /// The run's seed, to store in the recording.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Also read the high-rate substep frames from the run's iceoryx2 shared memory (the
-    /// environment runs on this host with frames over shared memory; `lida launch --record`
-    /// says so). Over Zenoh they arrive on `environment/substeps` anyway.
+    /// Read the frames (substep and cycle frames) from the run's iceoryx2 shared memory instead
+    /// of Zenoh (the environment runs on this host with frames over shared memory; `lida launch
+    /// --record` says so). Over Zenoh the substeps arrive on `environment/substeps`.
     #[arg(long)]
     shm_frames: bool,
+    /// Ports to read from the run's iceoryx2 shared memory instead of Zenoh, comma-separated
+    /// `component/port` (`lida launch --record` passes those its placement puts there). Their
+    /// publishers then have no Zenoh subscriber to send to. With it, the recorder subscribes on
+    /// Zenoh to the other ports of the component graph and the stats, not to every key of the run.
+    #[arg(long, value_delimiter = ',')]
+    shm_ports: Vec<String>,
     /// How the recorder shares the CPU with the run: `background` (the default) takes only CPU
     /// time nothing else wants while it keeps up, and nice 19 while it catches up; `low` is
     /// nice 19 throughout. The run's publishers wait for a recorder that falls behind rather
@@ -165,16 +172,41 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let mut recorder = Recorder::create(&args.output, &info)?;
     let (tx, rx) = std::sync::mpsc::channel::<(String, Vec<u8>)>();
     let key = keys::run_all(&args.run_id);
-    let _subscriber = session
-        .declare_subscriber(&key)
-        .callback(move |s| {
-            let _ = tx.send((
-                s.key_expr().as_str().to_owned(),
-                s.payload().to_bytes().into_owned(),
-            ));
-        })
-        .wait()
-        .map_err(|e| anyhow!("subscribe {key}: {e}"))?;
+    let shm_ports = parse_ports(&args.shm_ports)?;
+    let zenoh_keys = if shm_ports.is_empty() && !args.shm_frames {
+        vec![key.clone()]
+    } else {
+        keys_not_on_shm(&args.run_id, &shm_ports, args.shm_frames)
+    };
+    let mut subscribers = Vec::with_capacity(zenoh_keys.len());
+    for key in &zenoh_keys {
+        let tx = tx.clone();
+        let subscriber = session
+            .declare_subscriber(key)
+            .callback(move |s| {
+                let _ = tx.send((
+                    s.key_expr().as_str().to_owned(),
+                    s.payload().to_bytes().into_owned(),
+                ));
+            })
+            .wait()
+            .map_err(|e| anyhow!("subscribe {key}: {e}"))?;
+        subscribers.push(subscriber);
+    }
+    drop(tx);
+    let port_names: Vec<(&str, &str)> = shm_ports.iter().map(|(k, p)| (k.name(), *p)).collect();
+    let port_keys: Vec<String> = port_names
+        .iter()
+        .map(|(k, p)| keys::data(&args.run_id, k, p))
+        .collect();
+    let ports = if shm_ports.is_empty() {
+        None
+    } else {
+        Some(
+            lida_transport::ports::ShmInbox::open_polling(&args.run_id, &port_names)
+                .map_err(|e| anyhow!("ports over iceoryx2: {e}"))?,
+        )
+    };
     let frames = if args.shm_frames {
         Some(
             lida_transport::frames::FrameSubscriber::open_polling(&args.run_id)
@@ -185,6 +217,7 @@ pub fn record(args: RecordArgs) -> Result<()> {
     };
     let run_id = lida_core::RunId::new(args.run_id.clone());
     let substeps_key = keys::data(&args.run_id, "environment", "substeps");
+    let frame_key = keys::data(&args.run_id, "environment", "frame");
     // Announce only once subscribed: a launcher waits for this token before starting the run.
     let alive = keys::alive(&args.run_id, "recorder");
     let _token = session
@@ -242,6 +275,17 @@ pub fn record(args: RecordArgs) -> Result<()> {
                 }
             }
         }
+        if let Some(ports) = &ports {
+            let mut written = Ok(());
+            drained += ports
+                .drain(&mut |index, payload| {
+                    if written.is_ok() {
+                        written = recorder.write(&port_keys[index], None, payload);
+                    }
+                })
+                .map_err(|e| anyhow!("ports over iceoryx2: {e}"))?;
+            written?;
+        }
         if let Some(frames) = &frames {
             while let Some(raw) = frames
                 .try_receive()
@@ -249,6 +293,11 @@ pub fn record(args: RecordArgs) -> Result<()> {
             {
                 if raw.flags & FLAG_CYCLE == 0 {
                     recorder.write_substep(&substep_message(&raw, &run_id))?;
+                } else {
+                    // The cycle frame carries every field exactly: its JSON is the bytes
+                    // the environment puts on Zenoh.
+                    let frame = lida_transport::encode(&sensor_frame(&raw, &run_id));
+                    recorder.write(&frame_key, None, &frame)?;
                 }
             }
         }
@@ -262,6 +311,37 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let n = recorder.finish()?;
     eprintln!("recorded {n} messages to {}", args.output.display());
     Ok(())
+}
+
+/// `component/port` names to the graph's ports; an unknown one is an error naming it.
+fn parse_ports(names: &[String]) -> Result<Vec<(ComponentKind, &'static str)>> {
+    names
+        .iter()
+        .map(|name| {
+            let (component, port) = name.split_once('/').unwrap_or((name, ""));
+            ComponentKind::from_name(component)
+                .and_then(|k| k.outputs().iter().find(|p| **p == port).map(|p| (k, *p)))
+                .ok_or_else(|| anyhow!("--shm-ports: `{name}` is no component/port of the graph"))
+        })
+        .collect()
+}
+
+/// The keys a recorder reading `shm` (and, with `frames`, the frames) from shared memory
+/// subscribes to on Zenoh: every other port of the graph, the environment's substep frames
+/// and every component's stats.
+fn keys_not_on_shm(run: &str, shm: &[(ComponentKind, &str)], frames: bool) -> Vec<String> {
+    let frame_port = (ComponentKind::Environment, "frame");
+    let mut keys: Vec<String> = ComponentKind::ALL
+        .iter()
+        .flat_map(|&k| k.outputs().iter().map(move |&p| (k, p)))
+        .filter(|port| !shm.contains(port) && !(frames && *port == frame_port))
+        .map(|(k, p)| keys::data(run, k.name(), p))
+        .collect();
+    if !frames {
+        keys.push(keys::data(run, "environment", "substeps"));
+    }
+    keys.push(keys::data(run, "*", "stats"));
+    keys
 }
 
 /// `lida replay F.mcap --verify`.

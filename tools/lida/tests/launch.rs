@@ -489,6 +489,9 @@ fn garbage_on_the_bus_is_reported_and_dropped_and_changes_nothing() {
             "launch", "--seed", "4", "--trials", "2", "--steps", "600", "--json", "--run-id", &run,
             "--listen", &endpoint,
         ])
+        // Messages between processes over Zenoh: the consumers hear the injected garbage (over
+        // shared memory they would not even see it).
+        .args(["--placement", "examples/placements/zenoh_messages.toml"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

@@ -64,7 +64,7 @@ use iceoryx2::service::port_factory::publish_subscribe;
 
 /// The iceoryx2 service variant used: inter-process, with thread-safe ports (so that
 /// [`FramePublisher`] and [`FrameSubscriber`] are `Send` and `Sync`).
-type Ipc = ipc_threadsafe::Service;
+pub(crate) type Ipc = ipc_threadsafe::Service;
 
 mod error;
 mod raw;
@@ -87,7 +87,7 @@ pub const DEFAULT_SPIN: Duration = Duration::from_micros(20);
 
 /// How long one kernel wait in [`FrameSubscriber::receive_timeout`] lasts at most before the
 /// buffer is checked again (a safety net; normally the publisher's event wakes it earlier).
-const MAX_WAIT_SLICE: Duration = Duration::from_millis(20);
+pub(crate) const MAX_WAIT_SLICE: Duration = Duration::from_millis(20);
 /// Longest run id accepted: the longest service name must fit iceoryx2's 255 characters.
 const MAX_RUN_ID_LEN: usize = 200;
 
@@ -104,7 +104,7 @@ pub fn ready_event_name(run_id: &str) -> String {
 
 /// The iceoryx2 configuration used by this module: the defaults, built in code so that no
 /// config file is searched for (and no warning about a missing one is logged).
-fn iox_config() -> &'static Config {
+pub(crate) fn iox_config() -> &'static Config {
     static CONFIG: OnceLock<Config> = OnceLock::new();
     CONFIG.get_or_init(Config::default)
 }
@@ -136,7 +136,7 @@ impl iceoryx2_log::Log for TracingLogger {
 
 /// Once per process: iceoryx2 logs through `tracing`, at `Warn` unless `IOX2_LOG_LEVEL` says
 /// otherwise.
-fn init_iceoryx2() {
+pub(crate) fn init_iceoryx2() {
     static INIT: Once = Once::new();
     static LOGGER: TracingLogger = TracingLogger;
     INIT.call_once(|| {
@@ -146,7 +146,7 @@ fn init_iceoryx2() {
     });
 }
 
-fn check_run_id(run_id: &str) -> Result<(), FrameError> {
+pub(crate) fn check_run_id(run_id: &str) -> Result<(), FrameError> {
     let reject = |reason| {
         Err(FrameError::InvalidRunId {
             run_id: run_id.to_owned(),
@@ -165,7 +165,7 @@ fn check_run_id(run_id: &str) -> Result<(), FrameError> {
     Ok(())
 }
 
-fn setup_err(service: &str, what: &'static str, e: impl fmt::Debug) -> FrameError {
+pub(crate) fn setup_err(service: &str, what: &'static str, e: impl fmt::Debug) -> FrameError {
     FrameError::Setup {
         service: service.to_owned(),
         what,
@@ -175,7 +175,11 @@ fn setup_err(service: &str, what: &'static str, e: impl fmt::Debug) -> FrameErro
 
 /// A node named `<prefix>-<run_id>` (cut to iceoryx2's 128 characters), without signal
 /// handlers (the process handles its own signals).
-fn create_node(prefix: &str, run_id: &str, service: &str) -> Result<Node<Ipc>, FrameError> {
+pub(crate) fn create_node(
+    prefix: &str,
+    run_id: &str,
+    service: &str,
+) -> Result<Node<Ipc>, FrameError> {
     let mut name = format!("{prefix}-{run_id}");
     name.truncate(NodeName::max_len());
     let name = NodeName::new(&name).map_err(|e| setup_err(service, "name the node", e))?;

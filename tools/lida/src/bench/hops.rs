@@ -159,3 +159,67 @@ pub fn iceoryx2_hop(round_trips: usize) -> Result<f64> {
     echo.join().map_err(|_| anyhow!("echo thread panicked"))??;
     Ok(median(samples))
 }
+
+/// A relay process of the iceoryx2 ring: every frame on run `input`'s frame service is
+/// published at once on run `output`'s, until a frame with step `u32::MAX` (passed on).
+pub fn relay_shm(input: &str, output: &str) -> Result<()> {
+    let sub = FrameSubscriber::open(input)?;
+    let publisher = FramePublisher::create(output)?;
+    publisher.wait_for_subscribers(1, Duration::from_secs(10))?;
+    loop {
+        match sub.receive_timeout(Duration::from_secs(30))? {
+            Some(frame) => {
+                publisher.publish(&frame)?;
+                if frame.step == u32::MAX {
+                    return Ok(());
+                }
+            }
+            None => return Err(anyhow!("the iceoryx2 ring went quiet")),
+        }
+    }
+}
+
+/// A ring of iceoryx2 frame services through `relays` child processes and this one, each
+/// woken by its frames-ready event: the median time of one round, in seconds. It is the
+/// cycle's shape with shared memory on every hop.
+pub fn ring_shm(relays: usize, rounds: Rounds) -> Result<f64> {
+    let base = crate::launch::fresh_run_id();
+    let run = |i: usize| format!("{base}-r{i}");
+    let first = FramePublisher::create(&run(0))?;
+    let last = FrameSubscriber::open(&run(relays))?;
+    let mut children = Vec::with_capacity(relays);
+    for i in 0..relays {
+        let child = std::process::Command::new(std::env::current_exe()?)
+            .args(["bench", "--relay-shm", &run(i), &run(i + 1)])
+            .spawn()
+            .context("starting an iceoryx2 relay process")?;
+        children.push(child);
+    }
+    let result = (|| -> Result<f64> {
+        first.wait_for_subscribers(1, Duration::from_secs(10))?;
+        let mut frame = RawFrame::zeroed();
+        let mut samples = Vec::with_capacity(rounds.count);
+        for i in 0..rounds.count + 10 {
+            if !rounds.pause.is_zero() {
+                std::thread::sleep(rounds.pause);
+            }
+            frame.step = i as u32;
+            let t = Instant::now();
+            first.publish(&frame)?;
+            if last.receive_timeout(Duration::from_secs(10))?.is_none() {
+                return Err(anyhow!("the iceoryx2 ring never answered"));
+            }
+            if i >= 10 {
+                samples.push(t.elapsed().as_secs_f64());
+            }
+        }
+        Ok(median(samples))
+    })();
+    let mut stop = RawFrame::zeroed();
+    stop.step = u32::MAX;
+    let _ = first.publish(&stop);
+    for mut child in children {
+        let _ = child.wait();
+    }
+    result
+}

@@ -37,6 +37,9 @@ pub struct BenchArgs {
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
+    /// Internal: be a relay process of the iceoryx2 ring (input run, output run).
+    #[arg(long, hide = true, num_args = 2)]
+    relay_shm: Option<Vec<String>>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -90,6 +93,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
     if let Some(r) = &args.relay {
         return hops::relay(&r[0], &r[1], &r[2]);
     }
+    if let Some(r) = &args.relay_shm {
+        return hops::relay_shm(&r[0], &r[1]);
+    }
     let back_to_back = |count| hops::Rounds {
         count,
         pause: Duration::ZERO,
@@ -118,6 +124,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
     println!(
         "zenoh ring of {processes} processes, one round      {:>9.1} µs",
         bare_ring * 1e6
+    );
+    let shm_ring = hops::ring_shm(processes - 1, back_to_back(args.round_trips / 2))
+        .context("iceoryx2 ring")?;
+    println!(
+        "iceoryx2 ring of {processes} processes, one round   {:>9.1} µs",
+        shm_ring * 1e6
     );
     let shm = hops::iceoryx2_hop(args.round_trips).context("iceoryx2 hop")?;
     println!(
@@ -194,6 +206,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let grouped = LaunchOptions {
         placement: Placement {
             frames: None,
+            messages: None,
             processes: vec![
                 ProcessGroup {
                     components: vec!["environment".into()],

@@ -1,0 +1,351 @@
+//! Bus messages between processes on one host over iceoryx2 shared memory: the fast path of
+//! a port whose publisher and subscriber share a host but not a process.
+//!
+//! A port `lida/<run>/<component>/<port>` is, besides its Zenoh key, an iceoryx2
+//! publish-subscribe service of the same name carrying the message's encoded bytes (`[u8]`, the
+//! same JSON as on Zenoh). Each consuming component owns one **inbox**: an event service
+//! `lida/<run>/<component>/inbox` whose listener wakes it when any of its ports has a message,
+//! and a subscriber per input port. A [`ShmPublisher`] sends the bytes, then notifies the inbox
+//! of every consumer it was created for.
+//!
+//! One hop costs one kernel wake-up (a unix datagram, after a 20 µs poll that catches messages
+//! that follow quickly), instead of Zenoh's TCP write, reactor wake and task hand-offs: on
+//! this 2-core machine a ring of nine processes takes ~170 µs a round this way and ~1 ms over
+//! Zenoh (`lida bench`).
+//!
+//! # Delivery guarantees
+//!
+//! The frame service's (see [`crate::frames`]): no safe overflow, history 0, a subscriber
+//! buffer of [`PORT_BUFFER`] messages; a full buffer blocks the publisher (never drops) for at
+//! most [`DEFAULT_BLOCK_TIMEOUT`], then [`FrameError::Backpressure`]. Messages sent before a
+//! subscriber exists are lost, so an [`ShmInbox`] must be opened before its component announces
+//! itself, and publishers publish only once every component is visible. One publisher per
+//! port: no other process can put anything on it.
+//!
+//! Messages may be of any size: a publisher starts with slots of [`INITIAL_SLOT`] bytes and
+//! grows them (to the next power of two) when a message does not fit.
+
+use crate::frames::{
+    DEFAULT_BLOCK_TIMEOUT, DEFAULT_SPIN, FrameError, Ipc, MAX_WAIT_SLICE, check_run_id,
+    create_node, init_iceoryx2, setup_err,
+};
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{BackpressureAction, BackpressureInfo};
+use iceoryx2::prelude::*;
+use std::fmt;
+use std::time::{Duration, Instant};
+
+/// Depth of every port subscriber's buffer, in messages. Lockstep holds at most a couple per
+/// port in flight; the rest is headroom for free-run bursts.
+pub const PORT_BUFFER: usize = 64;
+/// Bytes a publisher's sample slots start with; larger messages grow them.
+pub const INITIAL_SLOT: usize = 16 * 1024;
+/// Most publishers that may notify one inbox (a component's input ports).
+const MAX_NOTIFIERS: usize = 8;
+
+/// The iceoryx2 service of a port: `lida/<run>/<component>/<port>`, as its Zenoh key.
+pub fn port_service(run: &str, component: &str, port: &str) -> String {
+    format!("lida/{run}/{component}/{port}")
+}
+
+/// The event service that wakes `component`: `lida/<run>/<component>/inbox`.
+pub fn inbox_event(run: &str, component: &str) -> String {
+    format!("lida/{run}/{component}/inbox")
+}
+
+type PortService = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [u8], ()>;
+type InboxService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
+
+/// Opens or creates a port's service with the settings both sides must agree on.
+fn open_port(node: &Node<Ipc>, service: &str) -> Result<PortService, FrameError> {
+    let name = ServiceName::new(service).map_err(|e| setup_err(service, "name the service", e))?;
+    node.service_builder(&name)
+        .publish_subscribe::<[u8]>()
+        .enable_safe_overflow(false)
+        .history_size(0)
+        .subscriber_max_buffer_size(PORT_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .max_publishers(1)
+        .max_subscribers(crate::frames::MAX_SUBSCRIBERS)
+        .open_or_create()
+        .map_err(|e| setup_err(service, "open or create the publish-subscribe service", e))
+}
+
+/// Opens or creates an inbox's event service.
+fn open_inbox(node: &Node<Ipc>, event: &str) -> Result<InboxService, FrameError> {
+    let name = ServiceName::new(event).map_err(|e| setup_err(event, "name the service", e))?;
+    node.service_builder(&name)
+        .event()
+        .max_notifiers(MAX_NOTIFIERS)
+        .max_listeners(2)
+        .open_or_create()
+        .map_err(|e| setup_err(event, "open or create the event service", e))
+}
+
+/// The sending side of one port.
+pub struct ShmPublisher {
+    // Fields drop in order: ports first, then services, then the node.
+    publisher: Publisher<Ipc, [u8], ()>,
+    notifiers: Vec<Notifier<Ipc>>,
+    _port: PortService,
+    _inboxes: Vec<InboxService>,
+    _node: Node<Ipc>,
+    service: String,
+    block_timeout: Duration,
+}
+
+impl fmt::Debug for ShmPublisher {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ShmPublisher")
+            .field("service", &self.service)
+            .field("consumers", &self.notifiers.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl ShmPublisher {
+    /// Creates the publisher of `component`'s `port` in `run`, waking the inboxes of
+    /// `consumers` after each message.
+    pub fn create(
+        run: &str,
+        component: &str,
+        port: &str,
+        consumers: &[&str],
+    ) -> Result<Self, FrameError> {
+        check_run_id(run)?;
+        init_iceoryx2();
+        let service = port_service(run, component, port);
+        let node = create_node(&format!("lida-{component}-{port}"), run, &service)?;
+        let port_factory = open_port(&node, &service)?;
+        let mut inboxes = Vec::with_capacity(consumers.len());
+        let mut notifiers = Vec::with_capacity(consumers.len());
+        for consumer in consumers {
+            let event = inbox_event(run, consumer);
+            let inbox = open_inbox(&node, &event)?;
+            notifiers.push(
+                inbox
+                    .notifier_builder()
+                    .create()
+                    .map_err(|e| setup_err(&event, "create the inbox notifier", e))?,
+            );
+            inboxes.push(inbox);
+        }
+        let block_timeout = DEFAULT_BLOCK_TIMEOUT;
+        let publisher = port_factory
+            .publisher_builder()
+            .initial_max_slice_len(INITIAL_SLOT)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+            .set_backpressure_handler(move |info: &BackpressureInfo| {
+                if info.elapsed_time >= block_timeout {
+                    BackpressureAction::DiscardDataAndFail
+                } else {
+                    BackpressureAction::Retry
+                }
+            })
+            .create()
+            .map_err(|e| setup_err(&service, "create the publisher", e))?;
+        Ok(Self {
+            publisher,
+            notifiers,
+            _port: port_factory,
+            _inboxes: inboxes,
+            _node: node,
+            service,
+            block_timeout,
+        })
+    }
+
+    /// The iceoryx2 service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// Sends `bytes` to every subscriber of the port, then wakes the consumers' inboxes.
+    /// Blocks while a subscriber's buffer is full (see the module docs).
+    pub fn publish(&self, bytes: &[u8]) -> Result<(), FrameError> {
+        let send_err = |detail: String| FrameError::Send {
+            service: self.service.clone(),
+            detail,
+        };
+        let sample = self
+            .publisher
+            .loan_slice_uninit(bytes.len())
+            .map_err(|e| send_err(format!("cannot loan {} bytes: {e:?}", bytes.len())))?;
+        match sample.write_from_slice(bytes).send() {
+            Ok(_) => {}
+            Err(iceoryx2::port::SendError::UnableToDeliver) => {
+                return Err(FrameError::Backpressure {
+                    service: self.service.clone(),
+                    waited: self.block_timeout,
+                });
+            }
+            Err(e) => return Err(send_err(format!("{e:?}"))),
+        }
+        for notifier in &self.notifiers {
+            // Delivered already; a lost wake-up costs a waiting inbox one wait slice at most.
+            if let Err(e) = notifier.notify() {
+                tracing::debug!(service = %self.service, error = ?e, "inbox notification failed");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The receiving side of a component: its inbox event and a subscriber per input port.
+pub struct ShmInbox {
+    // Fields drop in order: ports first, then services, then the node.
+    subscribers: Vec<Subscriber<Ipc, [u8], ()>>,
+    /// `None` for a polling reader: no publisher wakes it.
+    listener: Option<Listener<Ipc>>,
+    _ports: Vec<PortService>,
+    _inbox: Option<InboxService>,
+    _node: Node<Ipc>,
+    event: String,
+    spin: Duration,
+}
+
+impl fmt::Debug for ShmInbox {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ShmInbox")
+            .field("event", &self.event)
+            .field("ports", &self.subscribers.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl ShmInbox {
+    /// Opens `component`'s inbox in `run` with a subscriber on each of `inputs`
+    /// (`(producer, port)`, in order: [`ShmInbox::receive_timeout`] reports messages by their
+    /// index here).
+    pub fn open(run: &str, component: &str, inputs: &[(&str, &str)]) -> Result<Self, FrameError> {
+        Self::open_with(run, Some(component), inputs)
+    }
+
+    /// Subscribers on `inputs` without an inbox, for a reader that drains them on its own timer
+    /// (a recorder): publishers wake no one for it. [`ShmInbox::receive_timeout`] then sleeps
+    /// 1 ms between checks.
+    pub fn open_polling(run: &str, inputs: &[(&str, &str)]) -> Result<Self, FrameError> {
+        Self::open_with(run, None, inputs)
+    }
+
+    fn open_with(
+        run: &str,
+        component: Option<&str>,
+        inputs: &[(&str, &str)],
+    ) -> Result<Self, FrameError> {
+        check_run_id(run)?;
+        init_iceoryx2();
+        let event = match component {
+            Some(c) => inbox_event(run, c),
+            None => format!("lida/{run}/polling reader"),
+        };
+        let node = create_node(
+            &format!("lida-{}-inbox", component.unwrap_or("reader")),
+            run,
+            &event,
+        )?;
+        let (inbox, listener) = match component {
+            Some(_) => {
+                let inbox = open_inbox(&node, &event)?;
+                // The listener first: once a publisher sees a subscriber, its wake-ups reach
+                // us too.
+                let listener = inbox
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| setup_err(&event, "create the inbox listener", e))?;
+                (Some(inbox), Some(listener))
+            }
+            None => (None, None),
+        };
+        let (mut ports, mut subscribers) = (Vec::new(), Vec::new());
+        for (producer, port) in inputs {
+            let service = port_service(run, producer, port);
+            let factory = open_port(&node, &service)?;
+            subscribers.push(
+                factory
+                    .subscriber_builder()
+                    .buffer_size(PORT_BUFFER)
+                    .create()
+                    .map_err(|e| setup_err(&service, "create the subscriber", e))?,
+            );
+            ports.push(factory);
+        }
+        Ok(Self {
+            subscribers,
+            listener,
+            _ports: ports,
+            _inbox: inbox,
+            _node: node,
+            event,
+            spin: DEFAULT_SPIN,
+        })
+    }
+
+    /// Hands every message waiting on any port to `each(index, bytes)`, oldest first per port;
+    /// returns how many there were. Never blocks.
+    pub fn drain(&self, each: &mut impl FnMut(usize, &[u8])) -> Result<usize, FrameError> {
+        let mut count = 0;
+        for (index, subscriber) in self.subscribers.iter().enumerate() {
+            loop {
+                match subscriber.receive() {
+                    Ok(Some(sample)) => {
+                        count += 1;
+                        each(index, sample.payload());
+                    }
+                    Ok(None) => break,
+                    Err(e) => {
+                        return Err(FrameError::Receive {
+                            service: self.event.clone(),
+                            detail: format!("{e:?}"),
+                        });
+                    }
+                }
+            }
+        }
+        Ok(count)
+    }
+
+    /// Waits until a message arrives or `timeout` passes, then drains (see
+    /// [`ShmInbox::drain`]); `Ok(0)` on timeout. Polls for the first 20 µs (yielding between
+    /// checks), then sleeps on the inbox event, at most 20 ms at a time.
+    pub fn receive_timeout(
+        &self,
+        timeout: Duration,
+        each: &mut impl FnMut(usize, &[u8]),
+    ) -> Result<usize, FrameError> {
+        let start = Instant::now();
+        let spin = self.spin.min(timeout);
+        loop {
+            let n = self.drain(each)?;
+            if n > 0 {
+                return Ok(n);
+            }
+            let elapsed = start.elapsed();
+            if elapsed >= timeout {
+                return Ok(0);
+            }
+            if elapsed < spin {
+                std::thread::yield_now();
+                continue;
+            }
+            let slice = (timeout - elapsed).min(MAX_WAIT_SLICE);
+            let Some(listener) = &self.listener else {
+                std::thread::sleep(slice.min(Duration::from_millis(1)));
+                continue;
+            };
+            match listener.timed_wait(|_| {}, slice) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => {
+                    return Err(FrameError::Receive {
+                        service: self.event.clone(),
+                        detail: format!("waiting on the inbox event failed: {e:?}"),
+                    });
+                }
+            }
+        }
+    }
+}
