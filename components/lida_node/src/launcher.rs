@@ -372,6 +372,9 @@ pub fn launch(
         if !peers.is_empty() {
             args.extend(["--shm-peers".to_owned(), peers.join(",")]);
         }
+        if let Some(us) = options.placement.spin_us {
+            args.extend(["--spin-us".to_owned(), us.to_string()]);
+        }
         if group.host != "local" {
             println!(
                 "on host {}: {} {}",

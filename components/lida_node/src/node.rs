@@ -312,9 +312,10 @@ impl Reader {
 
     /// Sensory Memory's frames over iceoryx2: cycle frames become input 0, substep frames are
     /// counted.
-    fn frames(run: &str, sink: Sink) -> Result<Self, NodeError> {
+    fn frames(run: &str, sink: Sink, spin: Duration) -> Result<Self, NodeError> {
         use lida_transport::frames::{FLAG_CYCLE, FrameSubscriber};
-        let subscriber = FrameSubscriber::open(run)?;
+        let mut subscriber = FrameSubscriber::open(run)?;
+        subscriber.set_spin(spin);
         let run_id = lida_core::RunId::new(run);
         Ok(Self::spawn(move |stop| {
             let mut substeps = 0u64;
@@ -357,7 +358,8 @@ impl Reader {
             .iter()
             .map(|&i| (kind.inputs()[i].0.name(), kind.inputs()[i].1))
             .collect();
-        let inbox = ShmInbox::open(run, kind.name(), &ports)?;
+        let mut inbox = ShmInbox::open(run, kind.name(), &ports)?;
+        inbox.set_spin(wiring.spin);
         let keys: Vec<String> = indices
             .iter()
             .map(|&i| keys::data(run, kind.inputs()[i].0.name(), kind.inputs()[i].1))
@@ -450,7 +452,7 @@ pub fn run_component(
         !shm_frames && !wiring.over_shm(from, port)
     })?;
     let _frames = if shm_frames {
-        Some(Reader::frames(run, sink.clone())?)
+        Some(Reader::frames(run, sink.clone(), wiring.spin)?)
     } else {
         None
     };

@@ -16,6 +16,9 @@ use crate::graph::ComponentKind;
 use serde::Deserialize;
 use std::path::Path;
 
+/// The longest `spin_us` accepted: 10 ms.
+pub const MAX_SPIN_US: u64 = 10_000;
+
 /// One process of a placement.
 #[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -43,6 +46,11 @@ pub struct Placement {
     /// `zenoh`. They always go on Zenoh too, for observers and other hosts.
     #[serde(default)]
     pub messages: Option<String>,
+    /// How long, in µs, a node polls its shared-memory inputs for the next message before it
+    /// sleeps in the kernel (default 20). About a lockstep cycle (~200) runs lockstep ~2× faster
+    /// on a small machine by avoiding wake-ups, and keeps every CPU busy while it runs.
+    #[serde(default)]
+    pub spin_us: Option<u64>,
     /// The processes (`[[process]]`).
     #[serde(rename = "process")]
     pub processes: Vec<ProcessGroup>,
@@ -64,6 +72,7 @@ impl Placement {
         Self {
             frames: None,
             messages: None,
+            spin_us: None,
             processes: ComponentKind::ALL
                 .iter()
                 .map(|c| ProcessGroup {
@@ -79,6 +88,7 @@ impl Placement {
         Self {
             frames: None,
             messages: None,
+            spin_us: None,
             processes: vec![ProcessGroup {
                 components: ComponentKind::ALL.iter().map(|c| c.name().into()).collect(),
                 host: local(),
@@ -130,6 +140,9 @@ impl Placement {
     /// host, unless `messages = "zenoh"`.
     pub fn wiring(&self, index: usize) -> crate::wiring::Wiring {
         let mut wiring = crate::wiring::Wiring::zenoh(self.frames_mode());
+        if let Some(us) = self.spin_us {
+            wiring.spin = std::time::Duration::from_micros(us);
+        }
         if self.messages.as_deref() == Some("zenoh") {
             return wiring;
         }
@@ -178,6 +191,13 @@ impl Placement {
                 return Err(format!("{field} = `{v}`: one of `shm`, `zenoh`"));
             }
         }
+        if let Some(us) = self.spin_us
+            && us > MAX_SPIN_US
+        {
+            return Err(format!(
+                "spin_us = {us}: at most {MAX_SPIN_US} (polling longer than that only burns CPU)"
+            ));
+        }
         let mut seen = Vec::new();
         for (i, p) in self.processes.iter().enumerate() {
             if p.components.is_empty() {
@@ -225,6 +245,12 @@ mod tests {
         let mut p = Placement::one_per_component();
         p.messages = Some("udp".into());
         assert!(p.check().unwrap_err().contains("messages = `udp`"));
+        p.messages = None;
+        p.spin_us = Some(MAX_SPIN_US + 1);
+        assert!(p.check().unwrap_err().contains("spin_us = 10001"));
+        p.spin_us = Some(200);
+        assert!(p.check().is_ok());
+        assert_eq!(p.wiring(3).spin, std::time::Duration::from_micros(200));
     }
 
     #[test]

@@ -8,6 +8,8 @@
 
 use crate::frames::FramesMode;
 use crate::graph::ComponentKind;
+use lida_transport::frames::DEFAULT_SPIN;
+use std::time::Duration;
 
 /// A node process's paths.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -17,6 +19,9 @@ pub struct Wiring {
     /// Components on this host in other processes: messages to and from them travel over
     /// shared memory. Empty: everything over Zenoh.
     pub shm_peers: Vec<ComponentKind>,
+    /// How long a shared-memory input polls before it sleeps (see
+    /// `lida_transport::ports::ShmInbox::set_spin`).
+    pub spin: Duration,
 }
 
 impl Wiring {
@@ -25,6 +30,7 @@ impl Wiring {
         Self {
             frames,
             shm_peers: Vec::new(),
+            spin: DEFAULT_SPIN,
         }
     }
 
@@ -54,8 +60,8 @@ mod tests {
     #[test]
     fn peers_get_shared_memory_and_frames_keep_their_own_path() {
         let wiring = Wiring {
-            frames: FramesMode::Zenoh,
             shm_peers: vec![Environment, Pam, Sms, GlobalWorkspace],
+            ..Wiring::zenoh(FramesMode::Zenoh)
         };
         assert!(wiring.over_shm(Pam, "percept"));
         assert!(!wiring.over_shm(Csm, "situation"), "not a peer");

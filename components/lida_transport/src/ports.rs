@@ -38,11 +38,15 @@ use iceoryx2::prelude::*;
 use std::fmt;
 use std::time::{Duration, Instant};
 
-/// Depth of every port subscriber's buffer, in messages. Lockstep holds at most a couple per
+/// Depth of a consumer's buffer per port, in messages. Lockstep holds at most a couple per
 /// port in flight; the rest is headroom for free-run bursts.
 pub const PORT_BUFFER: usize = 64;
-/// Bytes a publisher's sample slots start with; larger messages grow them.
-pub const INITIAL_SLOT: usize = 16 * 1024;
+/// Depth of a polling reader's buffer per port (a recorder draining on a timer): it may fall
+/// this far behind before the publisher waits for it.
+pub const POLLING_BUFFER: usize = 1024;
+/// Bytes a publisher's sample slots start with (the paper's agent's messages are under 1 KiB);
+/// larger messages grow them.
+pub const INITIAL_SLOT: usize = 1024;
 /// Most publishers that may notify one inbox (a component's input ports).
 const MAX_NOTIFIERS: usize = 8;
 
@@ -66,7 +70,7 @@ fn open_port(node: &Node<Ipc>, service: &str) -> Result<PortService, FrameError>
         .publish_subscribe::<[u8]>()
         .enable_safe_overflow(false)
         .history_size(0)
-        .subscriber_max_buffer_size(PORT_BUFFER)
+        .subscriber_max_buffer_size(POLLING_BUFFER)
         .subscriber_max_borrowed_samples(2)
         .max_publishers(1)
         .max_subscribers(crate::frames::MAX_SUBSCRIBERS)
@@ -268,7 +272,11 @@ impl ShmInbox {
             subscribers.push(
                 factory
                     .subscriber_builder()
-                    .buffer_size(PORT_BUFFER)
+                    .buffer_size(if component.is_some() {
+                        PORT_BUFFER
+                    } else {
+                        POLLING_BUFFER
+                    })
                     .create()
                     .map_err(|e| setup_err(&service, "create the subscriber", e))?,
             );
@@ -283,6 +291,14 @@ impl ShmInbox {
             event,
             spin: DEFAULT_SPIN,
         })
+    }
+
+    /// Sets how long [`ShmInbox::receive_timeout`] polls (yielding the CPU between checks)
+    /// before it sleeps on the inbox event; [`DEFAULT_SPIN`] unless set. Polling for about a
+    /// lockstep cycle catches the next input without a kernel wake-up, at the price of keeping
+    /// the CPUs busy.
+    pub fn set_spin(&mut self, spin: Duration) {
+        self.spin = spin;
     }
 
     /// Hands every message waiting on any port to `each(index, bytes)`, oldest first per port;
@@ -311,7 +327,8 @@ impl ShmInbox {
 
     /// Waits until a message arrives or `timeout` passes, then drains (see
     /// [`ShmInbox::drain`]); `Ok(0)` on timeout. Polls for the first 20 µs (yielding between
-    /// checks), then sleeps on the inbox event, at most 20 ms at a time.
+    /// checks; see [`ShmInbox::set_spin`]), then sleeps on the inbox event, at most 20 ms at a
+    /// time.
     pub fn receive_timeout(
         &self,
         timeout: Duration,

@@ -42,6 +42,10 @@ pub struct NodeArgs {
     /// passes the placement's choice.
     #[arg(long, value_delimiter = ',')]
     shm_peers: Vec<String>,
+    /// How long, in µs, shared-memory inputs poll for the next message before sleeping (the
+    /// placement's `spin_us`).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(..=lida_node::placement::MAX_SPIN_US))]
+    spin_us: u64,
 }
 
 /// Runs `lida node`.
@@ -68,7 +72,11 @@ pub fn run(args: NodeArgs) -> Result<()> {
     session.config_file = args.zenoh_config;
     let frames = lida_node::frames::FramesMode::parse(&args.frames)
         .ok_or_else(|| anyhow::anyhow!("--frames `{}`: one of shm, zenoh", args.frames))?;
-    let wiring = lida_node::wiring::Wiring { frames, shm_peers };
+    let wiring = lida_node::wiring::Wiring {
+        frames,
+        shm_peers,
+        spin: std::time::Duration::from_micros(args.spin_us),
+    };
     lida_node::process::run_process(
         &kinds,
         &args.run_id,

@@ -136,6 +136,8 @@ pub struct RecordArgs {
     /// `component/port` (`lida launch --record` passes those its placement puts there). Their
     /// publishers then have no Zenoh subscriber to send to. With it, the recorder subscribes on
     /// Zenoh to the other ports of the component graph and the stats, not to every key of the run.
+    /// A recorder killed while reading shared memory leaves full buffers that block the run's
+    /// publishers until its dead iceoryx2 node is removed: `lida launch` does that at once.
     #[arg(long, value_delimiter = ',')]
     shm_ports: Vec<String>,
     /// How the recorder shares the CPU with the run: `background` (the default) takes only CPU

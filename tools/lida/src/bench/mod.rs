@@ -88,6 +88,32 @@ fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, Instant, Ins
     Ok((cycle, first, timing.ready.context("never ready")?, started))
 }
 
+/// The `spin_us` of the busy-polling row: about one lockstep cycle on this machine.
+const BUSY_SPIN_US: u64 = 200;
+
+/// Launches `options` with `placement` `rounds` times (fresh run ids): the median seconds per
+/// cycle, and every run's.
+fn launched_median(
+    options: &LaunchOptions,
+    placement: Placement,
+    rounds: usize,
+) -> Result<(f64, Vec<f64>)> {
+    let mut cycles = Vec::new();
+    for _ in 0..rounds.max(1) {
+        let fresh = LaunchOptions {
+            placement: placement.clone(),
+            protocol: Protocol {
+                run_id: RunId::new(crate::launch::fresh_run_id()),
+                ..options.protocol.clone()
+            },
+            listen: Some(free_loopback_endpoint()?),
+            ..options.clone()
+        };
+        cycles.push(launched_cycle(&fresh)?.0);
+    }
+    Ok((median(cycles.clone()), cycles))
+}
+
 /// Runs `lida bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
     if let Some(r) = &args.relay {
@@ -203,32 +229,53 @@ pub fn run(args: BenchArgs) -> Result<()> {
         median(live_rates),
         list_us(&recorded)
     );
-    let grouped = LaunchOptions {
-        placement: Placement {
-            frames: None,
-            messages: None,
-            processes: vec![
-                ProcessGroup {
-                    components: vec!["environment".into()],
-                    host: "local".into(),
-                },
-                ProcessGroup {
-                    components: lida_node::ComponentKind::ALL[1..]
-                        .iter()
-                        .map(|c| c.name().to_owned())
-                        .collect(),
-                    host: "local".into(),
-                },
-            ],
+    // The same lockstep, other placements: messages between processes over Zenoh (the path
+    // between hosts), nodes polling for about a cycle, the agent in one process.
+    let zenoh_messages = launched_median(
+        &options,
+        Placement {
+            messages: Some("zenoh".into()),
+            ..Placement::one_per_component()
         },
-        protocol: Protocol {
-            run_id: RunId::new(crate::launch::fresh_run_id()),
-            ..protocol.clone()
+        args.rounds,
+    )?;
+    println!(
+        "lockstep cycle, 9 processes, Zenoh messages {:>9.1} µs  ({:.0} cycles/s; runs: {})",
+        zenoh_messages.0 * 1e6,
+        1.0 / zenoh_messages.0,
+        list_us(&zenoh_messages.1)
+    );
+    let busy = launched_median(
+        &options,
+        Placement {
+            spin_us: Some(BUSY_SPIN_US),
+            ..Placement::one_per_component()
         },
-        listen: Some(free_loopback_endpoint()?),
-        ..options.clone()
+        args.rounds,
+    )?;
+    println!(
+        "lockstep cycle, 9 processes, spin_us = {BUSY_SPIN_US}  {:>9.1} µs  ({:.0} cycles/s; runs: {})",
+        busy.0 * 1e6,
+        1.0 / busy.0,
+        list_us(&busy.1)
+    );
+    let grouped = Placement {
+        processes: vec![
+            ProcessGroup {
+                components: vec!["environment".into()],
+                host: "local".into(),
+            },
+            ProcessGroup {
+                components: lida_node::ComponentKind::ALL[1..]
+                    .iter()
+                    .map(|c| c.name().to_owned())
+                    .collect(),
+                host: "local".into(),
+            },
+        ],
+        ..Placement::one_per_component()
     };
-    let (grouped_cycle, ..) = launched_cycle(&grouped)?;
+    let (grouped_cycle, _) = launched_median(&options, grouped, 1)?;
     println!(
         "lockstep cycle, 2 processes (env | agent)   {:>9.1} µs  ({:.0} cycles/s)",
         grouped_cycle * 1e6,
@@ -274,22 +321,26 @@ pub fn run(args: BenchArgs) -> Result<()> {
         list_us(&recorded_in)
     );
     let _ = std::fs::remove_dir_all(&dir);
-    // The critical path's first hop is an iceoryx2 frame, the other eight Zenoh messages:
-    // the ratio divides by what those hops cost raw, and also, as the issue words it, by
-    // every hop at the Zenoh price.
-    let zenoh_hops = CRITICAL_PATH_ZENOH_HOPS_WITH_SHM;
-    let raw_path = f64::from(zenoh_hops) * zenoh + shm;
+    // On one host every hop of the critical path is shared memory: the issue's ratio divides
+    // by the Zenoh price anyway, and the bare iceoryx2 ring says what LIDA costs over its
+    // transport. With messages over Zenoh, the first hop is an iceoryx2 frame, the other
+    // eight Zenoh messages.
     println!(
-        "cycle / ({zenoh_hops} zenoh hops + 1 iceoryx2 hop)         {:>9.2}   (goal ≤ 1.5)",
-        cycle / raw_path
-    );
-    println!(
-        "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                 {:>9.2}",
+        "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                 {:>9.2}   (goal ≤ 1.5; the hops are shared memory here)",
         cycle / (f64::from(CRITICAL_PATH_HOPS) * zenoh)
     );
     println!(
-        "cycle / bare ring of {processes} processes             {:>9.2}   (LIDA's cost over the transport)",
-        cycle / bare_ring
+        "cycle / iceoryx2 ring of {processes} processes         {:>9.2}   (LIDA's cost over its transport)",
+        cycle / shm_ring
+    );
+    let zenoh_hops = CRITICAL_PATH_ZENOH_HOPS_WITH_SHM;
+    println!(
+        "Zenoh messages: cycle / ({zenoh_hops} zenoh + 1 iceoryx2 hop) {:>9.2}",
+        zenoh_messages.0 / (f64::from(zenoh_hops) * zenoh + shm)
+    );
+    println!(
+        "Zenoh messages: cycle / bare zenoh ring     {:>9.2}",
+        zenoh_messages.0 / bare_ring
     );
     println!(
         "launch to first cycle                       {:>9.1} ms  (goal < 1000; components up after {:.1} ms)",
