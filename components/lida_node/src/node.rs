@@ -1,7 +1,9 @@
 //! The node runner: one component of the agent as a Zenoh participant. It subscribes to its
-//! input ports, declares its liveliness token once it listens, waits for the launcher's start
-//! (which carries the protocol and seed), and then processes a cycle whenever every input port
-//! holds a message (lockstep: one message per port per cycle, FIFO per publisher).
+//! input ports (on Zenoh, or in its shared-memory inbox for producers on this host in other
+//! processes, as its [`Wiring`] says), declares its liveliness token once it listens, waits
+//! for the launcher's start (which carries the protocol and seed), and then processes a cycle
+//! whenever every input port holds a message (lockstep: one message per port per cycle, FIFO
+//! per publisher), in the thread that delivered the last one.
 
 use crate::adapters::{Adapter, CycleError};
 use crate::frames::{FramesMode, sensor_frame};

@@ -229,6 +229,18 @@ impl Recorder {
         Ok(())
     }
 
+    /// Writes a sensory frame already at hand with its JSON (`json` must encode `frame`): as
+    /// [`Recorder::write`] on the frame's key, without parsing the JSON back.
+    pub fn write_frame(
+        &mut self,
+        key: &str,
+        frame: &SensorFrame,
+        json: &[u8],
+    ) -> Result<(), RecordError> {
+        self.write_message(key, Some(frame.stamp.virtual_ns), json)?;
+        self.frame_written(key, frame)
+    }
+
     /// After a frame: its scene, and its stamp for the trial end.
     fn frame_written(&mut self, frame_key: &str, frame: &SensorFrame) -> Result<(), RecordError> {
         self.draw(frame_key, frame)?;

@@ -298,8 +298,9 @@ pub fn record(args: RecordArgs) -> Result<()> {
                 } else {
                     // The cycle frame carries every field exactly: its JSON is the bytes
                     // the environment puts on Zenoh.
-                    let frame = lida_transport::encode(&sensor_frame(&raw, &run_id));
-                    recorder.write(&frame_key, None, &frame)?;
+                    let frame = sensor_frame(&raw, &run_id);
+                    let json = lida_transport::encode(&frame);
+                    recorder.write_frame(&frame_key, &frame, &json)?;
                 }
             }
         }

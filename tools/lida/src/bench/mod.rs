@@ -1,11 +1,13 @@
 //! `lida bench`: the distributed runtime's speed, measured in one run on this machine.
 //!
 //! Prints: the raw one-way latency of one Zenoh hop on loopback (ping-pong between two
-//! processes over TCP, halved; back to back and after 1 ms idle), a bare Zenoh ring of as many
-//! processes as the cycle has, one iceoryx2 frame (ping-pong, halved), the lockstep cycle with
-//! every module in its own process (`lida launch`), with and without recording, the in-process
-//! cycle with and without recording, the ratios of cycle to raw hops, and the time from launch
-//! to the first cycle. Medians; nothing is asserted.
+//! processes over TCP, halved; back to back and after 1 ms idle), bare rings of as many
+//! processes as the cycle has over Zenoh and over iceoryx2, one iceoryx2 frame (ping-pong
+//! between threads, halved), the lockstep cycle with every module in its own process (`lida
+//! launch`: messages over shared memory, with and without recording; messages over Zenoh;
+//! busy polling), the two-process cycle, the in-process cycle with and without recording, the
+//! ratios of cycle to raw hops, and the time from launch to the first cycle. Medians of
+//! alternating rounds; nothing is asserted.
 
 use crate::defaults;
 use anyhow::{Context, Result, anyhow};
@@ -32,7 +34,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 3000)]
     steps: u32,
     /// Rounds of (plain, recorded) launched runs; medians are reported.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 5)]
     rounds: usize,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
@@ -217,7 +219,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let cycle = median(plain.clone());
     let recorded_cycle = median(recorded.clone());
     println!(
-        "lockstep cycle, 9 processes                 {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000; runs: {})",
+        "lockstep cycle, 9 processes (shared memory) {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000; runs: {})",
         cycle * 1e6,
         1.0 / cycle,
         list_us(&plain)
@@ -254,7 +256,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         args.rounds,
     )?;
     println!(
-        "lockstep cycle, 9 processes, spin_us = {BUSY_SPIN_US}  {:>9.1} µs  ({:.0} cycles/s; runs: {})",
+        "lockstep cycle, 9 processes, spin_us = {BUSY_SPIN_US} {:>9.1} µs  ({:.0} cycles/s; runs: {})",
         busy.0 * 1e6,
         1.0 / busy.0,
         list_us(&busy.1)
@@ -326,20 +328,20 @@ pub fn run(args: BenchArgs) -> Result<()> {
     // transport. With messages over Zenoh, the first hop is an iceoryx2 frame, the other
     // eight Zenoh messages.
     println!(
-        "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                 {:>9.2}   (goal ≤ 1.5; the hops are shared memory here)",
+        "cycle / ({CRITICAL_PATH_HOPS} hops × zenoh hop)                {:>9.2}   (goal ≤ 1.5; the hops are shared memory here)",
         cycle / (f64::from(CRITICAL_PATH_HOPS) * zenoh)
     );
     println!(
-        "cycle / iceoryx2 ring of {processes} processes         {:>9.2}   (LIDA's cost over its transport)",
+        "cycle / iceoryx2 ring of {processes} processes        {:>9.2}   (LIDA's cost over its transport)",
         cycle / shm_ring
     );
     let zenoh_hops = CRITICAL_PATH_ZENOH_HOPS_WITH_SHM;
     println!(
-        "Zenoh messages: cycle / ({zenoh_hops} zenoh + 1 iceoryx2 hop) {:>9.2}",
+        "Zenoh messages: cycle / ({zenoh_hops} zenoh + 1 iox2)  {:>9.2}   (the issue's ratio on the Zenoh path)",
         zenoh_messages.0 / (f64::from(zenoh_hops) * zenoh + shm)
     );
     println!(
-        "Zenoh messages: cycle / bare zenoh ring     {:>9.2}",
+        "Zenoh messages: cycle / bare zenoh ring     {:>9.2}   (LIDA's cost over Zenoh)",
         zenoh_messages.0 / bare_ring
     );
     println!(
