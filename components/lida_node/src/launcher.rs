@@ -13,6 +13,7 @@ use lida_transport::session::free_loopback_endpoint;
 use lida_transport::{Mode, SessionOptions, TransportError, decode, encode, keys};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -106,6 +107,9 @@ pub enum LaunchError {
     /// A message could not be decoded.
     #[error(transparent)]
     Decode(#[from] lida_transport::DecodeError),
+    /// Shared memory (iceoryx2) could not be set up.
+    #[error(transparent)]
+    Shm(#[from] lida_transport::frames::FrameError),
 }
 
 enum Event {
@@ -212,6 +216,49 @@ fn subscribe(
         .map_err(|e| TransportError::declare("subscriber", &key, e))
 }
 
+/// How often the launcher polls the SMS's outputs in shared memory.
+const SMS_POLL: Duration = Duration::from_millis(1);
+
+/// The launcher's reader of the SMS's outputs over shared memory: a thread that drains a
+/// polling subscriber every [`SMS_POLL`] into the launcher's events. Dropping it stops it.
+struct SmsReader {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl SmsReader {
+    fn start(run: &str, tx: mpsc::Sender<Event>) -> Result<Self, LaunchError> {
+        let ports = lida_transport::ports::ShmInbox::open_polling(run, &[("sms", "output")])?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            while !flag.load(Ordering::Relaxed) {
+                std::thread::sleep(SMS_POLL);
+                let drained = ports.drain(&mut |_, bytes| {
+                    let _ = tx.send(Event::Sms(bytes.to_vec()));
+                });
+                if let Err(e) = drained {
+                    tracing::error!("the SMS's outputs over iceoryx2: {e}");
+                    return;
+                }
+            }
+        });
+        Ok(Self {
+            stop,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl Drop for SmsReader {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 /// Launches the graph, runs the protocol and stops everything. Returns the run's report, as
 /// the environment node accounted it.
 pub fn launch(
@@ -253,13 +300,25 @@ pub fn launch(
             TransportError::declare("liveliness token", &keys::alive(&run, LAUNCHER), e)
         })?;
     let env = ComponentKind::Environment.name();
+    // A killed earlier run may have left iceoryx2 resources behind.
+    match lida_transport::frames::cleanup_stale() {
+        Ok(0) => {}
+        Ok(n) => tracing::info!("removed {n} stale iceoryx2 node(s)"),
+        Err(e) => tracing::warn!("iceoryx2 cleanup: {e}"),
+    }
+    // The SMS's outputs: from shared memory when they travel there (polled, so the SMS wakes
+    // no one for the launcher and its Zenoh copy has no subscriber), else over Zenoh.
+    let sms_output = (ComponentKind::Sms, "output");
+    let (_sms_reader, _sms_sub) = if options.placement.local_shm_ports().contains(&sms_output) {
+        (Some(SmsReader::start(&run, tx.clone())?), None)
+    } else {
+        let key = keys::data(&run, ComponentKind::Sms.name(), "output");
+        (
+            None,
+            Some(subscribe(&session, key, tx.clone(), Event::Sms)?),
+        )
+    };
     let _subs = [
-        subscribe(
-            &session,
-            keys::data(&run, ComponentKind::Sms.name(), "output"),
-            tx.clone(),
-            Event::Sms,
-        )?,
         subscribe(
             &session,
             keys::data(&run, env, "trial"),
@@ -280,12 +339,6 @@ pub fn launch(
         )?,
     ];
     drop(tx);
-    // A killed earlier run may have left iceoryx2 resources behind.
-    match lida_transport::frames::cleanup_stale() {
-        Ok(0) => {}
-        Ok(n) => tracing::info!("removed {n} stale iceoryx2 node(s)"),
-        Err(e) => tracing::warn!("iceoryx2 cleanup: {e}"),
-    }
     let frames = options.placement.frames_mode();
     // Across hosts, peers cannot reach each other's loopback links: everything goes through
     // the router.
