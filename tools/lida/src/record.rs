@@ -337,7 +337,10 @@ fn keys_not_on_shm(run: &str, shm: &[(ComponentKind, &str)], frames: bool) -> Ve
     let mut keys: Vec<String> = ComponentKind::ALL
         .iter()
         .flat_map(|&k| k.outputs().iter().map(move |&p| (k, p)))
-        .filter(|port| !shm.contains(port) && !(frames && *port == frame_port))
+        .filter(|port| {
+            let from_shm = shm.contains(port) || (frames && *port == frame_port);
+            !from_shm
+        })
         .map(|(k, p)| keys::data(run, k.name(), p))
         .collect();
     if !frames {
