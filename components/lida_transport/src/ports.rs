@@ -26,17 +26,17 @@
 //! grows them (to the next power of two) when a message does not fit.
 
 use crate::frames::{
-    DEFAULT_BLOCK_TIMEOUT, DEFAULT_SPIN, FrameError, Ipc, MAX_WAIT_SLICE, check_run_id,
-    create_node, init_iceoryx2, setup_err,
+    DEFAULT_BLOCK_TIMEOUT, DEFAULT_SPIN, FrameError, Ipc, check_run_id, create_node, init_iceoryx2,
+    poll_then_wait, setup_err,
 };
-use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::prelude::*;
 use std::fmt;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Depth of a consumer's buffer per port, in messages. Lockstep holds at most a couple per
 /// port in flight; the rest is headroom for free-run bursts.
@@ -334,35 +334,13 @@ impl ShmInbox {
         timeout: Duration,
         each: &mut impl FnMut(usize, &[u8]),
     ) -> Result<usize, FrameError> {
-        let start = Instant::now();
-        let spin = self.spin.min(timeout);
-        loop {
-            let n = self.drain(each)?;
-            if n > 0 {
-                return Ok(n);
-            }
-            let elapsed = start.elapsed();
-            if elapsed >= timeout {
-                return Ok(0);
-            }
-            if elapsed < spin {
-                std::thread::yield_now();
-                continue;
-            }
-            let slice = (timeout - elapsed).min(MAX_WAIT_SLICE);
-            let Some(listener) = &self.listener else {
-                std::thread::sleep(slice.min(Duration::from_millis(1)));
-                continue;
-            };
-            match listener.timed_wait(|_| {}, slice) {
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => {
-                    return Err(FrameError::Receive {
-                        service: self.event.clone(),
-                        detail: format!("waiting on the inbox event failed: {e:?}"),
-                    });
-                }
-            }
-        }
+        let found = poll_then_wait(
+            self.spin,
+            timeout,
+            self.listener.as_ref(),
+            &self.event,
+            || Ok(Some(self.drain(each)?).filter(|&n| n > 0)),
+        )?;
+        Ok(found.unwrap_or(0))
     }
 }

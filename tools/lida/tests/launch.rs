@@ -103,50 +103,45 @@ fn lockstep_launch_is_bit_identical_to_run_and_two_runs_do_not_collide() {
     assert_no_orphans(&rb);
 }
 
+/// `lida launch` of seed 9 (2 trials × 80 steps) under `placement` (none: the default), as
+/// run `run`: the finished process's output.
+fn launch_seed_9(run: &str, placement: Option<&str>) -> Output {
+    let mut cmd = lida();
+    cmd.env("RUST_LOG", "error,lida_node=info").args([
+        "launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", run,
+    ]);
+    if let Some(p) = placement {
+        cmd.args(["--placement", p]);
+    }
+    cmd.output().unwrap()
+}
+
 #[test]
 fn grouped_processes_with_frames_over_zenoh_and_shm_frames_give_the_same_run() {
     let dir = tempfile::tempdir().unwrap();
     let expect = in_process("9", &dir.path().join("r.jsonl"));
     let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
-    // Two processes, frames over Zenoh.
-    let run = run_id("grouped");
-    let out = lida()
-        .args([
-            "launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run,
-        ])
-        .args(["--placement", "examples/placements/two_processes.toml"])
-        .output()
-        .unwrap();
-    assert_eq!(json(&ok(out, "grouped launch")), json(&expect));
-    assert_no_orphans(&run);
-    // One process per component, frames over iceoryx2: every substep frame reached Sensory Memory.
-    let run = run_id("shm");
-    let out = lida()
-        .env("RUST_LOG", "error,lida_node=info")
-        .args([
-            "launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run,
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(json(&ok(out, "shm launch")), json(&expect));
-    // 2 trials × 80 steps × 5 substeps (paper_arena.toml).
-    assert!(
-        stderr.contains("800 substep frames over iceoryx2"),
-        "{stderr}"
-    );
-    assert_no_orphans(&run);
-    // Busy polling (spin_us = 200) changes the timing only.
-    let run = run_id("busy");
-    let out = lida()
-        .args([
-            "launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", &run,
-        ])
-        .args(["--placement", "examples/placements/busy_polling.toml"])
-        .output()
-        .unwrap();
-    assert_eq!(json(&ok(out, "busy-polling launch")), json(&expect));
-    assert_no_orphans(&run);
+    for (tag, placement) in [
+        // Two processes, frames over Zenoh.
+        ("grouped", Some("examples/placements/two_processes.toml")),
+        // One process per component, frames and messages over iceoryx2.
+        ("shm", None),
+        // Busy polling (spin_us = 200) changes the timing only.
+        ("busy", Some("examples/placements/busy_polling.toml")),
+    ] {
+        let run = run_id(tag);
+        let out = launch_seed_9(&run, placement);
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(json(&ok(out, tag)), json(&expect), "{tag}");
+        if placement.is_none() {
+            // 2 trials × 80 steps × 5 substeps (paper_arena.toml): all reached Sensory Memory.
+            assert!(
+                stderr.contains("800 substep frames over iceoryx2"),
+                "{stderr}"
+            );
+        }
+        assert_no_orphans(&run);
+    }
 }
 
 #[test]

@@ -87,7 +87,7 @@ pub const DEFAULT_SPIN: Duration = Duration::from_micros(20);
 
 /// How long one kernel wait in [`FrameSubscriber::receive_timeout`] lasts at most before the
 /// buffer is checked again (a safety net; normally the publisher's event wakes it earlier).
-pub(crate) const MAX_WAIT_SLICE: Duration = Duration::from_millis(20);
+const MAX_WAIT_SLICE: Duration = Duration::from_millis(20);
 /// Longest run id accepted: the longest service name must fit iceoryx2's 255 characters.
 const MAX_RUN_ID_LEN: usize = 200;
 
@@ -468,38 +468,53 @@ impl FrameSubscriber {
     /// after each frame. Each sleep lasts at most 20 ms, after which the buffer is checked again
     /// anyway. No long busy spinning.
     pub fn receive_timeout(&self, timeout: Duration) -> Result<Option<RawFrame>, FrameError> {
-        let start = Instant::now();
-        let spin = self.spin.min(timeout);
-        loop {
-            if let Some(frame) = self.try_receive()? {
-                return Ok(Some(frame));
-            }
-            if start.elapsed() >= spin {
-                break;
-            }
-            std::thread::yield_now();
+        poll_then_wait(
+            self.spin,
+            timeout,
+            self.listener.as_ref(),
+            &self.service,
+            || self.try_receive(),
+        )
+    }
+}
+
+/// Calls `ready` until it yields something or `timeout` passes (`Ok(None)`): first polling,
+/// with `yield_now` between calls, for `spin`; then sleeping on `listener`'s event (without
+/// one, 1 ms at a time) between calls, at most [`MAX_WAIT_SLICE`] at a time. `service` names
+/// the waiting side in errors.
+pub(crate) fn poll_then_wait<T>(
+    spin: Duration,
+    timeout: Duration,
+    listener: Option<&Listener<Ipc>>,
+    service: &str,
+    mut ready: impl FnMut() -> Result<Option<T>, FrameError>,
+) -> Result<Option<T>, FrameError> {
+    let start = Instant::now();
+    let spin = spin.min(timeout);
+    loop {
+        if let Some(found) = ready()? {
+            return Ok(Some(found));
         }
-        loop {
-            if let Some(frame) = self.try_receive()? {
-                return Ok(Some(frame));
-            }
-            let elapsed = start.elapsed();
-            if elapsed >= timeout {
-                return Ok(None);
-            }
-            let slice = (timeout - elapsed).min(MAX_WAIT_SLICE);
-            let Some(listener) = &self.listener else {
-                std::thread::sleep(slice.min(Duration::from_millis(1)));
-                continue;
-            };
-            match listener.timed_wait(|_| {}, slice) {
-                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => {
-                    return Err(FrameError::Receive {
-                        service: self.service.clone(),
-                        detail: format!("waiting on the frames-ready event failed: {e:?}"),
-                    });
-                }
+        let elapsed = start.elapsed();
+        if elapsed >= timeout {
+            return Ok(None);
+        }
+        if elapsed < spin {
+            std::thread::yield_now();
+            continue;
+        }
+        let slice = (timeout - elapsed).min(MAX_WAIT_SLICE);
+        let Some(listener) = listener else {
+            std::thread::sleep(slice.min(Duration::from_millis(1)));
+            continue;
+        };
+        match listener.timed_wait(|_| {}, slice) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+            Err(e) => {
+                return Err(FrameError::Receive {
+                    service: service.to_owned(),
+                    detail: format!("waiting on its event failed: {e:?}"),
+                });
             }
         }
     }
