@@ -407,6 +407,10 @@ impl Lockstep {
             return Ok(false);
         }
         let frames = &self.publishers.frames;
+        // Sensory Memory wakes while the world steps, and polls for the frames.
+        if let FrameSink::Shm(p) = frames {
+            p.wake();
+        }
         let mut sent = Ok(());
         self.world
             .apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {

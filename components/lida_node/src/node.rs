@@ -543,6 +543,10 @@ impl Lockstep {
                 return Ok(());
             };
             self.processed += 1;
+            // The consumers wake while the module works, and poll for its output.
+            if let Some(shm) = &self.shm {
+                shm.wake();
+            }
             let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
             for payload in outputs {
                 // The consumers on this host first: they are the critical path.

@@ -47,8 +47,9 @@ pub struct Placement {
     #[serde(default)]
     pub messages: Option<String>,
     /// How long, in µs, a node polls its shared-memory inputs for the next message before it
-    /// sleeps in the kernel (default 20). About a lockstep cycle (~200) runs lockstep ~2× faster
-    /// on a small machine by avoiding wake-ups, and keeps every CPU busy while it runs.
+    /// sleeps in the kernel, and after each wake-up (default 100: producers wake their
+    /// consumers when they start computing a message, so the consumers poll while it is
+    /// computed). 0 sleeps at once: the least CPU, about half the lockstep rate.
     #[serde(default)]
     pub spin_us: Option<u64>,
     /// The processes (`[[process]]`).

@@ -8,10 +8,12 @@
 //! and a subscriber per input port. A [`ShmPublisher`] sends the bytes, then notifies the inbox
 //! of every consumer it was created for.
 //!
-//! One hop costs one kernel wake-up (a unix datagram, after a 20 µs poll that catches messages
-//! that follow quickly), instead of Zenoh's TCP write, reactor wake and task hand-offs: on
-//! this 2-core machine a ring of nine processes takes ~170 µs a round this way and ~1 ms over
-//! Zenoh (`lida bench`).
+//! One hop costs at most one kernel wake-up (a unix datagram), instead of Zenoh's TCP write,
+//! reactor wake and task hand-offs: on this 2-core machine a ring of nine processes takes
+//! ~0.15–0.25 ms a round this way when each sleeps at once, and ~0.9 ms over Zenoh (`lida
+//! bench`). A publisher can wake its consumers ahead of a message ([`ShmPublisher::wake`]),
+//! when it starts computing one: their wake-up then overlaps the computation and they poll
+//! for the message ([`crate::frames::DEFAULT_SPIN`], 100 µs).
 //!
 //! # Delivery guarantees
 //!
@@ -168,6 +170,16 @@ impl ShmPublisher {
         &self.service
     }
 
+    /// Wakes the consumers' inboxes without a message, so that they poll when the next one
+    /// comes: call it when one is about to be computed, and their wake-up overlaps the work.
+    pub fn wake(&self) {
+        for notifier in &self.notifiers {
+            if let Err(e) = notifier.notify() {
+                tracing::debug!(service = %self.service, error = ?e, "inbox notification failed");
+            }
+        }
+    }
+
     /// Sends `bytes` to every subscriber of the port, then wakes the consumers' inboxes.
     /// Blocks while a subscriber's buffer is full (see the module docs).
     pub fn publish(&self, bytes: &[u8]) -> Result<(), FrameError> {
@@ -294,9 +306,8 @@ impl ShmInbox {
     }
 
     /// Sets how long [`ShmInbox::receive_timeout`] polls (yielding the CPU between checks)
-    /// before it sleeps on the inbox event; [`DEFAULT_SPIN`] unless set. Polling for about a
-    /// lockstep cycle catches the next input without a kernel wake-up, at the price of keeping
-    /// the CPUs busy.
+    /// when it starts waiting and after each wake-up, before it sleeps on the inbox event;
+    /// [`DEFAULT_SPIN`] unless set. Zero sleeps at once: the least CPU, the slowest hops.
     pub fn set_spin(&mut self, spin: Duration) {
         self.spin = spin;
     }
@@ -326,9 +337,9 @@ impl ShmInbox {
     }
 
     /// Waits until a message arrives or `timeout` passes, then drains (see
-    /// [`ShmInbox::drain`]); `Ok(0)` on timeout. Polls for the first 20 µs (yielding between
+    /// [`ShmInbox::drain`]); `Ok(0)` on timeout. Polls for the first 100 µs (yielding between
     /// checks; see [`ShmInbox::set_spin`]), then sleeps on the inbox event, at most 20 ms at a
-    /// time.
+    /// time, polling again after each wake-up.
     pub fn receive_timeout(
         &self,
         timeout: Duration,

@@ -44,7 +44,7 @@ pub struct NodeArgs {
     shm_peers: Vec<String>,
     /// How long, in µs, shared-memory inputs poll for the next message before sleeping (the
     /// placement's `spin_us`).
-    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(..=lida_node::placement::MAX_SPIN_US))]
+    #[arg(long, default_value_t = lida_transport::frames::DEFAULT_SPIN.as_micros() as u64, value_parser = clap::value_parser!(u64).range(..=lida_node::placement::MAX_SPIN_US))]
     spin_us: u64,
 }
 

@@ -126,8 +126,8 @@ fn grouped_processes_with_frames_over_zenoh_and_shm_frames_give_the_same_run() {
         ("grouped", Some("examples/placements/two_processes.toml")),
         // One process per component, frames and messages over iceoryx2.
         ("shm", None),
-        // Busy polling (spin_us = 200) changes the timing only.
-        ("busy", Some("examples/placements/busy_polling.toml")),
+        // Nodes that never poll (spin_us = 0): the timing changes, nothing else.
+        ("quiet", Some("examples/placements/quiet.toml")),
     ] {
         let run = run_id(tag);
         let out = launch_seed_9(&run, placement);

@@ -7,7 +7,9 @@
 //! - `lida/<run_id>/environment/frames` ([`service_name`]): publish-subscribe of [`RawFrame`],
 //! - `lida/<run_id>/environment/frames-ready` ([`ready_event_name`]): an event the publisher
 //!   notifies after every frame, so that [`FrameSubscriber::receive_timeout`] sleeps in the
-//!   kernel instead of polling (after a 20 µs poll, [`DEFAULT_SPIN`]).
+//!   kernel instead of polling (after a 100 µs poll, [`DEFAULT_SPIN`]). The publisher may also
+//!   notify it ahead of a frame ([`FramePublisher::wake`]): the subscriber then wakes while
+//!   the frame is computed and polls for it.
 //!
 //! # Delivery guarantees (lockstep)
 //!
@@ -80,10 +82,11 @@ pub const MAX_SUBSCRIBERS: usize = 4;
 /// it returns [`FrameError::Backpressure`].
 pub const DEFAULT_BLOCK_TIMEOUT: Duration = Duration::from_secs(30);
 
-/// How long [`FrameSubscriber::receive_timeout`] polls the buffer (yielding between checks)
-/// before it sleeps on the frames-ready event, unless changed with
-/// [`FrameSubscriber::set_spin`].
-pub const DEFAULT_SPIN: Duration = Duration::from_micros(20);
+/// How long [`FrameSubscriber::receive_timeout`] (and a port inbox) polls the buffer
+/// (yielding between checks) when it starts waiting and after each wake-up, before it sleeps
+/// on its event, unless changed with [`FrameSubscriber::set_spin`]. Long enough to span the
+/// computation a [`FramePublisher::wake`] announces (a physics step, a module's cycle).
+pub const DEFAULT_SPIN: Duration = Duration::from_micros(100);
 
 /// How long one kernel wait in [`FrameSubscriber::receive_timeout`] lasts at most before the
 /// buffer is checked again (a safety net; normally the publisher's event wakes it earlier).
@@ -329,6 +332,15 @@ impl FramePublisher {
         }
     }
 
+    /// Wakes the subscribers without a frame, so that they poll (see
+    /// [`FrameSubscriber::receive_timeout`]) when the next frame comes: call it when one is
+    /// about to be computed, and the subscriber's wake-up overlaps the computation.
+    pub fn wake(&self) {
+        if let Err(e) = self.notifier.notify() {
+            tracing::debug!(service = %self.service, error = ?e, "frames-ready notification failed");
+        }
+    }
+
     /// Publishes one frame to every connected subscriber, then notifies the frames-ready event.
     ///
     /// Blocks while a subscriber's buffer is full; errs with [`FrameError::Backpressure`] if
@@ -453,20 +465,22 @@ impl FrameSubscriber {
     }
 
     /// Sets how long [`FrameSubscriber::receive_timeout`] polls (yielding the CPU between
-    /// checks) before it sleeps on the event; [`DEFAULT_SPIN`] unless set. `Duration::ZERO`
-    /// sleeps at once (one-way latency then ~40 µs instead of ~1 µs).
+    /// checks), when it starts waiting and after each wake-up, before it sleeps on the event;
+    /// [`DEFAULT_SPIN`] unless set. `Duration::ZERO` sleeps at once (one-way latency then
+    /// ~40 µs instead of ~1 µs).
     pub fn set_spin(&mut self, spin: Duration) {
         self.spin = spin;
     }
 
     /// Blocks until a frame arrives or `timeout` passes (`Ok(None)`).
     ///
-    /// Waiting is event-driven, after a short poll: for the first [`DEFAULT_SPIN`] (20 µs, see
-    /// [`FrameSubscriber::set_spin`]) the buffer is polled with `yield_now` between checks, which
-    /// catches a frame that follows quickly in lockstep at ~1 µs; then the thread sleeps in the
-    /// kernel on the frames-ready event (a unix datagram socket), which the publisher notifies
-    /// after each frame. Each sleep lasts at most 20 ms, after which the buffer is checked again
-    /// anyway. No long busy spinning.
+    /// Waiting is event-driven, after a short poll: for the first [`DEFAULT_SPIN`] (100 µs,
+    /// see [`FrameSubscriber::set_spin`]) the buffer is polled with `yield_now` between checks,
+    /// which catches a frame that follows quickly in lockstep at ~1 µs; then the thread sleeps
+    /// in the kernel on the frames-ready event (a unix datagram socket), which the publisher
+    /// notifies after each frame (and ahead of one, [`FramePublisher::wake`]); after each
+    /// wake-up it polls again for as long. Each sleep lasts at most 20 ms, after which the
+    /// buffer is checked again anyway.
     pub fn receive_timeout(&self, timeout: Duration) -> Result<Option<RawFrame>, FrameError> {
         poll_then_wait(
             self.spin,
@@ -480,8 +494,8 @@ impl FrameSubscriber {
 
 /// Calls `ready` until it yields something or `timeout` passes (`Ok(None)`): first polling,
 /// with `yield_now` between calls, for `spin`; then sleeping on `listener`'s event (without
-/// one, 1 ms at a time) between calls, at most [`MAX_WAIT_SLICE`] at a time. `service` names
-/// the waiting side in errors.
+/// one, 1 ms at a time) between calls, at most [`MAX_WAIT_SLICE`] at a time, polling for
+/// `spin` again after each wake-up. `service` names the waiting side in errors.
 pub(crate) fn poll_then_wait<T>(
     spin: Duration,
     timeout: Duration,
@@ -490,16 +504,17 @@ pub(crate) fn poll_then_wait<T>(
     mut ready: impl FnMut() -> Result<Option<T>, FrameError>,
 ) -> Result<Option<T>, FrameError> {
     let start = Instant::now();
-    let spin = spin.min(timeout);
+    let mut spin_until = start + spin.min(timeout);
     loop {
         if let Some(found) = ready()? {
             return Ok(Some(found));
         }
-        let elapsed = start.elapsed();
+        let now = Instant::now();
+        let elapsed = now - start;
         if elapsed >= timeout {
             return Ok(None);
         }
-        if elapsed < spin {
+        if now < spin_until {
             std::thread::yield_now();
             continue;
         }
@@ -509,6 +524,9 @@ pub(crate) fn poll_then_wait<T>(
             continue;
         };
         match listener.timed_wait(|_| {}, slice) {
+            // Woken: what the wake-up announced may still be on its way (see
+            // `FramePublisher::wake`): poll again for a while.
+            Ok(n) if n > 0 => spin_until = Instant::now() + spin,
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
             Err(e) => {
                 return Err(FrameError::Receive {

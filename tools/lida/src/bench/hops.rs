@@ -162,8 +162,9 @@ pub fn iceoryx2_hop(round_trips: usize) -> Result<f64> {
 
 /// A relay process of the iceoryx2 ring: every frame on run `input`'s frame service is
 /// published at once on run `output`'s, until a frame with step `u32::MAX` (passed on).
-pub fn relay_shm(input: &str, output: &str) -> Result<()> {
-    let sub = FrameSubscriber::open(input)?;
+pub fn relay_shm(input: &str, output: &str, spin: Duration) -> Result<()> {
+    let mut sub = FrameSubscriber::open(input)?;
+    sub.set_spin(spin);
     let publisher = FramePublisher::create(output)?;
     publisher.wait_for_subscribers(1, Duration::from_secs(10))?;
     loop {
@@ -180,17 +181,19 @@ pub fn relay_shm(input: &str, output: &str) -> Result<()> {
 }
 
 /// A ring of iceoryx2 frame services through `relays` child processes and this one, each
-/// woken by its frames-ready event: the median time of one round, in seconds. It is the
-/// cycle's shape with shared memory on every hop.
-pub fn ring_shm(relays: usize, rounds: Rounds) -> Result<f64> {
+/// polling for `spin` and then sleeping on its frames-ready event: the median time of one
+/// round, in seconds. It is the cycle's shape with shared memory on every hop.
+pub fn ring_shm(relays: usize, rounds: Rounds, spin: Duration) -> Result<f64> {
     let base = crate::launch::fresh_run_id();
     let run = |i: usize| format!("{base}-r{i}");
     let first = FramePublisher::create(&run(0))?;
-    let last = FrameSubscriber::open(&run(relays))?;
+    let mut last = FrameSubscriber::open(&run(relays))?;
+    last.set_spin(spin);
+    let spin_us = spin.as_micros().to_string();
     let mut children = Vec::with_capacity(relays);
     for i in 0..relays {
         let child = std::process::Command::new(std::env::current_exe()?)
-            .args(["bench", "--relay-shm", &run(i), &run(i + 1)])
+            .args(["bench", "--relay-shm", &run(i), &run(i + 1), &spin_us])
             .spawn()
             .context("starting an iceoryx2 relay process")?;
         children.push(child);

@@ -5,7 +5,7 @@
 //! processes as the cycle has over Zenoh and over iceoryx2, one iceoryx2 frame (ping-pong
 //! between threads, halved), the lockstep cycle with every module in its own process (`lida
 //! launch`: messages over shared memory, with and without recording; messages over Zenoh;
-//! busy polling), the two-process cycle, the in-process cycle with and without recording, the
+//! nodes that never poll), the two-process cycle, the in-process cycle with and without recording, the
 //! ratios of cycle to raw hops, and the time from launch to the first cycle. Medians of
 //! alternating rounds; nothing is asserted.
 
@@ -17,7 +17,7 @@ use lida_node::graph::{CRITICAL_PATH_HOPS, CRITICAL_PATH_ZENOH_HOPS_WITH_SHM};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
 use lida_node::placement::{Placement, ProcessGroup};
 use lida_runtime::{Protocol, run_in_process};
-use lida_transport::frames::RawFrame;
+use lida_transport::frames::{DEFAULT_SPIN, RawFrame};
 use lida_transport::session::free_loopback_endpoint;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
@@ -39,8 +39,8 @@ pub struct BenchArgs {
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
-    /// Internal: be a relay process of the iceoryx2 ring (input run, output run).
-    #[arg(long, hide = true, num_args = 2)]
+    /// Internal: be a relay process of the iceoryx2 ring (input run, output run, spin in µs).
+    #[arg(long, hide = true, num_args = 3)]
     relay_shm: Option<Vec<String>>,
 }
 
@@ -90,8 +90,8 @@ fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, Instant, Ins
     Ok((cycle, first, timing.ready.context("never ready")?, started))
 }
 
-/// The `spin_us` of the busy-polling row: about one lockstep cycle on this machine.
-const BUSY_SPIN_US: u64 = 200;
+/// The `spin_us` of the row without polling: nodes sleep as soon as they wait.
+const QUIET_SPIN_US: u64 = 0;
 
 /// Launches `options` with `placement` `rounds` times (fresh run ids): the median seconds per
 /// cycle, and every run's.
@@ -122,7 +122,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
         return hops::relay(&r[0], &r[1], &r[2]);
     }
     if let Some(r) = &args.relay_shm {
-        return hops::relay_shm(&r[0], &r[1]);
+        let spin = Duration::from_micros(r[2].parse().context("--relay-shm spin")?);
+        return hops::relay_shm(&r[0], &r[1], spin);
     }
     let back_to_back = |count| hops::Rounds {
         count,
@@ -153,11 +154,26 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "zenoh ring of {processes} processes, one round      {:>9.1} µs",
         bare_ring * 1e6
     );
-    let shm_ring = hops::ring_shm(processes - 1, back_to_back(args.round_trips / 2))
-        .context("iceoryx2 ring")?;
+    // As the nodes wait by default (polling 100 µs, then sleeping), and sleeping at once.
+    let shm_ring = hops::ring_shm(
+        processes - 1,
+        back_to_back(args.round_trips / 2),
+        DEFAULT_SPIN,
+    )
+    .context("iceoryx2 ring")?;
     println!(
         "iceoryx2 ring of {processes} processes, one round   {:>9.1} µs",
         shm_ring * 1e6
+    );
+    let sleeping_ring = hops::ring_shm(
+        processes - 1,
+        back_to_back(args.round_trips / 2),
+        Duration::from_micros(QUIET_SPIN_US),
+    )
+    .context("iceoryx2 ring without polling")?;
+    println!(
+        "the same, sleeping at once (spin 0)         {:>9.1} µs",
+        sleeping_ring * 1e6
     );
     let shm = hops::iceoryx2_hop(args.round_trips).context("iceoryx2 hop")?;
     println!(
@@ -232,7 +248,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         list_us(&recorded)
     );
     // The same lockstep, other placements: messages between processes over Zenoh (the path
-    // between hosts), nodes polling for about a cycle, the agent in one process.
+    // between hosts), nodes that sleep as soon as they wait, the agent in one process.
     let zenoh_messages = launched_median(
         &options,
         Placement {
@@ -247,19 +263,19 @@ pub fn run(args: BenchArgs) -> Result<()> {
         1.0 / zenoh_messages.0,
         list_us(&zenoh_messages.1)
     );
-    let busy = launched_median(
+    let quiet = launched_median(
         &options,
         Placement {
-            spin_us: Some(BUSY_SPIN_US),
+            spin_us: Some(QUIET_SPIN_US),
             ..Placement::one_per_component()
         },
         args.rounds,
     )?;
     println!(
-        "lockstep cycle, 9 processes, spin_us = {BUSY_SPIN_US} {:>9.1} µs  ({:.0} cycles/s; runs: {})",
-        busy.0 * 1e6,
-        1.0 / busy.0,
-        list_us(&busy.1)
+        "lockstep cycle, 9 processes, spin_us = {QUIET_SPIN_US}   {:>9.1} µs  ({:.0} cycles/s; runs: {})",
+        quiet.0 * 1e6,
+        1.0 / quiet.0,
+        list_us(&quiet.1)
     );
     let grouped = Placement {
         processes: vec![
@@ -334,6 +350,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
     println!(
         "cycle / iceoryx2 ring of {processes} processes        {:>9.2}   (LIDA's cost over its transport)",
         cycle / shm_ring
+    );
+    println!(
+        "spin_us = {QUIET_SPIN_US}: cycle / ring sleeping at once     {:>9.2}",
+        quiet.0 / sleeping_ring
     );
     let zenoh_hops = CRITICAL_PATH_ZENOH_HOPS_WITH_SHM;
     println!(
