@@ -12,13 +12,17 @@ use lida_runtime::{Protocol, RunReport};
 use lida_transport::session::free_loopback_endpoint;
 use lida_transport::{Mode, SessionOptions, TransportError, decode, encode, keys};
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
+
+mod children;
+mod sms;
+
+use children::{Children, finish_recorder, node_args, recorder_args, spawn};
+use sms::SmsReader;
 
 /// Where `lida launch` listens unless told otherwise, and where clients look first.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
@@ -121,61 +125,6 @@ enum Event {
     Stats(Vec<u8>),
 }
 
-struct Children {
-    children: Vec<(String, Child)>,
-}
-
-impl Children {
-    /// The group whose process has exited, with its status.
-    fn exited(&mut self) -> Option<(String, String)> {
-        for (name, child) in &mut self.children {
-            if let Ok(Some(status)) = child.try_wait() {
-                return Some((name.clone(), status.to_string()));
-            }
-        }
-        None
-    }
-
-    /// Waits up to `grace` for every child, then kills the rest. Returns the failures.
-    fn stop(&mut self, grace: Duration) -> Vec<(String, String)> {
-        let deadline = Instant::now() + grace;
-        let mut failures = Vec::new();
-        for (name, child) in &mut self.children {
-            loop {
-                match child.try_wait() {
-                    Ok(Some(status)) => {
-                        if !status.success() {
-                            failures.push((name.clone(), status.to_string()));
-                        }
-                        break;
-                    }
-                    Ok(None) if Instant::now() < deadline => {
-                        std::thread::sleep(Duration::from_millis(10))
-                    }
-                    _ => {
-                        tracing::warn!("`{name}` did not stop in time: killing it");
-                        let _ = child.kill();
-                        let _ = child.wait();
-                        failures.push((name.clone(), "killed after the grace period".into()));
-                        break;
-                    }
-                }
-            }
-        }
-        self.children.clear();
-        failures
-    }
-}
-
-impl Drop for Children {
-    fn drop(&mut self) {
-        for (_, child) in &mut self.children {
-            let _ = child.kill();
-            let _ = child.wait();
-        }
-    }
-}
-
 /// Opens the embedded router at `listen`, or at [`DEFAULT_ENDPOINT`], or at a free port if that
 /// one is taken; returns it with the endpoint it listens on.
 pub fn open_router(listen: Option<&str>) -> Result<(Session, String), TransportError> {
@@ -214,49 +163,6 @@ fn subscribe(
         })
         .wait()
         .map_err(|e| TransportError::declare("subscriber", &key, e))
-}
-
-/// How often the launcher polls the SMS's outputs in shared memory.
-const SMS_POLL: Duration = Duration::from_millis(1);
-
-/// The launcher's reader of the SMS's outputs over shared memory: a thread that drains a
-/// polling subscriber every [`SMS_POLL`] into the launcher's events. Dropping it stops it.
-struct SmsReader {
-    stop: Arc<AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl SmsReader {
-    fn start(run: &str, tx: mpsc::Sender<Event>) -> Result<Self, LaunchError> {
-        let ports = lida_transport::ports::ShmInbox::open_polling(run, &[("sms", "output")])?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        let thread = std::thread::spawn(move || {
-            while !flag.load(Ordering::Relaxed) {
-                std::thread::sleep(SMS_POLL);
-                let drained = ports.drain(&mut |_, bytes| {
-                    let _ = tx.send(Event::Sms(bytes.to_vec()));
-                });
-                if let Err(e) = drained {
-                    tracing::error!("the SMS's outputs over iceoryx2: {e}");
-                    return;
-                }
-            }
-        });
-        Ok(Self {
-            stop,
-            thread: Some(thread),
-        })
-    }
-}
-
-impl Drop for SmsReader {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
 }
 
 /// Launches the graph, runs the protocol and stops everything. Returns the run's report, as
@@ -352,82 +258,19 @@ pub fn launch(
     } else {
         "client"
     };
-    let mut children = Children {
-        children: Vec::new(),
-    };
+    let mut children = Children::default();
     // The recorder first: the run starts only once its liveliness token (declared after it
     // subscribed) is up, so it misses nothing.
-    let mut recorder = match &options.record {
-        Some(path) => {
-            let args = [
-                "record".to_owned(),
-                "--run-id".into(),
-                run.clone(),
-                "-o".into(),
-                path.display().to_string(),
-                "--connect".into(),
-                endpoint.clone(),
-                "--agent".into(),
-                options.agent.display().to_string(),
-                "--world".into(),
-                options.world.display().to_string(),
-                "--seed".into(),
-                options.protocol.seed.to_string(),
-            ];
-            // Frames over shared memory on this host: the recorder reads the substep frames
-            // there too.
-            let shm = frames == crate::frames::FramesMode::Shm
-                && options.placement.host_of(ComponentKind::Environment) == Some("local");
-            let mut args: Vec<String> = args
-                .into_iter()
-                .chain(shm.then(|| "--shm-frames".to_owned()))
-                .collect();
-            // Ports carried over shared memory: read there too, so that the nodes' Zenoh
-            // publications of them have no subscriber to send to.
-            let ports: Vec<String> = options
-                .placement
-                .local_shm_ports()
-                .iter()
-                .map(|(kind, port)| format!("{}/{port}", kind.name()))
-                .collect();
-            if !ports.is_empty() {
-                args.extend(["--shm-ports".to_owned(), ports.join(",")]);
-            }
-            Some(spawn(&options.exe, &args)?)
-        }
+    let mut recorder = match options.record {
+        Some(_) => Some(spawn(
+            &options.exe,
+            &recorder_args(options, &run, &endpoint, frames),
+        )?),
         None => None,
     };
     for (index, group) in options.placement.processes.iter().enumerate() {
         let names = group.components.join(",");
-        let peers: Vec<&str> = options
-            .placement
-            .wiring(index)
-            .shm_peers
-            .iter()
-            .map(|c| c.name())
-            .collect();
-        let mut args = vec![
-            "node".to_owned(),
-            names.clone(),
-            "--agent".into(),
-            options.agent.display().to_string(),
-            "--world".into(),
-            options.world.display().to_string(),
-            "--run-id".into(),
-            run.clone(),
-            "--connect".into(),
-            endpoint.clone(),
-            "--frames".into(),
-            frames.name().into(),
-            "--session".into(),
-            session_role.into(),
-        ];
-        if !peers.is_empty() {
-            args.extend(["--shm-peers".to_owned(), peers.join(",")]);
-        }
-        if let Some(us) = options.placement.spin_us {
-            args.extend(["--spin-us".to_owned(), us.to_string()]);
-        }
+        let args = node_args(options, index, &run, &endpoint, session_role);
         if group.host != "local" {
             println!(
                 "on host {}: {} {}",
@@ -476,45 +319,6 @@ pub fn launch(
     }
     stats.sort_by_key(|s| ComponentKind::from_name(&s.component));
     Ok(Launched { report, stats })
-}
-
-/// Starts `exe args` as a child, with no standard input.
-fn spawn(exe: &std::path::Path, args: &[String]) -> Result<Child, LaunchError> {
-    Command::new(exe)
-        .args(args)
-        .stdin(Stdio::null())
-        .spawn()
-        .map_err(|e| LaunchError::Spawn {
-            command: format!("{} {}", exe.display(), args.join(" ")),
-            reason: e.to_string(),
-        })
-}
-
-/// Lets the recorder finish its file: it stops by itself after the report; otherwise (an
-/// interrupted or failed run) it is asked to stop like Ctrl-C would.
-fn finish_recorder(child: &mut Child, completed: bool) {
-    let deadline = Instant::now() + Duration::from_secs(if completed { 10 } else { 0 });
-    while Instant::now() < deadline {
-        if let Ok(Some(_)) = child.try_wait() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while Instant::now() < deadline {
-        if let Ok(Some(_)) = child.try_wait() {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    tracing::warn!(
-        "the recorder did not finish in time: killing it (its finished chunks stay readable)"
-    );
-    let _ = child.kill();
-    let _ = child.wait();
 }
 
 /// What a launch returns.

@@ -1,0 +1,196 @@
+//! The launcher's child processes: the command lines of a node process and of the recorder
+//! (each carrying its share of the placement), starting them, and stopping them cleanly.
+
+use super::{LaunchError, LaunchOptions};
+use crate::frames::FramesMode;
+use crate::graph::ComponentKind;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The node processes started, by the components they hold. Dropping it kills what is left.
+#[derive(Default)]
+pub(super) struct Children {
+    pub(super) children: Vec<(String, Child)>,
+}
+
+impl Children {
+    /// The group whose process has exited, with its status.
+    pub(super) fn exited(&mut self) -> Option<(String, String)> {
+        for (name, child) in &mut self.children {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Some((name.clone(), status.to_string()));
+            }
+        }
+        None
+    }
+
+    /// Waits up to `grace` for every child, then kills the rest. Returns the failures.
+    pub(super) fn stop(&mut self, grace: Duration) -> Vec<(String, String)> {
+        let deadline = Instant::now() + grace;
+        let mut failures = Vec::new();
+        for (name, child) in &mut self.children {
+            loop {
+                match child.try_wait() {
+                    Ok(Some(status)) => {
+                        if !status.success() {
+                            failures.push((name.clone(), status.to_string()));
+                        }
+                        break;
+                    }
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(10))
+                    }
+                    _ => {
+                        tracing::warn!("`{name}` did not stop in time: killing it");
+                        let _ = child.kill();
+                        let _ = child.wait();
+                        failures.push((name.clone(), "killed after the grace period".into()));
+                        break;
+                    }
+                }
+            }
+        }
+        self.children.clear();
+        failures
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for (_, child) in &mut self.children {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// Starts `exe args` as a child, with no standard input.
+pub(super) fn spawn(exe: &std::path::Path, args: &[String]) -> Result<Child, LaunchError> {
+    Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .spawn()
+        .map_err(|e| LaunchError::Spawn {
+            command: format!("{} {}", exe.display(), args.join(" ")),
+            reason: e.to_string(),
+        })
+}
+
+/// Lets the recorder finish its file: it stops by itself after the report; otherwise (an
+/// interrupted or failed run) it is asked to stop like Ctrl-C would.
+pub(super) fn finish_recorder(child: &mut Child, completed: bool) {
+    let deadline = Instant::now() + Duration::from_secs(if completed { 10 } else { 0 });
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    tracing::warn!(
+        "the recorder did not finish in time: killing it (its finished chunks stay readable)"
+    );
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// The command line of the recorder of `run`: the configs and seed to store, and what of the
+/// run it reads from shared memory (the frames, and the ports that travel there) rather than
+/// from Zenoh, where the environment and those processes run on this host.
+pub(super) fn recorder_args(
+    options: &LaunchOptions,
+    run: &str,
+    endpoint: &str,
+    frames: FramesMode,
+) -> Vec<String> {
+    let Some(path) = &options.record else {
+        return Vec::new();
+    };
+    let args = [
+        "record".to_owned(),
+        "--run-id".into(),
+        run.to_owned(),
+        "-o".into(),
+        path.display().to_string(),
+        "--connect".into(),
+        endpoint.to_owned(),
+        "--agent".into(),
+        options.agent.display().to_string(),
+        "--world".into(),
+        options.world.display().to_string(),
+        "--seed".into(),
+        options.protocol.seed.to_string(),
+    ];
+    // Frames over shared memory on this host: the recorder reads the substep frames
+    // there too.
+    let shm = frames == FramesMode::Shm
+        && options.placement.host_of(ComponentKind::Environment) == Some("local");
+    let mut args: Vec<String> = args
+        .into_iter()
+        .chain(shm.then(|| "--shm-frames".to_owned()))
+        .collect();
+    // Ports carried over shared memory: read there too, so that the nodes' Zenoh
+    // publications of them have no subscriber to send to.
+    let ports: Vec<String> = options
+        .placement
+        .local_shm_ports()
+        .iter()
+        .map(|(kind, port)| format!("{}/{port}", kind.name()))
+        .collect();
+    if !ports.is_empty() {
+        args.extend(["--shm-ports".to_owned(), ports.join(",")]);
+    }
+    args
+}
+
+/// The command line of node process `index` of the placement: its components, the run, and
+/// its share of the wiring (frames, shared-memory peers, polling).
+pub(super) fn node_args(
+    options: &LaunchOptions,
+    index: usize,
+    run: &str,
+    endpoint: &str,
+    session_role: &str,
+) -> Vec<String> {
+    let group = &options.placement.processes[index];
+    let frames = options.placement.frames_mode();
+    let peers: Vec<&str> = options
+        .placement
+        .wiring(index)
+        .shm_peers
+        .iter()
+        .map(|c| c.name())
+        .collect();
+    let mut args = vec![
+        "node".to_owned(),
+        group.components.join(","),
+        "--agent".into(),
+        options.agent.display().to_string(),
+        "--world".into(),
+        options.world.display().to_string(),
+        "--run-id".into(),
+        run.to_owned(),
+        "--connect".into(),
+        endpoint.to_owned(),
+        "--frames".into(),
+        frames.name().into(),
+        "--session".into(),
+        session_role.into(),
+    ];
+    if !peers.is_empty() {
+        args.extend(["--shm-peers".to_owned(), peers.join(",")]);
+    }
+    if let Some(us) = options.placement.spin_us {
+        args.extend(["--spin-us".to_owned(), us.to_string()]);
+    }
+    args
+}
