@@ -313,8 +313,13 @@ impl Reader {
     }
 
     /// Sensory Memory's frames over iceoryx2: cycle frames become input 0, substep frames are
-    /// counted.
-    fn frames(run: &str, sink: Sink, spin: Duration) -> Result<Self, NodeError> {
+    /// counted; a receive error goes to `failed`.
+    fn frames(
+        run: &str,
+        sink: Sink,
+        spin: Duration,
+        failed: mpsc::Sender<Event>,
+    ) -> Result<Self, NodeError> {
         use lida_transport::frames::{FLAG_CYCLE, FrameSubscriber};
         let mut subscriber = FrameSubscriber::open(run)?;
         subscriber.set_spin(spin);
@@ -329,7 +334,8 @@ impl Reader {
                     Ok(Some(_)) => substeps += 1,
                     Ok(None) => {}
                     Err(e) => {
-                        tracing::error!("sensory_memory: {e}");
+                        // The node fails (and the launcher names it) rather than wait forever.
+                        let _ = failed.send(Event::Failed(e.into()));
                         break;
                     }
                 }
@@ -454,7 +460,7 @@ pub fn run_component(
         !shm_frames && !wiring.over_shm(from, port)
     })?;
     let _frames = if shm_frames {
-        Some(Reader::frames(run, sink.clone(), wiring.spin)?)
+        Some(Reader::frames(run, sink.clone(), wiring.spin, tx.clone())?)
     } else {
         None
     };
