@@ -1,9 +1,8 @@
-//! Errors of the frame transport.
+//! Errors of the iceoryx2 transport (frames and ports).
 
-use super::SUBSCRIBER_BUFFER;
 use std::time::Duration;
 
-/// Errors of the frame transport. Messages name the iceoryx2 service concerned.
+/// Errors of the iceoryx2 transport (frames and ports). Messages name the service concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum FrameError {
     /// The run id cannot be part of an iceoryx2 service name.
@@ -27,8 +26,8 @@ pub enum FrameError {
     /// A subscriber's buffer stayed full for the whole block timeout; the frame was not
     /// delivered to that subscriber (it is probably dead or stuck).
     #[error(
-        "a subscriber of iceoryx2 service \"{service}\" did not consume a frame within {waited:?} \
-         (buffer of {SUBSCRIBER_BUFFER} full); the frame was not delivered to it"
+        "a subscriber of iceoryx2 service \"{service}\" did not consume anything within \
+         {waited:?} (its buffer full); the sample was not delivered to it"
     )]
     Backpressure {
         /// The frame service.
