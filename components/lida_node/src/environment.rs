@@ -170,7 +170,7 @@ pub fn run_environment(
         report: publisher(session, run, "report")?,
     };
     let presence = Presence::watch(session, run)?;
-    let _announced = announce(session, run, kind)?;
+    let _announced = announce(session, run, kind, wiring)?;
     let protocol = loop {
         match rx.recv().map_err(|_| NodeError::Closed)? {
             Event::Start(p) => break p,

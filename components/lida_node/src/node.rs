@@ -186,11 +186,13 @@ pub(crate) fn publish_stats(
     }
 }
 
-/// Declares the liveliness token and the `@describe` queryable of `kind`.
+/// Declares the liveliness token and the `@describe` queryable of `kind`: its pid, its input
+/// keys (and which of them arrive over shared memory), its output keys and their types.
 pub(crate) fn announce(
     session: &Session,
     run: &str,
     kind: ComponentKind,
+    wiring: &Wiring,
 ) -> Result<
     (
         zenoh::liveliness::LivelinessToken,
@@ -203,6 +205,10 @@ pub(crate) fn announce(
         "component": kind.name(),
         "pid": std::process::id(),
         "inputs": kind.inputs().iter().map(|(c, p)| keys::data(run, c.name(), p)).collect::<Vec<_>>(),
+        "shm_inputs": kind.inputs().iter()
+            .filter(|(c, p)| wiring.input_over_shm(kind, *c, p))
+            .map(|(c, p)| keys::data(run, c.name(), p))
+            .collect::<Vec<_>>(),
         "outputs": kind.outputs().iter().map(|p| serde_json::json!({
             "key": keys::data(run, kind.name(), p),
             "type": kind.message_type(p),
@@ -466,7 +472,7 @@ pub fn run_component(
     };
     let _inbox = Reader::inbox(run, kind, wiring, sink.clone(), tx.clone())?;
     let presence = Presence::watch(session, run)?;
-    let _announced = announce(session, run, kind)?;
+    let _announced = announce(session, run, kind, wiring)?;
     loop {
         let event = match rx.recv_timeout(Duration::from_secs(1)) {
             Ok(e) => e,

@@ -40,6 +40,17 @@ impl Wiring {
         !(from == ComponentKind::Environment && port == "frame") && self.shm_peers.contains(&from)
     }
 
+    /// Whether `consumer`'s input from `from`'s `port` arrives over shared memory here: as a
+    /// message ([`Wiring::over_shm`]) or, for Sensory Memory, as frames.
+    pub fn input_over_shm(&self, consumer: ComponentKind, from: ComponentKind, port: &str) -> bool {
+        let frame = from == ComponentKind::Environment && port == "frame";
+        if frame {
+            consumer == ComponentKind::SensoryMemory && self.frames == FramesMode::Shm
+        } else {
+            self.over_shm(from, port)
+        }
+    }
+
     /// The consumers of `kind`'s `port` this process reaches over shared memory.
     pub fn shm_consumers(&self, kind: ComponentKind, port: &str) -> Vec<ComponentKind> {
         if kind == ComponentKind::Environment && port == "frame" {
@@ -78,5 +89,8 @@ mod tests {
                 .shm_consumers(Sms, "output")
                 .is_empty()
         );
+        assert!(!wiring.input_over_shm(SensoryMemory, Environment, "frame"));
+        assert!(Wiring::zenoh(FramesMode::Shm).input_over_shm(SensoryMemory, Environment, "frame"));
+        assert!(wiring.input_over_shm(Sms, GlobalWorkspace, "broadcast"));
     }
 }

@@ -222,11 +222,25 @@ pub fn graph(args: GraphArgs) -> Result<()> {
             {
                 if let Some(from) = producer_of.get(input) {
                     let port = input.rsplit('/').next().unwrap_or_default();
+                    let shm = d["shm_inputs"]
+                        .as_array()
+                        .is_some_and(|a| a.iter().any(|k| k.as_str() == Some(input)));
                     if !args.dot {
-                        writeln!(out, "    ← {from}/{port}")?;
+                        // Components of one process: Zenoh's in-session delivery.
+                        let same_process = components
+                            .iter()
+                            .any(|(c, p)| c == from && p["pid"] == d["pid"]);
+                        let via = match (shm, same_process) {
+                            (true, _) => "shared memory",
+                            (false, true) => "zenoh, in process",
+                            (false, false) => "zenoh",
+                        };
+                        writeln!(out, "    ← {from}/{port} ({via})")?;
                     }
+                    // Shared-memory edges bold; Zenoh ones plain.
                     dot.push_str(&format!(
-                        "    \"{run}/{from}\" -> \"{run}/{component}\" [label=\"{port}\"];\n"
+                        "    \"{run}/{from}\" -> \"{run}/{component}\" [label=\"{port}\"{}];\n",
+                        if shm { ", style=bold" } else { "" }
                     ));
                 }
             }

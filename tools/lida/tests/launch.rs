@@ -417,13 +417,19 @@ fn topic_and_graph_see_a_live_run_and_ctrl_c_stops_it_cleanly() {
         "graph",
     );
     assert!(graph.contains("digraph lida"), "{graph}");
+    // One process per component on one host: every edge is shared memory.
     assert!(
         graph.contains(&format!(
-            "\"{0}/global_workspace\" -> \"{0}/sms\" [label=\"broadcast\"]",
+            "\"{0}/global_workspace\" -> \"{0}/sms\" [label=\"broadcast\", style=bold]",
             live.run
         )),
         "{graph}"
     );
+    assert!(
+        graph.contains("← environment/frame (shared memory)"),
+        "{graph}"
+    );
+    assert!(!graph.contains("(zenoh)"), "{graph}");
     assert_eq!(graph.matches(" alive pid ").count(), 9, "{graph}");
     let run = live.run.clone();
     let out = live.interrupt();
