@@ -5,46 +5,9 @@
 
 mod common;
 
-use common::{free_endpoint, lida, root, run_id};
+use common::{assert_no_orphans, free_endpoint, lida, ok, processes_of, root, run_id};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-/// Processes whose command line mentions `run`.
-fn processes_of(run: &str) -> Vec<u32> {
-    let mut pids = Vec::new();
-    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        if let Ok(cmdline) = std::fs::read(entry.path().join("cmdline"))
-            && String::from_utf8_lossy(&cmdline).contains(run)
-        {
-            pids.push(pid);
-        }
-    }
-    pids
-}
-
-fn assert_no_orphans(run: &str) {
-    let deadline = Instant::now() + Duration::from_secs(5);
-    while !processes_of(run).is_empty() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    assert_eq!(
-        processes_of(run),
-        Vec::<u32>::new(),
-        "processes of run {run} outlived it"
-    );
-}
-
-fn ok(out: Output, what: &str) -> String {
-    assert!(
-        out.status.success(),
-        "{what}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 /// The protocol both placements run in the bit-identity test (JSON report).
 fn protocol(seed: &str) -> [&str; 7] {
@@ -142,54 +105,6 @@ fn grouped_processes_with_frames_over_zenoh_and_shm_frames_give_the_same_run() {
         }
         assert_no_orphans(&run);
     }
-}
-
-#[test]
-fn a_recorder_killed_mid_run_does_not_stop_the_run() {
-    let dir = tempfile::tempdir().unwrap();
-    let args = ["--seed", "5", "--trials", "2", "--steps", "2500", "--json"];
-    let expect = ok(lida().arg("run").args(args).output().unwrap(), "lida run");
-    let (run, file) = (run_id("deadrec"), dir.path().join("run.mcap"));
-    let launch = lida()
-        .env("RUST_LOG", "warn")
-        .arg("launch")
-        .args(args)
-        .args(["--run-id", &run, "--record"])
-        .arg(&file)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // The recorder is the child whose command line records this run; kill it once it writes.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let recorder = loop {
-        let found = processes_of(&run).into_iter().find(|pid| {
-            std::fs::read(format!("/proc/{pid}/cmdline"))
-                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("\0record\0"))
-        });
-        if let Some(pid) = found
-            && std::fs::metadata(&file).is_ok_and(|m| m.len() > 0)
-        {
-            break pid;
-        }
-        assert!(Instant::now() < deadline, "no recorder of {run} appeared");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    std::thread::sleep(Duration::from_millis(200));
-    Command::new("kill")
-        .args(["-KILL", &recorder.to_string()])
-        .status()
-        .unwrap();
-    let out = launch.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
-    assert_eq!(
-        json(&ok(out, "launch with a killed recorder")),
-        json(&expect),
-        "the run went on to the same end"
-    );
-    assert!(stderr.contains("the recorder is gone"), "{stderr}");
-    assert_no_orphans(&run);
 }
 
 #[test]

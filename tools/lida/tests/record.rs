@@ -1,12 +1,13 @@
 //! Recordings, read back by the independent Python `mcap` reader (with CRC validation):
 //! `lida run --record` and `lida launch --record` write every message of every cycle and every
-//! substep frame, and the placements record byte-identical messages; the Foxglove channels pass Foxglove's own
-//! SDK; `lida record` of a live run finishes its
-//! file on Ctrl-C, and after SIGKILL the chunks already written stay readable.
+//! substep frame, and the placements record byte-identical messages; the Foxglove channels
+//! pass Foxglove's own SDK; `lida record` of a live run finishes its file on Ctrl-C, and after
+//! SIGKILL the chunks already written stay readable; a launched run whose recorder is killed
+//! goes on to the same end.
 
 mod common;
 
-use common::{free_endpoint, lida, root, run_id};
+use common::{assert_no_orphans, free_endpoint, lida, ok, processes_of, root, run_id};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -348,4 +349,52 @@ fn replay_republishes_a_recording_under_a_new_run_id() {
             "stamps carry the new run id"
         );
     }
+}
+
+#[test]
+fn a_recorder_killed_mid_run_does_not_stop_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["--seed", "5", "--trials", "2", "--steps", "2500", "--json"];
+    let expect = ok(lida().arg("run").args(args).output().unwrap(), "lida run");
+    let (run, file) = (run_id("deadrec"), dir.path().join("run.mcap"));
+    let launch = lida()
+        .env("RUST_LOG", "warn")
+        .arg("launch")
+        .args(args)
+        .args(["--run-id", &run, "--record"])
+        .arg(&file)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The recorder is the child whose command line records this run; kill it once it writes.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let recorder = loop {
+        let found = processes_of(&run).into_iter().find(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("\0record\0"))
+        });
+        if let Some(pid) = found
+            && std::fs::metadata(&file).is_ok_and(|m| m.len() > 0)
+        {
+            break pid;
+        }
+        assert!(Instant::now() < deadline, "no recorder of {run} appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(200));
+    Command::new("kill")
+        .args(["-KILL", &recorder.to_string()])
+        .status()
+        .unwrap();
+    let out = launch.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
+    assert_eq!(
+        json(&ok(out, "launch with a killed recorder")),
+        json(&expect),
+        "the run went on to the same end"
+    );
+    assert!(stderr.contains("the recorder is gone"), "{stderr}");
+    assert_no_orphans(&run);
 }

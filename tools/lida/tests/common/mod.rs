@@ -1,10 +1,12 @@
 //! Helpers the `lida` binary's end-to-end tests share: where the checkout is, the binary as a
-//! command, fresh run ids and free loopback endpoints (so parallel tests never collide).
+//! command, fresh run ids and free loopback endpoints (so parallel tests never collide), and
+//! the processes of a run (so none outlives it).
 
 #![allow(dead_code)]
 
 use std::path::PathBuf;
-use std::process::Command;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -31,4 +33,43 @@ pub fn run_id(tag: &str) -> String {
 pub fn free_endpoint() -> String {
     let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
+}
+
+/// Processes whose command line mentions `run`.
+pub fn processes_of(run: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        if let Ok(cmdline) = std::fs::read(entry.path().join("cmdline"))
+            && String::from_utf8_lossy(&cmdline).contains(run)
+        {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// Waits up to 5 s for every process of `run` to end, and fails if one is left.
+pub fn assert_no_orphans(run: &str) {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !processes_of(run).is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(
+        processes_of(run),
+        Vec::<u32>::new(),
+        "processes of run {run} outlived it"
+    );
+}
+
+/// The standard output of a command that must have succeeded (else its stderr in the failure).
+pub fn ok(out: Output, what: &str) -> String {
+    assert!(
+        out.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
 }
