@@ -153,10 +153,7 @@ pub fn run_environment(
             }
         })
     };
-    let _inputs = subscribe_inputs(session, run, kind, &sink, |i| {
-        let (from, port) = kind.inputs()[i];
-        !wiring.over_shm(from, port)
-    })?;
+    let _inputs = subscribe_inputs(session, run, kind, &sink, wiring)?;
     let _inbox = Reader::inbox(run, kind, wiring, sink.clone(), tx.clone())?;
     let frames = match wiring.frames {
         FramesMode::Shm => FrameSink::Shm(Box::new(FramePublisher::create(run)?)),

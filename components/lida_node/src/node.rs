@@ -6,7 +6,7 @@
 //! per publisher), in the thread that delivered the last one.
 
 use crate::adapters::{Adapter, CycleError};
-use crate::frames::{FramesMode, sensor_frame};
+use crate::frames::sensor_frame;
 use crate::graph::ComponentKind;
 use crate::message::Message;
 use crate::wiring::Wiring;
@@ -119,17 +119,18 @@ pub(crate) fn channel_sink(tx: &mpsc::Sender<Event>) -> Sink {
     })
 }
 
-/// Subscribes on Zenoh to the input ports of `kind` for which `over_zenoh(index)` holds.
+/// Subscribes on Zenoh to the input ports of `kind` that `wiring` does not put on shared
+/// memory.
 pub(crate) fn subscribe_inputs(
     session: &Session,
     run: &str,
     kind: ComponentKind,
     sink: &Sink,
-    over_zenoh: impl Fn(usize) -> bool,
+    wiring: &Wiring,
 ) -> Result<Vec<zenoh::pubsub::Subscriber<()>>, TransportError> {
     let mut subscribers = Vec::new();
     for (index, &(from, port)) in kind.inputs().iter().enumerate() {
-        if !over_zenoh(index) {
+        if wiring.input_over_shm(kind, from, port) {
             continue;
         }
         let key = keys::data(run, from.name(), port);
@@ -308,7 +309,11 @@ pub(crate) struct Reader {
 }
 
 impl Reader {
-    fn spawn(body: impl FnOnce(&std::sync::atomic::AtomicBool) + Send + 'static) -> Self {
+    /// Runs `body` on a thread until the reader is dropped: `body` should return once its
+    /// flag is set.
+    pub(crate) fn spawn(
+        body: impl FnOnce(&std::sync::atomic::AtomicBool) + Send + 'static,
+    ) -> Self {
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let flag = stop.clone();
         let thread = std::thread::spawn(move || body(&flag));
@@ -460,11 +465,8 @@ pub fn run_component(
             }
         })
     };
-    let shm_frames = kind == ComponentKind::SensoryMemory && wiring.frames == FramesMode::Shm;
-    let _inputs = subscribe_inputs(session, run, kind, &sink, |i| {
-        let (from, port) = kind.inputs()[i];
-        !shm_frames && !wiring.over_shm(from, port)
-    })?;
+    let _inputs = subscribe_inputs(session, run, kind, &sink, wiring)?;
+    let shm_frames = wiring.input_over_shm(kind, ComponentKind::Environment, "frame");
     let _frames = if shm_frames {
         Some(Reader::frames(run, sink.clone(), wiring.spin, tx.clone())?)
     } else {

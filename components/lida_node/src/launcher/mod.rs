@@ -22,7 +22,7 @@ mod children;
 mod sms;
 
 use children::{Children, finish_recorder, node_args, recorder_args, spawn};
-use sms::SmsReader;
+use sms::read_sms_outputs;
 
 /// Where `lida launch` listens unless told otherwise, and where clients look first.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
@@ -216,7 +216,7 @@ pub fn launch(
     // no one for the launcher and its Zenoh copy has no subscriber), else over Zenoh.
     let sms_output = (ComponentKind::Sms, "output");
     let (_sms_reader, _sms_sub) = if options.placement.local_shm_ports().contains(&sms_output) {
-        (Some(SmsReader::start(&run, tx.clone())?), None)
+        (Some(read_sms_outputs(&run, tx.clone())?), None)
     } else {
         let key = keys::data(&run, ComponentKind::Sms.name(), "output");
         (
