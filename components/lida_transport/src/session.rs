@@ -157,17 +157,44 @@ pub fn open(options: &SessionOptions) -> Result<Session, TransportError> {
 /// A loopback TCP endpoint on a port that was free a moment ago (the OS picked it). Zenoh's
 /// own port-0 listening does not report the port it got through the stable API.
 pub fn free_loopback_endpoint() -> Result<String, TransportError> {
-    let listener =
-        std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| TransportError::Config {
-            what: "a free loopback port".into(),
-            reason: e.to_string(),
-        })?;
-    let port = listener
-        .local_addr()
-        .map(|a| a.port())
-        .map_err(|e| TransportError::Config {
-            what: "a free loopback port".into(),
-            reason: e.to_string(),
-        })?;
-    Ok(format!("tcp/127.0.0.1:{port}"))
+    concrete_endpoint("tcp/127.0.0.1:0")
+}
+
+/// `endpoint` with a port of 0 (`tcp/<host>:0`, "any free port") replaced by a port of that
+/// host that was free a moment ago, so that others can be told where to connect; any other
+/// endpoint as it is.
+pub fn concrete_endpoint(endpoint: &str) -> Result<String, TransportError> {
+    let Some(host) = endpoint
+        .strip_prefix("tcp/")
+        .and_then(|address| address.strip_suffix(":0"))
+    else {
+        return Ok(endpoint.to_owned());
+    };
+    let error = |e: std::io::Error| TransportError::Config {
+        what: format!("a free port for {endpoint}"),
+        reason: e.to_string(),
+    };
+    let listener = std::net::TcpListener::bind(format!("{host}:0")).map_err(error)?;
+    let port = listener.local_addr().map_err(error)?.port();
+    Ok(format!("tcp/{host}:{port}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::concrete_endpoint;
+
+    #[test]
+    fn port_zero_becomes_a_port_that_can_be_listened_on_and_others_stay() {
+        let endpoint = concrete_endpoint("tcp/127.0.0.1:0").unwrap();
+        let port: u16 = endpoint
+            .strip_prefix("tcp/127.0.0.1:")
+            .and_then(|p| p.parse().ok())
+            .unwrap();
+        assert_ne!(port, 0);
+        assert!(std::net::TcpListener::bind(("127.0.0.1", port)).is_ok());
+        for kept in ["tcp/127.0.0.1:7447", "tcp/127.0.0.1:10", "udp/127.0.0.1:0"] {
+            assert_eq!(concrete_endpoint(kept).unwrap(), kept);
+        }
+        assert!(concrete_endpoint("tcp/no.such.host.invalid:0").is_err());
+    }
 }

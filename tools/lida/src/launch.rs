@@ -25,7 +25,7 @@ pub struct LaunchArgs {
     #[arg(long)]
     placement: Option<PathBuf>,
     /// Where the embedded Zenoh router listens (default tcp/127.0.0.1:7447, or a free port if
-    /// that one is taken).
+    /// that one is taken; port 0: any free port).
     #[arg(long)]
     listen: Option<String>,
     /// Use this existing Zenoh router (e.g. `zenohd` for runs across machines) instead of the

@@ -67,11 +67,23 @@ fn lockstep_launch_is_bit_identical_to_run_and_two_runs_do_not_collide() {
 }
 
 /// `lida launch` of seed 9 (2 trials × 80 steps) under `placement` (none: the default), as
-/// run `run`: the finished process's output.
+/// run `run`, its router on any free port (`:0`, which the nodes must be told as the port it
+/// got): the finished process's output.
 fn launch_seed_9(run: &str, placement: Option<&str>) -> Output {
     let mut cmd = lida();
     cmd.env("RUST_LOG", "error,lida_node=info").args([
-        "launch", "--seed", "9", "--trials", "2", "--steps", "80", "--json", "--run-id", run,
+        "launch",
+        "--seed",
+        "9",
+        "--trials",
+        "2",
+        "--steps",
+        "80",
+        "--json",
+        "--run-id",
+        run,
+        "--listen",
+        "tcp/127.0.0.1:0",
     ]);
     if let Some(p) = placement {
         cmd.args(["--placement", p]);

@@ -9,7 +9,7 @@ use crate::node::NodeStats;
 use crate::placement::Placement;
 use lida_core::SmsCycle;
 use lida_runtime::{Protocol, RunReport};
-use lida_transport::session::free_loopback_endpoint;
+use lida_transport::session::{concrete_endpoint, free_loopback_endpoint};
 use lida_transport::{Mode, SessionOptions, TransportError, decode, encode, keys};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -135,10 +135,9 @@ pub fn open_router(listen: Option<&str>) -> Result<(Session, String), TransportE
         config_file: None,
     };
     if let Some(endpoint) = listen {
-        return Ok((
-            lida_transport::open(&options(endpoint))?,
-            endpoint.to_owned(),
-        ));
+        // The nodes are told this endpoint: "port 0" becomes the port the router listens on.
+        let endpoint = concrete_endpoint(endpoint)?;
+        return Ok((lida_transport::open(&options(&endpoint))?, endpoint));
     }
     match lida_transport::open(&options(DEFAULT_ENDPOINT)) {
         Ok(s) => Ok((s, DEFAULT_ENDPOINT.to_owned())),
