@@ -13,7 +13,7 @@ use lida_runtime::{Observer, Protocol};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Arguments of `lida launch`.
 #[derive(Args, Debug)]
@@ -44,6 +44,23 @@ pub struct LaunchArgs {
 struct Follow {
     trace: Option<TraceWriter>,
     progress: ProgressBar,
+    /// When the first and the last cycle ended, and how many did: the run's cycle rate.
+    first_cycle: Option<Instant>,
+    last_cycle: Option<Instant>,
+    cycles: u64,
+}
+
+impl Follow {
+    /// "N cycles in S s (R cycles/s)", from the first cycle's end to the last's.
+    fn rate(&self) -> Option<String> {
+        let seconds = (self.last_cycle? - self.first_cycle?).as_secs_f64();
+        let intervals = self.cycles.checked_sub(1).filter(|&n| n > 0)?;
+        Some(format!(
+            "{} cycles in {seconds:.2} s ({:.0} cycles/s)",
+            self.cycles,
+            intervals as f64 / seconds
+        ))
+    }
 }
 
 impl LaunchObserver for Follow {
@@ -59,6 +76,10 @@ impl LaunchObserver for Follow {
             trace.on_reward(event);
         }
         self.progress.inc(1);
+        let now = Instant::now();
+        self.first_cycle.get_or_insert(now);
+        self.last_cycle = Some(now);
+        self.cycles += 1;
     }
 
     fn on_trial(&mut self, end: &TrialEnd) {
@@ -126,12 +147,18 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .map(TraceWriter::create)
             .transpose()?,
         progress,
+        first_cycle: None,
+        last_cycle: None,
+        cycles: 0,
     };
     eprintln!("run {run_id}");
     let launched =
         launch(&options, &mut follow, &interrupted).with_context(|| format!("run {run_id}"))?;
     let report = &launched.report;
     follow.progress.finish_and_clear();
+    if let Some(rate) = follow.rate() {
+        eprintln!("{rate}");
+    }
     if let Some(trace) = follow.trace.take() {
         trace.finish()?;
     }

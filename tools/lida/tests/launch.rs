@@ -42,8 +42,15 @@ fn lockstep_launch_is_bit_identical_to_run_and_two_runs_do_not_collide() {
     // Two launches at once: the second finds the default port taken and listens elsewhere.
     let a = launched("7", &ra, &dir.path().join("a.jsonl"));
     let b = launched("8", &rb, &dir.path().join("b.jsonl"));
-    let report_a = ok(a.wait_with_output().unwrap(), "launch a");
-    let report_b = ok(b.wait_with_output().unwrap(), "launch b");
+    let (out_a, out_b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    // It tells its cycle rate: 2 trials × 81 cycles.
+    let stderr = String::from_utf8_lossy(&out_a.stderr);
+    assert!(
+        stderr.contains("162 cycles in ") && stderr.contains(" cycles/s)"),
+        "{stderr}"
+    );
+    let report_a = ok(out_a, "launch a");
+    let report_b = ok(out_b, "launch b");
     let expect_a = in_process("7", &dir.path().join("ra.jsonl"));
     let expect_b = in_process("8", &dir.path().join("rb.jsonl"));
     let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
