@@ -4,7 +4,8 @@
 //! processes over TCP, halved; back to back and after 1 ms idle), bare rings of as many
 //! processes as the cycle has over Zenoh and over iceoryx2, one iceoryx2 frame (ping-pong
 //! between threads, halved), the lockstep cycle with every module in its own process (`lida
-//! launch`: messages over shared memory, with and without recording; messages over Zenoh;
+//! launch`: messages over shared memory, with and without recording, next to a competing load;
+//! messages over Zenoh;
 //! nodes that never poll), the two-process cycle, the in-process cycle with and without recording, the
 //! ratios of cycle to raw hops, and the time from launch to the first cycle. Medians of
 //! alternating rounds; nothing is asserted.
@@ -23,6 +24,9 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 mod hops;
+mod load;
+
+use load::CompetingLoad;
 
 /// Arguments of `lida bench`.
 #[derive(Args, Debug)]
@@ -89,6 +93,10 @@ fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, Instant, Ins
     let cycle = (last - first).as_secs_f64() / (timing.cycles.saturating_sub(1).max(1)) as f64;
     Ok((cycle, first, timing.ready.context("never ready")?, started))
 }
+
+/// The competing load's bursts: 1 ms busy in every 5 ms, about what the recorder uses.
+const LOAD_BURST: Duration = Duration::from_millis(1);
+const LOAD_PERIOD: Duration = Duration::from_millis(5);
 
 /// The `spin_us` of the row without polling: nodes sleep as soon as they wait.
 const QUIET_SPIN_US: u64 = 0;
@@ -205,6 +213,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let dir = std::env::temp_dir().join(format!("lida-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let (mut plain, mut recorded, mut live_rates) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut loaded, mut load_shares) = (Vec::new(), Vec::new());
     let mut first_launch = None;
     for round in 0..args.rounds.max(1) {
         let fresh = |record: Option<std::path::PathBuf>| -> Result<LaunchOptions> {
@@ -230,6 +239,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
             .messages;
         live_rates.push(written as f64 / (recorded_cycle * f64::from(args.steps + 1)));
         let _ = std::fs::remove_file(path);
+        // The same run next to a load that is not LIDA's: a thread busy 1 ms in every 5.
+        let load = CompetingLoad::start(LOAD_BURST, LOAD_PERIOD)?;
+        loaded.push(launched_cycle(&fresh(None)?)?.0);
+        load_shares.push(load.stop());
     }
     let (first, ready, started) = first_launch.context("no launch")?;
     let cycle = median(plain.clone());
@@ -246,6 +259,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
         (recorded_cycle / cycle - 1.0) * 100.0,
         median(live_rates),
         list_us(&recorded)
+    );
+    let loaded_cycle = median(loaded.clone());
+    println!(
+        "lockstep cycle, 9 processes, competing load {:>9.1} µs  (a thread using {:.0}% of one core in {} ms bursts costs {:+.1}%; runs: {})",
+        loaded_cycle * 1e6,
+        median(load_shares) * 100.0,
+        LOAD_BURST.as_millis(),
+        (loaded_cycle / cycle - 1.0) * 100.0,
+        list_us(&loaded)
     );
     // The same lockstep, other placements: messages between processes over Zenoh (the path
     // between hosts), nodes that sleep as soon as they wait, the agent in one process.
