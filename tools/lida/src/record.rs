@@ -312,8 +312,24 @@ pub fn record(args: RecordArgs) -> Result<()> {
         }
     }
     let n = recorder.finish()?;
-    eprintln!("recorded {n} messages to {}", args.output.display());
+    eprintln!(
+        "recorded {n} messages to {} ({:.1} µs of CPU a message)",
+        args.output.display(),
+        process_cpu_time().as_secs_f64() * 1e6 / n.max(1) as f64
+    );
     Ok(())
+}
+
+/// The CPU time (user and system) this process has used so far.
+fn process_cpu_time() -> Duration {
+    // SAFETY: an all-zero rusage is valid, and getrusage only writes into it.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: `usage` is a valid rusage for getrusage to fill.
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } != 0 {
+        return Duration::ZERO;
+    }
+    let time = |t: libc::timeval| Duration::new(t.tv_sec as u64, t.tv_usec as u32 * 1000);
+    time(usage.ru_utime) + time(usage.ru_stime)
 }
 
 /// `component/port` names to the graph's ports; an unknown one is an error naming it.
