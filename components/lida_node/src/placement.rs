@@ -52,6 +52,12 @@ pub struct Placement {
     /// computed). 0 sleeps at once: the least CPU, about a third of the lockstep rate.
     #[serde(default)]
     pub spin_us: Option<u64>,
+    /// Where a recorder started by the launcher runs: `own` (the default), on a CPU of its
+    /// own with the local nodes on the others (when the launcher may use two or more), or
+    /// `shared`, on every CPU with the nodes. The nodes' polling keeps every CPU they can reach
+    /// busy, so a recorder sharing them slows the run several times its own CPU share.
+    #[serde(default)]
+    pub recorder_core: Option<String>,
     /// The processes (`[[process]]`).
     #[serde(rename = "process")]
     pub processes: Vec<ProcessGroup>,
@@ -74,6 +80,7 @@ impl Placement {
             frames: None,
             messages: None,
             spin_us: None,
+            recorder_core: None,
             processes: ComponentKind::ALL
                 .iter()
                 .map(|c| ProcessGroup {
@@ -90,6 +97,7 @@ impl Placement {
             frames: None,
             messages: None,
             spin_us: None,
+            recorder_core: None,
             processes: vec![ProcessGroup {
                 components: ComponentKind::ALL.iter().map(|c| c.name().into()).collect(),
                 host: local(),
@@ -159,6 +167,11 @@ impl Placement {
         wiring
     }
 
+    /// Whether a recorder started by the launcher gets a CPU of its own (`recorder_core`).
+    pub fn recorder_has_own_core(&self) -> bool {
+        self.recorder_core.as_deref() != Some("shared")
+    }
+
     /// The ports published over shared memory by the processes on the launcher's host
     /// (`local`): a recorder there reads them from shared memory as well.
     pub fn local_shm_ports(&self) -> Vec<(ComponentKind, &'static str)> {
@@ -191,6 +204,12 @@ impl Placement {
             {
                 return Err(format!("{field} = `{v}`: one of `shm`, `zenoh`"));
             }
+        }
+        if let Some(v) = &self.recorder_core
+            && v != "own"
+            && v != "shared"
+        {
+            return Err(format!("recorder_core = `{v}`: one of `own`, `shared`"));
         }
         if let Some(us) = self.spin_us
             && us > MAX_SPIN_US
@@ -251,6 +270,11 @@ mod tests {
         assert!(p.check().unwrap_err().contains("spin_us = 10001"));
         p.spin_us = Some(200);
         assert!(p.check().is_ok());
+        assert!(p.recorder_has_own_core());
+        p.recorder_core = Some("mine".into());
+        assert!(p.check().unwrap_err().contains("recorder_core = `mine`"));
+        p.recorder_core = Some("shared".into());
+        assert!(p.check().is_ok() && !p.recorder_has_own_core());
         assert_eq!(p.wiring(3).spin, std::time::Duration::from_micros(200));
     }
 

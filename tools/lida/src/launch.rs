@@ -127,6 +127,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
         ready_timeout: Duration::from_secs(30),
+        pin_nodes: None,
     };
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();

@@ -312,10 +312,15 @@ pub fn record(args: RecordArgs) -> Result<()> {
         }
     }
     let n = recorder.finish()?;
+    let cpus: Vec<String> = lida_node::launcher::allowed_cpus()
+        .iter()
+        .map(usize::to_string)
+        .collect();
     eprintln!(
-        "recorded {n} messages to {} ({:.1} µs of CPU a message)",
+        "recorded {n} messages to {} ({:.1} µs of CPU a message, on CPU {})",
         args.output.display(),
-        process_cpu_time().as_secs_f64() * 1e6 / n.max(1) as f64
+        process_cpu_time().as_secs_f64() * 1e6 / n.max(1) as f64,
+        cpus.join(",")
     );
     Ok(())
 }

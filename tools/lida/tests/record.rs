@@ -13,13 +13,33 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Runs `cmd` and asserts it succeeded.
-fn succeed(cmd: &mut Command) {
+/// Runs `cmd`, which must succeed; returns its standard error.
+fn succeed(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    stderr
+}
+
+/// The CPUs this process may run on (`Cpus_allowed_list` of /proc/self/status, e.g. `0-3,6`).
+fn allowed_cpus() -> Vec<usize> {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap();
+    let list = status
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))
+        .unwrap();
+    let mut cpus = Vec::new();
+    for range in list.trim().split(',') {
+        let (from, to) = range.split_once('-').unwrap_or((range, range));
+        cpus.extend(from.parse::<usize>().unwrap()..=to.parse().unwrap());
+    }
+    cpus
+}
+
+/// The recorder's last words say which CPUs it ran on: `, on CPU 0,1)`.
+fn recorded_on(stderr: &str) -> Option<&str> {
+    let line = stderr.lines().find(|l| l.starts_with("recorded "))?;
+    line.rsplit_once(", on CPU ")?.1.strip_suffix(')')
 }
 
 fn python_read(file: &Path, truncated: bool) -> serde_json::Value {
@@ -64,24 +84,39 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
             .arg(free_endpoint());
         cmd
     };
-    succeed(launch().arg("--record").arg(&b));
+    let stderr = succeed(launch().arg("--record").arg(&b));
+    // The launcher's recorder runs on a CPU of its own, the last one, where there are two;
+    // with `recorder_core = "shared"` (below) on every CPU.
+    let cpus = allowed_cpus();
+    let every = cpus
+        .iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(",");
+    let own = if cpus.len() > 1 {
+        cpus.last().unwrap().to_string()
+    } else {
+        every.clone()
+    };
+    assert_eq!(recorded_on(&stderr), Some(own.as_str()), "{stderr}");
     // A third: frames over Zenoh (substep frames as raw bytes on `environment/substeps`).
     let c = dir.path().join("zenoh-frames.mcap");
     let placement = dir.path().join("zenoh-frames.toml");
     std::fs::write(
         &placement,
-        "frames = \"zenoh\"\n[[process]]\ncomponents = [\"environment\"]\n[[process]]\n\
+        "frames = \"zenoh\"\nrecorder_core = \"shared\"\n[[process]]\ncomponents = [\"environment\"]\n[[process]]\n\
          components = [\"sensory_memory\", \"pam\", \"csm\", \"attention\", \
          \"global_workspace\", \"procedural_memory\", \"action_selection\", \"sms\"]\n",
     )
     .unwrap();
-    succeed(
+    let stderr = succeed(
         launch()
             .arg("--placement")
             .arg(&placement)
             .arg("--record")
             .arg(&c),
     );
+    assert_eq!(recorded_on(&stderr), Some(every.as_str()), "{stderr}");
     let (ra, rb) = (python_read(&a, false), python_read(&b, false));
     // The high-rate frames: five substeps per applied step, the same in every placement
     // (in process, over shared memory, over Zenoh).
@@ -367,7 +402,8 @@ fn a_recorder_killed_mid_run_does_not_stop_the_run() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // The recorder is the child whose command line records this run; kill it once it writes.
+    // The recorder is the child whose command line records this run; kill it once it writes
+    // chunks (the file holds more than its metadata: the run is under way).
     let deadline = Instant::now() + Duration::from_secs(30);
     let recorder = loop {
         let found = processes_of(&run).into_iter().find(|pid| {
@@ -375,7 +411,7 @@ fn a_recorder_killed_mid_run_does_not_stop_the_run() {
                 .is_ok_and(|c| String::from_utf8_lossy(&c).contains("\0record\0"))
         });
         if let Some(pid) = found
-            && std::fs::metadata(&file).is_ok_and(|m| m.len() > 0)
+            && std::fs::metadata(&file).is_ok_and(|m| m.len() > 16 * 1024)
         {
             break pid;
         }

@@ -64,16 +64,21 @@ impl Drop for Children {
     }
 }
 
-/// Starts `exe args` as a child, with no standard input.
-pub(super) fn spawn(exe: &std::path::Path, args: &[String]) -> Result<Child, LaunchError> {
-    Command::new(exe)
-        .args(args)
-        .stdin(Stdio::null())
-        .spawn()
-        .map_err(|e| LaunchError::Spawn {
-            command: format!("{} {}", exe.display(), args.join(" ")),
-            reason: e.to_string(),
-        })
+/// Starts `exe args` as a child, with no standard input, on `cpus` if given.
+pub(super) fn spawn(
+    exe: &std::path::Path,
+    args: &[String],
+    cpus: Option<&[usize]>,
+) -> Result<Child, LaunchError> {
+    let mut command = Command::new(exe);
+    command.args(args).stdin(Stdio::null());
+    if let Some(cpus) = cpus {
+        super::cpus::pin(&mut command, cpus);
+    }
+    command.spawn().map_err(|e| LaunchError::Spawn {
+        command: format!("{} {}", exe.display(), args.join(" ")),
+        reason: e.to_string(),
+    })
 }
 
 /// Lets the recorder finish its file: it stops by itself after the report; otherwise (an

@@ -19,9 +19,11 @@ use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
 mod children;
+pub mod cpus;
 mod sms;
 
 use children::{Children, finish_recorder, node_args, recorder_args, spawn};
+pub use cpus::{CpuPlan, allowed_cpus};
 use sms::read_sms_outputs;
 
 /// Where `lida launch` listens unless told otherwise, and where clients look first.
@@ -53,6 +55,9 @@ pub struct LaunchOptions {
     pub record: Option<PathBuf>,
     /// How long components may take to come up.
     pub ready_timeout: Duration,
+    /// Pin every local node to these CPUs, whatever [`CpuPlan`] says (`None`: as it says). The
+    /// bench measures a recorded run's nodes without their recorder this way.
+    pub pin_nodes: Option<Vec<usize>>,
 }
 
 /// Follows a launched run.
@@ -258,12 +263,24 @@ pub fn launch(
         "client"
     };
     let mut children = Children::default();
+    let mut cpus = CpuPlan::new(
+        &allowed_cpus(),
+        options.record.is_some(),
+        options.placement.recorder_has_own_core(),
+    );
+    if options.pin_nodes.is_some() {
+        cpus.nodes.clone_from(&options.pin_nodes);
+    }
+    if let Some(plan) = cpus.describe() {
+        tracing::info!("{plan}");
+    }
     // The recorder first: the run starts only once its liveliness token (declared after it
     // subscribed) is up, so it misses nothing.
     let mut recorder = match options.record {
         Some(_) => Some(spawn(
             &options.exe,
             &recorder_args(options, &run, &endpoint, frames),
+            cpus.recorder.as_deref(),
         )?),
         None => None,
     };
@@ -279,7 +296,7 @@ pub fn launch(
             );
             continue;
         }
-        let child = spawn(&options.exe, &args)?;
+        let child = spawn(&options.exe, &args, cpus.nodes.as_deref())?;
         children.children.push((names, child));
     }
     let result = follow(
@@ -357,6 +374,8 @@ fn follow(
         .then(|| u64::from(p.trials) * (u64::from(p.steps) + 1));
     let mut outputs = 0u64;
     let mut report: Option<(RunReport, Instant)> = None;
+    // Whether the recorder's token is up: the nodes are told to wait for it only then.
+    let mut recorder_alive = false;
     loop {
         if let Some((_, since)) = &report {
             let complete = expected.is_some_and(|n| outputs >= n);
@@ -398,12 +417,13 @@ fn follow(
         };
         match event {
             Event::Alive(name) => {
+                recorder_alive |= name == "recorder";
                 waiting.retain(|w| *w != name);
                 if waiting.is_empty() && !running {
                     running = true;
                     observer.on_ready(endpoint, started.elapsed());
                     let mut protocol = options.protocol.clone();
-                    if options.record.is_some() {
+                    if recorder_alive {
                         protocol.wait_for.push("recorder".into());
                     }
                     session
@@ -426,6 +446,8 @@ fn follow(
                 // A recorder that died holds shared-memory subscriptions whose full buffers
                 // would block the run's publishers: removing the dead node disconnects them.
                 if name == "recorder" {
+                    // Gone before the run started: the nodes are not told to wait for it.
+                    recorder_alive = false;
                     tracing::warn!("the recorder is gone; the run goes on without it");
                     if let Err(e) = lida_transport::frames::cleanup_stale() {
                         tracing::warn!("iceoryx2 cleanup: {e}");

@@ -11,7 +11,7 @@
 //! alternating rounds; nothing is asserted.
 
 use crate::defaults;
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result};
 use clap::Args;
 use lida_core::{RunId, SmsCycle};
 use lida_node::graph::{CRITICAL_PATH_HOPS, CRITICAL_PATH_ZENOH_HOPS_WITH_SHM};
@@ -25,8 +25,9 @@ use std::time::{Duration, Instant};
 
 mod hops;
 mod load;
+mod recording;
 
-use load::CompetingLoad;
+use recording::LockstepRows;
 
 /// Arguments of `lida bench`.
 #[derive(Args, Debug)]
@@ -48,13 +49,20 @@ pub struct BenchArgs {
     relay_shm: Option<Vec<String>>,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// This bench's directory for the files it records (removed at the end).
+pub(super) fn scratch_dir() -> Result<std::path::PathBuf> {
+    let dir = std::env::temp_dir().join(format!("lida-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    Ok(dir)
+}
+
+pub(super) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
 }
 
 /// Microseconds of each run, for the record of the spread.
-fn list_us(v: &[f64]) -> String {
+pub(super) fn list_us(v: &[f64]) -> String {
     v.iter()
         .map(|c| format!("{:.1}", c * 1e6))
         .collect::<Vec<_>>()
@@ -82,7 +90,7 @@ impl LaunchObserver for Timing {
 }
 
 /// Launches `options` and returns (seconds per cycle, first cycle, ready, start).
-fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, Instant, Instant)> {
+pub(super) fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, Instant, Instant)> {
     let started = Instant::now();
     let mut timing = Timing::default();
     launch(options, &mut timing, &AtomicBool::new(false))?;
@@ -93,10 +101,6 @@ fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, Instant, Ins
     let cycle = (last - first).as_secs_f64() / (timing.cycles.saturating_sub(1).max(1)) as f64;
     Ok((cycle, first, timing.ready.context("never ready")?, started))
 }
-
-/// The competing load's bursts: 1 ms busy in every 5 ms, about what the recorder uses.
-const LOAD_BURST: Duration = Duration::from_millis(1);
-const LOAD_PERIOD: Duration = Duration::from_millis(5);
 
 /// The `spin_us` of the row without polling: nodes sleep as soon as they wait.
 const QUIET_SPIN_US: u64 = 0;
@@ -207,68 +211,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
         record: None,
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
+        pin_nodes: None,
     };
-    // Recording's cost is a difference of a few percent between runs whose own spread is
-    // larger: plain and recorded runs alternate, and the medians are compared.
-    let dir = std::env::temp_dir().join(format!("lida-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    let (mut plain, mut recorded, mut live_rates) = (Vec::new(), Vec::new(), Vec::new());
-    let (mut loaded, mut load_shares) = (Vec::new(), Vec::new());
-    let mut first_launch = None;
-    for round in 0..args.rounds.max(1) {
-        let fresh = |record: Option<std::path::PathBuf>| -> Result<LaunchOptions> {
-            Ok(LaunchOptions {
-                protocol: Protocol {
-                    run_id: RunId::new(crate::launch::fresh_run_id()),
-                    ..protocol.clone()
-                },
-                listen: Some(free_loopback_endpoint()?),
-                record,
-                ..options.clone()
-            })
-        };
-        let (cycle, first, ready, started) = launched_cycle(&fresh(None)?)?;
-        first_launch.get_or_insert((first, ready, started));
-        plain.push(cycle);
-        let path = dir.join(format!("launch-{round}.mcap"));
-        let recorded_cycle = launched_cycle(&fresh(Some(path.clone()))?)?.0;
-        recorded.push(recorded_cycle);
-        // Messages written per second of the run: what the file holds over the run's length.
-        let written = lida_record::inspect(&path)
-            .map_err(|e| anyhow!(e))?
-            .messages;
-        live_rates.push(written as f64 / (recorded_cycle * f64::from(args.steps + 1)));
-        let _ = std::fs::remove_file(path);
-        // The same run next to a load that is not LIDA's: a thread busy 1 ms in every 5.
-        let load = CompetingLoad::start(LOAD_BURST, LOAD_PERIOD)?;
-        loaded.push(launched_cycle(&fresh(None)?)?.0);
-        load_shares.push(load.stop());
-    }
-    let (first, ready, started) = first_launch.context("no launch")?;
-    let cycle = median(plain.clone());
-    let recorded_cycle = median(recorded.clone());
-    println!(
-        "lockstep cycle, 9 processes (shared memory) {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000; runs: {})",
-        cycle * 1e6,
-        1.0 / cycle,
-        list_us(&plain)
-    );
-    println!(
-        "lockstep cycle, 9 processes, recording      {:>9.1} µs  (recording costs {:+.1}%; goal ≤ 5%; {:.0} messages/s written; runs: {})",
-        recorded_cycle * 1e6,
-        (recorded_cycle / cycle - 1.0) * 100.0,
-        median(live_rates),
-        list_us(&recorded)
-    );
-    let loaded_cycle = median(loaded.clone());
-    println!(
-        "lockstep cycle, 9 processes, competing load {:>9.1} µs  (a thread using {:.0}% of one core in {} ms bursts costs {:+.1}%; runs: {})",
-        loaded_cycle * 1e6,
-        median(load_shares) * 100.0,
-        LOAD_BURST.as_millis(),
-        (loaded_cycle / cycle - 1.0) * 100.0,
-        list_us(&loaded)
-    );
+    let LockstepRows {
+        cycle,
+        first,
+        ready,
+        started,
+    } = recording::lockstep_and_recording(&options, args.steps, args.rounds)?;
+    let dir = scratch_dir()?;
     // The same lockstep, other placements: messages between processes over Zenoh (the path
     // between hosts), nodes that sleep as soon as they wait, the agent in one process.
     let zenoh_messages = launched_median(
