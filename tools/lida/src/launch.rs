@@ -35,6 +35,11 @@ pub struct LaunchArgs {
     /// Run id (default: a fresh one).
     #[arg(long)]
     run_id: Option<String>,
+    /// Run every local node on these CPUs (e.g. `0` or `0,1`); default: every CPU, or all but
+    /// the recorder's when recording with `recorder_core = "own"`. Nodes on a single CPU poll
+    /// for 20 µs unless the placement sets `spin_us`.
+    #[arg(long, value_delimiter = ',')]
+    node_cpus: Option<Vec<usize>>,
     /// Free-run at this real-time factor instead of lockstep (1.0: real time): the environment
     /// advances on its own clock and a command applies when it arrives.
     #[arg(long)]
@@ -104,6 +109,20 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         Some(p) => Placement::load(p)?,
         None => Placement::one_per_component(),
     };
+    if let Some(cpus) = &args.node_cpus {
+        let allowed = lida_node::launcher::allowed_cpus();
+        if let Some(cpu) = cpus.iter().find(|c| !allowed.contains(c)) {
+            let allowed: Vec<String> = allowed.iter().map(usize::to_string).collect();
+            return Err(lida_node::placement::PlacementError {
+                file: "--node-cpus".into(),
+                message: format!(
+                    "CPU {cpu} is not one this process may run on (allowed: {})",
+                    allowed.join(",")
+                ),
+            }
+            .into());
+        }
+    }
     let run_id = args.run_id.clone().unwrap_or_else(fresh_run_id);
     let protocol = Protocol {
         run_id: RunId::new(&run_id),
@@ -127,7 +146,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
         ready_timeout: Duration::from_secs(30),
-        pin_nodes: None,
+        pin_nodes: args.node_cpus.clone(),
     };
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();

@@ -76,7 +76,7 @@ fn lockstep_launch_is_bit_identical_to_run_and_two_runs_do_not_collide() {
 /// `lida launch` of seed 9 (2 trials × 80 steps) under `placement` (none: the default), as
 /// run `run`, its router on any free port (`:0`, which the nodes must be told as the port it
 /// got): the finished process's output.
-fn launch_seed_9(run: &str, placement: Option<&str>) -> Output {
+fn launch_seed_9(run: &str, placement: Option<&str>, extra: &[&str]) -> Output {
     let mut cmd = lida();
     cmd.env("RUST_LOG", "error,lida_node=info").args([
         "launch",
@@ -95,7 +95,7 @@ fn launch_seed_9(run: &str, placement: Option<&str>) -> Output {
     if let Some(p) = placement {
         cmd.args(["--placement", p]);
     }
-    cmd.output().unwrap()
+    cmd.args(extra).output().unwrap()
 }
 
 #[test]
@@ -103,16 +103,22 @@ fn grouped_processes_with_frames_over_zenoh_and_shm_frames_give_the_same_run() {
     let dir = tempfile::tempdir().unwrap();
     let expect = in_process("9", &dir.path().join("r.jsonl"));
     let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
-    for (tag, placement) in [
+    for (tag, placement, extra) in [
         // Two processes, frames over Zenoh.
-        ("grouped", Some("examples/placements/two_processes.toml")),
+        (
+            "grouped",
+            Some("examples/placements/two_processes.toml"),
+            &[][..],
+        ),
         // One process per component, frames and messages over iceoryx2.
-        ("shm", None),
+        ("shm", None, &[]),
         // Nodes that never poll (spin_us = 0): the timing changes, nothing else.
-        ("quiet", Some("examples/placements/quiet.toml")),
+        ("quiet", Some("examples/placements/quiet.toml"), &[]),
+        // Every node on CPU 0, polling 20 µs.
+        ("one-cpu", None, &["--node-cpus", "0"]),
     ] {
         let run = run_id(tag);
-        let out = launch_seed_9(&run, placement);
+        let out = launch_seed_9(&run, placement, extra);
         let stderr = String::from_utf8_lossy(&out.stderr).to_string();
         assert_eq!(json(&ok(out, tag)), json(&expect), "{tag}");
         if placement.is_none() {
@@ -121,6 +127,9 @@ fn grouped_processes_with_frames_over_zenoh_and_shm_frames_give_the_same_run() {
                 stderr.contains("800 substep frames over iceoryx2"),
                 "{stderr}"
             );
+        }
+        if !extra.is_empty() {
+            assert!(stderr.contains("nodes on CPU 0"), "{stderr}");
         }
         assert_no_orphans(&run);
     }
@@ -199,6 +208,13 @@ fn bad_placements_and_configs_are_refused_before_anything_starts() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+    let out = lida()
+        .args(["launch", "--node-cpus", "0,4095"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--node-cpus: CPU 4095 is not one"), "{err}");
 }
 
 /// A long run listening on its own endpoint; interrupted (SIGINT, like Ctrl-C) on drop.

@@ -158,13 +158,15 @@ pub(super) fn recorder_args(
 }
 
 /// The command line of node process `index` of the placement: its components, the run, and
-/// its share of the wiring (frames, shared-memory peers, polling).
+/// its share of the wiring (frames, shared-memory peers, polling for `spin_us`, `None`: the
+/// node's default).
 pub(super) fn node_args(
     options: &LaunchOptions,
     index: usize,
     run: &str,
     endpoint: &str,
     session_role: &str,
+    spin_us: Option<u64>,
 ) -> Vec<String> {
     let group = &options.placement.processes[index];
     let frames = options.placement.frames_mode();
@@ -194,7 +196,7 @@ pub(super) fn node_args(
     if !peers.is_empty() {
         args.extend(["--shm-peers".to_owned(), peers.join(",")]);
     }
-    if let Some(us) = options.placement.spin_us {
+    if let Some(us) = spin_us {
         args.extend(["--spin-us".to_owned(), us.to_string()]);
     }
     args

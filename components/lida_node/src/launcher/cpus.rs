@@ -2,7 +2,10 @@
 //! CPU it can reach busy (each node polls its inputs for a while after each wake-up), so any
 //! other work on those CPUs slows it several times that work's share. When the launcher
 //! records, the recorder therefore gets a CPU of its own and the nodes the others
-//! (`recorder_core = "own"`, the default), where the launcher may use at least two.
+//! (`recorder_core = "own"`, the default), where the launcher may use at least two. Nodes that
+//! share a single CPU poll briefly ([`ONE_CPU_SPIN_US`]) unless the placement says otherwise:
+//! there a poller cannot see its input arrive while it holds the CPU, it only competes with the
+//! process it waits for.
 
 use std::process::Command;
 
@@ -15,7 +18,18 @@ pub struct CpuPlan {
     pub nodes: Option<Vec<usize>>,
 }
 
+/// How long, in µs, nodes pinned to one CPU poll after a wake-up unless the placement sets
+/// `spin_us`. Measured on 2 cores (10,000-step recorded launches, 3 each): 0 µs ~4400
+/// cycles/s, 5–50 µs 8600–9500, 100 µs (the default on several CPUs) 7400–8000.
+pub const ONE_CPU_SPIN_US: u64 = 20;
+
 impl CpuPlan {
+    /// The nodes' poll when the plan puts them all on one CPU ([`ONE_CPU_SPIN_US`]); `None`
+    /// otherwise (the nodes' default).
+    pub fn nodes_spin_us(&self) -> Option<u64> {
+        (self.nodes.as_ref()?.len() == 1).then_some(ONE_CPU_SPIN_US)
+    }
+
     /// The plan for a run that records (`recording`) or not, with the recorder on a core of its
     /// own (`own_core`) or sharing them, given the CPUs the launcher may use (`allowed`,
     /// ascending): the recorder on the last one, the nodes on the rest. A run that does not
@@ -99,7 +113,13 @@ mod tests {
             plan.describe().unwrap(),
             "recorder on CPU 3, nodes on CPU 0,1,2"
         );
-        assert_eq!(CpuPlan::new(&[2, 5], true, true).recorder, Some(vec![5]));
+        assert_eq!(plan.nodes_spin_us(), None);
+        let two = CpuPlan::new(&[2, 5], true, true);
+        assert_eq!((two.recorder, two.nodes), (Some(vec![5]), Some(vec![2])));
+        assert_eq!(
+            CpuPlan::new(&[2, 5], true, true).nodes_spin_us(),
+            Some(ONE_CPU_SPIN_US)
+        );
         for none in [
             CpuPlan::new(&[0, 1], false, true),
             CpuPlan::new(&[0, 1], true, false),
@@ -108,6 +128,7 @@ mod tests {
         ] {
             assert_eq!(none, CpuPlan::default());
             assert_eq!(none.describe(), None);
+            assert_eq!(none.nodes_spin_us(), None);
         }
     }
 

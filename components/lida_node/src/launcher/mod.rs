@@ -274,6 +274,7 @@ pub fn launch(
     if let Some(plan) = cpus.describe() {
         tracing::info!("{plan}");
     }
+    let spin_us = options.placement.spin_us.or(cpus.nodes_spin_us());
     // The recorder first: the run starts only once its liveliness token (declared after it
     // subscribed) is up, so it misses nothing.
     let mut recorder = match options.record {
@@ -286,7 +287,7 @@ pub fn launch(
     };
     for (index, group) in options.placement.processes.iter().enumerate() {
         let names = group.components.join(",");
-        let args = node_args(options, index, &run, &endpoint, session_role);
+        let args = node_args(options, index, &run, &endpoint, session_role, spin_us);
         if group.host != "local" {
             println!(
                 "on host {}: {} {}",
