@@ -35,8 +35,9 @@ pub struct BenchArgs {
     /// Round trips per latency measurement.
     #[arg(long, default_value_t = 2000)]
     round_trips: usize,
-    /// Steps of the launched lockstep run (one trial).
-    #[arg(long, default_value_t = 3000)]
+    /// Steps of the launched lockstep run (one trial; default: as many cycles as one paper
+    /// run of 10 trials × 500 steps, long enough that start-up does not weigh).
+    #[arg(long, default_value_t = 5000)]
     steps: u32,
     /// Rounds of (plain, recorded) launched runs; medians are reported.
     #[arg(long, default_value_t = 5)]

@@ -110,16 +110,18 @@ pub(super) fn lockstep_and_recording(
         .describe()
         .unwrap_or_else(|| "one CPU: nothing pinned".into());
     println!(
-        "lockstep cycle, 9 processes, recording      {:>9.1} µs  ({placed}: recording costs {:+.1}% against those nodes alone, goal ≤ 5%; {:+.1}% against nodes on every CPU; {:.0} messages/s written; runs: {})",
+        "lockstep cycle, 9 processes, recording      {:>9.1} µs  ({:.0} cycles/s; recording costs {:+.1}%, goal ≤ 5%; {placed}: {:+.1}% against those nodes alone; {:.0} messages/s written; runs: {})",
         median(runs.recorded.clone()) * 1e6,
-        cost(&runs.recorded, pinned),
+        1.0 / median(runs.recorded.clone()),
         cost(&runs.recorded, cycle),
+        cost(&runs.recorded, pinned),
         median(runs.written.clone()),
         list_us(&runs.recorded)
     );
     println!(
-        "  the same nodes alone, not recording       {:>9.1} µs  ({:+.1}% against every CPU; runs: {})",
+        "  the same nodes alone, not recording       {:>9.1} µs  ({:.0} cycles/s, {:+.1}% against every CPU; runs: {})",
         pinned * 1e6,
+        1.0 / pinned,
         cost(&runs.pinned, cycle),
         list_us(&runs.pinned)
     );
