@@ -84,7 +84,7 @@ fn main() -> ExitCode {
                 .downcast_ref::<lida_node::placement::PlacementError>()
                 .is_some()
             {
-                eprintln!("error: {error:#}");
+                eprintln!("error: {}", describe(&error));
                 return ExitCode::from(2);
             }
             // A reader that went away (`lida topic echo ... | head`) is not an error.
@@ -94,8 +94,45 @@ fn main() -> ExitCode {
             }) {
                 return ExitCode::SUCCESS;
             }
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", describe(&error));
             ExitCode::from(1)
         }
+    }
+}
+
+/// An error and its causes, `: `-joined like anyhow's `{:#}`, but without a cause whose text
+/// the message before it already holds (library errors name their source in their message).
+fn describe(error: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in error.chain() {
+        let part = cause.to_string();
+        if text.is_empty() {
+            text = part;
+        } else if !text.contains(&part) {
+            text.push_str(": ");
+            text.push_str(&part);
+        }
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::describe;
+
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let inner = lida_record::RecordError::Create {
+            path: "/x/f.mcap".into(),
+            source: io,
+        };
+        let error = anyhow::Error::new(inner).context("run r1");
+        assert_eq!(
+            describe(&error),
+            "run r1: cannot create /x/f.mcap: no such file"
+        );
+        let plain = anyhow::anyhow!("top").context("outer");
+        assert_eq!(describe(&plain), "outer: top");
     }
 }

@@ -434,3 +434,27 @@ fn a_recorder_killed_mid_run_does_not_stop_the_run() {
     assert!(stderr.contains("the recorder is gone"), "{stderr}");
     assert_no_orphans(&run);
 }
+
+#[test]
+fn a_recorder_that_cannot_create_its_file_fails_the_launch_and_says_why() {
+    let run = run_id("nofile");
+    let out = lida()
+        .args(["launch", "--trials", "1", "--steps", "20", "--run-id", &run])
+        .args(["--record", "/nonexistent-dir/run.mcap"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("cannot create /nonexistent-dir/run.mcap: No such file or directory")
+            && stderr.contains("the recorder exited before the run started"),
+        "{stderr}"
+    );
+    // The cause once, not twice.
+    assert_eq!(
+        stderr.matches("No such file or directory").count(),
+        1,
+        "{stderr}"
+    );
+    assert_no_orphans(&run);
+}

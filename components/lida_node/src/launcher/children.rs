@@ -7,13 +7,21 @@ use crate::graph::ComponentKind;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// The node processes started, by the components they hold. Dropping it kills what is left.
+/// The node processes started, by the components they hold, and the recorder. Dropping it
+/// kills what is left.
 #[derive(Default)]
 pub(super) struct Children {
     pub(super) children: Vec<(String, Child)>,
+    pub(super) recorder: Option<Child>,
 }
 
 impl Children {
+    /// The recorder's exit status, if it has exited.
+    pub(super) fn recorder_exited(&mut self) -> Option<String> {
+        let status = self.recorder.as_mut()?.try_wait().ok()??;
+        Some(status.to_string())
+    }
+
     /// The group whose process has exited, with its status.
     pub(super) fn exited(&mut self) -> Option<(String, String)> {
         for (name, child) in &mut self.children {
@@ -57,7 +65,8 @@ impl Children {
 
 impl Drop for Children {
     fn drop(&mut self) {
-        for (_, child) in &mut self.children {
+        let nodes = self.children.iter_mut().map(|(_, child)| child);
+        for child in nodes.chain(self.recorder.as_mut()) {
             let _ = child.kill();
             let _ = child.wait();
         }
@@ -85,14 +94,18 @@ pub(super) fn spawn(
 /// interrupted or failed run) it is asked to stop like Ctrl-C would.
 pub(super) fn finish_recorder(child: &mut Child, completed: bool) {
     let deadline = Instant::now() + Duration::from_secs(if completed { 10 } else { 0 });
-    while Instant::now() < deadline {
+    loop {
         if let Ok(Some(_)) = child.try_wait() {
             return;
+        }
+        if Instant::now() >= deadline {
+            break;
         }
         std::thread::sleep(Duration::from_millis(10));
     }
     let _ = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
+        .stderr(Stdio::null())
         .status();
     let deadline = Instant::now() + Duration::from_secs(10);
     while Instant::now() < deadline {

@@ -94,6 +94,12 @@ pub enum LaunchError {
         /// Which.
         missing: String,
     },
+    /// The recorder exited before the run started.
+    #[error("the recorder exited before the run started ({status}): nothing was run")]
+    RecorderFailed {
+        /// Its exit status.
+        status: String,
+    },
     /// A component died during the run.
     #[error("component `{component}` died during the run ({status})")]
     ComponentDied {
@@ -277,14 +283,13 @@ pub fn launch(
     let spin_us = options.placement.spin_us.or(cpus.nodes_spin_us());
     // The recorder first: the run starts only once its liveliness token (declared after it
     // subscribed) is up, so it misses nothing.
-    let mut recorder = match options.record {
-        Some(_) => Some(spawn(
+    if options.record.is_some() {
+        children.recorder = Some(spawn(
             &options.exe,
             &recorder_args(options, &run, &endpoint, frames),
             cpus.recorder.as_deref(),
-        )?),
-        None => None,
-    };
+        )?);
+    }
     for (index, group) in options.placement.processes.iter().enumerate() {
         let names = group.components.join(",");
         let args = node_args(options, index, &run, &endpoint, session_role, spin_us);
@@ -312,8 +317,8 @@ pub fn launch(
     );
     // The recorder drains the bus first, while every node is still up (a node that exits may
     // take its last messages in flight with it).
-    if let Some(child) = recorder.as_mut() {
-        finish_recorder(child, result.is_ok());
+    if let Some(mut child) = children.recorder.take() {
+        finish_recorder(&mut child, result.is_ok());
     }
     // Stop: tell every node, give them a moment, then make sure.
     let _ = session
@@ -404,6 +409,11 @@ fn follow(
                 component: components,
                 status,
             });
+        }
+        // Before the start, a recorder that exited (it could not create its file, say: it
+        // said why) fails the launch at once; during the run its token's loss is enough.
+        if !running && let Some(status) = children.recorder_exited() {
+            return Err(LaunchError::RecorderFailed { status });
         }
         if !running && Instant::now() > deadline {
             return Err(LaunchError::NotReady {
