@@ -89,6 +89,21 @@ pub struct Recorder {
     scenes: Option<crate::foxglove::SceneWriter>,
     /// Reused for each scene's JSON.
     scene_buffer: Vec<u8>,
+    /// Reused for each substep frame's and transform's JSON.
+    json_buffer: Vec<u8>,
+    /// The keys of derived channels, made once: substep frames, and the scene and transform
+    /// of the last frame key seen (with that key's run prefix).
+    substeps_key: String,
+    drawn_keys: Option<DrawnKeys>,
+    /// The key of each (component, port) of an in-process cycle, made once.
+    cycle_keys: HashMap<(&'static str, &'static str), String>,
+}
+
+/// The scene and transform keys that go with a frame key.
+struct DrawnKeys {
+    frame: String,
+    scene: String,
+    tf: String,
 }
 
 impl Recorder {
@@ -144,6 +159,10 @@ impl Recorder {
                 .ok()
                 .map(crate::foxglove::SceneWriter::new),
             scene_buffer: Vec::new(),
+            json_buffer: Vec::new(),
+            substeps_key: format!("lida/{}/environment/substeps", info.run_id),
+            drawn_keys: None,
+            cycle_keys: HashMap::new(),
         })
     }
 
@@ -254,33 +273,53 @@ impl Recorder {
         let Some(scenes) = &self.scenes else {
             return Ok(());
         };
-        let prefix = frame_key.trim_end_matches("/environment/frame");
         let mut scene = std::mem::take(&mut self.scene_buffer);
         if let Err(e) = scenes.write(frame, &mut scene) {
             tracing::warn!("cannot draw the scene of step {}: {e}", frame.stamp.step);
         }
-        let tf = serde_json::to_vec(&crate::foxglove::robot_transform(
-            frame.stamp.virtual_ns,
-            &frame.robot,
-        ))
-        .unwrap_or_default();
+        let mut tf = std::mem::take(&mut self.json_buffer);
+        tf.clear();
+        let transform = crate::foxglove::robot_transform(frame.stamp.virtual_ns, &frame.robot);
+        if let Err(e) = serde_json::to_writer(&mut tf, &transform) {
+            tracing::warn!(
+                "cannot encode the transform of step {}: {e}",
+                frame.stamp.step
+            );
+        }
+        let keys = match self.drawn_keys.take() {
+            Some(keys) if keys.frame == frame_key => keys,
+            _ => {
+                let prefix = frame_key.trim_end_matches("/environment/frame");
+                DrawnKeys {
+                    frame: frame_key.to_owned(),
+                    scene: format!("{prefix}/foxglove/scene"),
+                    tf: format!("{prefix}/foxglove/tf"),
+                }
+            }
+        };
         let t = Some(frame.stamp.virtual_ns);
-        let written = self.write_message(&format!("{prefix}/foxglove/scene"), t, &scene);
-        self.scene_buffer = scene;
-        written?;
-        self.write_message(&format!("{prefix}/foxglove/tf"), t, &tf)
+        let written = self
+            .write_message(&keys.scene, t, &scene)
+            .and_then(|()| self.write_message(&keys.tf, t, &tf));
+        (self.scene_buffer, self.json_buffer) = (scene, tf);
+        self.drawn_keys = Some(keys);
+        written
     }
 
     /// Writes every message of an in-process cycle on the key its node would publish it on.
     pub fn write_cycle(&mut self, messages: &CycleMessages) -> Result<(), RecordError> {
         let virtual_ns = Some(messages.virtual_ns());
         let mut result = Ok(());
+        let mut keys = std::mem::take(&mut self.cycle_keys);
         let encoded = messages.encode(&mut |component, port, json| {
             if result.is_ok() {
-                let key = format!("lida/{}/{component}/{port}", self.run_id);
-                result = self.write_message(&key, virtual_ns, json);
+                let key = keys
+                    .entry((component, port))
+                    .or_insert_with(|| format!("lida/{}/{component}/{port}", self.run_id));
+                result = self.write_message(key, virtual_ns, json);
             }
         });
+        self.cycle_keys = keys;
         if let Err(e) = encoded {
             return Err(RecordError::Mcap {
                 path: self.path.clone(),
@@ -294,12 +333,19 @@ impl Recorder {
 
     /// Writes one substep frame on `lida/<run>/environment/substeps`.
     pub fn write_substep(&mut self, frame: &SubstepFrame) -> Result<(), RecordError> {
-        let json = serde_json::to_vec(frame).map_err(|e| RecordError::Mcap {
-            path: self.path.clone(),
-            reason: format!("encoding a substep frame: {e}"),
-        })?;
-        let key = format!("lida/{}/environment/substeps", self.run_id);
-        self.write_message(&key, Some(frame.stamp.virtual_ns), &json)
+        let mut json = std::mem::take(&mut self.json_buffer);
+        json.clear();
+        if let Err(e) = serde_json::to_writer(&mut json, frame) {
+            self.json_buffer = json;
+            return Err(RecordError::Mcap {
+                path: self.path.clone(),
+                reason: format!("encoding a substep frame: {e}"),
+            });
+        }
+        let key = std::mem::take(&mut self.substeps_key);
+        let written = self.write_message(&key, Some(frame.stamp.virtual_ns), &json);
+        (self.substeps_key, self.json_buffer) = (key, json);
+        written
     }
 
     /// Messages written so far.
