@@ -7,6 +7,9 @@ use crate::graph::ComponentKind;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// How often [`Children::stop`] repeats its request while children are still up.
+const ASK_AGAIN: Duration = Duration::from_millis(250);
+
 /// The node processes started, by the components they hold, and the recorder. Dropping it
 /// kills what is left.
 #[derive(Default)]
@@ -32,10 +35,14 @@ impl Children {
         None
     }
 
-    /// Waits up to `grace` for every child, then kills the rest. Returns the failures.
-    pub(super) fn stop(&mut self, grace: Duration) -> Vec<(String, String)> {
+    /// Waits up to `grace` for every child, calling `ask` (which tells them to stop) at once
+    /// and again every [`ASK_AGAIN`] (a node still starting up may have missed it), then kills
+    /// the rest. Returns the failures.
+    pub(super) fn stop(&mut self, grace: Duration, ask: impl Fn()) -> Vec<(String, String)> {
         let deadline = Instant::now() + grace;
         let mut failures = Vec::new();
+        ask();
+        let mut asked = Instant::now();
         for (name, child) in &mut self.children {
             loop {
                 match child.try_wait() {
@@ -46,6 +53,10 @@ impl Children {
                         break;
                     }
                     Ok(None) if Instant::now() < deadline => {
+                        if asked.elapsed() >= ASK_AGAIN {
+                            ask();
+                            asked = Instant::now();
+                        }
                         std::thread::sleep(Duration::from_millis(10))
                     }
                     _ => {

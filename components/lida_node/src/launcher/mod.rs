@@ -321,10 +321,10 @@ pub fn launch(
         finish_recorder(&mut child, result.is_ok());
     }
     // Stop: tell every node, give them a moment, then make sure.
-    let _ = session
-        .put(crate::node::control_key(&run, "stop"), Vec::<u8>::new())
-        .wait();
-    let failures = children.stop(Duration::from_secs(5));
+    let stop_key = crate::node::control_key(&run, "stop");
+    let failures = children.stop(Duration::from_secs(5), || {
+        let _ = session.put(&stop_key, Vec::<u8>::new()).wait();
+    });
     let report = result?;
     if let Some((components, status)) = failures.into_iter().next() {
         return Err(LaunchError::ChildFailed { components, status });
