@@ -49,21 +49,45 @@ pub struct LaunchArgs {
 struct Follow {
     trace: Option<TraceWriter>,
     progress: ProgressBar,
-    /// When the first and the last cycle ended, and how many did: the run's cycle rate.
-    first_cycle: Option<Instant>,
-    last_cycle: Option<Instant>,
+    clock: CycleClock,
+}
+
+/// When a launched run's first and last cycles ended, and how many there were: its cycle rate.
+#[derive(Default)]
+pub struct CycleClock {
+    first: Option<Instant>,
+    last: Option<Instant>,
     cycles: u64,
 }
 
-impl Follow {
-    /// "N cycles in S s (R cycles/s)", from the first cycle's end to the last's.
-    fn rate(&self) -> Option<String> {
-        let seconds = (self.last_cycle? - self.first_cycle?).as_secs_f64();
+impl CycleClock {
+    /// A cycle ended now.
+    pub fn tick(&mut self) {
+        let now = Instant::now();
+        self.first.get_or_insert(now);
+        self.last = Some(now);
+        self.cycles += 1;
+    }
+
+    /// When the first cycle ended.
+    pub fn first(&self) -> Option<Instant> {
+        self.first
+    }
+
+    /// Seconds per cycle, from the first cycle's end to the last's (`None` before two cycles).
+    pub fn seconds_per_cycle(&self) -> Option<f64> {
         let intervals = self.cycles.checked_sub(1).filter(|&n| n > 0)?;
+        Some((self.last? - self.first?).as_secs_f64() / intervals as f64)
+    }
+
+    /// "N cycles in S s (R cycles/s)".
+    fn rate(&self) -> Option<String> {
+        let per_cycle = self.seconds_per_cycle()?;
         Some(format!(
-            "{} cycles in {seconds:.2} s ({:.0} cycles/s)",
+            "{} cycles in {:.2} s ({:.0} cycles/s)",
             self.cycles,
-            intervals as f64 / seconds
+            per_cycle * (self.cycles - 1) as f64,
+            1.0 / per_cycle
         ))
     }
 }
@@ -81,10 +105,7 @@ impl LaunchObserver for Follow {
             trace.on_reward(event);
         }
         self.progress.inc(1);
-        let now = Instant::now();
-        self.first_cycle.get_or_insert(now);
-        self.last_cycle = Some(now);
-        self.cycles += 1;
+        self.clock.tick();
     }
 
     fn on_trial(&mut self, end: &TrialEnd) {
@@ -146,7 +167,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
         ready_timeout: Duration::from_secs(30),
-        pin_nodes: args.node_cpus.clone(),
+        node_cpus: args.node_cpus.clone(),
     };
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();
@@ -167,16 +188,14 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .map(TraceWriter::create)
             .transpose()?,
         progress,
-        first_cycle: None,
-        last_cycle: None,
-        cycles: 0,
+        clock: CycleClock::default(),
     };
     eprintln!("run {run_id}");
     let launched =
         launch(&options, &mut follow, &interrupted).with_context(|| format!("run {run_id}"))?;
     let report = &launched.report;
     follow.progress.finish_and_clear();
-    if let Some(rate) = follow.rate() {
+    if let Some(rate) = follow.clock.rate() {
         eprintln!("{rate}");
     }
     if let Some(trace) = follow.trace.take() {

@@ -57,7 +57,7 @@ pub struct LaunchOptions {
     pub ready_timeout: Duration,
     /// Pin every local node to these CPUs, whatever [`CpuPlan`] says (`None`: as it says). The
     /// bench measures a recorded run's nodes without their recorder this way.
-    pub pin_nodes: Option<Vec<usize>>,
+    pub node_cpus: Option<Vec<usize>>,
 }
 
 /// Follows a launched run.
@@ -274,8 +274,8 @@ pub fn launch(
         options.record.is_some(),
         options.placement.recorder_has_own_core(),
     );
-    if options.pin_nodes.is_some() {
-        cpus.nodes.clone_from(&options.pin_nodes);
+    if options.node_cpus.is_some() {
+        cpus.nodes.clone_from(&options.node_cpus);
     }
     if let Some(plan) = cpus.describe() {
         tracing::info!("{plan}");

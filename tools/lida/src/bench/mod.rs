@@ -11,6 +11,7 @@
 //! alternating rounds; nothing is asserted.
 
 use crate::defaults;
+use crate::launch::CycleClock;
 use anyhow::{Context, Result};
 use clap::Args;
 use lida_core::{RunId, SmsCycle};
@@ -73,9 +74,7 @@ pub(super) fn list_us(v: &[f64]) -> String {
 #[derive(Default)]
 struct Timing {
     ready: Option<Instant>,
-    first_cycle: Option<Instant>,
-    last_cycle: Option<Instant>,
-    cycles: u64,
+    clock: CycleClock,
 }
 
 impl LaunchObserver for Timing {
@@ -83,10 +82,7 @@ impl LaunchObserver for Timing {
         self.ready = Some(Instant::now());
     }
     fn on_sms(&mut self, _cycle: &SmsCycle) {
-        let now = Instant::now();
-        self.first_cycle.get_or_insert(now);
-        self.last_cycle = Some(now);
-        self.cycles += 1;
+        self.clock.tick();
     }
 }
 
@@ -95,11 +91,11 @@ pub(super) fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, I
     let started = Instant::now();
     let mut timing = Timing::default();
     launch(options, &mut timing, &AtomicBool::new(false))?;
-    let (first, last) = (
-        timing.first_cycle.context("no cycle")?,
-        timing.last_cycle.context("no cycle")?,
-    );
-    let cycle = (last - first).as_secs_f64() / (timing.cycles.saturating_sub(1).max(1)) as f64;
+    let cycle = timing
+        .clock
+        .seconds_per_cycle()
+        .context("fewer than two cycles")?;
+    let first = timing.clock.first().context("no cycle")?;
     Ok((cycle, first, timing.ready.context("never ready")?, started))
 }
 
@@ -212,7 +208,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         record: None,
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
-        pin_nodes: None,
+        node_cpus: None,
     };
     let LockstepRows {
         cycle,

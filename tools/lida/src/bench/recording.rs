@@ -50,7 +50,7 @@ pub(super) fn lockstep_and_recording(
 ) -> Result<LockstepRows> {
     let dir = super::scratch_dir()?;
     let plan = CpuPlan::new(&allowed_cpus(), true, true);
-    let fresh = |record: Option<PathBuf>, placement: Placement, pin_nodes: Option<Vec<usize>>| {
+    let fresh = |record: Option<PathBuf>, placement: Placement, node_cpus: Option<Vec<usize>>| {
         Ok::<_, anyhow::Error>(LaunchOptions {
             protocol: Protocol {
                 run_id: RunId::new(crate::launch::fresh_run_id()),
@@ -59,7 +59,7 @@ pub(super) fn lockstep_and_recording(
             listen: Some(free_loopback_endpoint()?),
             record,
             placement,
-            pin_nodes,
+            node_cpus,
             ..options.clone()
         })
     };
@@ -109,10 +109,11 @@ pub(super) fn lockstep_and_recording(
     let placed = plan
         .describe()
         .unwrap_or_else(|| "one CPU: nothing pinned".into());
+    let recorded = median(runs.recorded.clone());
     println!(
         "lockstep cycle, 9 processes, recording      {:>9.1} µs  ({:.0} cycles/s; recording costs {:+.1}%, goal ≤ 5%; {placed}: {:+.1}% against those nodes alone; {:.0} messages/s written; runs: {})",
-        median(runs.recorded.clone()) * 1e6,
-        1.0 / median(runs.recorded.clone()),
+        recorded * 1e6,
+        1.0 / recorded,
         cost(&runs.recorded, cycle),
         cost(&runs.recorded, pinned),
         median(runs.written.clone()),
