@@ -1,4 +1,4 @@
-//! The typed messages of one cognitive cycle, in the order they flow (see DESIGN.md).
+//! The typed messages of one cognitive cycle, in the order they flow (see ARCHITECTURE.md).
 //!
 //! Every message is a serde struct carrying the [`Stamp`] of the sensory cycle it belongs to.
 //! The documented wire encoding is JSON with these field names; bit sets are unsigned integers

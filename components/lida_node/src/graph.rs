@@ -1,4 +1,4 @@
-//! The component graph of DESIGN.md's data flow: every component, the ports it publishes and
+//! The component graph of ARCHITECTURE.md's data flow: every component, the ports it publishes and
 //! the ports it reads. One table, used by the nodes, the launcher and `lida graph`.
 
 /// A component of the distributed runtime.

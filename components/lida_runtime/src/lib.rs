@@ -1,7 +1,7 @@
 //! Runs agents in their world.
 //!
 //! - [`cycle`]: one cognitive cycle of every agent module, wired in process (the order of
-//!   DESIGN.md's data flow).
+//!   ARCHITECTURE.md's data flow).
 //! - [`run`]: the paper's protocol (trials × steps, the world reset at each trial, memories
 //!   kept), lockstep, with an [`Observer`] for traces and recordings, and its [`RunReport`].
 
