@@ -49,7 +49,7 @@ pub struct Placement {
     /// How long, in µs, a node polls its shared-memory inputs for the next message before it
     /// sleeps in the kernel, and after each wake-up (default 100: producers wake their
     /// consumers when they start computing a message, so the consumers poll while it is
-    /// computed). 0 sleeps at once: the least CPU, about a third of the lockstep rate.
+    /// computed). 0 sleeps at once: the least CPU, and a lower lockstep rate.
     #[serde(default)]
     pub spin_us: Option<u64>,
     /// Where a recorder started by the launcher runs: `own` (the default), on a CPU of its

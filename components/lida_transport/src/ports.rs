@@ -9,9 +9,8 @@
 //! of every consumer it was created for.
 //!
 //! One hop costs at most one kernel wake-up (a unix datagram), instead of Zenoh's TCP write,
-//! reactor wake and task hand-offs: on this 2-core machine a ring of nine processes takes
-//! ~0.15–0.25 ms a round this way when each sleeps at once, and ~0.9 ms over Zenoh (`lida
-//! bench`). A publisher can wake its consumers ahead of a message ([`ShmPublisher::wake`]),
+//! reactor wake and task hand-offs (`lida bench` times both; docs/performance.md has the
+//! numbers). A publisher can wake its consumers ahead of a message ([`ShmPublisher::wake`]),
 //! when it starts computing one: their wake-up then overlaps the computation and they poll
 //! for the message ([`crate::frames::DEFAULT_SPIN`], 100 µs).
 //!

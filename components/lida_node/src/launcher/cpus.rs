@@ -19,8 +19,8 @@ pub struct CpuPlan {
 }
 
 /// How long, in µs, nodes pinned to one CPU poll after a wake-up unless the placement sets
-/// `spin_us`. Measured on 2 cores (10,000-step recorded launches, 3 each): 0 µs ~4400
-/// cycles/s, 5–50 µs 8600–9500, 100 µs (the default on several CPUs) 7400–8000.
+/// `spin_us`: shorter than the default, because there a poller only competes with the
+/// process it waits for (the measurements are in docs/performance.md).
 pub const ONE_CPU_SPIN_US: u64 = 20;
 
 impl CpuPlan {

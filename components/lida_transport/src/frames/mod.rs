@@ -466,8 +466,8 @@ impl FrameSubscriber {
 
     /// Sets how long [`FrameSubscriber::receive_timeout`] polls (yielding the CPU between
     /// checks), when it starts waiting and after each wake-up, before it sleeps on the event;
-    /// [`DEFAULT_SPIN`] unless set. `Duration::ZERO` sleeps at once (one-way latency then
-    /// ~40 µs instead of ~1 µs).
+    /// [`DEFAULT_SPIN`] unless set. `Duration::ZERO` sleeps at once (a higher one-way latency:
+    /// every frame then costs a wake-up; docs/performance.md).
     pub fn set_spin(&mut self, spin: Duration) {
         self.spin = spin;
     }
@@ -476,7 +476,7 @@ impl FrameSubscriber {
     ///
     /// Waiting is event-driven, after a short poll: for the first [`DEFAULT_SPIN`] (100 µs,
     /// see [`FrameSubscriber::set_spin`]) the buffer is polled with `yield_now` between checks,
-    /// which catches a frame that follows quickly in lockstep at ~1 µs; then the thread sleeps
+    /// which catches, with no wake-up, a frame that follows quickly in lockstep; then it sleeps
     /// in the kernel on the frames-ready event (a unix datagram socket), which the publisher
     /// notifies after each frame (and ahead of one, [`FramePublisher::wake`]); after each
     /// wake-up it polls again for as long. Each sleep lasts at most 20 ms, after which the
