@@ -16,12 +16,16 @@
 #![allow(clippy::result_large_err)]
 
 mod error;
+mod graph;
 mod locate;
 mod merge;
 mod modules;
 mod validate;
 
 pub use error::ConfigError;
+pub use graph::{
+    DEFAULT_GRAPH, default_graph, external_schema, graph_or_default, load_graph, parse_graph,
+};
 pub use modules::{AgentModules, layout_of};
 pub use validate::{check_world, validate_agent, validate_world};
 

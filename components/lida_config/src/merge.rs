@@ -67,7 +67,7 @@ pub(crate) fn read_merged(
     Ok((merged, sources))
 }
 
-fn read(path: &PathBuf) -> Result<SourceFile, ConfigError> {
+pub(crate) fn read(path: &PathBuf) -> Result<SourceFile, ConfigError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| ConfigError::file(path, format!("cannot read: {e}")))?;
     Ok(SourceFile {
@@ -76,13 +76,21 @@ fn read(path: &PathBuf) -> Result<SourceFile, ConfigError> {
     })
 }
 
-fn parse(source: &SourceFile) -> Result<Table, ConfigError> {
+pub(crate) fn parse(source: &SourceFile) -> Result<Table, ConfigError> {
     source.text.parse::<Table>().map_err(|e| {
         let (line, column) = e.span().map(|s| line_column(&source.text, s.start)).unzip();
+        let message = e.message().trim();
+        // A key given twice (an input wired twice, say): name it.
+        let field = e
+            .span()
+            .filter(|_| message.contains("duplicate key"))
+            .and_then(|s| source.text.get(s))
+            .map(|key| key.trim().trim_matches('"').to_owned());
         ConfigError {
             line,
             column,
-            message: format!("invalid TOML: {}", e.message().trim()),
+            field,
+            message: format!("invalid TOML: {message}"),
             ..ConfigError::file(&source.path, "")
         }
     })

@@ -3,10 +3,10 @@
 //! trial starts, calls its `process` exactly as `CognitiveCycle` does, and encodes its outputs.
 //! There is no second implementation of any module here.
 
-use crate::graph::ComponentKind;
 use crate::message::Message;
 use lida_config::AgentModules;
 use lida_core::{Component, SmsCycle, Stamp, Stamped};
+use lida_graph::ComponentKind;
 use lida_sms::SmsInput;
 use lida_transport::encode;
 

@@ -5,7 +5,6 @@
 //! the in-process executor, publishes each trial's metrics and, at the end, the run report.
 
 use crate::frames::{FramesMode, cycle_frame, substep_frame};
-use crate::graph::ComponentKind;
 use crate::message::Message;
 use crate::node::{
     Event, NodeError, Presence, Reader, Sink, announce, channel_sink, subscribe_control,
@@ -16,6 +15,7 @@ use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{SmsCycle, Stamp};
 use lida_environment::{TrialMetrics, World};
+use lida_graph::{Instance, ports};
 use lida_runtime::{Protocol, ReportBuilder};
 use lida_transport::frames::FramePublisher;
 use lida_transport::{TransportError, encode, keys};
@@ -101,9 +101,10 @@ impl Publishers<'_> {
 fn publisher(
     session: &Session,
     run: &str,
-    port: &str,
+    name: &str,
+    port: &ports::PortSpec,
 ) -> Result<zenoh::pubsub::Publisher<'static>, TransportError> {
-    let key = keys::data(run, ComponentKind::Environment.name(), port);
+    let key = keys::data(run, name, port.name);
     session
         .declare_publisher(key.clone())
         .express(true)
@@ -117,11 +118,12 @@ fn publisher(
 pub fn run_environment(
     session: &Session,
     run: &str,
+    instance: &Instance,
     agent: &AgentConfig,
     world: &WorldConfig,
     wiring: &Wiring,
 ) -> Result<(), NodeError> {
-    let kind = ComponentKind::Environment;
+    let name = instance.name.as_str();
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
     // Lockstep steps the world in the callback that delivers the SMS's output: no thread
@@ -153,21 +155,23 @@ pub fn run_environment(
             }
         })
     };
-    let _inputs = subscribe_inputs(session, run, kind, &sink, wiring)?;
-    let _inbox = Reader::inbox(run, kind, wiring, sink.clone(), tx.clone())?;
+    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring)?;
+    let _inbox = Reader::inbox(run, instance, wiring, sink.clone(), tx.clone())?;
     let frames = match wiring.frames {
         FramesMode::Shm => FrameSink::Shm(Box::new(FramePublisher::create(run)?)),
-        FramesMode::Zenoh => FrameSink::Zenoh(publisher(session, run, "substeps")?),
+        FramesMode::Zenoh => {
+            FrameSink::Zenoh(publisher(session, run, name, &ports::ENVIRONMENT_SUBSTEPS)?)
+        }
     };
     let publishers = Publishers {
         run: run.to_owned(),
         frames,
-        frame: publisher(session, run, "frame")?,
-        trial: publisher(session, run, "trial")?,
-        report: publisher(session, run, "report")?,
+        frame: publisher(session, run, name, &ports::ENVIRONMENT_FRAME)?,
+        trial: publisher(session, run, name, &ports::ENVIRONMENT_TRIAL)?,
+        report: publisher(session, run, name, &ports::ENVIRONMENT_REPORT)?,
     };
     let presence = Presence::watch(session, run)?;
-    let _announced = announce(session, run, kind, wiring)?;
+    let _announced = announce(session, run, instance, wiring)?;
     let protocol = loop {
         match rx.recv().map_err(|_| NodeError::Closed)? {
             Event::Start(p) => break p,
@@ -183,7 +187,11 @@ pub fn run_environment(
             protocol.run_id, publishers.run
         )));
     }
-    presence.wait_for_all(&protocol.wait_for, std::time::Duration::from_secs(10))?;
+    presence.wait_for_all(
+        wiring,
+        &protocol.wait_for,
+        std::time::Duration::from_secs(10),
+    )?;
     if let FrameSink::Shm(p) = &publishers.frames {
         p.wait_for_subscribers(1, std::time::Duration::from_secs(10))
             .map_err(|e| NodeError::Protocol(format!("iceoryx2 frames: {e}")))?;
@@ -219,7 +227,7 @@ pub fn run_environment(
         // find the report.
         while !matches!(rx.recv(), Ok(Event::Stop) | Err(_)) {}
     }
-    crate::node::publish_stats(session, run, kind, steps - missed, missed);
+    crate::node::publish_stats(session, run, name, steps - missed, missed);
     Ok(())
 }
 

@@ -2,8 +2,8 @@
 //! expressions of `lida_transport::keys`, running the very module structs of the in-process
 //! executor through thin adapters.
 //!
-//! - [`graph`]: components, their ports and types (one table for nodes, launcher and tools).
-//! - [`message`]: the closed enum of bus messages, decoded by port.
+//! - [`message`]: the closed enum of bus messages, decoded by the port table's types
+//!   (`lida_graph` holds the table and the run's graph).
 //! - [`adapters`]: one module of `AgentModules` per component, on the bus.
 //! - [`node`]: the lockstep node runner, liveliness, `@describe`.
 //! - [`environment`]: the environment node that owns time and drives the lockstep.
@@ -14,7 +14,6 @@
 pub mod adapters;
 pub mod environment;
 pub mod frames;
-pub mod graph;
 pub mod launcher;
 pub mod message;
 pub mod node;
@@ -22,5 +21,5 @@ pub mod placement;
 pub mod process;
 pub mod wiring;
 
-pub use graph::ComponentKind;
+pub use lida_graph::ComponentKind;
 pub use node::NodeError;

@@ -1,65 +1,90 @@
-//! The messages on the bus, as one closed enum, decoded by the port they arrive on. A payload
-//! that does not decode is reported (naming its key) and dropped: it never reaches a module.
+//! The messages on the bus, as one closed enum, decoded by the type of the port they arrive
+//! on (the port table's [`MessageType`]). A payload that does not decode is reported (naming
+//! its key) and dropped: it never reaches a module.
 
-use crate::graph::{ComponentKind, Port};
 use lida_core::{
     Behaviour, Broadcast, Coalition, Percept, SensorFrame, SensoryData, Situation, SmsCycle, Stamp,
     Stamped,
 };
+use lida_graph::MessageType;
 use lida_transport::{DecodeError, decode};
 
-/// A decoded message.
+/// A decoded message of the cycle.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Message {
-    /// environment/frame
+    /// [`MessageType::SensorFrame`]
     Frame(SensorFrame),
-    /// sensory_memory/data
+    /// [`MessageType::SensoryData`]
     Data(SensoryData),
-    /// pam/percept
+    /// [`MessageType::Percept`]
     Percept(Percept),
-    /// csm/situation
+    /// [`MessageType::Situation`]
     Situation(Stamped<Situation>),
-    /// attention/coalition
+    /// [`MessageType::Coalition`]
     Coalition(Coalition),
-    /// global_workspace/broadcast
+    /// [`MessageType::Broadcast`]
     Broadcast(Stamped<Option<Broadcast>>),
-    /// procedural_memory/behaviours
+    /// [`MessageType::Behaviours`]
     Behaviours(Stamped<Vec<Behaviour>>),
-    /// action_selection/behaviour
+    /// [`MessageType::Behaviour`]
     Behaviour(Stamped<Option<Behaviour>>),
-    /// sms/output
+    /// [`MessageType::SmsCycle`]
     Sms(SmsCycle),
 }
 
+/// A message type that no component takes as an input of the cycle.
+#[derive(Debug, thiserror::Error)]
+#[error("`{key}`: {message} is not a message of the cycle")]
+pub struct NotACycleMessage {
+    /// The key it arrived on.
+    pub key: String,
+    /// Its type's name.
+    pub message: &'static str,
+}
+
+/// Why a payload did not become a [`Message`].
+#[derive(Debug, thiserror::Error)]
+pub enum MessageError {
+    /// It is not valid JSON of its type.
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+    /// Its type is not one a component reads.
+    #[error(transparent)]
+    NotInCycle(#[from] NotACycleMessage),
+}
+
 impl Message {
-    /// Decodes a payload that arrived on `key` from the port `from`.
-    pub fn decode(from: Port, key: &str, payload: &[u8]) -> Result<Self, DecodeError> {
-        use ComponentKind::*;
-        Ok(match from.0 {
-            Environment => Message::Frame(decode(key, payload)?),
-            SensoryMemory => Message::Data(decode(key, payload)?),
-            Pam => Message::Percept(decode(key, payload)?),
-            Csm => Message::Situation(decode(key, payload)?),
-            Attention => Message::Coalition(decode(key, payload)?),
-            GlobalWorkspace => Message::Broadcast(decode(key, payload)?),
-            ProceduralMemory => Message::Behaviours(decode(key, payload)?),
-            ActionSelection => Message::Behaviour(decode(key, payload)?),
-            Sms => Message::Sms(decode(key, payload)?),
+    /// Decodes a payload of type `message` that arrived on `key`.
+    pub fn decode(message: MessageType, key: &str, payload: &[u8]) -> Result<Self, MessageError> {
+        use MessageType as T;
+        Ok(match message {
+            T::SensorFrame => Message::Frame(decode(key, payload)?),
+            T::SensoryData => Message::Data(decode(key, payload)?),
+            T::Percept => Message::Percept(decode(key, payload)?),
+            T::Situation => Message::Situation(decode(key, payload)?),
+            T::Coalition => Message::Coalition(decode(key, payload)?),
+            T::Broadcast => Message::Broadcast(decode(key, payload)?),
+            T::Behaviours => Message::Behaviours(decode(key, payload)?),
+            T::Behaviour => Message::Behaviour(decode(key, payload)?),
+            T::SmsCycle => Message::Sms(decode(key, payload)?),
+            T::SubstepFrame | T::TrialEnd | T::RunReport | T::NodeStats => {
+                return Err(NotACycleMessage {
+                    key: key.to_owned(),
+                    message: message.name(),
+                }
+                .into());
+            }
         })
     }
 
-    /// Free-run: an explicit "nothing came" for the SMS's input `index` (1: broadcast,
-    /// 2: behaviour) at `stamp`.
-    pub fn nothing_like(index: usize, stamp: &Stamp) -> Self {
-        match index {
-            1 => Message::Broadcast(Stamped {
-                stamp: stamp.clone(),
-                body: None,
-            }),
-            _ => Message::Behaviour(Stamped {
-                stamp: stamp.clone(),
-                body: None,
-            }),
+    /// Free-run: an explicit "nothing came" of type `message` at `stamp`, for the inputs whose
+    /// messages may say nothing (a broadcast, a behaviour); `None` for other types.
+    pub fn nothing_like(message: MessageType, stamp: &Stamp) -> Option<Self> {
+        let stamp = stamp.clone();
+        match message {
+            MessageType::Broadcast => Some(Message::Broadcast(Stamped { stamp, body: None })),
+            MessageType::Behaviour => Some(Message::Behaviour(Stamped { stamp, body: None })),
+            _ => None,
         }
     }
 

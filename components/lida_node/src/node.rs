@@ -7,12 +7,12 @@
 
 use crate::adapters::{Adapter, CycleError};
 use crate::frames::sensor_frame;
-use crate::graph::ComponentKind;
 use crate::message::Message;
 use crate::wiring::Wiring;
 use lida_config::AgentModules;
 use lida_core::InvalidConfig;
 use lida_core::config::{AgentConfig, WorldConfig};
+use lida_graph::{Instance, MessageType, PortRef, PortType};
 use lida_runtime::Protocol;
 use lida_transport::ports::{ShmInbox, ShmPublisher};
 use lida_transport::{TransportError, keys};
@@ -119,27 +119,43 @@ pub(crate) fn channel_sink(tx: &mpsc::Sender<Event>) -> Sink {
     })
 }
 
-/// Subscribes on Zenoh to the input ports of `kind` that `wiring` does not put on shared
+/// The built-in message type of an input of a built-in component (the graph checked that it
+/// has one: a built-in's inputs take the table's types).
+pub(crate) fn input_type(message: &PortType) -> MessageType {
+    match message {
+        PortType::Builtin(t) => *t,
+        // Unreachable for a resolved graph's built-in instance; decoding then fails loudly.
+        PortType::Custom(_) => MessageType::NodeStats,
+    }
+}
+
+/// The key of the output `port`.
+pub(crate) fn key_of(run: &str, port: &PortRef) -> String {
+    keys::data(run, &port.component, &port.port)
+}
+
+/// Subscribes on Zenoh to the inputs of `instance` that `wiring` does not put on shared
 /// memory.
 pub(crate) fn subscribe_inputs(
     session: &Session,
     run: &str,
-    kind: ComponentKind,
+    instance: &Instance,
     sink: &Sink,
     wiring: &Wiring,
 ) -> Result<Vec<zenoh::pubsub::Subscriber<()>>, TransportError> {
     let mut subscribers = Vec::new();
-    for (index, &(from, port)) in kind.inputs().iter().enumerate() {
-        if wiring.input_over_shm(kind, from, port) {
+    for (index, input) in instance.inputs.iter().enumerate() {
+        if wiring.input_over_shm(instance, &input.from) {
             continue;
         }
-        let key = keys::data(run, from.name(), port);
+        let key = key_of(run, &input.from);
+        let message = input_type(&input.message);
         let sink = sink.clone();
         let subscriber = session
             .declare_subscriber(&key)
             .callback(move |sample| {
                 let k = sample.key_expr().as_str();
-                match Message::decode((from, port), k, &sample.payload().to_bytes()) {
+                match Message::decode(message, k, &sample.payload().to_bytes()) {
                     Ok(message) => sink(index, message),
                     Err(e) => tracing::error!("dropped a message: {e}"),
                 }
@@ -167,32 +183,32 @@ pub struct NodeStats {
 pub(crate) fn publish_stats(
     session: &Session,
     run: &str,
-    kind: ComponentKind,
+    component: &str,
     processed: u64,
     missed: u64,
 ) {
     let stats = NodeStats {
-        component: kind.name().to_owned(),
+        component: component.to_owned(),
         processed,
         missed,
     };
     if let Err(e) = session
         .put(
-            keys::data(run, kind.name(), "stats"),
+            keys::data(run, component, lida_graph::ports::STATS_PORT),
             lida_transport::encode(&stats),
         )
         .wait()
     {
-        tracing::warn!("{}: cannot publish stats: {e}", kind.name());
+        tracing::warn!("{component}: cannot publish stats: {e}");
     }
 }
 
-/// Declares the liveliness token and the `@describe` queryable of `kind`: its pid, its input
-/// keys (and which of them arrive over shared memory), its output keys and their types.
+/// Declares the liveliness token and the `@describe` queryable of `instance`: its pid, its
+/// input keys (and which of them arrive over shared memory), its output keys and their types.
 pub(crate) fn announce(
     session: &Session,
     run: &str,
-    kind: ComponentKind,
+    instance: &Instance,
     wiring: &Wiring,
 ) -> Result<
     (
@@ -201,18 +217,19 @@ pub(crate) fn announce(
     ),
     TransportError,
 > {
-    let describe_key = keys::describe(run, kind.name());
+    let name = instance.name.as_str();
+    let describe_key = keys::describe(run, name);
     let description = serde_json::json!({
-        "component": kind.name(),
+        "component": name,
         "pid": std::process::id(),
-        "inputs": kind.inputs().iter().map(|(c, p)| keys::data(run, c.name(), p)).collect::<Vec<_>>(),
-        "shm_inputs": kind.inputs().iter()
-            .filter(|(c, p)| wiring.input_over_shm(kind, *c, p))
-            .map(|(c, p)| keys::data(run, c.name(), p))
+        "inputs": instance.inputs.iter().map(|i| key_of(run, &i.from)).collect::<Vec<_>>(),
+        "shm_inputs": instance.inputs.iter()
+            .filter(|i| wiring.input_over_shm(instance, &i.from))
+            .map(|i| key_of(run, &i.from))
             .collect::<Vec<_>>(),
-        "outputs": kind.outputs().iter().map(|p| serde_json::json!({
-            "key": keys::data(run, kind.name(), p),
-            "type": kind.message_type(p),
+        "outputs": instance.outputs.iter().map(|o| serde_json::json!({
+            "key": keys::data(run, name, &o.port),
+            "type": o.message.name(),
         })).collect::<Vec<_>>(),
     })
     .to_string();
@@ -226,7 +243,7 @@ pub(crate) fn announce(
         })
         .wait()
         .map_err(|e| TransportError::declare("queryable", &describe_key, e))?;
-    let alive = keys::alive(run, kind.name());
+    let alive = keys::alive(run, name);
     let token = session
         .liveliness()
         .declare_token(&alive)
@@ -270,9 +287,11 @@ impl Presence {
         })
     }
 
-    /// Waits until every component's token, and those of `extra` participants, is visible here.
+    /// Waits until the token of every component of `wiring`'s graph, and those of `extra`
+    /// participants, is visible here.
     pub(crate) fn wait_for_all(
         &self,
+        wiring: &Wiring,
         extra: &[String],
         timeout: Duration,
     ) -> Result<(), NodeError> {
@@ -280,9 +299,9 @@ impl Presence {
         loop {
             let missing: Vec<&str> = {
                 let seen = self.seen.lock().map_err(|_| NodeError::Closed)?;
-                ComponentKind::ALL
-                    .iter()
-                    .map(|c| c.name())
+                wiring
+                    .graph
+                    .names()
                     .chain(extra.iter().map(String::as_str))
                     .filter(|n| !seen.iter().any(|s| s == n))
                     .collect()
@@ -355,39 +374,40 @@ impl Reader {
         }))
     }
 
-    /// `kind`'s inputs that `wiring` puts on shared memory, from its inbox; `None` if it has
-    /// none. Opened here, before the component announces itself, so no message misses it.
+    /// `instance`'s inputs that `wiring` puts on shared memory, from its inbox; `None` if it
+    /// has none. Opened here, before the component announces itself, so no message misses it.
     pub(crate) fn inbox(
         run: &str,
-        kind: ComponentKind,
+        instance: &Instance,
         wiring: &Wiring,
         sink: Sink,
         failed: mpsc::Sender<Event>,
     ) -> Result<Option<Self>, NodeError> {
-        let indices: Vec<usize> = (0..kind.inputs().len())
-            .filter(|&i| {
-                let (from, port) = kind.inputs()[i];
-                wiring.over_shm(from, port)
-            })
+        let shm: Vec<(usize, &lida_graph::Input)> = instance
+            .inputs
+            .iter()
+            .enumerate()
+            .filter(|(_, input)| wiring.over_shm(&input.from))
             .collect();
-        if indices.is_empty() {
+        if shm.is_empty() {
             return Ok(None);
         }
-        let ports: Vec<(&str, &str)> = indices
+        let ports: Vec<(&str, &str)> = shm
             .iter()
-            .map(|&i| (kind.inputs()[i].0.name(), kind.inputs()[i].1))
+            .map(|(_, i)| (i.from.component.as_str(), i.from.port.as_str()))
             .collect();
-        let mut inbox = ShmInbox::open(run, kind.name(), &ports)?;
+        let mut inbox = ShmInbox::open(run, &instance.name, &ports)?;
         inbox.set_spin(wiring.spin);
-        let keys: Vec<String> = indices
+        // (input index, its type, its key) per inbox port.
+        let routes: Vec<(usize, MessageType, String)> = shm
             .iter()
-            .map(|&i| keys::data(run, kind.inputs()[i].0.name(), kind.inputs()[i].1))
+            .map(|&(index, i)| (index, input_type(&i.message), key_of(run, &i.from)))
             .collect();
         Ok(Some(Self::spawn(move |stop| {
             let mut each = |j: usize, bytes: &[u8]| {
-                let index = indices[j];
-                match Message::decode(kind.inputs()[index], &keys[j], bytes) {
-                    Ok(message) => sink(index, message),
+                let (index, message, key) = &routes[j];
+                match Message::decode(*message, key, bytes) {
+                    Ok(message) => sink(*index, message),
                     Err(e) => tracing::error!("dropped a message: {e}"),
                 }
             };
@@ -410,29 +430,37 @@ impl Drop for Reader {
     }
 }
 
-/// Runs one agent component (not the environment) until the launcher stops the run.
-pub fn run_component(
+/// The output publishers of a built-in agent component: shared memory for its consumers on
+/// this host in other processes, if any, and Zenoh for everyone else.
+fn output_publishers(
     session: &Session,
     run: &str,
-    kind: ComponentKind,
-    agent: &AgentConfig,
-    world: &WorldConfig,
+    instance: &Instance,
     wiring: &Wiring,
-) -> Result<(), NodeError> {
-    let (tx, rx) = mpsc::channel();
-    let _control = subscribe_control(session, run, tx.clone())?;
-    let port = kind.outputs()[0];
-    let output_key = keys::data(run, kind.name(), port);
-    let consumers = wiring.shm_consumers(kind, port);
+) -> Result<
+    (
+        Option<ShmPublisher>,
+        zenoh::pubsub::Publisher<'static>,
+        String,
+    ),
+    NodeError,
+> {
+    let port = instance.outputs.first().map_or("", |o| o.port.as_str());
+    let output = PortRef {
+        component: instance.name.clone(),
+        port: port.to_owned(),
+    };
+    let output_key = key_of(run, &output);
+    let consumers = wiring.shm_consumers(&output);
     let shm = if consumers.is_empty() {
         None
     } else {
-        let names: Vec<&str> = consumers.iter().map(|c| c.name()).collect();
-        Some(ShmPublisher::create(run, kind.name(), port, &names)?)
+        let names: Vec<&str> = consumers.iter().map(String::as_str).collect();
+        Some(ShmPublisher::create(run, &instance.name, port, &names)?)
     };
     // When every consumer reads the port over shared memory, Zenoh carries it for observers
     // only (recorders, `lida topic`): batched, off the critical path.
-    let express = kind.consumers(port).len() > consumers.len();
+    let express = wiring.graph.consumers(&output).count() > consumers.len();
     let publisher = session
         .declare_publisher(output_key.clone())
         .express(express)
@@ -440,11 +468,37 @@ pub fn run_component(
         .congestion_control(zenoh::qos::CongestionControl::Block)
         .wait()
         .map_err(|e| TransportError::declare("publisher", &output_key, e))?;
+    Ok((shm, publisher, output_key))
+}
+
+/// Runs one built-in agent component (not the environment) until the launcher stops the run.
+pub fn run_component(
+    session: &Session,
+    run: &str,
+    instance: &Instance,
+    agent: &AgentConfig,
+    world: &WorldConfig,
+    wiring: &Wiring,
+) -> Result<(), NodeError> {
+    let Some(kind) = instance.kind() else {
+        return Err(NodeError::Protocol(format!(
+            "`{}` is an external component: it runs as its own command",
+            instance.name
+        )));
+    };
+    let (tx, rx) = mpsc::channel();
+    let _control = subscribe_control(session, run, tx.clone())?;
+    let (shm, publisher, output_key) = output_publishers(session, run, instance, wiring)?;
     // Cycles run in the callback that delivers the last missing input: no thread hand-off
     // on the critical path.
     let state = std::sync::Arc::new(std::sync::Mutex::new(Lockstep {
         adapter: None,
-        queues: vec![VecDeque::new(); kind.inputs().len()],
+        queues: vec![VecDeque::new(); instance.inputs.len()],
+        types: instance
+            .inputs
+            .iter()
+            .map(|i| input_type(&i.message))
+            .collect(),
         shm,
         publisher,
         output_key,
@@ -465,16 +519,19 @@ pub fn run_component(
             }
         })
     };
-    let _inputs = subscribe_inputs(session, run, kind, &sink, wiring)?;
-    let shm_frames = wiring.input_over_shm(kind, ComponentKind::Environment, "frame");
+    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring)?;
+    let shm_frames = instance
+        .inputs
+        .iter()
+        .any(|i| wiring.is_frame(&i.from) && wiring.input_over_shm(instance, &i.from));
     let _frames = if shm_frames {
         Some(Reader::frames(run, sink.clone(), wiring.spin, tx.clone())?)
     } else {
         None
     };
-    let _inbox = Reader::inbox(run, kind, wiring, sink.clone(), tx.clone())?;
+    let _inbox = Reader::inbox(run, instance, wiring, sink.clone(), tx.clone())?;
     let presence = Presence::watch(session, run)?;
-    let _announced = announce(session, run, kind, wiring)?;
+    let _announced = announce(session, run, instance, wiring)?;
     loop {
         let event = match rx.recv_timeout(Duration::from_secs(1)) {
             Ok(e) => e,
@@ -484,12 +541,12 @@ pub fn run_component(
         match event {
             Event::Stop => {
                 let state = state.lock().map_err(|_| NodeError::Closed)?;
-                publish_stats(session, run, kind, state.processed, state.missed);
+                publish_stats(session, run, &instance.name, state.processed, state.missed);
                 return Ok(());
             }
             Event::Failed(e) => return Err(e),
             Event::Start(protocol) => {
-                presence.wait_for_all(&protocol.wait_for, Duration::from_secs(10))?;
+                presence.wait_for_all(wiring, &protocol.wait_for, Duration::from_secs(10))?;
                 let modules = AgentModules::build(agent, world, protocol.seed)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
                 let mut adapter = Adapter::new(kind, modules);
@@ -507,6 +564,8 @@ pub fn run_component(
 struct Lockstep {
     adapter: Option<Adapter>,
     queues: Vec<VecDeque<Message>>,
+    /// The type of each input (for free-run's explicit "nothing").
+    types: Vec<MessageType>,
     shm: Option<ShmPublisher>,
     publisher: zenoh::pubsub::Publisher<'static>,
     output_key: String,
@@ -539,7 +598,13 @@ impl Lockstep {
         for (index, queue) in self.queues.iter_mut().enumerate().skip(1) {
             let newest = queue.pop_back();
             queue.clear();
-            inputs.push(newest.unwrap_or_else(|| Message::nothing_like(index, &stamp)));
+            // An input that cannot say "nothing" and has nothing: this step is missed.
+            let Some(input) = newest.or_else(|| Message::nothing_like(self.types[index], &stamp))
+            else {
+                self.missed += 1;
+                return None;
+            };
+            inputs.push(input);
         }
         Some(inputs)
     }

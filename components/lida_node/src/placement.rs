@@ -9,10 +9,11 @@
 //! host = "agent-host"   # not "local": the launcher prints the command to run there
 //! ```
 //!
-//! Every component appears exactly once. Without a file, every component is its own local
-//! process.
+//! Every built-in component of the graph appears exactly once, by its instance name; external
+//! components run as processes of their own on the launcher's host. Without a file, every
+//! component is its own local process.
 
-use crate::graph::ComponentKind;
+use lida_graph::{ComponentKind, Graph, PortRef};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -74,39 +75,38 @@ pub struct PlacementError {
 }
 
 impl Placement {
-    /// One local process per component.
-    pub fn one_per_component() -> Self {
+    /// One local process per built-in component of `graph`.
+    pub fn one_per_component(graph: &Graph) -> Self {
         Self {
             frames: None,
             messages: None,
             spin_us: None,
             recorder_core: None,
-            processes: ComponentKind::ALL
-                .iter()
-                .map(|c| ProcessGroup {
-                    components: vec![c.name().into()],
+            processes: builtins(graph)
+                .map(|name| ProcessGroup {
+                    components: vec![name.to_owned()],
                     host: local(),
                 })
                 .collect(),
         }
     }
 
-    /// Every component in one local process.
-    pub fn single_process() -> Self {
+    /// Every built-in component of `graph` in one local process.
+    pub fn single_process(graph: &Graph) -> Self {
         Self {
             frames: None,
             messages: None,
             spin_us: None,
             recorder_core: None,
             processes: vec![ProcessGroup {
-                components: ComponentKind::ALL.iter().map(|c| c.name().into()).collect(),
+                components: builtins(graph).map(str::to_owned).collect(),
                 host: local(),
             }],
         }
     }
 
-    /// Reads and checks a placement file.
-    pub fn load(path: &Path) -> Result<Self, PlacementError> {
+    /// Reads a placement file and checks it against `graph`.
+    pub fn load(path: &Path, graph: &Graph) -> Result<Self, PlacementError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| PlacementError {
             file: file.clone(),
@@ -117,26 +117,33 @@ impl Placement {
             message: e.to_string(),
         })?;
         placement
-            .check()
+            .check(graph)
             .map_err(|message| PlacementError { file, message })?;
         Ok(placement)
     }
 
-    /// The host that runs `kind`.
-    pub fn host_of(&self, kind: ComponentKind) -> Option<&str> {
+    /// The host that runs the component called `name`.
+    pub fn host_of(&self, name: &str) -> Option<&str> {
         self.processes
             .iter()
-            .find(|p| p.components.iter().any(|c| c == kind.name()))
+            .find(|p| p.components.iter().any(|c| c == name))
             .map(|p| p.host.as_str())
     }
 
-    /// How frames travel in this placement.
-    pub fn frames_mode(&self) -> crate::frames::FramesMode {
+    /// The host that runs `graph`'s instance of `kind`.
+    pub fn host_of_kind(&self, graph: &Graph, kind: ComponentKind) -> Option<&str> {
+        self.host_of(&graph.of_kind(kind)?.name)
+    }
+
+    /// How frames travel in this placement: over shared memory when the environment and a
+    /// built-in Sensory Memory share a host.
+    pub fn frames_mode(&self, graph: &Graph) -> crate::frames::FramesMode {
         use crate::frames::FramesMode;
+        let environment = self.host_of_kind(graph, ComponentKind::Environment);
         match self.frames.as_deref().and_then(FramesMode::parse) {
             Some(mode) => mode,
-            None if self.host_of(ComponentKind::Environment)
-                == self.host_of(ComponentKind::SensoryMemory) =>
+            None if environment.is_some()
+                && environment == self.host_of_kind(graph, ComponentKind::SensoryMemory) =>
             {
                 FramesMode::Shm
             }
@@ -147,8 +154,8 @@ impl Placement {
     /// The paths of process `index` (in `processes`): frames as [`Placement::frames_mode`]
     /// says; messages over shared memory with the components of the other processes on its
     /// host, unless `messages = "zenoh"`.
-    pub fn wiring(&self, index: usize) -> crate::wiring::Wiring {
-        let mut wiring = crate::wiring::Wiring::zenoh(self.frames_mode());
+    pub fn wiring(&self, graph: &std::sync::Arc<Graph>, index: usize) -> crate::wiring::Wiring {
+        let mut wiring = crate::wiring::Wiring::zenoh(graph.clone(), self.frames_mode(graph));
         if let Some(us) = self.spin_us {
             wiring.spin = std::time::Duration::from_micros(us);
         }
@@ -161,8 +168,7 @@ impl Placement {
             .iter()
             .enumerate()
             .filter(|(i, p)| *i != index && p.host == *host)
-            .flat_map(|(_, p)| p.components.iter())
-            .filter_map(|name| ComponentKind::from_name(name))
+            .flat_map(|(_, p)| p.components.iter().cloned())
             .collect();
         wiring
     }
@@ -174,21 +180,21 @@ impl Placement {
 
     /// The ports published over shared memory by the processes on the launcher's host
     /// (`local`): a recorder there reads them from shared memory as well.
-    pub fn local_shm_ports(&self) -> Vec<(ComponentKind, &'static str)> {
+    pub fn local_shm_ports(&self, graph: &std::sync::Arc<Graph>) -> Vec<PortRef> {
         let mut ports = Vec::new();
         for (index, process) in self.processes.iter().enumerate() {
             if process.host != "local" {
                 continue;
             }
-            let wiring = self.wiring(index);
-            for kind in process
-                .components
-                .iter()
-                .filter_map(|n| ComponentKind::from_name(n))
-            {
-                for &port in kind.outputs() {
-                    if !wiring.shm_consumers(kind, port).is_empty() {
-                        ports.push((kind, port));
+            let wiring = self.wiring(graph, index);
+            for instance in process.components.iter().filter_map(|n| graph.instance(n)) {
+                for output in &instance.outputs {
+                    let port = PortRef {
+                        component: instance.name.clone(),
+                        port: output.port.clone(),
+                    };
+                    if !wiring.shm_consumers(&port).is_empty() {
+                        ports.push(port);
                     }
                 }
             }
@@ -197,7 +203,7 @@ impl Placement {
     }
 
     /// Every component exactly once, every name known.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self, graph: &Graph) -> Result<(), String> {
         for (field, value) in [("frames", &self.frames), ("messages", &self.messages)] {
             if let Some(v) = value
                 && crate::frames::FramesMode::parse(v).is_none()
@@ -224,81 +230,98 @@ impl Placement {
                 return Err(format!("process[{i}] has no components"));
             }
             for (j, name) in p.components.iter().enumerate() {
-                let kind = ComponentKind::from_name(name).ok_or_else(|| {
-                    let names: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
-                    format!(
-                        "process[{i}].components[{j}]: unknown component `{name}` (one of {})",
+                if !builtins(graph).any(|b| b == name) {
+                    let names: Vec<&str> = builtins(graph).collect();
+                    return Err(format!(
+                        "process[{i}].components[{j}]: unknown component `{name}` (one of {}; external components run on their own)",
                         names.join(", ")
-                    )
-                })?;
-                if seen.contains(&kind) {
+                    ));
+                }
+                if seen.contains(&name.as_str()) {
                     return Err(format!(
                         "process[{i}].components[{j}]: `{name}` is placed twice"
                     ));
                 }
-                seen.push(kind);
+                seen.push(name.as_str());
             }
         }
-        if let Some(missing) = ComponentKind::ALL.iter().find(|c| !seen.contains(c)) {
-            return Err(format!("component `{}` is not placed", missing.name()));
+        if let Some(missing) = builtins(graph).find(|c| !seen.contains(c)) {
+            return Err(format!("component `{missing}` is not placed"));
         }
         Ok(())
     }
 }
 
+/// The names of `graph`'s built-in instances, which a placement puts in processes.
+fn builtins(graph: &Graph) -> impl Iterator<Item = &str> {
+    graph
+        .instances
+        .iter()
+        .filter(|i| i.kind().is_some())
+        .map(|i| i.name.as_str())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::Arc;
+
+    fn graph() -> Arc<Graph> {
+        Arc::new(lida_config::default_graph().config)
+    }
 
     #[test]
     fn placements_must_place_every_component_once() {
-        assert!(Placement::one_per_component().check().is_ok());
-        assert!(Placement::single_process().check().is_ok());
-        let mut p = Placement::one_per_component();
+        let g = &graph();
+        assert!(Placement::one_per_component(g).check(g).is_ok());
+        assert!(Placement::single_process(g).check(g).is_ok());
+        let mut p = Placement::one_per_component(g);
         p.processes.pop();
-        assert!(p.check().unwrap_err().contains("`sms` is not placed"));
-        let mut p = Placement::one_per_component();
+        assert!(p.check(g).unwrap_err().contains("`sms` is not placed"));
+        let mut p = Placement::one_per_component(g);
         p.processes[1].components.push("pam".into());
-        assert!(p.check().unwrap_err().contains("placed twice"));
+        assert!(p.check(g).unwrap_err().contains("placed twice"));
         p.processes[1].components[1] = "pamm".into();
-        assert!(p.check().unwrap_err().contains("unknown component `pamm`"));
-        let mut p = Placement::one_per_component();
+        assert!(p.check(g).unwrap_err().contains("unknown component `pamm`"));
+        let mut p = Placement::one_per_component(g);
         p.messages = Some("udp".into());
-        assert!(p.check().unwrap_err().contains("messages = `udp`"));
+        assert!(p.check(g).unwrap_err().contains("messages = `udp`"));
         p.messages = None;
         p.spin_us = Some(MAX_SPIN_US + 1);
-        assert!(p.check().unwrap_err().contains("spin_us = 10001"));
+        assert!(p.check(g).unwrap_err().contains("spin_us = 10001"));
         p.spin_us = Some(200);
-        assert!(p.check().is_ok());
+        assert!(p.check(g).is_ok());
         assert!(p.recorder_has_own_core());
         p.recorder_core = Some("mine".into());
-        assert!(p.check().unwrap_err().contains("recorder_core = `mine`"));
+        assert!(p.check(g).unwrap_err().contains("recorder_core = `mine`"));
         p.recorder_core = Some("shared".into());
-        assert!(p.check().is_ok() && !p.recorder_has_own_core());
-        assert_eq!(p.wiring(3).spin, std::time::Duration::from_micros(200));
+        assert!(p.check(g).is_ok() && !p.recorder_has_own_core());
+        assert_eq!(p.wiring(g, 3).spin, std::time::Duration::from_micros(200));
     }
 
     #[test]
     fn processes_of_one_host_share_memory_unless_told_otherwise() {
-        let mut p = Placement::one_per_component();
-        let sms = p.wiring(8);
+        let g = &graph();
+        let has = |peers: &[String], name: &str| peers.iter().any(|p| p == name);
+        let mut p = Placement::one_per_component(g);
+        let sms = p.wiring(g, 8);
         assert_eq!(sms.shm_peers.len(), 8);
-        assert!(!sms.shm_peers.contains(&ComponentKind::Sms));
+        assert!(!has(&sms.shm_peers, "sms"));
         p.processes[0].host = "env-host".into();
-        assert!(p.wiring(0).shm_peers.is_empty(), "alone on its host");
-        assert!(!p.wiring(8).shm_peers.contains(&ComponentKind::Environment));
+        assert!(p.wiring(g, 0).shm_peers.is_empty(), "alone on its host");
+        assert!(!has(&p.wiring(g, 8).shm_peers, "environment"));
         p.messages = Some("zenoh".into());
-        assert!(p.wiring(8).shm_peers.is_empty());
-        let one = Placement::single_process();
+        assert!(p.wiring(g, 8).shm_peers.is_empty());
+        let one = Placement::single_process(g);
         assert!(
-            one.wiring(0).shm_peers.is_empty(),
+            one.wiring(g, 0).shm_peers.is_empty(),
             "one process: Zenoh in-session"
         );
-        assert!(one.local_shm_ports().is_empty());
+        assert!(one.local_shm_ports(g).is_empty());
         // Every agent module's output, not the environment's frame (frames have their path).
-        let ports = Placement::one_per_component().local_shm_ports();
+        let ports = Placement::one_per_component(g).local_shm_ports(g);
         assert_eq!(ports.len(), 8);
-        assert!(ports.contains(&(ComponentKind::Sms, "output")));
-        assert!(!ports.iter().any(|(k, _)| *k == ComponentKind::Environment));
+        assert!(ports.iter().any(|p| p.to_string() == "sms/output"));
+        assert!(!ports.iter().any(|p| p.component == "environment"));
     }
 }

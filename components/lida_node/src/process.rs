@@ -3,7 +3,6 @@
 //! launcher — when the launcher's liveliness token disappears.
 
 use crate::environment::run_environment;
-use crate::graph::ComponentKind;
 use crate::launcher::LAUNCHER;
 use crate::node::{NodeError, run_component};
 use crate::wiring::Wiring;
@@ -15,9 +14,10 @@ use zenoh::sample::SampleKind;
 /// Exit code of a node whose launcher vanished.
 pub const LAUNCHER_GONE: i32 = 3;
 
-/// Runs `components` in this process until the run ends.
+/// Runs the built-in `components` of `wiring`'s graph (by instance name) in this process until
+/// the run ends.
 pub fn run_process(
-    components: &[ComponentKind],
+    components: &[String],
     run: &str,
     agent: &AgentConfig,
     world: &WorldConfig,
@@ -37,19 +37,27 @@ pub fn run_process(
         })
         .wait()
         .map_err(|e| TransportError::declare("liveliness subscriber", &launcher_key, e))?;
+    let instances = components
+        .iter()
+        .map(|name| {
+            wiring
+                .graph
+                .instance(name)
+                .ok_or_else(|| NodeError::Protocol(format!("no component `{name}` in the graph")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     std::thread::scope(|scope| {
-        let handles: Vec<_> = components
-            .iter()
-            .map(|&kind| {
-                let session = session.clone();
-                scope.spawn(move || match kind {
-                    ComponentKind::Environment => {
-                        run_environment(&session, run, agent, world, wiring)
-                    }
-                    _ => run_component(&session, run, kind, agent, world, wiring),
-                })
-            })
-            .collect();
+        let mut handles = Vec::with_capacity(instances.len());
+        for instance in instances {
+            let session = session.clone();
+            handles.push(scope.spawn(move || {
+                if instance.kind() == Some(lida_graph::ComponentKind::Environment) {
+                    run_environment(&session, run, instance, agent, world, wiring)
+                } else {
+                    run_component(&session, run, instance, agent, world, wiring)
+                }
+            }));
+        }
         handles
             .into_iter()
             .map(|h| h.join().unwrap_or(Err(NodeError::Closed)))

@@ -311,8 +311,9 @@ impl Recorder {
         let virtual_ns = Some(messages.virtual_ns());
         let mut result = Ok(());
         let mut keys = std::mem::take(&mut self.cycle_keys);
-        let encoded = messages.encode(&mut |component, port, json| {
+        let encoded = messages.encode(&mut |spec, json| {
             if result.is_ok() {
+                let (component, port) = (spec.kind.name(), spec.name);
                 let key = keys
                     .entry((component, port))
                     .or_insert_with(|| format!("lida/{}/{component}/{port}", self.run_id));

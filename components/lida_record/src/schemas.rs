@@ -1,50 +1,55 @@
-//! The JSON schema of the messages on each port, generated from the Rust types.
+//! The JSON schema of the messages on each port: the port table's message type, its schema
+//! generated from the Rust type.
 
-use lida_core::{
-    Behaviour, Broadcast, Coalition, Percept, SensorFrame, SensoryData, Situation, SmsCycle,
-    Stamped, SubstepFrame,
-};
+use lida_graph::{ComponentKind, Direction, MessageType};
 use schemars::schema_for;
 
-/// (schema name, JSON schema) of the messages on `component/port`.
+/// The Foxglove channels a recorder derives from the frames, by their last key chunk.
+pub const FOXGLOVE_SCENE: &str = "scene";
+/// The robot's transform channel.
+pub const FOXGLOVE_TF: &str = "tf";
+
+/// (schema name, JSON schema) of the messages on `component/port`: the built-in kind's port
+/// of that name (the default graph's instance names are the kinds'), Foxglove's channels, or
+/// an object for anything else (trial ends, reports, stats, external components' ports).
 pub fn schema_for_port(component: &str, port: &str) -> (String, String) {
-    let (name, schema) = match (component, port) {
-        ("environment", "frame") => ("lida.SensorFrame", schema_for!(SensorFrame)),
-        ("environment", "substeps") => ("lida.SubstepFrame", schema_for!(SubstepFrame)),
-        ("sensory_memory", "data") => ("lida.SensoryData", schema_for!(SensoryData)),
-        ("pam", "percept") => ("lida.Percept", schema_for!(Percept)),
-        ("csm", "situation") => ("lida.Stamped<Situation>", schema_for!(Stamped<Situation>)),
-        ("attention", "coalition") => ("lida.Coalition", schema_for!(Coalition)),
-        ("global_workspace", "broadcast") => (
-            "lida.Stamped<Option<Broadcast>>",
-            schema_for!(Stamped<Option<Broadcast>>),
-        ),
-        ("procedural_memory", "behaviours") => (
-            "lida.Stamped<Vec<Behaviour>>",
-            schema_for!(Stamped<Vec<Behaviour>>),
-        ),
-        ("action_selection", "behaviour") => (
-            "lida.Stamped<Option<Behaviour>>",
-            schema_for!(Stamped<Option<Behaviour>>),
-        ),
-        ("sms", "output") => ("lida.SmsCycle", schema_for!(SmsCycle)),
-        ("foxglove", "scene") => (
+    let message = ComponentKind::from_name(component)
+        .and_then(|kind| kind.port(Direction::Output, port))
+        .map(|spec| spec.message);
+    if let Some(message) = message {
+        return schema_of(message);
+    }
+    let foxglove = match (component, port) {
+        ("foxglove", FOXGLOVE_SCENE) => Some((
             "foxglove.SceneUpdate",
             schema_for!(crate::foxglove::SceneUpdate),
-        ),
-        ("foxglove", "tf") => (
+        )),
+        ("foxglove", FOXGLOVE_TF) => Some((
             "foxglove.FrameTransform",
             schema_for!(crate::foxglove::FrameTransform),
-        ),
-        _ => {
-            // Ports whose types live above the core (trial ends, reports, stats): an object.
-            let name = format!("lida.{component}.{port}");
-            let schema = serde_json::json!({"title": name, "type": "object"}).to_string();
-            return (name, schema);
-        }
+        )),
+        _ => None,
     };
-    (
-        name.to_owned(),
-        serde_json::to_string(&schema).unwrap_or_else(|_| "{}".into()),
-    )
+    match foxglove {
+        Some((name, schema)) => (
+            name.to_owned(),
+            serde_json::to_string(&schema).unwrap_or_else(|_| "{}".into()),
+        ),
+        None => object(format!("lida.{component}.{port}")),
+    }
+}
+
+/// (schema name, JSON schema) of a built-in message type.
+pub fn schema_of(message: MessageType) -> (String, String) {
+    let name = format!("lida.{}", message.name());
+    match message.schema() {
+        Some(schema) => (name, schema.to_string()),
+        None => object(name),
+    }
+}
+
+/// A schema that says only "an object", for types without a generated one.
+fn object(name: String) -> (String, String) {
+    let schema = serde_json::json!({"title": name, "type": "object"}).to_string();
+    (name, schema)
 }

@@ -7,6 +7,7 @@ use lida_core::{
     Behaviour, Broadcast, Coalition, Component, MotorCommand, Percept, RewardEvent, SensorFrame,
     SensoryData, Situation, SmsCycle, Stamp, Stamped,
 };
+use lida_graph::{PortSpec, ports};
 use lida_sms::SmsInput;
 
 /// Every message of one cycle, owned, as the distributed runtime would put them on the bus.
@@ -42,40 +43,31 @@ impl CycleMessages {
     }
 
     /// Encodes each message as the JSON its node publishes and hands it to `sink` with its
-    /// (component, port), in the order of the data flow.
+    /// port (the port table's row), in the order of the data flow.
     pub fn encode(
         &self,
-        sink: &mut impl FnMut(&'static str, &'static str, &[u8]),
+        sink: &mut impl FnMut(&'static PortSpec, &[u8]),
     ) -> Result<(), serde_json::Error> {
         let stamp = &self.data.stamp;
         let mut buffer = Vec::with_capacity(1024);
-        let mut put = |component, port, message: &dyn erased::Json| {
+        let mut put = |port: &'static PortSpec, message: &dyn erased::Json| {
             buffer.clear();
             message.write_json(&mut buffer)?;
-            sink(component, port, &buffer);
+            sink(port, &buffer);
             Ok::<(), serde_json::Error>(())
         };
-        put("environment", "frame", &self.frame)?;
-        put("sensory_memory", "data", &self.data)?;
-        put("pam", "percept", &self.percept)?;
-        put("csm", "situation", &stamped(stamp, &self.situation))?;
-        put("attention", "coalition", &self.coalition)?;
-        put(
-            "global_workspace",
-            "broadcast",
-            &stamped(stamp, &self.broadcast),
-        )?;
-        put(
-            "procedural_memory",
-            "behaviours",
-            &stamped(stamp, &self.behaviours),
-        )?;
-        put(
-            "action_selection",
-            "behaviour",
-            &stamped(stamp, &self.behaviour),
-        )?;
-        put("sms", "output", &self.sms)
+        put(&ports::ENVIRONMENT_FRAME, &self.frame)?;
+        put(&ports::SENSORY_MEMORY_DATA, &self.data)?;
+        put(&ports::PAM_PERCEPT, &self.percept)?;
+        put(&ports::CSM_SITUATION, &stamped(stamp, &self.situation))?;
+        put(&ports::ATTENTION_COALITION, &self.coalition)?;
+        let broadcast = stamped(stamp, &self.broadcast);
+        put(&ports::GLOBAL_WORKSPACE_BROADCAST, &broadcast)?;
+        let behaviours = stamped(stamp, &self.behaviours);
+        put(&ports::PROCEDURAL_MEMORY_BEHAVIOURS, &behaviours)?;
+        let behaviour = stamped(stamp, &self.behaviour);
+        put(&ports::ACTION_SELECTION_BEHAVIOUR, &behaviour)?;
+        put(&ports::SMS_OUTPUT, &self.sms)
     }
 }
 

@@ -126,9 +126,10 @@ pub fn fresh_run_id() -> String {
 pub fn run(args: LaunchArgs) -> Result<()> {
     // Validate before starting anything, so bad configs exit 2 from here.
     let (agent, _world) = lida_config::load_pair(&args.run.agent, &args.run.world)?;
+    let graph = lida_config::graph_or_default(args.run.graph.as_deref())?;
     let placement = match &args.placement {
-        Some(p) => Placement::load(p)?,
-        None => Placement::one_per_component(),
+        Some(p) => Placement::load(p, &graph.config)?,
+        None => Placement::one_per_component(&graph.config),
     };
     if let Some(cpus) = &args.node_cpus {
         let allowed = lida_node::launcher::allowed_cpus();
@@ -145,35 +146,74 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         }
     }
     let run_id = args.run_id.clone().unwrap_or_else(fresh_run_id);
-    let protocol = Protocol {
-        run_id: RunId::new(&run_id),
-        seed: args.run.seed,
-        trials: args.run.trials,
-        steps: args.run.steps,
-        free_run: args.free_run,
-        ..Protocol::default()
-    };
-    let options = LaunchOptions {
-        agent: std::path::absolute(&args.run.agent).unwrap_or(args.run.agent.clone()),
-        world: std::path::absolute(&args.run.world).unwrap_or(args.run.world.clone()),
+    let mut options = options(&args.run, &run_id, graph, placement)?;
+    options.protocol.free_run = args.free_run;
+    options.listen.clone_from(&args.listen);
+    options.connect.clone_from(&args.connect);
+    options.node_cpus.clone_from(&args.node_cpus);
+    follow_launch(&options, &args.run, &agent.config.name)
+}
+
+/// `lida run` of a graph with external components: the built-in components run in this
+/// process, as nodes around an embedded router on a free loopback port; the externals are
+/// started and supervised as `lida launch` does.
+pub fn run_in_process_with_externals(
+    args: &RunArgs,
+    agent: &lida_config::Loaded<lida_core::config::AgentConfig>,
+    graph: lida_config::Loaded<lida_graph::Graph>,
+) -> Result<()> {
+    let placement = Placement::single_process(&graph.config);
+    let run_id = fresh_run_id();
+    let mut options = options(args, &run_id, graph, placement)?;
+    options.in_process = true;
+    options.listen = Some(lida_transport::session::free_loopback_endpoint()?);
+    follow_launch(&options, args, &agent.config.name)
+}
+
+/// The launch of `args`' run as `run_id`, with `graph` placed as `placement`; the rest as
+/// `lida launch` defaults.
+fn options(
+    args: &RunArgs,
+    run_id: &str,
+    graph: lida_config::Loaded<lida_graph::Graph>,
+    placement: Placement,
+) -> Result<LaunchOptions> {
+    let graph_file = (!graph.path().to_string_lossy().ends_with("(built in)"))
+        .then(|| std::path::absolute(graph.path()).unwrap_or(graph.path().to_owned()));
+    Ok(LaunchOptions {
+        agent: std::path::absolute(&args.agent).unwrap_or(args.agent.clone()),
+        world: std::path::absolute(&args.world).unwrap_or(args.world.clone()),
+        graph: Arc::new(graph.config),
+        graph_file,
         placement,
-        protocol: protocol.clone(),
-        listen: args.listen.clone(),
-        connect: args.connect.clone(),
+        protocol: Protocol {
+            run_id: RunId::new(run_id),
+            seed: args.seed,
+            trials: args.trials,
+            steps: args.steps,
+            ..Protocol::default()
+        },
+        listen: None,
+        connect: None,
         exe: std::env::current_exe().context("locating the lida executable")?,
         record: args
-            .run
             .record
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
         ready_timeout: Duration::from_secs(30),
-        node_cpus: args.node_cpus.clone(),
-    };
+        node_cpus: None,
+        in_process: false,
+    })
+}
+
+/// Launches, follows the run with a progress bar (and the trace), and prints its report.
+fn follow_launch(options: &LaunchOptions, args: &RunArgs, agent_name: &str) -> Result<()> {
+    let run_id = options.protocol.run_id.to_string();
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
-    let cycles = u64::from(args.run.trials) * (u64::from(args.run.steps) + 1);
+    let cycles = u64::from(args.trials) * (u64::from(args.steps) + 1);
     let progress = ProgressBar::new(cycles).with_style(
         ProgressStyle::with_template(
             "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} cycles {msg}",
@@ -181,18 +221,13 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         .context("progress bar template")?,
     );
     let mut follow = Follow {
-        trace: args
-            .run
-            .trace
-            .as_deref()
-            .map(TraceWriter::create)
-            .transpose()?,
+        trace: args.trace.as_deref().map(TraceWriter::create).transpose()?,
         progress,
         clock: CycleClock::default(),
     };
     eprintln!("run {run_id}");
     let launched =
-        launch(&options, &mut follow, &interrupted).with_context(|| format!("run {run_id}"))?;
+        launch(options, &mut follow, &interrupted).with_context(|| format!("run {run_id}"))?;
     let report = &launched.report;
     follow.progress.finish_and_clear();
     if let Some(rate) = follow.clock.rate() {
@@ -201,10 +236,11 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     if let Some(trace) = follow.trace.take() {
         trace.finish()?;
     }
-    if args.run.json {
+    let protocol = &options.protocol;
+    if args.json {
         println!("{}", serde_json::to_string_pretty(report)?);
     } else {
-        print_report(&agent.config.name, &protocol, report);
+        print_report(agent_name, protocol, report);
         if protocol.free_run.is_some() {
             println!("free-run: cycles processed and steps missed per component");
             for s in &launched.stats {

@@ -2,7 +2,6 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lida_node::ComponentKind;
 use lida_node::launcher::DEFAULT_ENDPOINT;
 use lida_transport::SessionOptions;
 use std::path::PathBuf;
@@ -10,9 +9,13 @@ use std::path::PathBuf;
 /// Arguments of `lida node`.
 #[derive(Args, Debug)]
 pub struct NodeArgs {
-    /// Component(s) to run, comma-separated (environment, sensory_memory, pam, csm, attention,
-    /// global_workspace, procedural_memory, action_selection, sms).
+    /// Component(s) to run, comma-separated, by their names in the graph (the paper's:
+    /// environment, sensory_memory, pam, csm, attention, global_workspace, procedural_memory,
+    /// action_selection, sms).
     components: String,
+    /// The run's component graph (default: the paper's, built in).
+    #[arg(long)]
+    graph: Option<PathBuf>,
     /// Agent config (TOML).
     #[arg(long)]
     agent: PathBuf,
@@ -50,8 +53,13 @@ pub struct NodeArgs {
 
 /// Runs `lida node`.
 pub fn run(args: NodeArgs) -> Result<()> {
-    let kinds = components(args.components.split(','), "")?;
-    let shm_peers = components(args.shm_peers.iter().map(String::as_str), "--shm-peers: ")?;
+    let graph = std::sync::Arc::new(lida_config::graph_or_default(args.graph.as_deref())?.config);
+    let names = components(&graph, args.components.split(','), "")?;
+    let shm_peers = components(
+        &graph,
+        args.shm_peers.iter().map(String::as_str),
+        "--shm-peers: ",
+    )?;
     if !lida_transport::keys::valid_chunk(&args.run_id) {
         bail!(
             "run id `{}` must be non-empty, without / * $ ? # @ or spaces",
@@ -73,12 +81,13 @@ pub fn run(args: NodeArgs) -> Result<()> {
     let frames = lida_node::frames::FramesMode::parse(&args.frames)
         .ok_or_else(|| anyhow::anyhow!("--frames `{}`: one of shm, zenoh", args.frames))?;
     let wiring = lida_node::wiring::Wiring {
+        graph,
         frames,
         shm_peers,
         spin: std::time::Duration::from_micros(args.spin_us),
     };
     lida_node::process::run_process(
-        &kinds,
+        &names,
         &args.run_id,
         &agent.config,
         &world.config,
@@ -88,17 +97,30 @@ pub fn run(args: NodeArgs) -> Result<()> {
     .with_context(|| format!("node {}", args.components))
 }
 
-/// Component names to kinds; an unknown name is an error naming it (after `what`).
-fn components<'a>(names: impl Iterator<Item = &'a str>, what: &str) -> Result<Vec<ComponentKind>> {
+/// Names of built-in components of `graph`; an unknown name is an error naming it (after
+/// `what`).
+fn components<'a>(
+    graph: &lida_graph::Graph,
+    names: impl Iterator<Item = &'a str>,
+    what: &str,
+) -> Result<Vec<String>> {
+    let builtins: Vec<&str> = graph
+        .instances
+        .iter()
+        .filter(|i| i.kind().is_some())
+        .map(|i| i.name.as_str())
+        .collect();
     names
         .map(|name| {
-            ComponentKind::from_name(name.trim()).ok_or_else(|| {
-                let known: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
-                anyhow::anyhow!(
+            let name = name.trim();
+            if builtins.contains(&name) {
+                Ok(name.to_owned())
+            } else {
+                Err(anyhow::anyhow!(
                     "{what}unknown component `{name}` (one of {})",
-                    known.join(", ")
-                )
-            })
+                    builtins.join(", ")
+                ))
+            }
         })
         .collect()
 }

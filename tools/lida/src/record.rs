@@ -7,7 +7,7 @@ use clap::Args;
 use lida_config::Loaded;
 use lida_core::SubstepFrame;
 use lida_core::config::{AgentConfig, WorldConfig};
-use lida_node::ComponentKind;
+use lida_graph::{ComponentKind, Graph, PortRef, ports};
 use lida_node::frames::{sensor_frame, substep_message};
 use lida_node::launcher::DEFAULT_ENDPOINT;
 use lida_record::{Recorder, RunInfo};
@@ -140,6 +140,9 @@ pub struct RecordArgs {
     /// publishers until its dead iceoryx2 node is removed: `lida launch` does that at once.
     #[arg(long, value_delimiter = ',')]
     shm_ports: Vec<String>,
+    /// The run's component graph (default: the paper's, built in): which ports there are.
+    #[arg(long)]
+    graph: Option<PathBuf>,
     /// How the recorder shares the CPU with the run: `background` (the default) takes only CPU
     /// time nothing else wants while it keeps up, and nice 19 while it catches up; `low` is
     /// nice 19 throughout. The run's publishers wait for a recorder that falls behind rather
@@ -174,11 +177,12 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let mut recorder = Recorder::create(&args.output, &info)?;
     let (tx, rx) = std::sync::mpsc::channel::<(String, Vec<u8>)>();
     let key = keys::run_all(&args.run_id);
-    let shm_ports = parse_ports(&args.shm_ports)?;
+    let graph = lida_config::graph_or_default(args.graph.as_deref())?.config;
+    let shm_ports = parse_ports(&graph, &args.shm_ports)?;
     let zenoh_keys = if shm_ports.is_empty() && !args.shm_frames {
         vec![key.clone()]
     } else {
-        keys_not_on_shm(&args.run_id, &shm_ports, args.shm_frames)
+        keys_not_on_shm(&args.run_id, &graph, &shm_ports, args.shm_frames)
     };
     let mut subscribers = Vec::with_capacity(zenoh_keys.len());
     for key in &zenoh_keys {
@@ -196,7 +200,10 @@ pub fn record(args: RecordArgs) -> Result<()> {
         subscribers.push(subscriber);
     }
     drop(tx);
-    let port_names: Vec<(&str, &str)> = shm_ports.iter().map(|(k, p)| (k.name(), *p)).collect();
+    let port_names: Vec<(&str, &str)> = shm_ports
+        .iter()
+        .map(|p| (p.component.as_str(), p.port.as_str()))
+        .collect();
     let port_keys: Vec<String> = port_names
         .iter()
         .map(|(k, p)| keys::data(&args.run_id, k, p))
@@ -218,8 +225,9 @@ pub fn record(args: RecordArgs) -> Result<()> {
         None
     };
     let run_id = lida_core::RunId::new(args.run_id.clone());
-    let substeps_key = keys::data(&args.run_id, "environment", "substeps");
-    let frame_key = keys::data(&args.run_id, "environment", "frame");
+    let environment = graph.name_of(ComponentKind::Environment);
+    let substeps_key = keys::data(&args.run_id, environment, ports::ENVIRONMENT_SUBSTEPS.name);
+    let frame_key = keys::data(&args.run_id, environment, ports::ENVIRONMENT_FRAME.name);
     // Announce only once subscribed: a launcher waits for this token before starting the run.
     let alive = keys::alive(&args.run_id, "recorder");
     let _token = session
@@ -231,7 +239,7 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
-    let report_key = keys::data(&args.run_id, "environment", "report");
+    let report_key = keys::data(&args.run_id, environment, ports::ENVIRONMENT_REPORT.name);
     eprintln!(
         "recording {key} to {} (Ctrl-C to stop)",
         args.output.display()
@@ -338,13 +346,18 @@ fn process_cpu_time() -> Duration {
 }
 
 /// `component/port` names to the graph's ports; an unknown one is an error naming it.
-fn parse_ports(names: &[String]) -> Result<Vec<(ComponentKind, &'static str)>> {
+fn parse_ports(graph: &Graph, names: &[String]) -> Result<Vec<PortRef>> {
     names
         .iter()
         .map(|name| {
             let (component, port) = name.split_once('/').unwrap_or((name, ""));
-            ComponentKind::from_name(component)
-                .and_then(|k| k.outputs().iter().find(|p| **p == port).map(|p| (k, *p)))
+            let port = PortRef {
+                component: component.to_owned(),
+                port: port.to_owned(),
+            };
+            graph
+                .output(&port)
+                .map(|_| port)
                 .ok_or_else(|| anyhow!("--shm-ports: `{name}` is no component/port of the graph"))
         })
         .collect()
@@ -353,21 +366,30 @@ fn parse_ports(names: &[String]) -> Result<Vec<(ComponentKind, &'static str)>> {
 /// The keys a recorder reading `shm` (and, with `frames`, the frames) from shared memory
 /// subscribes to on Zenoh: every other port of the graph, the environment's substep frames
 /// and every component's stats.
-fn keys_not_on_shm(run: &str, shm: &[(ComponentKind, &str)], frames: bool) -> Vec<String> {
-    let frame_port = (ComponentKind::Environment, "frame");
-    let mut keys: Vec<String> = ComponentKind::ALL
+fn keys_not_on_shm(run: &str, graph: &Graph, shm: &[PortRef], frames: bool) -> Vec<String> {
+    let environment = graph.name_of(ComponentKind::Environment);
+    let substeps = ports::ENVIRONMENT_SUBSTEPS.name;
+    let mut keys: Vec<String> = graph
+        .instances
         .iter()
-        .flat_map(|&k| k.outputs().iter().map(move |&p| (k, p)))
+        .flat_map(|i| {
+            i.outputs.iter().map(|o| PortRef {
+                component: i.name.clone(),
+                port: o.port.clone(),
+            })
+        })
         .filter(|port| {
-            let from_shm = shm.contains(port) || (frames && *port == frame_port);
+            let frame = port.component == environment && port.port == ports::ENVIRONMENT_FRAME.name;
+            let substep = port.component == environment && port.port == substeps;
+            let from_shm = shm.contains(port) || (frames && frame) || substep;
             !from_shm
         })
-        .map(|(k, p)| keys::data(run, k.name(), p))
+        .map(|p| keys::data(run, &p.component, &p.port))
         .collect();
     if !frames {
-        keys.push(keys::data(run, "environment", "substeps"));
+        keys.push(keys::data(run, environment, substeps));
     }
-    keys.push(keys::data(run, "*", "stats"));
+    keys.push(keys::data(run, "*", ports::STATS_PORT));
     keys
 }
 

@@ -17,6 +17,10 @@ pub struct RunArgs {
     /// World config (TOML).
     #[arg(long, default_value_os_t = defaults::world())]
     pub world: PathBuf,
+    /// Component graph (TOML; default: the paper's nine components,
+    /// agent_configs/graphs/lida_cycle.toml, built in).
+    #[arg(long)]
+    pub graph: Option<PathBuf>,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -40,6 +44,12 @@ pub struct RunArgs {
 /// Runs `lida run`.
 pub fn run(args: RunArgs) -> Result<()> {
     let (agent, world) = lida_config::load_pair(&args.agent, &args.world)?;
+    let graph = lida_config::graph_or_default(args.graph.as_deref())?;
+    if graph.config.externals().next().is_some() {
+        // External components are processes: the built-in ones run here, as nodes around an
+        // embedded router, and the externals are started and supervised as in `lida launch`.
+        return crate::launch::run_in_process_with_externals(&args, &agent, graph);
+    }
     let protocol = Protocol {
         run_id: RunId::new(format!("run-{}", args.seed)),
         seed: args.seed,
@@ -87,10 +97,7 @@ pub(crate) fn print_report(name: &str, protocol: &Protocol, report: &RunReport) 
         "agent {name}, seed {}, {} trials × {} steps",
         protocol.seed, protocol.trials, protocol.steps
     );
-    println!(
-        "{:>5}  {:>14}  {:>16}  {:>20}",
-        "trial", "box dist (m)", "box displ. (m)", "pusher avg reward"
-    );
+    println!("trial    box dist (m)    box displ. (m)     pusher avg reward");
     for t in &report.trials {
         let avg = if t.steps == 0 {
             0.0

@@ -159,11 +159,49 @@ pub struct GraphArgs {
     /// Print only the Graphviz DOT.
     #[arg(long)]
     dot: bool,
+    /// Print this graph file as declared (checked, no run needed) instead of the live runs.
+    #[arg(long, conflicts_with = "schema")]
+    graph: Option<std::path::PathBuf>,
+    /// Print the JSON Schema of a built-in message type (e.g. `Coalition`,
+    /// `Stamped<Situation>`): what an external component's schema file holds.
+    #[arg(long)]
+    schema: Option<String>,
 }
 
-/// Runs `lida graph`: components with their liveliness, and the wiring, as text and DOT.
+/// Runs `lida graph`: components with their liveliness, and the wiring, as text and DOT; or
+/// a declared graph; or a message type's schema.
 pub fn graph(args: GraphArgs) -> Result<()> {
     let mut out = std::io::stdout().lock();
+    if let Some(name) = &args.schema {
+        let known = || {
+            let names: Vec<&str> = lida_graph::MessageType::ALL
+                .iter()
+                .map(|t| t.name())
+                .collect();
+            names.join(", ")
+        };
+        let schema = lida_graph::MessageType::from_name(name)
+            .ok_or_else(|| {
+                anyhow!(
+                    "--schema `{name}`: no such message type (one of {})",
+                    known()
+                )
+            })?
+            .schema()
+            .ok_or_else(|| anyhow!("--schema `{name}`: this type has no generated schema"))?;
+        writeln!(out, "{}", serde_json::to_string_pretty(&schema)?)?;
+        return Ok(());
+    }
+    if let Some(file) = &args.graph {
+        let graph = lida_config::load_graph(file)?;
+        if !args.dot {
+            writeln!(out, "graph {}", graph.path().display())?;
+            write!(out, "{}", graph.config.describe())?;
+            writeln!(out, "\n# Graphviz DOT")?;
+        }
+        write!(out, "{}", graph.config.dot())?;
+        return Ok(());
+    }
     let session = args.connect.open()?;
     let all = describe_all(&session)?;
     let alive = session

@@ -3,7 +3,7 @@
 
 use super::{LaunchError, LaunchOptions};
 use crate::frames::FramesMode;
-use crate::graph::ComponentKind;
+use lida_graph::ComponentKind;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -161,19 +161,24 @@ pub(super) fn recorder_args(
     ];
     // Frames over shared memory on this host: the recorder reads the substep frames
     // there too.
+    let graph = &options.graph;
     let shm = frames == FramesMode::Shm
-        && options.placement.host_of(ComponentKind::Environment) == Some("local");
+        && options
+            .placement
+            .host_of_kind(graph, ComponentKind::Environment)
+            == Some("local");
     let mut args: Vec<String> = args
         .into_iter()
         .chain(shm.then(|| "--shm-frames".to_owned()))
+        .chain(graph_args(options))
         .collect();
     // Ports carried over shared memory: read there too, so that the nodes' Zenoh
     // publications of them have no subscriber to send to.
     let ports: Vec<String> = options
         .placement
-        .local_shm_ports()
+        .local_shm_ports(graph)
         .iter()
-        .map(|(kind, port)| format!("{}/{port}", kind.name()))
+        .map(ToString::to_string)
         .collect();
     if !ports.is_empty() {
         args.extend(["--shm-ports".to_owned(), ports.join(",")]);
@@ -193,14 +198,8 @@ pub(super) fn node_args(
     spin_us: Option<u64>,
 ) -> Vec<String> {
     let group = &options.placement.processes[index];
-    let frames = options.placement.frames_mode();
-    let peers: Vec<&str> = options
-        .placement
-        .wiring(index)
-        .shm_peers
-        .iter()
-        .map(|c| c.name())
-        .collect();
+    let frames = options.placement.frames_mode(&options.graph);
+    let peers = options.placement.wiring(&options.graph, index).shm_peers;
     let mut args = vec![
         "node".to_owned(),
         group.components.join(","),
@@ -220,8 +219,18 @@ pub(super) fn node_args(
     if !peers.is_empty() {
         args.extend(["--shm-peers".to_owned(), peers.join(",")]);
     }
+    args.extend(graph_args(options));
     if let Some(us) = spin_us {
         args.extend(["--spin-us".to_owned(), us.to_string()]);
     }
     args
+}
+
+/// `--graph FILE` when the run's graph is not the built-in default.
+fn graph_args(options: &LaunchOptions) -> Vec<String> {
+    options
+        .graph_file
+        .iter()
+        .flat_map(|f| ["--graph".to_owned(), f.display().to_string()])
+        .collect()
 }

@@ -4,14 +4,15 @@
 //! (noticed through its liveliness token).
 
 use crate::environment::TrialEnd;
-use crate::graph::ComponentKind;
 use crate::node::NodeStats;
 use crate::placement::Placement;
 use lida_core::SmsCycle;
+use lida_graph::{ComponentKind, Graph, PortRef, ports};
 use lida_runtime::{Protocol, RunReport};
 use lida_transport::session::{concrete_endpoint, free_loopback_endpoint};
 use lida_transport::{Mode, SessionOptions, TransportError, decode, encode, keys};
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -20,10 +21,12 @@ use zenoh::{Session, Wait};
 
 mod children;
 pub mod cpus;
+mod external;
 mod sms;
 
 use children::{Children, finish_recorder, node_args, recorder_args, spawn};
 pub use cpus::{CpuPlan, allowed_cpus};
+pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
 use sms::read_sms_outputs;
 
 /// Where `lida launch` listens unless told otherwise, and where clients look first.
@@ -39,6 +42,10 @@ pub struct LaunchOptions {
     pub agent: PathBuf,
     /// World config file.
     pub world: PathBuf,
+    /// The graph to run.
+    pub graph: Arc<Graph>,
+    /// The file it came from, passed to the children (`None`: the built-in default graph).
+    pub graph_file: Option<PathBuf>,
     /// Which components share a process.
     pub placement: Placement,
     /// The run (its `run_id` namespaces everything).
@@ -58,6 +65,9 @@ pub struct LaunchOptions {
     /// Pin every local node to these CPUs, whatever [`CpuPlan`] says (`None`: as it says). The
     /// bench measures a recorded run's nodes without their recorder this way.
     pub node_cpus: Option<Vec<usize>>,
+    /// Run the placement's (single, local) process in this process, on threads, instead of
+    /// as a `lida node` child: `lida run` of a graph with external components.
+    pub in_process: bool,
 }
 
 /// Follows a launched run.
@@ -125,6 +135,9 @@ pub enum LaunchError {
     /// Shared memory (iceoryx2) could not be set up.
     #[error(transparent)]
     Shm(#[from] lida_transport::frames::FrameError),
+    /// A config an external component is given could not be read.
+    #[error(transparent)]
+    Config(#[from] Box<lida_config::ConfigError>),
 }
 
 enum Event {
@@ -134,6 +147,15 @@ enum Event {
     Trial(Vec<u8>),
     Report(Vec<u8>),
     Stats(Vec<u8>),
+}
+
+/// The output wired to the environment's command input (the SMS's, in the paper's graph): its
+/// messages carry every cycle's command and reward.
+fn command_source(graph: &Graph) -> PortRef {
+    graph.command_source().cloned().unwrap_or_else(|| PortRef {
+        component: graph.name_of(ComponentKind::Sms).to_owned(),
+        port: ports::SMS_OUTPUT.name.to_owned(),
+    })
 }
 
 /// Opens the embedded router at `listen`, or at [`DEFAULT_ENDPOINT`], or at a free port if that
@@ -215,7 +237,8 @@ pub fn launch(
         .map_err(|e| {
             TransportError::declare("liveliness token", &keys::alive(&run, LAUNCHER), e)
         })?;
-    let env = ComponentKind::Environment.name();
+    let graph = &options.graph;
+    let env = graph.name_of(ComponentKind::Environment);
     // A killed earlier run may have left iceoryx2 resources behind.
     match lida_transport::frames::cleanup_stale() {
         Ok(0) => {}
@@ -224,11 +247,12 @@ pub fn launch(
     }
     // The SMS's outputs: from shared memory when they travel there (polled, so the SMS wakes
     // no one for the launcher and its Zenoh copy has no subscriber), else over Zenoh.
-    let sms_output = (ComponentKind::Sms, "output");
-    let (_sms_reader, _sms_sub) = if options.placement.local_shm_ports().contains(&sms_output) {
-        (Some(read_sms_outputs(&run, tx.clone())?), None)
+    let sms_output = command_source(graph);
+    let shm_ports = options.placement.local_shm_ports(graph);
+    let (_sms_reader, _sms_sub) = if shm_ports.contains(&sms_output) {
+        (Some(read_sms_outputs(&run, &sms_output, tx.clone())?), None)
     } else {
-        let key = keys::data(&run, ComponentKind::Sms.name(), "output");
+        let key = keys::data(&run, &sms_output.component, &sms_output.port);
         (
             None,
             Some(subscribe(&session, key, tx.clone(), Event::Sms)?),
@@ -237,25 +261,25 @@ pub fn launch(
     let _subs = [
         subscribe(
             &session,
-            keys::data(&run, env, "trial"),
+            keys::data(&run, env, ports::ENVIRONMENT_TRIAL.name),
             tx.clone(),
             Event::Trial,
         )?,
         subscribe(
             &session,
-            keys::data(&run, env, "report"),
+            keys::data(&run, env, ports::ENVIRONMENT_REPORT.name),
             tx.clone(),
             Event::Report,
         )?,
         subscribe(
             &session,
-            keys::data(&run, "*", "stats"),
+            keys::data(&run, "*", ports::STATS_PORT),
             tx.clone(),
             Event::Stats,
         )?,
     ];
     drop(tx);
-    let frames = options.placement.frames_mode();
+    let frames = options.placement.frames_mode(graph);
     // Across hosts, peers cannot reach each other's loopback links: everything goes through
     // the router.
     let session_role = if options
@@ -290,7 +314,15 @@ pub fn launch(
             cpus.recorder.as_deref(),
         )?);
     }
+    let in_process = if options.in_process {
+        Some(start_in_process(options, &run, &endpoint, spin_us)?)
+    } else {
+        None
+    };
     for (index, group) in options.placement.processes.iter().enumerate() {
+        if options.in_process {
+            break;
+        }
         let names = group.components.join(",");
         let args = node_args(options, index, &run, &endpoint, session_role, spin_us);
         if group.host != "local" {
@@ -304,6 +336,10 @@ pub fn launch(
         }
         let child = spawn(&options.exe, &args, cpus.nodes.as_deref())?;
         children.children.push((names, child));
+    }
+    for (instance, external) in graph.externals() {
+        let child = external::spawn(options, &run, &endpoint, instance, external)?;
+        children.children.push((instance.name.clone(), child));
     }
     let result = follow(
         options,
@@ -322,9 +358,17 @@ pub fn launch(
     }
     // Stop: tell every node, give them a moment, then make sure.
     let stop_key = crate::node::control_key(&run, "stop");
-    let failures = children.stop(Duration::from_secs(5), || {
+    let mut failures = children.stop(Duration::from_secs(5), || {
         let _ = session.put(&stop_key, Vec::<u8>::new()).wait();
     });
+    if let Some(nodes) = in_process {
+        // Joined before the launcher's token goes: the nodes would take it as a dead launcher.
+        if let Err(status) = nodes.stop(|| {
+            let _ = session.put(&stop_key, Vec::<u8>::new()).wait();
+        }) {
+            failures.push(("in-process components".into(), status));
+        }
+    }
     let report = result?;
     if let Some((components, status)) = failures.into_iter().next() {
         return Err(LaunchError::ChildFailed { components, status });
@@ -332,15 +376,80 @@ pub fn launch(
     // Every node sent its stats before exiting; they are in the channel by now or soon.
     let mut stats = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(2);
-    while stats.len() < ComponentKind::ALL.len() && Instant::now() < deadline {
+    let builtins = graph
+        .instances
+        .iter()
+        .filter(|i| i.kind().is_some())
+        .count();
+    while stats.len() < builtins && Instant::now() < deadline {
         if let Ok(Event::Stats(bytes)) = rx.recv_timeout(Duration::from_millis(20))
-            && let Ok(s) = decode::<NodeStats>("stats", &bytes)
+            && let Ok(s) = decode::<NodeStats>(ports::STATS_PORT, &bytes)
         {
             stats.push(s);
         }
     }
-    stats.sort_by_key(|s| ComponentKind::from_name(&s.component));
+    stats.sort_by_key(|s| graph.names().position(|n| n == s.component));
     Ok(Launched { report, stats })
+}
+
+/// The built-in components of a launch run on threads of this process.
+struct InProcess {
+    thread: std::thread::JoinHandle<Result<(), crate::node::NodeError>>,
+}
+
+impl InProcess {
+    /// Asks the nodes to stop (`ask`, repeated while they run) and joins them; their error,
+    /// if they failed.
+    fn stop(self, ask: impl Fn()) -> Result<(), String> {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while !self.thread.is_finished() && Instant::now() < deadline {
+            ask();
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        if !self.thread.is_finished() {
+            return Err("did not stop in time".into());
+        }
+        match self.thread.join() {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => Err(e.to_string()),
+            Err(_) => Err("panicked".into()),
+        }
+    }
+}
+
+/// Starts the placement's first process on a thread of this process, connected to the
+/// launcher's router at `endpoint`.
+fn start_in_process(
+    options: &LaunchOptions,
+    run: &str,
+    endpoint: &str,
+    spin_us: Option<u64>,
+) -> Result<InProcess, LaunchError> {
+    let (agent, world) =
+        lida_config::load_pair(&options.agent, &options.world).map_err(Box::new)?;
+    let mut wiring = options.placement.wiring(&options.graph, 0);
+    if let Some(us) = spin_us {
+        wiring.spin = Duration::from_micros(us);
+    }
+    let components = options
+        .placement
+        .processes
+        .first()
+        .map(|p| p.components.clone())
+        .unwrap_or_default();
+    let session = SessionOptions::peer(vec![endpoint.to_owned()]);
+    let run = run.to_owned();
+    let thread = std::thread::spawn(move || {
+        crate::process::run_process(
+            &components,
+            &run,
+            &agent.config,
+            &world.config,
+            &session,
+            &wiring,
+        )
+    });
+    Ok(InProcess { thread })
 }
 
 /// What a launch returns.
@@ -364,7 +473,12 @@ fn follow(
     started: Instant,
 ) -> Result<RunReport, LaunchError> {
     let run = options.protocol.run_id.as_str();
-    let mut waiting: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
+    let sms_output = command_source(&options.graph);
+    let sms_key = keys::data(run, &sms_output.component, &sms_output.port);
+    let env = options.graph.name_of(ComponentKind::Environment);
+    let trial_key = keys::data(run, env, ports::ENVIRONMENT_TRIAL.name);
+    let report_key = keys::data(run, env, ports::ENVIRONMENT_REPORT.name);
+    let mut waiting: Vec<&str> = options.graph.names().collect();
     if options.record.is_some() {
         waiting.push("recorder");
     }
@@ -466,7 +580,7 @@ fn follow(
                 }
             }
             // A payload that does not decode is reported and dropped, never fatal.
-            Event::Sms(bytes) => match decode(&keys::data(run, "sms", "output"), &bytes) {
+            Event::Sms(bytes) => match decode(&sms_key, &bytes) {
                 Ok(cycle) => {
                     outputs += 1;
                     observer.on_sms(&cycle);
@@ -477,12 +591,11 @@ fn follow(
                 }
                 Err(e) => tracing::error!("dropped a message: {e}"),
             },
-            Event::Trial(bytes) => match decode(&keys::data(run, "environment", "trial"), &bytes) {
+            Event::Trial(bytes) => match decode(&trial_key, &bytes) {
                 Ok(end) => observer.on_trial(&end),
                 Err(e) => tracing::error!("dropped a message: {e}"),
             },
-            Event::Report(bytes) => match decode(&keys::data(run, "environment", "report"), &bytes)
-            {
+            Event::Report(bytes) => match decode(&report_key, &bytes) {
                 Ok(r) => report = Some((r, Instant::now())),
                 Err(e) => tracing::error!("dropped a message: {e}"),
             },

@@ -11,8 +11,13 @@ const SMS_POLL: Duration = Duration::from_millis(1);
 
 /// Starts the launcher's reader of the SMS's outputs over shared memory: a thread that drains
 /// a polling subscriber every [`SMS_POLL`] into the launcher's events, until it is dropped.
-pub(super) fn read_sms_outputs(run: &str, tx: mpsc::Sender<Event>) -> Result<Reader, LaunchError> {
-    let ports = lida_transport::ports::ShmInbox::open_polling(run, &[("sms", "output")])?;
+pub(super) fn read_sms_outputs(
+    run: &str,
+    output: &lida_graph::PortRef,
+    tx: mpsc::Sender<Event>,
+) -> Result<Reader, LaunchError> {
+    let port = (output.component.as_str(), output.port.as_str());
+    let ports = lida_transport::ports::ShmInbox::open_polling(run, &[port])?;
     Ok(Reader::spawn(move |stop| {
         while !stop.load(Ordering::Relaxed) {
             std::thread::sleep(SMS_POLL);

@@ -15,12 +15,12 @@ use crate::launch::CycleClock;
 use anyhow::{Context, Result};
 use clap::Args;
 use lida_core::{RunId, SmsCycle};
-use lida_node::graph::{CRITICAL_PATH_HOPS, CRITICAL_PATH_ZENOH_HOPS_WITH_SHM};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
 use lida_node::placement::{Placement, ProcessGroup};
 use lida_runtime::{Protocol, run_in_process};
 use lida_transport::frames::{DEFAULT_SPIN, RawFrame};
 use lida_transport::session::free_loopback_endpoint;
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
@@ -99,6 +99,13 @@ pub(super) fn launched_cycle(options: &LaunchOptions) -> Result<(f64, Instant, I
     Ok((cycle, first, timing.ready.context("never ready")?, started))
 }
 
+/// The critical path of one lockstep cycle, in hops: environment → sensory memory → PAM → CSM
+/// → attention → GW → PM → AS → SMS → environment (one per component of the paper's graph).
+const CRITICAL_PATH_HOPS: u32 = 9;
+/// Of those, the hops over Zenoh when frames go over shared memory (the first one,
+/// environment → sensory memory, is an iceoryx2 frame).
+const CRITICAL_PATH_ZENOH_HOPS_WITH_SHM: u32 = CRITICAL_PATH_HOPS - 1;
+
 /// The `spin_us` of the row without polling: nodes sleep as soon as they wait.
 const QUIET_SPIN_US: u64 = 0;
 
@@ -156,7 +163,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     );
     // The lockstep cycle's shape without any LIDA code: as many processes in a ring, each
     // relaying at once.
-    let processes = lida_node::ComponentKind::ALL.len();
+    let processes = lida_config::default_graph().config.instances.len();
     let bare_ring =
         hops::ring(processes - 1, back_to_back(args.round_trips / 2)).context("zenoh ring")?;
     println!(
@@ -198,10 +205,13 @@ pub fn run(args: BenchArgs) -> Result<()> {
         steps: args.steps,
         ..Protocol::default()
     };
+    let graph = Arc::new(lida_config::default_graph().config);
     let options = LaunchOptions {
         agent: std::path::absolute(&agent)?,
         world: std::path::absolute(&world)?,
-        placement: Placement::one_per_component(),
+        graph: graph.clone(),
+        graph_file: None,
+        placement: Placement::one_per_component(&graph),
         protocol: protocol.clone(),
         listen: Some(free_loopback_endpoint()?),
         connect: None,
@@ -209,6 +219,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
         node_cpus: None,
+        in_process: false,
     };
     let LockstepRows {
         cycle,
@@ -223,7 +234,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         &options,
         Placement {
             messages: Some("zenoh".into()),
-            ..Placement::one_per_component()
+            ..Placement::one_per_component(&graph)
         },
         args.rounds,
     )?;
@@ -237,7 +248,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         &options,
         Placement {
             spin_us: Some(QUIET_SPIN_US),
-            ..Placement::one_per_component()
+            ..Placement::one_per_component(&graph)
         },
         args.rounds,
     )?;
@@ -254,14 +265,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 host: "local".into(),
             },
             ProcessGroup {
-                components: lida_node::ComponentKind::ALL[1..]
-                    .iter()
-                    .map(|c| c.name().to_owned())
-                    .collect(),
+                components: graph.names().skip(1).map(str::to_owned).collect(),
                 host: "local".into(),
             },
         ],
-        ..Placement::one_per_component()
+        ..Placement::one_per_component(&graph)
     };
     let (grouped_cycle, _) = launched_median(&options, grouped, 1)?;
     println!(

@@ -63,10 +63,10 @@ pub(super) fn lockstep_and_recording(
             ..options.clone()
         })
     };
-    let own = Placement::one_per_component();
+    let own = Placement::one_per_component(&options.graph);
     let shared = Placement {
         recorder_core: Some("shared".into()),
-        ..Placement::one_per_component()
+        ..Placement::one_per_component(&options.graph)
     };
     let mut runs = Runs::default();
     let mut first_launch = None;

@@ -1,0 +1,129 @@
+//! Graph files: read, parse into [`GraphDecl`], resolve with [`Graph::resolve`] (which checks
+//! kinds, ports, types, single sources and loops), then check the files an external component
+//! names (its schemas). Errors name the file, the line and the field, like agents'.
+
+use crate::error::ConfigError;
+use crate::{Loaded, SourceFile, locate, merge};
+use lida_graph::{Graph, GraphDecl, PortType};
+use std::path::{Path, PathBuf};
+
+/// The default graph's path, as users write it.
+pub const DEFAULT_GRAPH: &str = "agent_configs/graphs/lida_cycle.toml";
+
+/// The default graph's text, built into the binary.
+const DEFAULT_GRAPH_TEXT: &str = include_str!("../../../agent_configs/graphs/lida_cycle.toml");
+
+/// Loads, parses and checks a graph file.
+pub fn load_graph(path: impl AsRef<Path>) -> Result<Loaded<Graph>, ConfigError> {
+    let path = path.as_ref().to_path_buf();
+    let source = merge::read(&path)?;
+    parse_graph(source)
+}
+
+/// The paper's graph (`agent_configs/graphs/lida_cycle.toml`), as built into the binary.
+pub fn default_graph() -> Loaded<Graph> {
+    let source = SourceFile {
+        path: PathBuf::from(format!("{DEFAULT_GRAPH} (built in)")),
+        text: DEFAULT_GRAPH_TEXT.to_owned(),
+    };
+    match parse_graph(source) {
+        Ok(graph) => graph,
+        // The shipped file is checked by a test; a failure here is a build of a broken tree.
+        Err(e) => panic!("the built-in graph is invalid: {e}"),
+    }
+}
+
+/// `path`'s graph, or the built-in default.
+pub fn graph_or_default(path: Option<&Path>) -> Result<Loaded<Graph>, ConfigError> {
+    path.map_or_else(|| Ok(default_graph()), load_graph)
+}
+
+/// Parses and checks a graph from its text.
+pub fn parse_graph(source: SourceFile) -> Result<Loaded<Graph>, ConfigError> {
+    let table = merge::parse(&source)?;
+    let sources = vec![source];
+    let decl: GraphDecl = serde_path_to_error::deserialize(toml::Value::Table(table))
+        .map_err(|e| locate::locate_serde(&sources, &e))?;
+    let dir = sources[0]
+        .path
+        .parent()
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let graph = Graph::resolve(&decl, &dir).map_err(|e| locate::locate_invalid(&sources, &e))?;
+    let loaded = Loaded {
+        config: graph,
+        sources,
+    };
+    check_schemas(&loaded)?;
+    Ok(loaded)
+}
+
+/// Every schema file an external component names exists and is JSON.
+fn check_schemas(loaded: &Loaded<Graph>) -> Result<(), ConfigError> {
+    for (i, instance) in loaded.config.instances.iter().enumerate() {
+        let Some(external) = loaded
+            .config
+            .externals()
+            .find(|(e, _)| e.name == instance.name)
+        else {
+            continue;
+        };
+        let ports = instance
+            .inputs
+            .iter()
+            .map(|p| ("inputs", &p.port, &p.schema))
+            .chain(
+                instance
+                    .outputs
+                    .iter()
+                    .map(|p| ("outputs", &p.port, &p.schema)),
+            );
+        for (side, port, schema) in ports {
+            let Some(schema) = schema else { continue };
+            let file = external.1.dir.join(schema);
+            let problem = match std::fs::read_to_string(&file) {
+                Err(e) => Some(format!("schema {}: cannot read: {e}", file.display())),
+                Ok(text) => serde_json::from_str::<serde_json::Value>(&text)
+                    .err()
+                    .map(|e| format!("schema {}: not JSON: {e}", file.display())),
+            };
+            if let Some(message) = problem {
+                let invalid = lida_core::InvalidConfig::new(
+                    format!("component[{i}].{side}.{port}.schema"),
+                    message,
+                );
+                return Err(loaded.locate(&invalid));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The JSON Schema text of an external's port, read from its file (the graph checked it).
+pub fn external_schema(graph: &Graph, component: &str, port: &str) -> Option<(String, String)> {
+    let instance = graph.instance(component)?;
+    let (_, external) = graph.externals().find(|(e, _)| e.name == component)?;
+    let output = instance.output(port)?;
+    let file = external.dir.join(output.schema.as_ref()?);
+    let text = std::fs::read_to_string(file).ok()?;
+    let name = match &output.message {
+        PortType::Builtin(t) => format!("lida.{}", t.name()),
+        PortType::Custom(name) => format!("{component}.{name}"),
+    };
+    Some((name, text))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_built_in_graph_is_the_shipped_file_and_valid() {
+        let shipped = load_graph(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../agent_configs/graphs/lida_cycle.toml"
+        ))
+        .unwrap();
+        assert_eq!(shipped.config, default_graph().config);
+        assert_eq!(shipped.config.instances.len(), 9);
+    }
+}
