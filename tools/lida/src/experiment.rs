@@ -15,7 +15,8 @@ use std::path::PathBuf;
 /// Arguments of `lida experiment`.
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {
-    /// World config (TOML).
+    /// World config (TOML); the shipped one is built in (used when the working directory has
+    /// no such file).
     #[arg(long, default_value_os_t = defaults::world())]
     world: PathBuf,
     /// Seeds per condition (seeds first_seed .. first_seed + seeds).
@@ -39,14 +40,16 @@ pub struct ExperimentArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     jobs: Option<usize>,
-    /// Agent configs, one per condition (default: the paper's six).
+    /// Agent configs, one per condition (default: the paper's six, `agent_configs/*.toml`,
+    /// built in like the world).
     agents: Vec<PathBuf>,
 }
 
 /// Runs `lida experiment`.
 pub fn run(args: ExperimentArgs) -> Result<()> {
-    let world = lida_config::load_world(&args.world)?;
-    lida_config::validate_world(&world)?;
+    let configs = defaults::Configs::default();
+    let world = configs.load_world(&args.world)?;
+    lida_config::validate_world(&world).map_err(|e| configs.shown(e))?;
     let paths: Vec<PathBuf> = if args.agents.is_empty() {
         defaults::conditions().map(defaults::condition).collect()
     } else {
@@ -54,8 +57,8 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     };
     let mut agents: Vec<AgentConfig> = Vec::with_capacity(paths.len());
     for path in &paths {
-        let agent = lida_config::load_agent(path)?;
-        lida_config::validate_agent(&agent, &world.config)?;
+        let agent = configs.load_agent(path)?;
+        lida_config::validate_agent(&agent, &world.config).map_err(|e| configs.shown(e))?;
         if agents.iter().any(|a| a.name == agent.config.name) {
             anyhow::bail!(
                 "two agents are named `{}` ({}): condition names must differ",

@@ -124,8 +124,14 @@ pub fn fresh_run_id() -> String {
 
 /// Runs `lida launch`.
 pub fn run(args: LaunchArgs) -> Result<()> {
-    // Validate before starting anything, so bad configs exit 2 from here.
-    let (agent, _world) = lida_config::load_pair(&args.run.agent, &args.run.world)?;
+    // Validate before starting anything, so bad configs exit 2 from here. `configs` holds the
+    // built-in files the nodes read until the run is over.
+    let configs = crate::defaults::Configs::default();
+    let (agent, _world) = configs.load_pair(&args.run.agent, &args.run.world)?;
+    let (agent_file, world_file) = (
+        configs.resolve(&args.run.agent)?,
+        configs.resolve(&args.run.world)?,
+    );
     let placement = match &args.placement {
         Some(p) => Placement::load(p)?,
         None => Placement::one_per_component(),
@@ -154,8 +160,8 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         ..Protocol::default()
     };
     let options = LaunchOptions {
-        agent: std::path::absolute(&args.run.agent).unwrap_or(args.run.agent.clone()),
-        world: std::path::absolute(&args.run.world).unwrap_or(args.run.world.clone()),
+        agent: std::path::absolute(&agent_file).unwrap_or(agent_file.clone()),
+        world: std::path::absolute(&world_file).unwrap_or(world_file.clone()),
         placement,
         protocol: protocol.clone(),
         listen: args.listen.clone(),

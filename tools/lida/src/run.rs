@@ -11,10 +11,11 @@ use std::path::PathBuf;
 /// The arguments `lida run` and `lida launch` share: what to run, and how long.
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Agent config (TOML).
+    /// Agent config (TOML). The shipped ones (`agent_configs/*.toml`) are built in: used when
+    /// the working directory has no such file.
     #[arg(long, default_value_os_t = defaults::condition("dynamic"))]
     pub agent: PathBuf,
-    /// World config (TOML).
+    /// World config (TOML); `world_configs/paper_arena.toml` is built in, like the agents.
     #[arg(long, default_value_os_t = defaults::world())]
     pub world: PathBuf,
     /// Seed of every random stream.
@@ -39,7 +40,7 @@ pub struct RunArgs {
 
 /// Runs `lida run`.
 pub fn run(args: RunArgs) -> Result<()> {
-    let (agent, world) = lida_config::load_pair(&args.agent, &args.world)?;
+    let (agent, world) = defaults::Configs::default().load_pair(&args.agent, &args.world)?;
     let protocol = Protocol {
         run_id: RunId::new(format!("run-{}", args.seed)),
         seed: args.seed,

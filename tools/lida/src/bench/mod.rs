@@ -191,7 +191,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
         shm * 1e6
     );
 
-    let (agent, world) = (defaults::condition("dynamic"), defaults::world());
+    // Held until the bench ends: the launched nodes read the built-in configs from it.
+    let configs = defaults::Configs::default();
+    let (agent, world) = (
+        configs.resolve(&defaults::condition("dynamic"))?,
+        configs.resolve(&defaults::world())?,
+    );
     let protocol = Protocol {
         run_id: RunId::new(crate::launch::fresh_run_id()),
         trials: 1,
@@ -270,7 +275,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         1.0 / grouped_cycle
     );
 
-    let (agent_cfg, world_cfg) = lida_config::load_pair(&agent, &world)?;
+    let (agent_cfg, world_cfg) = configs.load_pair(&agent, &world)?;
     // In process, too, plain and recorded runs alternate (five of each) and medians compare.
     let (mut plain_in, mut recorded_in, mut rates) = (Vec::new(), Vec::new(), Vec::new());
     for round in 0..5 {
