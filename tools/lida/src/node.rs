@@ -1,8 +1,9 @@
 //! `lida node`: one process of a distributed run, holding one or more components.
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use lida_node::ComponentKind;
+use lida_node::frames::FramesMode;
 use lida_node::launcher::DEFAULT_ENDPOINT;
 use lida_transport::SessionOptions;
 use std::path::PathBuf;
@@ -28,15 +29,12 @@ pub struct NodeArgs {
     /// A Zenoh JSON5 config to start from.
     #[arg(long)]
     zenoh_config: Option<PathBuf>,
-    /// How frames reach Sensory Memory: `shm` (iceoryx2, environment and Sensory Memory on
-    /// this host) or `zenoh`.
-    #[arg(long, default_value = "zenoh")]
-    frames: String,
-    /// Zenoh role: `peer` (direct links between the nodes of one host) or `client` (everything
-    /// through the router: for runs across hosts, where peers cannot reach each other's
-    /// loopback links).
-    #[arg(long, default_value = "peer")]
-    session: String,
+    /// How frames reach Sensory Memory.
+    #[arg(long, value_enum, default_value_t = Frames::Zenoh)]
+    frames: Frames,
+    /// Zenoh role.
+    #[arg(long, value_enum, default_value_t = Session::Peer)]
+    session: Session,
     /// Components on this host in other processes, comma-separated: messages to and from them
     /// travel over iceoryx2 shared memory (and still on Zenoh for everyone else). `lida launch`
     /// passes the placement's choice.
@@ -46,6 +44,34 @@ pub struct NodeArgs {
     /// placement's `spin_us`).
     #[arg(long, default_value_t = lida_transport::frames::DEFAULT_SPIN.as_micros() as u64, value_parser = clap::value_parser!(u64).range(..=lida_node::placement::MAX_SPIN_US))]
     spin_us: u64,
+}
+
+/// `--frames`: the command line's names of [`FramesMode`].
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Frames {
+    /// iceoryx2 shared memory (environment and Sensory Memory on this host).
+    Shm,
+    /// Zenoh (any placement).
+    Zenoh,
+}
+
+impl From<Frames> for FramesMode {
+    fn from(frames: Frames) -> Self {
+        match frames {
+            Frames::Shm => Self::Shm,
+            Frames::Zenoh => Self::Zenoh,
+        }
+    }
+}
+
+/// `--session`: the node's Zenoh role.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Session {
+    /// Direct links between the nodes of one host.
+    Peer,
+    /// Everything through the router: for runs across hosts, where peers cannot reach each
+    /// other's loopback links.
+    Client,
 }
 
 /// Runs `lida node`.
@@ -64,16 +90,13 @@ pub fn run(args: NodeArgs) -> Result<()> {
     } else {
         args.connect
     };
-    let mut session = match args.session.as_str() {
-        "peer" => SessionOptions::peer(connect),
-        "client" => SessionOptions::client(connect),
-        other => bail!("--session `{other}`: one of peer, client"),
+    let mut session = match args.session {
+        Session::Peer => SessionOptions::peer(connect),
+        Session::Client => SessionOptions::client(connect),
     };
     session.config_file = args.zenoh_config;
-    let frames = lida_node::frames::FramesMode::parse(&args.frames)
-        .ok_or_else(|| anyhow::anyhow!("--frames `{}`: one of shm, zenoh", args.frames))?;
     let wiring = lida_node::wiring::Wiring {
-        frames,
+        frames: args.frames.into(),
         shm_peers,
         spin: std::time::Duration::from_micros(args.spin_us),
     };
@@ -101,4 +124,17 @@ fn components<'a>(names: impl Iterator<Item = &'a str>, what: &str) -> Result<Ve
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_names_are_the_ones_the_launcher_passes() {
+        for &frames in Frames::value_variants() {
+            let name = frames.to_possible_value().unwrap();
+            assert_eq!(FramesMode::from(frames).name(), name.get_name());
+        }
+    }
 }
