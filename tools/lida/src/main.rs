@@ -14,6 +14,7 @@ mod trace;
 
 use clap::{Parser, Subcommand};
 use lida_config::ConfigError;
+use std::io::IsTerminal;
 use std::process::ExitCode;
 
 /// Sensorimotor learning in LIDA: a box-pushing robot that learns with a dynamic learning rate.
@@ -59,6 +60,7 @@ fn main() -> ExitCode {
                 .unwrap_or_else(|_| "warn,zenoh=error".into()),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(colour_logs())
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
@@ -98,6 +100,12 @@ fn main() -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+/// Logs are coloured only on a terminal (never in a pipe or a file), and not when `NO_COLOR`
+/// is set to anything but the empty string (<https://no-color.org>).
+fn colour_logs() -> bool {
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
 }
 
 /// An error and its causes, `: `-joined like anyhow's `{:#}`, but without a cause whose text
