@@ -127,11 +127,11 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     // Validate before starting anything, so bad configs exit 2 from here. `configs` holds the
     // built-in files the nodes read until the run is over.
     let configs = crate::defaults::Configs::default();
-    let (agent, _world) = configs.load_pair(&args.run.agent, &args.run.world)?;
     let (agent_file, world_file) = (
         configs.resolve(&args.run.agent)?,
         configs.resolve(&args.run.world)?,
     );
+    let (agent, _world) = configs.load_pair(&agent_file, &world_file)?;
     let placement = match &args.placement {
         Some(p) => Placement::load(p)?,
         None => Placement::one_per_component(),
