@@ -1,6 +1,8 @@
-//! An installed `lida` works from any folder: a copy of the binary runs `lida experiment` in an
-//! empty directory on the configs built into it, no `--help` shows a path into the checkout it
-//! was built from, and logs written to a pipe carry no colour escapes.
+//! An installed `lida` works from any folder: a copy of the binary runs `lida experiment` and
+//! `lida launch` in an empty directory on the configs built into it, no `--help` shows a path
+//! into the checkout it was built from, and logs written to a pipe carry no colour escapes.
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -91,6 +93,33 @@ fn installed_experiment_runs_in_an_empty_folder() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(left, ["out"]);
+}
+
+#[test]
+fn installed_launch_runs_in_an_empty_folder() {
+    let lida = Installed::new();
+    let here = tempfile::tempdir().unwrap();
+    let run = common::run_id("installed");
+    let out = lida.run(
+        here.path(),
+        "error",
+        &[
+            "launch",
+            "--trials",
+            "1",
+            "--steps",
+            "10",
+            "--json",
+            "--run-id",
+            &run,
+            "--listen",
+            "tcp/127.0.0.1:0",
+        ],
+    );
+    // The nodes read the built-in configs from the launcher's directory of them.
+    let report: serde_json::Value = serde_json::from_str(&common::ok(out, "launch")).unwrap();
+    assert_eq!(report["steps_run"], 10, "{report}");
+    common::assert_no_orphans(&run);
 }
 
 /// The subcommands listed under "Commands:" in a help text (without `help`).
