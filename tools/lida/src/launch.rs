@@ -124,8 +124,14 @@ pub fn fresh_run_id() -> String {
 
 /// Runs `lida launch`.
 pub fn run(args: LaunchArgs) -> Result<()> {
-    // Validate before starting anything, so bad configs exit 2 from here.
-    let (agent, _world) = lida_config::load_pair(&args.run.agent, &args.run.world)?;
+    // Validate before starting anything, so bad configs exit 2 from here. `configs` holds the
+    // built-in files the nodes read until the run is over.
+    let configs = crate::defaults::Configs::default();
+    let files = (
+        configs.resolve(&args.run.agent)?,
+        configs.resolve(&args.run.world)?,
+    );
+    let (agent, _world) = configs.load_pair(&files.0, &files.1)?;
     let graph = lida_config::graph_or_default(args.run.graph.as_deref())?;
     let placement = match &args.placement {
         Some(p) => Placement::load(p, &graph.config)?,
@@ -146,7 +152,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         }
     }
     let run_id = args.run_id.clone().unwrap_or_else(fresh_run_id);
-    let mut options = options(&args.run, &run_id, graph, placement)?;
+    let mut options = options(&args.run, files, &run_id, graph, placement)?;
     options.protocol.free_run = args.free_run;
     options.listen.clone_from(&args.listen);
     options.connect.clone_from(&args.connect);
@@ -159,21 +165,24 @@ pub fn run(args: LaunchArgs) -> Result<()> {
 /// started and supervised as `lida launch` does.
 pub fn run_in_process_with_externals(
     args: &RunArgs,
+    configs: &crate::defaults::Configs,
     agent: &lida_config::Loaded<lida_core::config::AgentConfig>,
     graph: lida_config::Loaded<lida_graph::Graph>,
 ) -> Result<()> {
     let placement = Placement::single_process(&graph.config);
     let run_id = fresh_run_id();
-    let mut options = options(args, &run_id, graph, placement)?;
+    let files = (configs.resolve(&args.agent)?, configs.resolve(&args.world)?);
+    let mut options = options(args, files, &run_id, graph, placement)?;
     options.in_process = true;
     options.listen = Some(lida_transport::session::free_loopback_endpoint()?);
     follow_launch(&options, args, &agent.config.name)
 }
 
-/// The launch of `args`' run as `run_id`, with `graph` placed as `placement`; the rest as
-/// `lida launch` defaults.
+/// The launch of `args`' run as `run_id`, from the resolved (agent, world) `files`, with
+/// `graph` placed as `placement`; the rest as `lida launch` defaults.
 fn options(
     args: &RunArgs,
+    (agent, world): (std::path::PathBuf, std::path::PathBuf),
     run_id: &str,
     graph: lida_config::Loaded<lida_graph::Graph>,
     placement: Placement,
@@ -181,8 +190,8 @@ fn options(
     let graph_file = (!graph.path().to_string_lossy().ends_with("(built in)"))
         .then(|| std::path::absolute(graph.path()).unwrap_or(graph.path().to_owned()));
     Ok(LaunchOptions {
-        agent: std::path::absolute(&args.agent).unwrap_or(args.agent.clone()),
-        world: std::path::absolute(&args.world).unwrap_or(args.world.clone()),
+        agent: std::path::absolute(&agent).unwrap_or(agent.clone()),
+        world: std::path::absolute(&world).unwrap_or(world.clone()),
         graph: Arc::new(graph.config),
         graph_file,
         placement,

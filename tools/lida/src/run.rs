@@ -11,10 +11,11 @@ use std::path::PathBuf;
 /// The arguments `lida run` and `lida launch` share: what to run, and how long.
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Agent config (TOML).
+    /// Agent config (TOML). The shipped ones (`agent_configs/*.toml`) are built in: used when
+    /// the working directory has no such file.
     #[arg(long, default_value_os_t = defaults::condition("dynamic"))]
     pub agent: PathBuf,
-    /// World config (TOML).
+    /// World config (TOML); `world_configs/paper_arena.toml` is built in, like the agents.
     #[arg(long, default_value_os_t = defaults::world())]
     pub world: PathBuf,
     /// Component graph (TOML; default: the paper's nine components,
@@ -43,12 +44,13 @@ pub struct RunArgs {
 
 /// Runs `lida run`.
 pub fn run(args: RunArgs) -> Result<()> {
-    let (agent, world) = lida_config::load_pair(&args.agent, &args.world)?;
+    let configs = defaults::Configs::default();
+    let (agent, world) = configs.load_pair(&args.agent, &args.world)?;
     let graph = lida_config::graph_or_default(args.graph.as_deref())?;
     if graph.config.externals().next().is_some() {
         // External components are processes: the built-in ones run here, as nodes around an
         // embedded router, and the externals are started and supervised as in `lida launch`.
-        return crate::launch::run_in_process_with_externals(&args, &agent, graph);
+        return crate::launch::run_in_process_with_externals(&args, &configs, &agent, graph);
     }
     let protocol = Protocol {
         run_id: RunId::new(format!("run-{}", args.seed)),
