@@ -86,14 +86,14 @@ impl Adapter {
         }
     }
 
-    /// Processes one cycle; returns one payload per output port.
-    pub fn cycle(&mut self, inputs: &[Message]) -> Result<Vec<Vec<u8>>, CycleError> {
+    /// The stamp of the cycle `inputs` belong to: the first input's, which every other input
+    /// must share in lockstep (free-run combines inputs of different cycles).
+    fn cycle_stamp(&self, inputs: &[Message]) -> Result<Stamp, CycleError> {
         let component = self.kind.name();
         let first = inputs
             .first()
             .ok_or(CycleError::WrongKind { component, port: 0 })?
-            .stamp()
-            .clone();
+            .stamp();
         for (port, input) in inputs.iter().enumerate() {
             let s = input.stamp();
             if !self.asynchronous && (s.trial, s.step) != (first.trial, first.step) {
@@ -107,6 +107,13 @@ impl Adapter {
                 });
             }
         }
+        Ok(first.clone())
+    }
+
+    /// Processes one cycle; returns one payload per output port.
+    pub fn cycle(&mut self, inputs: &[Message]) -> Result<Vec<Vec<u8>>, CycleError> {
+        let component = self.kind.name();
+        let first = self.cycle_stamp(inputs)?;
         self.start_trial_if_new(&first);
         let wrong = |port| CycleError::WrongKind { component, port };
         let m = &mut self.modules;

@@ -471,6 +471,25 @@ fn output_publishers(
     Ok((shm, publisher, output_key))
 }
 
+/// The sink of a component's inputs: queues each message and runs every cycle whose inputs
+/// are in, in the calling thread; a failure goes to the node's loop.
+fn cycle_sink(
+    state: &std::sync::Arc<std::sync::Mutex<Lockstep>>,
+    tx: &mpsc::Sender<Event>,
+) -> Sink {
+    let state = state.clone();
+    let tx = std::sync::Mutex::new(tx.clone());
+    std::sync::Arc::new(move |index, message| {
+        let Ok(mut state) = state.lock() else { return };
+        state.queues[index].push_back(message);
+        if let Err(e) = state.run_ready_cycles()
+            && let Ok(tx) = tx.lock()
+        {
+            let _ = tx.send(Event::Failed(e));
+        }
+    })
+}
+
 /// Runs one built-in agent component (not the environment) until the launcher stops the run.
 pub fn run_component(
     session: &Session,
@@ -506,19 +525,7 @@ pub fn run_component(
         processed: 0,
         missed: 0,
     }));
-    let sink: Sink = {
-        let state = state.clone();
-        let tx = std::sync::Mutex::new(tx.clone());
-        std::sync::Arc::new(move |index, message| {
-            let Ok(mut state) = state.lock() else { return };
-            state.queues[index].push_back(message);
-            if let Err(e) = state.run_ready_cycles()
-                && let Ok(tx) = tx.lock()
-            {
-                let _ = tx.send(Event::Failed(e));
-            }
-        })
-    };
+    let sink = cycle_sink(&state, &tx);
     let _inputs = subscribe_inputs(session, run, instance, &sink, wiring)?;
     let shm_frames = instance
         .inputs
