@@ -428,9 +428,7 @@ fn republish(args: &ReplayArgs) -> Result<()> {
         .run_id
         .clone()
         .unwrap_or_else(crate::launch::fresh_run_id);
-    if !keys::valid_chunk(&run) {
-        anyhow::bail!("run id `{run}` must be non-empty, without / * $ ? # @ or spaces");
-    }
+    keys::check_run_id(&run)?;
     let (session, endpoint) = lida_node::launcher::open_router(args.listen.as_deref())?;
     let alive = keys::alive(&run, "replay");
     let _token = session
