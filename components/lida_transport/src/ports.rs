@@ -13,7 +13,7 @@
 //! ~0.15–0.25 ms a round this way when each sleeps at once, and ~0.9 ms over Zenoh (`lida
 //! bench`). A publisher can wake its consumers ahead of a message ([`ShmPublisher::wake`]),
 //! when it starts computing one: their wake-up then overlaps the computation and they poll
-//! for the message ([`crate::frames::DEFAULT_SPIN`], 100 µs).
+//! for the message ([`crate::shm::DEFAULT_SPIN`], 100 µs).
 //!
 //! # Delivery guarantees
 //!
@@ -27,15 +27,14 @@
 //! Messages may be of any size: a publisher starts with slots of [`INITIAL_SLOT`] bytes and
 //! grows them (to the next power of two) when a message does not fit.
 
-use crate::frames::{
-    DEFAULT_BLOCK_TIMEOUT, DEFAULT_SPIN, FrameError, Ipc, check_run_id, create_node, init_iceoryx2,
-    poll_then_wait, setup_err,
+use crate::shm::{
+    DEFAULT_BLOCK_TIMEOUT, DEFAULT_SPIN, EventService, FrameError, Ipc, MAX_SUBSCRIBERS,
+    create_node, enter, notify_all, open_event, poll_then_wait, retry_until, send_err, setup_err,
 };
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::{BackpressureAction, BackpressureInfo};
 use iceoryx2::prelude::*;
 use std::fmt;
 use std::time::Duration;
@@ -63,7 +62,6 @@ pub fn inbox_event(run: &str, component: &str) -> String {
 }
 
 type PortService = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [u8], ()>;
-type InboxService = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
 
 /// Opens or creates a port's service with the settings both sides must agree on.
 fn open_port(node: &Node<Ipc>, service: &str) -> Result<PortService, FrameError> {
@@ -75,20 +73,14 @@ fn open_port(node: &Node<Ipc>, service: &str) -> Result<PortService, FrameError>
         .subscriber_max_buffer_size(POLLING_BUFFER)
         .subscriber_max_borrowed_samples(2)
         .max_publishers(1)
-        .max_subscribers(crate::frames::MAX_SUBSCRIBERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
         .open_or_create()
         .map_err(|e| setup_err(service, "open or create the publish-subscribe service", e))
 }
 
 /// Opens or creates an inbox's event service.
-fn open_inbox(node: &Node<Ipc>, event: &str) -> Result<InboxService, FrameError> {
-    let name = ServiceName::new(event).map_err(|e| setup_err(event, "name the service", e))?;
-    node.service_builder(&name)
-        .event()
-        .max_notifiers(MAX_NOTIFIERS)
-        .max_listeners(2)
-        .open_or_create()
-        .map_err(|e| setup_err(event, "open or create the event service", e))
+fn open_inbox(node: &Node<Ipc>, event: &str) -> Result<EventService, FrameError> {
+    open_event(node, event, MAX_NOTIFIERS, 2)
 }
 
 /// The sending side of one port.
@@ -97,7 +89,7 @@ pub struct ShmPublisher {
     publisher: Publisher<Ipc, [u8], ()>,
     notifiers: Vec<Notifier<Ipc>>,
     _port: PortService,
-    _inboxes: Vec<InboxService>,
+    _inboxes: Vec<EventService>,
     _node: Node<Ipc>,
     service: String,
     block_timeout: Duration,
@@ -121,8 +113,7 @@ impl ShmPublisher {
         port: &str,
         consumers: &[&str],
     ) -> Result<Self, FrameError> {
-        check_run_id(run)?;
-        init_iceoryx2();
+        enter(run)?;
         let service = port_service(run, component, port);
         let node = create_node(&format!("lida-{component}-{port}"), run, &service)?;
         let port_factory = open_port(&node, &service)?;
@@ -145,13 +136,7 @@ impl ShmPublisher {
             .initial_max_slice_len(INITIAL_SLOT)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
-            .set_backpressure_handler(move |info: &BackpressureInfo| {
-                if info.elapsed_time >= block_timeout {
-                    BackpressureAction::DiscardDataAndFail
-                } else {
-                    BackpressureAction::Retry
-                }
-            })
+            .set_backpressure_handler(retry_until(block_timeout))
             .create()
             .map_err(|e| setup_err(&service, "create the publisher", e))?;
         Ok(Self {
@@ -173,40 +158,25 @@ impl ShmPublisher {
     /// Wakes the consumers' inboxes without a message, so that they poll when the next one
     /// comes: call it when one is about to be computed, and their wake-up overlaps the work.
     pub fn wake(&self) {
-        for notifier in &self.notifiers {
-            if let Err(e) = notifier.notify() {
-                tracing::debug!(service = %self.service, error = ?e, "inbox notification failed");
-            }
-        }
+        notify_all(&self.notifiers, &self.service);
     }
 
     /// Sends `bytes` to every subscriber of the port, then wakes the consumers' inboxes.
     /// Blocks while a subscriber's buffer is full (see the module docs).
     pub fn publish(&self, bytes: &[u8]) -> Result<(), FrameError> {
-        let send_err = |detail: String| FrameError::Send {
-            service: self.service.clone(),
-            detail,
-        };
-        let sample = self
-            .publisher
-            .loan_slice_uninit(bytes.len())
-            .map_err(|e| send_err(format!("cannot loan {} bytes: {e:?}", bytes.len())))?;
-        match sample.write_from_slice(bytes).send() {
-            Ok(_) => {}
-            Err(iceoryx2::port::SendError::UnableToDeliver) => {
-                return Err(FrameError::Backpressure {
+        let sample =
+            self.publisher
+                .loan_slice_uninit(bytes.len())
+                .map_err(|e| FrameError::Send {
                     service: self.service.clone(),
-                    waited: self.block_timeout,
-                });
-            }
-            Err(e) => return Err(send_err(format!("{e:?}"))),
-        }
-        for notifier in &self.notifiers {
-            // Delivered already; a lost wake-up costs a waiting inbox one wait slice at most.
-            if let Err(e) = notifier.notify() {
-                tracing::debug!(service = %self.service, error = ?e, "inbox notification failed");
-            }
-        }
+                    detail: format!("cannot loan {} bytes: {e:?}", bytes.len()),
+                })?;
+        sample
+            .write_from_slice(bytes)
+            .send()
+            .map_err(|e| send_err(&self.service, self.block_timeout, e))?;
+        // Delivered already; a lost wake-up costs a waiting inbox one wait slice at most.
+        notify_all(&self.notifiers, &self.service);
         Ok(())
     }
 }
@@ -218,7 +188,7 @@ pub struct ShmInbox {
     /// `None` for a polling reader: no publisher wakes it.
     listener: Option<Listener<Ipc>>,
     _ports: Vec<PortService>,
-    _inbox: Option<InboxService>,
+    _inbox: Option<EventService>,
     _node: Node<Ipc>,
     event: String,
     spin: Duration,
@@ -253,8 +223,7 @@ impl ShmInbox {
         component: Option<&str>,
         inputs: &[(&str, &str)],
     ) -> Result<Self, FrameError> {
-        check_run_id(run)?;
-        init_iceoryx2();
+        enter(run)?;
         let event = match component {
             Some(c) => inbox_event(run, c),
             None => format!("lida/{run}/polling reader"),

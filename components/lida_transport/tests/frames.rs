@@ -202,7 +202,20 @@ fn from_bytes_rejects_garbage() {
 fn names_and_bad_run_ids() {
     assert_eq!(service_name("r1"), "lida/r1/environment/frames");
     assert_eq!(ready_event_name("r1"), "lida/r1/environment/frames-ready");
-    for bad in ["", "a/b", "with space", "é"] {
+    // The one rule of `keys::check_run_id`: the Zenoh key characters too, and a length limit.
+    let long = "x".repeat(lida_transport::keys::MAX_RUN_ID_LEN + 1);
+    for bad in [
+        "",
+        "a/b",
+        "with space",
+        "é",
+        "a*b",
+        "x$",
+        "q?",
+        "h#",
+        "@v",
+        &long,
+    ] {
         let err = FramePublisher::create(bad).unwrap_err();
         assert!(matches!(err, FrameError::InvalidRunId { .. }), "{err}");
         assert!(FrameSubscriber::open(bad).is_err());

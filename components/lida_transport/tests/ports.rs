@@ -137,4 +137,15 @@ fn bad_run_ids_are_refused_with_a_reason() {
     assert!(err.to_string().contains("invalid run id"), "{err}");
     let err = ShmInbox::open("", "pam", &[]).unwrap_err();
     assert!(err.to_string().contains("empty"), "{err}");
+    // The same rule as Zenoh keys: a wildcard or `@` cannot name a run here either.
+    for bad in ["run*", "run#1", "@run"] {
+        let err = ShmPublisher::create(bad, "pam", "percept", &[]).unwrap_err();
+        assert!(lida_transport::keys::check_run_id(bad).is_err());
+        assert!(
+            err.to_string().contains(&format!("invalid run id {bad:?}")),
+            "{err}"
+        );
+        assert!(ShmInbox::open_polling(bad, &[("pam", "percept")]).is_err());
+    }
+    assert!(ShmInbox::open_polling("run-ok.1", &[]).is_ok());
 }
