@@ -1,13 +1,14 @@
 //! Configuration loading: parse, then validate, then use.
 //!
-//! 1. [`load_agent`] / [`load_world`] read a TOML file; an agent file may say
+//! 1. [`load_agent`] / [`load_world`] / [`load_placement`] read a TOML file; an agent file may say
 //!    `extends = "base.toml"` (relative to itself) and then states only what differs: its
 //!    tables are merged over the base's, key by key; any other value (arrays included) replaces
 //!    the base's.
 //! 2. The merged document is deserialized into the typed config (unknown keys, wrong types and
 //!    missing fields are errors naming the field).
 //! 3. [`validate_world`] and [`validate_agent`] check every value and cross reference by building
-//!    the modules once; what passes is used downstream without further checks.
+//!    the modules once, [`validate_placement`] checks a placement against the graph's component
+//!    names; what passes is used downstream without further checks.
 //!
 //! Every error is a [`ConfigError`] naming the file, the line and the field.
 
@@ -19,10 +20,15 @@ mod error;
 mod locate;
 mod merge;
 mod modules;
+mod placement;
 mod validate;
 
 pub use error::ConfigError;
 pub use modules::{AgentModules, layout_of};
+pub use placement::{
+    LOCAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore, Transport,
+    check_placement, load_placement, validate_placement,
+};
 pub use validate::{check_world, validate_agent, validate_world};
 
 use lida_core::config::{AgentConfig, WorldConfig};

@@ -42,7 +42,7 @@ pub(crate) fn read_merged(
             };
             if !allow_extends {
                 return Err(ConfigError {
-                    message: "a world file cannot extend another".into(),
+                    message: "only agent files may extend another".into(),
                     ..here
                 });
             }

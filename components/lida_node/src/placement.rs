@@ -1,4 +1,7 @@
-//! Placements: which components share a process and which host runs it. A placement file:
+//! Placements: which components share a process and which host runs it. The file format, its
+//! parsing and its checks live in `lida_config` ([`PlacementConfig`], errors located by file,
+//! line and field); this module knows the graph's components and derives the wiring from it.
+//! A placement file:
 //!
 //! ```toml
 //! [[process]]
@@ -13,113 +16,103 @@
 //! process.
 
 use crate::graph::ComponentKind;
-use serde::Deserialize;
+use lida_config::ConfigError;
+use lida_core::InvalidConfig;
+use std::ops::{Deref, DerefMut};
 use std::path::Path;
 
-/// The longest `spin_us` accepted: 10 ms.
-pub const MAX_SPIN_US: u64 = 10_000;
+pub use lida_config::{
+    LOCAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore, Transport,
+};
 
-/// One process of a placement.
-#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ProcessGroup {
-    /// Components it runs, one thread each.
-    pub components: Vec<String>,
-    /// Host name; `local` (the default) means the launcher starts it.
-    #[serde(default = "local")]
-    pub host: String,
+/// A placement: a [`PlacementConfig`] (its fields read through `Deref`, as
+/// `placement.processes`) with what the graph derives from it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Placement(PlacementConfig);
+
+impl Deref for Placement {
+    type Target = PlacementConfig;
+
+    fn deref(&self) -> &PlacementConfig {
+        &self.0
+    }
 }
 
-fn local() -> String {
-    "local".into()
+impl DerefMut for Placement {
+    fn deref_mut(&mut self) -> &mut PlacementConfig {
+        &mut self.0
+    }
 }
 
-/// A placement file.
-#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Placement {
-    /// How frames reach Sensory Memory: `shm` or `zenoh`; default: `shm` when the environment
-    /// and Sensory Memory run on the same host, `zenoh` otherwise.
-    #[serde(default)]
-    pub frames: Option<String>,
-    /// How messages travel between processes of one host: `shm` (iceoryx2, the default) or
-    /// `zenoh`. They always go on Zenoh too, for observers and other hosts.
-    #[serde(default)]
-    pub messages: Option<String>,
-    /// How long, in µs, a node polls its shared-memory inputs for the next message before it
-    /// sleeps in the kernel, and after each wake-up (default 100: producers wake their
-    /// consumers when they start computing a message, so the consumers poll while it is
-    /// computed). 0 sleeps at once: the least CPU, about a third of the lockstep rate.
-    #[serde(default)]
-    pub spin_us: Option<u64>,
-    /// Where a recorder started by the launcher runs: `own` (the default), on a CPU of its
-    /// own with the local nodes on the others (when the launcher may use two or more), or
-    /// `shared`, on every CPU with the nodes. The nodes' polling keeps every CPU they can reach
-    /// busy, so a recorder sharing them slows the run several times its own CPU share.
-    #[serde(default)]
-    pub recorder_core: Option<String>,
-    /// The processes (`[[process]]`).
-    #[serde(rename = "process")]
-    pub processes: Vec<ProcessGroup>,
-}
-
-/// A placement that cannot be used.
+/// A placement that cannot be used on this machine (`--node-cpus` naming a CPU the process may
+/// not run on). Problems in a placement file are [`ConfigError`]s.
 #[derive(Debug, thiserror::Error)]
 #[error("placement {file}: {message}")]
 pub struct PlacementError {
-    /// The file (or `default`).
+    /// The file or option (`--node-cpus`).
     pub file: String,
     /// What is wrong.
     pub message: String,
 }
 
+/// The names of every component of the graph, in its order.
+fn component_names() -> Vec<&'static str> {
+    ComponentKind::ALL.iter().map(|c| c.name()).collect()
+}
+
+/// `processes` with the defaults for everything else.
+fn with_processes(processes: Vec<ProcessGroup>) -> Placement {
+    Placement(PlacementConfig {
+        frames: None,
+        messages: None,
+        spin_us: None,
+        recorder_core: None,
+        processes,
+    })
+}
+
 impl Placement {
     /// One local process per component.
     pub fn one_per_component() -> Self {
-        Self {
-            frames: None,
-            messages: None,
-            spin_us: None,
-            recorder_core: None,
-            processes: ComponentKind::ALL
-                .iter()
+        with_processes(
+            component_names()
+                .into_iter()
                 .map(|c| ProcessGroup {
-                    components: vec![c.name().into()],
-                    host: local(),
+                    components: vec![c.into()],
+                    host: LOCAL_HOST.into(),
                 })
                 .collect(),
-        }
+        )
     }
 
     /// Every component in one local process.
     pub fn single_process() -> Self {
-        Self {
-            frames: None,
-            messages: None,
-            spin_us: None,
-            recorder_core: None,
-            processes: vec![ProcessGroup {
-                components: ComponentKind::ALL.iter().map(|c| c.name().into()).collect(),
-                host: local(),
-            }],
-        }
+        with_processes(vec![ProcessGroup {
+            components: component_names().into_iter().map(String::from).collect(),
+            host: LOCAL_HOST.into(),
+        }])
     }
 
-    /// Reads and checks a placement file.
-    pub fn load(path: &Path) -> Result<Self, PlacementError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| PlacementError {
-            file: file.clone(),
-            message: format!("cannot read: {e}"),
-        })?;
-        let placement: Placement = toml::from_str(&text).map_err(|e| PlacementError {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
-        placement
-            .check()
-            .map_err(|message| PlacementError { file, message })?;
-        Ok(placement)
+    /// Reads and checks a placement file; errors name the file, line and field.
+    // Once, at start-up, like every config error (see lida_config): boxing buys nothing.
+    #[allow(clippy::result_large_err)]
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let loaded = lida_config::load_placement(path)?;
+        lida_config::validate_placement(&loaded, &component_names())?;
+        Ok(Self(loaded.config))
+    }
+
+    /// The typed config.
+    pub fn config(&self) -> &PlacementConfig {
+        &self.0
+    }
+
+    /// This placement after `edit`, e.g.
+    /// `Placement::one_per_component().with(|p| p.spin_us = Some(0))` (unchecked: see
+    /// [`Placement::check`]).
+    pub fn with(mut self, edit: impl FnOnce(&mut PlacementConfig)) -> Self {
+        edit(&mut self.0);
+        self
     }
 
     /// The host that runs `kind`.
@@ -133,8 +126,9 @@ impl Placement {
     /// How frames travel in this placement.
     pub fn frames_mode(&self) -> crate::frames::FramesMode {
         use crate::frames::FramesMode;
-        match self.frames.as_deref().and_then(FramesMode::parse) {
-            Some(mode) => mode,
+        match self.frames {
+            Some(Transport::Shm) => FramesMode::Shm,
+            Some(Transport::Zenoh) => FramesMode::Zenoh,
             None if self.host_of(ComponentKind::Environment)
                 == self.host_of(ComponentKind::SensoryMemory) =>
             {
@@ -152,7 +146,7 @@ impl Placement {
         if let Some(us) = self.spin_us {
             wiring.spin = std::time::Duration::from_micros(us);
         }
-        if self.messages.as_deref() == Some("zenoh") {
+        if self.messages == Some(Transport::Zenoh) {
             return wiring;
         }
         let host = &self.processes[index].host;
@@ -169,7 +163,7 @@ impl Placement {
 
     /// Whether a recorder started by the launcher gets a CPU of its own (`recorder_core`).
     pub fn recorder_has_own_core(&self) -> bool {
-        self.recorder_core.as_deref() != Some("shared")
+        self.recorder_core.unwrap_or_default() == RecorderCore::Own
     }
 
     /// The ports published over shared memory by the processes on the launcher's host
@@ -177,7 +171,7 @@ impl Placement {
     pub fn local_shm_ports(&self) -> Vec<(ComponentKind, &'static str)> {
         let mut ports = Vec::new();
         for (index, process) in self.processes.iter().enumerate() {
-            if process.host != "local" {
+            if process.host != LOCAL_HOST {
                 continue;
             }
             let wiring = self.wiring(index);
@@ -196,59 +190,17 @@ impl Placement {
         ports
     }
 
-    /// Every component exactly once, every name known.
-    pub fn check(&self) -> Result<(), String> {
-        for (field, value) in [("frames", &self.frames), ("messages", &self.messages)] {
-            if let Some(v) = value
-                && crate::frames::FramesMode::parse(v).is_none()
-            {
-                return Err(format!("{field} = `{v}`: one of `shm`, `zenoh`"));
-            }
-        }
-        if let Some(v) = &self.recorder_core
-            && v != "own"
-            && v != "shared"
-        {
-            return Err(format!("recorder_core = `{v}`: one of `own`, `shared`"));
-        }
-        if let Some(us) = self.spin_us
-            && us > MAX_SPIN_US
-        {
-            return Err(format!(
-                "spin_us = {us}: at most {MAX_SPIN_US} (polling longer than that only burns CPU)"
-            ));
-        }
-        let mut seen = Vec::new();
-        for (i, p) in self.processes.iter().enumerate() {
-            if p.components.is_empty() {
-                return Err(format!("process[{i}] has no components"));
-            }
-            for (j, name) in p.components.iter().enumerate() {
-                let kind = ComponentKind::from_name(name).ok_or_else(|| {
-                    let names: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
-                    format!(
-                        "process[{i}].components[{j}]: unknown component `{name}` (one of {})",
-                        names.join(", ")
-                    )
-                })?;
-                if seen.contains(&kind) {
-                    return Err(format!(
-                        "process[{i}].components[{j}]: `{name}` is placed twice"
-                    ));
-                }
-                seen.push(kind);
-            }
-        }
-        if let Some(missing) = ComponentKind::ALL.iter().find(|c| !seen.contains(c)) {
-            return Err(format!("component `{}` is not placed", missing.name()));
-        }
-        Ok(())
+    /// Every component exactly once, every name known, `spin_us` in range (what
+    /// [`Placement::load`] checks, for placements built in code).
+    pub fn check(&self) -> Result<(), InvalidConfig> {
+        lida_config::check_placement(&self.0, &component_names())
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frames::FramesMode;
 
     #[test]
     fn placements_must_place_every_component_once() {
@@ -256,24 +208,22 @@ mod tests {
         assert!(Placement::single_process().check().is_ok());
         let mut p = Placement::one_per_component();
         p.processes.pop();
-        assert!(p.check().unwrap_err().contains("`sms` is not placed"));
+        let message = |p: &Placement| p.check().unwrap_err().to_string();
+        assert!(message(&p).contains("`sms` is not placed"));
         let mut p = Placement::one_per_component();
         p.processes[1].components.push("pam".into());
-        assert!(p.check().unwrap_err().contains("placed twice"));
+        assert!(message(&p).contains("placed twice"));
         p.processes[1].components[1] = "pamm".into();
-        assert!(p.check().unwrap_err().contains("unknown component `pamm`"));
+        assert!(message(&p).contains("unknown component `pamm`"));
         let mut p = Placement::one_per_component();
-        p.messages = Some("udp".into());
-        assert!(p.check().unwrap_err().contains("messages = `udp`"));
-        p.messages = None;
         p.spin_us = Some(MAX_SPIN_US + 1);
-        assert!(p.check().unwrap_err().contains("spin_us = 10001"));
+        assert!(message(&p).contains("spin_us: 10001"));
         p.spin_us = Some(200);
         assert!(p.check().is_ok());
         assert!(p.recorder_has_own_core());
-        p.recorder_core = Some("mine".into());
-        assert!(p.check().unwrap_err().contains("recorder_core = `mine`"));
-        p.recorder_core = Some("shared".into());
+        p.recorder_core = Some(RecorderCore::Own);
+        assert!(p.recorder_has_own_core());
+        p.recorder_core = Some(RecorderCore::Shared);
         assert!(p.check().is_ok() && !p.recorder_has_own_core());
         assert_eq!(p.wiring(3).spin, std::time::Duration::from_micros(200));
     }
@@ -287,7 +237,7 @@ mod tests {
         p.processes[0].host = "env-host".into();
         assert!(p.wiring(0).shm_peers.is_empty(), "alone on its host");
         assert!(!p.wiring(8).shm_peers.contains(&ComponentKind::Environment));
-        p.messages = Some("zenoh".into());
+        p.messages = Some(Transport::Zenoh);
         assert!(p.wiring(8).shm_peers.is_empty());
         let one = Placement::single_process();
         assert!(
@@ -300,5 +250,18 @@ mod tests {
         assert_eq!(ports.len(), 8);
         assert!(ports.contains(&(ComponentKind::Sms, "output")));
         assert!(!ports.iter().any(|(k, _)| *k == ComponentKind::Environment));
+    }
+
+    #[test]
+    fn frames_follow_the_file_else_the_hosts() {
+        let mut p = Placement::one_per_component();
+        assert_eq!(p.frames_mode(), FramesMode::Shm, "one host");
+        p.processes[0].host = "env-host".into();
+        assert_eq!(p.frames_mode(), FramesMode::Zenoh, "two hosts");
+        p.frames = Some(Transport::Shm);
+        assert_eq!(p.frames_mode(), FramesMode::Shm);
+        p.frames = Some(Transport::Zenoh);
+        p.processes[0].host = LOCAL_HOST.into();
+        assert_eq!(p.frames_mode(), FramesMode::Zenoh);
     }
 }

@@ -76,10 +76,12 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
+            // Agent, world and placement files: file:line:column, field, "did you mean".
             if let Some(config) = error.downcast_ref::<ConfigError>() {
                 eprintln!("error: {config}");
                 return ExitCode::from(2);
             }
+            // A placement this machine cannot run (`--node-cpus`).
             if error
                 .downcast_ref::<lida_node::placement::PlacementError>()
                 .is_some()

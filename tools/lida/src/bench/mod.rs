@@ -17,7 +17,7 @@ use clap::Args;
 use lida_core::{RunId, SmsCycle};
 use lida_node::graph::{CRITICAL_PATH_HOPS, CRITICAL_PATH_ZENOH_HOPS_WITH_SHM};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
-use lida_node::placement::{Placement, ProcessGroup};
+use lida_node::placement::{Placement, ProcessGroup, Transport};
 use lida_runtime::{Protocol, run_in_process};
 use lida_transport::frames::{DEFAULT_SPIN, RawFrame};
 use lida_transport::session::free_loopback_endpoint;
@@ -221,10 +221,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     // between hosts), nodes that sleep as soon as they wait, the agent in one process.
     let zenoh_messages = launched_median(
         &options,
-        Placement {
-            messages: Some("zenoh".into()),
-            ..Placement::one_per_component()
-        },
+        Placement::one_per_component().with(|p| p.messages = Some(Transport::Zenoh)),
         args.rounds,
     )?;
     println!(
@@ -235,10 +232,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     );
     let quiet = launched_median(
         &options,
-        Placement {
-            spin_us: Some(QUIET_SPIN_US),
-            ..Placement::one_per_component()
-        },
+        Placement::one_per_component().with(|p| p.spin_us = Some(QUIET_SPIN_US)),
         args.rounds,
     )?;
     println!(
@@ -247,8 +241,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
         1.0 / quiet.0,
         list_us(&quiet.1)
     );
-    let grouped = Placement {
-        processes: vec![
+    let grouped = Placement::one_per_component().with(|p| {
+        p.processes = vec![
             ProcessGroup {
                 components: vec!["environment".into()],
                 host: "local".into(),
@@ -260,9 +254,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     .collect(),
                 host: "local".into(),
             },
-        ],
-        ..Placement::one_per_component()
-    };
+        ]
+    });
     let (grouped_cycle, _) = launched_median(&options, grouped, 1)?;
     println!(
         "lockstep cycle, 2 processes (env | agent)   {:>9.1} µs  ({:.0} cycles/s)",

@@ -9,7 +9,7 @@ use super::{launched_cycle, list_us, median};
 use anyhow::{Context, Result, anyhow};
 use lida_core::RunId;
 use lida_node::launcher::{CpuPlan, LaunchOptions, allowed_cpus};
-use lida_node::placement::Placement;
+use lida_node::placement::{Placement, RecorderCore};
 use lida_runtime::Protocol;
 use lida_transport::session::free_loopback_endpoint;
 use std::path::PathBuf;
@@ -64,10 +64,8 @@ pub(super) fn lockstep_and_recording(
         })
     };
     let own = Placement::one_per_component();
-    let shared = Placement {
-        recorder_core: Some("shared".into()),
-        ..Placement::one_per_component()
-    };
+    let shared =
+        Placement::one_per_component().with(|p| p.recorder_core = Some(RecorderCore::Shared));
     let mut runs = Runs::default();
     let mut first_launch = None;
     for round in 0..rounds.max(1) {
