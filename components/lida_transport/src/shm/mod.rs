@@ -299,7 +299,11 @@ mod tests {
     fn the_global_config_is_set_to_the_defaults_without_a_search() {
         enter("global-config").unwrap();
         assert_eq!(*iox_config(), Config::default());
-        // Already set (by `enter`): `global_config` returns it without searching for a file.
+        // Set already (by `enter`): iceoryx2 hands it back instead of reading this file, which
+        // does not exist (an error if the global configuration were still unset).
+        let missing = FilePath::new(b"/nonexistent/iceoryx2.toml").unwrap();
+        let global = Config::setup_global_config_from_file(&missing).expect("set before");
+        assert_eq!(global, iox_config());
         assert_eq!(Config::global_config(), iox_config());
     }
 
