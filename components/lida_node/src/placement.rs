@@ -1,4 +1,7 @@
-//! Placements: which components share a process and which host runs it. A placement file:
+//! Placements: which components share a process and which host runs it. The file format, its
+//! parsing and its checks live in `lida_config` ([`PlacementConfig`], errors located by file,
+//! line and field); this module knows the run's graph and derives the wiring from it.
+//! A placement file:
 //!
 //! ```toml
 //! [[process]]
@@ -13,113 +16,112 @@
 //! components run as processes of their own on the launcher's host. Without a file, every
 //! component is its own local process.
 
+use lida_config::ConfigError;
+use lida_core::InvalidConfig;
 use lida_graph::{ComponentKind, Graph, PortRef};
-use serde::Deserialize;
+use std::ops::{Deref, DerefMut};
 use std::path::Path;
+use std::sync::Arc;
 
-/// The longest `spin_us` accepted: 10 ms.
-pub const MAX_SPIN_US: u64 = 10_000;
+pub use lida_config::{
+    LOCAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore, Transport,
+};
 
-/// One process of a placement.
-#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ProcessGroup {
-    /// Components it runs, one thread each.
-    pub components: Vec<String>,
-    /// Host name; `local` (the default) means the launcher starts it.
-    #[serde(default = "local")]
-    pub host: String,
+/// A placement: a [`PlacementConfig`] (its fields read through `Deref`, as
+/// `placement.processes`) with what the graph derives from it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Placement(PlacementConfig);
+
+impl Deref for Placement {
+    type Target = PlacementConfig;
+
+    fn deref(&self) -> &PlacementConfig {
+        &self.0
+    }
 }
 
-fn local() -> String {
-    "local".into()
+impl DerefMut for Placement {
+    fn deref_mut(&mut self) -> &mut PlacementConfig {
+        &mut self.0
+    }
 }
 
-/// A placement file.
-#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Placement {
-    /// How frames reach Sensory Memory: `shm` or `zenoh`; default: `shm` when the environment
-    /// and Sensory Memory run on the same host, `zenoh` otherwise.
-    #[serde(default)]
-    pub frames: Option<String>,
-    /// How messages travel between processes of one host: `shm` (iceoryx2, the default) or
-    /// `zenoh`. They always go on Zenoh too, for observers and other hosts.
-    #[serde(default)]
-    pub messages: Option<String>,
-    /// How long, in µs, a node polls its shared-memory inputs for the next message before it
-    /// sleeps in the kernel, and after each wake-up (default 100: producers wake their
-    /// consumers when they start computing a message, so the consumers poll while it is
-    /// computed). 0 sleeps at once: the least CPU, and a lower lockstep rate.
-    #[serde(default)]
-    pub spin_us: Option<u64>,
-    /// Where a recorder started by the launcher runs: `own` (the default), on a CPU of its
-    /// own with the local nodes on the others (when the launcher may use two or more), or
-    /// `shared`, on every CPU with the nodes. The nodes' polling keeps every CPU they can reach
-    /// busy, so a recorder sharing them slows the run several times its own CPU share.
-    #[serde(default)]
-    pub recorder_core: Option<String>,
-    /// The processes (`[[process]]`).
-    #[serde(rename = "process")]
-    pub processes: Vec<ProcessGroup>,
-}
-
-/// A placement that cannot be used.
+/// A placement that cannot be used on this machine (`--node-cpus` naming a CPU the process may
+/// not run on). Problems in a placement file are [`ConfigError`]s.
 #[derive(Debug, thiserror::Error)]
 #[error("placement {file}: {message}")]
 pub struct PlacementError {
-    /// The file (or `default`).
+    /// The file or option (`--node-cpus`).
     pub file: String,
     /// What is wrong.
     pub message: String,
 }
 
+/// The names of `graph`'s built-in instances, which a placement puts in processes, in the
+/// graph's order.
+fn builtins(graph: &Graph) -> Vec<&str> {
+    graph
+        .instances
+        .iter()
+        .filter(|i| i.kind().is_some())
+        .map(|i| i.name.as_str())
+        .collect()
+}
+
+/// `processes` with the defaults for everything else.
+fn with_processes(processes: Vec<ProcessGroup>) -> Placement {
+    Placement(PlacementConfig {
+        frames: None,
+        messages: None,
+        spin_us: None,
+        recorder_core: None,
+        processes,
+    })
+}
+
 impl Placement {
     /// One local process per built-in component of `graph`.
     pub fn one_per_component(graph: &Graph) -> Self {
-        Self {
-            frames: None,
-            messages: None,
-            spin_us: None,
-            recorder_core: None,
-            processes: builtins(graph)
-                .map(|name| ProcessGroup {
-                    components: vec![name.to_owned()],
-                    host: local(),
+        with_processes(
+            builtins(graph)
+                .into_iter()
+                .map(|c| ProcessGroup {
+                    components: vec![c.into()],
+                    host: LOCAL_HOST.into(),
                 })
                 .collect(),
-        }
+        )
     }
 
     /// Every built-in component of `graph` in one local process.
     pub fn single_process(graph: &Graph) -> Self {
-        Self {
-            frames: None,
-            messages: None,
-            spin_us: None,
-            recorder_core: None,
-            processes: vec![ProcessGroup {
-                components: builtins(graph).map(str::to_owned).collect(),
-                host: local(),
-            }],
-        }
+        with_processes(vec![ProcessGroup {
+            components: builtins(graph).into_iter().map(String::from).collect(),
+            host: LOCAL_HOST.into(),
+        }])
     }
 
-    /// Reads a placement file and checks it against `graph`.
-    pub fn load(path: &Path, graph: &Graph) -> Result<Self, PlacementError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| PlacementError {
-            file: file.clone(),
-            message: format!("cannot read: {e}"),
-        })?;
-        let placement: Placement = toml::from_str(&text).map_err(|e| PlacementError {
-            file: file.clone(),
-            message: e.to_string(),
-        })?;
-        placement
-            .check(graph)
-            .map_err(|message| PlacementError { file, message })?;
-        Ok(placement)
+    /// Reads a placement file and checks it against `graph`; errors name the file, line and
+    /// field.
+    // Once, at start-up, like every config error (see lida_config): boxing buys nothing.
+    #[allow(clippy::result_large_err)]
+    pub fn load(path: &Path, graph: &Graph) -> Result<Self, ConfigError> {
+        let loaded = lida_config::load_placement(path)?;
+        lida_config::validate_placement(&loaded, &builtins(graph))?;
+        Ok(Self(loaded.config))
+    }
+
+    /// The typed config.
+    pub fn config(&self) -> &PlacementConfig {
+        &self.0
+    }
+
+    /// This placement after `edit`, e.g.
+    /// `Placement::one_per_component(&graph).with(|p| p.spin_us = Some(0))` (unchecked: see
+    /// [`Placement::check`]).
+    pub fn with(mut self, edit: impl FnOnce(&mut PlacementConfig)) -> Self {
+        edit(&mut self.0);
+        self
     }
 
     /// The host that runs the component called `name`.
@@ -135,13 +137,14 @@ impl Placement {
         self.host_of(&graph.of_kind(kind)?.name)
     }
 
-    /// How frames travel in this placement: over shared memory when the environment and a
-    /// built-in Sensory Memory share a host.
+    /// How frames travel in this placement: as the file says, else over shared memory when the
+    /// environment and a built-in Sensory Memory share a host.
     pub fn frames_mode(&self, graph: &Graph) -> crate::frames::FramesMode {
         use crate::frames::FramesMode;
         let environment = self.host_of_kind(graph, ComponentKind::Environment);
-        match self.frames.as_deref().and_then(FramesMode::parse) {
-            Some(mode) => mode,
+        match self.frames {
+            Some(Transport::Shm) => FramesMode::Shm,
+            Some(Transport::Zenoh) => FramesMode::Zenoh,
             None if environment.is_some()
                 && environment == self.host_of_kind(graph, ComponentKind::SensoryMemory) =>
             {
@@ -154,12 +157,12 @@ impl Placement {
     /// The paths of process `index` (in `processes`): frames as [`Placement::frames_mode`]
     /// says; messages over shared memory with the components of the other processes on its
     /// host, unless `messages = "zenoh"`.
-    pub fn wiring(&self, graph: &std::sync::Arc<Graph>, index: usize) -> crate::wiring::Wiring {
+    pub fn wiring(&self, graph: &Arc<Graph>, index: usize) -> crate::wiring::Wiring {
         let mut wiring = crate::wiring::Wiring::zenoh(graph.clone(), self.frames_mode(graph));
         if let Some(us) = self.spin_us {
             wiring.spin = std::time::Duration::from_micros(us);
         }
-        if self.messages.as_deref() == Some("zenoh") {
+        if self.messages == Some(Transport::Zenoh) {
             return wiring;
         }
         let host = &self.processes[index].host;
@@ -175,15 +178,15 @@ impl Placement {
 
     /// Whether a recorder started by the launcher gets a CPU of its own (`recorder_core`).
     pub fn recorder_has_own_core(&self) -> bool {
-        self.recorder_core.as_deref() != Some("shared")
+        self.recorder_core.unwrap_or_default() == RecorderCore::Own
     }
 
     /// The ports published over shared memory by the processes on the launcher's host
     /// (`local`): a recorder there reads them from shared memory as well.
-    pub fn local_shm_ports(&self, graph: &std::sync::Arc<Graph>) -> Vec<PortRef> {
+    pub fn local_shm_ports(&self, graph: &Arc<Graph>) -> Vec<PortRef> {
         let mut ports = Vec::new();
         for (index, process) in self.processes.iter().enumerate() {
-            if process.host != "local" {
+            if process.host != LOCAL_HOST {
                 continue;
             }
             let wiring = self.wiring(graph, index);
@@ -202,69 +205,17 @@ impl Placement {
         ports
     }
 
-    /// Every component exactly once, every name known.
-    pub fn check(&self, graph: &Graph) -> Result<(), String> {
-        for (field, value) in [("frames", &self.frames), ("messages", &self.messages)] {
-            if let Some(v) = value
-                && crate::frames::FramesMode::parse(v).is_none()
-            {
-                return Err(format!("{field} = `{v}`: one of `shm`, `zenoh`"));
-            }
-        }
-        if let Some(v) = &self.recorder_core
-            && v != "own"
-            && v != "shared"
-        {
-            return Err(format!("recorder_core = `{v}`: one of `own`, `shared`"));
-        }
-        if let Some(us) = self.spin_us
-            && us > MAX_SPIN_US
-        {
-            return Err(format!(
-                "spin_us = {us}: at most {MAX_SPIN_US} (polling longer than that only burns CPU)"
-            ));
-        }
-        let mut seen = Vec::new();
-        for (i, p) in self.processes.iter().enumerate() {
-            if p.components.is_empty() {
-                return Err(format!("process[{i}] has no components"));
-            }
-            for (j, name) in p.components.iter().enumerate() {
-                if !builtins(graph).any(|b| b == name) {
-                    let names: Vec<&str> = builtins(graph).collect();
-                    return Err(format!(
-                        "process[{i}].components[{j}]: unknown component `{name}` (one of {}; external components run on their own)",
-                        names.join(", ")
-                    ));
-                }
-                if seen.contains(&name.as_str()) {
-                    return Err(format!(
-                        "process[{i}].components[{j}]: `{name}` is placed twice"
-                    ));
-                }
-                seen.push(name.as_str());
-            }
-        }
-        if let Some(missing) = builtins(graph).find(|c| !seen.contains(c)) {
-            return Err(format!("component `{missing}` is not placed"));
-        }
-        Ok(())
+    /// Every built-in component of `graph` exactly once, every name known, `spin_us` in range
+    /// (what [`Placement::load`] checks, for placements built in code).
+    pub fn check(&self, graph: &Graph) -> Result<(), InvalidConfig> {
+        lida_config::check_placement(&self.0, &builtins(graph))
     }
-}
-
-/// The names of `graph`'s built-in instances, which a placement puts in processes.
-fn builtins(graph: &Graph) -> impl Iterator<Item = &str> {
-    graph
-        .instances
-        .iter()
-        .filter(|i| i.kind().is_some())
-        .map(|i| i.name.as_str())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::Arc;
+    use crate::frames::FramesMode;
 
     fn graph() -> Arc<Graph> {
         Arc::new(lida_config::default_graph().config)
@@ -277,24 +228,22 @@ mod tests {
         assert!(Placement::single_process(g).check(g).is_ok());
         let mut p = Placement::one_per_component(g);
         p.processes.pop();
-        assert!(p.check(g).unwrap_err().contains("`sms` is not placed"));
+        let message = |p: &Placement| p.check(g).unwrap_err().to_string();
+        assert!(message(&p).contains("`sms` is not placed"));
         let mut p = Placement::one_per_component(g);
         p.processes[1].components.push("pam".into());
-        assert!(p.check(g).unwrap_err().contains("placed twice"));
+        assert!(message(&p).contains("placed twice"));
         p.processes[1].components[1] = "pamm".into();
-        assert!(p.check(g).unwrap_err().contains("unknown component `pamm`"));
+        assert!(message(&p).contains("unknown component `pamm`"));
         let mut p = Placement::one_per_component(g);
-        p.messages = Some("udp".into());
-        assert!(p.check(g).unwrap_err().contains("messages = `udp`"));
-        p.messages = None;
         p.spin_us = Some(MAX_SPIN_US + 1);
-        assert!(p.check(g).unwrap_err().contains("spin_us = 10001"));
+        assert!(message(&p).contains("spin_us: 10001"));
         p.spin_us = Some(200);
         assert!(p.check(g).is_ok());
         assert!(p.recorder_has_own_core());
-        p.recorder_core = Some("mine".into());
-        assert!(p.check(g).unwrap_err().contains("recorder_core = `mine`"));
-        p.recorder_core = Some("shared".into());
+        p.recorder_core = Some(RecorderCore::Own);
+        assert!(p.recorder_has_own_core());
+        p.recorder_core = Some(RecorderCore::Shared);
         assert!(p.check(g).is_ok() && !p.recorder_has_own_core());
         assert_eq!(p.wiring(g, 3).spin, std::time::Duration::from_micros(200));
     }
@@ -310,7 +259,7 @@ mod tests {
         p.processes[0].host = "env-host".into();
         assert!(p.wiring(g, 0).shm_peers.is_empty(), "alone on its host");
         assert!(!has(&p.wiring(g, 8).shm_peers, "environment"));
-        p.messages = Some("zenoh".into());
+        p.messages = Some(Transport::Zenoh);
         assert!(p.wiring(g, 8).shm_peers.is_empty());
         let one = Placement::single_process(g);
         assert!(
@@ -323,5 +272,19 @@ mod tests {
         assert_eq!(ports.len(), 8);
         assert!(ports.iter().any(|p| p.to_string() == "sms/output"));
         assert!(!ports.iter().any(|p| p.component == "environment"));
+    }
+
+    #[test]
+    fn frames_follow_the_file_else_the_hosts() {
+        let g = &graph();
+        let mut p = Placement::one_per_component(g);
+        assert_eq!(p.frames_mode(g), FramesMode::Shm, "one host");
+        p.processes[0].host = "env-host".into();
+        assert_eq!(p.frames_mode(g), FramesMode::Zenoh, "two hosts");
+        p.frames = Some(Transport::Shm);
+        assert_eq!(p.frames_mode(g), FramesMode::Shm);
+        p.frames = Some(Transport::Zenoh);
+        p.processes[0].host = LOCAL_HOST.into();
+        assert_eq!(p.frames_mode(g), FramesMode::Zenoh);
     }
 }

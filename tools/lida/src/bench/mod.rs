@@ -16,7 +16,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use lida_core::{RunId, SmsCycle};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
-use lida_node::placement::{Placement, ProcessGroup};
+use lida_node::placement::{Placement, ProcessGroup, Transport};
 use lida_runtime::{Protocol, run_in_process};
 use lida_transport::frames::{DEFAULT_SPIN, RawFrame};
 use lida_transport::session::free_loopback_endpoint;
@@ -237,10 +237,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     // between hosts), nodes that sleep as soon as they wait, the agent in one process.
     let zenoh_messages = launched_median(
         &options,
-        Placement {
-            messages: Some("zenoh".into()),
-            ..Placement::one_per_component(&graph)
-        },
+        Placement::one_per_component(&graph).with(|p| p.messages = Some(Transport::Zenoh)),
         args.rounds,
     )?;
     println!(
@@ -251,10 +248,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     );
     let quiet = launched_median(
         &options,
-        Placement {
-            spin_us: Some(QUIET_SPIN_US),
-            ..Placement::one_per_component(&graph)
-        },
+        Placement::one_per_component(&graph).with(|p| p.spin_us = Some(QUIET_SPIN_US)),
         args.rounds,
     )?;
     println!(
@@ -263,19 +257,18 @@ pub fn run(args: BenchArgs) -> Result<()> {
         1.0 / quiet.0,
         list_us(&quiet.1)
     );
-    let grouped = Placement {
-        processes: vec![
+    let grouped = Placement::one_per_component(&graph).with(|p| {
+        p.processes = vec![
             ProcessGroup {
-                components: vec!["environment".into()],
+                components: graph.names().take(1).map(str::to_owned).collect(),
                 host: "local".into(),
             },
             ProcessGroup {
                 components: graph.names().skip(1).map(str::to_owned).collect(),
                 host: "local".into(),
             },
-        ],
-        ..Placement::one_per_component(&graph)
-    };
+        ]
+    });
     let (grouped_cycle, _) = launched_median(&options, grouped, 1)?;
     println!(
         "lockstep cycle, 2 processes (env | agent)   {:>9.1} µs  ({:.0} cycles/s)",

@@ -5,13 +5,13 @@ use std::time::Duration;
 /// Errors of the iceoryx2 transport (frames and ports). Messages name the service concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum FrameError {
-    /// The run id cannot be part of an iceoryx2 service name.
+    /// The run id breaks [`crate::keys::check_run_id`]'s rule.
     #[error("invalid run id {run_id:?}: {reason}")]
     InvalidRunId {
         /// The rejected run id.
         run_id: String,
         /// Why it was rejected.
-        reason: &'static str,
+        reason: String,
     },
     /// Creating a node, service or port failed.
     #[error("cannot {what} for iceoryx2 service \"{service}\": {detail}")]
@@ -51,7 +51,7 @@ pub enum FrameError {
         /// The iceoryx2 error.
         detail: String,
     },
-    /// [`FramePublisher::wait_for_subscribers`] timed out.
+    /// [`crate::frames::FramePublisher::wait_for_subscribers`] timed out.
     #[error(
         "iceoryx2 service \"{service}\": only {found} of {wanted} subscriber(s) connected \
          after {waited:?}"
@@ -69,7 +69,16 @@ pub enum FrameError {
     /// Listing the iceoryx2 nodes (to clean up dead ones) failed.
     #[error("cannot clean up stale iceoryx2 resources: {0}")]
     Cleanup(String),
-    /// [`RawFrame::from_bytes`] got input that is not a frame.
+    /// [`crate::frames::RawFrame::from_bytes`] got input that is not a frame.
     #[error("cannot decode RawFrame: {0}")]
     Decode(String),
+}
+
+impl From<crate::keys::InvalidRunId> for FrameError {
+    fn from(e: crate::keys::InvalidRunId) -> Self {
+        Self::InvalidRunId {
+            run_id: e.run_id,
+            reason: e.reason,
+        }
+    }
 }
