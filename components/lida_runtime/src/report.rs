@@ -92,6 +92,11 @@ impl ReportBuilder {
         &self.report.trials[last]
     }
 
+    /// The report so far, borrowed.
+    pub fn report(&self) -> &RunReport {
+        &self.report
+    }
+
     /// The report so far.
     pub fn finish(self) -> RunReport {
         self.report

@@ -1,10 +1,10 @@
 //! The run protocol (paper section 4): `trials` consecutive trials of `steps` steps; the world
 //! is reset at each trial, the agent's rewards and errors databases are kept. Each trial has
 //! `steps + 1` sensory cycles: the last one only senses, so that the command of the last step
-//! is rewarded too.
+//! is rewarded too. [`ProtocolDriver`] says what to do when; [`run_with`] does it in process.
 
 use crate::cycle::{CognitiveCycle, CycleMessages};
-use crate::report::ReportBuilder;
+use crate::driver::{Action, DriverError, Outcome, ProtocolDriver};
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{
@@ -181,6 +181,9 @@ pub enum RunError {
     /// Sampling interval of zero.
     #[error("protocol: sample_every must be at least 1")]
     ZeroSampling,
+    /// The protocol driver was driven out of order (a bug of the executor, not of the input).
+    #[error("protocol: {0}")]
+    Driver(#[from] DriverError),
 }
 
 /// Runs `agent` in `world` under `protocol`, in one process, lockstep.
@@ -210,61 +213,86 @@ pub fn run_with(
         .sms
         .fsm_index(&protocol.tracked_fsm)
         .ok_or_else(|| RunError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
-    let step_ns = world.step_duration_ns();
-    let mut report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
-    let mut cycles: u64 = 0;
+    let mut driver = ProtocolDriver::new(protocol.clone(), world.step_duration_ns(), tracked);
     // Keeping every message costs time: only for observers that want them (recorders).
     let recording = observer.wants_messages();
-    for trial in 0..protocol.trials {
-        world.reset();
-        cycle.start_trial(trial);
-        report.start_trial();
-        for step in 0..=protocol.steps {
-            let stamp = protocol.stamp(trial, step, cycles * step_ns);
-            cycles += 1;
-            let frame = world.sense(stamp);
-            observer.on_frame(&frame);
-            let closing = frame.stamp.closing;
-            let (out, stamp) = if recording {
-                let (out, messages) = cycle.step_with_messages(frame);
-                let messages = Arc::new(messages);
-                observer.on_messages(&messages);
-                (out, messages.frame.stamp.clone())
-            } else {
-                (cycle.step(&frame), frame.stamp)
-            };
-            if let Some(event) = &out.reward {
-                observer.on_reward(event);
+    // The command of the cycle in flight, for the observer once it is applied.
+    let mut chosen: Option<MotorCommand> = None;
+    loop {
+        match driver.next_action()? {
+            Action::ResetWorld { trial } => {
+                world.reset();
+                cycle.start_trial(trial);
             }
-            report.cycle(
-                &stamp,
-                out.broadcast,
-                out.reward.as_ref(),
-                out.command.is_some(),
-            );
-            if closing {
-                break;
+            Action::Sense(stamp) => {
+                let frame = world.sense(stamp);
+                observer.on_frame(&frame);
+                chosen = think(&mut cycle, frame, &mut driver, recording, observer)?;
             }
-            // The substep frames only for an observer that records them.
-            let mut substeps = Vec::new();
-            world.apply_observed(out.command.as_ref().map(|c| c.command), |substep, w| {
-                if recording {
-                    substeps.push(SubstepFrame {
-                        stamp: stamp.clone(),
-                        substep,
-                        robot: w.robot_pose(),
-                        boxes: w.box_poses(),
-                    });
+            Action::Apply { stamp, command } => {
+                apply(world, &stamp, command, recording, observer)?;
+                if let Some(command) = chosen.take() {
+                    observer.on_command(&command);
                 }
-            })?;
-            if recording {
-                observer.on_substeps(&substeps);
             }
-            if let Some(command) = &out.command {
-                observer.on_command(command);
+            Action::EndTrial { .. } => {
+                observer.on_trial_end(driver.end_trial(world.metrics())?);
             }
+            Action::Finished => return Ok(driver.finish()),
         }
-        observer.on_trial_end(report.end_trial(trial, world.metrics()));
     }
-    Ok(report.finish())
+}
+
+/// Runs the cognitive cycle on `frame` and hands its outcome to the driver; returns the
+/// command it chose.
+fn think(
+    cycle: &mut CognitiveCycle,
+    frame: SensorFrame,
+    driver: &mut ProtocolDriver,
+    recording: bool,
+    observer: &mut impl Observer,
+) -> Result<Option<MotorCommand>, RunError> {
+    let (out, stamp) = if recording {
+        let (out, messages) = cycle.step_with_messages(frame);
+        let messages = Arc::new(messages);
+        observer.on_messages(&messages);
+        (out, messages.frame.stamp.clone())
+    } else {
+        (cycle.step(&frame), frame.stamp)
+    };
+    if let Some(event) = &out.reward {
+        observer.on_reward(event);
+    }
+    driver.outcome(Outcome {
+        stamp: &stamp,
+        broadcast: out.broadcast,
+        reward: out.reward.as_ref(),
+        command: out.command.as_ref().map(|c| c.command),
+    })?;
+    Ok(out.command)
+}
+
+/// Steps the world with `command`; the substep frames only for an observer that records them.
+fn apply(
+    world: &mut World,
+    stamp: &Stamp,
+    command: Option<usize>,
+    recording: bool,
+    observer: &mut impl Observer,
+) -> Result<(), RunError> {
+    let mut substeps = Vec::new();
+    world.apply_observed(command, |substep, w| {
+        if recording {
+            substeps.push(SubstepFrame {
+                stamp: stamp.clone(),
+                substep,
+                robot: w.robot_pose(),
+                boxes: w.box_poses(),
+            });
+        }
+    })?;
+    if recording {
+        observer.on_substeps(&substeps);
+    }
+    Ok(())
 }
