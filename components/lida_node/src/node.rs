@@ -42,9 +42,33 @@ pub enum NodeError {
     /// The world failed.
     #[error("world: {0}")]
     World(#[from] lida_environment::WorldError),
-    /// The run's protocol could not be used.
+    /// The start was meant for another run than the node's.
+    #[error("protocol: the start for run `{start}` reached a node of run `{node}`")]
+    WrongRun {
+        /// The run id in the start's protocol.
+        start: String,
+        /// The node's run id.
+        node: String,
+    },
+    /// Some participants' liveliness tokens did not show up in time.
+    #[error("protocol: components never became visible: {}", missing.join(", "))]
+    NotVisible {
+        /// Their names.
+        missing: Vec<String>,
+    },
+    /// The FSM whose reward the protocol tracks is not in the agent's network.
+    #[error("protocol: FSM `{0}` (to track) is not in the network")]
+    UnknownTrackedFsm(String),
+    /// The free-run real-time factor is not a positive number.
+    #[error("protocol: free-run real-time factor must be > 0, got {0}")]
+    BadRealTimeFactor(f64),
+    /// No Sensory Memory subscribed to the shared-memory frames in time.
+    #[error("protocol: iceoryx2 frames: {0}")]
+    FramesNotSubscribed(#[source] lida_transport::frames::FrameError),
+    /// The protocol was driven out of step: an SMS output for another cycle than the one in
+    /// flight, or after the run's end.
     #[error("protocol: {0}")]
-    Protocol(String),
+    Driver(#[from] lida_runtime::DriverError),
     /// Publishing failed.
     #[error("publish on `{key}`: {reason}")]
     Publish {
@@ -291,10 +315,9 @@ impl Presence {
                 return Ok(());
             }
             if std::time::Instant::now() > deadline {
-                return Err(NodeError::Protocol(format!(
-                    "components never became visible: {}",
-                    missing.join(", ")
-                )));
+                return Err(NodeError::NotVisible {
+                    missing: missing.into_iter().map(str::to_owned).collect(),
+                });
             }
             std::thread::sleep(Duration::from_millis(2));
         }
