@@ -127,12 +127,19 @@ pub enum LaunchError {
     Shm(#[from] lida_transport::frames::FrameError),
 }
 
-enum Event {
+/// What the launcher hears while it follows a run (raw payloads: decoded where handled).
+enum LaunchEvent {
+    /// A participant's liveliness token appeared.
     Alive(String),
+    /// A participant's liveliness token went away.
     Dead(String),
+    /// An SMS output (`sms/output`).
     Sms(Vec<u8>),
+    /// The end of a trial (`environment/trial`).
     Trial(Vec<u8>),
+    /// The run's report (`environment/report`).
     Report(Vec<u8>),
+    /// A node's stats (`*/stats`), sent as it stops.
     Stats(Vec<u8>),
 }
 
@@ -163,8 +170,8 @@ pub fn open_router(listen: Option<&str>) -> Result<(Session, String), TransportE
 fn subscribe(
     session: &Session,
     key: String,
-    tx: mpsc::Sender<Event>,
-    wrap: fn(Vec<u8>) -> Event,
+    tx: mpsc::Sender<LaunchEvent>,
+    wrap: fn(Vec<u8>) -> LaunchEvent,
 ) -> Result<zenoh::pubsub::Subscriber<()>, TransportError> {
     session
         .declare_subscriber(&key)
@@ -202,8 +209,8 @@ pub fn launch(
         .callback(move |sample| {
             let name = keys::component_of_alive(sample.key_expr().as_str()).to_owned();
             let _ = alive_tx.send(match sample.kind() {
-                SampleKind::Put => Event::Alive(name),
-                SampleKind::Delete => Event::Dead(name),
+                SampleKind::Put => LaunchEvent::Alive(name),
+                SampleKind::Delete => LaunchEvent::Dead(name),
             });
         })
         .wait()
@@ -231,7 +238,7 @@ pub fn launch(
         let key = keys::data(&run, ComponentKind::Sms.name(), "output");
         (
             None,
-            Some(subscribe(&session, key, tx.clone(), Event::Sms)?),
+            Some(subscribe(&session, key, tx.clone(), LaunchEvent::Sms)?),
         )
     };
     let _subs = [
@@ -239,19 +246,19 @@ pub fn launch(
             &session,
             keys::data(&run, env, "trial"),
             tx.clone(),
-            Event::Trial,
+            LaunchEvent::Trial,
         )?,
         subscribe(
             &session,
             keys::data(&run, env, "report"),
             tx.clone(),
-            Event::Report,
+            LaunchEvent::Report,
         )?,
         subscribe(
             &session,
             keys::data(&run, "*", "stats"),
             tx.clone(),
-            Event::Stats,
+            LaunchEvent::Stats,
         )?,
     ];
     drop(tx);
@@ -333,7 +340,7 @@ pub fn launch(
     let mut stats = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(2);
     while stats.len() < ComponentKind::ALL.len() && Instant::now() < deadline {
-        if let Ok(Event::Stats(bytes)) = rx.recv_timeout(Duration::from_millis(20))
+        if let Ok(LaunchEvent::Stats(bytes)) = rx.recv_timeout(Duration::from_millis(20))
             && let Ok(s) = decode::<NodeStats>("stats", &bytes)
         {
             stats.push(s);
@@ -352,55 +359,112 @@ pub struct Launched {
     pub stats: Vec<NodeStats>,
 }
 
+/// Where a launched run is, as the launcher follows it.
+enum Phase<'a> {
+    /// Waiting for these participants' liveliness tokens before the start.
+    Starting {
+        /// Not up yet.
+        waiting: Vec<&'a str>,
+        /// Whether the recorder's token is up: the nodes are told to wait for it only then.
+        recorder_alive: bool,
+    },
+    /// Started; the report has not come.
+    Running,
+    /// The report is in; the last SMS outputs may still be on their way ([`Drain`]).
+    Draining {
+        /// The report.
+        report: RunReport,
+        /// When the report came (free-run: or the last output after it).
+        since: Instant,
+    },
+}
+
+/// When a run whose report is in is over. The report comes from the environment, the SMS's
+/// outputs from the SMS: no order holds between two publishers, so the last outputs may arrive
+/// after the report. In lockstep the launcher knows how many there are; in free-run it waits
+/// for a quiet moment.
+enum Drain {
+    /// Until every one of `expected` outputs is seen, or 5 s after the report.
+    Lockstep { expected: u64 },
+    /// Until 200 ms pass without an output.
+    FreeRun,
+}
+
+impl Drain {
+    fn new(protocol: &Protocol) -> Self {
+        match protocol.free_run {
+            Some(_) => Drain::FreeRun,
+            None => Drain::Lockstep {
+                expected: u64::from(protocol.trials) * (u64::from(protocol.steps) + 1),
+            },
+        }
+    }
+
+    /// Whether draining is over, `outputs` seen so far and `since` the report (or, in
+    /// free-run, the last output).
+    fn over(&self, outputs: u64, since: Instant) -> bool {
+        match *self {
+            Drain::Lockstep { expected } if outputs >= expected => true,
+            Drain::Lockstep { expected } if since.elapsed() > Duration::from_secs(5) => {
+                tracing::warn!(
+                    "saw {outputs} of the run's {expected} SMS outputs: the trace and progress miss the rest"
+                );
+                true
+            }
+            Drain::Lockstep { .. } => false,
+            Drain::FreeRun => since.elapsed() > Duration::from_millis(200),
+        }
+    }
+}
+
+/// The launcher's view of a run it follows, for [`Follower::on_event`].
+struct Follower<'a> {
+    options: &'a LaunchOptions,
+    session: &'a Session,
+    endpoint: &'a str,
+    observer: &'a mut dyn LaunchObserver,
+    started: Instant,
+    drain: Drain,
+    /// SMS outputs seen.
+    outputs: u64,
+}
+
 #[allow(clippy::too_many_arguments)]
 fn follow(
     options: &LaunchOptions,
     session: &Session,
     endpoint: &str,
-    rx: &mpsc::Receiver<Event>,
+    rx: &mpsc::Receiver<LaunchEvent>,
     children: &mut Children,
     observer: &mut dyn LaunchObserver,
     interrupted: &AtomicBool,
     started: Instant,
 ) -> Result<RunReport, LaunchError> {
-    let run = options.protocol.run_id.as_str();
     let mut waiting: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
     if options.record.is_some() {
         waiting.push("recorder");
     }
     let deadline = Instant::now() + options.ready_timeout;
-    let mut running = false;
-    // The report comes from the environment, the SMS's outputs from the SMS: no order holds
-    // between two publishers, so the last outputs may arrive after the report. In lockstep the
-    // launcher knows how many there are; in free-run it waits for a quiet moment.
-    let p = &options.protocol;
-    let expected = p
-        .free_run
-        .is_none()
-        .then(|| u64::from(p.trials) * (u64::from(p.steps) + 1));
-    let mut outputs = 0u64;
-    let mut report: Option<(RunReport, Instant)> = None;
-    // Whether the recorder's token is up: the nodes are told to wait for it only then.
-    let mut recorder_alive = false;
+    let mut follower = Follower {
+        options,
+        session,
+        endpoint,
+        observer,
+        started,
+        drain: Drain::new(&options.protocol),
+        outputs: 0,
+    };
+    let mut phase = Phase::Starting {
+        waiting,
+        recorder_alive: false,
+    };
     loop {
-        if let Some((_, since)) = &report {
-            let complete = expected.is_some_and(|n| outputs >= n);
-            let waited = since.elapsed();
-            let give_up = match expected {
-                Some(_) => waited > Duration::from_secs(5),
-                None => waited > Duration::from_millis(200),
-            };
-            if complete || give_up {
-                if let (Some(n), false) = (expected, complete) {
-                    tracing::warn!(
-                        "saw {outputs} of the run's {n} SMS outputs: the trace and progress miss the rest"
-                    );
-                }
-                if let Some((r, _)) = report.take() {
-                    return Ok(r);
-                }
+        phase = match phase {
+            Phase::Draining { report, since } if follower.drain.over(follower.outputs, since) => {
+                return Ok(report);
             }
-        }
+            phase => phase,
+        };
         if interrupted.load(Ordering::Relaxed) {
             return Err(LaunchError::Interrupted);
         }
@@ -410,40 +474,59 @@ fn follow(
                 status,
             });
         }
-        // Before the start, a recorder that exited (it could not create its file, say: it
-        // said why) fails the launch at once; during the run its token's loss is enough.
-        if !running && let Some(status) = children.recorder_exited() {
-            return Err(LaunchError::RecorderFailed { status });
+        if let Phase::Starting { waiting, .. } = &phase {
+            // Before the start, a recorder that exited (it could not create its file, say: it
+            // said why) fails the launch at once; during the run its token's loss is enough.
+            if let Some(status) = children.recorder_exited() {
+                return Err(LaunchError::RecorderFailed { status });
+            }
+            if Instant::now() > deadline {
+                return Err(LaunchError::NotReady {
+                    seconds: options.ready_timeout.as_secs(),
+                    missing: waiting.join(", "),
+                });
+            }
         }
-        if !running && Instant::now() > deadline {
-            return Err(LaunchError::NotReady {
-                seconds: options.ready_timeout.as_secs(),
-                missing: waiting.join(", "),
-            });
-        }
-        let event = match rx.recv_timeout(Duration::from_millis(50)) {
-            Ok(e) => e,
-            Err(mpsc::RecvTimeoutError::Timeout) => continue,
+        phase = match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(event) => follower.on_event(phase, event, children)?,
+            Err(mpsc::RecvTimeoutError::Timeout) => phase,
             Err(mpsc::RecvTimeoutError::Disconnected) => return Err(LaunchError::Interrupted),
         };
-        match event {
-            Event::Alive(name) => {
+    }
+}
+
+impl Follower<'_> {
+    /// The phase after `event`. A payload that does not decode is reported and dropped, never
+    /// fatal.
+    fn on_event<'p>(
+        &mut self,
+        phase: Phase<'p>,
+        event: LaunchEvent,
+        children: &mut Children,
+    ) -> Result<Phase<'p>, LaunchError> {
+        let run = self.options.protocol.run_id.as_str();
+        Ok(match (phase, event) {
+            (
+                Phase::Starting {
+                    mut waiting,
+                    mut recorder_alive,
+                },
+                LaunchEvent::Alive(name),
+            ) => {
                 recorder_alive |= name == "recorder";
                 waiting.retain(|w| *w != name);
-                if waiting.is_empty() && !running {
-                    running = true;
-                    observer.on_ready(endpoint, started.elapsed());
-                    let mut protocol = options.protocol.clone();
-                    if recorder_alive {
-                        protocol.wait_for.push("recorder".into());
+                if waiting.is_empty() {
+                    self.start(recorder_alive)?;
+                    Phase::Running
+                } else {
+                    Phase::Starting {
+                        waiting,
+                        recorder_alive,
                     }
-                    session
-                        .put(crate::node::control_key(run, "start"), encode(&protocol))
-                        .wait()
-                        .map_err(|e| TransportError::declare("put", "control/start", e))?;
                 }
             }
-            Event::Dead(name) if name != LAUNCHER && name != "recorder" => {
+            (phase, LaunchEvent::Alive(_)) => phase,
+            (_, LaunchEvent::Dead(name)) if name != LAUNCHER && name != "recorder" => {
                 let status = children
                     .exited()
                     .map(|(_, s)| s)
@@ -453,40 +536,86 @@ fn follow(
                     status,
                 });
             }
-            Event::Dead(name) => {
-                // A recorder that died holds shared-memory subscriptions whose full buffers
-                // would block the run's publishers: removing the dead node disconnects them.
-                if name == "recorder" {
-                    // Gone before the run started: the nodes are not told to wait for it.
-                    recorder_alive = false;
-                    tracing::warn!("the recorder is gone; the run goes on without it");
-                    if let Err(e) = lida_transport::frames::cleanup_stale() {
-                        tracing::warn!("iceoryx2 cleanup: {e}");
+            (phase, LaunchEvent::Dead(name)) if name == "recorder" => recorder_gone(phase),
+            (phase, LaunchEvent::Dead(_)) => phase,
+            (phase, LaunchEvent::Sms(bytes)) => self.on_sms(phase, &bytes),
+            (phase, LaunchEvent::Trial(bytes)) => {
+                match decode::<TrialEnd>(&keys::data(run, "environment", "trial"), &bytes) {
+                    Ok(end) => self.observer.on_trial(&end),
+                    Err(e) => tracing::error!("dropped a message: {e}"),
+                }
+                phase
+            }
+            (phase, LaunchEvent::Report(bytes)) => {
+                match decode(&keys::data(run, "environment", "report"), &bytes) {
+                    Ok(report) => Phase::Draining {
+                        report,
+                        since: Instant::now(),
+                    },
+                    Err(e) => {
+                        tracing::error!("dropped a message: {e}");
+                        phase
                     }
                 }
             }
-            // A payload that does not decode is reported and dropped, never fatal.
-            Event::Sms(bytes) => match decode(&keys::data(run, "sms", "output"), &bytes) {
-                Ok(cycle) => {
-                    outputs += 1;
-                    observer.on_sms(&cycle);
-                    if let (Some(_), None) = (&report, expected) {
-                        // Free-run: quiet is counted from the last output.
-                        report = report.take().map(|(r, _)| (r, Instant::now()));
-                    }
-                }
-                Err(e) => tracing::error!("dropped a message: {e}"),
-            },
-            Event::Trial(bytes) => match decode(&keys::data(run, "environment", "trial"), &bytes) {
-                Ok(end) => observer.on_trial(&end),
-                Err(e) => tracing::error!("dropped a message: {e}"),
-            },
-            Event::Report(bytes) => match decode(&keys::data(run, "environment", "report"), &bytes)
-            {
-                Ok(r) => report = Some((r, Instant::now())),
-                Err(e) => tracing::error!("dropped a message: {e}"),
-            },
-            Event::Stats(_) => {}
+            (phase, LaunchEvent::Stats(_)) => phase,
+        })
+    }
+
+    /// An SMS output: counted and shown; in free-run, draining waits for quiet from now on.
+    fn on_sms<'p>(&mut self, phase: Phase<'p>, bytes: &[u8]) -> Phase<'p> {
+        let run = self.options.protocol.run_id.as_str();
+        match decode(&keys::data(run, "sms", "output"), bytes) {
+            Ok(cycle) => {
+                self.outputs += 1;
+                self.observer.on_sms(&cycle);
+            }
+            Err(e) => {
+                tracing::error!("dropped a message: {e}");
+                return phase;
+            }
         }
+        match (phase, &self.drain) {
+            (Phase::Draining { report, .. }, Drain::FreeRun) => Phase::Draining {
+                report,
+                since: Instant::now(),
+            },
+            (phase, _) => phase,
+        }
+    }
+
+    /// Every participant is up: starts the run (telling the nodes to wait for the recorder if
+    /// its token is up).
+    fn start(&mut self, recorder_alive: bool) -> Result<(), LaunchError> {
+        self.observer
+            .on_ready(self.endpoint, self.started.elapsed());
+        let mut protocol = self.options.protocol.clone();
+        if recorder_alive {
+            protocol.wait_for.push("recorder".into());
+        }
+        let run = protocol.run_id.as_str();
+        self.session
+            .put(crate::node::control_key(run, "start"), encode(&protocol))
+            .wait()
+            .map_err(|e| TransportError::declare("put", "control/start", e))?;
+        Ok(())
+    }
+}
+
+/// The recorder's token went away: the run goes on without it. A recorder that died holds
+/// shared-memory subscriptions whose full buffers would block the run's publishers: removing
+/// the dead node disconnects them. Gone before the start, the nodes are not told to wait for
+/// it.
+fn recorder_gone(phase: Phase<'_>) -> Phase<'_> {
+    tracing::warn!("the recorder is gone; the run goes on without it");
+    if let Err(e) = lida_transport::frames::cleanup_stale() {
+        tracing::warn!("iceoryx2 cleanup: {e}");
+    }
+    match phase {
+        Phase::Starting { waiting, .. } => Phase::Starting {
+            waiting,
+            recorder_alive: false,
+        },
+        phase => phase,
     }
 }
