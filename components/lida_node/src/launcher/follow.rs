@@ -1,0 +1,274 @@
+//! Following a launched run: from the start (every participant up) to its end (the report in,
+//! and the last SMS outputs drained), as a closed set of phases.
+
+use super::children::Children;
+use super::{LAUNCHER, LaunchError, LaunchEvent, LaunchObserver, LaunchOptions};
+use crate::environment::TrialEnd;
+use crate::graph::ComponentKind;
+use lida_runtime::{Protocol, RunReport};
+use lida_transport::{TransportError, decode, encode, keys};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use zenoh::{Session, Wait};
+
+/// Where a launched run is, as the launcher follows it.
+enum Phase<'a> {
+    /// Waiting for these participants' liveliness tokens before the start.
+    Starting {
+        /// Not up yet.
+        waiting: Vec<&'a str>,
+        /// Whether the recorder's token is up: the nodes are told to wait for it only then.
+        recorder_alive: bool,
+    },
+    /// Started; the report has not come.
+    Running,
+    /// The report is in; the last SMS outputs may still be on their way ([`Drain`]).
+    Draining {
+        /// The report.
+        report: RunReport,
+        /// When the report came (free-run: or the last output after it).
+        since: Instant,
+    },
+}
+
+/// When a run whose report is in is over. The report comes from the environment, the SMS's
+/// outputs from the SMS: no order holds between two publishers, so the last outputs may arrive
+/// after the report. In lockstep the launcher knows how many there are; in free-run it waits
+/// for a quiet moment.
+enum Drain {
+    /// Until every one of `expected` outputs is seen, or 5 s after the report.
+    Lockstep { expected: u64 },
+    /// Until 200 ms pass without an output.
+    FreeRun,
+}
+
+impl Drain {
+    fn new(protocol: &Protocol) -> Self {
+        match protocol.free_run {
+            Some(_) => Drain::FreeRun,
+            None => Drain::Lockstep {
+                expected: u64::from(protocol.trials) * (u64::from(protocol.steps) + 1),
+            },
+        }
+    }
+
+    /// Whether draining is over, `outputs` seen so far and `since` the report (or, in
+    /// free-run, the last output).
+    fn over(&self, outputs: u64, since: Instant) -> bool {
+        match *self {
+            Drain::Lockstep { expected } if outputs >= expected => true,
+            Drain::Lockstep { expected } if since.elapsed() > Duration::from_secs(5) => {
+                tracing::warn!(
+                    "saw {outputs} of the run's {expected} SMS outputs: the trace and progress miss the rest"
+                );
+                true
+            }
+            Drain::Lockstep { .. } => false,
+            Drain::FreeRun => since.elapsed() > Duration::from_millis(200),
+        }
+    }
+}
+
+/// The launcher's view of a run it follows, for [`Follower::on_event`].
+struct Follower<'a> {
+    options: &'a LaunchOptions,
+    session: &'a Session,
+    endpoint: &'a str,
+    observer: &'a mut dyn LaunchObserver,
+    started: Instant,
+    drain: Drain,
+    /// SMS outputs seen.
+    outputs: u64,
+}
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn follow(
+    options: &LaunchOptions,
+    session: &Session,
+    endpoint: &str,
+    rx: &mpsc::Receiver<LaunchEvent>,
+    children: &mut Children,
+    observer: &mut dyn LaunchObserver,
+    interrupted: &AtomicBool,
+    started: Instant,
+) -> Result<RunReport, LaunchError> {
+    let mut waiting: Vec<&str> = ComponentKind::ALL.iter().map(|c| c.name()).collect();
+    if options.record.is_some() {
+        waiting.push("recorder");
+    }
+    let deadline = Instant::now() + options.ready_timeout;
+    let mut follower = Follower {
+        options,
+        session,
+        endpoint,
+        observer,
+        started,
+        drain: Drain::new(&options.protocol),
+        outputs: 0,
+    };
+    let mut phase = Phase::Starting {
+        waiting,
+        recorder_alive: false,
+    };
+    loop {
+        phase = match phase {
+            Phase::Draining { report, since } if follower.drain.over(follower.outputs, since) => {
+                return Ok(report);
+            }
+            phase => phase,
+        };
+        if interrupted.load(Ordering::Relaxed) {
+            return Err(LaunchError::Interrupted);
+        }
+        if let Some((components, status)) = children.exited() {
+            return Err(LaunchError::ComponentDied {
+                component: components,
+                status,
+            });
+        }
+        if let Phase::Starting { waiting, .. } = &phase {
+            // Before the start, a recorder that exited (it could not create its file, say: it
+            // said why) fails the launch at once; during the run its token's loss is enough.
+            if let Some(status) = children.recorder_exited() {
+                return Err(LaunchError::RecorderFailed { status });
+            }
+            if Instant::now() > deadline {
+                return Err(LaunchError::NotReady {
+                    seconds: options.ready_timeout.as_secs(),
+                    missing: waiting.join(", "),
+                });
+            }
+        }
+        phase = match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(event) => follower.on_event(phase, event, children)?,
+            Err(mpsc::RecvTimeoutError::Timeout) => phase,
+            Err(mpsc::RecvTimeoutError::Disconnected) => return Err(LaunchError::Interrupted),
+        };
+    }
+}
+
+impl Follower<'_> {
+    /// The phase after `event`. A payload that does not decode is reported and dropped, never
+    /// fatal.
+    fn on_event<'p>(
+        &mut self,
+        phase: Phase<'p>,
+        event: LaunchEvent,
+        children: &mut Children,
+    ) -> Result<Phase<'p>, LaunchError> {
+        let run = self.options.protocol.run_id.as_str();
+        Ok(match (phase, event) {
+            (
+                Phase::Starting {
+                    mut waiting,
+                    mut recorder_alive,
+                },
+                LaunchEvent::Alive(name),
+            ) => {
+                recorder_alive |= name == "recorder";
+                waiting.retain(|w| *w != name);
+                if waiting.is_empty() {
+                    self.start(recorder_alive)?;
+                    Phase::Running
+                } else {
+                    Phase::Starting {
+                        waiting,
+                        recorder_alive,
+                    }
+                }
+            }
+            (phase, LaunchEvent::Alive(_)) => phase,
+            (_, LaunchEvent::Dead(name)) if name != LAUNCHER && name != "recorder" => {
+                let status = children
+                    .exited()
+                    .map(|(_, s)| s)
+                    .unwrap_or_else(|| "liveliness lost".into());
+                return Err(LaunchError::ComponentDied {
+                    component: name,
+                    status,
+                });
+            }
+            (phase, LaunchEvent::Dead(name)) if name == "recorder" => recorder_gone(phase),
+            (phase, LaunchEvent::Dead(_)) => phase,
+            (phase, LaunchEvent::Sms(bytes)) => self.on_sms(phase, &bytes),
+            (phase, LaunchEvent::Trial(bytes)) => {
+                match decode::<TrialEnd>(&keys::data(run, "environment", "trial"), &bytes) {
+                    Ok(end) => self.observer.on_trial(&end),
+                    Err(e) => tracing::error!("dropped a message: {e}"),
+                }
+                phase
+            }
+            (phase, LaunchEvent::Report(bytes)) => {
+                match decode(&keys::data(run, "environment", "report"), &bytes) {
+                    Ok(report) => Phase::Draining {
+                        report,
+                        since: Instant::now(),
+                    },
+                    Err(e) => {
+                        tracing::error!("dropped a message: {e}");
+                        phase
+                    }
+                }
+            }
+            (phase, LaunchEvent::Stats(_)) => phase,
+        })
+    }
+
+    /// An SMS output: counted and shown; in free-run, draining waits for quiet from now on.
+    fn on_sms<'p>(&mut self, phase: Phase<'p>, bytes: &[u8]) -> Phase<'p> {
+        let run = self.options.protocol.run_id.as_str();
+        match decode(&keys::data(run, "sms", "output"), bytes) {
+            Ok(cycle) => {
+                self.outputs += 1;
+                self.observer.on_sms(&cycle);
+            }
+            Err(e) => {
+                tracing::error!("dropped a message: {e}");
+                return phase;
+            }
+        }
+        match (phase, &self.drain) {
+            (Phase::Draining { report, .. }, Drain::FreeRun) => Phase::Draining {
+                report,
+                since: Instant::now(),
+            },
+            (phase, _) => phase,
+        }
+    }
+
+    /// Every participant is up: starts the run (telling the nodes to wait for the recorder if
+    /// its token is up).
+    fn start(&mut self, recorder_alive: bool) -> Result<(), LaunchError> {
+        self.observer
+            .on_ready(self.endpoint, self.started.elapsed());
+        let mut protocol = self.options.protocol.clone();
+        if recorder_alive {
+            protocol.wait_for.push("recorder".into());
+        }
+        let run = protocol.run_id.as_str();
+        self.session
+            .put(crate::node::control_key(run, "start"), encode(&protocol))
+            .wait()
+            .map_err(|e| TransportError::declare("put", "control/start", e))?;
+        Ok(())
+    }
+}
+
+/// The recorder's token went away: the run goes on without it. A recorder that died holds
+/// shared-memory subscriptions whose full buffers would block the run's publishers: removing
+/// the dead node disconnects them. Gone before the start, the nodes are not told to wait for
+/// it.
+fn recorder_gone(phase: Phase<'_>) -> Phase<'_> {
+    tracing::warn!("the recorder is gone; the run goes on without it");
+    if let Err(e) = lida_transport::frames::cleanup_stale() {
+        tracing::warn!("iceoryx2 cleanup: {e}");
+    }
+    match phase {
+        Phase::Starting { waiting, .. } => Phase::Starting {
+            waiting,
+            recorder_alive: false,
+        },
+        phase => phase,
+    }
+}
