@@ -43,7 +43,7 @@ pub fn run_process(
             wiring
                 .graph
                 .instance(name)
-                .ok_or_else(|| NodeError::Protocol(format!("no component `{name}` in the graph")))
+                .ok_or_else(|| NodeError::NotInGraph(name.clone()))
         })
         .collect::<Result<Vec<_>, _>>()?;
     std::thread::scope(|scope| {

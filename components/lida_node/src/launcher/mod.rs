@@ -10,10 +10,10 @@ use lida_core::SmsCycle;
 use lida_graph::{ComponentKind, Graph, PortRef, ports};
 use lida_runtime::{Protocol, RunReport};
 use lida_transport::session::{concrete_endpoint, free_loopback_endpoint};
-use lida_transport::{Mode, SessionOptions, TransportError, decode, encode, keys};
+use lida_transport::{Mode, SessionOptions, TransportError, decode, keys};
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use zenoh::sample::SampleKind;
@@ -22,11 +22,13 @@ use zenoh::{Session, Wait};
 mod children;
 pub mod cpus;
 mod external;
+mod follow;
 mod sms;
 
 use children::{Children, finish_recorder, node_args, recorder_args, spawn};
 pub use cpus::{CpuPlan, allowed_cpus};
 pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
+use follow::follow;
 use sms::read_sms_outputs;
 
 /// Where `lida launch` listens unless told otherwise, and where clients look first.
@@ -140,18 +142,25 @@ pub enum LaunchError {
     Config(#[from] Box<lida_config::ConfigError>),
 }
 
-enum Event {
+/// What the launcher hears while it follows a run (raw payloads: decoded where handled).
+enum LaunchEvent {
+    /// A participant's liveliness token appeared.
     Alive(String),
+    /// A participant's liveliness token went away.
     Dead(String),
+    /// An SMS output (`sms/output`).
     Sms(Vec<u8>),
+    /// The end of a trial (`environment/trial`).
     Trial(Vec<u8>),
+    /// The run's report (`environment/report`).
     Report(Vec<u8>),
+    /// A node's stats (`*/stats`), sent as it stops.
     Stats(Vec<u8>),
 }
 
 /// The output wired to the environment's command input (the SMS's, in the paper's graph): its
 /// messages carry every cycle's command and reward.
-fn command_source(graph: &Graph) -> PortRef {
+pub(super) fn command_source(graph: &Graph) -> PortRef {
     graph.command_source().cloned().unwrap_or_else(|| PortRef {
         component: graph.name_of(ComponentKind::Sms).to_owned(),
         port: ports::SMS_OUTPUT.name.to_owned(),
@@ -185,8 +194,8 @@ pub fn open_router(listen: Option<&str>) -> Result<(Session, String), TransportE
 fn subscribe(
     session: &Session,
     key: String,
-    tx: mpsc::Sender<Event>,
-    wrap: fn(Vec<u8>) -> Event,
+    tx: mpsc::Sender<LaunchEvent>,
+    wrap: fn(Vec<u8>) -> LaunchEvent,
 ) -> Result<zenoh::pubsub::Subscriber<()>, TransportError> {
     session
         .declare_subscriber(&key)
@@ -224,8 +233,8 @@ pub fn launch(
         .callback(move |sample| {
             let name = keys::component_of_alive(sample.key_expr().as_str()).to_owned();
             let _ = alive_tx.send(match sample.kind() {
-                SampleKind::Put => Event::Alive(name),
-                SampleKind::Delete => Event::Dead(name),
+                SampleKind::Put => LaunchEvent::Alive(name),
+                SampleKind::Delete => LaunchEvent::Dead(name),
             });
         })
         .wait()
@@ -255,7 +264,7 @@ pub fn launch(
         let key = keys::data(&run, &sms_output.component, &sms_output.port);
         (
             None,
-            Some(subscribe(&session, key, tx.clone(), Event::Sms)?),
+            Some(subscribe(&session, key, tx.clone(), LaunchEvent::Sms)?),
         )
     };
     let _subs = [
@@ -263,19 +272,19 @@ pub fn launch(
             &session,
             keys::data(&run, env, ports::ENVIRONMENT_TRIAL.name),
             tx.clone(),
-            Event::Trial,
+            LaunchEvent::Trial,
         )?,
         subscribe(
             &session,
             keys::data(&run, env, ports::ENVIRONMENT_REPORT.name),
             tx.clone(),
-            Event::Report,
+            LaunchEvent::Report,
         )?,
         subscribe(
             &session,
             keys::data(&run, "*", ports::STATS_PORT),
             tx.clone(),
-            Event::Stats,
+            LaunchEvent::Stats,
         )?,
     ];
     drop(tx);
@@ -382,7 +391,7 @@ pub fn launch(
         .filter(|i| i.kind().is_some())
         .count();
     while stats.len() < builtins && Instant::now() < deadline {
-        if let Ok(Event::Stats(bytes)) = rx.recv_timeout(Duration::from_millis(20))
+        if let Ok(LaunchEvent::Stats(bytes)) = rx.recv_timeout(Duration::from_millis(20))
             && let Ok(s) = decode::<NodeStats>(ports::STATS_PORT, &bytes)
         {
             stats.push(s);
@@ -459,147 +468,4 @@ pub struct Launched {
     pub report: RunReport,
     /// Per component: cycles processed and steps missed.
     pub stats: Vec<NodeStats>,
-}
-
-#[allow(clippy::too_many_arguments)]
-fn follow(
-    options: &LaunchOptions,
-    session: &Session,
-    endpoint: &str,
-    rx: &mpsc::Receiver<Event>,
-    children: &mut Children,
-    observer: &mut dyn LaunchObserver,
-    interrupted: &AtomicBool,
-    started: Instant,
-) -> Result<RunReport, LaunchError> {
-    let run = options.protocol.run_id.as_str();
-    let sms_output = command_source(&options.graph);
-    let sms_key = keys::data(run, &sms_output.component, &sms_output.port);
-    let env = options.graph.name_of(ComponentKind::Environment);
-    let trial_key = keys::data(run, env, ports::ENVIRONMENT_TRIAL.name);
-    let report_key = keys::data(run, env, ports::ENVIRONMENT_REPORT.name);
-    let mut waiting: Vec<&str> = options.graph.names().collect();
-    if options.record.is_some() {
-        waiting.push("recorder");
-    }
-    let deadline = Instant::now() + options.ready_timeout;
-    let mut running = false;
-    // The report comes from the environment, the SMS's outputs from the SMS: no order holds
-    // between two publishers, so the last outputs may arrive after the report. In lockstep the
-    // launcher knows how many there are; in free-run it waits for a quiet moment.
-    let p = &options.protocol;
-    let expected = p
-        .free_run
-        .is_none()
-        .then(|| u64::from(p.trials) * (u64::from(p.steps) + 1));
-    let mut outputs = 0u64;
-    let mut report: Option<(RunReport, Instant)> = None;
-    // Whether the recorder's token is up: the nodes are told to wait for it only then.
-    let mut recorder_alive = false;
-    loop {
-        if let Some((_, since)) = &report {
-            let complete = expected.is_some_and(|n| outputs >= n);
-            let waited = since.elapsed();
-            let give_up = match expected {
-                Some(_) => waited > Duration::from_secs(5),
-                None => waited > Duration::from_millis(200),
-            };
-            if complete || give_up {
-                if let (Some(n), false) = (expected, complete) {
-                    tracing::warn!(
-                        "saw {outputs} of the run's {n} SMS outputs: the trace and progress miss the rest"
-                    );
-                }
-                if let Some((r, _)) = report.take() {
-                    return Ok(r);
-                }
-            }
-        }
-        if interrupted.load(Ordering::Relaxed) {
-            return Err(LaunchError::Interrupted);
-        }
-        if let Some((components, status)) = children.exited() {
-            return Err(LaunchError::ComponentDied {
-                component: components,
-                status,
-            });
-        }
-        // Before the start, a recorder that exited (it could not create its file, say: it
-        // said why) fails the launch at once; during the run its token's loss is enough.
-        if !running && let Some(status) = children.recorder_exited() {
-            return Err(LaunchError::RecorderFailed { status });
-        }
-        if !running && Instant::now() > deadline {
-            return Err(LaunchError::NotReady {
-                seconds: options.ready_timeout.as_secs(),
-                missing: waiting.join(", "),
-            });
-        }
-        let event = match rx.recv_timeout(Duration::from_millis(50)) {
-            Ok(e) => e,
-            Err(mpsc::RecvTimeoutError::Timeout) => continue,
-            Err(mpsc::RecvTimeoutError::Disconnected) => return Err(LaunchError::Interrupted),
-        };
-        match event {
-            Event::Alive(name) => {
-                recorder_alive |= name == "recorder";
-                waiting.retain(|w| *w != name);
-                if waiting.is_empty() && !running {
-                    running = true;
-                    observer.on_ready(endpoint, started.elapsed());
-                    let mut protocol = options.protocol.clone();
-                    if recorder_alive {
-                        protocol.wait_for.push("recorder".into());
-                    }
-                    session
-                        .put(crate::node::control_key(run, "start"), encode(&protocol))
-                        .wait()
-                        .map_err(|e| TransportError::declare("put", "control/start", e))?;
-                }
-            }
-            Event::Dead(name) if name != LAUNCHER && name != "recorder" => {
-                let status = children
-                    .exited()
-                    .map(|(_, s)| s)
-                    .unwrap_or_else(|| "liveliness lost".into());
-                return Err(LaunchError::ComponentDied {
-                    component: name,
-                    status,
-                });
-            }
-            Event::Dead(name) => {
-                // A recorder that died holds shared-memory subscriptions whose full buffers
-                // would block the run's publishers: removing the dead node disconnects them.
-                if name == "recorder" {
-                    // Gone before the run started: the nodes are not told to wait for it.
-                    recorder_alive = false;
-                    tracing::warn!("the recorder is gone; the run goes on without it");
-                    if let Err(e) = lida_transport::frames::cleanup_stale() {
-                        tracing::warn!("iceoryx2 cleanup: {e}");
-                    }
-                }
-            }
-            // A payload that does not decode is reported and dropped, never fatal.
-            Event::Sms(bytes) => match decode(&sms_key, &bytes) {
-                Ok(cycle) => {
-                    outputs += 1;
-                    observer.on_sms(&cycle);
-                    if let (Some(_), None) = (&report, expected) {
-                        // Free-run: quiet is counted from the last output.
-                        report = report.take().map(|(r, _)| (r, Instant::now()));
-                    }
-                }
-                Err(e) => tracing::error!("dropped a message: {e}"),
-            },
-            Event::Trial(bytes) => match decode(&trial_key, &bytes) {
-                Ok(end) => observer.on_trial(&end),
-                Err(e) => tracing::error!("dropped a message: {e}"),
-            },
-            Event::Report(bytes) => match decode(&report_key, &bytes) {
-                Ok(r) => report = Some((r, Instant::now())),
-                Err(e) => tracing::error!("dropped a message: {e}"),
-            },
-            Event::Stats(_) => {}
-        }
-    }
 }

@@ -1,6 +1,6 @@
 //! The launcher's reader of the SMS's outputs over shared memory.
 
-use super::{Event, LaunchError};
+use super::{LaunchError, LaunchEvent};
 use crate::node::Reader;
 use std::sync::atomic::Ordering;
 use std::sync::mpsc;
@@ -14,7 +14,7 @@ const SMS_POLL: Duration = Duration::from_millis(1);
 pub(super) fn read_sms_outputs(
     run: &str,
     output: &lida_graph::PortRef,
-    tx: mpsc::Sender<Event>,
+    tx: mpsc::Sender<LaunchEvent>,
 ) -> Result<Reader, LaunchError> {
     let port = (output.component.as_str(), output.port.as_str());
     let ports = lida_transport::ports::ShmInbox::open_polling(run, &[port])?;
@@ -22,7 +22,7 @@ pub(super) fn read_sms_outputs(
         while !stop.load(Ordering::Relaxed) {
             std::thread::sleep(SMS_POLL);
             let drained = ports.drain(&mut |_, bytes| {
-                let _ = tx.send(Event::Sms(bytes.to_vec()));
+                let _ = tx.send(LaunchEvent::Sms(bytes.to_vec()));
             });
             if let Err(e) = drained {
                 tracing::error!("the SMS's outputs over iceoryx2: {e}");
