@@ -4,7 +4,7 @@ use crate::modules::AgentModules;
 use crate::{ConfigError, Loaded};
 use lida_core::InvalidConfig;
 use lida_core::bits::MAX_SENSORS;
-use lida_core::config::{AgentConfig, WorldConfig};
+use lida_core::config::{AgentConfig, RobotConfig, WorldConfig};
 use std::cmp::Ordering;
 
 /// Validates an agent against the world it will live in, by building its modules.
@@ -76,12 +76,23 @@ fn inside(path: &str, world: &WorldConfig, x: f64, y: f64) -> Result<(), Invalid
     }
 }
 
-/// Every check of a world config.
+/// Every check of a world config, in the order a reader meets the sections: the first
+/// failure is the one reported.
 pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
     positive("time.step_s", w.time.step_s)?;
     if w.time.substeps == 0 {
         return Err(InvalidConfig::new("time.substeps", "must be at least 1"));
     }
+    check_arena(w)?;
+    check_boxes(w)?;
+    check_robot_body(w)?;
+    check_commands(&w.robot)?;
+    check_sensors(&w.robot)?;
+    check_contact(&w.robot)
+}
+
+/// The arena's size and its walls: positive extents, finite positions.
+fn check_arena(w: &WorldConfig) -> Result<(), InvalidConfig> {
     positive("arena.width", w.arena.width)?;
     positive("arena.height", w.arena.height)?;
     positive("arena.wall_thickness", w.arena.wall_thickness)?;
@@ -102,6 +113,11 @@ pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
             }
         }
     }
+    Ok(())
+}
+
+/// The boxes: unique names, physical values in range, each placed inside the arena.
+fn check_boxes(w: &WorldConfig) -> Result<(), InvalidConfig> {
     unique_names("box", w.boxes.iter().map(|b| b.name.as_str()))?;
     for (i, b) in w.boxes.iter().enumerate() {
         let p = format!("box[{i}]");
@@ -113,12 +129,21 @@ pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
         non_negative(&format!("{p}.angular_damping"), b.angular_damping)?;
         inside(&format!("{p}.pose"), w, b.pose.x, b.pose.y)?;
     }
+    Ok(())
+}
+
+/// The robot's body: its physical values and a start pose inside the arena.
+fn check_robot_body(w: &WorldConfig) -> Result<(), InvalidConfig> {
     let r = &w.robot;
     positive("robot.radius", r.radius)?;
     positive("robot.mass", r.mass)?;
     non_negative("robot.friction", r.friction)?;
     non_negative("robot.forward_speed", r.forward_speed)?;
-    inside("robot.pose", w, r.pose.x, r.pose.y)?;
+    inside("robot.pose", w, r.pose.x, r.pose.y)
+}
+
+/// The robot's commands: between 1 and 64, uniquely named, each turning at most half a circle.
+fn check_commands(r: &RobotConfig) -> Result<(), InvalidConfig> {
     if r.commands.is_empty() {
         return Err(InvalidConfig::new(
             "robot.command",
@@ -137,6 +162,11 @@ pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
             ));
         }
     }
+    Ok(())
+}
+
+/// The distance sensors: the shared sensing ranges (near < far ≤ range), then each sensor.
+fn check_sensors(r: &RobotConfig) -> Result<(), InvalidConfig> {
     let s = &r.sensing;
     positive("robot.sensing.fov_deg", s.fov_deg)?;
     positive("robot.sensing.near_m", s.near_m)?;
@@ -178,6 +208,11 @@ pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
             }
         }
     }
+    Ok(())
+}
+
+/// How the robot senses contact: the bump arc and distance, and when it counts as stuck.
+fn check_contact(r: &RobotConfig) -> Result<(), InvalidConfig> {
     if !(r.bump.half_arc_deg > 0.0 && r.bump.half_arc_deg <= 180.0) {
         return Err(InvalidConfig::new(
             "robot.bump.half_arc_deg",
