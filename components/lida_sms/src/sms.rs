@@ -11,7 +11,7 @@
 use crate::fsm::Fsm;
 use crate::network::{Layer, PriorityNetwork};
 use crate::policy::PolicyRegistry;
-use lida_core::config::{SelectionMode, SmsConfig};
+use lida_core::config::{FsmConfig, LearningRateConfig, SelectionMode, SmsConfig};
 use lida_core::{
     Behaviour, BitLayout, BitSet, Broadcast, Component, InvalidConfig, MotorCommand, RewardEvent,
     RewardUpdate, SensoryData, Stamp, derive_seed,
@@ -105,70 +105,15 @@ impl SensoryMotorSystem {
             (SelectionMode::Learned, Some(lr)) => Some(lr),
             _ => None,
         };
-        let mut fsms = Vec::with_capacity(config.priority.len());
-        let mut layers = Vec::with_capacity(config.priority.len());
-        for (i, name) in config.priority.iter().enumerate() {
-            if config.priority[..i].contains(name) {
-                return Err(InvalidConfig::new(
-                    format!("sms.priority[{i}]"),
-                    format!("`{name}` listed twice"),
-                ));
-            }
-            let fsm_config = config.fsm.get(name).ok_or_else(|| {
-                InvalidConfig::unknown(
-                    format!("sms.priority[{i}]"),
-                    "FSM",
-                    name,
-                    config.fsm.keys().map(String::as_str),
-                )
-            })?;
-            let path = format!("sms.fsm.{name}");
-            let trigger = match &fsm_config.trigger {
-                None => None,
-                Some(bit) => Some(layout.index_of(bit).ok_or_else(|| {
-                    InvalidConfig::unknown(
-                        format!("{path}.trigger"),
-                        "sensory bit",
-                        bit,
-                        layout.names().iter().map(String::as_str),
-                    )
-                })?),
-            };
-            layers.push(Layer::new(trigger, fsm_config.persistence_steps));
-            fsms.push(Fsm::build(
-                &path,
-                name,
-                fsm_config,
-                layout,
-                structures,
-                world_commands,
-                config.initial_q,
-                learning_rate,
-                registry,
-            )?);
-        }
-        if layers.last().is_some_and(|l| l.trigger.is_some()) {
-            let last = &config.priority[config.priority.len() - 1];
-            return Err(InvalidConfig::new(
-                format!("sms.fsm.{last}.trigger"),
-                "the lowest-priority FSM must have no trigger, so that some FSM is always in control",
-            ));
-        }
-        if !(0.0..=1.0).contains(&config.gamma) {
-            return Err(InvalidConfig::new(
-                "sms.gamma",
-                format!("must lie in [0, 1], got {}", config.gamma),
-            ));
-        }
-        if !(0.0..=1.0).contains(&config.epsilon) {
-            return Err(InvalidConfig::new(
-                "sms.epsilon",
-                format!("must lie in [0, 1], got {}", config.epsilon),
-            ));
-        }
-        if !config.initial_q.is_finite() {
-            return Err(InvalidConfig::new("sms.initial_q", "must be finite"));
-        }
+        let (fsms, layers) = build_fsms(
+            config,
+            layout,
+            structures,
+            world_commands,
+            learning_rate,
+            registry,
+        )?;
+        check_parameters(config)?;
         Ok(Self {
             fsms,
             network: PriorityNetwork::new(layers),
@@ -278,6 +223,98 @@ impl SensoryMotorSystem {
             }
         }
     }
+}
+
+/// The FSMs named in `config.priority`, in that order, each with its layer of the priority
+/// network (trigger bit and persistence). The lowest-priority FSM must have no trigger, so
+/// that some FSM is always in control.
+fn build_fsms(
+    config: &SmsConfig,
+    layout: &BitLayout,
+    structures: &[String],
+    world_commands: &[&str],
+    learning_rate: Option<&LearningRateConfig>,
+    registry: &PolicyRegistry,
+) -> Result<(Vec<Fsm>, Vec<Layer>), InvalidConfig> {
+    let mut fsms = Vec::with_capacity(config.priority.len());
+    let mut layers = Vec::with_capacity(config.priority.len());
+    for (i, name) in config.priority.iter().enumerate() {
+        if config.priority[..i].contains(name) {
+            return Err(InvalidConfig::new(
+                format!("sms.priority[{i}]"),
+                format!("`{name}` listed twice"),
+            ));
+        }
+        let fsm_config = config.fsm.get(name).ok_or_else(|| {
+            InvalidConfig::unknown(
+                format!("sms.priority[{i}]"),
+                "FSM",
+                name,
+                config.fsm.keys().map(String::as_str),
+            )
+        })?;
+        let path = format!("sms.fsm.{name}");
+        let trigger = trigger_bit(&path, fsm_config, layout)?;
+        layers.push(Layer::new(trigger, fsm_config.persistence_steps));
+        fsms.push(Fsm::build(
+            &path,
+            name,
+            fsm_config,
+            layout,
+            structures,
+            world_commands,
+            config.initial_q,
+            learning_rate,
+            registry,
+        )?);
+    }
+    if layers.last().is_some_and(|l| l.trigger.is_some()) {
+        let last = &config.priority[config.priority.len() - 1];
+        return Err(InvalidConfig::new(
+            format!("sms.fsm.{last}.trigger"),
+            "the lowest-priority FSM must have no trigger, so that some FSM is always in control",
+        ));
+    }
+    Ok((fsms, layers))
+}
+
+/// The sensory bit index of the FSM's trigger (config at `path`), if it has one.
+fn trigger_bit(
+    path: &str,
+    fsm_config: &FsmConfig,
+    layout: &BitLayout,
+) -> Result<Option<usize>, InvalidConfig> {
+    let Some(bit) = &fsm_config.trigger else {
+        return Ok(None);
+    };
+    layout.index_of(bit).map(Some).ok_or_else(|| {
+        InvalidConfig::unknown(
+            format!("{path}.trigger"),
+            "sensory bit",
+            bit,
+            layout.names().iter().map(String::as_str),
+        )
+    })
+}
+
+/// The SMS's scalar parameters: discount and exploration rates in [0, 1], a finite initial Q.
+fn check_parameters(config: &SmsConfig) -> Result<(), InvalidConfig> {
+    if !(0.0..=1.0).contains(&config.gamma) {
+        return Err(InvalidConfig::new(
+            "sms.gamma",
+            format!("must lie in [0, 1], got {}", config.gamma),
+        ));
+    }
+    if !(0.0..=1.0).contains(&config.epsilon) {
+        return Err(InvalidConfig::new(
+            "sms.epsilon",
+            format!("must lie in [0, 1], got {}", config.epsilon),
+        ));
+    }
+    if !config.initial_q.is_finite() {
+        return Err(InvalidConfig::new("sms.initial_q", "must be finite"));
+    }
+    Ok(())
 }
 
 impl Component for SensoryMotorSystem {
