@@ -47,50 +47,8 @@ impl Fsm {
         learning_rate: Option<&LearningRateConfig>,
         registry: &PolicyRegistry,
     ) -> Result<Self, InvalidConfig> {
-        if config.state_bits.len() > MAX_STATE_BITS {
-            return Err(InvalidConfig::new(
-                format!("{path}.state_bits"),
-                format!(
-                    "{} bits declared, at most {MAX_STATE_BITS}",
-                    config.state_bits.len()
-                ),
-            ));
-        }
-        let mut state_bits = Vec::with_capacity(config.state_bits.len());
-        for (i, bit) in config.state_bits.iter().enumerate() {
-            let index = layout.index_of(bit).ok_or_else(|| {
-                InvalidConfig::unknown(
-                    format!("{path}.state_bits[{i}]"),
-                    "sensory bit",
-                    bit,
-                    layout.names().iter().map(String::as_str),
-                )
-            })?;
-            if state_bits.contains(&index) {
-                return Err(InvalidConfig::new(
-                    format!("{path}.state_bits[{i}]"),
-                    format!("`{bit}` listed twice"),
-                ));
-            }
-            state_bits.push(index);
-        }
-        if config.commands.is_empty() {
-            return Err(InvalidConfig::new(
-                format!("{path}.commands"),
-                "an FSM needs at least one command",
-            ));
-        }
-        let mut commands = Vec::with_capacity(config.commands.len());
-        for (i, c) in config.commands.iter().enumerate() {
-            let index = command_index(format!("{path}.commands[{i}]"), c, world_commands)?;
-            if commands.contains(&index) {
-                return Err(InvalidConfig::new(
-                    format!("{path}.commands[{i}]"),
-                    format!("`{c}` listed twice"),
-                ));
-            }
-            commands.push(index);
-        }
+        let state_bits = resolve_state_bits(path, config, layout)?;
+        let commands = resolve_commands(path, config, world_commands)?;
         let percepts = FeatureNames {
             nodes: layout,
             structures,
@@ -139,4 +97,68 @@ impl Fsm {
             .enumerate()
             .fold(0, |acc, (i, &bit)| acc | (usize::from(bits.get(bit)) << i))
     }
+}
+
+/// The sensory bit indices of the FSM's state (config at `path`), in declared order: at most
+/// [`MAX_STATE_BITS`], each known to the layout and listed once.
+fn resolve_state_bits(
+    path: &str,
+    config: &FsmConfig,
+    layout: &BitLayout,
+) -> Result<Vec<usize>, InvalidConfig> {
+    if config.state_bits.len() > MAX_STATE_BITS {
+        return Err(InvalidConfig::new(
+            format!("{path}.state_bits"),
+            format!(
+                "{} bits declared, at most {MAX_STATE_BITS}",
+                config.state_bits.len()
+            ),
+        ));
+    }
+    let mut state_bits = Vec::with_capacity(config.state_bits.len());
+    for (i, bit) in config.state_bits.iter().enumerate() {
+        let index = layout.index_of(bit).ok_or_else(|| {
+            InvalidConfig::unknown(
+                format!("{path}.state_bits[{i}]"),
+                "sensory bit",
+                bit,
+                layout.names().iter().map(String::as_str),
+            )
+        })?;
+        if state_bits.contains(&index) {
+            return Err(InvalidConfig::new(
+                format!("{path}.state_bits[{i}]"),
+                format!("`{bit}` listed twice"),
+            ));
+        }
+        state_bits.push(index);
+    }
+    Ok(state_bits)
+}
+
+/// The world command indices the FSM (config at `path`) may issue, in declared order: at
+/// least one, each a world command and listed once.
+fn resolve_commands(
+    path: &str,
+    config: &FsmConfig,
+    world_commands: &[&str],
+) -> Result<Vec<usize>, InvalidConfig> {
+    if config.commands.is_empty() {
+        return Err(InvalidConfig::new(
+            format!("{path}.commands"),
+            "an FSM needs at least one command",
+        ));
+    }
+    let mut commands = Vec::with_capacity(config.commands.len());
+    for (i, c) in config.commands.iter().enumerate() {
+        let index = command_index(format!("{path}.commands[{i}]"), c, world_commands)?;
+        if commands.contains(&index) {
+            return Err(InvalidConfig::new(
+                format!("{path}.commands[{i}]"),
+                format!("`{c}` listed twice"),
+            ));
+        }
+        commands.push(index);
+    }
+    Ok(commands)
 }
