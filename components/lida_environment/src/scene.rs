@@ -8,7 +8,7 @@
 //! - `IntegrationParameters::length_unit` is [`LENGTH_UNIT`] (0.1 m) because the bodies are
 //!   centimetre-sized: rapier's slop, prediction distance and contact-recycling distance are
 //!   scaled to it. Contact recycling is off so contacts are recomputed every substep.
-//! - The broad phase's incremental BVH optimizer is off (see `Scene::build`), so scene queries
+//! - The broad phase's incremental BVH optimizer is off (see `empty_physics`), so scene queries
 //!   are valid after every step, including the zero-length refresh after a teleport.
 //! - Nothing sleeps: a handful of bodies costs nothing awake, and never sleeping keeps
 //!   teleports and wake-ups out of the picture.
@@ -54,54 +54,8 @@ impl Scene {
     /// broad and narrow phase up to date so that it can be sensed before the first step.
     pub fn build(config: &WorldConfig) -> Scene {
         let dt = (config.time.step_s / f64::from(config.time.substeps)) as f32;
-        let mut physics = PhysicsWorld {
-            gravity: Vector::ZERO,
-            // The default optimizer may move the BVH out of the broad phase for a deferred
-            // pass that a zero-length step (see `refresh`) never joins, leaving scene queries
-            // blind until the next real step. With a dozen colliders tree quality is moot.
-            broad_phase: BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None),
-            ..PhysicsWorld::default()
-        };
-        physics.integration_parameters = IntegrationParameters {
-            dt,
-            length_unit: LENGTH_UNIT,
-            contact_recycling: false,
-            ..IntegrationParameters::default()
-        };
-
-        // Boundary walls: four static cuboids just outside [0, width] x [0, height], long
-        // enough to close the corners.
-        let arena = &config.arena;
-        let (w, h, t) = (
-            arena.width as f32,
-            arena.height as f32,
-            arena.wall_thickness as f32,
-        );
-        let wall_friction = arena.wall_friction as f32;
-        let boundary = [
-            // (centre x, centre y, half x, half y)
-            (w / 2.0, -t / 2.0, w / 2.0 + t, t / 2.0),
-            (w / 2.0, h + t / 2.0, w / 2.0 + t, t / 2.0),
-            (-t / 2.0, h / 2.0, t / 2.0, h / 2.0 + t),
-            (w + t / 2.0, h / 2.0, t / 2.0, h / 2.0 + t),
-        ];
-        for (x, y, hx, hy) in boundary {
-            physics.insert_collider(
-                ColliderBuilder::cuboid(hx, hy)
-                    .translation(Vector::new(x, y))
-                    .friction(wall_friction),
-                None,
-            );
-        }
-        for wall in &config.walls {
-            physics.insert_collider(
-                ColliderBuilder::cuboid(wall.width as f32 / 2.0, wall.height as f32 / 2.0)
-                    .translation(Vector::new(wall.x as f32, wall.y as f32))
-                    .rotation(wall.rotation_deg.to_radians() as f32)
-                    .friction(wall_friction),
-                None,
-            );
-        }
+        let mut physics = empty_physics(dt);
+        insert_walls(&mut physics, config);
 
         let boxes = config
             .boxes
@@ -170,5 +124,62 @@ impl Scene {
             y: f64::from(p.translation.y),
             heading: f64::from(p.rotation.angle()),
         }
+    }
+}
+
+/// A rapier world with nothing in it yet and the physics choices of the module docs: no
+/// gravity, no deferred BVH optimization, [`LENGTH_UNIT`], no contact recycling.
+fn empty_physics(dt: f32) -> PhysicsWorld {
+    let mut physics = PhysicsWorld {
+        gravity: Vector::ZERO,
+        // The default optimizer may move the BVH out of the broad phase for a deferred
+        // pass that a zero-length step (see `refresh`) never joins, leaving scene queries
+        // blind until the next real step. With a dozen colliders tree quality is moot.
+        broad_phase: BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None),
+        ..PhysicsWorld::default()
+    };
+    physics.integration_parameters = IntegrationParameters {
+        dt,
+        length_unit: LENGTH_UNIT,
+        contact_recycling: false,
+        ..IntegrationParameters::default()
+    };
+    physics
+}
+
+/// Inserts the static colliders: the four boundary walls, then the config's walls in order.
+fn insert_walls(physics: &mut PhysicsWorld, config: &WorldConfig) {
+    // Boundary walls: four static cuboids just outside [0, width] x [0, height], long
+    // enough to close the corners.
+    let arena = &config.arena;
+    let (w, h, t) = (
+        arena.width as f32,
+        arena.height as f32,
+        arena.wall_thickness as f32,
+    );
+    let wall_friction = arena.wall_friction as f32;
+    let boundary = [
+        // (centre x, centre y, half x, half y)
+        (w / 2.0, -t / 2.0, w / 2.0 + t, t / 2.0),
+        (w / 2.0, h + t / 2.0, w / 2.0 + t, t / 2.0),
+        (-t / 2.0, h / 2.0, t / 2.0, h / 2.0 + t),
+        (w + t / 2.0, h / 2.0, t / 2.0, h / 2.0 + t),
+    ];
+    for (x, y, hx, hy) in boundary {
+        physics.insert_collider(
+            ColliderBuilder::cuboid(hx, hy)
+                .translation(Vector::new(x, y))
+                .friction(wall_friction),
+            None,
+        );
+    }
+    for wall in &config.walls {
+        physics.insert_collider(
+            ColliderBuilder::cuboid(wall.width as f32 / 2.0, wall.height as f32 / 2.0)
+                .translation(Vector::new(wall.x as f32, wall.y as f32))
+                .rotation(wall.rotation_deg.to_radians() as f32)
+                .friction(wall_friction),
+            None,
+        );
     }
 }
