@@ -66,8 +66,19 @@ fn first_difference(
     }
 }
 
-/// Verifies the recording at `path`.
-pub fn verify(path: &Path) -> Result<Verification, String> {
+/// What a recording holds that verification needs: the configs and seed of the run, and the
+/// recorded frames with the SMS output of each, in recording order.
+struct Recording {
+    agent: AgentConfig,
+    world: WorldConfig,
+    seed: u64,
+    frames: Vec<SensorFrame>,
+    outputs: Vec<Value>,
+}
+
+/// Reads the recording at `path`: its `lida.run` metadata (from the summary) and its frame and
+/// SMS output messages, which must pair up one to one.
+fn read_recording(path: &Path) -> Result<Recording, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let summary = mcap::Summary::read(&bytes)
         .map_err(|e| format!("{}: {e}", path.display()))?
@@ -114,6 +125,24 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
             outputs.len()
         ));
     }
+    Ok(Recording {
+        agent,
+        world,
+        seed,
+        frames,
+        outputs,
+    })
+}
+
+/// Verifies the recording at `path`.
+pub fn verify(path: &Path) -> Result<Verification, String> {
+    let Recording {
+        agent,
+        world,
+        seed,
+        frames,
+        outputs,
+    } = read_recording(path)?;
     let modules =
         AgentModules::build(&agent, &world, seed).map_err(|e| format!("recorded configs: {e}"))?;
     let mut cycle = CognitiveCycle::new(modules);
