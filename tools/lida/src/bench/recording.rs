@@ -12,7 +12,7 @@ use lida_node::launcher::{CpuPlan, LaunchOptions, allowed_cpus};
 use lida_node::placement::Placement;
 use lida_runtime::Protocol;
 use lida_transport::session::free_loopback_endpoint;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// The competing load's bursts: 1 ms busy in every 5 ms, about what the recorder uses.
@@ -50,6 +50,30 @@ pub(super) fn lockstep_and_recording(
 ) -> Result<LockstepRows> {
     let dir = super::scratch_dir()?;
     let plan = CpuPlan::new(&allowed_cpus(), true, true);
+    let (runs, first_launch) = run_rounds(options, steps, rounds, &dir, &plan)?;
+    let (first, ready, started) = first_launch.context("no launch")?;
+    let cycle = median(runs.plain.clone());
+    runs.print(cycle, &plan);
+    Ok(LockstepRows {
+        cycle,
+        first,
+        ready,
+        started,
+    })
+}
+
+/// The first launch's (first cycle, ready, start), if there was one.
+type FirstLaunch = Option<(Instant, Instant, Instant)>;
+
+/// Launches the rounds, one run of each kind per round, alternating so that drifts of the
+/// machine spread over every kind alike; recordings go to `dir` and are removed at once.
+fn run_rounds(
+    options: &LaunchOptions,
+    steps: u32,
+    rounds: usize,
+    dir: &Path,
+    plan: &CpuPlan,
+) -> Result<(Runs, FirstLaunch)> {
     let fresh = |record: Option<PathBuf>, placement: Placement, node_cpus: Option<Vec<usize>>| {
         Ok::<_, anyhow::Error>(LaunchOptions {
             protocol: Protocol {
@@ -96,54 +120,58 @@ pub(super) fn lockstep_and_recording(
             .push(launched_cycle(&fresh(None, own.clone(), None)?)?.0);
         runs.load_shares.push(load.stop());
     }
-    let (first, ready, started) = first_launch.context("no launch")?;
-    let cycle = median(runs.plain.clone());
-    let cost = |runs: &[f64], against: f64| (median(runs.to_vec()) / against - 1.0) * 100.0;
-    println!(
-        "lockstep cycle, 9 processes (shared memory) {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000; runs: {})",
-        cycle * 1e6,
-        1.0 / cycle,
-        list_us(&runs.plain)
-    );
-    let pinned = median(runs.pinned.clone());
-    let placed = plan
-        .describe()
-        .unwrap_or_else(|| "one CPU: nothing pinned".into());
-    let recorded = median(runs.recorded.clone());
-    println!(
-        "lockstep cycle, 9 processes, recording      {:>9.1} µs  ({:.0} cycles/s; recording costs {:+.1}%, goal ≤ 5%; {placed}: {:+.1}% against those nodes alone; {:.0} messages/s written; runs: {})",
-        recorded * 1e6,
-        1.0 / recorded,
-        cost(&runs.recorded, cycle),
-        cost(&runs.recorded, pinned),
-        median(runs.written.clone()),
-        list_us(&runs.recorded)
-    );
-    println!(
-        "  the same nodes alone, not recording       {:>9.1} µs  ({:.0} cycles/s, {:+.1}% against every CPU; runs: {})",
-        pinned * 1e6,
-        1.0 / pinned,
-        cost(&runs.pinned, cycle),
-        list_us(&runs.pinned)
-    );
-    println!(
-        "  recording, recorder_core = \"shared\"       {:>9.1} µs  (recording costs {:+.1}%; runs: {})",
-        median(runs.shared.clone()) * 1e6,
-        cost(&runs.shared, cycle),
-        list_us(&runs.shared)
-    );
-    println!(
-        "lockstep cycle, 9 processes, competing load {:>9.1} µs  (a thread using {:.0}% of one core in {} ms bursts costs {:+.1}%; runs: {})",
-        median(runs.loaded.clone()) * 1e6,
-        median(runs.load_shares.clone()) * 100.0,
-        LOAD_BURST.as_millis(),
-        cost(&runs.loaded, cycle),
-        list_us(&runs.loaded)
-    );
-    Ok(LockstepRows {
-        cycle,
-        first,
-        ready,
-        started,
-    })
+    Ok((runs, first_launch))
+}
+
+/// What the median of `runs` costs against `against`, in percent.
+fn cost(runs: &[f64], against: f64) -> f64 {
+    (median(runs.to_vec()) / against - 1.0) * 100.0
+}
+
+impl Runs {
+    /// Prints the rows, each kind against the plain `cycle`; `plan` says where a recorded
+    /// run put its nodes.
+    fn print(&self, cycle: f64, plan: &CpuPlan) {
+        println!(
+            "lockstep cycle, 9 processes (shared memory) {:>9.1} µs  ({:.0} cycles/s; goal ≥ 2000; runs: {})",
+            cycle * 1e6,
+            1.0 / cycle,
+            list_us(&self.plain)
+        );
+        let pinned = median(self.pinned.clone());
+        let placed = plan
+            .describe()
+            .unwrap_or_else(|| "one CPU: nothing pinned".into());
+        let recorded = median(self.recorded.clone());
+        println!(
+            "lockstep cycle, 9 processes, recording      {:>9.1} µs  ({:.0} cycles/s; recording costs {:+.1}%, goal ≤ 5%; {placed}: {:+.1}% against those nodes alone; {:.0} messages/s written; runs: {})",
+            recorded * 1e6,
+            1.0 / recorded,
+            cost(&self.recorded, cycle),
+            cost(&self.recorded, pinned),
+            median(self.written.clone()),
+            list_us(&self.recorded)
+        );
+        println!(
+            "  the same nodes alone, not recording       {:>9.1} µs  ({:.0} cycles/s, {:+.1}% against every CPU; runs: {})",
+            pinned * 1e6,
+            1.0 / pinned,
+            cost(&self.pinned, cycle),
+            list_us(&self.pinned)
+        );
+        println!(
+            "  recording, recorder_core = \"shared\"       {:>9.1} µs  (recording costs {:+.1}%; runs: {})",
+            median(self.shared.clone()) * 1e6,
+            cost(&self.shared, cycle),
+            list_us(&self.shared)
+        );
+        println!(
+            "lockstep cycle, 9 processes, competing load {:>9.1} µs  (a thread using {:.0}% of one core in {} ms bursts costs {:+.1}%; runs: {})",
+            median(self.loaded.clone()) * 1e6,
+            median(self.load_shares.clone()) * 100.0,
+            LOAD_BURST.as_millis(),
+            cost(&self.loaded, cycle),
+            list_us(&self.loaded)
+        );
+    }
 }
