@@ -14,12 +14,14 @@ use crate::defaults;
 use crate::launch::CycleClock;
 use anyhow::{Context, Result};
 use clap::Args;
+use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{RunId, SmsCycle};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
 use lida_node::placement::{Placement, ProcessGroup};
 use lida_runtime::{Protocol, run_in_process};
 use lida_transport::frames::{DEFAULT_SPIN, RawFrame};
 use lida_transport::session::free_loopback_endpoint;
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
@@ -141,62 +143,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let spin = Duration::from_micros(r[2].parse().context("--relay-shm spin")?);
         return hops::relay_shm(&r[0], &r[1], spin);
     }
-    let back_to_back = |count| hops::Rounds {
-        count,
-        pause: Duration::ZERO,
-    };
-    let zenoh = hops::ring(1, back_to_back(args.round_trips)).context("zenoh hop")? / 2.0;
-    println!(
-        "zenoh one-way hop, 64 B, two processes    {:>9.1} µs",
-        zenoh * 1e6
-    );
-    // In the lockstep ring each process waits about a cycle between its inputs; a hop after
-    // such a pause costs more than one in a tight ping-pong (caches, idle CPUs).
-    let after_pause = hops::Rounds {
-        count: args.round_trips / 4,
-        pause: Duration::from_millis(1),
-    };
-    let idle_hop = hops::ring(1, after_pause).context("zenoh hop after a pause")? / 2.0;
-    println!(
-        "zenoh one-way hop after 1 ms idle         {:>9.1} µs",
-        idle_hop * 1e6
-    );
-    // The lockstep cycle's shape without any LIDA code: as many processes in a ring, each
-    // relaying at once.
-    let processes = lida_config::default_graph().config.instances.len();
-    let bare_ring =
-        hops::ring(processes - 1, back_to_back(args.round_trips / 2)).context("zenoh ring")?;
-    println!(
-        "zenoh ring of {processes} processes, one round      {:>9.1} µs",
-        bare_ring * 1e6
-    );
-    // As the nodes wait by default (polling 100 µs, then sleeping), and sleeping at once.
-    let shm_ring = hops::ring_shm(
-        processes - 1,
-        back_to_back(args.round_trips / 2),
-        DEFAULT_SPIN,
-    )
-    .context("iceoryx2 ring")?;
-    println!(
-        "iceoryx2 ring of {processes} processes, one round   {:>9.1} µs",
-        shm_ring * 1e6
-    );
-    let sleeping_ring = hops::ring_shm(
-        processes - 1,
-        back_to_back(args.round_trips / 2),
-        Duration::from_micros(QUIET_SPIN_US),
-    )
-    .context("iceoryx2 ring without polling")?;
-    println!(
-        "the same, sleeping at once (spin 0)         {:>9.1} µs",
-        sleeping_ring * 1e6
-    );
-    let shm = hops::iceoryx2_hop(args.round_trips).context("iceoryx2 hop")?;
-    println!(
-        "iceoryx2 one-way frame ({} B)             {:>9.1} µs",
-        std::mem::size_of::<RawFrame>(),
-        shm * 1e6
-    );
+    let hops = Hops::measure(args.round_trips)?;
 
     // Held until the bench ends: the launched nodes read the built-in configs from it.
     let configs = defaults::Configs::default();
@@ -204,20 +151,122 @@ pub fn run(args: BenchArgs) -> Result<()> {
         configs.resolve(&defaults::condition("dynamic"))?,
         configs.resolve(&defaults::world())?,
     );
+    let options = lockstep_options(&agent, &world, args.steps)?;
+    let lockstep = recording::lockstep_and_recording(&options, args.steps, args.rounds)?;
+    let dir = scratch_dir()?;
+    let placements = OtherPlacements::measure(&options, args.rounds)?;
+
+    let (agent_cfg, world_cfg) = configs.load_pair(&agent, &world)?;
+    in_process_rows(
+        &agent_cfg.config,
+        &world_cfg.config,
+        &options.protocol,
+        &dir,
+    )?;
+    let _ = std::fs::remove_dir_all(&dir);
+    print_ratios(&hops, &lockstep, &placements);
+    Ok(())
+}
+
+/// The raw transport's prices, without any LIDA code (seconds).
+struct Hops {
+    /// Processes of the lockstep cycle, and so of the rings.
+    processes: usize,
+    /// One Zenoh hop, one way, back to back.
+    zenoh: f64,
+    /// One round of the bare Zenoh ring.
+    bare_ring: f64,
+    /// One round of the iceoryx2 ring, relays waiting as the nodes do by default.
+    shm_ring: f64,
+    /// The same, relays sleeping at once.
+    sleeping_ring: f64,
+    /// One iceoryx2 frame, one way.
+    shm: f64,
+}
+
+impl Hops {
+    /// Measures the hops and rings (`round_trips` per measurement) and prints their rows.
+    fn measure(round_trips: usize) -> Result<Self> {
+        let back_to_back = |count| hops::Rounds {
+            count,
+            pause: Duration::ZERO,
+        };
+        let zenoh = hops::ring(1, back_to_back(round_trips)).context("zenoh hop")? / 2.0;
+        println!(
+            "zenoh one-way hop, 64 B, two processes    {:>9.1} µs",
+            zenoh * 1e6
+        );
+        // In the lockstep ring each process waits about a cycle between its inputs; a hop after
+        // such a pause costs more than one in a tight ping-pong (caches, idle CPUs).
+        let after_pause = hops::Rounds {
+            count: round_trips / 4,
+            pause: Duration::from_millis(1),
+        };
+        let idle_hop = hops::ring(1, after_pause).context("zenoh hop after a pause")? / 2.0;
+        println!(
+            "zenoh one-way hop after 1 ms idle         {:>9.1} µs",
+            idle_hop * 1e6
+        );
+        // The lockstep cycle's shape without any LIDA code: as many processes in a ring, each
+        // relaying at once.
+        let processes = lida_config::default_graph().config.instances.len();
+        let bare_ring =
+            hops::ring(processes - 1, back_to_back(round_trips / 2)).context("zenoh ring")?;
+        println!(
+            "zenoh ring of {processes} processes, one round      {:>9.1} µs",
+            bare_ring * 1e6
+        );
+        // As the nodes wait by default (polling 100 µs, then sleeping), and sleeping at once.
+        let shm_ring = hops::ring_shm(processes - 1, back_to_back(round_trips / 2), DEFAULT_SPIN)
+            .context("iceoryx2 ring")?;
+        println!(
+            "iceoryx2 ring of {processes} processes, one round   {:>9.1} µs",
+            shm_ring * 1e6
+        );
+        let sleeping_ring = hops::ring_shm(
+            processes - 1,
+            back_to_back(round_trips / 2),
+            Duration::from_micros(QUIET_SPIN_US),
+        )
+        .context("iceoryx2 ring without polling")?;
+        println!(
+            "the same, sleeping at once (spin 0)         {:>9.1} µs",
+            sleeping_ring * 1e6
+        );
+        let shm = hops::iceoryx2_hop(round_trips).context("iceoryx2 hop")?;
+        println!(
+            "iceoryx2 one-way frame ({} B)             {:>9.1} µs",
+            std::mem::size_of::<RawFrame>(),
+            shm * 1e6
+        );
+        Ok(Self {
+            processes,
+            zenoh,
+            bare_ring,
+            shm_ring,
+            sleeping_ring,
+            shm,
+        })
+    }
+}
+
+/// The launched lockstep run every row starts from: the default graph, one process per
+/// component, one trial of `steps` steps.
+fn lockstep_options(agent: &Path, world: &Path, steps: u32) -> Result<LaunchOptions> {
     let protocol = Protocol {
         run_id: RunId::new(crate::launch::fresh_run_id()),
         trials: 1,
-        steps: args.steps,
+        steps,
         ..Protocol::default()
     };
     let graph = Arc::new(lida_config::default_graph().config);
-    let options = LaunchOptions {
-        agent: std::path::absolute(&agent)?,
-        world: std::path::absolute(&world)?,
+    Ok(LaunchOptions {
+        agent: std::path::absolute(agent)?,
+        world: std::path::absolute(world)?,
         graph: graph.clone(),
         graph_file: None,
         placement: Placement::one_per_component(&graph),
-        protocol: protocol.clone(),
+        protocol,
         listen: Some(free_loopback_endpoint()?),
         connect: None,
         record: None,
@@ -225,82 +274,97 @@ pub fn run(args: BenchArgs) -> Result<()> {
         ready_timeout: Duration::from_secs(30),
         node_cpus: None,
         in_process: false,
-    };
-    let LockstepRows {
-        cycle,
-        first,
-        ready,
-        started,
-    } = recording::lockstep_and_recording(&options, args.steps, args.rounds)?;
-    let dir = scratch_dir()?;
-    // The same lockstep, other placements: messages between processes over Zenoh (the path
-    // between hosts), nodes that sleep as soon as they wait, the agent in one process.
-    let zenoh_messages = launched_median(
-        &options,
-        Placement {
-            messages: Some("zenoh".into()),
-            ..Placement::one_per_component(&graph)
-        },
-        args.rounds,
-    )?;
-    println!(
-        "lockstep cycle, 9 processes, Zenoh messages {:>9.1} µs  ({:.0} cycles/s; runs: {})",
-        zenoh_messages.0 * 1e6,
-        1.0 / zenoh_messages.0,
-        list_us(&zenoh_messages.1)
-    );
-    let quiet = launched_median(
-        &options,
-        Placement {
-            spin_us: Some(QUIET_SPIN_US),
-            ..Placement::one_per_component(&graph)
-        },
-        args.rounds,
-    )?;
-    println!(
-        "lockstep cycle, 9 processes, spin_us = {QUIET_SPIN_US}   {:>9.1} µs  ({:.0} cycles/s; runs: {})",
-        quiet.0 * 1e6,
-        1.0 / quiet.0,
-        list_us(&quiet.1)
-    );
-    let grouped = Placement {
-        processes: vec![
-            ProcessGroup {
-                components: vec!["environment".into()],
-                host: "local".into(),
-            },
-            ProcessGroup {
-                components: graph.names().skip(1).map(str::to_owned).collect(),
-                host: "local".into(),
-            },
-        ],
-        ..Placement::one_per_component(&graph)
-    };
-    let (grouped_cycle, _) = launched_median(&options, grouped, 1)?;
-    println!(
-        "lockstep cycle, 2 processes (env | agent)   {:>9.1} µs  ({:.0} cycles/s)",
-        grouped_cycle * 1e6,
-        1.0 / grouped_cycle
-    );
+    })
+}
 
-    let (agent_cfg, world_cfg) = configs.load_pair(&agent, &world)?;
-    // In process, too, plain and recorded runs alternate (five of each) and medians compare.
+/// The same lockstep in other placements (median seconds per cycle, and every run's).
+struct OtherPlacements {
+    /// Messages between processes over Zenoh (the path between hosts).
+    zenoh_messages: (f64, Vec<f64>),
+    /// Nodes that sleep as soon as they wait.
+    quiet: (f64, Vec<f64>),
+}
+
+impl OtherPlacements {
+    /// Launches `options` in each placement (`rounds` times; the agent in one process once)
+    /// and prints their rows.
+    fn measure(options: &LaunchOptions, rounds: usize) -> Result<Self> {
+        let graph = &options.graph;
+        // The same lockstep, other placements: messages between processes over Zenoh (the path
+        // between hosts), nodes that sleep as soon as they wait, the agent in one process.
+        let zenoh_messages = launched_median(
+            options,
+            Placement {
+                messages: Some("zenoh".into()),
+                ..Placement::one_per_component(graph)
+            },
+            rounds,
+        )?;
+        println!(
+            "lockstep cycle, 9 processes, Zenoh messages {:>9.1} µs  ({:.0} cycles/s; runs: {})",
+            zenoh_messages.0 * 1e6,
+            1.0 / zenoh_messages.0,
+            list_us(&zenoh_messages.1)
+        );
+        let quiet = launched_median(
+            options,
+            Placement {
+                spin_us: Some(QUIET_SPIN_US),
+                ..Placement::one_per_component(graph)
+            },
+            rounds,
+        )?;
+        println!(
+            "lockstep cycle, 9 processes, spin_us = {QUIET_SPIN_US}   {:>9.1} µs  ({:.0} cycles/s; runs: {})",
+            quiet.0 * 1e6,
+            1.0 / quiet.0,
+            list_us(&quiet.1)
+        );
+        let grouped = Placement {
+            processes: vec![
+                ProcessGroup {
+                    components: vec!["environment".into()],
+                    host: "local".into(),
+                },
+                ProcessGroup {
+                    components: graph.names().skip(1).map(str::to_owned).collect(),
+                    host: "local".into(),
+                },
+            ],
+            ..Placement::one_per_component(graph)
+        };
+        let (grouped_cycle, _) = launched_median(options, grouped, 1)?;
+        println!(
+            "lockstep cycle, 2 processes (env | agent)   {:>9.1} µs  ({:.0} cycles/s)",
+            grouped_cycle * 1e6,
+            1.0 / grouped_cycle
+        );
+        Ok(Self {
+            zenoh_messages,
+            quiet,
+        })
+    }
+}
+
+/// The in-process cycle's rows: plain and recorded runs of `protocol` alternate (five of
+/// each, recordings in `dir`) and medians compare.
+fn in_process_rows(
+    agent: &AgentConfig,
+    world: &WorldConfig,
+    protocol: &Protocol,
+    dir: &Path,
+) -> Result<()> {
     let (mut plain_in, mut recorded_in, mut rates) = (Vec::new(), Vec::new(), Vec::new());
     for round in 0..5 {
         let t = Instant::now();
-        let report = run_in_process(&agent_cfg.config, &world_cfg.config, &protocol, &mut ())?;
+        let report = run_in_process(agent, world, protocol, &mut ())?;
         let cycles = (report.steps_run + 1) as f64;
         plain_in.push(t.elapsed().as_secs_f64() / cycles);
         let path = dir.join(format!("run-{round}.mcap"));
         let mut recorder =
             lida_record::BackgroundRecorder::create(&path, &lida_record::RunInfo::default())?;
         let t = Instant::now();
-        run_in_process(
-            &agent_cfg.config,
-            &world_cfg.config,
-            &protocol,
-            &mut recorder,
-        )?;
+        run_in_process(agent, world, protocol, &mut recorder)?;
         // The file is complete only once the writer has caught up: that time counts.
         let messages = recorder.finish()?;
         let took = t.elapsed().as_secs_f64();
@@ -321,7 +385,27 @@ pub fn run(args: BenchArgs) -> Result<()> {
         median(rates),
         list_us(&recorded_in)
     );
-    let _ = std::fs::remove_dir_all(&dir);
+    Ok(())
+}
+
+/// The closing rows: the lockstep cycle against the raw hops and rings it is made of, and the
+/// time from launch to the first cycle.
+fn print_ratios(hops: &Hops, lockstep: &LockstepRows, placements: &OtherPlacements) {
+    let Hops {
+        processes,
+        zenoh,
+        bare_ring,
+        shm_ring,
+        sleeping_ring,
+        shm,
+    } = *hops;
+    let LockstepRows {
+        cycle,
+        first,
+        ready,
+        started,
+    } = *lockstep;
+    let (zenoh_messages, quiet) = (&placements.zenoh_messages, &placements.quiet);
     // On one host every hop of the critical path is shared memory: the ratio divides
     // by the Zenoh price anyway, and the bare iceoryx2 ring says what LIDA costs over its
     // transport. With messages over Zenoh, the first hop is an iceoryx2 frame, the other
@@ -352,5 +436,4 @@ pub fn run(args: BenchArgs) -> Result<()> {
         (first - started).as_secs_f64() * 1e3,
         (ready - started).as_secs_f64() * 1e3
     );
-    Ok(())
 }
