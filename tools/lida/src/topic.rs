@@ -8,6 +8,7 @@ use lida_transport::{SessionOptions, keys};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::io::Write;
+use std::path::Path;
 use std::time::{Duration, Instant};
 use zenoh::{Session, Wait};
 
@@ -173,37 +174,76 @@ pub struct GraphArgs {
 pub fn graph(args: GraphArgs) -> Result<()> {
     let mut out = std::io::stdout().lock();
     if let Some(name) = &args.schema {
-        let known = || {
-            let names: Vec<&str> = lida_graph::MessageType::ALL
-                .iter()
-                .map(|t| t.name())
-                .collect();
-            names.join(", ")
-        };
-        let schema = lida_graph::MessageType::from_name(name)
-            .ok_or_else(|| {
-                anyhow!(
-                    "--schema `{name}`: no such message type (one of {})",
-                    known()
-                )
-            })?
-            .schema()
-            .ok_or_else(|| anyhow!("--schema `{name}`: this type has no generated schema"))?;
-        writeln!(out, "{}", serde_json::to_string_pretty(&schema)?)?;
-        return Ok(());
+        return write_schema(&mut out, name);
     }
     if let Some(file) = &args.graph {
-        let graph = lida_config::load_graph(file)?;
-        if !args.dot {
-            writeln!(out, "graph {}", graph.path().display())?;
-            write!(out, "{}", graph.config.describe())?;
-            writeln!(out, "\n# Graphviz DOT")?;
-        }
-        write!(out, "{}", graph.config.dot())?;
-        return Ok(());
+        return write_declared(&mut out, file, args.dot);
     }
+    write_live(&mut out, &args)
+}
+
+/// `lida graph --schema NAME`: the JSON Schema of the built-in message type `name`.
+fn write_schema(out: &mut impl Write, name: &str) -> Result<()> {
+    let known = || {
+        let names: Vec<&str> = lida_graph::MessageType::ALL
+            .iter()
+            .map(|t| t.name())
+            .collect();
+        names.join(", ")
+    };
+    let schema = lida_graph::MessageType::from_name(name)
+        .ok_or_else(|| {
+            anyhow!(
+                "--schema `{name}`: no such message type (one of {})",
+                known()
+            )
+        })?
+        .schema()
+        .ok_or_else(|| anyhow!("--schema `{name}`: this type has no generated schema"))?;
+    writeln!(out, "{}", serde_json::to_string_pretty(&schema)?)?;
+    Ok(())
+}
+
+/// `lida graph --graph FILE`: the graph as declared, described and then as DOT (only the DOT
+/// with `dot_only`).
+fn write_declared(out: &mut impl Write, file: &Path, dot_only: bool) -> Result<()> {
+    let graph = lida_config::load_graph(file)?;
+    if !dot_only {
+        writeln!(out, "graph {}", graph.path().display())?;
+        write!(out, "{}", graph.config.describe())?;
+        writeln!(out, "\n# Graphviz DOT")?;
+    }
+    write!(out, "{}", graph.config.dot())?;
+    Ok(())
+}
+
+/// The live runs at `args.connect`: each run's components and their inputs as text (unless
+/// `--dot`), then every run as one DOT graph, a cluster per run.
+fn write_live(out: &mut impl Write, args: &GraphArgs) -> Result<()> {
     let session = args.connect.open()?;
     let all = describe_all(&session)?;
+    let tokens = alive_tokens(&session)?;
+    let mut runs: BTreeMap<&str, Vec<(&str, &Value)>> = BTreeMap::new();
+    for ((run, component), d) in &all {
+        runs.entry(run).or_default().push((component, d));
+    }
+    let mut dot = String::from("digraph lida {\n  rankdir=LR;\n");
+    for (run, components) in &runs {
+        write_run(out, &mut dot, run, components, &tokens, !args.dot)?;
+    }
+    dot.push_str("}\n");
+    if runs.is_empty() && !args.dot {
+        writeln!(out, "no live run at {:?}", args.connect.connect)?;
+    }
+    if !args.dot {
+        writeln!(out, "\n# Graphviz DOT")?;
+    }
+    write!(out, "{dot}")?;
+    Ok(())
+}
+
+/// The liveliness tokens of every live component.
+fn alive_tokens(session: &Session) -> Result<Vec<String>> {
     let alive = session
         .liveliness()
         .get(keys::ALL_ALIVE)
@@ -216,82 +256,80 @@ pub fn graph(args: GraphArgs) -> Result<()> {
             tokens.push(sample.key_expr().as_str().to_owned());
         }
     }
-    let mut runs: BTreeMap<&str, Vec<(&str, &Value)>> = BTreeMap::new();
-    for ((run, component), d) in &all {
-        runs.entry(run).or_default().push((component, d));
+    Ok(tokens)
+}
+
+/// One live run: its components (alive or not, per `tokens`) and each input with the
+/// component producing it, as text to `out` when `text`, and as a DOT cluster added to `dot`.
+fn write_run(
+    out: &mut impl Write,
+    dot: &mut String,
+    run: &str,
+    components: &[(&str, &Value)],
+    tokens: &[String],
+    text: bool,
+) -> Result<()> {
+    if text {
+        writeln!(out, "run {run}")?;
     }
-    let mut dot = String::from("digraph lida {\n  rankdir=LR;\n");
-    for (run, components) in &runs {
-        if !args.dot {
-            writeln!(out, "run {run}")?;
-        }
-        dot.push_str(&format!(
-            "  subgraph \"cluster_{run}\" {{\n    label=\"run {run}\";\n"
-        ));
-        let producer_of: BTreeMap<&str, &str> = components
-            .iter()
-            .flat_map(|(c, d)| {
-                d["outputs"]
-                    .as_array()
-                    .into_iter()
-                    .flatten()
-                    .filter_map(move |o| o["key"].as_str().map(|k| (k, *c)))
-            })
-            .collect();
-        for (component, d) in components {
-            let live = tokens.iter().any(|t| t == &keys::alive(run, component));
-            if !args.dot {
-                writeln!(
-                    out,
-                    "  {component:<18} {} pid {}",
-                    if live { "alive" } else { "NOT ALIVE" },
-                    d["pid"]
-                )?;
-            }
-            dot.push_str(&format!(
-                "    \"{run}/{component}\" [label=\"{component}\"{}];\n",
-                if live { "" } else { ", style=dashed" }
-            ));
-            for input in d["inputs"]
+    dot.push_str(&format!(
+        "  subgraph \"cluster_{run}\" {{\n    label=\"run {run}\";\n"
+    ));
+    let producer_of: BTreeMap<&str, &str> = components
+        .iter()
+        .flat_map(|(c, d)| {
+            d["outputs"]
                 .as_array()
                 .into_iter()
                 .flatten()
-                .filter_map(Value::as_str)
-            {
-                if let Some(from) = producer_of.get(input) {
-                    let port = input.rsplit('/').next().unwrap_or_default();
-                    let shm = d["shm_inputs"]
-                        .as_array()
-                        .is_some_and(|a| a.iter().any(|k| k.as_str() == Some(input)));
-                    if !args.dot {
-                        // Components of one process: Zenoh's in-session delivery.
-                        let same_process = components
-                            .iter()
-                            .any(|(c, p)| c == from && p["pid"] == d["pid"]);
-                        let via = match (shm, same_process) {
-                            (true, _) => "shared memory",
-                            (false, true) => "zenoh, in process",
-                            (false, false) => "zenoh",
-                        };
-                        writeln!(out, "    ← {from}/{port} ({via})")?;
-                    }
-                    // Shared-memory edges bold; Zenoh ones plain.
-                    dot.push_str(&format!(
-                        "    \"{run}/{from}\" -> \"{run}/{component}\" [label=\"{port}\"{}];\n",
-                        if shm { ", style=bold" } else { "" }
-                    ));
+                .filter_map(move |o| o["key"].as_str().map(|k| (k, *c)))
+        })
+        .collect();
+    for (component, d) in components {
+        let live = tokens.iter().any(|t| t == &keys::alive(run, component));
+        if text {
+            writeln!(
+                out,
+                "  {component:<18} {} pid {}",
+                if live { "alive" } else { "NOT ALIVE" },
+                d["pid"]
+            )?;
+        }
+        dot.push_str(&format!(
+            "    \"{run}/{component}\" [label=\"{component}\"{}];\n",
+            if live { "" } else { ", style=dashed" }
+        ));
+        for input in d["inputs"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(Value::as_str)
+        {
+            if let Some(from) = producer_of.get(input) {
+                let port = input.rsplit('/').next().unwrap_or_default();
+                let shm = d["shm_inputs"]
+                    .as_array()
+                    .is_some_and(|a| a.iter().any(|k| k.as_str() == Some(input)));
+                if text {
+                    // Components of one process: Zenoh's in-session delivery.
+                    let same_process = components
+                        .iter()
+                        .any(|(c, p)| c == from && p["pid"] == d["pid"]);
+                    let via = match (shm, same_process) {
+                        (true, _) => "shared memory",
+                        (false, true) => "zenoh, in process",
+                        (false, false) => "zenoh",
+                    };
+                    writeln!(out, "    ← {from}/{port} ({via})")?;
                 }
+                // Shared-memory edges bold; Zenoh ones plain.
+                dot.push_str(&format!(
+                    "    \"{run}/{from}\" -> \"{run}/{component}\" [label=\"{port}\"{}];\n",
+                    if shm { ", style=bold" } else { "" }
+                ));
             }
         }
-        dot.push_str("  }\n");
     }
-    dot.push_str("}\n");
-    if runs.is_empty() && !args.dot {
-        writeln!(out, "no live run at {:?}", args.connect.connect)?;
-    }
-    if !args.dot {
-        writeln!(out, "\n# Graphviz DOT")?;
-    }
-    write!(out, "{dot}")?;
+    dot.push_str("  }\n");
     Ok(())
 }
