@@ -6,11 +6,12 @@ use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use lida_core::RunId;
-use lida_core::config::AgentConfig;
+use lida_core::config::{AgentConfig, WorldConfig};
 use lida_experiment::{ConditionResult, Protocol as OutputProtocol, RunRecord};
 use lida_runtime::{Protocol, RunReport, run_in_process};
 use rayon::prelude::*;
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// Arguments of `lida experiment`.
 #[derive(Args, Debug)]
@@ -50,59 +51,11 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     let configs = defaults::Configs::default();
     let world = configs.load_world(&args.world)?;
     lida_config::validate_world(&world).map_err(|e| configs.shown(e))?;
-    let paths: Vec<PathBuf> = if args.agents.is_empty() {
-        defaults::conditions().map(defaults::condition).collect()
-    } else {
-        args.agents.clone()
-    };
-    let mut agents: Vec<AgentConfig> = Vec::with_capacity(paths.len());
-    for path in &paths {
-        let agent = configs.load_agent(path)?;
-        lida_config::validate_agent(&agent, &world.config).map_err(|e| configs.shown(e))?;
-        if agents.iter().any(|a| a.name == agent.config.name) {
-            anyhow::bail!(
-                "two agents are named `{}` ({}): condition names must differ",
-                agent.config.name,
-                path.display()
-            );
-        }
-        agents.push(agent.config);
-    }
+    let agents = load_agents(&configs, &args.agents, &world.config)?;
     let tasks: Vec<(usize, u64)> = (0..agents.len())
         .flat_map(|c| (0..u64::from(args.seeds)).map(move |s| (c, args.first_seed + s)))
         .collect();
-    let progress = ProgressBar::new(tasks.len() as u64).with_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs ({eta} left) {msg}",
-        )
-        .context("progress bar template")?,
-    );
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0))
-        .build()
-        .context("starting worker threads")?;
-    let started = std::time::Instant::now();
-    let reports: Vec<Result<RunReport>> = pool.install(|| {
-        tasks
-            .par_iter()
-            .map(|&(c, seed)| {
-                let protocol = Protocol {
-                    run_id: RunId::new(format!("experiment-{}-{seed}", agents[c].name)),
-                    seed,
-                    trials: args.trials,
-                    steps: args.steps,
-                    sample_every: args.sample_every,
-                    ..Protocol::default()
-                };
-                let report = run_in_process(&agents[c], &world.config, &protocol, &mut ())
-                    .with_context(|| format!("condition {} seed {seed}", agents[c].name));
-                progress.inc(1);
-                report
-            })
-            .collect()
-    });
-    progress.finish_and_clear();
-    let elapsed = started.elapsed();
+    let (reports, elapsed) = run_tasks(&args, &agents, &world.config, &tasks)?;
     let mut conditions: Vec<ConditionResult> = agents
         .iter()
         .map(|a| ConditionResult {
@@ -140,6 +93,76 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     );
     print!("{}", lida_experiment::render_table(&summary));
     Ok(())
+}
+
+/// The conditions: the agent configs at `paths` (default: the paper's six), each validated
+/// against `world`, with distinct names.
+fn load_agents(
+    configs: &defaults::Configs,
+    paths: &[PathBuf],
+    world: &WorldConfig,
+) -> Result<Vec<AgentConfig>> {
+    let paths: Vec<PathBuf> = if paths.is_empty() {
+        defaults::conditions().map(defaults::condition).collect()
+    } else {
+        paths.to_vec()
+    };
+    let mut agents: Vec<AgentConfig> = Vec::with_capacity(paths.len());
+    for path in &paths {
+        let agent = configs.load_agent(path)?;
+        lida_config::validate_agent(&agent, world).map_err(|e| configs.shown(e))?;
+        if agents.iter().any(|a| a.name == agent.config.name) {
+            anyhow::bail!(
+                "two agents are named `{}` ({}): condition names must differ",
+                agent.config.name,
+                path.display()
+            );
+        }
+        agents.push(agent.config);
+    }
+    Ok(agents)
+}
+
+/// Runs every (condition, seed) of `tasks` in process, in parallel on `args.jobs` threads
+/// with a progress bar: the reports in task order, and the time they took together.
+fn run_tasks(
+    args: &ExperimentArgs,
+    agents: &[AgentConfig],
+    world: &WorldConfig,
+    tasks: &[(usize, u64)],
+) -> Result<(Vec<Result<RunReport>>, Duration)> {
+    let progress = ProgressBar::new(tasks.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs ({eta} left) {msg}",
+        )
+        .context("progress bar template")?,
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()
+        .context("starting worker threads")?;
+    let started = std::time::Instant::now();
+    let reports: Vec<Result<RunReport>> = pool.install(|| {
+        tasks
+            .par_iter()
+            .map(|&(c, seed)| {
+                let protocol = Protocol {
+                    run_id: RunId::new(format!("experiment-{}-{seed}", agents[c].name)),
+                    seed,
+                    trials: args.trials,
+                    steps: args.steps,
+                    sample_every: args.sample_every,
+                    ..Protocol::default()
+                };
+                let report = run_in_process(&agents[c], world, &protocol, &mut ())
+                    .with_context(|| format!("condition {} seed {seed}", agents[c].name));
+                progress.inc(1);
+                report
+            })
+            .collect()
+    });
+    progress.finish_and_clear();
+    Ok((reports, started.elapsed()))
 }
 
 fn record(condition: &str, seed: u64, report: &RunReport) -> RunRecord {
