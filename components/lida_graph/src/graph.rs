@@ -8,8 +8,13 @@ use lida_core::InvalidConfig;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+/// The `<component>` of the runtime's control keys (`lida/<run>/control/<what>`: start, stop).
+pub const CONTROL: &str = "control";
+/// The `<component>` of the channels a recorder draws for Foxglove (`lida/<run>/foxglove/..`).
+pub const FOXGLOVE: &str = "foxglove";
+
 /// Names a component may not take: they are keys of the runtime itself.
-pub const RESERVED_NAMES: &[&str] = &["control", "launcher", "recorder", "alive", "foxglove"];
+pub const RESERVED_NAMES: &[&str] = &[CONTROL, "launcher", "recorder", "alive", FOXGLOVE];
 
 /// The type on a port: one of the table's, or an external component's own.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
