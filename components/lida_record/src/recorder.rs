@@ -1,7 +1,9 @@
 //! The MCAP writer of a run.
 
-use crate::schemas::schema_for_port;
+use crate::route::{Route, Routes};
+use crate::schemas::Drawing;
 use lida_core::{MotorCommand, RewardEvent, SensorFrame, SubstepFrame};
+use lida_graph::{ComponentKind, Graph, ports};
 use lida_runtime::{CycleMessages, Observer, TrialReport};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -24,6 +26,9 @@ pub struct RunInfo {
     pub git_revision: String,
     /// Which placement recorded it (`in-process`, `distributed`).
     pub placement: String,
+    /// The run's component graph (`None`: the paper's, built in): its instance names make
+    /// the keys, and the types of its ports the channels' schemas.
+    pub graph: Option<Arc<Graph>>,
 }
 
 /// A recording could not be written.
@@ -77,9 +82,11 @@ struct Channel {
 pub struct Recorder {
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
-    schemas: HashMap<String, u16>,
+    /// Schema ids by (name, schema): an external may declare its own schema for a type name.
+    schemas: HashMap<(String, String), u16>,
     channels: HashMap<String, Channel>,
-    run_id: String,
+    /// The run's keys, decoded against its graph.
+    routes: Routes,
     last_time: u64,
     messages: u64,
     error: Option<RecordError>,
@@ -91,19 +98,37 @@ pub struct Recorder {
     scene_buffer: Vec<u8>,
     /// Reused for each substep frame's and transform's JSON.
     json_buffer: Vec<u8>,
-    /// The keys of derived channels, made once: substep frames, and the scene and transform
-    /// of the last frame key seen (with that key's run prefix).
-    substeps_key: String,
-    drawn_keys: Option<DrawnKeys>,
-    /// The key of each (component, port) of an in-process cycle, made once.
-    cycle_keys: HashMap<(&'static str, &'static str), String>,
+    /// The keys the recorder writes on by itself, made once.
+    keys: OwnKeys,
+    /// The key of each (kind, port) of an in-process cycle, under the graph's instance names,
+    /// made once.
+    cycle_keys: HashMap<(ComponentKind, &'static str), String>,
 }
 
-/// The scene and transform keys that go with a frame key.
-struct DrawnKeys {
+/// The keys of the channels the recorder writes without being given the key.
+struct OwnKeys {
+    /// The environment's sensory frames.
     frame: String,
+    /// The environment's substep frames.
+    substeps: String,
+    /// The environment's trial ends (in process).
+    trial: String,
+    /// Foxglove's scene.
     scene: String,
+    /// Foxglove's robot transform.
     tf: String,
+}
+
+impl OwnKeys {
+    fn new(routes: &Routes) -> Self {
+        Self {
+            frame: routes.environment_key(&ports::ENVIRONMENT_FRAME),
+            substeps: routes.environment_key(&ports::ENVIRONMENT_SUBSTEPS),
+            trial: routes.environment_key(&ports::ENVIRONMENT_TRIAL),
+            scene: routes.drawing_key(Drawing::Scene),
+            tf: routes.drawing_key(Drawing::Tf),
+        }
+    }
 }
 
 impl Recorder {
@@ -145,12 +170,18 @@ impl Recorder {
                 metadata,
             })
             .map_err(mcap_err)?;
+        let graph = info
+            .graph
+            .clone()
+            .unwrap_or_else(|| Arc::new(lida_config::default_graph().config));
+        let routes = Routes::new(&info.run_id, graph);
         Ok(Self {
             path: path.to_owned(),
             writer,
             schemas: HashMap::new(),
             channels: HashMap::new(),
-            run_id: info.run_id.clone(),
+            keys: OwnKeys::new(&routes),
+            routes,
             last_time: 0,
             messages: 0,
             error: None,
@@ -160,8 +191,6 @@ impl Recorder {
                 .map(crate::foxglove::SceneWriter::new),
             scene_buffer: Vec::new(),
             json_buffer: Vec::new(),
-            substeps_key: format!("lida/{}/environment/substeps", info.run_id),
-            drawn_keys: None,
             cycle_keys: HashMap::new(),
         })
     }
@@ -181,26 +210,7 @@ impl Recorder {
         json: &[u8],
     ) -> Result<(), RecordError> {
         if !self.channels.contains_key(key) {
-            let mut parts = key.splitn(4, '/').skip(2);
-            let (component, port) = (parts.next().unwrap_or("?"), parts.next().unwrap_or("?"));
-            let (schema_name, schema) = schema_for_port(component, port);
-            let schema_id = match self.schemas.get(&schema_name) {
-                Some(id) => *id,
-                None => {
-                    let id = self
-                        .writer
-                        .add_schema(&schema_name, "jsonschema", schema.as_bytes())
-                        .map_err(|e| self.mcap_err(e))?;
-                    self.schemas.insert(schema_name, id);
-                    id
-                }
-            };
-            let id = self
-                .writer
-                .add_channel(schema_id, key, "json", &BTreeMap::new())
-                .map_err(|e| self.mcap_err(e))?;
-            self.channels
-                .insert(key.to_owned(), Channel { id, sequence: 0 });
+            self.add_channel(key)?;
         }
         let time = virtual_ns.unwrap_or(self.last_time).max(self.last_time);
         self.last_time = time;
@@ -224,6 +234,34 @@ impl Recorder {
         Ok(())
     }
 
+    /// The channel of `key`, with the schema of its port in the run's graph.
+    fn add_channel(&mut self, key: &str) -> Result<(), RecordError> {
+        let schema = self.routes.schema(key, self.routes.route(key));
+        let schema_id = match self.schemas.get(&schema) {
+            Some(id) => *id,
+            None => {
+                let id = self
+                    .writer
+                    .add_schema(&schema.0, "jsonschema", schema.1.as_bytes())
+                    .map_err(|e| self.mcap_err(e))?;
+                self.schemas.insert(schema, id);
+                id
+            }
+        };
+        let id = self
+            .writer
+            .add_channel(schema_id, key, "json", &BTreeMap::new())
+            .map_err(|e| self.mcap_err(e))?;
+        self.channels
+            .insert(key.to_owned(), Channel { id, sequence: 0 });
+        Ok(())
+    }
+
+    /// The run's keys, decoded against its graph.
+    pub fn routes(&self) -> &Routes {
+        &self.routes
+    }
+
     /// Writes the JSON message that arrived on `key` at virtual time `virtual_ns`; `None`: the
     /// time of the message's own stamp, or of the last message if it has none. A sensory frame
     /// also draws the Foxglove scene (it is parsed once, for both).
@@ -233,43 +271,53 @@ impl Recorder {
         virtual_ns: Option<u64>,
         json: &[u8],
     ) -> Result<(), RecordError> {
-        let frame = key
-            .ends_with("/environment/frame")
-            .then(|| serde_json::from_slice::<SensorFrame>(json).ok())
-            .flatten();
+        let route = self.routes.route(key);
+        self.write_routed(key, route, virtual_ns, json)
+    }
+
+    /// As [`Recorder::write`], for a key already decoded into `route`.
+    pub fn write_routed(
+        &mut self,
+        key: &str,
+        route: Route,
+        virtual_ns: Option<u64>,
+        json: &[u8],
+    ) -> Result<(), RecordError> {
+        let frame = match route {
+            Route::Frame => serde_json::from_slice::<SensorFrame>(json).ok(),
+            _ => None,
+        };
         let time = match &frame {
             Some(f) => virtual_ns.or(Some(f.stamp.virtual_ns)),
             None => virtual_ns.or_else(|| stamp_time(json)),
         };
         self.write_message(key, time, json)?;
         if let Some(frame) = frame {
-            self.frame_written(key, &frame)?;
+            self.frame_written(&frame)?;
         }
         Ok(())
     }
 
     /// Writes a sensory frame already at hand with its JSON (`json` must encode `frame`): as
-    /// [`Recorder::write`] on the frame's key, without parsing the JSON back.
-    pub fn write_frame(
-        &mut self,
-        key: &str,
-        frame: &SensorFrame,
-        json: &[u8],
-    ) -> Result<(), RecordError> {
-        self.write_message(key, Some(frame.stamp.virtual_ns), json)?;
-        self.frame_written(key, frame)
+    /// [`Recorder::write`] on the environment's frame key, without parsing the JSON back.
+    pub fn write_frame(&mut self, frame: &SensorFrame, json: &[u8]) -> Result<(), RecordError> {
+        let key = std::mem::take(&mut self.keys.frame);
+        let written = self.write_message(&key, Some(frame.stamp.virtual_ns), json);
+        self.keys.frame = key;
+        written?;
+        self.frame_written(frame)
     }
 
     /// After a frame: its scene, and its stamp for the trial end.
-    fn frame_written(&mut self, frame_key: &str, frame: &SensorFrame) -> Result<(), RecordError> {
-        self.draw(frame_key, frame)?;
+    fn frame_written(&mut self, frame: &SensorFrame) -> Result<(), RecordError> {
+        self.draw(frame)?;
         self.last_stamp = frame.stamp.clone();
         Ok(())
     }
 
     /// The Foxglove scene and robot transform of a frame, on `lida/<run>/foxglove/{scene,tf}`
     /// (when the run info held the world).
-    fn draw(&mut self, frame_key: &str, frame: &SensorFrame) -> Result<(), RecordError> {
+    fn draw(&mut self, frame: &SensorFrame) -> Result<(), RecordError> {
         let Some(scenes) = &self.scenes else {
             return Ok(());
         };
@@ -286,37 +334,31 @@ impl Recorder {
                 frame.stamp.step
             );
         }
-        let keys = match self.drawn_keys.take() {
-            Some(keys) if keys.frame == frame_key => keys,
-            _ => {
-                let prefix = frame_key.trim_end_matches("/environment/frame");
-                DrawnKeys {
-                    frame: frame_key.to_owned(),
-                    scene: format!("{prefix}/foxglove/scene"),
-                    tf: format!("{prefix}/foxglove/tf"),
-                }
-            }
-        };
+        let (scene_key, tf_key) = (
+            std::mem::take(&mut self.keys.scene),
+            std::mem::take(&mut self.keys.tf),
+        );
         let t = Some(frame.stamp.virtual_ns);
         let written = self
-            .write_message(&keys.scene, t, &scene)
-            .and_then(|()| self.write_message(&keys.tf, t, &tf));
+            .write_message(&scene_key, t, &scene)
+            .and_then(|()| self.write_message(&tf_key, t, &tf));
         (self.scene_buffer, self.json_buffer) = (scene, tf);
-        self.drawn_keys = Some(keys);
+        (self.keys.scene, self.keys.tf) = (scene_key, tf_key);
         written
     }
 
-    /// Writes every message of an in-process cycle on the key its node would publish it on.
+    /// Writes every message of an in-process cycle on the key its node would publish it on:
+    /// under the name of its kind's instance in the run's graph.
     pub fn write_cycle(&mut self, messages: &CycleMessages) -> Result<(), RecordError> {
         let virtual_ns = Some(messages.virtual_ns());
         let mut result = Ok(());
         let mut keys = std::mem::take(&mut self.cycle_keys);
         let encoded = messages.encode(&mut |spec, json| {
             if result.is_ok() {
-                let (component, port) = (spec.kind.name(), spec.name);
+                let routes = &self.routes;
                 let key = keys
-                    .entry((component, port))
-                    .or_insert_with(|| format!("lida/{}/{component}/{port}", self.run_id));
+                    .entry((spec.kind, spec.name))
+                    .or_insert_with(|| routes.key(routes.graph().name_of(spec.kind), spec.name));
                 result = self.write_message(key, virtual_ns, json);
             }
         });
@@ -328,11 +370,10 @@ impl Recorder {
             });
         }
         result?;
-        let frame_key = format!("lida/{}/environment/frame", self.run_id);
-        self.frame_written(&frame_key, &messages.frame)
+        self.frame_written(&messages.frame)
     }
 
-    /// Writes one substep frame on `lida/<run>/environment/substeps`.
+    /// Writes one substep frame on the environment's `substeps` key.
     pub fn write_substep(&mut self, frame: &SubstepFrame) -> Result<(), RecordError> {
         let mut json = std::mem::take(&mut self.json_buffer);
         json.clear();
@@ -343,9 +384,9 @@ impl Recorder {
                 reason: format!("encoding a substep frame: {e}"),
             });
         }
-        let key = std::mem::take(&mut self.substeps_key);
+        let key = std::mem::take(&mut self.keys.substeps);
         let written = self.write_message(&key, Some(frame.stamp.virtual_ns), &json);
-        (self.substeps_key, self.json_buffer) = (key, json);
+        (self.keys.substeps, self.json_buffer) = (key, json);
         written
     }
 
@@ -392,7 +433,7 @@ impl Observer for Recorder {
 
     fn on_trial_end(&mut self, trial: &TrialReport) {
         // The same message as the distributed environment's `environment/trial` (TrialEnd).
-        let key = format!("lida/{}/environment/trial", self.run_id);
+        let key = self.keys.trial.clone();
         #[derive(serde::Serialize)]
         struct TrialEnd<'a> {
             stamp: &'a lida_core::Stamp,

@@ -1,42 +1,50 @@
-//! The JSON schema of the messages on each port: the port table's message type, its schema
-//! generated from the Rust type.
+//! The JSON schemas of the channels: a port's message type from the port table, its schema
+//! generated from the Rust type; Foxglove's own; an "object" for the rest. Which type a channel
+//! carries is the run's graph's to say ([`crate::Routes::schema`]).
 
-use lida_graph::{ComponentKind, Direction, MessageType};
+use lida_graph::MessageType;
 use schemars::schema_for;
 
-/// The Foxglove channels a recorder derives from the frames, by their last key chunk.
-pub const FOXGLOVE_SCENE: &str = "scene";
-/// The robot's transform channel.
-pub const FOXGLOVE_TF: &str = "tf";
+/// A channel the recorder draws from the frames for Foxglove, on `lida/<run>/foxglove/<port>`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Drawing {
+    /// The arena, boxes, robot and rays (`foxglove.SceneUpdate`).
+    Scene,
+    /// The robot's transform (`foxglove.FrameTransform`).
+    Tf,
+}
 
-/// (schema name, JSON schema) of the messages on `component/port`: the built-in kind's port
-/// of that name (the default graph's instance names are the kinds'), Foxglove's channels, or
-/// an object for anything else (trial ends, reports, stats, external components' ports).
-pub fn schema_for_port(component: &str, port: &str) -> (String, String) {
-    let message = ComponentKind::from_name(component)
-        .and_then(|kind| kind.port(Direction::Output, port))
-        .map(|spec| spec.message);
-    if let Some(message) = message {
-        return schema_of(message);
+impl Drawing {
+    /// The last chunk of its key.
+    pub fn port(self) -> &'static str {
+        match self {
+            Drawing::Scene => "scene",
+            Drawing::Tf => "tf",
+        }
     }
-    let foxglove = match (component, port) {
-        ("foxglove", FOXGLOVE_SCENE) => Some((
+
+    /// The drawing whose key ends in `port`.
+    pub fn from_port(port: &str) -> Option<Self> {
+        [Drawing::Scene, Drawing::Tf]
+            .into_iter()
+            .find(|d| d.port() == port)
+    }
+}
+
+/// (schema name, JSON schema) of a Foxglove channel.
+pub fn drawing_schema(drawing: Drawing) -> (String, String) {
+    let (name, schema) = match drawing {
+        Drawing::Scene => (
             "foxglove.SceneUpdate",
             schema_for!(crate::foxglove::SceneUpdate),
-        )),
-        ("foxglove", FOXGLOVE_TF) => Some((
+        ),
+        Drawing::Tf => (
             "foxglove.FrameTransform",
             schema_for!(crate::foxglove::FrameTransform),
-        )),
-        _ => None,
-    };
-    match foxglove {
-        Some((name, schema)) => (
-            name.to_owned(),
-            serde_json::to_string(&schema).unwrap_or_else(|_| "{}".into()),
         ),
-        None => object(format!("lida.{component}.{port}")),
-    }
+    };
+    let schema = serde_json::to_string(&schema).unwrap_or_else(|_| "{}".into());
+    (name.to_owned(), schema)
 }
 
 /// (schema name, JSON schema) of a built-in message type.
@@ -49,7 +57,7 @@ pub fn schema_of(message: MessageType) -> (String, String) {
 }
 
 /// A schema that says only "an object", for types without a generated one.
-fn object(name: String) -> (String, String) {
+pub(crate) fn object(name: String) -> (String, String) {
     let schema = serde_json::json!({"title": name, "type": "object"}).to_string();
     (name, schema)
 }

@@ -5,12 +5,13 @@ use crate::priority::{Priority, PriorityControl};
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use lida_config::Loaded;
-use lida_core::SubstepFrame;
 use lida_core::config::{AgentConfig, WorldConfig};
-use lida_graph::{ComponentKind, Graph, PortRef, ports};
+use lida_graph::{Graph, PortRef, ports};
 use lida_node::frames::{sensor_frame, substep_message};
 use lida_node::launcher::DEFAULT_ENDPOINT;
-use lida_record::{Recorder, RunInfo};
+use lida_record::{
+    FrameSource, LiveFrame, LiveRecorder, PortSource, Recorder, Route, Routes, RunInfo, SourceError,
+};
 use lida_runtime::Protocol;
 use lida_transport::frames::{FLAG_CYCLE, RawFrame};
 use lida_transport::{SessionOptions, keys};
@@ -31,11 +32,12 @@ fn git_revision() -> String {
         .unwrap_or_default()
 }
 
-/// What a recording says about its run.
+/// What a recording says about its run, whose component graph is `graph`.
 pub fn run_info(
     protocol: &Protocol,
     agent: &Loaded<AgentConfig>,
     world: &Loaded<WorldConfig>,
+    graph: &Graph,
     placement: &str,
 ) -> RunInfo {
     RunInfo {
@@ -45,6 +47,7 @@ pub fn run_info(
         world_config: toml::to_string(&world.config).unwrap_or_default(),
         git_revision: git_revision(),
         placement: placement.to_owned(),
+        graph: Some(Arc::new(graph.clone())),
     }
 }
 
@@ -151,9 +154,6 @@ pub struct RecordArgs {
     priority: Priority,
 }
 
-/// How often the live recorder drains what its subscription received.
-const DRAIN_PERIOD: Duration = Duration::from_millis(5);
-
 /// Runs `lida record` until Ctrl-C (or until the run's environment publishes its report).
 pub fn record(args: RecordArgs) -> Result<()> {
     // Before any thread starts, so that every thread of the recorder inherits it.
@@ -162,72 +162,17 @@ pub fn record(args: RecordArgs) -> Result<()> {
     // node that has seen the recorder's token also knows its subscription.
     let session = lida_transport::open(&SessionOptions::peer(args.connect.clone()))
         .with_context(|| format!("connecting to {:?}", args.connect))?;
-    let mut info = RunInfo {
-        run_id: args.run_id.clone(),
-        seed: args.seed,
-        placement: "distributed (lida record)".into(),
-        git_revision: git_revision(),
-        ..RunInfo::default()
-    };
-    if let (Some(agent), Some(world)) = (&args.agent, &args.world) {
-        let (agent, world) = lida_config::load_pair(agent, world)?;
-        info.agent_config = toml::to_string(&agent.config).unwrap_or_default();
-        info.world_config = toml::to_string(&world.config).unwrap_or_default();
-    }
-    let mut recorder = Recorder::create(&args.output, &info)?;
-    let (tx, rx) = std::sync::mpsc::channel::<(String, Vec<u8>)>();
-    let key = keys::run_all(&args.run_id);
-    let graph = lida_config::graph_or_default(args.graph.as_deref())?.config;
+    let graph = Arc::new(lida_config::graph_or_default(args.graph.as_deref())?.config);
+    let recorder = Recorder::create(&args.output, &live_info(&args, graph.clone())?)?;
     let shm_ports = parse_ports(&graph, &args.shm_ports)?;
     let zenoh_keys = if shm_ports.is_empty() && !args.shm_frames {
-        vec![key.clone()]
+        vec![keys::run_all(&args.run_id)]
     } else {
-        keys_not_on_shm(&args.run_id, &graph, &shm_ports, args.shm_frames)
+        keys_not_on_shm(recorder.routes(), &shm_ports, args.shm_frames)
     };
-    let mut subscribers = Vec::with_capacity(zenoh_keys.len());
-    for key in &zenoh_keys {
-        let tx = tx.clone();
-        let subscriber = session
-            .declare_subscriber(key)
-            .callback(move |s| {
-                let _ = tx.send((
-                    s.key_expr().as_str().to_owned(),
-                    s.payload().to_bytes().into_owned(),
-                ));
-            })
-            .wait()
-            .map_err(|e| anyhow!("subscribe {key}: {e}"))?;
-        subscribers.push(subscriber);
-    }
-    drop(tx);
-    let port_names: Vec<(&str, &str)> = shm_ports
-        .iter()
-        .map(|p| (p.component.as_str(), p.port.as_str()))
-        .collect();
-    let port_keys: Vec<String> = port_names
-        .iter()
-        .map(|(k, p)| keys::data(&args.run_id, k, p))
-        .collect();
-    let ports = if shm_ports.is_empty() {
-        None
-    } else {
-        Some(
-            lida_transport::ports::ShmInbox::open_polling(&args.run_id, &port_names)
-                .map_err(|e| anyhow!("ports over iceoryx2: {e}"))?,
-        )
-    };
-    let frames = if args.shm_frames {
-        Some(
-            lida_transport::frames::FrameSubscriber::open_polling(&args.run_id)
-                .map_err(|e| anyhow!("substep frames over iceoryx2: {e}"))?,
-        )
-    } else {
-        None
-    };
-    let run_id = lida_core::RunId::new(args.run_id.clone());
-    let environment = graph.name_of(ComponentKind::Environment);
-    let substeps_key = keys::data(&args.run_id, environment, ports::ENVIRONMENT_SUBSTEPS.name);
-    let frame_key = keys::data(&args.run_id, environment, ports::ENVIRONMENT_FRAME.name);
+    let (tx, bus) = std::sync::mpsc::channel::<(String, Vec<u8>)>();
+    let _subscribers = subscribe(&session, &zenoh_keys, tx)?;
+    let live = live_sources(LiveRecorder::new(recorder, bus), &args, &shm_ports)?;
     // Announce only once subscribed: a launcher waits for this token before starting the run.
     let alive = keys::alive(&args.run_id, "recorder");
     let _token = session
@@ -239,87 +184,12 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
-    let report_key = keys::data(&args.run_id, environment, ports::ENVIRONMENT_REPORT.name);
     eprintln!(
-        "recording {key} to {} (Ctrl-C to stop)",
+        "recording {} to {} (Ctrl-C to stop)",
+        keys::run_all(&args.run_id),
         args.output.display()
     );
-    // After the report, messages of the last cycle may still be on their way from other
-    // publishers (no order holds across publishers): drain until the bus is quiet.
-    // The loop wakes on a timer and drains whatever arrived, rather than on every message: a
-    // blocking receive would wake this thread ~11 times a cycle, on cores the run needs.
-    let mut reported = false;
-    let mut quiet_since = std::time::Instant::now();
-    while !stop.load(Ordering::Relaxed) {
-        std::thread::sleep(DRAIN_PERIOD);
-        let mut drained = 0usize;
-        loop {
-            match rx.try_recv() {
-                Ok((key, payload)) => {
-                    drained += 1;
-                    if key.contains("/control/") {
-                        continue;
-                    }
-                    if key == substeps_key {
-                        // Raw frames (Zenoh placement): recorded as JSON like every message.
-                        // A replay republishes them as JSON: kept as they are.
-                        match RawFrame::from_bytes(&payload) {
-                            Ok(raw) => recorder.write_substep(&substep_message(&raw, &run_id))?,
-                            Err(_) if serde_json::from_slice::<SubstepFrame>(&payload).is_ok() => {
-                                recorder.write(&key, None, &payload)?
-                            }
-                            Err(e) => {
-                                tracing::warn!("{key}: not a substep frame, not recorded: {e}")
-                            }
-                        }
-                        continue;
-                    }
-                    recorder.write(&key, None, &payload)?;
-                    reported |= key == report_key;
-                }
-                Err(std::sync::mpsc::TryRecvError::Empty) => break,
-                Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                    // Cannot happen while the subscriber lives; finish the file anyway.
-                    stop.store(true, Ordering::Relaxed);
-                    break;
-                }
-            }
-        }
-        if let Some(ports) = &ports {
-            let mut written = Ok(());
-            drained += ports
-                .drain(&mut |index, payload| {
-                    if written.is_ok() {
-                        written = recorder.write(&port_keys[index], None, payload);
-                    }
-                })
-                .map_err(|e| anyhow!("ports over iceoryx2: {e}"))?;
-            written?;
-        }
-        if let Some(frames) = &frames {
-            while let Some(raw) = frames
-                .try_receive()
-                .map_err(|e| anyhow!("substep frames over iceoryx2: {e}"))?
-            {
-                if raw.flags & FLAG_CYCLE == 0 {
-                    recorder.write_substep(&substep_message(&raw, &run_id))?;
-                } else {
-                    // The cycle frame carries every field exactly: its JSON is the bytes
-                    // the environment puts on Zenoh.
-                    let frame = sensor_frame(&raw, &run_id);
-                    let json = lida_transport::encode(&frame);
-                    recorder.write_frame(&frame_key, &frame, &json)?;
-                }
-            }
-        }
-        priority.drained(drained);
-        if drained > 0 {
-            quiet_since = std::time::Instant::now();
-        } else if reported && quiet_since.elapsed() >= Duration::from_millis(300) {
-            break;
-        }
-    }
-    let n = recorder.finish()?;
+    let n = live.run(&stop, &mut |n| priority.drained(n))?;
     let cpus: Vec<String> = lida_node::launcher::allowed_cpus()
         .iter()
         .map(usize::to_string)
@@ -331,6 +201,115 @@ pub fn record(args: RecordArgs) -> Result<()> {
         cpus.join(",")
     );
     Ok(())
+}
+
+/// What a live recording says about its run: the arguments, and the configs if given.
+fn live_info(args: &RecordArgs, graph: Arc<Graph>) -> Result<RunInfo> {
+    let mut info = RunInfo {
+        run_id: args.run_id.clone(),
+        seed: args.seed,
+        placement: "distributed (lida record)".into(),
+        git_revision: git_revision(),
+        graph: Some(graph),
+        ..RunInfo::default()
+    };
+    if let (Some(agent), Some(world)) = (&args.agent, &args.world) {
+        let (agent, world) = lida_config::load_pair(agent, world)?;
+        info.agent_config = toml::to_string(&agent.config).unwrap_or_default();
+        info.world_config = toml::to_string(&world.config).unwrap_or_default();
+    }
+    Ok(info)
+}
+
+/// Subscribes to `keys`, each sample going to `tx` as `(key, payload)`.
+fn subscribe(
+    session: &zenoh::Session,
+    keys: &[String],
+    tx: std::sync::mpsc::Sender<(String, Vec<u8>)>,
+) -> Result<Vec<zenoh::pubsub::Subscriber<()>>> {
+    keys.iter()
+        .map(|key| {
+            let tx = tx.clone();
+            session
+                .declare_subscriber(key)
+                .callback(move |s| {
+                    let _ = tx.send((
+                        s.key_expr().as_str().to_owned(),
+                        s.payload().to_bytes().into_owned(),
+                    ));
+                })
+                .wait()
+                .map_err(|e| anyhow!("subscribe {key}: {e}"))
+        })
+        .collect()
+}
+
+/// The live recorder's sources besides its subscription: the ports and the frames over the
+/// run's iceoryx2 shared memory, and the raw substep frames over Zenoh.
+fn live_sources(
+    live: LiveRecorder,
+    args: &RecordArgs,
+    shm_ports: &[PortRef],
+) -> Result<LiveRecorder> {
+    let run_id = lida_core::RunId::new(args.run_id.clone());
+    let raw_run = run_id.clone();
+    let mut live = live.with_raw_substeps(Box::new(move |payload| {
+        RawFrame::from_bytes(payload)
+            .map(|raw| substep_message(&raw, &raw_run))
+            .map_err(|e| SourceError(e.to_string()))
+    }));
+    if !shm_ports.is_empty() {
+        let names: Vec<(&str, &str)> = shm_ports
+            .iter()
+            .map(|p| (p.component.as_str(), p.port.as_str()))
+            .collect();
+        let inbox = lida_transport::ports::ShmInbox::open_polling(&args.run_id, &names)
+            .map_err(|e| anyhow!("ports over iceoryx2: {e}"))?;
+        live = live.with_ports(Box::new(ShmPorts(inbox)), shm_ports);
+    }
+    if args.shm_frames {
+        let frames = lida_transport::frames::FrameSubscriber::open_polling(&args.run_id)
+            .map_err(|e| anyhow!("substep frames over iceoryx2: {e}"))?;
+        live = live.with_frames(Box::new(ShmFrames { frames, run_id }));
+    }
+    Ok(live)
+}
+
+/// The ports over iceoryx2 shared memory.
+struct ShmPorts(lida_transport::ports::ShmInbox);
+
+impl PortSource for ShmPorts {
+    fn drain(&mut self, each: &mut dyn FnMut(usize, &[u8])) -> Result<usize, SourceError> {
+        self.0
+            .drain(&mut |index, payload| each(index, payload))
+            .map_err(|e| SourceError(format!("ports over iceoryx2: {e}")))
+    }
+}
+
+/// The frames over iceoryx2 shared memory.
+struct ShmFrames {
+    frames: lida_transport::frames::FrameSubscriber,
+    run_id: lida_core::RunId,
+}
+
+impl FrameSource for ShmFrames {
+    fn try_next(&mut self) -> Result<Option<LiveFrame>, SourceError> {
+        let raw = self
+            .frames
+            .try_receive()
+            .map_err(|e| SourceError(format!("substep frames over iceoryx2: {e}")))?;
+        Ok(raw.map(|raw| {
+            if raw.flags & FLAG_CYCLE == 0 {
+                LiveFrame::Substep(substep_message(&raw, &self.run_id))
+            } else {
+                // The cycle frame carries every field exactly: its JSON is the bytes the
+                // environment puts on Zenoh.
+                let frame = sensor_frame(&raw, &self.run_id);
+                let json = lida_transport::encode(&frame);
+                LiveFrame::Cycle(frame, json)
+            }
+        }))
+    }
 }
 
 /// The CPU time (user and system) this process has used so far.
@@ -366,9 +345,8 @@ fn parse_ports(graph: &Graph, names: &[String]) -> Result<Vec<PortRef>> {
 /// The keys a recorder reading `shm` (and, with `frames`, the frames) from shared memory
 /// subscribes to on Zenoh: every other port of the graph, the environment's substep frames
 /// and every component's stats.
-fn keys_not_on_shm(run: &str, graph: &Graph, shm: &[PortRef], frames: bool) -> Vec<String> {
-    let environment = graph.name_of(ComponentKind::Environment);
-    let substeps = ports::ENVIRONMENT_SUBSTEPS.name;
+fn keys_not_on_shm(routes: &Routes, shm: &[PortRef], frames: bool) -> Vec<String> {
+    let graph = routes.graph();
     let mut keys: Vec<String> = graph
         .instances
         .iter()
@@ -378,18 +356,19 @@ fn keys_not_on_shm(run: &str, graph: &Graph, shm: &[PortRef], frames: bool) -> V
                 port: o.port.clone(),
             })
         })
-        .filter(|port| {
-            let frame = port.component == environment && port.port == ports::ENVIRONMENT_FRAME.name;
-            let substep = port.component == environment && port.port == substeps;
-            let from_shm = shm.contains(port) || (frames && frame) || substep;
-            !from_shm
+        .filter(|port| !shm.contains(port))
+        .map(|p| routes.key(&p.component, &p.port))
+        .filter(|key| match routes.route(key) {
+            // Subscribed to below, whatever the frames' transport.
+            Route::Substeps => false,
+            Route::Frame => !frames,
+            _ => true,
         })
-        .map(|p| keys::data(run, &p.component, &p.port))
         .collect();
     if !frames {
-        keys.push(keys::data(run, environment, substeps));
+        keys.push(routes.environment_key(&ports::ENVIRONMENT_SUBSTEPS));
     }
-    keys.push(keys::data(run, "*", ports::STATS_PORT));
+    keys.push(routes.key("*", ports::STATS_PORT));
     keys
 }
 

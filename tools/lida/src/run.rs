@@ -63,7 +63,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let mut recorder = match &args.record {
         Some(path) => Some(lida_record::BackgroundRecorder::create(
             path,
-            &crate::record::run_info(&protocol, &agent, &world, "in-process"),
+            &crate::record::run_info(&protocol, &agent, &world, &graph.config, "in-process"),
         )?),
         None => None,
     };
