@@ -3,7 +3,8 @@
 usage: read_mcap.py FILE [--truncated]
 
 Validates every chunk's CRC, decodes every message as JSON, checks the schema encoding and
-the metadata, and prints {"counts": {topic: n}, "metadata": {...}, "schemas": [...]} as JSON.
+the metadata, and prints {"counts": {topic: n}, "metadata": {...}, "schemas": [...],
+"channels": {topic: {"schema": name, "schema_data": text}}, "sha256": {topic: digest}} as JSON.
 With --truncated (a recorder killed before finishing), reads the file as a stream and counts
 the messages of the chunks that were completely written.
 """
@@ -18,7 +19,7 @@ from mcap.records import Channel, Chunk, Message, Schema
 
 
 def read_finished(path):
-    counts, schemas, metadata, digests = {}, set(), {}, {}
+    counts, schemas, metadata, digests, channels = {}, set(), {}, {}, {}
     with open(path, "rb") as f:
         reader = make_reader(f, validate_crcs=True)
         for schema, channel, message in reader.iter_messages():
@@ -30,12 +31,17 @@ def read_finished(path):
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             digests.setdefault(channel.topic, hashlib.sha256()).update(message.data)
             schemas.add(schema.name)
+            channels.setdefault(
+                channel.topic,
+                {"schema": schema.name, "schema_data": schema.data.decode("utf-8")},
+            )
         for record in reader.iter_metadata():
             metadata[record.name] = record.metadata
     return {
         "counts": counts,
         "schemas": sorted(schemas),
         "metadata": metadata,
+        "channels": channels,
         "sha256": {t: d.hexdigest() for t, d in digests.items()},
     }
 

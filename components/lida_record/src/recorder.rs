@@ -455,7 +455,65 @@ impl Observer for Recorder {
 
 #[cfg(test)]
 mod tests {
-    use super::stamp_time;
+    use super::*;
+
+    #[test]
+    fn an_in_process_run_is_recorded_under_the_graphs_instance_names() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let text = std::fs::read_to_string(root.join("agent_configs/graphs/lida_cycle.toml"))
+            .unwrap()
+            .replace("name = \"environment\"", "name = \"world\"")
+            .replace("\"environment/frame\"", "\"world/frame\"");
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("renamed.toml"), text).unwrap();
+        let graph = lida_config::load_graph(dir.path().join("renamed.toml")).unwrap();
+        let (agent, world) = lida_config::load_pair(
+            root.join("agent_configs/dynamic.toml"),
+            root.join("world_configs/paper_arena.toml"),
+        )
+        .unwrap();
+        let protocol = lida_runtime::Protocol {
+            trials: 1,
+            steps: 5,
+            ..lida_runtime::Protocol::default()
+        };
+        let info = RunInfo {
+            run_id: protocol.run_id.to_string(),
+            world_config: toml::to_string(&world.config).unwrap(),
+            graph: Some(Arc::new(graph.config)),
+            ..RunInfo::default()
+        };
+        let path = dir.path().join("renamed.mcap");
+        let mut recorder = Recorder::create(&path, &info).unwrap();
+        lida_runtime::run_in_process(&agent.config, &world.config, &protocol, &mut recorder)
+            .unwrap();
+        recorder.finish().unwrap();
+        let channels: BTreeMap<String, String> = crate::inspect(&path)
+            .unwrap()
+            .channels
+            .into_iter()
+            .map(|c| (c.topic, c.schema))
+            .collect();
+        let run = &info.run_id;
+        for (port, schema) in [
+            ("world/frame", "lida.SensorFrame"),
+            ("world/substeps", "lida.SubstepFrame"),
+            ("world/trial", "lida.TrialEnd"),
+            ("pam/percept", "lida.Percept"),
+            ("foxglove/scene", "foxglove.SceneUpdate"),
+        ] {
+            let topic = format!("lida/{run}/{port}");
+            assert_eq!(
+                channels.get(&topic).map(String::as_str),
+                Some(schema),
+                "{topic}"
+            );
+        }
+        assert!(
+            !channels.keys().any(|t| t.contains("/environment/")),
+            "{channels:?}"
+        );
+    }
 
     #[test]
     fn stamp_time_reads_the_stamp_and_skips_the_rest() {

@@ -276,6 +276,31 @@ mod tests {
     }
 
     #[test]
+    fn an_external_port_has_its_declared_schema_file_not_its_types() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let schemas = root.join("tools/components/schemas");
+        let dir = tempfile::tempdir().unwrap();
+        let declared = r#"{"title": "declared by the test", "type": "object"}"#;
+        std::fs::write(dir.path().join("mine.json"), declared).unwrap();
+        let text = std::fs::read_to_string(root.join("agent_configs/graphs/python_attention.toml"))
+            .unwrap()
+            .replace("../../tools/components/schemas/coalition.json", "mine.json")
+            .replace(
+                "../../tools/components/schemas",
+                &schemas.display().to_string(),
+            );
+        let path = dir.path().join("graph.toml");
+        std::fs::write(&path, text).unwrap();
+        let graph = lida_config::load_graph(&path).unwrap().config;
+        let r = Routes::new("r1", Arc::new(graph));
+        let key = "lida/r1/attention/coalition";
+        assert_eq!(
+            r.schema(key, r.route(key)),
+            ("lida.Coalition".to_owned(), declared.to_owned())
+        );
+    }
+
+    #[test]
     fn an_external_port_has_its_declared_schema_file() {
         let r = routes("agent_configs/graphs/python_attention.toml");
         let key = "lida/r1/attention/coalition";

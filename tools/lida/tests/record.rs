@@ -228,6 +228,50 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
     }
 }
 
+#[test]
+fn an_external_components_channel_has_its_declared_schema_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("python_attention.mcap");
+    let graph = root().join("agent_configs/graphs/python_attention.toml");
+    let id = run_id("recpy");
+    succeed(
+        lida()
+            .arg("launch")
+            .arg("--graph")
+            .arg(&graph)
+            .args(["--run-id", &id, "--listen", &free_endpoint()])
+            .args(["--trials", "1", "--steps", "20", "--record"])
+            .arg(&file),
+    );
+    let read = python_read(&file, false);
+    let coalition = format!("lida/{id}/attention/coalition");
+    assert_eq!(read["counts"][&coalition], 21, "one coalition a cycle");
+    let declared =
+        std::fs::read_to_string(root().join("tools/components/schemas/coalition.json")).unwrap();
+    let channel = &read["channels"][&coalition];
+    assert_eq!(channel["schema"], "lida.Coalition", "{channel}");
+    assert_eq!(
+        channel["schema_data"].as_str(),
+        Some(declared.as_str()),
+        "the external's declared schema file, as it is"
+    );
+    // The file is pretty-printed; the recorder's generated schemas are compact JSON: the bytes
+    // tell which one the channel got.
+    let compact: serde_json::Value = serde_json::from_str(&declared).unwrap();
+    assert_ne!(
+        channel["schema_data"].as_str(),
+        Some(compact.to_string().as_str())
+    );
+    // The built-in components' channels keep their generated schemas.
+    let situation = &read["channels"][&format!("lida/{id}/csm/situation")];
+    assert_eq!(
+        situation["schema"], "lida.Stamped<Situation>",
+        "{situation}"
+    );
+    assert_eq!(read["counts"][&format!("lida/{id}/environment/frame")], 21);
+    assert_no_orphans(&id);
+}
+
 /// A long launched run to record from outside; stopped on drop.
 struct Live(std::process::Child);
 
