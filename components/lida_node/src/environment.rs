@@ -69,6 +69,31 @@ struct Publishers<'a> {
     report: zenoh::pubsub::Publisher<'a>,
 }
 
+impl Publishers<'static> {
+    /// The environment `name`'s publishers: its frames on the path `wiring` says, and its
+    /// frame, trial and report ports on Zenoh.
+    fn declare(
+        session: &Session,
+        run: &str,
+        name: &str,
+        wiring: &Wiring,
+    ) -> Result<Self, NodeError> {
+        let frames = match wiring.frames {
+            FramesMode::Shm => FrameSink::Shm(Box::new(FramePublisher::create(run)?)),
+            FramesMode::Zenoh => {
+                FrameSink::Zenoh(publisher(session, run, name, &ports::ENVIRONMENT_SUBSTEPS)?)
+            }
+        };
+        Ok(Self {
+            run: run.to_owned(),
+            frames,
+            frame: publisher(session, run, name, &ports::ENVIRONMENT_FRAME)?,
+            trial: publisher(session, run, name, &ports::ENVIRONMENT_TRIAL)?,
+            report: publisher(session, run, name, &ports::ENVIRONMENT_REPORT)?,
+        })
+    }
+}
+
 impl Publishers<'_> {
     /// Senses the world and publishes the cycle frame: over shared memory when that is the
     /// frame path, and always on Zenoh (`environment/frame`) for every other listener.
@@ -133,63 +158,15 @@ pub fn run_environment(
     // hand-off on the critical path. Until the lockstep exists (and in free-run) outputs go to
     // this thread's channel.
     let slot: Arc<Mutex<Option<EnvironmentLockstep>>> = Arc::new(Mutex::new(None));
-    let sink: Sink = {
-        let (slot, forward, tx) = (slot.clone(), channel_sink(&tx), Mutex::new(tx.clone()));
-        Arc::new(move |index, message| {
-            let Ok(mut guard) = slot.lock() else { return };
-            let Some(lockstep) = guard.as_mut() else {
-                drop(guard);
-                return forward(index, message);
-            };
-            let Message::Sms(out) = message else { return };
-            if lockstep.ended {
-                return;
-            }
-            let event = match lockstep.on_sms(&out) {
-                Ok(true) => Event::Finished,
-                Ok(false) => return,
-                Err(e) => Event::Failed(e),
-            };
-            // Finished or failed: the driver's work is over either way (it is dropped with the
-            // node, not here in the session's callback).
-            lockstep.ended = true;
-            if let Ok(tx) = tx.lock() {
-                let _ = tx.send(event);
-            }
-        })
-    };
+    let sink = lockstep_sink(&slot, &tx);
     let _inputs = subscribe_inputs(session, run, instance, &sink, wiring)?;
     let _inbox = Reader::inbox(run, instance, wiring, sink.clone(), tx.clone())?;
-    let frames = match wiring.frames {
-        FramesMode::Shm => FrameSink::Shm(Box::new(FramePublisher::create(run)?)),
-        FramesMode::Zenoh => {
-            FrameSink::Zenoh(publisher(session, run, name, &ports::ENVIRONMENT_SUBSTEPS)?)
-        }
-    };
-    let publishers = Publishers {
-        run: run.to_owned(),
-        frames,
-        frame: publisher(session, run, name, &ports::ENVIRONMENT_FRAME)?,
-        trial: publisher(session, run, name, &ports::ENVIRONMENT_TRIAL)?,
-        report: publisher(session, run, name, &ports::ENVIRONMENT_REPORT)?,
-    };
+    let publishers = Publishers::declare(session, run, name, wiring)?;
     let presence = Presence::watch(session, run)?;
     let _announced = announce(session, run, instance, wiring)?;
-    let protocol = loop {
-        match rx.recv().map_err(|_| NodeError::Closed)? {
-            Event::Start(p) => break p,
-            Event::Stop => return Ok(()),
-            Event::Input(..) => tracing::warn!("environment: SMS output before the start, ignored"),
-            Event::Failed(e) => return Err(e),
-            Event::Finished => {}
-        }
+    let Some(protocol) = wait_for_start(&rx, &publishers.run)? else {
+        return Ok(());
     };
-    if protocol.run_id.as_str() != publishers.run {
-        return Err(NodeError::WrongRun {
-            start: protocol.run_id.as_str().to_owned(),
-            node: publishers.run,
-        });
-    }
     presence.wait_for_all(
         wiring,
         &protocol.wait_for,
@@ -227,6 +204,58 @@ pub fn run_environment(
     }
     crate::node::publish_stats(session, run, name, steps - missed, missed);
     Ok(())
+}
+
+/// The sink of the environment's input (the SMS's outputs): once the lockstep is in `slot`,
+/// each output steps it in the delivering callback (no thread hand-off on the critical path);
+/// before that, and in free-run, outputs go to the node's channel.
+fn lockstep_sink(slot: &Arc<Mutex<Option<EnvironmentLockstep>>>, tx: &mpsc::Sender<Event>) -> Sink {
+    let (slot, forward, tx) = (slot.clone(), channel_sink(tx), Mutex::new(tx.clone()));
+    Arc::new(move |index, message| {
+        let Ok(mut guard) = slot.lock() else { return };
+        let Some(lockstep) = guard.as_mut() else {
+            drop(guard);
+            return forward(index, message);
+        };
+        let Message::Sms(out) = message else { return };
+        if lockstep.ended {
+            return;
+        }
+        let event = match lockstep.on_sms(&out) {
+            Ok(true) => Event::Finished,
+            Ok(false) => return,
+            Err(e) => Event::Failed(e),
+        };
+        // Finished or failed: the driver's work is over either way (it is dropped with the
+        // node, not here in the session's callback).
+        lockstep.ended = true;
+        if let Ok(tx) = tx.lock() {
+            let _ = tx.send(event);
+        }
+    })
+}
+
+/// Waits for the launcher's start of run `run` (`None`: stopped before it started).
+fn wait_for_start(
+    rx: &mpsc::Receiver<Event>,
+    run: &str,
+) -> Result<Option<lida_runtime::Protocol>, NodeError> {
+    let protocol = loop {
+        match rx.recv().map_err(|_| NodeError::Closed)? {
+            Event::Start(p) => break p,
+            Event::Stop => return Ok(None),
+            Event::Input(..) => tracing::warn!("environment: SMS output before the start, ignored"),
+            Event::Failed(e) => return Err(e),
+            Event::Finished => {}
+        }
+    };
+    if protocol.run_id.as_str() != run {
+        return Err(NodeError::WrongRun {
+            start: protocol.run_id.as_str().to_owned(),
+            node: run.to_owned(),
+        });
+    }
+    Ok(Some(protocol))
 }
 
 /// Waits until the lockstep driver has finished the run (`true`) or the launcher stops it

@@ -224,132 +224,15 @@ pub fn launch(
         None => open_router(options.listen.as_deref())?,
     };
     let (tx, rx) = mpsc::channel();
-    let alive_tx = tx.clone();
-    let alive_key = keys::alive_all(&run);
-    let _alive = session
-        .liveliness()
-        .declare_subscriber(&alive_key)
-        .history(true)
-        .callback(move |sample| {
-            let name = keys::component_of_alive(sample.key_expr().as_str()).to_owned();
-            let _ = alive_tx.send(match sample.kind() {
-                SampleKind::Put => LaunchEvent::Alive(name),
-                SampleKind::Delete => LaunchEvent::Dead(name),
-            });
-        })
-        .wait()
-        .map_err(|e| TransportError::declare("liveliness subscriber", &alive_key, e))?;
-    let _token = session
-        .liveliness()
-        .declare_token(keys::alive(&run, LAUNCHER))
-        .wait()
-        .map_err(|e| {
-            TransportError::declare("liveliness token", &keys::alive(&run, LAUNCHER), e)
-        })?;
-    let graph = &options.graph;
-    let env = graph.name_of(ComponentKind::Environment);
+    let _presence = Presence::declare(&session, &run, tx.clone())?;
     // A killed earlier run may have left iceoryx2 resources behind.
     match lida_transport::frames::cleanup_stale() {
         Ok(0) => {}
         Ok(n) => tracing::info!("removed {n} stale iceoryx2 node(s)"),
         Err(e) => tracing::warn!("iceoryx2 cleanup: {e}"),
     }
-    // The SMS's outputs: from shared memory when they travel there (polled, so the SMS wakes
-    // no one for the launcher and its Zenoh copy has no subscriber), else over Zenoh.
-    let sms_output = command_source(graph);
-    let shm_ports = options.placement.local_shm_ports(graph);
-    let (_sms_reader, _sms_sub) = if shm_ports.contains(&sms_output) {
-        (Some(read_sms_outputs(&run, &sms_output, tx.clone())?), None)
-    } else {
-        let key = keys::data(&run, &sms_output.component, &sms_output.port);
-        (
-            None,
-            Some(subscribe(&session, key, tx.clone(), LaunchEvent::Sms)?),
-        )
-    };
-    let _subs = [
-        subscribe(
-            &session,
-            keys::data(&run, env, ports::ENVIRONMENT_TRIAL.name),
-            tx.clone(),
-            LaunchEvent::Trial,
-        )?,
-        subscribe(
-            &session,
-            keys::data(&run, env, ports::ENVIRONMENT_REPORT.name),
-            tx.clone(),
-            LaunchEvent::Report,
-        )?,
-        subscribe(
-            &session,
-            keys::data(&run, "*", ports::STATS_PORT),
-            tx.clone(),
-            LaunchEvent::Stats,
-        )?,
-    ];
-    drop(tx);
-    let frames = options.placement.frames_mode(graph);
-    // Across hosts, peers cannot reach each other's loopback links: everything goes through
-    // the router.
-    let session_role = if options
-        .placement
-        .processes
-        .iter()
-        .all(|p| p.host == "local")
-    {
-        "peer"
-    } else {
-        "client"
-    };
-    let mut children = Children::default();
-    let mut cpus = CpuPlan::new(
-        &allowed_cpus(),
-        options.record.is_some(),
-        options.placement.recorder_has_own_core(),
-    );
-    if options.node_cpus.is_some() {
-        cpus.nodes.clone_from(&options.node_cpus);
-    }
-    if let Some(plan) = cpus.describe() {
-        tracing::info!("{plan}");
-    }
-    let spin_us = options.placement.spin_us.or(cpus.nodes_spin_us());
-    // The recorder first: the run starts only once its liveliness token (declared after it
-    // subscribed) is up, so it misses nothing.
-    if options.record.is_some() {
-        children.recorder = Some(spawn(
-            &options.exe,
-            &recorder_args(options, &run, &endpoint, frames),
-            cpus.recorder.as_deref(),
-        )?);
-    }
-    let in_process = if options.in_process {
-        Some(start_in_process(options, &run, &endpoint, spin_us)?)
-    } else {
-        None
-    };
-    for (index, group) in options.placement.processes.iter().enumerate() {
-        if options.in_process {
-            break;
-        }
-        let names = group.components.join(",");
-        let args = node_args(options, index, &run, &endpoint, session_role, spin_us);
-        if group.host != "local" {
-            println!(
-                "on host {}: {} {}",
-                group.host,
-                options.exe.display(),
-                args.join(" ")
-            );
-            continue;
-        }
-        let child = spawn(&options.exe, &args, cpus.nodes.as_deref())?;
-        children.children.push((names, child));
-    }
-    for (instance, external) in graph.externals() {
-        let child = external::spawn(options, &run, &endpoint, instance, external)?;
-        children.children.push((instance.name.clone(), child));
-    }
+    let _followed = Followed::subscribe(options, &session, tx)?;
+    let (mut children, in_process) = start_children(options, &endpoint)?;
     let result = follow(
         options,
         &session,
@@ -367,14 +250,13 @@ pub fn launch(
     }
     // Stop: tell every node, give them a moment, then make sure.
     let stop_key = crate::node::control_key(&run, "stop");
-    let mut failures = children.stop(Duration::from_secs(5), || {
+    let ask = || {
         let _ = session.put(&stop_key, Vec::<u8>::new()).wait();
-    });
+    };
+    let mut failures = children.stop(Duration::from_secs(5), ask);
     if let Some(nodes) = in_process {
         // Joined before the launcher's token goes: the nodes would take it as a dead launcher.
-        if let Err(status) = nodes.stop(|| {
-            let _ = session.put(&stop_key, Vec::<u8>::new()).wait();
-        }) {
+        if let Err(status) = nodes.stop(ask) {
             failures.push(("in-process components".into(), status));
         }
     }
@@ -382,7 +264,161 @@ pub fn launch(
     if let Some((components, status)) = failures.into_iter().next() {
         return Err(LaunchError::ChildFailed { components, status });
     }
-    // Every node sent its stats before exiting; they are in the channel by now or soon.
+    let stats = collect_stats(&options.graph, &rx);
+    Ok(Launched { report, stats })
+}
+
+/// The launcher's own presence on the bus: its view of every participant's liveliness token
+/// (as [`LaunchEvent::Alive`] and [`LaunchEvent::Dead`]) and its own token, which nodes watch.
+struct Presence {
+    _alive: zenoh::pubsub::Subscriber<()>,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+impl Presence {
+    fn declare(
+        session: &Session,
+        run: &str,
+        tx: mpsc::Sender<LaunchEvent>,
+    ) -> Result<Self, LaunchError> {
+        let alive_key = keys::alive_all(run);
+        let alive = session
+            .liveliness()
+            .declare_subscriber(&alive_key)
+            .history(true)
+            .callback(move |sample| {
+                let name = keys::component_of_alive(sample.key_expr().as_str()).to_owned();
+                let _ = tx.send(match sample.kind() {
+                    SampleKind::Put => LaunchEvent::Alive(name),
+                    SampleKind::Delete => LaunchEvent::Dead(name),
+                });
+            })
+            .wait()
+            .map_err(|e| TransportError::declare("liveliness subscriber", &alive_key, e))?;
+        let own = keys::alive(run, LAUNCHER);
+        let token = session
+            .liveliness()
+            .declare_token(&own)
+            .wait()
+            .map_err(|e| TransportError::declare("liveliness token", &own, e))?;
+        Ok(Self {
+            _alive: alive,
+            _token: token,
+        })
+    }
+}
+
+/// What the launcher follows of a run: the SMS's outputs (from shared memory when they travel
+/// there: polled, so the SMS wakes no one for the launcher and its Zenoh copy has no
+/// subscriber; else over Zenoh), the environment's trial ends and report, every stats message.
+struct Followed {
+    _sms_reader: Option<crate::node::Reader>,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+}
+
+impl Followed {
+    fn subscribe(
+        options: &LaunchOptions,
+        session: &Session,
+        tx: mpsc::Sender<LaunchEvent>,
+    ) -> Result<Self, LaunchError> {
+        let run = options.protocol.run_id.as_str();
+        let graph = &options.graph;
+        let env = graph.name_of(ComponentKind::Environment);
+        let sms_output = command_source(graph);
+        let mut subscribers = Vec::with_capacity(4);
+        let mut sms_reader = None;
+        if options
+            .placement
+            .local_shm_ports(graph)
+            .contains(&sms_output)
+        {
+            sms_reader = Some(read_sms_outputs(run, &sms_output, tx.clone())?);
+        } else {
+            let key = keys::data(run, &sms_output.component, &sms_output.port);
+            subscribers.push(subscribe(session, key, tx.clone(), LaunchEvent::Sms)?);
+        }
+        let followed = [
+            (
+                ports::ENVIRONMENT_TRIAL.name,
+                env,
+                LaunchEvent::Trial as fn(_) -> _,
+            ),
+            (ports::ENVIRONMENT_REPORT.name, env, LaunchEvent::Report),
+            (ports::STATS_PORT, "*", LaunchEvent::Stats),
+        ];
+        for (port, component, wrap) in followed {
+            let key = keys::data(run, component, port);
+            subscribers.push(subscribe(session, key, tx.clone(), wrap)?);
+        }
+        Ok(Self {
+            _sms_reader: sms_reader,
+            _subscribers: subscribers,
+        })
+    }
+}
+
+/// Starts the run's processes: the recorder first (the run starts only once its liveliness
+/// token, declared after it subscribed, is up, so it misses nothing), the placement's local
+/// node processes (or, in process, their threads; remote ones are printed for their hosts),
+/// and the external components.
+fn start_children(
+    options: &LaunchOptions,
+    endpoint: &str,
+) -> Result<(Children, Option<InProcess>), LaunchError> {
+    let run = options.protocol.run_id.as_str();
+    let graph = &options.graph;
+    // Across hosts, peers cannot reach each other's loopback links: everything goes through
+    // the router.
+    let local = options
+        .placement
+        .processes
+        .iter()
+        .all(|p| p.host == "local");
+    let session_role = if local { "peer" } else { "client" };
+    let mut children = Children::default();
+    let mut cpus = CpuPlan::new(
+        &allowed_cpus(),
+        options.record.is_some(),
+        options.placement.recorder_has_own_core(),
+    );
+    if options.node_cpus.is_some() {
+        cpus.nodes.clone_from(&options.node_cpus);
+    }
+    if let Some(plan) = cpus.describe() {
+        tracing::info!("{plan}");
+    }
+    let spin_us = options.placement.spin_us.or(cpus.nodes_spin_us());
+    if options.record.is_some() {
+        let frames = options.placement.frames_mode(graph);
+        let args = recorder_args(options, run, endpoint, frames);
+        children.recorder = Some(spawn(&options.exe, &args, cpus.recorder.as_deref())?);
+    }
+    let in_process = if options.in_process {
+        Some(start_in_process(options, run, endpoint, spin_us)?)
+    } else {
+        for (index, group) in options.placement.processes.iter().enumerate() {
+            let args = node_args(options, index, run, endpoint, session_role, spin_us);
+            if group.host != "local" {
+                let command = format!("{} {}", options.exe.display(), args.join(" "));
+                println!("on host {}: {command}", group.host);
+                continue;
+            }
+            let child = spawn(&options.exe, &args, cpus.nodes.as_deref())?;
+            children.children.push((group.components.join(","), child));
+        }
+        None
+    };
+    for (instance, external) in graph.externals() {
+        let child = external::spawn(options, run, endpoint, instance, external)?;
+        children.children.push((instance.name.clone(), child));
+    }
+    Ok((children, in_process))
+}
+
+/// The stats every built-in node sent before exiting (in the channel by now, or soon), in the
+/// graph's order.
+fn collect_stats(graph: &Graph, rx: &mpsc::Receiver<LaunchEvent>) -> Vec<NodeStats> {
     let mut stats = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(2);
     let builtins = graph
@@ -398,7 +434,7 @@ pub fn launch(
         }
     }
     stats.sort_by_key(|s| graph.names().position(|n| n == s.component));
-    Ok(Launched { report, stats })
+    stats
 }
 
 /// The built-in components of a launch run on threads of this process.
