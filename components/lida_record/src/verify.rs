@@ -103,19 +103,25 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
     let seed: u64 = get("seed")
         .parse()
         .map_err(|e| format!("recorded seed: {e}"))?;
+    // Keys decode against the paper's graph: the one whose modules a replay rebuilds.
+    let routes = crate::Routes::new(
+        &get("run_id"),
+        std::sync::Arc::new(lida_config::default_graph().config),
+    );
+    let commands = routes.graph().command_source().cloned();
     let mut frames = Vec::new();
     let mut outputs = Vec::new();
     for message in mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())? {
         let m = message.map_err(|e| format!("{}: {e}", path.display()))?;
-        if m.channel.topic.ends_with("/environment/frame") {
-            frames.push(
+        match routes.route(&m.channel.topic) {
+            crate::Route::Frame => frames.push(
                 serde_json::from_slice::<SensorFrame>(&m.data)
                     .map_err(|e| format!("frame: {e}"))?,
-            );
-        } else if m.channel.topic.ends_with("/sms/output") {
-            outputs.push(
+            ),
+            crate::Route::Port(id) if routes.port_ref(id) == commands => outputs.push(
                 serde_json::from_slice::<Value>(&m.data).map_err(|e| format!("sms output: {e}"))?,
-            );
+            ),
+            _ => {}
         }
     }
     if frames.len() != outputs.len() {
