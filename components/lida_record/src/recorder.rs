@@ -57,12 +57,12 @@ pub enum RecordError {
 /// a stamp (stats, reports) or that are not JSON.
 pub(crate) fn stamp_time(json: &[u8]) -> Option<u64> {
     #[derive(serde::Deserialize)]
-    struct Time {
+    struct VirtualTime {
         virtual_ns: u64,
     }
     #[derive(serde::Deserialize)]
     struct Stamped {
-        stamp: Option<Time>,
+        stamp: Option<VirtualTime>,
     }
     serde_json::from_slice::<Stamped>(json)
         .ok()?

@@ -224,7 +224,7 @@ pub fn launch(
         None => open_router(options.listen.as_deref())?,
     };
     let (tx, rx) = mpsc::channel();
-    let _presence = Presence::declare(&session, &run, tx.clone())?;
+    let _presence = LauncherPresence::declare(&session, &run, tx.clone())?;
     // A killed earlier run may have left iceoryx2 resources behind.
     match lida_transport::frames::cleanup_stale() {
         Ok(0) => {}
@@ -270,12 +270,12 @@ pub fn launch(
 
 /// The launcher's own presence on the bus: its view of every participant's liveliness token
 /// (as [`LaunchEvent::Alive`] and [`LaunchEvent::Dead`]) and its own token, which nodes watch.
-struct Presence {
+struct LauncherPresence {
     _alive: zenoh::pubsub::Subscriber<()>,
     _token: zenoh::liveliness::LivelinessToken,
 }
 
-impl Presence {
+impl LauncherPresence {
     fn declare(
         session: &Session,
         run: &str,
