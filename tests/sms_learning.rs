@@ -44,14 +44,16 @@ fn rewards_follow_broadcasts_and_only_the_issuer_learns() {
     m.sms.start_trial(0);
     let cycle = |m: &mut AgentModules, step: u32, with_broadcast: bool| {
         let b = broadcast(step);
-        m.sms.process(SmsInput {
-            dorsal: &SensoryData {
-                stamp: stamp(step),
-                bits,
-            },
-            broadcast: with_broadcast.then_some(&b),
-            behaviour: Some(&behaviour),
-        })
+        m.sms
+            .process(SmsInput {
+                dorsal: &SensoryData {
+                    stamp: stamp(step),
+                    bits,
+                },
+                broadcast: with_broadcast.then_some(&b),
+                behaviour: Some(&behaviour),
+            })
+            .expect("the dynamic policy's β is valid")
     };
     let out0 = cycle(&mut m, 0, true);
     assert!(out0.reward.is_none(), "nothing to reward yet");
@@ -78,7 +80,7 @@ fn rewards_follow_broadcasts_and_only_the_issuer_learns() {
             update.q_before,
             update.max_next_q
         ),
-        (0, 0, 0.5, 0.0, 0.0)
+        (0.0, 0.0, 0.5, 0.0, 0.0)
     );
     assert_eq!(update.q_after, 0.5 * expected_reward);
     let sms = &m.sms;
@@ -142,7 +144,11 @@ fn check_trace(updates: &[RewardUpdate], beta_of: impl Fn(u64, u64) -> f64) {
         let key = (u.fsm.clone(), u.state, u.command.clone());
         assert_eq!(u.q_before, *q.get(&key).unwrap_or(&0.0), "{u:?}");
         let (n, s, last) = memory.entry(u.fsm.clone()).or_default();
-        assert_eq!((u.n, u.s), (*n, *s), "error memory before the error: {u:?}");
+        assert_eq!(
+            (u.n, u.s),
+            (*n as f64, *s as f64),
+            "error memory before the error: {u:?}"
+        );
         assert_eq!(u.beta, beta_of(*n, *s), "{u:?}");
         assert_eq!(u.delta, u.reward + 0.9 * u.max_next_q - u.q_before, "{u:?}");
         assert_eq!(u.q_after, u.q_before + u.beta * u.delta, "{u:?}");

@@ -136,7 +136,7 @@ pub struct MotorCommand {
 }
 
 /// One reward update of an FSM's rewards database (eq. 1 of the paper), with the error memory
-/// as it was before this error was added.
+/// its learning-rate policy computed β from, as it was before this error was added.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RewardUpdate {
@@ -162,12 +162,35 @@ pub struct RewardUpdate {
     pub delta: f64,
     /// The learning rate used.
     pub beta: f64,
-    /// Errors in memory before this one.
-    pub n: u64,
-    /// Sign switches in memory before this one.
-    pub s: u64,
+    /// Errors in the memory β was computed from, before this one (a count, fractional under
+    /// a decaying memory; written as an integer when it is one).
+    #[serde(serialize_with = "count::serialize")]
+    pub n: f64,
+    /// Sign switches in that memory before this error (as `n`).
+    #[serde(serialize_with = "count::serialize")]
+    pub s: f64,
     /// Q(x, m) after the update.
     pub q_after: f64,
+    /// Name of the learning-rate policy in force.
+    pub policy: String,
+    /// Earlier updates of this entry (fsm, state, command), in this run.
+    pub visits: u64,
+}
+
+/// Counts that may be fractional: integral values are written as JSON integers (as the
+/// integer counts they generalize were), others as numbers.
+mod count {
+    /// Largest integer below which every f64 integer is exact.
+    const EXACT: f64 = 9_007_199_254_740_992.0;
+
+    pub fn serialize<S: serde::Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+        let v = *value;
+        if v.fract() == 0.0 && (0.0..EXACT).contains(&v) {
+            serializer.serialize_u64(v as u64)
+        } else {
+            serializer.serialize_f64(v)
+        }
+    }
 }
 
 /// An immediate reward obtained by an FSM for a command (every selection mode earns rewards,

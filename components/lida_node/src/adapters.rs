@@ -39,6 +39,9 @@ pub enum CycleError {
         /// Index of the input port.
         port: usize,
     },
+    /// The SMS's learning-rate policy gave a β that is not finite in [0, 1].
+    #[error("sms: {0}")]
+    Policy(#[from] lida_sms::InvalidRate),
 }
 
 /// One module on the bus.
@@ -163,7 +166,7 @@ impl Adapter {
                     dorsal: d,
                     broadcast: b.body.as_ref(),
                     behaviour: a.body.as_ref(),
-                });
+                })?;
                 encode(&SmsCycle {
                     stamp: d.stamp.clone(),
                     broadcast: b.body.is_some(),

@@ -142,7 +142,7 @@ pub fn run_environment(
             if lockstep.ended {
                 return;
             }
-            let event = match lockstep.on_sms(out) {
+            let event = match lockstep.on_sms(*out) {
                 Ok(true) => Event::Finished,
                 Ok(false) => return,
                 Err(e) => Event::Failed(e),

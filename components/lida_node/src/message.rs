@@ -28,8 +28,8 @@ pub enum Message {
     Behaviours(Stamped<Vec<Behaviour>>),
     /// [`MessageType::Behaviour`]
     Behaviour(Stamped<Option<Behaviour>>),
-    /// [`MessageType::SmsCycle`]
-    Sms(SmsCycle),
+    /// [`MessageType::SmsCycle`] (boxed: with its reward update it is the largest by far)
+    Sms(Box<SmsCycle>),
 }
 
 /// A message type that no component takes as an input of the cycle.
@@ -66,7 +66,7 @@ impl Message {
             T::Broadcast => Message::Broadcast(decode(key, payload)?),
             T::Behaviours => Message::Behaviours(decode(key, payload)?),
             T::Behaviour => Message::Behaviour(decode(key, payload)?),
-            T::SmsCycle => Message::Sms(decode(key, payload)?),
+            T::SmsCycle => Message::Sms(Box::new(decode(key, payload)?)),
             T::SubstepFrame | T::TrialEnd | T::RunReport | T::NodeStats => {
                 return Err(NotACycleMessage {
                     key: key.to_owned(),

@@ -123,7 +123,12 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
             trial = Some(frame.stamp.trial);
             cycle.start_trial(frame.stamp.trial);
         }
-        let out = cycle.step(frame);
+        let out = cycle.step(frame).map_err(|e| {
+            format!(
+                "recomputing trial {} step {}: {e}",
+                frame.stamp.trial, frame.stamp.step
+            )
+        })?;
         let recomputed = SmsCycle {
             stamp: frame.stamp.clone(),
             broadcast: out.broadcast,

@@ -8,7 +8,7 @@ use lida_core::{
     SensoryData, Situation, SmsCycle, Stamp, Stamped,
 };
 use lida_graph::{PortSpec, ports};
-use lida_sms::SmsInput;
+use lida_sms::{InvalidRate, SmsInput};
 
 /// Every message of one cycle, owned, as the distributed runtime would put them on the bus.
 /// The cycle moves its intermediate results in here instead of dropping them, so building it
@@ -135,15 +135,18 @@ impl CognitiveCycle {
         m.sms.start_trial(trial);
     }
 
-    /// Runs one cycle on `frame`.
-    pub fn step(&mut self, frame: &SensorFrame) -> CycleOutput {
-        self.run(frame).0
+    /// Runs one cycle on `frame`. Fails only when the learning-rate policy gives an invalid β.
+    pub fn step(&mut self, frame: &SensorFrame) -> Result<CycleOutput, InvalidRate> {
+        Ok(self.run(frame)?.0)
     }
 
     /// Runs one cycle on `frame` and keeps every message it passed between modules (the frame
     /// among them: it is moved in, not copied).
-    pub fn step_with_messages(&mut self, frame: SensorFrame) -> (CycleOutput, CycleMessages) {
-        let (out, parts) = self.run(&frame);
+    pub fn step_with_messages(
+        &mut self,
+        frame: SensorFrame,
+    ) -> Result<(CycleOutput, CycleMessages), InvalidRate> {
+        let (out, parts) = self.run(&frame)?;
         let messages = CycleMessages {
             frame,
             data: parts.data,
@@ -155,10 +158,10 @@ impl CognitiveCycle {
             behaviour: parts.behaviour,
             sms: parts.sms,
         };
-        (out, messages)
+        Ok((out, messages))
     }
 
-    fn run(&mut self, frame: &SensorFrame) -> (CycleOutput, Parts) {
+    fn run(&mut self, frame: &SensorFrame) -> Result<(CycleOutput, Parts), InvalidRate> {
         let m = &mut self.modules;
         let data = m.sensory_memory.process(frame);
         let percept = m.pam.process(&data);
@@ -178,7 +181,7 @@ impl CognitiveCycle {
             dorsal: &data,
             broadcast: broadcast.as_ref(),
             behaviour: behaviour.as_ref(),
-        });
+        })?;
         let sms = SmsCycle {
             stamp: data.stamp.clone(),
             broadcast: broadcast.is_some(),
@@ -199,7 +202,7 @@ impl CognitiveCycle {
             behaviour,
             sms,
         };
-        (output, parts)
+        Ok((output, parts))
     }
 }
 

@@ -11,6 +11,7 @@ use lida_core::{
     InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp, SubstepFrame,
 };
 use lida_environment::{TrialMetrics, World, WorldError};
+use lida_sms::InvalidRate;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -181,6 +182,9 @@ pub enum RunError {
     /// Sampling interval of zero.
     #[error("protocol: sample_every must be at least 1")]
     ZeroSampling,
+    /// The learning-rate policy gave a β that is not finite in [0, 1].
+    #[error("{0}")]
+    Policy(#[from] InvalidRate),
 }
 
 /// Runs `agent` in `world` under `protocol`, in one process, lockstep.
@@ -226,12 +230,12 @@ pub fn run_with(
             observer.on_frame(&frame);
             let closing = frame.stamp.closing;
             let (out, stamp) = if recording {
-                let (out, messages) = cycle.step_with_messages(frame);
+                let (out, messages) = cycle.step_with_messages(frame)?;
                 let messages = Arc::new(messages);
                 observer.on_messages(&messages);
                 (out, messages.frame.stamp.clone())
             } else {
-                (cycle.step(&frame), frame.stamp)
+                (cycle.step(&frame)?, frame.stamp)
             };
             if let Some(event) = &out.reward {
                 observer.on_reward(event);

@@ -37,6 +37,15 @@ impl ErrorMemory {
     }
 }
 
+/// What the SMS remembers of one Q entry (state, command) for its learning-rate policy.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EntryHistory {
+    /// The entry's own errors.
+    pub errors: ErrorMemory,
+    /// Its updates so far.
+    pub visits: u64,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,7 +2,11 @@
 //! its rewards database, its errors database, its learning-rate policy, its reward schedule and
 //! its handcoded rules.
 
-use crate::policy::{LearningRatePolicy, PolicyRegistry};
+use crate::errors::EntryHistory;
+use crate::policy::{
+    Entries, InvalidRate, LearningRatePolicy, PolicyRegistry, Rate, UpdateContext,
+};
+use crate::rewards::QStep;
 use crate::schedule::{CompiledHandcoded, CompiledSchedule, command_index};
 use crate::{ErrorMemory, QTable};
 use lida_core::config::{FsmConfig, LearningRateConfig};
@@ -25,6 +29,8 @@ pub struct Fsm {
     pub q: QTable,
     /// Errors database.
     pub errors: ErrorMemory,
+    /// Each entry's errors and visits (what a policy may see of the entry).
+    pub entries: Entries<EntryHistory>,
     /// Learning-rate policy (none unless the SMS learns).
     pub policy: Option<Box<dyn LearningRatePolicy>>,
     /// Reward schedule.
@@ -113,7 +119,7 @@ impl Fsm {
             dorsal,
         )?;
         let policy = learning_rate
-            .map(|lr| registry.build(&lr.policy, &lr.params))
+            .map(|lr| registry.build(lr))
             .transpose()
             .map_err(|mut e| {
                 e.path = format!("sms.learning_rate.{}", e.path);
@@ -125,9 +131,69 @@ impl Fsm {
             state_bits,
             commands,
             errors: ErrorMemory::default(),
+            entries: Entries::default(),
             policy,
             schedule,
             handcoded,
+        })
+    }
+
+    /// One reward update (eq. 1) of the entry (`state`, `local_command`): asks the policy for
+    /// β (0 without one) and checks it, applies Q ← Q + β·δ, and adds δ to the FSM's and the
+    /// entry's error memories. A β that is not finite in [0, 1] changes nothing and is an error.
+    pub fn learn(&mut self, t: &Transition<'_>) -> Result<Learned, InvalidRate> {
+        let (x, m) = (t.state, t.local_command);
+        let (q_before, max_next_q, delta) = self.q.error(x, m, t.reward, t.next_state, t.gamma);
+        let entry = (x * self.q.commands() + m) as u64;
+        let history = *self.entries.get_or(entry, EntryHistory::default);
+        let ctx = UpdateContext {
+            fsm: &self.name,
+            state: x as u64,
+            command: t.command,
+            entry,
+            reward: t.reward,
+            q_before,
+            max_next_q,
+            gamma: t.gamma,
+            delta,
+            fsm_memory: self.errors,
+            entry_memory: history.errors,
+            visits: history.visits,
+            trial: t.trial,
+            step: t.step,
+        };
+        let (policy, rate) = match self.policy.as_mut() {
+            Some(p) => {
+                let rate = p.rate(&ctx);
+                (p.name().to_owned(), rate)
+            }
+            None => (NO_POLICY.to_owned(), Rate::with_fsm_memory(0.0, &ctx)),
+        };
+        if !(0.0..=1.0).contains(&rate.beta) {
+            return Err(InvalidRate {
+                policy,
+                fsm: self.name.clone(),
+                trial: t.trial,
+                step: t.step,
+                beta: rate.beta,
+            });
+        }
+        let q_after = q_before + rate.beta * delta;
+        self.q.set(x, m, q_after);
+        self.errors.record(delta);
+        let history = self.entries.get_or(entry, EntryHistory::default);
+        history.errors.record(delta);
+        history.visits += 1;
+        Ok(Learned {
+            step: QStep {
+                q_before,
+                max_next_q,
+                delta,
+                q_after,
+            },
+            rate,
+            visits: ctx.visits,
+            policy,
         })
     }
 
@@ -139,4 +205,41 @@ impl Fsm {
             .enumerate()
             .fold(0, |acc, (i, &bit)| acc | (usize::from(bits.get(bit)) << i))
     }
+}
+
+/// The policy name in the trace of an FSM without a policy (never in the learned mode).
+pub const NO_POLICY: &str = "none";
+
+/// One transition to learn from: the entry, the reward and where it led, with the stamp.
+#[derive(Clone, Copy, Debug)]
+pub struct Transition<'a> {
+    /// State when the command was chosen.
+    pub state: usize,
+    /// The command's index among the FSM's commands.
+    pub local_command: usize,
+    /// The command's name.
+    pub command: &'a str,
+    /// Immediate reward.
+    pub reward: f64,
+    /// State in the percepts that followed.
+    pub next_state: usize,
+    /// Discount γ.
+    pub gamma: f64,
+    /// Trial of the update.
+    pub trial: u32,
+    /// Step of the rewarded command.
+    pub step: u32,
+}
+
+/// What [`Fsm::learn`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Learned {
+    /// The Q update.
+    pub step: QStep,
+    /// β and the memory it came from.
+    pub rate: Rate,
+    /// The entry's earlier updates.
+    pub visits: u64,
+    /// The policy's name.
+    pub policy: String,
 }

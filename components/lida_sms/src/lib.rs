@@ -16,7 +16,7 @@ pub mod rewards;
 pub mod schedule;
 pub mod sms;
 
-pub use errors::ErrorMemory;
-pub use policy::{LearningRatePolicy, PolicyRegistry};
+pub use errors::{EntryHistory, ErrorMemory};
+pub use policy::{InvalidRate, LearningRatePolicy, PolicyRegistry, Rate, UpdateContext};
 pub use rewards::QTable;
 pub use sms::{SensoryMotorSystem, SmsInput, SmsOutput};

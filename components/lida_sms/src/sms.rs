@@ -8,9 +8,9 @@
 //! is dropped: no broadcast, no update. (2) If the cycle is not the trial's closing one, the
 //! network picks the FSM in control and that FSM chooses a command.
 
-use crate::fsm::Fsm;
+use crate::fsm::{Fsm, Transition};
 use crate::network::{Layer, PriorityNetwork};
-use crate::policy::PolicyRegistry;
+use crate::policy::{InvalidRate, PolicyRegistry};
 use lida_core::config::{SelectionMode, SmsConfig};
 use lida_core::{
     Behaviour, BitLayout, BitSet, Broadcast, Component, InvalidConfig, MotorCommand, RewardEvent,
@@ -200,8 +200,10 @@ impl SensoryMotorSystem {
         self.stats
     }
 
-    fn learn(&mut self, broadcast: &Broadcast) -> Option<RewardEvent> {
-        let pending = self.pending.take()?;
+    fn learn(&mut self, broadcast: &Broadcast) -> Result<Option<RewardEvent>, InvalidRate> {
+        let Some(pending) = self.pending.take() else {
+            return Ok(None);
+        };
         let fsm = &mut self.fsms[pending.fsm];
         let command = fsm.commands[pending.local_command];
         let content = &broadcast.content;
@@ -209,43 +211,47 @@ impl SensoryMotorSystem {
             .schedule
             .reward(command, content.nodes, content.structures);
         self.stats.rewards += 1;
-        let update = (self.mode == SelectionMode::Learned).then(|| {
+        let update = if self.mode == SelectionMode::Learned {
             let next_state = fsm.state(content.nodes);
-            let memory = fsm.errors;
-            let beta = fsm.policy.as_ref().map_or(0.0, |p| p.beta(&memory));
-            let step = fsm.q.update(
-                pending.state,
-                pending.local_command,
+            let transition = Transition {
+                state: pending.state,
+                local_command: pending.local_command,
+                command: &self.command_names[command],
                 reward,
                 next_state,
-                self.gamma,
-                beta,
-            );
-            fsm.errors.record(step.delta);
-            self.stats.updates += 1;
-            RewardUpdate {
+                gamma: self.gamma,
                 trial: broadcast.stamp.trial,
                 step: pending.stamp.step,
+            };
+            let learned = fsm.learn(&transition)?;
+            self.stats.updates += 1;
+            Some(RewardUpdate {
+                trial: transition.trial,
+                step: transition.step,
                 fsm: fsm.name.clone(),
                 state: pending.state as u64,
-                command: self.command_names[command].clone(),
+                command: transition.command.to_owned(),
                 reward,
                 next_state: next_state as u64,
-                q_before: step.q_before,
-                max_next_q: step.max_next_q,
-                delta: step.delta,
-                beta,
-                n: memory.n,
-                s: memory.s,
-                q_after: step.q_after,
-            }
-        });
-        Some(RewardEvent {
+                q_before: learned.step.q_before,
+                max_next_q: learned.step.max_next_q,
+                delta: learned.step.delta,
+                beta: learned.rate.beta,
+                n: learned.rate.n,
+                s: learned.rate.s,
+                q_after: learned.step.q_after,
+                policy: learned.policy,
+                visits: learned.visits,
+            })
+        } else {
+            None
+        };
+        Ok(Some(RewardEvent {
             stamp: broadcast.stamp.clone(),
             fsm: pending.fsm,
             reward,
             update,
-        })
+        }))
     }
 
     fn choose(&mut self, fsm: usize, bits: BitSet, state: usize) -> usize {
@@ -282,7 +288,8 @@ impl SensoryMotorSystem {
 
 impl Component for SensoryMotorSystem {
     type Input<'a> = SmsInput<'a>;
-    type Output = SmsOutput;
+    /// The cycle's output, or the policy's invalid β that stops the run.
+    type Output = Result<SmsOutput, InvalidRate>;
 
     fn name(&self) -> &'static str {
         NAME
@@ -295,9 +302,9 @@ impl Component for SensoryMotorSystem {
         self.rng = ChaCha8Rng::seed_from_u64(derive_seed(self.seed, NAME, trial));
     }
 
-    fn process(&mut self, input: SmsInput<'_>) -> SmsOutput {
+    fn process(&mut self, input: SmsInput<'_>) -> Result<SmsOutput, InvalidRate> {
         let reward = match input.broadcast {
-            Some(broadcast) => self.learn(broadcast),
+            Some(broadcast) => self.learn(broadcast)?,
             None => {
                 if self.pending.take().is_some() {
                     self.stats.missed += 1;
@@ -312,17 +319,17 @@ impl Component for SensoryMotorSystem {
         }
         let stamp = &input.dorsal.stamp;
         if stamp.closing || !self.executing {
-            return SmsOutput {
+            return Ok(SmsOutput {
                 command: None,
                 reward,
-            };
+            });
         }
         let bits = input.dorsal.bits;
         let Some(fsm) = self.network.step(bits) else {
-            return SmsOutput {
+            return Ok(SmsOutput {
                 command: None,
                 reward,
-            };
+            });
         };
         let state = self.fsms[fsm].state(bits);
         let local_command = self.choose(fsm, bits, state);
@@ -332,13 +339,13 @@ impl Component for SensoryMotorSystem {
             state,
             local_command,
         });
-        SmsOutput {
+        Ok(SmsOutput {
             command: Some(MotorCommand {
                 stamp: stamp.clone(),
                 command: self.fsms[fsm].commands[local_command],
                 fsm,
             }),
             reward,
-        }
+        })
     }
 }

@@ -162,9 +162,34 @@ pub struct SmsConfig {
 pub struct LearningRateConfig {
     /// Registered policy name (`constant`, `dynamic`, ...).
     pub policy: String,
+    /// Whose memory a memory-based policy keeps (`dynamic`, `herzfeld`): one per FSM (the
+    /// paper's, the default) or one per Q entry. Rejected by policies that keep no such memory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scope: Option<Scope>,
     /// The policy's numeric parameters (`beta` for constant, `theta` for dynamic, ...).
     #[serde(default)]
     pub params: BTreeMap<String, f64>,
+}
+
+/// The scope of a learning-rate policy's memory.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scope {
+    /// One memory per FSM (the paper's errors database).
+    #[default]
+    Fsm,
+    /// One memory per Q entry (fsm, state, command).
+    Entry,
+}
+
+impl Scope {
+    /// The name as written in TOML.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Scope::Fsm => "fsm",
+            Scope::Entry => "entry",
+        }
+    }
 }
 
 /// One FSM of the priority network.

@@ -1,0 +1,110 @@
+//! `idbd`: Incremental Delta-Bar-Delta with one-hot features, a log learning rate per entry
+//! adapted by meta-gradient descent (Sutton, *Adapting bias by gradient descent: an incremental
+//! version of delta-bar-delta*, AAAI 1992): L ← min(0, L + μ·δ·h), β = e^L; after the update
+//! h ← h·max(0, 1 − β) + β·δ.
+
+use super::{
+    Entries, LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext,
+};
+use lida_core::InvalidConfig;
+use lida_core::config::LearningRateConfig;
+use serde::{Deserialize, Serialize};
+
+/// The description of `idbd`.
+pub const INFO: PolicyInfo = PolicyInfo {
+    name: "idbd",
+    rule: "per entry: L ← min(0, L + mu·δ·h), β = e^L; after the update h ← h·max(0, 1 − β) + β·δ; \
+           L starts at ln(beta0), h at 0",
+    source: "Sutton, Adapting bias by gradient descent: an incremental version of \
+             delta-bar-delta, AAAI (1992)",
+    scoped: false,
+    params: &[
+        ParamSpec {
+            name: "beta0",
+            default: Some(0.5),
+            range: Range::LeftOpen(0.0, 1.0),
+            doc: "an entry's initial β (L starts at its log)",
+        },
+        ParamSpec {
+            name: "mu",
+            default: Some(0.01),
+            range: Range::AtLeast(0.0),
+            doc: "μ: the meta learning rate of L",
+        },
+    ],
+};
+
+/// An entry's log rate L and trace h.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IdbdEntry {
+    /// L = ln β.
+    pub log_beta: f64,
+    /// h: the decaying trace of recent updates.
+    pub h: f64,
+}
+
+/// IDBD per entry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Idbd {
+    /// Initial β.
+    pub beta0: f64,
+    /// μ.
+    pub mu: f64,
+    /// Each entry's L and h.
+    pub entries: Entries<IdbdEntry>,
+}
+
+impl Idbd {
+    /// Builds it from its config.
+    pub fn build(
+        config: &LearningRateConfig,
+    ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
+        let p = Params::read(&INFO, config)?;
+        Ok(Box::new(Self {
+            beta0: p.get("beta0"),
+            mu: p.get("mu"),
+            entries: Entries::default(),
+        }))
+    }
+}
+
+impl LearningRatePolicy for Idbd {
+    fn name(&self) -> &str {
+        INFO.name
+    }
+
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+        let log_beta0 = self.beta0.ln();
+        let e = self.entries.get_or(ctx.entry, || IdbdEntry {
+            log_beta: log_beta0,
+            h: 0.0,
+        });
+        let delta = ctx.delta;
+        e.log_beta = (e.log_beta + self.mu * delta * e.h).min(0.0);
+        let beta = e.log_beta.exp();
+        e.h = e.h * (1.0 - beta).max(0.0) + beta * delta;
+        Rate::with_fsm_memory(beta, ctx)
+    }
+
+    super::serde_state!();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testing::*;
+
+    #[test]
+    fn the_log_rate_follows_the_correlation_of_errors() {
+        let mut p = build("idbd", None, &[]);
+        // δ = 2: β = 0.5, h = 1. δ = 3: L = ln 0.5 + 0.03, h = (1 − β) + 3β = 1 + 2β.
+        // δ = −1: L −= 0.01·h.
+        let b2 = 0.5 * 0.03_f64.exp();
+        let b3 = 0.5 * (0.03 - 0.01 * (1.0 + 2.0 * b2)).exp();
+        let got = betas(p.as_mut(), &[(0, 2.0), (1, 7.0), (0, 3.0), (0, -1.0)]);
+        assert_close(&got, &[0.5, 0.5, b2, b3]);
+        let mut p = build("idbd", None, &[("mu", 0.5)]);
+        // δ = 3: L = ln 0.5 + 1.5 > 0 → 0, β = 1, h = 3; δ = −1: L = −1.5.
+        let got = betas(p.as_mut(), &[(0, 2.0), (0, 3.0), (0, -1.0)]);
+        assert_close(&got, &[0.5, 1.0, (-1.5_f64).exp()]);
+    }
+}

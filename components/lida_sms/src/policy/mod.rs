@@ -1,0 +1,429 @@
+//! Learning-rate policies: how β of eq. (1) is set. An open set: a trait, and a registry keyed
+//! by the policy's TOML name, so a new policy plugs in without touching the SMS.
+//!
+//! A policy is stateful: it sees one update's context ([`UpdateContext`]: the error δ, the
+//! FSM's and the entry's error memory, the entry's visits, the stamp), returns β with the
+//! memory it computed β from ([`Rate`]), and keeps whatever it needs across updates and trials.
+//! Its state serializes to JSON ([`LearningRatePolicy::snapshot`]), for checkpoints.
+//!
+//! Built in (see [`PolicyInfo`] of each, listed by `lida policies`): `constant`, `dynamic` (the
+//! paper's), `visit_count`, `kalman`, `pearce_hall`, `delta_bar_delta`, `idbd`, `herzfeld`.
+
+mod constant;
+mod delta_bar_delta;
+mod dynamic;
+mod entries;
+mod herzfeld;
+mod idbd;
+mod kalman;
+mod params;
+mod pearce_hall;
+mod visit_count;
+
+pub use constant::Constant;
+pub use delta_bar_delta::DeltaBarDelta;
+pub use dynamic::{Dynamic, ScopedMemory};
+pub use entries::Entries;
+pub use herzfeld::Herzfeld;
+pub use idbd::Idbd;
+pub use kalman::Kalman;
+pub use params::{ParamSpec, Params, PolicyInfo, Range};
+pub use pearce_hall::PearceHall;
+pub use visit_count::VisitCount;
+
+use crate::ErrorMemory;
+use lida_core::InvalidConfig;
+use lida_core::config::LearningRateConfig;
+use std::collections::BTreeMap;
+use std::fmt::{self, Debug};
+use std::sync::Arc;
+
+/// Identifies a Q entry (state, command) within its FSM: `state × commands + command`.
+pub type EntryKey = u64;
+
+/// What a policy sees of one update, before Q changes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateContext<'a> {
+    /// The learning FSM.
+    pub fsm: &'a str,
+    /// Its state when the command was chosen.
+    pub state: u64,
+    /// The command's name.
+    pub command: &'a str,
+    /// The entry (state, command) within the FSM, for per-entry state.
+    pub entry: EntryKey,
+    /// Immediate reward r.
+    pub reward: f64,
+    /// Q(x, m) before the update.
+    pub q_before: f64,
+    /// E(y), the largest Q of the next state.
+    pub max_next_q: f64,
+    /// Discount γ.
+    pub gamma: f64,
+    /// The error δ = r + γ·E(y) − Q(x, m).
+    pub delta: f64,
+    /// The FSM's errors database (the paper's n, s), before this error.
+    pub fsm_memory: ErrorMemory,
+    /// The entry's errors (n, s), before this error.
+    pub entry_memory: ErrorMemory,
+    /// Earlier updates of this entry.
+    pub visits: u64,
+    /// Trial of the update.
+    pub trial: u32,
+    /// Step of the rewarded command.
+    pub step: u32,
+}
+
+/// A policy's answer: β for this update, and the memory (n, s) β was computed from (what the
+/// trace records).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rate {
+    /// The learning rate applied: Q ← Q + β·δ. Must be finite and in [0, 1].
+    pub beta: f64,
+    /// Errors in the memory used.
+    pub n: f64,
+    /// Sign switches in the memory used.
+    pub s: f64,
+}
+
+impl Rate {
+    /// β, recorded with the FSM's errors database (for policies that keep no error memory).
+    pub fn with_fsm_memory(beta: f64, ctx: &UpdateContext<'_>) -> Self {
+        Self {
+            beta,
+            n: ctx.fsm_memory.n as f64,
+            s: ctx.fsm_memory.s as f64,
+        }
+    }
+}
+
+/// A learning-rate policy: stateful, one instance per FSM, its state serializable.
+pub trait LearningRatePolicy: Debug + Send {
+    /// The name it is registered under (recorded in the trace).
+    fn name(&self) -> &str;
+
+    /// β for the update `ctx` describes. Called once per update, before Q changes; the
+    /// policy advances its own state here (δ is already known).
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate;
+
+    /// The policy's state (memories, traces), as JSON.
+    fn snapshot(&self) -> Result<serde_json::Value, serde_json::Error>;
+
+    /// Replaces the policy's state with a [`LearningRatePolicy::snapshot`] of the same policy.
+    fn restore(&mut self, state: serde_json::Value) -> Result<(), serde_json::Error>;
+}
+
+/// Snapshot and restore for a policy whose whole state is `Self` (all built-ins).
+macro_rules! serde_state {
+    () => {
+        fn snapshot(&self) -> Result<serde_json::Value, serde_json::Error> {
+            serde_json::to_value(self)
+        }
+
+        fn restore(&mut self, state: serde_json::Value) -> Result<(), serde_json::Error> {
+            *self = serde_json::from_value(state)?;
+            Ok(())
+        }
+    };
+}
+pub(crate) use serde_state;
+
+/// A β that is not a finite number in [0, 1]: the run stops.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InvalidRate {
+    /// The policy that gave it.
+    pub policy: String,
+    /// The FSM it was asked for.
+    pub fsm: String,
+    /// Trial of the update.
+    pub trial: u32,
+    /// Step of the update.
+    pub step: u32,
+    /// The value given.
+    pub beta: f64,
+}
+
+impl fmt::Display for InvalidRate {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "learning-rate policy `{}` gave β = {} for FSM `{}` at trial {} step {} \
+             (β must be a finite number in [0, 1])",
+            self.policy, self.beta, self.fsm, self.trial, self.step
+        )
+    }
+}
+
+impl std::error::Error for InvalidRate {}
+
+/// Builds a policy from its config (name, scope, params); errors name the field (path relative
+/// to the `learning_rate` table: `policy`, `scope`, `params.beta`, ...).
+pub type PolicyFactory = Arc<
+    dyn Fn(&LearningRateConfig) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> + Send + Sync,
+>;
+
+struct Registered {
+    factory: PolicyFactory,
+    info: Option<&'static PolicyInfo>,
+}
+
+/// The policies an agent config may name.
+#[derive(Clone)]
+pub struct PolicyRegistry {
+    policies: BTreeMap<String, Arc<Registered>>,
+}
+
+impl Debug for PolicyRegistry {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("PolicyRegistry")
+            .field("names", &self.policies.keys().collect::<Vec<_>>())
+            .finish()
+    }
+}
+
+impl Default for PolicyRegistry {
+    fn default() -> Self {
+        Self::with_builtins()
+    }
+}
+
+/// The built-in policies: their descriptions and factories.
+pub const BUILTINS: &[(&PolicyInfo, BuiltinFactory)] = &[
+    (&constant::INFO, Constant::build),
+    (&dynamic::INFO, Dynamic::build),
+    (&visit_count::INFO, VisitCount::build),
+    (&kalman::INFO, Kalman::build),
+    (&pearce_hall::INFO, PearceHall::build),
+    (&delta_bar_delta::INFO, DeltaBarDelta::build),
+    (&idbd::INFO, Idbd::build),
+    (&herzfeld::INFO, Herzfeld::build),
+];
+
+/// The factory of a built-in policy.
+pub type BuiltinFactory =
+    fn(&LearningRateConfig) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig>;
+
+impl PolicyRegistry {
+    /// An empty registry.
+    pub fn empty() -> Self {
+        Self {
+            policies: BTreeMap::new(),
+        }
+    }
+
+    /// The registry with every built-in policy ([`BUILTINS`]).
+    pub fn with_builtins() -> Self {
+        let mut registry = Self::empty();
+        for (info, factory) in BUILTINS {
+            registry.insert(info.name, Arc::new(*factory), Some(info));
+        }
+        registry
+    }
+
+    /// Adds (or replaces) the policy called `name`.
+    pub fn register<F>(&mut self, name: &str, factory: F)
+    where
+        F: Fn(&LearningRateConfig) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig>
+            + Send
+            + Sync
+            + 'static,
+    {
+        self.insert(name, Arc::new(factory), None);
+    }
+
+    fn insert(&mut self, name: &str, factory: PolicyFactory, info: Option<&'static PolicyInfo>) {
+        let registered = Registered { factory, info };
+        self.policies.insert(name.to_owned(), Arc::new(registered));
+    }
+
+    /// Registered names, sorted.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.policies.keys().map(String::as_str)
+    }
+
+    /// The description of `name`, if it is a documented (built-in) policy.
+    pub fn info(&self, name: &str) -> Option<&'static PolicyInfo> {
+        self.policies.get(name).and_then(|r| r.info)
+    }
+
+    /// Builds the policy `config.policy` with its scope and params. Errors carry paths
+    /// relative to the `learning_rate` table (`policy`, `scope`, `params.beta`, ...).
+    pub fn build(
+        &self,
+        config: &LearningRateConfig,
+    ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
+        let registered = self.policies.get(&config.policy).ok_or_else(|| {
+            InvalidConfig::unknown(
+                "policy",
+                "learning-rate policy",
+                &config.policy,
+                self.names(),
+            )
+        })?;
+        (registered.factory)(config)
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod testing {
+    //! Helpers for the policies' unit tests.
+    use super::*;
+    use lida_core::config::Scope;
+
+    /// A config for `policy` with `params`.
+    pub fn config(policy: &str, scope: Option<Scope>, kv: &[(&str, f64)]) -> LearningRateConfig {
+        LearningRateConfig {
+            policy: policy.to_owned(),
+            scope,
+            params: kv.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        }
+    }
+
+    /// Builds a built-in.
+    pub fn build(
+        policy: &str,
+        scope: Option<Scope>,
+        kv: &[(&str, f64)],
+    ) -> Box<dyn LearningRatePolicy> {
+        PolicyRegistry::with_builtins()
+            .build(&config(policy, scope, kv))
+            .unwrap()
+    }
+
+    /// The context of an update of `entry` with error `delta` and `visits` earlier visits.
+    pub fn ctx(entry: EntryKey, delta: f64, visits: u64) -> UpdateContext<'static> {
+        UpdateContext {
+            fsm: "f",
+            state: entry,
+            command: "c",
+            entry,
+            reward: delta,
+            q_before: 0.0,
+            max_next_q: 0.0,
+            gamma: 0.9,
+            delta,
+            fsm_memory: ErrorMemory::default(),
+            entry_memory: ErrorMemory::default(),
+            visits,
+            trial: 0,
+            step: 0,
+        }
+    }
+
+    /// β of a sequence of (entry, δ) updates, visits counted per entry.
+    pub fn betas(policy: &mut dyn LearningRatePolicy, updates: &[(EntryKey, f64)]) -> Vec<f64> {
+        let mut visits = BTreeMap::new();
+        updates
+            .iter()
+            .map(|&(entry, delta)| {
+                let k = visits.entry(entry).or_insert(0);
+                let rate = policy.rate(&ctx(entry, delta, *k));
+                *k += 1;
+                rate.beta
+            })
+            .collect()
+    }
+
+    /// Asserts two sequences agree to 1e-15.
+    pub fn assert_close(got: &[f64], want: &[f64]) {
+        assert_eq!(got.len(), want.len(), "{got:?} vs {want:?}");
+        for (i, (g, w)) in got.iter().zip(want).enumerate() {
+            assert!(
+                (g - w).abs() < 1e-15,
+                "update {i}: got {g}, want {w} ({got:?})"
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testing::*;
+    use super::*;
+    use lida_core::config::Scope;
+
+    #[test]
+    fn bad_names_and_params_are_errors_naming_them() {
+        let r = PolicyRegistry::with_builtins();
+        let e = r.build(&config("dynamc", None, &[])).unwrap_err();
+        assert_eq!(e.path, "policy");
+        assert!(e.candidates.contains(&"dynamic".to_string()));
+        let path = |c| r.build(&c).unwrap_err().path;
+        assert_eq!(path(config("constant", None, &[])), "params.beta");
+        assert_eq!(
+            path(config("constant", None, &[("beta", 1.5)])),
+            "params.beta"
+        );
+        assert_eq!(
+            path(config("dynamic", None, &[("tetha", 1.0)])),
+            "params.tetha"
+        );
+        assert_eq!(
+            path(config("dynamic", None, &[("decay", 0.0)])),
+            "params.decay"
+        );
+        assert_eq!(path(config("kalman", Some(Scope::Entry), &[])), "scope");
+        assert_eq!(
+            path(config("herzfeld", None, &[("bins", 2.5)])),
+            "params.bins"
+        );
+        assert!(
+            r.build(&config("herzfeld", Some(Scope::Entry), &[]))
+                .is_ok()
+        );
+    }
+
+    #[test]
+    fn every_builtin_builds_with_its_defaults_and_reports_its_name() {
+        let r = PolicyRegistry::with_builtins();
+        for (info, _) in BUILTINS {
+            let mut c = config(info.name, None, &[]);
+            for p in info.params.iter().filter(|p| p.default.is_none()) {
+                c.params.insert(p.name.to_owned(), 0.5);
+            }
+            let p = r.build(&c).unwrap();
+            assert_eq!(p.name(), info.name);
+            assert_eq!(r.info(info.name).unwrap().name, info.name);
+        }
+        assert_eq!(r.names().count(), BUILTINS.len());
+    }
+
+    #[test]
+    fn a_snapshot_restores_the_state() {
+        let mut a = build("kalman", None, &[]);
+        betas(a.as_mut(), &[(0, 1.0), (1, 2.0), (0, -1.0)]);
+        let saved = a.snapshot().unwrap();
+        let mut b = build("kalman", None, &[]);
+        b.restore(saved).unwrap();
+        assert_eq!(
+            betas(a.as_mut(), &[(0, 1.0), (2, 1.0)]),
+            betas(b.as_mut(), &[(0, 1.0), (2, 1.0)])
+        );
+        assert!(b.restore(serde_json::json!({"nonsense": 1})).is_err());
+    }
+
+    #[test]
+    fn registry_is_open() {
+        #[derive(Debug)]
+        struct Half;
+        impl LearningRatePolicy for Half {
+            fn name(&self) -> &str {
+                "half"
+            }
+            fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+                Rate::with_fsm_memory(0.5 / (1.0 + ctx.visits as f64), ctx)
+            }
+            fn snapshot(&self) -> Result<serde_json::Value, serde_json::Error> {
+                Ok(serde_json::Value::Null)
+            }
+            fn restore(&mut self, _: serde_json::Value) -> Result<(), serde_json::Error> {
+                Ok(())
+            }
+        }
+        let mut r = PolicyRegistry::with_builtins();
+        r.register("half", |_| Ok(Box::new(Half)));
+        let mut p = r.build(&config("half", None, &[])).unwrap();
+        assert_eq!(p.rate(&ctx(0, 1.0, 1)).beta, 0.25);
+        assert!(r.info("half").is_none());
+    }
+}
