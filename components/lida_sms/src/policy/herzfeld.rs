@@ -128,8 +128,14 @@ impl LearningRatePolicy for Herzfeld {
         let beta = memory.weights[Self::bin(bins, range, delta)];
         if delta != 0.0 {
             if let Some(previous) = memory.previous {
+                // sign(δp·δ) from the signs, so that no underflow of the product can flip it.
+                let sign = if (previous > 0.0) == (delta > 0.0) {
+                    1.0
+                } else {
+                    -1.0
+                };
                 let w = &mut memory.weights[Self::bin(bins, range, previous)];
-                *w = (*w + sigma * (previous * delta).signum()).clamp(0.0, 1.0);
+                *w = (*w + sigma * sign).clamp(0.0, 1.0);
             }
             memory.previous = Some(delta);
         }
