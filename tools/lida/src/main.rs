@@ -6,6 +6,7 @@ mod defaults;
 mod experiment;
 mod launch;
 mod node;
+mod policies;
 mod priority;
 mod record;
 mod run;
@@ -51,6 +52,8 @@ enum Command {
     /// Verify a recording: recompute every motor command and reward update from the recorded
     /// configs and frames (`--verify`).
     Replay(record::ReplayArgs),
+    /// List the built-in learning-rate policies: rules, parameters, defaults, sources.
+    Policies(policies::PoliciesArgs),
 }
 
 fn main() -> ExitCode {
@@ -74,6 +77,7 @@ fn main() -> ExitCode {
         Command::Record(args) => record::record(args),
         Command::Inspect(args) => record::inspect(args),
         Command::Replay(args) => record::replay(args),
+        Command::Policies(args) => policies::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,8 @@
 //! The reward-update trace: one JSON object per line per Q update, in the order the SMS made
 //! them (fields: trial, step, fsm, state, command, reward, next_state, q_before, max_next_q,
-//! delta, beta, n, s, q_after).
+//! delta, beta, n, s, q_after, policy, visits). `n` and `s` are the memory the policy computed
+//! β from (integers, or fractional under a decaying memory); `policy` is the policy in force and
+//! `visits` the entry's earlier updates.
 
 use anyhow::{Context, Result};
 use lida_core::RewardEvent;

@@ -134,6 +134,8 @@ fn run_writes_a_trace_of_every_update() {
         "n",
         "s",
         "q_after",
+        "policy",
+        "visits",
     ];
     for line in first.lines() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
@@ -179,4 +181,38 @@ fn bad_configs_exit_2_naming_file_line_and_field() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/world.toml"));
+}
+
+#[test]
+fn policies_lists_every_builtin_with_its_params_and_scope() {
+    let text = ok(&["policies"]);
+    for name in [
+        "constant",
+        "dynamic",
+        "visit_count",
+        "kalman",
+        "pearce_hall",
+        "delta_bar_delta",
+        "idbd",
+        "herzfeld",
+    ] {
+        assert!(
+            text.contains(&format!("{name}\n")),
+            "{name} missing:\n{text}"
+        );
+    }
+    assert!(text.contains("params.decay (default 1; (0, 1]"), "{text}");
+    assert!(text.contains("Even-Dar & Mansour"), "{text}");
+    let json: serde_json::Value = serde_json::from_str(&ok(&["policies", "--json"])).unwrap();
+    let all = json.as_array().unwrap();
+    assert_eq!(all.len(), 8);
+    let scoped: Vec<&str> = all
+        .iter()
+        .filter(|p| !p["scopes"].as_array().unwrap().is_empty())
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(scoped, ["dynamic", "herzfeld"]);
+    let kalman = all.iter().find(|p| p["name"] == "kalman").unwrap();
+    assert_eq!(kalman["params"][0]["name"], "q");
+    assert_eq!(kalman["params"][0]["default"], 0.01);
 }
