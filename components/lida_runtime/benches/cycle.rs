@@ -8,14 +8,22 @@
 //! 4. the whole paper protocol for one seed: six conditions × 10 trials × 500 steps, in
 //!    sequence and in parallel on every core (goal: under 1 s).
 //!
+//! 5. for each built-in learning-rate policy (defaults) against `dynamic`: the whole
+//!    in-process run per reward update (10 × 500 steps; each policy learns its own way, so the
+//!    physics differs a little too), and the policy alone per update, replaying the updates of
+//!    one dynamic run through it (goal: every built-in ≤ 1.1 × dynamic's run time per update).
+//!
 //! Each figure is the median of several repetitions; nothing here is asserted.
 
 use lida_config::AgentModules;
+use lida_core::config::LearningRateConfig;
 use lida_core::config::{AgentConfig, WorldConfig};
-use lida_core::{MotorCommand, Stamp};
+use lida_core::{MotorCommand, RewardEvent, RewardUpdate, Stamp};
 use lida_environment::World;
 use lida_runtime::run::run_with;
 use lida_runtime::{CognitiveCycle, Observer, Protocol};
+use lida_sms::policy::BUILTINS;
+use lida_sms::{ErrorMemory, PolicyRegistry, UpdateContext};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -131,4 +139,118 @@ fn main() {
     println!(
         "paper protocol, one seed (6 × 10 × 500 steps): {sequential:.3} s sequential, {parallel:.3} s on {cores} cores (goal < 1 s)"
     );
+    policies(&agent, &world, &protocol);
+}
+
+#[derive(Default)]
+struct Updates(Vec<RewardUpdate>);
+
+impl Observer for Updates {
+    fn on_reward(&mut self, event: &RewardEvent) {
+        self.0.extend(event.update.clone());
+    }
+}
+
+/// `agent` with the built-in `policy` at its defaults (`constant` at β = 0.5).
+fn with_policy(agent: &AgentConfig, policy: &str) -> AgentConfig {
+    let mut agent = agent.clone();
+    let params = (policy == "constant").then(|| ("beta".to_owned(), 0.5));
+    agent.sms.learning_rate = Some(LearningRateConfig {
+        policy: policy.to_owned(),
+        scope: None,
+        params: params.into_iter().collect(),
+    });
+    agent
+}
+
+/// Seconds per reward update of a whole run with `policy`.
+fn run_per_update(agent: &AgentConfig, world: &WorldConfig, protocol: &Protocol) -> f64 {
+    let mut updates = Updates::default();
+    run_protocol(agent, world, protocol, &mut updates);
+    let n = updates.0.len() as f64;
+    median(
+        (0..REPETITIONS)
+            .map(|_| run_protocol(agent, world, protocol, &mut ()) / n)
+            .collect(),
+    )
+}
+
+/// Seconds per update of `policy` alone, over the updates of a recorded run (one instance
+/// per FSM, as in the SMS). Contexts are built before the clock starts.
+fn policy_per_update<'a>(config: &LearningRateConfig, updates: &'a [RewardUpdate]) -> f64 {
+    const PASSES: usize = 20;
+    let registry = PolicyRegistry::with_builtins();
+    let mut fsms: Vec<&'a str> = Vec::new();
+    let mut commands: Vec<&'a str> = Vec::new();
+    let index = |names: &mut Vec<&'a str>, name: &'a str| {
+        names.iter().position(|n| *n == name).unwrap_or_else(|| {
+            names.push(name);
+            names.len() - 1
+        })
+    };
+    let contexts: Vec<(usize, UpdateContext<'a>)> = updates
+        .iter()
+        .map(|u| {
+            let command = index(&mut commands, &u.command) as u64;
+            let ctx = UpdateContext {
+                fsm: &u.fsm,
+                state: u.state,
+                command: &u.command,
+                entry: u.state * 16 + command,
+                reward: u.reward,
+                q_before: u.q_before,
+                max_next_q: u.max_next_q,
+                gamma: 0.9,
+                delta: u.delta,
+                fsm_memory: ErrorMemory::default(),
+                entry_memory: ErrorMemory::default(),
+                visits: u.visits,
+                trial: u.trial,
+                step: u.step,
+            };
+            (index(&mut fsms, &u.fsm), ctx)
+        })
+        .collect();
+    let times = (0..REPETITIONS).map(|_| {
+        let mut elapsed = 0.0;
+        for _ in 0..PASSES {
+            let mut policies: Vec<_> = (0..fsms.len())
+                .map(|_| registry.build(config).expect("policy"))
+                .collect();
+            let start = Instant::now();
+            for (fsm, ctx) in &contexts {
+                std::hint::black_box(policies[*fsm].rate(ctx));
+            }
+            elapsed += start.elapsed().as_secs_f64();
+        }
+        elapsed / (PASSES * contexts.len()) as f64
+    });
+    median(times.collect())
+}
+
+/// Row 5: each built-in against `dynamic`.
+fn policies(agent: &AgentConfig, world: &WorldConfig, protocol: &Protocol) {
+    let mut recorded = Updates::default();
+    run_protocol(agent, world, protocol, &mut recorded);
+    let base_run = run_per_update(&with_policy(agent, "dynamic"), world, protocol);
+    let base_alone = policy_per_update(
+        &with_policy(agent, "dynamic").sms.learning_rate.unwrap(),
+        &recorded.0,
+    );
+    println!(
+        "learning-rate policies (defaults), per reward update; ratios against dynamic (goal ≤ 1.1):"
+    );
+    for (info, _) in BUILTINS {
+        let a = with_policy(agent, info.name);
+        let run = run_per_update(&a, world, protocol);
+        let alone = policy_per_update(a.sms.learning_rate.as_ref().unwrap(), &recorded.0);
+        println!(
+            "  {:<16} run {:>7.2} µs/update ({:.3}×)   policy alone {:>6.1} ns/update ({:.2}×)",
+            info.name,
+            run * 1e6,
+            run / base_run,
+            alone * 1e9,
+            alone / base_alone
+        );
+    }
 }
