@@ -163,16 +163,24 @@ fn with_policy(agent: &AgentConfig, policy: &str) -> AgentConfig {
     agent
 }
 
-/// Seconds per reward update of a whole run with `policy`.
-fn run_per_update(agent: &AgentConfig, world: &WorldConfig, protocol: &Protocol) -> f64 {
-    let mut updates = Updates::default();
-    run_protocol(agent, world, protocol, &mut updates);
-    let n = updates.0.len() as f64;
-    median(
-        (0..REPETITIONS)
-            .map(|_| run_protocol(agent, world, protocol, &mut ()) / n)
-            .collect(),
-    )
+/// Seconds per reward update of a whole run, for each agent. Repetitions are interleaved
+/// (one run of every agent per round), so a change in the machine's load hits all alike.
+fn runs_per_update(agents: &[AgentConfig], world: &WorldConfig, protocol: &Protocol) -> Vec<f64> {
+    let counts: Vec<f64> = agents
+        .iter()
+        .map(|a| {
+            let mut updates = Updates::default();
+            run_protocol(a, world, protocol, &mut updates);
+            updates.0.len() as f64
+        })
+        .collect();
+    let mut times = vec![Vec::new(); agents.len()];
+    for _ in 0..REPETITIONS {
+        for (i, a) in agents.iter().enumerate() {
+            times[i].push(run_protocol(a, world, protocol, &mut ()) / counts[i]);
+        }
+    }
+    times.into_iter().map(median).collect()
 }
 
 /// Seconds per update of `policy` alone, over the updates of a recorded run (one instance
@@ -232,25 +240,30 @@ fn policy_per_update<'a>(config: &LearningRateConfig, updates: &'a [RewardUpdate
 fn policies(agent: &AgentConfig, world: &WorldConfig, protocol: &Protocol) {
     let mut recorded = Updates::default();
     run_protocol(agent, world, protocol, &mut recorded);
-    let base_run = run_per_update(&with_policy(agent, "dynamic"), world, protocol);
-    let base_alone = policy_per_update(
-        &with_policy(agent, "dynamic").sms.learning_rate.unwrap(),
-        &recorded.0,
-    );
+    let agents: Vec<AgentConfig> = BUILTINS
+        .iter()
+        .map(|(info, _)| with_policy(agent, info.name))
+        .collect();
+    let runs = runs_per_update(&agents, world, protocol);
+    let alone: Vec<f64> = agents
+        .iter()
+        .map(|a| policy_per_update(a.sms.learning_rate.as_ref().unwrap(), &recorded.0))
+        .collect();
+    let base = BUILTINS
+        .iter()
+        .position(|(info, _)| info.name == "dynamic")
+        .unwrap_or(0);
     println!(
         "learning-rate policies (defaults), per reward update; ratios against dynamic (goal ≤ 1.1):"
     );
-    for (info, _) in BUILTINS {
-        let a = with_policy(agent, info.name);
-        let run = run_per_update(&a, world, protocol);
-        let alone = policy_per_update(a.sms.learning_rate.as_ref().unwrap(), &recorded.0);
+    for (i, (info, _)) in BUILTINS.iter().enumerate() {
         println!(
             "  {:<16} run {:>7.2} µs/update ({:.3}×)   policy alone {:>6.1} ns/update ({:.2}×)",
             info.name,
-            run * 1e6,
-            run / base_run,
-            alone * 1e9,
-            alone / base_alone
+            runs[i] * 1e6,
+            runs[i] / runs[base],
+            alone[i] * 1e9,
+            alone[i] / alone[base]
         );
     }
 }
