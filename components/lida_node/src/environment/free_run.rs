@@ -67,7 +67,7 @@ fn account_outputs_until(
         }
         match rx.recv_timeout(deadline - now) {
             Ok(Event::Stop) => return Ok(false),
-            Ok(Event::Input(0, Message::Sms(out))) => driver.account(Outcome::from(&out))?,
+            Ok(Event::Input(0, Message::Sms(out))) => driver.account(Outcome::from(&*out))?,
             Ok(Event::Failed(e)) => return Err(e),
             Ok(_) | Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => return Err(NodeError::Closed),
