@@ -18,7 +18,9 @@ pub mod launcher;
 pub mod message;
 pub mod node;
 pub mod placement;
+mod presence;
 pub mod process;
+mod reader;
 pub mod wiring;
 
 pub use lida_graph::ComponentKind;
