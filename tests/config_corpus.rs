@@ -3,19 +3,11 @@
 //! field its error must name (`# expect-field:`, `-` for none), optionally the line
 //! (`# expect-line:`) and the "did you mean" suggestion (`# expect-suggestion:`).
 
+mod common;
+
+use common::{header, paper_world, root};
 use lida_config::{ConfigError, load_agent, load_world, validate_agent, validate_world};
 use std::path::{Path, PathBuf};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn paper_world() -> lida_core::config::WorldConfig {
-    let world =
-        load_world(root().join("world_configs/paper_arena.toml")).expect("paper arena parses");
-    validate_world(&world).expect("paper arena is valid");
-    world.config
-}
 
 #[allow(clippy::result_large_err)] // a test helper; see lida_config
 fn check(path: &Path) -> Result<(), ConfigError> {
@@ -27,13 +19,6 @@ fn check(path: &Path) -> Result<(), ConfigError> {
         let agent = load_agent(path)?;
         validate_agent(&agent, &paper_world())
     }
-}
-
-fn header(text: &str, key: &str) -> Option<String> {
-    text.lines()
-        .filter_map(|l| l.strip_prefix(&format!("# {key}:")))
-        .map(|v| v.trim().to_owned())
-        .next()
 }
 
 #[test]

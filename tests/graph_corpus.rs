@@ -3,29 +3,10 @@
 //! (`# expect-field:`), optionally the line (`# expect-line:`) and the "did you mean"
 //! suggestion (`# expect-suggestion:`, `-` for none). The shipped graphs must pass too.
 
+mod common;
+
+use common::{header, root, toml_files};
 use lida_config::load_graph;
-use std::path::{Path, PathBuf};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn header(text: &str, key: &str) -> Option<String> {
-    text.lines()
-        .filter_map(|l| l.strip_prefix(&format!("# {key}:")))
-        .map(|v| v.trim().to_owned())
-        .next()
-}
-
-fn toml_files(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    files.sort();
-    files
-}
 
 #[test]
 fn every_corpus_graph_passes_or_fails_as_it_says() {

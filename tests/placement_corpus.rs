@@ -4,34 +4,16 @@
 //! (`# expect-field:`), optionally the line (`# expect-line:`) and the "did you mean"
 //! suggestion (`# expect-suggestion:`). The shipped examples (examples/placements) must pass.
 
+mod common;
+
+use common::{header, root, toml_files};
 use lida_config::ConfigError;
 use lida_node::placement::Placement;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The paper's graph, whose components placements place.
 fn graph() -> lida_graph::Graph {
     lida_config::default_graph().config
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn toml_files(dir: &Path) -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    files.sort();
-    files
-}
-
-fn header(text: &str, key: &str) -> Option<String> {
-    text.lines()
-        .filter_map(|l| l.strip_prefix(&format!("# {key}:")))
-        .map(|v| v.trim().to_owned())
-        .next()
 }
 
 /// The checks of one invalid file's error against its header.

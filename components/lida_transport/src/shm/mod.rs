@@ -280,9 +280,15 @@ pub fn cleanup_stale() -> Result<usize, FrameError> {
             let id = format!("{:?}", view.id());
             match view.blocking_remove_stale_resources(Duration::from_millis(500)) {
                 Ok(()) => removed += 1,
-                Err(e) => {
-                    tracing::warn!(node = %id, error = ?e, "cannot remove dead iceoryx2 node")
-                }
+                // A process killed while it set its node up can leave a node iceoryx2 cannot
+                // remove; it is harmless. Say what to do about it.
+                Err(e) => tracing::warn!(
+                    node = %id,
+                    error = ?e,
+                    "cannot remove dead iceoryx2 node: harmless, but to silence this delete its \
+                     folder under the iceoryx2 root's `nodes` (by default in the system temp dir, \
+                     e.g. /tmp/iceoryx2/nodes) while no lida run is up"
+                ),
             }
         }
         CallbackProgression::Continue
