@@ -4,7 +4,7 @@
 
 use crate::error::ConfigError;
 use crate::{Loaded, SourceFile, locate, merge};
-use lida_graph::{Graph, GraphDecl, PortType};
+use lida_graph::{Graph, GraphDecl, PortType, Role};
 use std::path::{Path, PathBuf};
 
 /// The default graph's path, as users write it.
@@ -60,11 +60,7 @@ pub fn parse_graph(source: SourceFile) -> Result<Loaded<Graph>, ConfigError> {
 /// Every schema file an external component names exists and is JSON.
 fn check_schemas(loaded: &Loaded<Graph>) -> Result<(), ConfigError> {
     for (i, instance) in loaded.config.instances.iter().enumerate() {
-        let Some(external) = loaded
-            .config
-            .externals()
-            .find(|(e, _)| e.name == instance.name)
-        else {
+        let Role::External(external) = &instance.role else {
             continue;
         };
         let ports = instance
@@ -79,7 +75,7 @@ fn check_schemas(loaded: &Loaded<Graph>) -> Result<(), ConfigError> {
             );
         for (side, port, schema) in ports {
             let Some(schema) = schema else { continue };
-            let file = external.1.dir.join(schema);
+            let file = external.dir.join(schema);
             let problem = match std::fs::read_to_string(&file) {
                 Err(e) => Some(format!("schema {}: cannot read: {e}", file.display())),
                 Ok(text) => serde_json::from_str::<serde_json::Value>(&text)
@@ -101,7 +97,9 @@ fn check_schemas(loaded: &Loaded<Graph>) -> Result<(), ConfigError> {
 /// The JSON Schema text of an external's port, read from its file (the graph checked it).
 pub fn external_schema(graph: &Graph, component: &str, port: &str) -> Option<(String, String)> {
     let instance = graph.instance(component)?;
-    let (_, external) = graph.externals().find(|(e, _)| e.name == component)?;
+    let Role::External(external) = &instance.role else {
+        return None;
+    };
     let output = instance.output(port)?;
     let file = external.dir.join(output.schema.as_ref()?);
     let text = std::fs::read_to_string(file).ok()?;

@@ -125,11 +125,6 @@ impl Instance {
     pub fn output(&self, port: &str) -> Option<&Output> {
         self.outputs.iter().find(|o| o.port == port)
     }
-
-    /// Its input called `port`.
-    pub fn input(&self, port: &str) -> Option<&Input> {
-        self.inputs.iter().find(|i| i.port == port)
-    }
 }
 
 /// A resolved, valid graph.
@@ -164,14 +159,13 @@ impl Graph {
             }
             instances.push(instance);
         }
-        let graph = Graph {
+        let mut graph = Graph {
             description: decl.description.clone(),
             instances,
         };
         for (i, c) in decl.components.iter().enumerate() {
             graph.check_inputs(c, i)?;
         }
-        let mut graph = graph;
         graph.wire(decl)?;
         graph.check_environment()?;
         graph.check_loop()?;
@@ -216,11 +210,6 @@ impl Graph {
     /// The output `from` refers to.
     pub fn output(&self, from: &PortRef) -> Option<&Output> {
         self.instance(&from.component)?.output(&from.port)
-    }
-
-    /// The type on the port `port` of the instance `component`, if the graph has it.
-    pub fn port_type(&self, component: &str, port: &str) -> Option<&PortType> {
-        Some(&self.instance(component)?.output(port)?.message)
     }
 
     /// The external components.

@@ -187,8 +187,11 @@ fn options(
     graph: lida_config::Loaded<lida_graph::Graph>,
     placement: Placement,
 ) -> Result<LaunchOptions> {
-    let graph_file = (!graph.path().to_string_lossy().ends_with("(built in)"))
-        .then(|| std::path::absolute(graph.path()).unwrap_or(graph.path().to_owned()));
+    // The children load the same file; without one they use the same built-in default.
+    let graph_file = args
+        .graph
+        .as_ref()
+        .map(|p| std::path::absolute(p).unwrap_or(p.clone()));
     Ok(LaunchOptions {
         agent: std::path::absolute(&agent).unwrap_or(agent.clone()),
         world: std::path::absolute(&world).unwrap_or(world.clone()),

@@ -20,19 +20,24 @@ pub const OUTPUTS_VAR: &str = "LIDA_OUTPUTS";
 /// built from).
 pub const AGENT_VAR: &str = "LIDA_AGENT_JSON";
 
-/// Starts `instance` as its command, in its graph's folder, with the run in its environment.
+/// The run's agent config as the JSON every external is given ([`AGENT_VAR`]), read once.
+pub(super) fn agent_json(options: &LaunchOptions) -> Result<String, LaunchError> {
+    let agent = lida_config::load_agent(&options.agent).map_err(Box::new)?;
+    serde_json::to_string(&agent.config).map_err(|e| LaunchError::Spawn {
+        command: options.agent.display().to_string(),
+        reason: format!("cannot write the agent config as JSON: {e}"),
+    })
+}
+
+/// Starts `instance` as its command, in its graph's folder, with the run and the agent config
+/// (`agent`, from [`agent_json`]) in its environment.
 pub(super) fn spawn(
-    options: &LaunchOptions,
+    agent: &str,
     run: &str,
     endpoint: &str,
     instance: &Instance,
     external: &External,
 ) -> Result<Child, LaunchError> {
-    let agent = lida_config::load_agent(&options.agent).map_err(Box::new)?;
-    let agent = serde_json::to_string(&agent.config).map_err(|e| LaunchError::Spawn {
-        command: external.command.join(" "),
-        reason: format!("cannot write the agent config as JSON: {e}"),
-    })?;
     let inputs: serde_json::Map<String, serde_json::Value> = instance
         .inputs
         .iter()

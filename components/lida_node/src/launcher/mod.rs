@@ -409,8 +409,12 @@ fn start_children(
         }
         None
     };
+    let agent = match graph.externals().next() {
+        Some(_) => external::agent_json(options)?,
+        None => String::new(),
+    };
     for (instance, external) in graph.externals() {
-        let child = external::spawn(options, run, endpoint, instance, external)?;
+        let child = external::spawn(&agent, run, endpoint, instance, external)?;
         children.children.push((instance.name.clone(), child));
     }
     Ok((children, in_process))
