@@ -12,6 +12,7 @@ use lida_core::{RewardEvent, RewardUpdate};
 use lida_environment::World;
 use lida_runtime::run::run_with;
 use lida_runtime::{CognitiveCycle, Observer, Protocol, RunError, run_in_process};
+use lida_sms::policy::{PolicyFailure, PolicyProblem};
 use lida_sms::{LearningRatePolicy, PolicyRegistry, Rate, UpdateContext};
 use std::collections::HashMap;
 
@@ -37,9 +38,9 @@ fn protocol() -> Protocol {
 fn agent(policy: &str, scope: Option<Scope>, params: &[(&str, f64)]) -> AgentConfig {
     let mut agent = common::condition("dynamic");
     agent.sms.learning_rate = Some(LearningRateConfig {
-        policy: policy.to_owned(),
         scope,
         params: params.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        ..LearningRateConfig::named(policy)
     });
     agent
 }
@@ -310,10 +311,10 @@ impl LearningRatePolicy for Broken {
     fn name(&self) -> &str {
         "broken"
     }
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
         self.seen += 1;
         let beta = if self.seen > self.after { 2.0 } else { 0.5 };
-        Rate::with_fsm_memory(beta, ctx)
+        Ok(Rate::with_fsm_memory(beta, ctx))
     }
     fn snapshot(&self) -> Result<serde_json::Value, serde_json::Error> {
         Ok(serde_json::json!(self.seen))
@@ -342,7 +343,10 @@ fn a_beta_out_of_range_stops_the_run_with_an_error_naming_it() {
     let RunError::Policy(invalid) = &error else {
         panic!("expected a policy error, got {error}");
     };
-    assert_eq!((invalid.policy.as_str(), invalid.beta), ("broken", 2.0));
+    assert_eq!(
+        (invalid.policy.as_str(), &invalid.problem),
+        ("broken", &PolicyProblem::OutOfRange(2.0))
+    );
     let message = error.to_string();
     for part in [
         "`broken`",

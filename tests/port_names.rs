@@ -42,10 +42,17 @@ fn each_port_name_is_a_literal_in_at_most_one_source_file() {
         .map(|p| p.name)
         .chain([lida_graph::ports::STATS_PORT])
         .collect();
+    // Words that are port names and also something else: a script's `ctx.trial` is the
+    // update's trial, not the environment's `trial` port.
+    let other_uses = [("trial", "components/lida_sms/src/policy/script.rs")];
     let mut found: BTreeMap<&str, Vec<String>> = BTreeMap::new();
     for file in &files {
         let text = non_test_text(file);
         for name in &names {
+            let rel = file.strip_prefix(&root).unwrap().display().to_string();
+            if other_uses.contains(&(name, rel.as_str())) {
+                continue;
+            }
             if text.contains(&format!("\"{name}\"")) {
                 let rel = file.strip_prefix(&root).unwrap().display().to_string();
                 let entry = found.entry(name).or_default();

@@ -22,6 +22,7 @@ mod locate;
 mod merge;
 mod modules;
 mod placement;
+mod scripts;
 mod validate;
 
 pub use error::ConfigError;
@@ -33,7 +34,7 @@ pub use placement::{
     LOCAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore, Transport,
     check_placement, load_placement, validate_placement,
 };
-pub use validate::{check_world, validate_agent, validate_world};
+pub use validate::{check_world, validate_agent, validate_agent_graph, validate_world};
 
 use lida_core::config::{AgentConfig, WorldConfig};
 use serde::de::DeserializeOwned;
@@ -69,10 +70,13 @@ impl<T> Loaded<T> {
     }
 }
 
-/// Loads and parses an agent file (following `extends`). Does not validate cross references:
-/// see [`validate_agent`].
+/// Loads and parses an agent file (following `extends`), and reads the learning-rate scripts it
+/// names (relative to the file that names each), checking their syntax. Does not validate
+/// cross references: see [`validate_agent`].
 pub fn load_agent(path: impl AsRef<Path>) -> Result<Loaded<AgentConfig>, ConfigError> {
-    load(path.as_ref(), true)
+    let mut agent = load(path.as_ref(), true)?;
+    scripts::read_scripts(&mut agent)?;
+    Ok(agent)
 }
 
 /// Loads and parses a world file.

@@ -41,7 +41,7 @@ pub enum CycleError {
     },
     /// The SMS's learning-rate policy gave a β that is not finite in [0, 1].
     #[error("sms: {0}")]
-    Policy(#[from] lida_sms::InvalidRate),
+    Policy(#[from] lida_sms::PolicyError),
 }
 
 /// One module on the bus.
@@ -67,6 +67,11 @@ impl Adapter {
     /// Which component it is.
     pub fn kind(&self) -> ComponentKind {
         self.kind
+    }
+
+    /// The SMS, if this is its adapter.
+    pub fn sms(&mut self) -> Option<&mut lida_sms::SensoryMotorSystem> {
+        (self.kind == ComponentKind::Sms).then_some(&mut self.modules.sms)
     }
 
     fn start_trial_if_new(&mut self, stamp: &Stamp) {

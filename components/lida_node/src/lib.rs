@@ -7,6 +7,7 @@
 //! - [`adapters`]: one module of `AgentModules` per component, on the bus.
 //! - [`node`]: the lockstep node runner, liveliness, `@describe`.
 //! - [`environment`]: the environment node that owns time and drives the lockstep.
+//! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches.
 //! - [`placement`]: which components share a process, and on which host.
 //! - [`wiring`]: which messages of a process go over shared memory, which over Zenoh.
 //! - [`launcher`]: the embedded router, child processes, start, collection, clean stop.
@@ -18,6 +19,7 @@ pub mod launcher;
 pub mod message;
 pub mod node;
 pub mod placement;
+pub mod policy;
 mod presence;
 pub mod process;
 mod reader;

@@ -10,6 +10,7 @@ pub(crate) use crate::presence::Presence;
 pub(crate) use crate::reader::Reader;
 
 use crate::message::Message;
+use crate::policy::SwitchDesk;
 use crate::wiring::Wiring;
 use lida_config::AgentModules;
 use lida_core::InvalidConfig;
@@ -17,7 +18,7 @@ use lida_core::config::{AgentConfig, WorldConfig};
 use lida_graph::{Instance, MessageType, PortRef, PortType};
 use lida_runtime::Protocol;
 use lida_transport::ports::ShmPublisher;
-use lida_transport::{TransportError, keys};
+use lida_transport::{SessionOptions, TransportError, keys};
 use std::collections::VecDeque;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -345,8 +346,11 @@ fn cycle_sink(
 }
 
 /// Runs one built-in agent component (not the environment) until the launcher stops the run.
+/// `options` opened `session` (the SMS opens a second session like it for remote policies).
+#[allow(clippy::too_many_arguments)]
 pub fn run_component(
     session: &Session,
+    options: &SessionOptions,
     run: &str,
     instance: &Instance,
     agent: &AgentConfig,
@@ -359,6 +363,12 @@ pub fn run_component(
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
     let (shm, publisher, output_key) = output_publishers(session, run, instance, wiring)?;
+    let is_sms = kind == lida_graph::ComponentKind::Sms;
+    let switches = if is_sms {
+        Some(SwitchDesk::open(session, run, &instance.name)?)
+    } else {
+        None
+    };
     // Cycles run in the callback that delivers the last missing input: no thread hand-off
     // on the critical path.
     let state = std::sync::Arc::new(std::sync::Mutex::new(Lockstep {
@@ -372,6 +382,7 @@ pub fn run_component(
         shm,
         publisher,
         output_key,
+        switches,
         failed: false,
         processed: 0,
         missed: 0,
@@ -405,7 +416,12 @@ pub fn run_component(
             Event::Failed(e) => return Err(e),
             Event::Start(protocol) => {
                 presence.wait_for_all(wiring, &protocol.wait_for, Duration::from_secs(10))?;
-                let modules = AgentModules::build(agent, world, protocol.seed)?;
+                let registry = if is_sms {
+                    crate::policy::node_registry(run, options)
+                } else {
+                    lida_sms::PolicyRegistry::with_builtins()
+                };
+                let modules = AgentModules::build_with(agent, world, protocol.seed, &registry)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
                 let mut adapter = Adapter::new(kind, modules);
                 adapter.asynchronous = protocol.free_run.is_some();
@@ -427,6 +443,8 @@ struct Lockstep {
     shm: Option<ShmPublisher>,
     publisher: zenoh::pubsub::Publisher<'static>,
     output_key: String,
+    /// The SMS's live policy switches.
+    switches: Option<SwitchDesk>,
     failed: bool,
     processed: u64,
     missed: u64,
@@ -484,7 +502,13 @@ impl Lockstep {
             if let Some(shm) = &self.shm {
                 shm.wake();
             }
+            if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
+                desk.hand_over(sms);
+            }
             let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
+            if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
+                desk.report_applied(sms);
+            }
             for payload in outputs {
                 // The consumers on this host first: they are the critical path.
                 if let Some(shm) = &self.shm {

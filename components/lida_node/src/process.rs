@@ -24,7 +24,8 @@ pub fn run_process(
     session: &SessionOptions,
     wiring: &Wiring,
 ) -> Result<(), NodeError> {
-    let session = lida_transport::open(session)?;
+    let options = session;
+    let session = lida_transport::open(options)?;
     let launcher_key = keys::alive(run, LAUNCHER);
     let _watch = session
         .liveliness()
@@ -54,7 +55,7 @@ pub fn run_process(
                 if instance.kind() == Some(lida_graph::ComponentKind::Environment) {
                     run_environment(&session, run, instance, agent, world, wiring)
                 } else {
-                    run_component(&session, run, instance, agent, world, wiring)
+                    run_component(&session, options, run, instance, agent, world, wiring)
                 }
             }));
         }

@@ -156,9 +156,8 @@ fn with_policy(agent: &AgentConfig, policy: &str) -> AgentConfig {
     let mut agent = agent.clone();
     let params = (policy == "constant").then(|| ("beta".to_owned(), 0.5));
     agent.sms.learning_rate = Some(LearningRateConfig {
-        policy: policy.to_owned(),
-        scope: None,
         params: params.into_iter().collect(),
+        ..LearningRateConfig::named(policy)
     });
     agent
 }
@@ -227,7 +226,7 @@ fn policy_per_update<'a>(config: &LearningRateConfig, updates: &'a [RewardUpdate
                 .collect();
             let start = Instant::now();
             for (fsm, ctx) in &contexts {
-                std::hint::black_box(policies[*fsm].rate(ctx));
+                let _ = std::hint::black_box(policies[*fsm].rate(ctx));
             }
             elapsed += start.elapsed().as_secs_f64();
         }

@@ -8,7 +8,7 @@ use lida_core::{
     SensoryData, Situation, SmsCycle, Stamp, Stamped,
 };
 use lida_graph::{PortSpec, ports};
-use lida_sms::{InvalidRate, SmsInput};
+use lida_sms::{PolicyError, SmsInput};
 
 /// Every message of one cycle, owned, as the distributed runtime would put them on the bus.
 /// The cycle moves its intermediate results in here instead of dropping them, so building it
@@ -136,7 +136,7 @@ impl CognitiveCycle {
     }
 
     /// Runs one cycle on `frame`. Fails only when the learning-rate policy gives an invalid β.
-    pub fn step(&mut self, frame: &SensorFrame) -> Result<CycleOutput, InvalidRate> {
+    pub fn step(&mut self, frame: &SensorFrame) -> Result<CycleOutput, PolicyError> {
         Ok(self.run(frame)?.0)
     }
 
@@ -145,7 +145,7 @@ impl CognitiveCycle {
     pub fn step_with_messages(
         &mut self,
         frame: SensorFrame,
-    ) -> Result<(CycleOutput, CycleMessages), InvalidRate> {
+    ) -> Result<(CycleOutput, CycleMessages), PolicyError> {
         let (out, parts) = self.run(&frame)?;
         let messages = CycleMessages {
             frame,
@@ -161,7 +161,7 @@ impl CognitiveCycle {
         Ok((out, messages))
     }
 
-    fn run(&mut self, frame: &SensorFrame) -> Result<(CycleOutput, Parts), InvalidRate> {
+    fn run(&mut self, frame: &SensorFrame) -> Result<(CycleOutput, Parts), PolicyError> {
         let m = &mut self.modules;
         let data = m.sensory_memory.process(frame);
         let percept = m.pam.process(&data);

@@ -11,7 +11,7 @@ use lida_core::{
     InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp, SubstepFrame,
 };
 use lida_environment::{TrialMetrics, World, WorldError};
-use lida_sms::InvalidRate;
+use lida_sms::PolicyError;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -187,7 +187,7 @@ pub enum RunError {
     Driver(#[from] DriverError),
     /// The learning-rate policy gave a β that is not finite in [0, 1].
     #[error("{0}")]
-    Policy(#[from] InvalidRate),
+    Policy(#[from] PolicyError),
 }
 
 /// Runs `agent` in `world` under `protocol`, in one process, lockstep.

@@ -4,7 +4,7 @@
 
 use crate::errors::EntryHistory;
 use crate::policy::{
-    Entries, InvalidRate, LearningRatePolicy, PolicyRegistry, Rate, UpdateContext,
+    Entries, LearningRatePolicy, PolicyError, PolicyProblem, PolicyRegistry, Rate, UpdateContext,
 };
 use crate::rewards::QStep;
 use crate::schedule::{CompiledHandcoded, CompiledSchedule, command_index};
@@ -99,7 +99,7 @@ impl Fsm {
     /// One reward update (eq. 1) of the entry (`state`, `local_command`): asks the policy for
     /// β (0 without one) and checks it, applies Q ← Q + β·δ, and adds δ to the FSM's and the
     /// entry's error memories. A β that is not finite in [0, 1] changes nothing and is an error.
-    pub fn learn(&mut self, t: &Transition<'_>) -> Result<Learned, InvalidRate> {
+    pub fn learn(&mut self, t: &Transition<'_>) -> Result<Learned, PolicyError> {
         let (x, m) = (t.state, t.local_command);
         let (q_before, max_next_q, delta) = self.q.error(x, m, t.reward, t.next_state, t.gamma);
         let entry = (x * self.q.commands() + m) as u64;
@@ -121,21 +121,26 @@ impl Fsm {
             step: t.step,
         };
         let (policy, rate) = match self.policy.as_mut() {
-            Some(p) => {
-                let rate = p.rate(&ctx);
-                (p.name().to_owned(), rate)
-            }
-            None => (NO_POLICY.to_owned(), Rate::with_fsm_memory(0.0, &ctx)),
+            Some(p) => (
+                p.name().to_owned(),
+                p.rate(&ctx).map_err(PolicyProblem::Failed),
+            ),
+            None => (NO_POLICY.to_owned(), Ok(Rate::with_fsm_memory(0.0, &ctx))),
         };
-        if !(0.0..=1.0).contains(&rate.beta) {
-            return Err(InvalidRate {
-                policy,
-                fsm: self.name.clone(),
-                trial: t.trial,
-                step: t.step,
-                beta: rate.beta,
-            });
-        }
+        let rate = rate.and_then(|rate| {
+            if (0.0..=1.0).contains(&rate.beta) {
+                Ok(rate)
+            } else {
+                Err(PolicyProblem::OutOfRange(rate.beta))
+            }
+        });
+        let rate = rate.map_err(|problem| PolicyError {
+            policy: policy.clone(),
+            fsm: self.name.clone(),
+            trial: t.trial,
+            step: t.step,
+            problem,
+        })?;
         let q_after = q_before + rate.beta * delta;
         self.q.set(x, m, q_after);
         self.errors.record(delta);
@@ -153,6 +158,12 @@ impl Fsm {
             visits: ctx.visits,
             policy,
         })
+    }
+
+    /// Replaces the learning-rate policy: the new one starts from fresh state; Q and the
+    /// errors database are kept.
+    pub fn set_policy(&mut self, policy: Box<dyn LearningRatePolicy>) {
+        self.policy = Some(policy);
     }
 
     /// This FSM's state number in `bits`.

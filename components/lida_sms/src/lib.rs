@@ -5,6 +5,7 @@
 //! - [`errors`]: one errors database (n errors, s sign switches) per FSM.
 //! - [`policy`]: learning-rate policies behind a trait, in a registry keyed by TOML name.
 //! - [`schedule`]: reward schedules and handcoded rules, compiled from the agent config.
+//! - [`switch`]: policy switches during a run, declared or live.
 //! - [`sms`]: the module itself: behaviour in, dorsal-stream bits in, conscious broadcast in,
 //!   motor command and reward events out.
 
@@ -15,8 +16,10 @@ pub mod policy;
 pub mod rewards;
 pub mod schedule;
 pub mod sms;
+pub mod switch;
 
 pub use errors::{EntryHistory, ErrorMemory};
-pub use policy::{InvalidRate, LearningRatePolicy, PolicyRegistry, Rate, UpdateContext};
+pub use policy::{LearningRatePolicy, PolicyError, PolicyRegistry, Rate, UpdateContext};
 pub use rewards::QTable;
 pub use sms::{SensoryMotorSystem, SmsInput, SmsOutput};
+pub use switch::{AppliedSwitch, SwitchRejected, SwitchRequest, SwitchSource};

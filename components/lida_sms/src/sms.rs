@@ -10,7 +10,8 @@
 
 use crate::fsm::{Fsm, Transition};
 use crate::network::{Layer, PriorityNetwork};
-use crate::policy::{InvalidRate, PolicyRegistry};
+use crate::policy::{PolicyError, PolicyRegistry};
+use crate::switch::{AppliedSwitch, Switches};
 use lida_core::config::{FsmConfig, LearningRateConfig, SelectionMode, SmsConfig};
 use lida_core::{
     Behaviour, BitLayout, BitSet, Broadcast, Component, InvalidConfig, MotorCommand, RewardEvent,
@@ -76,6 +77,7 @@ pub struct SensoryMotorSystem {
     seed: u64,
     rng: ChaCha8Rng,
     stats: SmsStats,
+    switches: Switches,
 }
 
 impl SensoryMotorSystem {
@@ -114,6 +116,13 @@ impl SensoryMotorSystem {
             registry,
         )?;
         check_parameters(config)?;
+        if config.selection != SelectionMode::Learned && !config.switch.is_empty() {
+            return Err(InvalidConfig::new(
+                "sms.switch[0]",
+                "learning-rate switches need selection = \"learned\"",
+            ));
+        }
+        let switches = Switches::new(&config.switch, &fsms, registry)?;
         Ok(Self {
             fsms,
             network: PriorityNetwork::new(layers),
@@ -127,6 +136,7 @@ impl SensoryMotorSystem {
             seed,
             rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, NAME, 0)),
             stats: SmsStats::default(),
+            switches,
         })
     }
 
@@ -145,7 +155,30 @@ impl SensoryMotorSystem {
         self.stats
     }
 
-    fn learn(&mut self, broadcast: &Broadcast) -> Result<Option<RewardEvent>, InvalidRate> {
+    /// Asks for a live policy switch of `fsm` (every FSM if none), applied at the next update
+    /// (learned mode). Errors name the field of `learning_rate` that is wrong, or `fsm`.
+    pub fn request_switch(
+        &mut self,
+        fsm: Option<&str>,
+        learning_rate: LearningRateConfig,
+        request: Option<String>,
+    ) -> Result<(), InvalidConfig> {
+        if self.mode != SelectionMode::Learned {
+            return Err(InvalidConfig::new(
+                "learning_rate",
+                "this SMS does not learn (selection is not \"learned\")",
+            ));
+        }
+        self.switches
+            .request(fsm, learning_rate, request, &self.fsms)
+    }
+
+    /// The policy switches applied since the last call, declared and live.
+    pub fn take_applied_switches(&mut self) -> Vec<AppliedSwitch> {
+        self.switches.take_applied()
+    }
+
+    fn learn(&mut self, broadcast: &Broadcast) -> Result<Option<RewardEvent>, PolicyError> {
         let Some(pending) = self.pending.take() else {
             return Ok(None);
         };
@@ -157,6 +190,9 @@ impl SensoryMotorSystem {
             .reward(command, content.nodes, content.structures);
         self.stats.rewards += 1;
         let update = if self.mode == SelectionMode::Learned {
+            let (trial, step) = (broadcast.stamp.trial, pending.stamp.step);
+            self.switches.apply_due(trial, step, &mut self.fsms)?;
+            let fsm = &mut self.fsms[pending.fsm];
             let next_state = fsm.state(content.nodes);
             let transition = Transition {
                 state: pending.state,
@@ -326,7 +362,7 @@ fn check_parameters(config: &SmsConfig) -> Result<(), InvalidConfig> {
 impl Component for SensoryMotorSystem {
     type Input<'a> = SmsInput<'a>;
     /// The cycle's output, or the policy's invalid β that stops the run.
-    type Output = Result<SmsOutput, InvalidRate>;
+    type Output = Result<SmsOutput, PolicyError>;
 
     fn name(&self) -> &'static str {
         NAME
@@ -339,7 +375,7 @@ impl Component for SensoryMotorSystem {
         self.rng = ChaCha8Rng::seed_from_u64(derive_seed(self.seed, NAME, trial));
     }
 
-    fn process(&mut self, input: SmsInput<'_>) -> Result<SmsOutput, InvalidRate> {
+    fn process(&mut self, input: SmsInput<'_>) -> Result<SmsOutput, PolicyError> {
         let reward = match input.broadcast {
             Some(broadcast) => self.learn(broadcast)?,
             None => {

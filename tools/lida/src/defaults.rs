@@ -10,7 +10,8 @@ use lida_core::config::{AgentConfig, WorldConfig};
 use std::cell::OnceCell;
 use std::path::{Path, PathBuf};
 
-/// Every shipped config: its path in a checkout (the name it goes by), and its text.
+/// Every shipped config (and script): its path in a checkout (the name it goes by), and its
+/// text.
 const BUILT_IN: &[(&str, &str)] = &[
     (
         "agent_configs/base.toml",
@@ -33,6 +34,14 @@ const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../../../agent_configs/dynamic.toml"),
     ),
     (
+        "agent_configs/dynamic_remote.toml",
+        include_str!("../../../agent_configs/dynamic_remote.toml"),
+    ),
+    (
+        "agent_configs/dynamic_script.toml",
+        include_str!("../../../agent_configs/dynamic_script.toml"),
+    ),
+    (
         "agent_configs/handcoded.toml",
         include_str!("../../../agent_configs/handcoded.toml"),
     ),
@@ -47,6 +56,19 @@ const BUILT_IN: &[(&str, &str)] = &[
     (
         "world_configs/paper_arena.toml",
         include_str!("../../../world_configs/paper_arena.toml"),
+    ),
+    // The learning-rate scripts the shipped agents name (relative to them).
+    (
+        "agent_configs/policies/dynamic.rhai",
+        include_str!("../../../agent_configs/policies/dynamic.rhai"),
+    ),
+    (
+        "agent_configs/policies/sample_average.rhai",
+        include_str!("../../../agent_configs/policies/sample_average.rhai"),
+    ),
+    (
+        "agent_configs/policies/surprise.rhai",
+        include_str!("../../../agent_configs/policies/surprise.rhai"),
     ),
 ];
 
@@ -163,10 +185,14 @@ mod tests {
     #[test]
     fn every_shipped_file_is_built_in_as_it_is() {
         let mut shipped = Vec::new();
-        for dir in ["agent_configs", "world_configs"] {
+        for (dir, ext) in [
+            ("agent_configs", ".toml"),
+            ("world_configs", ".toml"),
+            ("agent_configs/policies", ".rhai"),
+        ] {
             for entry in std::fs::read_dir(checkout().join(dir)).unwrap() {
                 let name = entry.unwrap().file_name().into_string().unwrap();
-                if name.ends_with(".toml") {
+                if name.ends_with(ext) {
                     shipped.push(format!("{dir}/{name}"));
                 }
             }

@@ -133,6 +133,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     );
     let (agent, _world) = configs.load_pair(&files.0, &files.1)?;
     let graph = lida_config::graph_or_default(args.run.graph.as_deref())?;
+    lida_config::validate_agent_graph(&agent, &graph.config)?;
     let placement = match &args.placement {
         Some(p) => Placement::load(p, &graph.config)?,
         None => Placement::one_per_component(&graph.config),

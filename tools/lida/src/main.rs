@@ -7,6 +7,7 @@ mod experiment;
 mod launch;
 mod node;
 mod policies;
+mod policy;
 mod priority;
 mod record;
 mod run;
@@ -52,8 +53,10 @@ enum Command {
     /// Verify a recording: recompute every motor command and reward update from the recorded
     /// configs and frames (`--verify`).
     Replay(record::ReplayArgs),
-    /// List the built-in learning-rate policies: rules, parameters, defaults, sources.
+    /// List the learning-rate policies: rules, parameters, defaults, sources.
     Policies(policies::PoliciesArgs),
+    /// Switch a live run's learning-rate policy (`lida policy set`).
+    Policy(policy::PolicyArgs),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +81,7 @@ fn main() -> ExitCode {
         Command::Inspect(args) => record::inspect(args),
         Command::Replay(args) => record::replay(args),
         Command::Policies(args) => policies::run(args),
+        Command::Policy(args) => policy::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,10 +1,10 @@
-//! `lida policies`: the built-in learning-rate policies, their rules, parameters (defaults and
+//! `lida policies`: the learning-rate policies (built in, then `script` and `remote`), their rules, parameters (defaults and
 //! accepted values), whether they take a `scope`, and where each comes from. Printed from the
 //! same descriptions that validate agent files, so the list cannot drift from the code.
 
 use anyhow::Result;
 use clap::Args;
-use lida_sms::policy::{BUILTINS, PolicyInfo};
+use lida_sms::policy::{BUILTINS, OPEN, PolicyInfo};
 use serde_json::{Value, json};
 
 /// Arguments of `lida policies`.
@@ -15,9 +15,9 @@ pub struct PoliciesArgs {
     pub json: bool,
 }
 
-/// Prints the built-ins.
+/// Prints the built-ins, then the open ones (`script`, `remote`).
 pub fn run(args: PoliciesArgs) -> Result<()> {
-    let infos = BUILTINS.iter().map(|(info, _)| *info);
+    let infos = BUILTINS.iter().chain(OPEN).map(|(info, _)| *info);
     if args.json {
         let all: Vec<Value> = infos.map(to_json).collect();
         println!("{}", serde_json::to_string_pretty(&all)?);

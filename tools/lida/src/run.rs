@@ -47,6 +47,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let configs = defaults::Configs::default();
     let (agent, world) = configs.load_pair(&args.agent, &args.world)?;
     let graph = lida_config::graph_or_default(args.graph.as_deref())?;
+    lida_config::validate_agent_graph(&agent, &graph.config)?;
     if graph.config.externals().next().is_some() {
         // External components are processes: the built-in ones run here, as nodes around an
         // embedded router, and the externals are started and supervised as in `lida launch`.

@@ -14,14 +14,14 @@ use zenoh::{Session, Wait};
 
 /// Where to connect.
 #[derive(Args, Debug, Clone)]
-pub struct ConnectArgs {
+pub(crate) struct ConnectArgs {
     /// Zenoh endpoint of a launcher's router (default: where `lida launch` listens by default).
     #[arg(long, global = true, default_value = DEFAULT_ENDPOINT)]
     connect: Vec<String>,
 }
 
 impl ConnectArgs {
-    fn open(&self) -> Result<Session> {
+    pub(crate) fn open(&self) -> Result<Session> {
         let session = lida_transport::open(&SessionOptions::client(self.connect.clone()))
             .with_context(|| {
                 format!(

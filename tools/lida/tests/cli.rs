@@ -195,6 +195,8 @@ fn policies_lists_every_builtin_with_its_params_and_scope() {
         "delta_bar_delta",
         "idbd",
         "herzfeld",
+        "script",
+        "remote",
     ] {
         assert!(
             text.contains(&format!("{name}\n")),
@@ -205,13 +207,13 @@ fn policies_lists_every_builtin_with_its_params_and_scope() {
     assert!(text.contains("Even-Dar & Mansour"), "{text}");
     let json: serde_json::Value = serde_json::from_str(&ok(&["policies", "--json"])).unwrap();
     let all = json.as_array().unwrap();
-    assert_eq!(all.len(), 8);
+    assert_eq!(all.len(), 10);
     let scoped: Vec<&str> = all
         .iter()
         .filter(|p| !p["scopes"].as_array().unwrap().is_empty())
         .map(|p| p["name"].as_str().unwrap())
         .collect();
-    assert_eq!(scoped, ["dynamic", "herzfeld"]);
+    assert_eq!(scoped, ["dynamic", "herzfeld", "script"]);
     let kalman = all.iter().find(|p| p["name"] == "kalman").unwrap();
     assert_eq!(kalman["params"][0]["name"], "q");
     assert_eq!(kalman["params"][0]["default"], 0.01);

@@ -152,6 +152,9 @@ pub struct SmsConfig {
     /// Required when `selection = "learned"`, ignored otherwise.
     #[serde(default)]
     pub learning_rate: Option<LearningRateConfig>,
+    /// Policy switches during the run (`[[sms.switch]]`), learned mode only.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub switch: Vec<SwitchConfig>,
     /// The FSMs by name (`[sms.fsm.<name>]`).
     pub fsm: BTreeMap<String, FsmConfig>,
 }
@@ -169,6 +172,50 @@ pub struct LearningRateConfig {
     /// The policy's numeric parameters (`beta` for constant, `theta` for dynamic, ...).
     #[serde(default)]
     pub params: BTreeMap<String, f64>,
+    /// `policy = "script"`: the Rhai file defining `fn beta(ctx)`, relative to the agent file
+    /// that names it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub script: Option<String>,
+    /// `policy = "script"`: the most operations one call may take (default 100000).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_operations: Option<u64>,
+    /// `policy = "script"`: the script's text, read by the config loader from `script` (never
+    /// written by hand). It travels with the config, so nodes on other hosts and replays of a
+    /// recording need no script file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub script_source: Option<String>,
+}
+
+impl LearningRateConfig {
+    /// The policy `policy` with its defaults: no scope, no params, no script.
+    pub fn named(policy: &str) -> Self {
+        Self {
+            policy: policy.to_owned(),
+            scope: None,
+            params: BTreeMap::new(),
+            script: None,
+            max_operations: None,
+            script_source: None,
+        }
+    }
+}
+
+/// A change of learning-rate policy during a run: from the first update stamped at or after
+/// (`trial`, `step`), the FSM `fsm` (every FSM if none) uses `learning_rate`, from fresh
+/// state. Q and the FSM's errors database are kept.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwitchConfig {
+    /// Trial from which the new policy holds.
+    pub trial: u32,
+    /// Step (of the rewarded command) from which it holds; 0: the trial's start.
+    #[serde(default)]
+    pub step: u32,
+    /// The FSM that switches; none: every FSM.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fsm: Option<String>,
+    /// The new policy.
+    pub learning_rate: LearningRateConfig,
 }
 
 /// The scope of a learning-rate policy's memory.

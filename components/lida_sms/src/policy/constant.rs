@@ -1,6 +1,8 @@
 //! `constant`: β fixed for the whole run (the paper's conditions 3–5, β = 0.1, 0.5, 0.9).
 
-use super::{LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext};
+use super::{
+    LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate, UpdateContext,
+};
 use lida_core::InvalidConfig;
 use lida_core::config::LearningRateConfig;
 use serde::{Deserialize, Serialize};
@@ -43,8 +45,8 @@ impl LearningRatePolicy for Constant {
         INFO.name
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
-        Rate::with_fsm_memory(self.beta, ctx)
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
+        Ok(Rate::with_fsm_memory(self.beta, ctx))
     }
 
     super::serde_state!();

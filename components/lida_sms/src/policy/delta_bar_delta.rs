@@ -4,7 +4,8 @@
 //! b ← min(1, b + κ); if δ·δ̄ < 0, b ← (1 − φ)·b; then δ̄ ← (1 − θ)·δ + θ·δ̄.
 
 use super::{
-    Entries, LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext,
+    Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
+    UpdateContext,
 };
 use lida_core::InvalidConfig;
 use lida_core::config::LearningRateConfig;
@@ -91,7 +92,7 @@ impl LearningRatePolicy for DeltaBarDelta {
         INFO.name
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
         let b0 = self.beta0;
         let e = self
             .entries
@@ -105,7 +106,7 @@ impl LearningRatePolicy for DeltaBarDelta {
             e.b *= 1.0 - self.phi;
         }
         e.trace = (1.0 - self.theta) * delta + self.theta * e.trace;
-        Rate::with_fsm_memory(beta, ctx)
+        Ok(Rate::with_fsm_memory(beta, ctx))
     }
 
     super::serde_state!();

@@ -6,7 +6,8 @@
 //! defaults are the paper's rule.
 
 use super::{
-    Entries, LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext,
+    Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
+    UpdateContext,
 };
 use lida_core::InvalidConfig;
 use lida_core::config::{LearningRateConfig, Scope};
@@ -107,7 +108,7 @@ impl LearningRatePolicy for Dynamic {
         INFO.name
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
         let memory = match self.scope {
             Scope::Fsm => &mut self.memory,
             Scope::Entry => self.entries.get_or(ctx.entry, ScopedMemory::default),
@@ -119,7 +120,7 @@ impl LearningRatePolicy for Dynamic {
             s: memory.s,
         };
         memory.record(ctx.delta, self.decay, self.tolerance);
-        rate
+        Ok(rate)
     }
 
     super::serde_state!();

@@ -9,7 +9,8 @@
 //! w[bin(δp)] ← clamp(w[bin(δp)] + σ·sign(δp·δ), 0, 1); then (δ ≠ 0) δp ← δ.
 
 use super::{
-    Entries, LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext,
+    Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
+    UpdateContext,
 };
 use lida_core::InvalidConfig;
 use lida_core::config::{LearningRateConfig, Scope};
@@ -112,7 +113,7 @@ impl LearningRatePolicy for Herzfeld {
         INFO.name
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
         let (bins, range, sigma) = (self.bins, self.range, self.sigma);
         let memory = match self.scope {
             Scope::Fsm => &mut self.memory,
@@ -139,7 +140,7 @@ impl LearningRatePolicy for Herzfeld {
             }
             memory.previous = Some(delta);
         }
-        Rate::with_fsm_memory(beta, ctx)
+        Ok(Rate::with_fsm_memory(beta, ctx))
     }
 
     super::serde_state!();

@@ -4,7 +4,8 @@
 //! h ← h·max(0, 1 − β) + β·δ.
 
 use super::{
-    Entries, LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext,
+    Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
+    UpdateContext,
 };
 use lida_core::InvalidConfig;
 use lida_core::config::LearningRateConfig;
@@ -73,7 +74,7 @@ impl LearningRatePolicy for Idbd {
         INFO.name
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
         let log_beta0 = self.beta0.ln();
         let e = self.entries.get_or(ctx.entry, || IdbdEntry {
             log_beta: log_beta0,
@@ -83,7 +84,7 @@ impl LearningRatePolicy for Idbd {
         e.log_beta = (e.log_beta + self.mu * delta * e.h).min(0.0);
         let beta = e.log_beta.exp();
         e.h = e.h * (1.0 - beta).max(0.0) + beta * delta;
-        Rate::with_fsm_memory(beta, ctx)
+        Ok(Rate::with_fsm_memory(beta, ctx))
     }
 
     super::serde_state!();

@@ -3,7 +3,8 @@
 //! variance P per entry): P′ = P + q, β = P′/(P′ + r), P ← (1 − β)·P′.
 
 use super::{
-    Entries, LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext,
+    Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
+    UpdateContext,
 };
 use lida_core::InvalidConfig;
 use lida_core::config::LearningRateConfig;
@@ -70,13 +71,13 @@ impl LearningRatePolicy for Kalman {
         INFO.name
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
         let p0 = self.p0;
         let p = self.variance.get_or(ctx.entry, || p0);
         let predicted = *p + self.q;
         let beta = predicted / (predicted + self.r);
         *p = (1.0 - beta) * predicted;
-        Rate::with_fsm_memory(beta, ctx)
+        Ok(Rate::with_fsm_memory(beta, ctx))
     }
 
     super::serde_state!();

@@ -8,6 +8,7 @@
 //!
 //! Built in (see [`PolicyInfo`] of each, listed by `lida policies`): `constant`, `dynamic` (the
 //! paper's), `visit_count`, `kalman`, `pearce_hall`, `delta_bar_delta`, `idbd`, `herzfeld`.
+//! Open: `script` (a Rhai script's `fn beta(ctx)`) and `remote` (another process's reply).
 
 mod constant;
 mod delta_bar_delta;
@@ -18,6 +19,8 @@ mod idbd;
 mod kalman;
 mod params;
 mod pearce_hall;
+mod remote;
+mod script;
 mod visit_count;
 
 pub use constant::Constant;
@@ -29,6 +32,8 @@ pub use idbd::Idbd;
 pub use kalman::Kalman;
 pub use params::{ParamSpec, Params, PolicyInfo, Range};
 pub use pearce_hall::PearceHall;
+pub use remote::{PolicyServer, Remote, RemoteQuery, RemoteReply};
+pub use script::{DEFAULT_MAX_OPERATIONS, Script, ScriptSyntaxError, compile as compile_script};
 pub use visit_count::VisitCount;
 
 use crate::ErrorMemory;
@@ -104,7 +109,7 @@ pub trait LearningRatePolicy: Debug + Send {
 
     /// β for the update `ctx` describes. Called once per update, before Q changes; the
     /// policy advances its own state here (δ is already known).
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate;
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure>;
 
     /// The policy's state (memories, traces), as JSON.
     fn snapshot(&self) -> Result<serde_json::Value, serde_json::Error>;
@@ -128,10 +133,37 @@ macro_rules! serde_state {
 }
 pub(crate) use serde_state;
 
-/// A β that is not a finite number in [0, 1]: the run stops.
+/// Why a policy gave no β for an update: a script's runtime error, a server that did not
+/// answer. The SMS adds the policy, FSM and stamp ([`PolicyError`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PolicyFailure(pub String);
+
+impl PolicyFailure {
+    /// A failure saying `message`.
+    pub fn new(message: impl Into<String>) -> Self {
+        Self(message.into())
+    }
+}
+
+impl fmt::Display for PolicyFailure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// What went wrong with a policy's β.
 #[derive(Clone, Debug, PartialEq)]
-pub struct InvalidRate {
-    /// The policy that gave it.
+pub enum PolicyProblem {
+    /// It gave a β that is not a finite number in [0, 1].
+    OutOfRange(f64),
+    /// It gave none.
+    Failed(PolicyFailure),
+}
+
+/// A policy that gave no usable β: the run stops, naming the policy, the FSM and the stamp.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyError {
+    /// The policy (its name in the trace).
     pub policy: String,
     /// The FSM it was asked for.
     pub fsm: String,
@@ -139,22 +171,29 @@ pub struct InvalidRate {
     pub trial: u32,
     /// Step of the update.
     pub step: u32,
-    /// The value given.
-    pub beta: f64,
+    /// What went wrong.
+    pub problem: PolicyProblem,
 }
 
-impl fmt::Display for InvalidRate {
+impl fmt::Display for PolicyError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "learning-rate policy `{}` gave β = {} for FSM `{}` at trial {} step {} \
-             (β must be a finite number in [0, 1])",
-            self.policy, self.beta, self.fsm, self.trial, self.step
-        )
+        let (policy, fsm, trial, step) = (&self.policy, &self.fsm, self.trial, self.step);
+        match &self.problem {
+            PolicyProblem::OutOfRange(beta) => write!(
+                f,
+                "learning-rate policy `{policy}` gave β = {beta} for FSM `{fsm}` at trial \
+                 {trial} step {step} (β must be a finite number in [0, 1])"
+            ),
+            PolicyProblem::Failed(why) => write!(
+                f,
+                "learning-rate policy `{policy}` failed for FSM `{fsm}` at trial {trial} step \
+                 {step}: {why}"
+            ),
+        }
     }
 }
 
-impl std::error::Error for InvalidRate {}
+impl std::error::Error for PolicyError {}
 
 /// Builds a policy from its config (name, scope, params); errors name the field (path relative
 /// to the `learning_rate` table: `policy`, `scope`, `params.beta`, ...).
@@ -199,6 +238,13 @@ pub const BUILTINS: &[(&PolicyInfo, BuiltinFactory)] = &[
     (&herzfeld::INFO, Herzfeld::build),
 ];
 
+/// The policies whose rule is not ours: a script's, a server's. Registered with the built-ins,
+/// listed by `lida policies` after them.
+pub const OPEN: &[(&PolicyInfo, BuiltinFactory)] = &[
+    (&script::INFO, Script::build),
+    (&remote::INFO, |config| Remote::build(config, None)),
+];
+
 /// The factory of a built-in policy.
 pub type BuiltinFactory =
     fn(&LearningRateConfig) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig>;
@@ -211,13 +257,21 @@ impl PolicyRegistry {
         }
     }
 
-    /// The registry with every built-in policy ([`BUILTINS`]).
+    /// The registry with every built-in policy ([`BUILTINS`]) and the open ones ([`OPEN`]):
+    /// `script`, and `remote` with no server connected (see [`Self::connect_remote`]).
     pub fn with_builtins() -> Self {
         let mut registry = Self::empty();
-        for (info, factory) in BUILTINS {
+        for (info, factory) in BUILTINS.iter().chain(OPEN) {
             registry.insert(info.name, Arc::new(*factory), Some(info));
         }
         registry
+    }
+
+    /// Makes `remote` ask `server`.
+    pub fn connect_remote(&mut self, server: Arc<dyn PolicyServer>) {
+        let factory =
+            move |config: &LearningRateConfig| Remote::build(config, Some(server.clone()));
+        self.insert(remote::INFO.name, Arc::new(factory), Some(&remote::INFO));
     }
 
     /// Adds (or replaces) the policy called `name`.
@@ -273,9 +327,9 @@ pub(crate) mod testing {
     /// A config for `policy` with `params`.
     pub fn config(policy: &str, scope: Option<Scope>, kv: &[(&str, f64)]) -> LearningRateConfig {
         LearningRateConfig {
-            policy: policy.to_owned(),
             scope,
             params: kv.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+            ..LearningRateConfig::named(policy)
         }
     }
 
@@ -317,7 +371,7 @@ pub(crate) mod testing {
             .iter()
             .map(|&(entry, delta)| {
                 let k = visits.entry(entry).or_insert(0);
-                let rate = policy.rate(&ctx(entry, delta, *k));
+                let rate = policy.rate(&ctx(entry, delta, *k)).unwrap();
                 *k += 1;
                 rate.beta
             })
@@ -385,7 +439,7 @@ mod tests {
             assert_eq!(p.name(), info.name);
             assert_eq!(r.info(info.name).unwrap().name, info.name);
         }
-        assert_eq!(r.names().count(), BUILTINS.len());
+        assert_eq!(r.names().count(), BUILTINS.len() + OPEN.len());
     }
 
     #[test]
@@ -410,8 +464,8 @@ mod tests {
             fn name(&self) -> &str {
                 "half"
             }
-            fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
-                Rate::with_fsm_memory(0.5 / (1.0 + ctx.visits as f64), ctx)
+            fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
+                Ok(Rate::with_fsm_memory(0.5 / (1.0 + ctx.visits as f64), ctx))
             }
             fn snapshot(&self) -> Result<serde_json::Value, serde_json::Error> {
                 Ok(serde_json::Value::Null)
@@ -423,7 +477,7 @@ mod tests {
         let mut r = PolicyRegistry::with_builtins();
         r.register("half", |_| Ok(Box::new(Half)));
         let mut p = r.build(&config("half", None, &[])).unwrap();
-        assert_eq!(p.rate(&ctx(0, 1.0, 1)).beta, 0.25);
+        assert_eq!(p.rate(&ctx(0, 1.0, 1)).unwrap().beta, 0.25);
         assert!(r.info("half").is_none());
     }
 }

@@ -102,6 +102,7 @@ impl<'a> Params<'a> {
                 ),
             ));
         }
+        no_script_fields(info.name, config)?;
         let known = || info.params.iter().map(|p| p.name);
         for (name, &value) in &config.params {
             let path = format!("params.{name}");
@@ -146,6 +147,26 @@ impl<'a> Params<'a> {
     pub fn scope(&self) -> Scope {
         self.config.scope.unwrap_or_default()
     }
+}
+
+/// Rejects the fields only `policy = "script"` takes (`script`, `max_operations`) in the
+/// config of `policy`.
+pub(crate) fn no_script_fields(
+    policy: &str,
+    config: &LearningRateConfig,
+) -> Result<(), InvalidConfig> {
+    for (field, given) in [
+        ("script", config.script.is_some()),
+        ("max_operations", config.max_operations.is_some()),
+    ] {
+        if given {
+            return Err(InvalidConfig::new(
+                field,
+                format!("only policy = \"script\" takes `{field}`, not `{policy}`"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

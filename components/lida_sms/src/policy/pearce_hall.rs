@@ -5,7 +5,8 @@
 //! β = min(1, κα), then α ← η·min(1, |δ|/scale) + (1 − η)·α.
 
 use super::{
-    Entries, LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext,
+    Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
+    UpdateContext,
 };
 use lida_core::InvalidConfig;
 use lida_core::config::LearningRateConfig;
@@ -83,13 +84,13 @@ impl LearningRatePolicy for PearceHall {
         INFO.name
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
         let alpha0 = self.alpha0;
         let alpha = self.alpha.get_or(ctx.entry, || alpha0);
         let beta = (self.kappa * *alpha).min(1.0);
         let surprise = (ctx.delta.abs() / self.scale).min(1.0);
         *alpha = self.eta * surprise + (1.0 - self.eta) * *alpha;
-        Rate::with_fsm_memory(beta, ctx)
+        Ok(Rate::with_fsm_memory(beta, ctx))
     }
 
     super::serde_state!();

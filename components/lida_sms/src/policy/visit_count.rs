@@ -1,7 +1,9 @@
 //! `visit_count`: a polynomial learning rate per entry, β = beta0 · (k + 1)^(−ω), k the entry's
 //! earlier updates (Even-Dar & Mansour, *Learning Rates for Q-learning*, JMLR 5, 2003).
 
-use super::{LearningRatePolicy, ParamSpec, Params, PolicyInfo, Range, Rate, UpdateContext};
+use super::{
+    LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate, UpdateContext,
+};
 use lida_core::InvalidConfig;
 use lida_core::config::LearningRateConfig;
 use serde::{Deserialize, Serialize};
@@ -55,9 +57,12 @@ impl LearningRatePolicy for VisitCount {
         INFO.name
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Rate {
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
         let k = ctx.visits as f64;
-        Rate::with_fsm_memory(self.beta0 * (k + 1.0).powf(-self.omega), ctx)
+        Ok(Rate::with_fsm_memory(
+            self.beta0 * (k + 1.0).powf(-self.omega),
+            ctx,
+        ))
     }
 
     super::serde_state!();
