@@ -296,6 +296,15 @@ ports! {
 /// [`MessageType::NodeStats`].
 pub const STATS_PORT: &str = "stats";
 
+/// The SMS's port for live learning-rate switch requests (`lida policy set`): JSON
+/// `lida_sms::SwitchRequest`s, outside the cycle.
+pub const SWITCH_PORT: &str = "learning_rate";
+/// The SMS's port for the switches it applied, each with the stamp it took effect at
+/// (`lida_sms::AppliedSwitch`): what a replay declares to reproduce the run.
+pub const APPLIED_PORT: &str = "learning_rate/applied";
+/// The SMS's port for the switch requests it refused (`lida_sms::SwitchRejected`).
+pub const REJECTED_PORT: &str = "learning_rate/rejected";
+
 #[cfg(test)]
 mod tests {
     use super::*;

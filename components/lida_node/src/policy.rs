@@ -14,12 +14,7 @@ use zenoh::{Session, Wait};
 
 /// The component under whose keys policy servers answer: `lida/<run>/policy/<fsm>`.
 pub const POLICY_COMPONENT: &str = "policy";
-/// The SMS's port for live switch requests.
-pub const SWITCH_PORT: &str = "learning_rate";
-/// The SMS's port for the switches it applied.
-pub const APPLIED_PORT: &str = "learning_rate/applied";
-/// The SMS's port for the requests it refused.
-pub const REJECTED_PORT: &str = "learning_rate/rejected";
+pub use lida_graph::ports::{APPLIED_PORT, REJECTED_PORT, SWITCH_PORT};
 
 /// The key a policy server for `fsm` answers on.
 pub fn policy_key(run: &str, fsm: &str) -> String {
@@ -68,7 +63,10 @@ impl PolicyServer for ZenohPolicyServer {
             .get(&key)
             .payload(query)
             .consolidation(ConsolidationMode::None)
-            .timeout(timeout)
+            // Zenoh's own timeout ends the query later than ours, so that a server that does
+            // not answer is told apart (our timeout) from no server at all (no replier: zenoh
+            // closes the query at once).
+            .timeout(timeout + Duration::from_secs(1))
             .wait()
             .map_err(|e| format!("querying {key}: {e}"))?;
         let ms = timeout.as_millis();

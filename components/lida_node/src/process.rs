@@ -52,11 +52,16 @@ pub fn run_process(
         for instance in instances {
             let session = session.clone();
             handles.push(scope.spawn(move || {
-                if instance.kind() == Some(lida_graph::ComponentKind::Environment) {
+                let result = if instance.kind() == Some(lida_graph::ComponentKind::Environment) {
                     run_environment(&session, run, instance, agent, world, wiring)
                 } else {
                     run_component(&session, options, run, instance, agent, world, wiring)
+                };
+                // Said at once: the launcher sees only the component's token go.
+                if let Err(e) = &result {
+                    tracing::error!("{}: {e}", instance.name);
                 }
+                result
             }));
         }
         handles

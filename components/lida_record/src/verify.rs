@@ -1,11 +1,14 @@
 //! `lida replay --verify`: rebuild the agent from the configs a recording holds, feed it the
 //! recorded frames in order, and check that every SMS output — motor command and reward update
-//! — equals the recorded one; report the first divergence.
+//! — equals the recorded one; report the first divergence. Live learning-rate switches the SMS
+//! reported (with the stamp each took effect at) are declared in the recomputation there.
 
 use lida_config::AgentModules;
-use lida_core::config::{AgentConfig, WorldConfig};
+use lida_core::config::{AgentConfig, SwitchConfig, WorldConfig};
 use lida_core::{SensorFrame, SmsCycle};
+use lida_graph::{ComponentKind, ports};
 use lida_runtime::CognitiveCycle;
+use lida_sms::{AppliedSwitch, SwitchSource};
 use serde_json::Value;
 use std::path::Path;
 
@@ -29,6 +32,9 @@ pub struct Divergence {
 pub struct Verification {
     /// Cycles checked.
     pub cycles: u64,
+    /// Live learning-rate switches the recording holds, declared in the recomputation at the
+    /// stamps the SMS reported.
+    pub live_switches: usize,
     /// The first divergence, if any.
     pub divergence: Option<Divergence>,
 }
@@ -74,6 +80,8 @@ struct Recording {
     seed: u64,
     frames: Vec<SensorFrame>,
     outputs: Vec<Value>,
+    /// The live policy switches the SMS reported applied, as declared switches.
+    live_switches: Vec<SwitchConfig>,
 }
 
 /// Reads the recording at `path`: its `lida.run` metadata (from the summary) and its frame and
@@ -109,8 +117,10 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
         std::sync::Arc::new(lida_config::default_graph().config),
     );
     let commands = routes.graph().command_source().cloned();
+    let sms = routes.graph().name_of(ComponentKind::Sms).to_owned();
     let mut frames = Vec::new();
     let mut outputs = Vec::new();
+    let mut live_switches = Vec::new();
     for message in mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())? {
         let m = message.map_err(|e| format!("{}: {e}", path.display()))?;
         match routes.route(&m.channel.topic) {
@@ -121,6 +131,15 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
             crate::Route::Port(id) if routes.port_ref(id) == commands => outputs.push(
                 serde_json::from_slice::<Value>(&m.data).map_err(|e| format!("sms output: {e}"))?,
             ),
+            crate::Route::Other
+                if routes.split(&m.channel.topic) == Some((sms.as_str(), ports::APPLIED_PORT)) =>
+            {
+                let applied: AppliedSwitch = serde_json::from_slice(&m.data)
+                    .map_err(|e| format!("learning-rate switch: {e}"))?;
+                if applied.source == SwitchSource::Live {
+                    live_switches.push(applied.as_declared());
+                }
+            }
             _ => {}
         }
     }
@@ -137,18 +156,22 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
         seed,
         frames,
         outputs,
+        live_switches,
     })
 }
 
 /// Verifies the recording at `path`.
 pub fn verify(path: &Path) -> Result<Verification, String> {
     let Recording {
-        agent,
+        mut agent,
         world,
         seed,
         frames,
         outputs,
+        live_switches,
     } = read_recording(path)?;
+    let switches = live_switches.len();
+    agent.sms.switch.extend(live_switches);
     let modules =
         AgentModules::build(&agent, &world, seed).map_err(|e| format!("recorded configs: {e}"))?;
     let mut cycle = CognitiveCycle::new(modules);
@@ -174,6 +197,7 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
         if let Some((field, recorded, recomputed)) = first_difference("", recorded, &recomputed) {
             return Ok(Verification {
                 cycles: i as u64,
+                live_switches: switches,
                 divergence: Some(Divergence {
                     trial: frame.stamp.trial,
                     step: frame.stamp.step,
@@ -186,6 +210,7 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
     }
     Ok(Verification {
         cycles: frames.len() as u64,
+        live_switches: switches,
         divergence: None,
     })
 }

@@ -369,6 +369,10 @@ fn keys_not_on_shm(routes: &Routes, shm: &[PortRef], frames: bool) -> Vec<String
         keys.push(routes.environment_key(&ports::ENVIRONMENT_SUBSTEPS));
     }
     keys.push(routes.key("*", ports::STATS_PORT));
+    // The SMS's live learning-rate switches: requests, and the stamps they took effect at
+    // (`**` matches the request key itself too).
+    let sms = graph.name_of(lida_graph::ComponentKind::Sms);
+    keys.push(routes.key(sms, &format!("{}/**", ports::SWITCH_PORT)));
     keys
 }
 
@@ -403,8 +407,13 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
     let v = lida_record::verify(&args.file).map_err(|e| anyhow!(e))?;
     match v.divergence {
         None => {
+            let switches = match v.live_switches {
+                0 => String::new(),
+                n => format!(" (with the {n} live learning-rate switch(es) it records)"),
+            };
             println!(
-                "verified {} cycles: every motor command and reward update equals the recording",
+                "verified {} cycles: every motor command and reward update equals the \
+                 recording{switches}",
                 v.cycles
             );
             Ok(())

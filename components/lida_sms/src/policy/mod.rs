@@ -21,6 +21,7 @@ mod params;
 mod pearce_hall;
 mod remote;
 mod script;
+mod script_context;
 mod visit_count;
 
 pub use constant::Constant;

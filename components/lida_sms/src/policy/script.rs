@@ -11,10 +11,13 @@
 //! `max_operations` operations (default [`DEFAULT_MAX_OPERATIONS`]). Rhai has no random
 //! numbers and, built with `no_time`, no clock: a script is as deterministic as a built-in.
 
+use super::script_context::{self, ScriptContext, ScriptParams};
 use super::{Entries, LearningRatePolicy, PolicyFailure, PolicyInfo, Rate, UpdateContext};
 use lida_core::InvalidConfig;
 use lida_core::config::{LearningRateConfig, Scope};
-use rhai::{AST, CallFnOptions, Dynamic, Engine, FLOAT, INT, Map, Scope as RhaiScope};
+use rhai::{
+    AST, CallFnOptions, Dynamic, Engine, FLOAT, INT, ImmutableString, Map, Scope as RhaiScope,
+};
 use std::fmt;
 
 /// The description of `script` (its parameters are the script's own).
@@ -56,6 +59,7 @@ impl fmt::Display for ScriptSyntaxError {
 fn engine(max_operations: u64) -> Engine {
     let mut engine = Engine::new();
     exact_comparisons(&mut engine);
+    script_context::register(&mut engine);
     engine.set_max_operations(max_operations);
     engine.set_max_call_levels(64);
     engine.set_max_expr_depths(64, 64);
@@ -121,7 +125,9 @@ pub struct Script {
     name: String,
     engine: Engine,
     ast: AST,
-    params: Map,
+    params: ScriptParams,
+    /// The FSM's and the commands' names as Rhai strings, made once.
+    names: Vec<(String, ImmutableString)>,
     scope: Scope,
     initial: Dynamic,
     state: Dynamic,
@@ -176,7 +182,8 @@ impl Script {
             name: format!("script:{path}"),
             engine: engine(max_operations),
             ast,
-            params,
+            params: ScriptParams(std::sync::Arc::new(params)),
+            names: Vec::new(),
             scope: config.scope.unwrap_or_default(),
             initial: Dynamic::from_map(Map::new()),
             state: Dynamic::UNIT,
@@ -187,6 +194,16 @@ impl Script {
             .map_err(|e| InvalidConfig::new("script", format!("{path}: {e}")))?;
         script.state = script.initial.clone();
         Ok(Box::new(script))
+    }
+
+    /// `name` as a Rhai string, made at its first use.
+    fn name_of(&mut self, name: &str) -> ImmutableString {
+        if let Some((_, s)) = self.names.iter().find(|(n, _)| n == name) {
+            return s.clone();
+        }
+        let s = ImmutableString::from(name);
+        self.names.push((name.to_owned(), s.clone()));
+        s
     }
 
     /// The state `fn init()` gives (an empty map without one).
@@ -208,36 +225,6 @@ impl Script {
         }
         Ok(state)
     }
-}
-
-/// The `ctx` a script sees: every field of [`UpdateContext`] (the FSM's memory as `n` and
-/// `s`, the entry's as `entry_n` and `entry_s`) and `params`.
-pub fn context(ctx: &UpdateContext<'_>, params: &Map) -> Map {
-    let mut map = Map::new();
-    let mut float = |name: &str, value: f64| {
-        map.insert(name.into(), Dynamic::from_float(value as FLOAT));
-    };
-    float("reward", ctx.reward);
-    float("q_before", ctx.q_before);
-    float("max_next_q", ctx.max_next_q);
-    float("gamma", ctx.gamma);
-    float("delta", ctx.delta);
-    float("n", ctx.fsm_memory.n as f64);
-    float("s", ctx.fsm_memory.s as f64);
-    float("entry_n", ctx.entry_memory.n as f64);
-    float("entry_s", ctx.entry_memory.s as f64);
-    let mut int = |name: &str, value: u64| {
-        map.insert(name.into(), Dynamic::from_int(value as INT));
-    };
-    int("state", ctx.state);
-    int("entry", ctx.entry);
-    int("visits", ctx.visits);
-    int("trial", u64::from(ctx.trial));
-    int("step", u64::from(ctx.step));
-    map.insert("fsm".into(), ctx.fsm.into());
-    map.insert("command".into(), ctx.command.into());
-    map.insert("params".into(), Dynamic::from_map(params.clone()));
-    map
 }
 
 /// A number as f64 (Rhai integers too).
@@ -276,7 +263,8 @@ impl LearningRatePolicy for Script {
     }
 
     fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
-        let argument = Dynamic::from_map(context(ctx, &self.params));
+        let (fsm, command) = (self.name_of(ctx.fsm), self.name_of(ctx.command));
+        let argument = Dynamic::from(ScriptContext::new(ctx, fsm, command, &self.params));
         let initial = &self.initial;
         let this = match self.scope {
             Scope::Fsm => &mut self.state,

@@ -8,7 +8,8 @@
 //! messages over Zenoh;
 //! nodes that never poll), the two-process cycle, the in-process cycle with and without recording, the
 //! ratios of cycle to raw hops, and the time from launch to the first cycle. Medians of
-//! alternating rounds; nothing is asserted.
+//! alternating rounds; nothing is asserted. `--policies` measures the learning-rate policies
+//! instead (see [`policies`]).
 
 use crate::defaults;
 use crate::launch::CycleClock;
@@ -28,6 +29,7 @@ use std::time::{Duration, Instant};
 
 mod hops;
 mod load;
+mod policies;
 mod recording;
 
 use recording::LockstepRows;
@@ -45,6 +47,10 @@ pub struct BenchArgs {
     /// Rounds of (plain, recorded) launched runs; medians are reported.
     #[arg(long, default_value_t = 5)]
     rounds: usize,
+    /// Measure only the learning-rate policies: every built-in and the script against
+    /// `dynamic` in process, and the remote Python policy's cost per update.
+    #[arg(long)]
+    policies: bool,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
@@ -142,6 +148,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
     if let Some(r) = &args.relay_shm {
         let spin = Duration::from_micros(r[2].parse().context("--relay-shm spin")?);
         return hops::relay_shm(&r[0], &r[1], spin);
+    }
+    if args.policies {
+        return policies::run(&defaults::Configs::default());
     }
     let hops = Hops::measure(args.round_trips)?;
 
