@@ -363,12 +363,9 @@ pub fn run_component(
     let (tx, rx) = mpsc::channel();
     let _control = subscribe_control(session, run, tx.clone())?;
     let (shm, publisher, output_key) = output_publishers(session, run, instance, wiring)?;
-    let is_sms = kind == lida_graph::ComponentKind::Sms;
-    let switches = if is_sms {
-        Some(SwitchDesk::open(session, run, &instance.name)?)
-    } else {
-        None
-    };
+    let switches = (kind == lida_graph::ComponentKind::Sms)
+        .then(|| SwitchDesk::open(session, run, &instance.name))
+        .transpose()?;
     // Cycles run in the callback that delivers the last missing input: no thread hand-off
     // on the critical path.
     let state = std::sync::Arc::new(std::sync::Mutex::new(Lockstep {
@@ -416,11 +413,7 @@ pub fn run_component(
             Event::Failed(e) => return Err(e),
             Event::Start(protocol) => {
                 presence.wait_for_all(wiring, &protocol.wait_for, Duration::from_secs(10))?;
-                let registry = if is_sms {
-                    crate::policy::node_registry(run, options)
-                } else {
-                    lida_sms::PolicyRegistry::with_builtins()
-                };
+                let registry = crate::policy::registry_for(kind, run, options);
                 let modules = AgentModules::build_with(agent, world, protocol.seed, &registry)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
                 let mut adapter = Adapter::new(kind, modules);

@@ -95,6 +95,19 @@ pub fn node_registry(run: &str, options: &SessionOptions) -> PolicyRegistry {
     registry
 }
 
+/// The policies the component `kind` builds: the SMS's reach remote servers, the others never
+/// build one (their modules' SMS goes unused).
+pub fn registry_for(
+    kind: lida_graph::ComponentKind,
+    run: &str,
+    options: &SessionOptions,
+) -> PolicyRegistry {
+    match kind {
+        lida_graph::ComponentKind::Sms => node_registry(run, options),
+        _ => PolicyRegistry::with_builtins(),
+    }
+}
+
 /// Subscribes to the live switch requests for the SMS `sms`; each decoded request goes to `tx`
 /// (a garbage message is logged and dropped).
 pub fn subscribe_switches(
