@@ -1,0 +1,14 @@
+//! Statistics for the experiment reports of lida (`lida report`), after Google's rliable
+//! (Agarwal, Schwarzer, Castro, Courville & Bellemare 2021, "Deep Reinforcement Learning at
+//! the Edge of the Statistical Precipice", NeurIPS). Pure: numbers in, numbers out.
+//!
+//! A cell (condition) of an experiment is a [`Sample`]: run scores grouped by task (stratum);
+//! with one task it is a plain list of runs. Point estimates: [`statistic`].
+
+mod error;
+mod sample;
+pub mod statistic;
+
+pub use error::StatsError;
+pub use sample::Sample;
+pub use statistic::{Statistic, iqm, mean, median, median_of_task_means, optimality_gap};
