@@ -108,3 +108,11 @@ pub(crate) fn finite(value: f64, what: &'static str) -> Result<f64, StatsError> 
         Err(StatsError::Overflow { what })
     }
 }
+
+/// [`StatsError::NonFiniteValue`] for the first NaN or infinite value of `values`.
+pub(crate) fn check_finite(values: &[f64], what: &'static str) -> Result<(), StatsError> {
+    match values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((index, &value)) => Err(StatsError::NonFiniteValue { what, index, value }),
+        None => Ok(()),
+    }
+}

@@ -56,6 +56,11 @@ impl Ranked {
         }
     }
 
+    /// The pooled scores, ascending.
+    pub(crate) fn sorted(&self) -> &[f64] {
+        &self.sorted
+    }
+
     /// An empty draw of the right sizes.
     pub(crate) fn draw(&self) -> Draw {
         let tasks = self.bounds.len() - 1;
