@@ -8,7 +8,7 @@
 
 use crate::bootstrap::{Bootstrap, Estimate};
 use crate::{Sample, StatsError};
-use rand::Rng;
+use rand::distr::{Distribution, Uniform};
 use rand_chacha::ChaCha8Rng;
 
 /// P(X > Y) averaged over tasks: per task, the Mann–Whitney `U` of X against Y divided by
@@ -124,8 +124,9 @@ impl TaskPair {
 /// Draws `groups.len()` runs with replacement into `counts` (how many fell on each group).
 fn draw_counts(groups: &[usize], rng: &mut ChaCha8Rng, counts: &mut [u64]) {
     counts.fill(0);
+    let runs = Uniform::new(0, groups.len()).expect("a Sample's tasks have runs");
     for _ in 0..groups.len() {
-        counts[groups[rng.random_range(0..groups.len())]] += 1;
+        counts[groups[runs.sample(rng)]] += 1;
     }
 }
 

@@ -8,7 +8,7 @@
 //! Nothing is allocated or sorted per resample.
 
 use crate::{Sample, Statistic};
-use rand::Rng;
+use rand::distr::{Distribution, Uniform};
 use rand_chacha::ChaCha8Rng;
 
 /// A sample prepared for resampling.
@@ -21,6 +21,9 @@ pub(crate) struct Ranked {
     ranks: Vec<usize>,
     /// Task `t` holds `values[bounds[t]..bounds[t + 1]]`.
     bounds: Vec<usize>,
+    /// Per task, the uniform distribution of its run indices (built once: drawing from a
+    /// prepared `Uniform` takes half the random bits of `random_range` and no division).
+    runs: Vec<Uniform<usize>>,
 }
 
 /// One resample (or the sample itself): how often each sorted score was drawn.
@@ -48,11 +51,15 @@ impl Ranked {
             ranks[index] = rank;
         }
         let sorted = order.iter().map(|&i| values[i]).collect();
+        let runs = (sample.tasks().iter())
+            .map(|task| Uniform::new(0, task.len()).expect("a Sample's tasks have runs"))
+            .collect();
         Self {
             sorted,
             values,
             ranks,
             bounds,
+            runs,
         }
     }
 
@@ -79,7 +86,7 @@ impl Ranked {
             let (start, runs) = (self.bounds[t], self.bounds[t + 1] - self.bounds[t]);
             let mut s = 0.0;
             for _ in 0..runs {
-                let j = start + rng.random_range(0..runs);
+                let j = start + self.runs[t].sample(rng);
                 draw.counts[self.ranks[j]] += 1;
                 s += self.values[j];
             }
