@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release -p lida_stats --example coverage_rate -- [REPETITIONS] [RUNS]`
 //!
-//! (defaults 2,000 and 30). The test only checks a floor; this prints the rate itself.
+//! (defaults 2,000 and 30). The test only checks a floor; this prints the rate itself (the
+//! rates it gave are quoted at the top of `tests/coverage.rs`).
 
 use lida_stats::{Bootstrap, Sample, Statistic, interval_estimate};
 use rand::{Rng, SeedableRng};

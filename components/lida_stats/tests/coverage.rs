@@ -3,9 +3,13 @@
 //! its own seed (the done-when line), while an 80 % interval does not; the IQM's
 //! interval covers too; the same seed gives the same interval, another seed another one.
 //!
-//! For scale: `examples/coverage_rate.rs` measures the long-run rates of this setting (the
-//! percentile interval is a little short at n = 30, about 93–94 %), see its output in
-//! `docs/performance.md`.
+//! The percentile interval is a little short at n = 30. `examples/coverage_rate.rs` (4,000
+//! repetitions, other seeds) measured long-run rates of 92.5 ± 0.4 % for the mean, 94.0 ±
+//! 0.4 % for the IQM and 93.5 ± 0.4 % for the median; numpy's own percentile bootstrap of the
+//! mean (3,000 repetitions) gave 92.9 %. So "at least 93 of 100" sits at the edge for the
+//! mean: these seeds give 95, but a correct interval reaches 93 for only about half of all
+//! seed sets (Binomial(100, 0.925)). If a change of seeds or of the random streams makes
+//! the mean's check fail, measure the rate before suspecting the code.
 
 use lida_stats::{
     Bootstrap, Sample, Statistic, interval_estimate, performance_profile,
@@ -54,8 +58,10 @@ fn mean_interval_covers_the_true_mean_in_at_least_93_of_100_repetitions() {
 
 #[test]
 fn a_too_narrow_interval_fails_the_same_check() {
-    // The control: an 80 % interval covers about 80 of 100, so the check above can fail.
+    // The control: an 80 % interval covers about 80 of 100 (84 with these seeds), so the
+    // check above can fail; a correct 80 % interval reaches 93 with probability 0.0003.
     let hits = covered(Statistic::Mean, 0.80);
+    eprintln!("mean, 80 %: covered in {hits} of {REPETITIONS}");
     assert!(
         hits < 93,
         "an 80 % interval covered in {hits} of {REPETITIONS}"
@@ -67,10 +73,9 @@ fn iqm_interval_covers_the_true_iqm_in_at_least_90_of_100_repetitions() {
     // The normal is symmetric: its interquartile mean is its mean.
     //
     // The floor is 90, not 93: with these seeds the IQM's interval covers 92 of 100 (first
-    // run of this test, with a floor of 93), while its long-run rate is ~94 %
-    // (`examples/coverage_rate.rs`, 2,000 repetitions), so 92 is binomial noise, and a
-    // correct interval would miss 93 of 100 about one time in five. A correct interval
-    // falls below 90 about 3 % of the time (Binomial(100, 0.943)).
+    // run of this test, with a floor of 93), while its long-run rate is 94.0 % (see the top
+    // of this file), so 92 is binomial noise: a correct interval misses 93 of 100 one time in
+    // four, and falls below 90 about 4 % of the time (Binomial(100, 0.94)).
     let hits = covered(Statistic::Iqm, 0.95);
     eprintln!("iqm: covered in {hits} of {REPETITIONS}");
     assert!(hits >= 90, "covered in {hits} of {REPETITIONS}");
