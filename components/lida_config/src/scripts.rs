@@ -51,7 +51,7 @@ pub(crate) fn read_scripts(agent: &mut Loaded<AgentConfig>) -> Result<(), Config
             file: file.clone(),
             line: e.line,
             column: e.column,
-            field: None,
+            field: Some(format!("{path}.{SCRIPT}")),
             message: e.message,
             suggestion: None,
         })?;

@@ -133,7 +133,7 @@ fn bad_policy_configs_exit_2_naming_file_line_and_field() {
             "syntax_error",
             "learning_rate = { policy = \"script\", script = \"broken.rhai\" }",
             "script",
-            "syntax error",
+            "field `sms.learning_rate.script`: syntax error",
         ),
         (
             "missing_script",
