@@ -6,6 +6,7 @@ use crate::errors::EntryHistory;
 use crate::policy::{
     Entries, InvalidRate, LearningRatePolicy, PolicyRegistry, Rate, UpdateContext,
 };
+use crate::noise::RewardNoise;
 use crate::rewards::QStep;
 use crate::schedule::{CompiledHandcoded, CompiledSchedule, command_index};
 use crate::{ErrorMemory, QTable};
@@ -35,6 +36,8 @@ pub struct Fsm {
     pub policy: Option<Box<dyn LearningRatePolicy>>,
     /// Reward schedule.
     pub schedule: CompiledSchedule,
+    /// Noise on its rewards (none by default).
+    pub noise: RewardNoise,
     /// Handcoded rules.
     pub handcoded: CompiledHandcoded,
 }
@@ -52,6 +55,7 @@ impl Fsm {
         initial_q: f64,
         learning_rate: Option<&LearningRateConfig>,
         registry: &PolicyRegistry,
+        seed: u64,
     ) -> Result<Self, InvalidConfig> {
         let state_bits = resolve_state_bits(path, config, layout)?;
         let commands = resolve_commands(path, config, world_commands)?;
@@ -64,6 +68,12 @@ impl Fsm {
             &config.rewards,
             world_commands,
             percepts,
+        )?;
+        let noise = RewardNoise::new(
+            &format!("{path}.rewards.noise_sd"),
+            name,
+            config.rewards.noise_sd,
+            seed,
         )?;
         let dorsal = FeatureNames {
             nodes: layout,
@@ -92,6 +102,7 @@ impl Fsm {
             entries: Entries::default(),
             policy,
             schedule,
+            noise,
             handcoded,
         })
     }

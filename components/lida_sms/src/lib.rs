@@ -3,6 +3,7 @@
 //! - [`network`]: the priority network of FSMs (higher suppresses lower), triggers, persistence.
 //! - [`rewards`]: one rewards database (a Q table) per FSM and the update of eq. (1).
 //! - [`errors`]: one errors database (n errors, s sign switches) per FSM.
+//! - [`noise`]: seeded Gaussian noise on an FSM's rewards.
 //! - [`policy`]: learning-rate policies behind a trait, in a registry keyed by TOML name.
 //! - [`schedule`]: reward schedules and handcoded rules, compiled from the agent config.
 //! - [`sms`]: the module itself: behaviour in, dorsal-stream bits in, conscious broadcast in,
@@ -11,6 +12,7 @@
 pub mod errors;
 pub mod fsm;
 pub mod network;
+pub mod noise;
 pub mod policy;
 pub mod rewards;
 pub mod schedule;

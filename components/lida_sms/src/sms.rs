@@ -11,7 +11,7 @@
 use crate::fsm::{Fsm, Transition};
 use crate::network::{Layer, PriorityNetwork};
 use crate::policy::{InvalidRate, PolicyRegistry};
-use lida_core::config::{FsmConfig, LearningRateConfig, SelectionMode, SmsConfig};
+use lida_core::config::{FsmConfig, LearningRateConfig, SelectionMode, SmsConfig, TieBreak};
 use lida_core::{
     Behaviour, BitLayout, BitSet, Broadcast, Component, InvalidConfig, MotorCommand, RewardEvent,
     RewardUpdate, SensoryData, Stamp, derive_seed,
@@ -69,6 +69,7 @@ pub struct SensoryMotorSystem {
     mode: SelectionMode,
     gamma: f64,
     epsilon: f64,
+    tie_break: TieBreak,
     behaviour: String,
     command_names: Vec<String>,
     executing: bool,
@@ -112,6 +113,7 @@ impl SensoryMotorSystem {
             world_commands,
             learning_rate,
             registry,
+            seed,
         )?;
         check_parameters(config)?;
         Ok(Self {
@@ -120,6 +122,7 @@ impl SensoryMotorSystem {
             mode: config.selection,
             gamma: config.gamma,
             epsilon: config.epsilon,
+            tie_break: config.tie_break,
             behaviour: config.behaviour.clone(),
             command_names: world_commands.iter().map(|c| c.to_string()).collect(),
             executing: false,
@@ -155,6 +158,7 @@ impl SensoryMotorSystem {
         let reward = fsm
             .schedule
             .reward(command, content.nodes, content.structures);
+        let reward = fsm.noise.perturb(reward);
         self.stats.rewards += 1;
         let update = if self.mode == SelectionMode::Learned {
             let next_state = fsm.state(content.nodes);
@@ -216,10 +220,10 @@ impl SensoryMotorSystem {
                 let row = fsm.q.row(state);
                 let best = fsm.q.max(state);
                 let ties = row.iter().filter(|&&q| q == best).count();
-                let pick = if ties > 1 {
-                    self.rng.random_range(0..ties)
-                } else {
-                    0
+                // "first" takes no draw; "random" draws only for a real tie (as it always did).
+                let pick = match self.tie_break {
+                    TieBreak::Random if ties > 1 => self.rng.random_range(0..ties),
+                    _ => 0,
                 };
                 row.iter()
                     .enumerate()
@@ -241,6 +245,7 @@ fn build_fsms(
     world_commands: &[&str],
     learning_rate: Option<&LearningRateConfig>,
     registry: &PolicyRegistry,
+    seed: u64,
 ) -> Result<(Vec<Fsm>, Vec<Layer>), InvalidConfig> {
     let mut fsms = Vec::with_capacity(config.priority.len());
     let mut layers = Vec::with_capacity(config.priority.len());
@@ -272,6 +277,7 @@ fn build_fsms(
             config.initial_q,
             learning_rate,
             registry,
+            seed,
         )?);
     }
     if layers.last().is_some_and(|l| l.trigger.is_some()) {
@@ -337,6 +343,9 @@ impl Component for SensoryMotorSystem {
         self.pending = None;
         self.executing = false;
         self.rng = ChaCha8Rng::seed_from_u64(derive_seed(self.seed, NAME, trial));
+        for fsm in &mut self.fsms {
+            fsm.noise.start_trial(self.seed, trial);
+        }
     }
 
     fn process(&mut self, input: SmsInput<'_>) -> Result<SmsOutput, InvalidRate> {

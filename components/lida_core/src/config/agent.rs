@@ -4,6 +4,10 @@
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 /// A whole agent file, after merging it over its `extends` base.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -145,6 +149,9 @@ pub struct SmsConfig {
     pub gamma: f64,
     /// Probability of a random command in the learned mode.
     pub epsilon: f64,
+    /// Which of several commands with the same highest Q the learned mode takes.
+    #[serde(default, skip_serializing_if = "TieBreak::is_random")]
+    pub tie_break: TieBreak,
     /// Initial value of every Q entry.
     #[serde(default)]
     pub initial_q: f64,
@@ -154,6 +161,24 @@ pub struct SmsConfig {
     pub learning_rate: Option<LearningRateConfig>,
     /// The FSMs by name (`[sms.fsm.<name>]`).
     pub fsm: BTreeMap<String, FsmConfig>,
+}
+
+/// How the learned mode breaks a tie between commands of the same highest Q.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TieBreak {
+    /// Uniformly among them, one draw from the SMS's stream (the default).
+    #[default]
+    Random,
+    /// The first of them in the FSM's command order; no draw.
+    First,
+}
+
+impl TieBreak {
+    /// Whether it is the default, [`TieBreak::Random`].
+    pub fn is_random(&self) -> bool {
+        *self == TieBreak::Random
+    }
 }
 
 /// A learning-rate policy by its registered name, with its parameters.
@@ -219,6 +244,10 @@ pub struct FsmConfig {
 pub struct RewardSchedule {
     /// Reward when no rule matches.
     pub default: f64,
+    /// Standard deviation of the Gaussian noise added to every reward this FSM earns, from
+    /// a seeded stream of its own (default 0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub noise_sd: f64,
     /// The rules (`[[sms.fsm.<name>.rewards.rule]]`).
     #[serde(default, rename = "rule")]
     pub rules: Vec<RewardRule>,
