@@ -23,7 +23,11 @@ enum Segment {
 
 fn segments(path: &str) -> Vec<Segment> {
     let mut out = Vec::new();
-    for part in path.split('.').filter(|p| !p.is_empty()) {
+    for part in split_path(path) {
+        if let Some(quoted) = part.strip_prefix('"').and_then(|p| p.strip_suffix('"')) {
+            out.push(Segment::Key(quoted.to_owned()));
+            continue;
+        }
         let mut rest = part;
         if let Some(open) = rest.find('[') {
             if open > 0 {
@@ -44,6 +48,26 @@ fn segments(path: &str) -> Vec<Segment> {
         }
     }
     out
+}
+
+/// `path` split at the dots outside quotes: `event[0].set."box.*.mass"` is `event[0]`, `set`
+/// and `"box.*.mass"` (a world path is one quoted key of a `set` table).
+fn split_path(path: &str) -> Vec<&str> {
+    let mut parts = Vec::new();
+    let (mut start, mut quoted) = (0, false);
+    for (i, c) in path.char_indices() {
+        match c {
+            '"' => quoted = !quoted,
+            '.' if !quoted => {
+                parts.push(&path[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    parts.push(&path[start..]);
+    parts.retain(|p| !p.is_empty());
+    parts
 }
 
 /// How far `path` reaches into `text`: (segments matched, byte offset of the deepest match).
@@ -108,7 +132,9 @@ pub(crate) fn locate_path(sources: &[SourceFile], path: &str, message: String) -
 /// Locates a module's complaint.
 pub(crate) fn locate_invalid(sources: &[SourceFile], invalid: &InvalidConfig) -> ConfigError {
     let mut error = locate_path(sources, &invalid.path, invalid.message.clone());
-    if let Some(name) = invalid.message.split('`').nth(1) {
+    if let Some(meant) = &invalid.suggestion {
+        error.suggestion = Some(meant.clone());
+    } else if let Some(name) = invalid.message.split('`').nth(1) {
         error.suggestion = did_you_mean(name, invalid.candidates.iter().map(String::as_str));
     }
     error
@@ -182,6 +208,22 @@ mod tests {
                 Segment::Key("name".into())
             ]
         );
+    }
+
+    #[test]
+    fn a_quoted_key_with_dots_is_one_segment() {
+        assert_eq!(
+            segments("event[1].set.\"box.*.mass\""),
+            [
+                Segment::Key("event".into()),
+                Segment::Index(1),
+                Segment::Key("set".into()),
+                Segment::Key("box.*.mass".into())
+            ]
+        );
+        let text = "[[event]]\nat = { trial = 3 }\nset = { \"robot.turn_gain\" = -1,\n  \"box.*.mas\" = 1 }\n";
+        let (depth, offset) = find(text, &segments("event[0].set.\"box.*.mas\"")).unwrap();
+        assert_eq!((depth, line_column(text, offset)), (4, (4, 3)));
     }
 
     #[test]

@@ -4,7 +4,7 @@ use crate::modules::AgentModules;
 use crate::{ConfigError, Loaded};
 use lida_core::InvalidConfig;
 use lida_core::bits::MAX_SENSORS;
-use lida_core::config::{AgentConfig, RobotConfig, WorldConfig};
+use lida_core::config::{AgentConfig, Changes, RobotConfig, WorldConfig};
 use std::cmp::Ordering;
 
 /// Validates an agent against the world it will live in, by building its modules.
@@ -88,7 +88,9 @@ pub fn check_world(w: &WorldConfig) -> Result<(), InvalidConfig> {
     check_robot_body(w)?;
     check_commands(&w.robot)?;
     check_sensors(&w.robot)?;
-    check_contact(&w.robot)
+    check_contact(&w.robot)?;
+    // Events and regimes last: their paths name the boxes, commands and sensors above.
+    Changes::compile(w).map(drop)
 }
 
 /// The arena's size and its walls: positive extents, finite positions.
@@ -139,6 +141,9 @@ fn check_robot_body(w: &WorldConfig) -> Result<(), InvalidConfig> {
     positive("robot.mass", r.mass)?;
     non_negative("robot.friction", r.friction)?;
     non_negative("robot.forward_speed", r.forward_speed)?;
+    if !r.turn_gain.is_finite() {
+        return Err(InvalidConfig::new("robot.turn_gain", "must be finite"));
+    }
     inside("robot.pose", w, r.pose.x, r.pose.y)
 }
 
@@ -188,6 +193,12 @@ fn check_sensors(r: &RobotConfig) -> Result<(), InvalidConfig> {
             "must be at least 1",
         ));
     }
+    if !(0.0..=1.0).contains(&s.flip_probability) {
+        return Err(InvalidConfig::new(
+            "robot.sensing.flip_probability",
+            format!("must lie in [0, 1], got {}", s.flip_probability),
+        ));
+    }
     if r.sensors.len() > MAX_SENSORS {
         return Err(InvalidConfig::new(
             "robot.sensor",
@@ -206,6 +217,9 @@ fn check_sensors(r: &RobotConfig) -> Result<(), InvalidConfig> {
                     "must be finite",
                 ));
             }
+        }
+        if let Some(range) = sensor.range_m {
+            positive(&format!("robot.sensor[{i}].range_m"), range)?;
         }
     }
     Ok(())

@@ -5,9 +5,13 @@
 //! `lida_config` crate; everything downstream takes these types as already valid.
 
 pub mod agent;
+pub mod change;
+pub mod setting;
 pub mod world;
 
 pub use agent::*;
+pub use change::*;
+pub use setting::{Setting, Value, all_paths, parse_set};
 pub use world::*;
 
 /// A config value that a module could not use, located by its path in the agent or world
@@ -20,6 +24,9 @@ pub struct InvalidConfig {
     pub message: String,
     /// For an unknown name: the names that would have been accepted (for "did you mean").
     pub candidates: Vec<String>,
+    /// What was most likely meant, when the module knows (e.g. a value in the right type);
+    /// otherwise "did you mean" is the closest of `candidates`.
+    pub suggestion: Option<String>,
 }
 
 impl InvalidConfig {
@@ -29,7 +36,14 @@ impl InvalidConfig {
             path: path.into(),
             message: message.into(),
             candidates: Vec::new(),
+            suggestion: None,
         }
+    }
+
+    /// The same complaint, saying what was most likely meant.
+    pub fn with_suggestion(mut self, suggestion: impl Into<String>) -> Self {
+        self.suggestion = Some(suggestion.into());
+        self
     }
 
     /// An unknown name at `path`, with the names that exist.
@@ -43,6 +57,7 @@ impl InvalidConfig {
             path: path.into(),
             message: format!("unknown {what} `{name}`"),
             candidates: candidates.into_iter().map(str::to_owned).collect(),
+            suggestion: None,
         }
     }
 }

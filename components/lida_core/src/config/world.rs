@@ -1,6 +1,31 @@
-//! The world: arena, walls, boxes, the robot, its sensors and its motor commands.
+//! The world: arena, walls, boxes, the robot, its sensors and its motor commands, and how
+//! they change during a run (`[[event]]`, `[[regime]]`: see `change.rs`).
+//!
+//! Fields added after the paper's world have defaults that change nothing, and are not
+//! written out when they hold them, so a world without them serializes as it always did.
 
+use super::change::{EventConfig, RegimeConfig};
 use serde::{Deserialize, Serialize};
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(v: &bool) -> bool {
+    *v
+}
 
 /// A whole world file (`world_configs/*.toml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -18,6 +43,12 @@ pub struct WorldConfig {
     pub boxes: Vec<BoxConfig>,
     /// The robot.
     pub robot: RobotConfig,
+    /// Changes from a point of the run on (`[[event]]`), in the order written.
+    #[serde(default, rename = "event", skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<EventConfig>,
+    /// Markov switches between the world's values and others (`[[regime]]`).
+    #[serde(default, rename = "regime", skip_serializing_if = "Vec::is_empty")]
+    pub regimes: Vec<RegimeConfig>,
 }
 
 /// Virtual time of one step.
@@ -110,6 +141,9 @@ pub struct RobotConfig {
     pub pose: PoseConfig,
     /// Forward speed in m/s while a forward command runs.
     pub forward_speed: f64,
+    /// Multiplies every command's turn (default 1; −1 mirrors every turn, left for right).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub turn_gain: f64,
     /// The motor commands, in order (`[[robot.command]]`).
     #[serde(rename = "command")]
     pub commands: Vec<CommandConfig>,
@@ -152,6 +186,10 @@ pub struct SensingConfig {
     pub far_m: f64,
     /// Rays cast across each sensor's field of view (evenly spread, edges included).
     pub rays_per_sensor: u32,
+    /// Probability that each sensory bit (every distance sensor's, bump and stuck) reads
+    /// flipped in a cycle, drawn from a seeded stream (default 0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub flip_probability: f64,
 }
 
 /// One distance sensor, mounted on the rim of the robot.
@@ -164,6 +202,12 @@ pub struct SensorConfig {
     pub mount_deg: f64,
     /// Which way it looks, in degrees from the heading (positive: left).
     pub facing_deg: f64,
+    /// Whether it works (default true); a disabled sensor sees nothing: no range, bits off.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub enabled: bool,
+    /// Its own detection range in metres from the rim, instead of `robot.sensing.range_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range_m: Option<f64>,
 }
 
 /// The front touch sensor.

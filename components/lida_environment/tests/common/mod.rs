@@ -41,6 +41,8 @@ fn sensor(name: &str, mount_deg: f64, facing_deg: f64) -> SensorConfig {
         name: name.to_owned(),
         mount_deg,
         facing_deg,
+        enabled: true,
+        range_m: None,
     }
 }
 
@@ -70,6 +72,7 @@ pub fn config_with(boxes: Vec<BoxConfig>) -> WorldConfig {
                 heading_deg: 0.0,
             },
             forward_speed: 0.1,
+            turn_gain: 1.0,
             commands: vec![
                 command("forward", true, 0.0),
                 command("left_13", false, 13.0),
@@ -83,6 +86,7 @@ pub fn config_with(boxes: Vec<BoxConfig>) -> WorldConfig {
                 near_m: 0.15,
                 far_m: 0.25,
                 rays_per_sensor: 3,
+                flip_probability: 0.0,
             },
             sensors: vec![
                 sensor("front_r2", -30.0, 0.0),
@@ -104,6 +108,8 @@ pub fn config_with(boxes: Vec<BoxConfig>) -> WorldConfig {
                 cycles: 2,
             },
         },
+        events: Vec::new(),
+        regimes: Vec::new(),
     }
 }
 
