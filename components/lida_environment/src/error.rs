@@ -27,6 +27,10 @@ pub enum WorldError {
         /// What is wrong with it.
         reason: &'static str,
     },
+    /// An `[[event]]` or `[[regime]]` that cannot be applied (an unknown path, a value of the
+    /// wrong type or out of range, a bad regime).
+    #[error("invalid world change: {0}")]
+    Change(#[from] lida_core::InvalidConfig),
     /// [`crate::World::apply`] got a command index the robot does not have.
     #[error("command index {index} out of range: the robot has {count} commands")]
     CommandOutOfRange {
@@ -105,6 +109,7 @@ pub(crate) fn validate(config: &WorldConfig) -> Result<(), WorldError> {
     finite("robot.pose.y", robot.pose.y)?;
     finite("robot.pose.heading_deg", robot.pose.heading_deg)?;
     finite("robot.forward_speed", robot.forward_speed)?;
+    finite("robot.turn_gain", robot.turn_gain)?;
     for (i, c) in robot.commands.iter().enumerate() {
         finite(format!("robot.command[{i}].turn_deg"), c.turn_deg)?;
     }
@@ -117,12 +122,21 @@ pub(crate) fn validate(config: &WorldConfig) -> Result<(), WorldError> {
     for (i, s) in robot.sensors.iter().enumerate() {
         finite(format!("robot.sensor[{i}].mount_deg"), s.mount_deg)?;
         finite(format!("robot.sensor[{i}].facing_deg"), s.facing_deg)?;
+        if let Some(range) = s.range_m {
+            positive(format!("robot.sensor[{i}].range_m"), range)?;
+        }
     }
     let sensing = &robot.sensing;
     non_negative("robot.sensing.fov_deg", sensing.fov_deg)?;
     positive("robot.sensing.range_m", sensing.range_m)?;
     non_negative("robot.sensing.near_m", sensing.near_m)?;
     non_negative("robot.sensing.far_m", sensing.far_m)?;
+    if !(0.0..=1.0).contains(&sensing.flip_probability) {
+        return Err(invalid(
+            "robot.sensing.flip_probability",
+            "must lie in [0, 1]",
+        ));
+    }
     if sensing.rays_per_sensor == 0 {
         return Err(invalid(
             "robot.sensing.rays_per_sensor",

@@ -17,21 +17,31 @@
 //! 0.1 kg box) and an off-centre box or a wall met at an angle can turn it slightly (see
 //! `scene.rs` for why the robot does not dominate the boxes).
 //!
-//! Everything is deterministic: the same config and the same command sequence give
-//! bit-identical poses and metrics, in one world or across worlds and resets. No clock, no
-//! random numbers, no hash-order dependence.
+//! A world may change during a run (`[[event]]`, `[[regime]]`, see `timeline.rs`): the world
+//! counts the steps of each trial itself and applies what holds at the start of each cycle;
+//! [`World::start_trial`] builds each trial's scene with what holds at its start.
+//!
+//! Everything is deterministic: the same config, seed and command sequence give bit-identical
+//! poses and metrics, in one world or across worlds and resets. No clock, no hash-order
+//! dependence; the only random draws (regime switches, bit flips) come from streams seeded by
+//! (seed, stream name, trial), and a world that uses neither takes none.
 //!
 //! Files: `scene.rs` builds the rapier sets from the config, `sensors.rs` holds the
-//! distance, bump and stuck sensors, `metrics.rs` the trial metrics, `error.rs` the error type
-//! and the config checks.
+//! distance, bump and stuck sensors, `metrics.rs` the trial metrics, `timeline.rs` the
+//! changes over a run, `regime.rs` the regime process, `error.rs` the error type and the
+//! config checks.
 
 mod error;
 mod metrics;
+mod regime;
 mod scene;
 mod sensors;
+mod timeline;
 
 pub use error::WorldError;
-pub use metrics::TrialMetrics;
+pub use metrics::{RegimeSpan, TrialMetrics};
+pub use regime::{RegimeSwitches, RegimeTrace};
+pub use timeline::SENSOR_NOISE;
 
 use lida_core::config::WorldConfig;
 use lida_core::{BitLayout, BitSet, Pose2, SensorFrame, Stamp};
@@ -40,6 +50,7 @@ use rapier2d::prelude::Vector;
 use metrics::MetricsTracker;
 use scene::Scene;
 use sensors::{SensorArray, StuckDetector};
+use timeline::Timeline;
 
 /// A motor command as the physics applies it.
 #[derive(Clone, Copy, Debug)]
@@ -52,7 +63,11 @@ struct Motion {
 
 /// The whole environment: physics, robot, sensors and trial metrics.
 pub struct World {
+    /// The file's world.
     config: WorldConfig,
+    /// The values in force now (`config` with the events and regimes that hold).
+    current: WorldConfig,
+    timeline: Timeline,
     layout: BitLayout,
     motions: Vec<Motion>,
     scene: Scene,
@@ -68,40 +83,58 @@ fn box_centres<'a>(scene: &'a Scene) -> impl Iterator<Item = Vector> + 'a {
         .map(|&b| scene.physics.bodies[b].translation())
 }
 
+/// The motor commands of `config` as the physics applies them.
+fn motions(config: &WorldConfig) -> Vec<Motion> {
+    let robot = &config.robot;
+    let step_s = config.time.step_s;
+    robot
+        .commands
+        .iter()
+        .map(|c| Motion {
+            speed: if c.forward {
+                robot.forward_speed as f32
+            } else {
+                0.0
+            },
+            // A gain of 1 leaves the angle as it is, bit for bit.
+            angvel: ((robot.turn_gain * c.turn_deg).to_radians() / step_s) as f32,
+        })
+        .collect()
+}
+
 impl World {
-    /// Builds the world in its initial configuration.
+    /// Builds the world in its initial configuration, in a run seeded 0 (see
+    /// [`World::seeded`]).
     ///
     /// `config` is normally validated already; anything the simulation cannot run with (more
     /// than [`lida_core::bits::MAX_SENSORS`] sensors, zero substeps, a non-positive size or
-    /// mass, a non-finite number, ...) is still an error rather than a panic.
+    /// mass, a non-finite number, an event that sets an unknown path, ...) is still an error
+    /// rather than a panic.
     pub fn new(config: &WorldConfig) -> Result<World, WorldError> {
+        World::seeded(config, 0)
+    }
+
+    /// Builds the world for a run seeded `seed` (the seed of its regime switches and bit
+    /// flips), at the start of trial 0.
+    pub fn seeded(config: &WorldConfig, seed: u64) -> Result<World, WorldError> {
         error::validate(config)?;
-        let robot = &config.robot;
-        let names: Vec<&str> = robot.sensors.iter().map(|s| s.name.as_str()).collect();
-        let step_s = config.time.step_s;
-        let motions = robot
-            .commands
-            .iter()
-            .map(|c| Motion {
-                speed: if c.forward {
-                    robot.forward_speed as f32
-                } else {
-                    0.0
-                },
-                angvel: (c.turn_deg.to_radians() / step_s) as f32,
-            })
-            .collect();
-        let scene = Scene::build(config);
-        let metrics = MetricsTracker::new(box_centres(&scene).collect());
-        Ok(World {
+        let mut timeline = Timeline::new(config, seed)?;
+        let current = timeline.start_trial(config, 0);
+        let names: Vec<&str> = config.robot.sensors.iter().map(|s| s.name.as_str()).collect();
+        let scene = Scene::build(&current);
+        let mut world = World {
             layout: BitLayout::from_sensor_names(&names),
-            motions,
-            sensors: SensorArray::new(robot),
-            stuck: StuckDetector::new(robot),
-            metrics,
+            motions: motions(&current),
+            sensors: SensorArray::new(&current.robot),
+            stuck: StuckDetector::new(&config.robot),
+            metrics: MetricsTracker::new(Vec::new(), Vec::new()),
             scene,
+            current,
+            timeline,
             config: config.clone(),
-        })
+        };
+        world.restart_metrics();
+        Ok(world)
     }
 
     /// The config this world was built from.
@@ -130,17 +163,60 @@ impl World {
         self.config.boxes.iter().map(|b| b.name.as_str()).collect()
     }
 
-    /// Back to the exact initial configuration: the physics is rebuilt from the config, the
-    /// stuck history and the trial metrics are cleared.
+    /// Back to the exact initial configuration: [`World::start_trial`] of trial 0.
     pub fn reset(&mut self) {
-        self.scene = Scene::build(&self.config);
+        self.start_trial(0);
+    }
+
+    /// Trial `trial` starts: the physics is rebuilt from the config with the events that hold
+    /// at the trial's start (regimes off), the stuck history and the trial metrics are
+    /// cleared, the trial's random streams restart.
+    pub fn start_trial(&mut self, trial: u32) {
+        self.current = self.timeline.start_trial(&self.config, trial);
+        self.scene = Scene::build(&self.current);
+        self.motions = motions(&self.current);
+        self.sensors = SensorArray::new(&self.current.robot);
         self.stuck.clear();
-        self.metrics = MetricsTracker::new(box_centres(&self.scene).collect());
+        self.restart_metrics();
+    }
+
+    /// The values in force now: the config with the events and regimes that hold.
+    pub fn in_force(&self) -> &WorldConfig {
+        &self.current
+    }
+
+    /// The regime in force now (`None`: the world has no `[[regime]]`).
+    pub fn regime(&self) -> Option<String> {
+        self.timeline.regime()
+    }
+
+    fn restart_metrics(&mut self) {
+        let names = self.config.boxes.iter().map(|b| b.name.clone()).collect();
+        self.metrics = MetricsTracker::new(names, box_centres(&self.scene).collect());
+        if let Some(regime) = self.timeline.regime() {
+            self.metrics.regime(0, regime);
+        }
+    }
+
+    /// Applies what changes at the start of the current step (once per step).
+    fn begin_step(&mut self) {
+        let step = self.metrics.steps();
+        let Some(next) = self.timeline.begin_step(&self.config, step) else {
+            return;
+        };
+        self.scene.retune(&self.current, &next);
+        self.motions = motions(&next);
+        self.sensors = SensorArray::new(&next.robot);
+        self.current = next;
+        if let Some(regime) = self.timeline.regime() {
+            self.metrics.regime(step, regime);
+        }
     }
 
     /// Reads every sensor at the current state and records the pose in the stuck history.
-    /// Does not change the physics.
+    /// Does not step the physics (it first applies what changes at this step, if anything).
     pub fn sense(&mut self, stamp: Stamp) -> SensorFrame {
+        self.begin_step();
         let mut ranges = Vec::with_capacity(self.sensors.len());
         self.sensors.ranges(&self.scene, &mut ranges);
         let mut bits = BitSet::EMPTY;
@@ -152,6 +228,8 @@ impl World {
         bits.set(self.layout.bump(), self.sensors.bump(&self.scene));
         let robot = self.robot_pose();
         bits.set(self.layout.stuck(), self.stuck.push(robot));
+        let flip = self.current.robot.sensing.flip_probability;
+        self.timeline.flip(&mut bits, self.layout.len(), flip);
         SensorFrame {
             stamp,
             bits,
@@ -164,24 +242,18 @@ impl World {
     /// Runs one step (`time.substeps` physics steps) with motor command `command` and adds it
     /// to the trial metrics.
     pub fn apply(&mut self, command: usize) -> Result<(), WorldError> {
-        let motion = *self
-            .motions
-            .get(command)
-            .ok_or(WorldError::CommandOutOfRange {
-                index: command,
-                count: self.motions.len(),
-            })?;
-        self.run_step(motion);
-        Ok(())
+        self.apply_observed(Some(command), |_, _| {})
     }
 
     /// Runs one step with the robot's motors off (no command reached the world this step);
     /// boxes still coast and the metrics still count the step.
     pub fn idle(&mut self) {
-        self.run_step(Motion {
+        self.begin_step();
+        let off = Motion {
             speed: 0.0,
             angvel: 0.0,
-        });
+        };
+        self.run_step_observed(off, &mut |_, _| {});
     }
 
     /// Like [`World::apply`] (or [`World::idle`] for `None`), calling `on_substep(substep,
@@ -191,6 +263,9 @@ impl World {
         command: Option<usize>,
         mut on_substep: impl FnMut(u32, &World),
     ) -> Result<(), WorldError> {
+        // What changes at this step applies before its physics (and before the command is
+        // looked up: an event may change what a command does).
+        self.begin_step();
         let motion = match command {
             None => Motion {
                 speed: 0.0,
@@ -203,10 +278,6 @@ impl World {
         };
         self.run_step_observed(motion, &mut on_substep);
         Ok(())
-    }
-
-    fn run_step(&mut self, motion: Motion) {
-        self.run_step_observed(motion, &mut |_, _| {});
     }
 
     fn run_step_observed(&mut self, motion: Motion, on_substep: &mut dyn FnMut(u32, &World)) {

@@ -1,8 +1,9 @@
 //! Box-pushing metrics of one trial: how far the boxes travelled and how far they ended up
-//! from where they started.
+//! from where they started, and (in a world with regimes) which regime held when.
 
 use rapier2d::prelude::Vector;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// What a trial did to the boxes, since the last reset.
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
@@ -15,12 +16,31 @@ pub struct TrialMetrics {
     pub box_displacement_m: f64,
     /// `box_distance_m` per box, in config order.
     pub per_box_distance_m: Vec<f64>,
+    /// `box_distance_m` per box, by the box's name.
+    #[serde(default)]
+    pub box_distance_by_name_m: BTreeMap<String, f64>,
     /// Steps applied since the reset.
     pub steps: u32,
+    /// In a world with `[[regime]]`s: which regime held from which step on (the first from
+    /// step 0; each until the next one's `from_step`, or through the trial's closing cycle).
+    /// Empty, and not written, in a world without regimes.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub regimes: Vec<RegimeSpan>,
+}
+
+/// A stretch of a trial under one regime.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RegimeSpan {
+    /// The first step (from 0) of the stretch.
+    pub from_step: u32,
+    /// The regime in force: `base`, a regime's name, or several joined by `+`.
+    pub regime: String,
 }
 
 /// Accumulates [`TrialMetrics`] step by step without allocating.
 pub(crate) struct MetricsTracker {
+    /// Box names, in config order.
+    names: Vec<String>,
     /// Box centres at reset.
     start: Vec<Vector>,
     /// Box centres before the step being applied (scratch buffer).
@@ -33,16 +53,33 @@ fn distance(a: Vector, b: Vector) -> f64 {
 }
 
 impl MetricsTracker {
-    /// Starts a trial with the boxes at `start`.
-    pub fn new(start: Vec<Vector>) -> Self {
+    /// Starts a trial with the boxes `names` at `start`.
+    pub fn new(names: Vec<String>, start: Vec<Vector>) -> Self {
         let n = start.len();
         MetricsTracker {
+            names,
             before: start.clone(),
             start,
             metrics: TrialMetrics {
                 per_box_distance_m: vec![0.0; n],
                 ..TrialMetrics::default()
             },
+        }
+    }
+
+    /// Steps applied since the trial started.
+    pub fn steps(&self) -> u32 {
+        self.metrics.steps
+    }
+
+    /// The regime in force from `step` on (recorded only when it differs from the last).
+    pub fn regime(&mut self, step: u32, regime: String) {
+        let spans = &mut self.metrics.regimes;
+        if spans.last().is_none_or(|last| last.regime != regime) {
+            spans.push(RegimeSpan {
+                from_step: step,
+                regime,
+            });
         }
     }
 
@@ -72,6 +109,12 @@ impl MetricsTracker {
             .zip(&self.start)
             .map(|(now, start)| distance(now, *start))
             .sum();
+        metrics.box_distance_by_name_m = self
+            .names
+            .iter()
+            .cloned()
+            .zip(metrics.per_box_distance_m.iter().copied())
+            .collect();
         metrics
     }
 }

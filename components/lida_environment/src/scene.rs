@@ -38,6 +38,10 @@ pub(crate) struct Scene {
     pub robot: RigidBodyHandle,
     /// The boxes' bodies, in config order.
     pub boxes: Vec<RigidBodyHandle>,
+    /// The boxes' colliders, in config order.
+    pub box_colliders: Vec<ColliderHandle>,
+    /// The static walls' colliders: the four boundary walls, then the config's.
+    pub walls: Vec<ColliderHandle>,
     /// Physics time step (one substep) in seconds.
     pub dt: f32,
 }
@@ -55,9 +59,9 @@ impl Scene {
     pub fn build(config: &WorldConfig) -> Scene {
         let dt = (config.time.step_s / f64::from(config.time.substeps)) as f32;
         let mut physics = empty_physics(dt);
-        insert_walls(&mut physics, config);
+        let walls = insert_walls(&mut physics, config);
 
-        let boxes = config
+        let (boxes, box_colliders) = config
             .boxes
             .iter()
             .map(|b| {
@@ -69,9 +73,9 @@ impl Scene {
                 let collider = ColliderBuilder::cuboid(b.width as f32 / 2.0, b.height as f32 / 2.0)
                     .mass(b.mass as f32)
                     .friction(b.friction as f32);
-                physics.insert(body, collider).0
+                physics.insert(body, collider)
             })
-            .collect();
+            .unzip();
 
         let r = &config.robot;
         let robot_body = RigidBodyBuilder::dynamic()
@@ -87,10 +91,42 @@ impl Scene {
             physics,
             robot,
             boxes,
+            box_colliders,
+            walls,
             dt,
         };
         scene.refresh();
         scene
+    }
+
+    /// Carries the changes from `old` to `new` (the same world but for the values an event
+    /// or a regime sets) into the bodies and colliders: box mass, friction and damping, wall
+    /// friction. Only what differs is touched; rapier takes a new mass into the body's mass
+    /// properties at the next step.
+    pub fn retune(&mut self, old: &WorldConfig, new: &WorldConfig) {
+        let bodies = &mut self.physics.bodies;
+        let colliders = &mut self.physics.colliders;
+        for (i, (a, b)) in old.boxes.iter().zip(&new.boxes).enumerate() {
+            let collider = &mut colliders[self.box_colliders[i]];
+            if a.mass != b.mass {
+                collider.set_mass(b.mass as f32);
+            }
+            if a.friction != b.friction {
+                collider.set_friction(b.friction as f32);
+            }
+            let body = &mut bodies[self.boxes[i]];
+            if a.linear_damping != b.linear_damping {
+                body.set_linear_damping(b.linear_damping as f32);
+            }
+            if a.angular_damping != b.angular_damping {
+                body.set_angular_damping(b.angular_damping as f32);
+            }
+        }
+        if old.arena.wall_friction != new.arena.wall_friction {
+            for &wall in &self.walls {
+                colliders[wall].set_friction(new.arena.wall_friction as f32);
+            }
+        }
     }
 
     /// Brings broad phase, narrow phase and collider poses up to date with user changes
@@ -148,7 +184,7 @@ fn empty_physics(dt: f32) -> PhysicsWorld {
 }
 
 /// Inserts the static colliders: the four boundary walls, then the config's walls in order.
-fn insert_walls(physics: &mut PhysicsWorld, config: &WorldConfig) {
+fn insert_walls(physics: &mut PhysicsWorld, config: &WorldConfig) -> Vec<ColliderHandle> {
     // Boundary walls: four static cuboids just outside [0, width] x [0, height], long
     // enough to close the corners.
     let arena = &config.arena;
@@ -165,21 +201,23 @@ fn insert_walls(physics: &mut PhysicsWorld, config: &WorldConfig) {
         (-t / 2.0, h / 2.0, t / 2.0, h / 2.0 + t),
         (w + t / 2.0, h / 2.0, t / 2.0, h / 2.0 + t),
     ];
+    let mut handles = Vec::with_capacity(boundary.len() + config.walls.len());
     for (x, y, hx, hy) in boundary {
-        physics.insert_collider(
+        handles.push(physics.insert_collider(
             ColliderBuilder::cuboid(hx, hy)
                 .translation(Vector::new(x, y))
                 .friction(wall_friction),
             None,
-        );
+        ));
     }
     for wall in &config.walls {
-        physics.insert_collider(
+        handles.push(physics.insert_collider(
             ColliderBuilder::cuboid(wall.width as f32 / 2.0, wall.height as f32 / 2.0)
                 .translation(Vector::new(wall.x as f32, wall.y as f32))
                 .rotation(wall.rotation_deg.to_radians() as f32)
                 .friction(wall_friction),
             None,
-        );
+        ));
     }
+    handles
 }

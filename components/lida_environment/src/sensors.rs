@@ -3,9 +3,11 @@
 //! - **Distance sensors.** Sensor `i` sits on the robot's rim at `mount_deg` from the heading
 //!   and looks towards `facing_deg` from the heading. It casts `rays_per_sensor` rays spread
 //!   evenly across its field of view (edges included; a single ray looks along the centre),
-//!   each at most `range_m` long from the rim point, ignoring the robot itself. Its range is the
-//!   shortest hit (`None`: nothing within `range_m`). A ray starting inside a body reads 0.
-//!   NEAR is `range < near_m`, FAR is `near_m <= range < far_m`.
+//!   each at most `range_m` long from the rim point (the sensor's own `range_m`, else
+//!   `robot.sensing.range_m`), ignoring the robot itself. Its range is the shortest hit
+//!   (`None`: nothing within reach). A ray starting inside a body reads 0. NEAR is
+//!   `range < near_m`, FAR is `near_m <= range < far_m`. A disabled sensor casts no ray and
+//!   reads `None`.
 //! - **Bump.** A geometric query at the current poses, not the narrow phase's contact
 //!   manifolds (which date from the start of the last substep): every collider overlapping a
 //!   disc of `radius + contact_distance_m` around the robot is tested with parry's contact
@@ -32,7 +34,8 @@ pub(crate) struct SensorArray {
     /// Unit ray directions, robot frame: sensor `i` owns `rays[i * per_sensor..][..per_sensor]`.
     rays: Vec<Vector>,
     per_sensor: usize,
-    range: f32,
+    /// How far each sensor reaches (`None`: disabled).
+    reach: Vec<Option<f32>>,
     near: f64,
     far: f64,
     /// The robot's disc, and the disc grown by the bump's contact distance.
@@ -73,11 +76,19 @@ impl SensorArray {
             .half_arc_deg
             .to_radians()
             .min(std::f64::consts::PI);
+        let reach = robot
+            .sensors
+            .iter()
+            .map(|s| {
+                s.enabled
+                    .then(|| s.range_m.unwrap_or(robot.sensing.range_m) as f32)
+            })
+            .collect();
         SensorArray {
             mounts,
             rays,
             per_sensor,
-            range: robot.sensing.range_m as f32,
+            reach,
             near: robot.sensing.near_m,
             far: robot.sensing.far_m,
             body: Ball::new(radius),
@@ -98,12 +109,16 @@ impl SensorArray {
         let pose = *physics.bodies[scene.robot].position();
         let query = physics
             .query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(scene.robot));
-        for (i, mount) in self.mounts.iter().enumerate() {
+        for (i, (mount, reach)) in self.mounts.iter().zip(&self.reach).enumerate() {
+            let Some(reach) = *reach else {
+                out.push(None);
+                continue;
+            };
             let origin = pose.transform_point(*mount);
             let mut best: Option<f32> = None;
             for dir in &self.rays[i * self.per_sensor..][..self.per_sensor] {
                 let ray = Ray::new(origin, pose.rotation * *dir);
-                if let Some((_, toi)) = query.cast_ray(&ray, self.range, true) {
+                if let Some((_, toi)) = query.cast_ray(&ray, reach, true) {
                     best = Some(best.map_or(toi, |b| b.min(toi)));
                 }
             }

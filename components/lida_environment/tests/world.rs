@@ -58,7 +58,9 @@ fn metrics_and_poses_reset() {
             box_distance_m: 0.0,
             box_displacement_m: 0.0,
             per_box_distance_m: vec![0.0],
+            box_distance_by_name_m: [("b".to_owned(), 0.0)].into(),
             steps: 0,
+            regimes: Vec::new(),
         }
     );
     assert_eq!(pose_bits(&world.robot_pose()), pose_bits(&initial_robot));

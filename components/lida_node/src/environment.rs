@@ -181,7 +181,7 @@ pub fn run_environment(
         .sms
         .fsm_index(&protocol.tracked_fsm)
         .ok_or_else(|| NodeError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
-    let mut world = World::new(world)?;
+    let mut world = World::seeded(world, protocol.seed)?;
     let driver = ProtocolDriver::new(protocol.clone(), world.step_duration_ns(), tracked);
     let (finished, missed) = match protocol.free_run {
         Some(factor) => drive_free_run(&mut world, driver, factor, &publishers, &rx)?,

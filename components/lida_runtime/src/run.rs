@@ -198,7 +198,7 @@ pub fn run_in_process(
     observer: &mut impl Observer,
 ) -> Result<RunReport, RunError> {
     let modules = AgentModules::build(agent, world, protocol.seed)?;
-    let mut world = World::new(world)?;
+    let mut world = World::seeded(world, protocol.seed)?;
     run_with(CognitiveCycle::new(modules), &mut world, protocol, observer)
 }
 
@@ -225,7 +225,7 @@ pub fn run_with(
     loop {
         match driver.next_action()? {
             Action::ResetWorld { trial } => {
-                world.reset();
+                world.start_trial(trial);
                 cycle.start_trial(trial);
             }
             Action::Sense(stamp) => {

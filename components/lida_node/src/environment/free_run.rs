@@ -28,7 +28,7 @@ pub(super) fn drive_free_run(
     let mut next = Instant::now();
     loop {
         match driver.next_action()? {
-            Action::ResetWorld { .. } => world.reset(),
+            Action::ResetWorld { trial } => world.start_trial(trial),
             Action::Sense(stamp) => {
                 publishers.sense_and_publish(world, stamp)?;
                 next += period;

@@ -49,7 +49,7 @@ impl EnvironmentLockstep {
     fn advance(&mut self) -> Result<bool, NodeError> {
         loop {
             match self.driver.next_action()? {
-                Action::ResetWorld { .. } => self.world.reset(),
+                Action::ResetWorld { trial } => self.world.start_trial(trial),
                 Action::Sense(stamp) => {
                     self.publishers.sense_and_publish(&mut self.world, stamp)?;
                     return Ok(false);
