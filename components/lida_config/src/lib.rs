@@ -1,9 +1,9 @@
 //! Configuration loading: parse, then validate, then use.
 //!
-//! 1. [`load_agent`] / [`load_world`] / [`load_placement`] read a TOML file; an agent file may say
-//!    `extends = "base.toml"` (relative to itself) and then states only what differs: its
-//!    tables are merged over the base's, key by key; any other value (arrays included) replaces
-//!    the base's.
+//! 1. [`load_agent`] / [`load_world`] / [`load_placement`] read a TOML file; an agent or a world
+//!    file may say `extends = "base.toml"` (relative to itself) and then states only what
+//!    differs: its tables are merged over the base's, key by key; any other value (arrays
+//!    included, so `[[box]]` and `[[event]]` too) replaces the base's.
 //! 2. The merged document is deserialized into the typed config (unknown keys, wrong types and
 //!    missing fields are errors naming the field).
 //! 3. [`validate_world`] and [`validate_agent`] check every value and cross reference by building
@@ -75,9 +75,10 @@ pub fn load_agent(path: impl AsRef<Path>) -> Result<Loaded<AgentConfig>, ConfigE
     load(path.as_ref(), true)
 }
 
-/// Loads and parses a world file.
+/// Loads and parses a world file (following `extends`: a changing world is usually the
+/// paper's arena and its `[[event]]`s or `[[regime]]`s).
 pub fn load_world(path: impl AsRef<Path>) -> Result<Loaded<WorldConfig>, ConfigError> {
-    load(path.as_ref(), false)
+    load(path.as_ref(), true)
 }
 
 /// Loads, parses and validates an agent and a world together.

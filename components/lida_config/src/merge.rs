@@ -6,7 +6,7 @@ use crate::locate::line_column;
 use std::path::{Path, PathBuf};
 use toml::{Table, Value};
 
-/// The key by which an agent file names its base.
+/// The key by which an agent or world file names its base.
 pub const EXTENDS: &str = "extends";
 
 /// Most bases in one chain (a guard against runaway chains; cycles are caught separately).
@@ -42,7 +42,7 @@ pub(crate) fn read_merged(
             };
             if !allow_extends {
                 return Err(ConfigError {
-                    message: "only agent files may extend another".into(),
+                    message: "only agent and world files may extend another".into(),
                     ..here
                 });
             }

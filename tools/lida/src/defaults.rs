@@ -45,8 +45,16 @@ const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../../../agent_configs/reference.toml"),
     ),
     (
+        "world_configs/heavy_boxes_at_4.toml",
+        include_str!("../../../world_configs/heavy_boxes_at_4.toml"),
+    ),
+    (
         "world_configs/paper_arena.toml",
         include_str!("../../../world_configs/paper_arena.toml"),
+    ),
+    (
+        "world_configs/switching_mirror.toml",
+        include_str!("../../../world_configs/switching_mirror.toml"),
     ),
 ];
 

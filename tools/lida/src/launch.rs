@@ -131,7 +131,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         configs.resolve(&args.run.agent)?,
         configs.resolve(&args.run.world)?,
     );
-    let (agent, _world) = configs.load_pair(&files.0, &files.1)?;
+    let (agent, world) = configs.load_pair(&files.0, &files.1)?;
     let graph = lida_config::graph_or_default(args.run.graph.as_deref())?;
     let placement = match &args.placement {
         Some(p) => Placement::load(p, &graph.config)?,
@@ -157,7 +157,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     options.listen.clone_from(&args.listen);
     options.connect.clone_from(&args.connect);
     options.node_cpus.clone_from(&args.node_cpus);
-    follow_launch(&options, &args.run, &agent.config.name)
+    follow_launch(&options, &args.run, &agent.config.name, &world.config)
 }
 
 /// `lida run` of a graph with external components: the built-in components run in this
@@ -167,6 +167,7 @@ pub fn run_in_process_with_externals(
     args: &RunArgs,
     configs: &crate::defaults::Configs,
     agent: &lida_config::Loaded<lida_core::config::AgentConfig>,
+    world: &lida_core::config::WorldConfig,
     graph: lida_config::Loaded<lida_graph::Graph>,
 ) -> Result<()> {
     let placement = Placement::single_process(&graph.config);
@@ -175,7 +176,7 @@ pub fn run_in_process_with_externals(
     let mut options = options(args, files, &run_id, graph, placement)?;
     options.in_process = true;
     options.listen = Some(lida_transport::session::free_loopback_endpoint()?);
-    follow_launch(&options, args, &agent.config.name)
+    follow_launch(&options, args, &agent.config.name, world)
 }
 
 /// The launch of `args`' run as `run_id`, from the resolved (agent, world) `files`, with
@@ -219,7 +220,12 @@ fn options(
 }
 
 /// Launches, follows the run with a progress bar (and the trace), and prints its report.
-fn follow_launch(options: &LaunchOptions, args: &RunArgs, agent_name: &str) -> Result<()> {
+fn follow_launch(
+    options: &LaunchOptions,
+    args: &RunArgs,
+    agent_name: &str,
+    world: &lida_core::config::WorldConfig,
+) -> Result<()> {
     let run_id = options.protocol.run_id.to_string();
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();
@@ -233,7 +239,11 @@ fn follow_launch(options: &LaunchOptions, args: &RunArgs, agent_name: &str) -> R
         .context("progress bar template")?,
     );
     let mut follow = Follow {
-        trace: args.trace.as_deref().map(TraceWriter::create).transpose()?,
+        trace: args
+            .trace
+            .as_deref()
+            .map(|path| TraceWriter::create(path, world, args.seed))
+            .transpose()?,
         progress,
         clock: CycleClock::default(),
     };

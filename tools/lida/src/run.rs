@@ -50,7 +50,13 @@ pub fn run(args: RunArgs) -> Result<()> {
     if graph.config.externals().next().is_some() {
         // External components are processes: the built-in ones run here, as nodes around an
         // embedded router, and the externals are started and supervised as in `lida launch`.
-        return crate::launch::run_in_process_with_externals(&args, &configs, &agent, graph);
+        return crate::launch::run_in_process_with_externals(
+            &args,
+            &configs,
+            &agent,
+            &world.config,
+            graph,
+        );
     }
     let protocol = Protocol {
         run_id: RunId::new(format!("run-{}", args.seed)),
@@ -59,7 +65,11 @@ pub fn run(args: RunArgs) -> Result<()> {
         steps: args.steps,
         ..Protocol::default()
     };
-    let mut trace = args.trace.as_deref().map(TraceWriter::create).transpose()?;
+    let mut trace = args
+        .trace
+        .as_deref()
+        .map(|path| TraceWriter::create(path, &world.config, args.seed))
+        .transpose()?;
     let mut recorder = match &args.record {
         Some(path) => Some(lida_record::BackgroundRecorder::create(
             path,

@@ -3,10 +3,19 @@
 //! delta, beta, n, s, q_after, policy, visits). `n` and `s` are the memory the policy computed
 //! β from (integers, or fractional under a decaying memory); `policy` is the policy in force and
 //! `visits` the entry's earlier updates.
+//!
+//! In a world with `[[regime]]`s each line also says which `regime` was in force at the step
+//! of the rewarded command (`base`, a regime's name, or several joined by `+`): the world's
+//! own regime process rerun for the run's seed (`lida_environment::RegimeTrace`), so it is
+//! the same in process and launched. A world without regimes writes the lines as before,
+//! byte for byte.
 
 use anyhow::{Context, Result};
-use lida_core::RewardEvent;
+use lida_core::config::WorldConfig;
+use lida_core::{RewardEvent, RewardUpdate};
+use lida_environment::RegimeTrace;
 use lida_runtime::Observer;
+use serde::Serialize;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -16,17 +25,29 @@ pub struct TraceWriter {
     path: PathBuf,
     out: BufWriter<File>,
     error: Option<std::io::Error>,
+    /// The regime of each step, in a world with regimes.
+    regimes: Option<RegimeTrace>,
+}
+
+/// A trace line in a world with regimes: the update and the regime of its step.
+#[derive(Serialize)]
+struct WithRegime<'a> {
+    #[serde(flatten)]
+    update: &'a RewardUpdate,
+    regime: &'a str,
 }
 
 impl TraceWriter {
-    /// Creates (truncates) the trace file.
-    pub fn create(path: &Path) -> Result<Self> {
+    /// Creates (truncates) the trace file of a run of `world` seeded `seed`.
+    pub fn create(path: &Path, world: &WorldConfig, seed: u64) -> Result<Self> {
+        let regimes = RegimeTrace::new(world, seed).context("the world's regimes")?;
         let file = File::create(path)
             .with_context(|| format!("cannot create trace file {}", path.display()))?;
         Ok(Self {
             path: path.to_path_buf(),
             out: BufWriter::new(file),
             error: None,
+            regimes,
         })
     }
 
@@ -47,7 +68,14 @@ impl Observer for TraceWriter {
         if self.error.is_some() {
             return;
         }
-        let written = serde_json::to_writer(&mut self.out, update)
+        let json = match &mut self.regimes {
+            None => serde_json::to_writer(&mut self.out, update),
+            Some(regimes) => {
+                let regime = regimes.label(update.trial, update.step);
+                serde_json::to_writer(&mut self.out, &WithRegime { update, regime })
+            }
+        };
+        let written = json
             .map_err(std::io::Error::other)
             .and_then(|()| self.out.write_all(b"\n"));
         if let Err(e) = written {
