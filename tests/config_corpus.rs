@@ -156,3 +156,81 @@ fn unreadable_and_cyclic_files_are_errors_not_panics() {
     let cycle = load_agent(dir.path().join("a.toml")).unwrap_err();
     assert!(cycle.message.contains("cycle"), "{cycle}");
 }
+
+/// Every key in `value` (a config as JSON), as named in a file: map keys that are names
+/// (FSMs) are looked through, and the insides of `set` (world paths) and `params` (policy
+/// parameters, documented with their policy) are not keys of the format.
+fn keys(value: &serde_json::Value, parent: &str, out: &mut std::collections::BTreeSet<String>) {
+    match value {
+        serde_json::Value::Object(map) => {
+            for (key, child) in map {
+                match parent {
+                    "set" | "params" => continue,
+                    "fsm" => {}
+                    _ => {
+                        out.insert(key.clone());
+                    }
+                }
+                keys(child, key, out);
+            }
+        }
+        serde_json::Value::Array(items) => items.iter().for_each(|i| keys(i, parent, out)),
+        _ => {}
+    }
+}
+
+/// Whether `text` names `key` as a key (`key =`, `[key]`, `[[a.key]]`, `[key.sub]`), in a
+/// comment or not.
+fn names_key(text: &str, key: &str) -> bool {
+    text.match_indices(key).any(|(at, _)| {
+        let before = text[..at].chars().next_back();
+        let after = text[at + key.len()..].trim_start_matches(' ').chars().next();
+        before.is_none_or(|c| !(c.is_alphanumeric() || c == '_'))
+            && matches!(after, Some('=' | ']' | '.'))
+    })
+}
+
+/// Every key of `config` (as JSON, with every optional key set) named in the reference `file`.
+fn assert_documented(config: serde_json::Value, file: &str) {
+    let text = std::fs::read_to_string(root().join(file)).unwrap();
+    let mut all = std::collections::BTreeSet::new();
+    keys(&config, "", &mut all);
+    let missing: Vec<&String> = all.iter().filter(|k| !names_key(&text, k)).collect();
+    assert!(missing.is_empty(), "{file} does not document {missing:?}");
+    assert!(all.len() > 40, "{} keys: the config really was walked", all.len());
+}
+
+#[test]
+fn the_world_reference_names_every_key_a_world_may_hold() {
+    let loaded = load_world(root().join("tests/data/configs/world-valid-every-change.toml"));
+    let mut world = loaded.unwrap().config;
+    // The keys a world leaves out at their defaults, set, so that they are written out.
+    world.walls.push(lida_core::config::WallConfig {
+        x: 0.5,
+        y: 0.7,
+        width: 0.3,
+        height: 0.02,
+        rotation_deg: 10.0,
+    });
+    world.robot.sensors[0].enabled = false;
+    world.robot.sensors[0].range_m = Some(0.2);
+    world.robot.turn_gain = -1.0;
+    assert!(world.events.iter().any(|e| e.at.step.is_some()));
+    let world = serde_json::to_value(&world).unwrap();
+    assert_documented(world, "world_configs/paper_arena.toml");
+}
+
+#[test]
+fn the_agent_reference_names_every_key_an_agent_may_hold() {
+    let mut agent = load_agent(root().join("agent_configs/reference.toml"))
+        .unwrap()
+        .config;
+    agent.sms.tie_break = lida_core::config::TieBreak::First;
+    agent.sms.learning_rate.as_mut().unwrap().scope = Some(lida_core::config::Scope::Entry);
+    for fsm in agent.sms.fsm.values_mut() {
+        fsm.rewards.noise_sd = 0.1;
+        fsm.trigger.get_or_insert_with(|| "bump".into());
+    }
+    let agent = serde_json::to_value(&agent).unwrap();
+    assert_documented(agent, "agent_configs/reference.toml");
+}

@@ -395,3 +395,6 @@ impl Component for SensoryMotorSystem {
         })
     }
 }
+
+#[cfg(test)]
+mod tests;
