@@ -184,7 +184,10 @@ fn keys(value: &serde_json::Value, parent: &str, out: &mut std::collections::BTr
 fn names_key(text: &str, key: &str) -> bool {
     text.match_indices(key).any(|(at, _)| {
         let before = text[..at].chars().next_back();
-        let after = text[at + key.len()..].trim_start_matches(' ').chars().next();
+        let after = text[at + key.len()..]
+            .trim_start_matches(' ')
+            .chars()
+            .next();
         before.is_none_or(|c| !(c.is_alphanumeric() || c == '_'))
             && matches!(after, Some('=' | ']' | '.'))
     })
@@ -197,7 +200,11 @@ fn assert_documented(config: serde_json::Value, file: &str) {
     keys(&config, "", &mut all);
     let missing: Vec<&String> = all.iter().filter(|k| !names_key(&text, k)).collect();
     assert!(missing.is_empty(), "{file} does not document {missing:?}");
-    assert!(all.len() > 40, "{} keys: the config really was walked", all.len());
+    assert!(
+        all.len() > 40,
+        "{} keys: the config really was walked",
+        all.len()
+    );
 }
 
 #[test]

@@ -101,6 +101,11 @@ pub(crate) fn validate(config: &WorldConfig) -> Result<(), WorldError> {
         finite(format!("box[{i}].pose.y"), b.pose.y)?;
         finite(format!("box[{i}].pose.heading_deg"), b.pose.heading_deg)?;
     }
+    validate_robot(config)
+}
+
+/// The robot's part of [`validate`]: body, commands, sensors, bump and stuck.
+fn validate_robot(config: &WorldConfig) -> Result<(), WorldError> {
     let robot = &config.robot;
     positive("robot.radius", robot.radius)?;
     positive("robot.mass", robot.mass)?;

@@ -120,7 +120,12 @@ impl World {
         error::validate(config)?;
         let mut timeline = Timeline::new(config, seed)?;
         let current = timeline.start_trial(config, 0);
-        let names: Vec<&str> = config.robot.sensors.iter().map(|s| s.name.as_str()).collect();
+        let names: Vec<&str> = config
+            .robot
+            .sensors
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect();
         let scene = Scene::build(&current);
         let mut world = World {
             layout: BitLayout::from_sensor_names(&names),

@@ -123,7 +123,8 @@ impl RegimeTrace {
         while self.labels.len() <= step as usize {
             let s = self.labels.len() as u32;
             self.switches.step(s);
-            self.labels.push(self.changes.label(self.switches.switched()));
+            self.labels
+                .push(self.changes.label(self.switches.switched()));
         }
         &self.labels[step as usize]
     }

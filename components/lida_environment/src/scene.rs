@@ -203,21 +203,25 @@ fn insert_walls(physics: &mut PhysicsWorld, config: &WorldConfig) -> Vec<Collide
     ];
     let mut handles = Vec::with_capacity(boundary.len() + config.walls.len());
     for (x, y, hx, hy) in boundary {
-        handles.push(physics.insert_collider(
-            ColliderBuilder::cuboid(hx, hy)
-                .translation(Vector::new(x, y))
-                .friction(wall_friction),
-            None,
-        ));
+        handles.push(
+            physics.insert_collider(
+                ColliderBuilder::cuboid(hx, hy)
+                    .translation(Vector::new(x, y))
+                    .friction(wall_friction),
+                None,
+            ),
+        );
     }
     for wall in &config.walls {
-        handles.push(physics.insert_collider(
-            ColliderBuilder::cuboid(wall.width as f32 / 2.0, wall.height as f32 / 2.0)
-                .translation(Vector::new(wall.x as f32, wall.y as f32))
-                .rotation(wall.rotation_deg.to_radians() as f32)
-                .friction(wall_friction),
-            None,
-        ));
+        handles.push(
+            physics.insert_collider(
+                ColliderBuilder::cuboid(wall.width as f32 / 2.0, wall.height as f32 / 2.0)
+                    .translation(Vector::new(wall.x as f32, wall.y as f32))
+                    .rotation(wall.rotation_deg.to_radians() as f32)
+                    .friction(wall_friction),
+                None,
+            ),
+        );
     }
     handles
 }

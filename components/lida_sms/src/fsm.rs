@@ -3,10 +3,10 @@
 //! its handcoded rules.
 
 use crate::errors::EntryHistory;
+use crate::noise::RewardNoise;
 use crate::policy::{
     Entries, InvalidRate, LearningRatePolicy, PolicyRegistry, Rate, UpdateContext,
 };
-use crate::noise::RewardNoise;
 use crate::rewards::QStep;
 use crate::schedule::{CompiledHandcoded, CompiledSchedule, command_index};
 use crate::{ErrorMemory, QTable};

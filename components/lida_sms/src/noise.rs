@@ -66,7 +66,11 @@ mod tests {
         assert!((mean - 1.0).abs() < 0.015, "{mean}");
         assert!((var.sqrt() - 0.5).abs() < 0.012, "{}", var.sqrt());
         noise.start_trial(7, 0);
-        assert_eq!(noise.perturb(1.0), samples[0], "trial 0 again, same first draw");
+        assert_eq!(
+            noise.perturb(1.0),
+            samples[0],
+            "trial 0 again, same first draw"
+        );
         noise.start_trial(7, 1);
         assert_ne!(noise.perturb(1.0), samples[0]);
     }

@@ -142,7 +142,10 @@ fn run_writes_a_trace_of_every_update() {
         for f in fields {
             assert!(v.get(f).is_some(), "{f} missing in {line}");
         }
-        assert!(v.get("regime").is_none(), "no regime in a world without: {line}");
+        assert!(
+            v.get("regime").is_none(),
+            "no regime in a world without: {line}"
+        );
     }
     ok(&args);
     assert_eq!(

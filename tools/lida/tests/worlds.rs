@@ -39,8 +39,15 @@ fn a_regime_runs_trace_shows_the_regime_of_every_step_as_its_report_does() {
     assert_eq!(lines.len(), 4 * 500, "one update per step of this run");
     let mut switches = 0;
     for (i, line) in lines.iter().enumerate() {
-        let (trial, step) = (line["trial"].as_u64().unwrap(), line["step"].as_u64().unwrap());
-        assert_eq!((trial, step), (i as u64 / 500, i as u64 % 500), "every step, in order");
+        let (trial, step) = (
+            line["trial"].as_u64().unwrap(),
+            line["step"].as_u64().unwrap(),
+        );
+        assert_eq!(
+            (trial, step),
+            (i as u64 / 500, i as u64 % 500),
+            "every step, in order"
+        );
         let regime = line["regime"].as_str().expect("a regime on every line");
         let spans = report["trials"][trial as usize]["metrics"]["regimes"]
             .as_array()
@@ -120,7 +127,10 @@ fn a_launched_changing_world_is_bit_identical_to_run() {
     assert!(!expected_trace.is_empty() && launched_trace == expected_trace);
     // The changes did change the run: the noise makes rewards other than the schedule's.
     let text = String::from_utf8(expected_trace).unwrap();
-    assert!(text.contains("\"regime\":\"mirror\""), "the regime switched on");
+    assert!(
+        text.contains("\"regime\":\"mirror\""),
+        "the regime switched on"
+    );
     let noisy = text.lines().map(json).any(|l| {
         let r = l["reward"].as_f64().unwrap();
         l["fsm"] == "pusher" && r.fract() != 0.0
@@ -159,14 +169,26 @@ fn a_bad_path_or_value_exits_2_with_file_line_path_and_did_you_mean() {
          set = { \"robot.turn_gain\" = -1,\n  \"robot.sensor.*.enabled\" = 0 }\n",
         7,
     );
-    assert!(err.contains("regime[0].set.\"robot.sensor.*.enabled\""), "{err}");
-    assert!(err.contains("takes true or false, got the number 0"), "{err}");
-    assert!(err.contains("did you mean `\"robot.sensor.*.enabled\" = false`?"), "{err}");
+    assert!(
+        err.contains("regime[0].set.\"robot.sensor.*.enabled\""),
+        "{err}"
+    );
+    assert!(
+        err.contains("takes true or false, got the number 0"),
+        "{err}"
+    );
+    assert!(
+        err.contains("did you mean `\"robot.sensor.*.enabled\" = false`?"),
+        "{err}"
+    );
     let err = bad_world(
         "[[event]]\nat = { trial = 1 }\nset = { \"box.box_left.mass\" = \"heavy\" }\n",
         4,
     );
-    assert!(err.contains("did you mean `\"box.box_left.mass\" = 0.1`?"), "{err}");
+    assert!(
+        err.contains("did you mean `\"box.box_left.mass\" = 0.1`?"),
+        "{err}"
+    );
     let err = bad_world("[robot]\nturn_gian = -1\n", 3);
     assert!(err.contains("did you mean `turn_gain`?"), "{err}");
 }

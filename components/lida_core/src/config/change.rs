@@ -88,7 +88,9 @@ impl SetValue {
             SetValue::Number(n) => format!("the number {n}"),
             SetValue::Text(s) => format!("the string {s:?}"),
             SetValue::Array => "an array".into(),
-            SetValue::Table => "a table (a path is one quoted key: `\"robot.turn_gain\" = -1`)".into(),
+            SetValue::Table => {
+                "a table (a path is one quoted key: `\"robot.turn_gain\" = -1`)".into()
+            }
         }
     }
 }
@@ -268,11 +270,17 @@ fn check_regime(i: usize, r: &RegimeConfig, before: &[RegimeConfig]) -> Result<(
     if r.name.is_empty() || r.name == BASE_REGIME || r.name.contains(['.', '+', ' ']) {
         return Err(InvalidConfig::new(
             at("name"),
-            format!("`{}`: a regime's name is non-empty, not `{BASE_REGIME}`, without `.`, `+` or spaces", r.name),
+            format!(
+                "`{}`: a regime's name is non-empty, not `{BASE_REGIME}`, without `.`, `+` or spaces",
+                r.name
+            ),
         ));
     }
     if before.iter().any(|b| b.name == r.name) {
-        return Err(InvalidConfig::new(at("name"), format!("`{}` is used twice", r.name)));
+        return Err(InvalidConfig::new(
+            at("name"),
+            format!("`{}` is used twice", r.name),
+        ));
     }
     if r.block_steps == 0 {
         return Err(InvalidConfig::new(at("block_steps"), "must be at least 1"));

@@ -404,9 +404,12 @@ fn wrong_type(
             "false" | "no" | "off" | "0" => Some(Value::Bool(false)),
             _ => None,
         },
-        (Kind::Number(range), SetValue::Text(s)) => {
-            s.trim().parse().ok().filter(|n| range.holds(*n)).map(Value::Number)
-        }
+        (Kind::Number(range), SetValue::Text(s)) => s
+            .trim()
+            .parse()
+            .ok()
+            .filter(|n| range.holds(*n))
+            .map(Value::Number),
         _ => None,
     };
     let index = match items {

@@ -87,7 +87,11 @@ fn streams_depend_on_seed_regime_and_trial_only() {
     };
     let a = run(&[("a", 1, 0.5)], 5, 2);
     assert_eq!(a, run(&[("a", 1, 0.5)], 5, 2), "same seed and trial");
-    assert_eq!(a, run(&[("a", 1, 0.5), ("b", 1, 0.5)], 5, 2), "b draws from its own stream");
+    assert_eq!(
+        a,
+        run(&[("a", 1, 0.5), ("b", 1, 0.5)], 5, 2),
+        "b draws from its own stream"
+    );
     assert_ne!(a, run(&[("a", 1, 0.5)], 5, 3), "another trial");
     assert_ne!(a, run(&[("a", 1, 0.5)], 6, 2), "another seed");
     assert_ne!(a, run(&[("c", 1, 0.5)], 5, 2), "another regime");
@@ -110,7 +114,11 @@ fn the_trace_labels_each_step_as_the_process_runs() {
         for step in 0..200 {
             process.step(step);
             let label = trace.label(trial, step).to_owned();
-            assert_eq!(label, c.label(process.switched()), "trial {trial} step {step}");
+            assert_eq!(
+                label,
+                c.label(process.switched()),
+                "trial {trial} step {step}"
+            );
             seen.insert(label);
         }
     }

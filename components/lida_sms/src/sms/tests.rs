@@ -116,7 +116,10 @@ fn reward_noise_moves_rewards_but_not_choices() {
     let seed = 4;
     let (clean_commands, clean) = choices(&mut sms(&config(TieBreak::Random, 0.0), seed), 300);
     let (commands, noisy) = choices(&mut sms(&config(TieBreak::Random, 0.2), seed), 300);
-    assert_eq!(commands, clean_commands, "the noise has a stream of its own");
+    assert_eq!(
+        commands, clean_commands,
+        "the noise has a stream of its own"
+    );
     assert!(clean.iter().all(|r| *r == 0.0 || *r == 1.0));
     let deviations: Vec<f64> = noisy.iter().zip(&clean).map(|(n, c)| n - c).collect();
     assert!(deviations.iter().all(|d| *d != 0.0 && d.abs() < 1.5));

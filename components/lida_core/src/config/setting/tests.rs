@@ -86,14 +86,38 @@ fn set(w: &WorldConfig, path: &str, value: SetValue) -> Result<WorldConfig, Inva
 fn every_path_of_the_table_sets_its_field() {
     let w = world();
     let n = SetValue::Number;
-    assert_eq!(set(&w, "box.*.mass", n(1000.0)).unwrap().boxes[1].mass, 1000.0);
+    assert_eq!(
+        set(&w, "box.*.mass", n(1000.0)).unwrap().boxes[1].mass,
+        1000.0
+    );
     let one = set(&w, "box.right.friction", n(0.0)).unwrap();
     assert_eq!((one.boxes[0].friction, one.boxes[1].friction), (0.5, 0.0));
-    assert_eq!(set(&w, "box.left.linear_damping", n(1.0)).unwrap().boxes[0].linear_damping, 1.0);
-    assert_eq!(set(&w, "box.*.angular_damping", n(2.0)).unwrap().boxes[1].angular_damping, 2.0);
-    assert_eq!(set(&w, "arena.wall_friction", n(0.0)).unwrap().arena.wall_friction, 0.0);
-    assert_eq!(set(&w, "robot.forward_speed", n(0.2)).unwrap().robot.forward_speed, 0.2);
-    assert_eq!(set(&w, "robot.turn_gain", n(-1.0)).unwrap().robot.turn_gain, -1.0);
+    assert_eq!(
+        set(&w, "box.left.linear_damping", n(1.0)).unwrap().boxes[0].linear_damping,
+        1.0
+    );
+    assert_eq!(
+        set(&w, "box.*.angular_damping", n(2.0)).unwrap().boxes[1].angular_damping,
+        2.0
+    );
+    assert_eq!(
+        set(&w, "arena.wall_friction", n(0.0))
+            .unwrap()
+            .arena
+            .wall_friction,
+        0.0
+    );
+    assert_eq!(
+        set(&w, "robot.forward_speed", n(0.2))
+            .unwrap()
+            .robot
+            .forward_speed,
+        0.2
+    );
+    assert_eq!(
+        set(&w, "robot.turn_gain", n(-1.0)).unwrap().robot.turn_gain,
+        -1.0
+    );
     let turned = set(&w, "robot.command.*.turn_deg", n(-20.0)).unwrap();
     assert_eq!(turned.robot.commands[0].turn_deg, -20.0);
     let forward = set(&w, "robot.command.left_13.forward", SetValue::Bool(true)).unwrap();
@@ -110,12 +134,21 @@ fn every_path_of_the_table_sets_its_field() {
 #[test]
 fn an_unknown_path_lists_the_paths_there_are() {
     let w = world();
-    for path in ["box.*.mas", "box.middle.mass", "robot.forward_sped", "robot.sensor.*"] {
+    for path in [
+        "box.*.mas",
+        "box.middle.mass",
+        "robot.forward_sped",
+        "robot.sensor.*",
+    ] {
         let e = set(&w, path, SetValue::Number(1.0)).unwrap_err();
         assert_eq!(e.path, "event[0].set");
         assert_eq!(e.message, format!("unknown world path `{path}`"));
         assert!(e.candidates.iter().any(|c| c == "box.*.mass"), "{e:?}");
-        assert!(e.candidates.iter().any(|c| c == "robot.sensor.front.range_m"));
+        assert!(
+            e.candidates
+                .iter()
+                .any(|c| c == "robot.sensor.front.range_m")
+        );
     }
 }
 
@@ -126,7 +159,10 @@ fn a_wrong_type_suggests_the_value_meant() {
     assert!(e.message.contains("takes a finite number > 0"), "{e}");
     assert_eq!(e.suggestion.as_deref(), Some("\"box.*.mass\" = 1000"));
     let e = set(&w, "robot.sensor.*.enabled", SetValue::Number(0.0)).unwrap_err();
-    assert_eq!(e.suggestion.as_deref(), Some("\"robot.sensor.*.enabled\" = false"));
+    assert_eq!(
+        e.suggestion.as_deref(),
+        Some("\"robot.sensor.*.enabled\" = false")
+    );
     // Nothing to convert: the world's own value.
     let e = set(&w, "robot.turn_gain", SetValue::Bool(true)).unwrap_err();
     assert_eq!(e.suggestion.as_deref(), Some("\"robot.turn_gain\" = 1"));
