@@ -11,7 +11,7 @@ pub mod world;
 
 pub use agent::*;
 pub use change::*;
-pub use setting::{Setting, Value, all_paths, parse_set};
+pub use setting::{Setting, all_paths, parse_set};
 pub use world::*;
 
 /// A config value that a module could not use, located by its path in the agent or world

@@ -25,7 +25,7 @@ use crate::InvalidConfig;
 
 /// A checked value of a path.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Value {
+enum Value {
     /// For `enabled`, `forward`.
     Bool(bool),
     /// For every other path.
