@@ -142,7 +142,8 @@ impl World {
         Ok(world)
     }
 
-    /// The config this world was built from.
+    /// The config this world was built from (the file's: [`World::in_force`] has the values
+    /// its events and regimes make of it now).
     pub fn config(&self) -> &WorldConfig {
         &self.config
     }
