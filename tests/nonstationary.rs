@@ -51,6 +51,8 @@ fn boxes_of_1000_kg_from_the_fourth_trial_on_all_but_stop_moving() {
             .map(|t| t.metrics.box_distance_m)
             .collect();
         let (light, heavy) = distance.split_at(3);
+        // The numbers of docs/findings.md ("A 1000 kg box still moves").
+        eprintln!("seed {seed}: box distance per trial (m): {distance:.4?}");
         assert!(light.iter().all(|d| *d > 0.3), "seed {seed}: {distance:?}");
         assert!(heavy.iter().all(|d| *d < 0.01), "seed {seed}: {distance:?}");
         let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len() as f64;
