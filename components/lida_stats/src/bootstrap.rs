@@ -136,6 +136,43 @@ pub fn interval_estimate(
     Ok(Estimate { point, ci })
 }
 
+/// Several statistics of `sample`, each with its interval, from ONE set of resamples: every
+/// resample is drawn once and evaluated for each statistic in turn, so k statistics cost about
+/// one bootstrap, not k. Each statistic's interval is the one [`interval_estimate`] gives with
+/// the same settings (same stream, same draws).
+///
+/// Errors: as [`interval_estimate`]'s.
+pub fn interval_estimates(
+    sample: &Sample,
+    statistics: &[Statistic],
+    config: &Bootstrap,
+) -> Result<Vec<Estimate>, StatsError> {
+    config.validate()?;
+    let points = statistics
+        .iter()
+        .map(|s| s.evaluate(sample))
+        .collect::<Result<Vec<_>, _>>()?;
+    let ranked = Ranked::new(sample);
+    let mut draw = ranked.draw();
+    let mut rng = config.rng(0);
+    let mut replicates = vec![Vec::with_capacity(config.resamples); statistics.len()];
+    for _ in 0..config.resamples {
+        ranked.resample(&mut rng, &mut draw);
+        for (statistic, values) in statistics.iter().zip(&mut replicates) {
+            values.push(ranked.evaluate(*statistic, &mut draw));
+        }
+    }
+    statistics
+        .iter()
+        .zip(points)
+        .zip(&mut replicates)
+        .map(|((statistic, point), values)| {
+            let ci = config.interval(values, statistic.name())?;
+            Ok(Estimate { point, ci })
+        })
+        .collect()
+}
+
 /// The `q`-quantile of ascending `sorted` values by linear interpolation between the closest
 /// ranks: position `q · (n − 1)` (numpy's default `percentile`, Hyndman & Fan type 7).
 pub(crate) fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -170,6 +207,25 @@ mod tests {
         w.sort_unstable_by(f64::total_cmp);
         assert!((percentile(&w, 0.025) + 1.55).abs() < 1e-12);
         assert!((percentile(&w, 0.975) - 9.625).abs() < 1e-12);
+    }
+
+    #[test]
+    fn several_statistics_from_one_set_of_resamples_equal_one_at_a_time() {
+        let s = Sample::from_runs((0..57).map(|i| f64::from((i * 37) % 11) * 0.5).collect())
+            .expect("ok");
+        let all = [Statistic::Mean, Statistic::Median, Statistic::Iqm];
+        let config = Bootstrap {
+            resamples: 2000,
+            ..Bootstrap::seeded(4)
+        };
+        let together = interval_estimates(&s, &all, &config).expect("ok");
+        for (statistic, estimate) in all.iter().zip(&together) {
+            assert_eq!(
+                *estimate,
+                interval_estimate(&s, *statistic, &config).expect("ok"),
+                "{statistic:?}"
+            );
+        }
     }
 
     #[test]

@@ -29,7 +29,7 @@ mod resample;
 mod sample;
 pub mod statistic;
 
-pub use bootstrap::{Bootstrap, Estimate, Interval, interval_estimate};
+pub use bootstrap::{Bootstrap, Estimate, Interval, interval_estimate, interval_estimates};
 pub use error::StatsError;
 pub use hypothesis::{WelchTest, holm_bonferroni, welch_t_test};
 pub use improvement::{probability_of_improvement, probability_of_improvement_ci};

@@ -10,6 +10,7 @@ mod policies;
 mod policy;
 mod priority;
 mod record;
+mod report;
 mod run;
 mod topic;
 mod trace;
@@ -57,6 +58,9 @@ enum Command {
     Policies(policies::PoliciesArgs),
     /// Switch a live run's learning-rate policy (`lida policy set`).
     Policy(policy::PolicyArgs),
+    /// Statistics, tables and figures of a sweep's results.sqlite (report.md, report.json,
+    /// figures/): rerun any time.
+    Report(report::ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -82,6 +86,7 @@ fn main() -> ExitCode {
         Command::Replay(args) => record::replay(args),
         Command::Policies(args) => policies::run(args),
         Command::Policy(args) => policy::run(args),
+        Command::Report(args) => report::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

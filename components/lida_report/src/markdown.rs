@@ -1,0 +1,81 @@
+//! `report.md`: the tables of an [`Analysis`] and the figures, in Markdown.
+
+use crate::analysis::{Analysis, Options};
+use crate::db::METRICS;
+use crate::figures::Written;
+use lida_stats::Estimate;
+use std::fmt::Write;
+use std::path::Path;
+
+fn est(e: &Estimate) -> String {
+    format!("{:.4} [{:.4}, {:.4}]", e.point, e.ci.low, e.ci.high)
+}
+
+/// The report's text; figure paths are written relative to `dir`.
+pub fn render(analysis: &Analysis, figures: &[Written], options: &Options, dir: &Path) -> String {
+    let mut md = String::from("# Sweep report\n\n");
+    let _ = writeln!(
+        md,
+        "Made by `lida report` from `results.sqlite`: every interval is a 95% stratified \
+         bootstrap interval (percentile method, {} resamples, seed {}); IQM is the mean of the \
+         middle 50% of runs (rliable). Rerun any time: the numbers come from the database.\n",
+        options.resamples, options.seed
+    );
+    for metric in METRICS {
+        let _ = writeln!(
+            md,
+            "## {metric}\n\n| cell | runs | mean | median | IQM |\n|---|---|---|---|---|"
+        );
+        for cell in &analysis.cells {
+            let s = &cell.metrics[metric];
+            let (mean, median, iqm) = (est(&s.mean), est(&s.median), est(&s.iqm));
+            let _ = writeln!(
+                md,
+                "| {} | {} | {mean} | {median} | {iqm} |",
+                cell.label, cell.runs
+            );
+        }
+        md.push('\n');
+    }
+    if !analysis.pairs.is_empty() {
+        md.push_str("## Comparisons (box distance)\n\n| X | Y | P(X > Y) | Welch t | p | Holm p |\n|---|---|---|---|---|---|\n");
+        for p in &analysis.pairs {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.3} | {:.3e} | {:.3e} |",
+                p.x,
+                p.y,
+                est(&p.improvement),
+                p.welch.t,
+                p.welch.p_value,
+                p.holm_p
+            );
+        }
+        md.push('\n');
+    }
+    if let Some(paper) = &analysis.paper {
+        md.push_str("## The paper's ordering (box distance)\n\n| condition (paper's order) | ours: mean (m) | paper (m) |\n|---|---|---|\n");
+        for (name, ours, theirs) in &paper.conditions {
+            let _ = writeln!(md, "| {name} | {ours:.4} | {theirs:.4} |");
+        }
+        let _ = writeln!(
+            md,
+            "\nBootstrap probability that the means come out in exactly the paper's order: \
+             **{:.4}** (in our runs' own means: {}). Kendall's τ-b between our means and the \
+             paper's: **{:.3}**.\n",
+            paper.ordering.probability,
+            if paper.ordering.holds_at_point {
+                "it holds"
+            } else {
+                "it does not hold"
+            },
+            paper.kendall_tau
+        );
+    }
+    md.push_str("## Figures\n\n");
+    for f in figures {
+        let rel = f.png.strip_prefix(dir).unwrap_or(&f.png);
+        let _ = writeln!(md, "{}\n\n![{}]({})\n", f.caption, f.caption, rel.display());
+    }
+    md
+}

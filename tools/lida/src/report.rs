@@ -1,0 +1,51 @@
+//! `lida report DIR`: the statistics, tables and figures of a sweep's `DIR/results.sqlite`
+//! (`lida_report`), written to `DIR/report.md`, `DIR/report.json` and `DIR/figures/`.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Arguments of `lida report`.
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// The sweep's output directory (holds results.sqlite).
+    dir: PathBuf,
+    /// Bootstrap resamples of every interval.
+    #[arg(long, default_value_t = 10_000)]
+    resamples: usize,
+    /// Seed of the bootstrap streams.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// A pair of cell labels to compare, `X,Y` (repeatable; default: `dynamic` against every
+    /// other cell, or the first cell if none is called `dynamic`).
+    #[arg(long = "pair", value_parser = parse_pair)]
+    pairs: Vec<(String, String)>,
+}
+
+fn parse_pair(text: &str) -> Result<(String, String), String> {
+    let (x, y) = text
+        .split_once(',')
+        .ok_or_else(|| format!("`{text}` is not X,Y"))?;
+    Ok((x.trim().to_owned(), y.trim().to_owned()))
+}
+
+/// Runs `lida report`.
+pub fn run(args: ReportArgs) -> Result<()> {
+    let options = lida_report::Options {
+        resamples: args.resamples,
+        seed: args.seed,
+        pairs: args.pairs,
+    };
+    let started = std::time::Instant::now();
+    let report = lida_report::report(&args.dir, &options)
+        .with_context(|| format!("reporting {}", args.dir.display()))?;
+    let runs: usize = report.analysis.cells.iter().map(|c| c.runs).sum();
+    println!(
+        "{} cells, {runs} runs: wrote {} and {} figures in {:.2} s",
+        report.analysis.cells.len(),
+        report.markdown.display(),
+        report.figures.len(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

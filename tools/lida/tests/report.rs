@@ -1,0 +1,157 @@
+//! `lida report` on a results.sqlite built by hand (the schema `lida sweep` writes): its IQM
+//! and probability of improvement equal values computed by hand, its files are all there, and
+//! a database without runs is a clear error.
+
+mod common;
+
+use common::{lida, ok};
+use rusqlite::Connection;
+use std::path::Path;
+
+const SCHEMA: &str = "
+CREATE TABLE sweep(key TEXT PRIMARY KEY, value TEXT);
+CREATE TABLE cells(cell INTEGER PRIMARY KEY, label TEXT NOT NULL, agent TEXT NOT NULL,
+    world TEXT NOT NULL, overrides TEXT NOT NULL, config_hash TEXT NOT NULL);
+CREATE TABLE runs(cell INTEGER NOT NULL, seed INTEGER NOT NULL, trials INTEGER, steps INTEGER,
+    box_distance_m REAL, box_displacement_m REAL, pusher_avg_reward REAL, metrics TEXT,
+    elapsed_s REAL, PRIMARY KEY(cell, seed));
+CREATE TABLE trials(cell INTEGER NOT NULL, seed INTEGER NOT NULL, trial INTEGER NOT NULL,
+    box_distance_m REAL, box_displacement_m REAL, per_box TEXT, pusher_reward REAL, fsm TEXT,
+    PRIMARY KEY(cell, seed, trial));
+";
+
+/// Cells: `dynamic` with box distances 1..8, `other` with 2,2,2,2,10,10,0,0, and three cells of
+/// a θ axis.
+fn database(dir: &Path) {
+    let db = Connection::open(dir.join("results.sqlite")).unwrap();
+    db.execute_batch(SCHEMA).unwrap();
+    let theta = "agent:sms.learning_rate.params.theta";
+    let cells: Vec<(&str, String, Vec<f64>)> = vec![
+        ("dynamic", "{}".into(), (1..=8).map(f64::from).collect()),
+        (
+            "other",
+            "{}".into(),
+            vec![2.0, 2.0, 2.0, 2.0, 10.0, 10.0, 0.0, 0.0],
+        ),
+        (
+            "theta=0",
+            format!("{{\"{theta}\": 0.0}}"),
+            vec![1.0, 1.5, 2.0],
+        ),
+        (
+            "theta=0.01",
+            format!("{{\"{theta}\": 0.01}}"),
+            vec![2.0, 2.5, 3.0],
+        ),
+        (
+            "theta=1",
+            format!("{{\"{theta}\": 1.0}}"),
+            vec![3.0, 3.5, 4.0],
+        ),
+    ];
+    for (cell, (label, overrides, distances)) in cells.iter().enumerate() {
+        db.execute(
+            "INSERT INTO cells VALUES (?1, ?2, 'agent.toml', 'world.toml', ?3, 'h')",
+            (cell as i64, label, overrides),
+        )
+        .unwrap();
+        for (seed, d) in distances.iter().enumerate() {
+            let metrics = format!("{{\"tracked_reward_curve\": [0.1, 0.2, {}]}}", d / 10.0);
+            db.execute(
+                "INSERT INTO runs VALUES (?1, ?2, 2, 100, ?3, ?4, ?5, ?6, 0.1)",
+                (cell as i64, seed as i64, d, d / 2.0, -d / 10.0, metrics),
+            )
+            .unwrap();
+            for trial in 0..2 {
+                let fsm = format!(
+                    "{{\"pusher\": {{\"mean_beta\": {}, \"n\": 3, \"s\": 1, \"occupancy\": 0.5}}}}",
+                    0.5 + 0.1 * f64::from(trial)
+                );
+                db.execute(
+                    "INSERT INTO trials VALUES (?1, ?2, ?3, ?4, ?4, '{}', 0.0, ?5)",
+                    (cell as i64, seed as i64, trial, d / 2.0, fsm),
+                )
+                .unwrap();
+            }
+        }
+    }
+}
+
+#[test]
+fn the_report_gives_hand_computed_iqm_and_probability_of_improvement() {
+    let dir = tempfile::tempdir().unwrap();
+    database(dir.path());
+    let out = lida()
+        .args([
+            "report",
+            dir.path().to_str().unwrap(),
+            "--resamples",
+            "2000",
+        ])
+        .output()
+        .unwrap();
+    let said = ok(out, "lida report");
+    assert!(said.contains("5 cells, 25 runs"), "{said}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap())
+            .unwrap();
+    let dynamic = &json["cells"][0]["metrics"]["box_distance_m"];
+    // IQM of 1..8: drop ⌊8/4⌋ = 2 at each end, mean(3, 4, 5, 6) = 4.5.
+    assert_eq!(dynamic["iqm"]["point"], 4.5);
+    assert_eq!(dynamic["mean"]["point"], 4.5);
+    let ci = &dynamic["iqm"]["ci"];
+    assert!(ci["low"].as_f64().unwrap() < 4.5 && ci["high"].as_f64().unwrap() > 4.5);
+    // P(dynamic > other) over 8 × 8 pairs: each y = 2 (×4) is beaten by 3..8 (6) and tied by
+    // 2 (½): 6.5 × 4 = 26; y = 10 (×2): 0; y = 0 (×2): 8 × 2 = 16. (26 + 16) / 64 = 0.65625.
+    let pair = &json["pairs"][0];
+    assert_eq!(
+        (pair["x"].as_str(), pair["y"].as_str()),
+        (Some("dynamic"), Some("other"))
+    );
+    assert_eq!(pair["improvement"]["point"], 0.65625);
+    assert!(pair["holm_p"].as_f64().unwrap() >= pair["welch"]["p_value"].as_f64().unwrap());
+    assert!(json["paper"].is_null(), "no paper conditions here");
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(md.contains("| dynamic | 8 | 4.5000 ["), "{md}");
+    for figure in [
+        "learning_curves",
+        "figure5_iqm",
+        "beta_pusher",
+        "profile_box_distance",
+        "axis_agent_sms_learning_rate_params_theta",
+    ] {
+        for ext in ["png", "svg"] {
+            let file = dir.path().join("figures").join(format!("{figure}.{ext}"));
+            assert!(
+                std::fs::metadata(&file).is_ok_and(|m| m.len() > 1000),
+                "{file:?}"
+            );
+        }
+        assert!(
+            md.contains(&format!("figures/{figure}.png")),
+            "{figure} in report.md"
+        );
+    }
+}
+
+#[test]
+fn a_database_without_runs_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    Connection::open(dir.path().join("results.sqlite"))
+        .unwrap()
+        .execute_batch(SCHEMA)
+        .unwrap();
+    let out = lida()
+        .args(["report", dir.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("no runs yet"), "{stderr}");
+    let missing = lida()
+        .args(["report", "/nonexistent-dir"])
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("results.sqlite"));
+}
