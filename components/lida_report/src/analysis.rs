@@ -174,24 +174,10 @@ fn compare(
     config: &Bootstrap,
 ) -> Result<Vec<PairStats>, ReportError> {
     let metric = METRICS[0];
-    let mut out = Vec::with_capacity(pairs.len());
-    for &(x, y) in pairs {
-        let (sx, sy) = (sample(cells[x], metric)?, sample(cells[y], metric)?);
-        let label = format!("{} vs {}", cells[x].label, cells[y].label);
-        let improvement = probability_of_improvement_ci(&sx, &sy, config)
-            .map_err(|e| ReportError::stats(&label, metric, e))?;
-        let values = |s: &Sample| s.scores().collect::<Vec<f64>>();
-        let welch = welch_t_test(&values(&sx), &values(&sy))
-            .map_err(|e| ReportError::stats(&label, metric, e))?;
-        out.push(PairStats {
-            x: cells[x].label.clone(),
-            y: cells[y].label.clone(),
-            metric: metric.to_owned(),
-            improvement,
-            welch,
-            holm_p: f64::NAN,
-        });
-    }
+    let mut out = pairs
+        .par_iter()
+        .map(|&(x, y)| pair_stats(cells[x], cells[y], metric, config))
+        .collect::<Result<Vec<_>, _>>()?;
     if !out.is_empty() {
         let p: Vec<f64> = out.iter().map(|p| p.welch.p_value).collect();
         let adjusted = holm_bonferroni(&p).map_err(|e| ReportError::stats("pairs", metric, e))?;
@@ -200,6 +186,29 @@ fn compare(
         }
     }
     Ok(out)
+}
+
+fn pair_stats(
+    x: &Cell,
+    y: &Cell,
+    metric: &str,
+    config: &Bootstrap,
+) -> Result<PairStats, ReportError> {
+    let (sx, sy) = (sample(x, metric)?, sample(y, metric)?);
+    let label = format!("{} vs {}", x.label, y.label);
+    let improvement = probability_of_improvement_ci(&sx, &sy, config)
+        .map_err(|e| ReportError::stats(&label, metric, e))?;
+    let values = |s: &Sample| s.scores().collect::<Vec<f64>>();
+    let welch = welch_t_test(&values(&sx), &values(&sy))
+        .map_err(|e| ReportError::stats(&label, metric, e))?;
+    Ok(PairStats {
+        x: x.label.clone(),
+        y: y.label.clone(),
+        metric: metric.to_owned(),
+        improvement,
+        welch,
+        holm_p: f64::NAN,
+    })
 }
 
 /// The paper's ordering on box distance, if the six paper conditions are all cells.

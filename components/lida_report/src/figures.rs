@@ -169,20 +169,22 @@ fn profile_figure(cells: &[Cell], config: &Bootstrap, dir: &Path) -> Result<Writ
         .fold(0.0_f64, f64::max);
     let taus =
         thresholds(0.0, max.max(1e-9), 51).map_err(|e| ReportError::stats("profile", metric, e))?;
-    let mut bands = Vec::new();
-    for cell in cells.iter().filter(|c| !c.runs.is_empty()) {
-        let sample = crate::analysis::sample(cell, metric)?;
-        let profile = performance_profile(&sample, &taus, config)
-            .map_err(|e| ReportError::stats(&cell.label, metric, e))?;
-        let points = profile
-            .iter()
-            .map(|p| (p.tau, p.fraction, p.ci.low, p.ci.high))
-            .collect();
-        bands.push(Band {
-            name: cell.label.clone(),
-            points,
-        });
-    }
+    let cells: Vec<&Cell> = cells.iter().filter(|c| !c.runs.is_empty()).collect();
+    let bands = cells
+        .par_iter()
+        .map(|cell| {
+            let sample = crate::analysis::sample(cell, metric)?;
+            let profile = performance_profile(&sample, &taus, config)
+                .map_err(|e| ReportError::stats(&cell.label, metric, e))?;
+            let points = profile
+                .iter()
+                .map(|p| (p.tau, p.fraction, p.ci.low, p.ci.high));
+            Ok(Band {
+                name: cell.label.clone(),
+                points: points.collect(),
+            })
+        })
+        .collect::<Result<Vec<_>, ReportError>>()?;
     let figure = Figure {
         title: "Performance profile: box distance",
         x_label: "box distance τ (m)",

@@ -10,12 +10,14 @@
 //! - [`figures`] (drawn by [`chart`]): metric against each axis, learning curves, β per FSM,
 //!   Figure 5 with IQM bands, performance profiles; PNG and SVG.
 //! - [`markdown`]: `report.md`. `report.json` holds the same numbers for programs.
+//! - [`synthetic`]: a database of any size, for `lida bench --report`.
 
 pub mod analysis;
 pub mod chart;
 pub mod db;
 pub mod figures;
 pub mod markdown;
+pub mod synthetic;
 
 pub use analysis::{Analysis, Options};
 

@@ -8,17 +8,7 @@ use common::{lida, ok};
 use rusqlite::Connection;
 use std::path::Path;
 
-const SCHEMA: &str = "
-CREATE TABLE sweep(key TEXT PRIMARY KEY, value TEXT);
-CREATE TABLE cells(cell INTEGER PRIMARY KEY, label TEXT NOT NULL, agent TEXT NOT NULL,
-    world TEXT NOT NULL, overrides TEXT NOT NULL, config_hash TEXT NOT NULL);
-CREATE TABLE runs(cell INTEGER NOT NULL, seed INTEGER NOT NULL, trials INTEGER, steps INTEGER,
-    box_distance_m REAL, box_displacement_m REAL, pusher_avg_reward REAL, metrics TEXT,
-    elapsed_s REAL, PRIMARY KEY(cell, seed));
-CREATE TABLE trials(cell INTEGER NOT NULL, seed INTEGER NOT NULL, trial INTEGER NOT NULL,
-    box_distance_m REAL, box_displacement_m REAL, per_box TEXT, pusher_reward REAL, fsm TEXT,
-    PRIMARY KEY(cell, seed, trial));
-";
+use lida_report::synthetic::SCHEMA;
 
 /// Cells: `dynamic` with box distances 1..8, `other` with 2,2,2,2,10,10,0,0, and three cells of
 /// a θ axis.

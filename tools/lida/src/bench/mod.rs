@@ -51,6 +51,10 @@ pub struct BenchArgs {
     /// `dynamic` in process, and the remote Python policy's cost per update.
     #[arg(long)]
     policies: bool,
+    /// Measure only `lida report` on a synthetic database of 10,000 runs (20 cells × 500
+    /// seeds × 10 trials): its time, and the time of the database's reading alone.
+    #[arg(long)]
+    report: bool,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
@@ -152,6 +156,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
     if args.policies {
         return policies::run(&defaults::Configs::default());
     }
+    if args.report {
+        return report_bench();
+    }
     let hops = Hops::measure(args.round_trips)?;
 
     // Held until the bench ends: the launched nodes read the built-in configs from it.
@@ -174,6 +181,36 @@ pub fn run(args: BenchArgs) -> Result<()> {
     )?;
     let _ = std::fs::remove_dir_all(&dir);
     print_ratios(&hops, &lockstep, &placements);
+    Ok(())
+}
+
+/// `lida bench --report`: `lida report` on 10,000 synthetic runs, median of 3.
+fn report_bench() -> Result<()> {
+    let dir = scratch_dir()?;
+    let (cells, seeds) = (20, 500);
+    lida_report::synthetic::write(&dir.join("results.sqlite"), cells, seeds, 1)
+        .context("writing the synthetic database")?;
+    let mut times = Vec::new();
+    for _ in 0..3 {
+        let started = Instant::now();
+        lida_report::report(&dir, &lida_report::Options::default())?;
+        times.push(started.elapsed().as_secs_f64());
+    }
+    let started = Instant::now();
+    lida_report::db::read(&dir.join("results.sqlite"))?;
+    let read = started.elapsed().as_secs_f64();
+    println!(
+        "lida report, {} runs ({cells} cells × {seeds} seeds × 10 trials), 10,000 resamples: \
+         {:.2} s (median of 3: {}; goal < 5 s); reading the database: {read:.2} s",
+        cells * seeds,
+        median(times.clone()),
+        times
+            .iter()
+            .map(|t| format!("{t:.2}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    let _ = std::fs::remove_dir_all(&dir);
     Ok(())
 }
 
