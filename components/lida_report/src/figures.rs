@@ -94,7 +94,7 @@ pub fn draw_all(
     );
     let png = chart::draw(
         &dir.join("learning_curves"),
-        &fig("Box distance per trial", "trial", "box distance (m), IQM"),
+        &fig("Box distance per trial", "trial number", "box distance (m), IQM"),
         &learning,
     )?;
     out.push(Written {
@@ -147,7 +147,7 @@ fn beta_figures(
         let title = format!("Mean β per trial: FSM {fsm}");
         let figure = Figure {
             title: &title,
-            x_label: "trial",
+            x_label: "trial number",
             y_label: "mean β, IQM",
             log_x: false,
         };
