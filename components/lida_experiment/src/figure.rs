@@ -20,10 +20,10 @@ pub(crate) const FIGURE_SIZE: (u32, u32) = (1000, 600);
 const TITLE: &str = "Pusher's average reward (paper Fig. 5)";
 
 /// Font family all text is drawn in; the embedded font is registered under it.
-const FONT: &str = "sans-serif";
+pub const FONT: &str = "sans-serif";
 
 /// Line colours (Tableau 10), cycled through by condition.
-const PALETTE: [RGBColor; 10] = [
+pub const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -45,7 +45,7 @@ pub(crate) struct Series {
 }
 
 /// Registers the embedded DejaVu Sans with plotters, once per process.
-fn ensure_font() -> Result<(), ExperimentError> {
+pub fn ensure_font() -> Result<(), ExperimentError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
         register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()

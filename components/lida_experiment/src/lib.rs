@@ -17,7 +17,7 @@
 //! Modules: [`stats`] (mean and confidence interval), [`table`] (Table 1
 //! and the summary), `figure` (Fig. 5) and `files` (the file writers).
 
-mod figure;
+pub mod figure;
 mod files;
 pub mod stats;
 pub mod table;

@@ -4,30 +4,15 @@
 //! labelled 0). Text uses the embedded DejaVu Sans, so no system fonts are needed.
 
 use crate::ReportError;
+use lida_experiment::figure::{FONT, PALETTE};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use plotters::style::{FontStyle, register_font};
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 /// Both files' size in pixels.
 const SIZE: (u32, u32) = (1000, 600);
 /// The legend column's width.
 const LEGEND: u32 = 230;
-const FONT: &str = "sans-serif";
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
-
 /// A point of a band: (x, estimate, low, high).
 pub type Point = (f64, f64, f64, f64);
 
@@ -54,11 +39,9 @@ pub struct Figure<'a> {
 }
 
 fn ensure_font() {
-    static REGISTERED: OnceLock<()> = OnceLock::new();
-    REGISTERED.get_or_init(|| {
-        // Already registered (by another crate of this process) is as good.
-        let _ = register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
-    });
+    // The figures of `lida experiment` and of the report share the embedded font and colours;
+    // a font that cannot be registered leaves plotters' default.
+    let _ = lida_experiment::figure::ensure_font();
 }
 
 /// Whether positive `xs` span at least two decades (then a log axis reads better).

@@ -94,7 +94,11 @@ pub fn draw_all(
     );
     let png = chart::draw(
         &dir.join("learning_curves"),
-        &fig("Box distance per trial", "trial number", "box distance (m), IQM"),
+        &fig(
+            "Box distance per trial",
+            "trial number",
+            "box distance (m), IQM",
+        ),
         &learning,
     )?;
     out.push(Written {
