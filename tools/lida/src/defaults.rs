@@ -58,6 +58,22 @@ const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../../../world_configs/heavy_boxes_at_4.toml"),
     ),
     (
+        "world_configs/layout_far.toml",
+        include_str!("../../../world_configs/layout_far.toml"),
+    ),
+    (
+        "world_configs/layout_near.toml",
+        include_str!("../../../world_configs/layout_near.toml"),
+    ),
+    (
+        "world_configs/layout_wide.toml",
+        include_str!("../../../world_configs/layout_wide.toml"),
+    ),
+    (
+        "world_configs/switching_heavy.toml",
+        include_str!("../../../world_configs/switching_heavy.toml"),
+    ),
+    (
         "world_configs/paper_arena.toml",
         include_str!("../../../world_configs/paper_arena.toml"),
     ),
