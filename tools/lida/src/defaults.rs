@@ -74,6 +74,10 @@ const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../../../world_configs/switching_heavy.toml"),
     ),
     (
+        "world_configs/noisy_sensors.toml",
+        include_str!("../../../world_configs/noisy_sensors.toml"),
+    ),
+    (
         "world_configs/paper_arena.toml",
         include_str!("../../../world_configs/paper_arena.toml"),
     ),
