@@ -29,11 +29,14 @@ pub struct Inspection {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Whether the file has its summary (a recorder killed before finishing leaves none).
     pub has_summary: bool,
+    /// For a file the recorder did not finish: where its whole records end.
+    pub cut: Option<crate::readable::Cut>,
 }
 
-/// Reads `path`: every message (with CRC checks), the summary and the metadata.
+/// Reads `path`: every message (with CRC checks), the summary and the metadata. A file that is
+/// not MCAP is an error; one the recorder did not finish is read up to its last whole record.
 pub fn inspect(path: &Path) -> Result<Inspection, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let bytes = crate::readable::read(path)?;
     let mut channels: BTreeMap<String, (String, u64, u32, u32, u64, u64)> = BTreeMap::new();
     let mut total = 0;
     let stream =
@@ -62,6 +65,7 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
         total += 1;
     }
     let summary = mcap::Summary::read(&bytes).ok().flatten();
+    let cut = crate::readable::cut(&bytes);
     let mut metadata = BTreeMap::new();
     if let Some(summary) = &summary {
         for index in &summary.metadata_indexes {
@@ -69,6 +73,8 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
                 metadata.insert(m.name, m.metadata);
             }
         }
+    } else if let Some(cut) = &cut {
+        metadata = crate::readable::metadata(&bytes, cut);
     }
     Ok(Inspection {
         channels: channels
@@ -84,5 +90,6 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
         messages: total,
         metadata,
         has_summary: summary.is_some(),
+        cut: cut.filter(|_| summary.is_none()),
     })
 }

@@ -21,6 +21,7 @@ mod background;
 pub mod foxglove;
 mod inspect;
 mod live;
+pub mod readable;
 mod recorder;
 mod route;
 mod schemas;

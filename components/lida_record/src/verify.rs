@@ -3,6 +3,7 @@
 //! — equals the recorded one; report the first divergence. Live learning-rate switches the SMS
 //! reported (with the stamp each took effect at) are declared in the recomputation there.
 
+use crate::readable::{self, Cut};
 use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, SwitchConfig, WorldConfig};
 use lida_core::{SensorFrame, SmsCycle};
@@ -10,6 +11,7 @@ use lida_graph::{ComponentKind, ports};
 use lida_runtime::CognitiveCycle;
 use lida_sms::{AppliedSwitch, SwitchSource};
 use serde_json::Value;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The first place where the recomputation differs from the recording.
@@ -35,6 +37,11 @@ pub struct Verification {
     /// Live learning-rate switches the recording holds, declared in the recomputation at the
     /// stamps the SMS reported.
     pub live_switches: usize,
+    /// For a recording the recorder did not finish: where its whole records end (the cycles
+    /// checked are those before).
+    pub cut: Option<Cut>,
+    /// Trial and step of the last cycle checked.
+    pub last: Option<(u32, u32)>,
     /// The first divergence, if any.
     pub divergence: Option<Divergence>,
 }
@@ -82,27 +89,48 @@ struct Recording {
     outputs: Vec<Value>,
     /// The live policy switches the SMS reported applied, as declared switches.
     live_switches: Vec<SwitchConfig>,
+    /// For a recording the recorder did not finish: where its whole records end.
+    cut: Option<Cut>,
 }
 
-/// Reads the recording at `path`: its `lida.run` metadata (from the summary) and its frame and
-/// SMS output messages, which must pair up one to one.
+/// The `lida.run` metadata of a recording (from its summary, or for one the recorder did not
+/// finish from its whole records), and where such a recording's whole records end.
+fn run_metadata(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<(BTreeMap<String, String>, Option<Cut>), String> {
+    let summary = mcap::Summary::read(bytes).ok().flatten();
+    let (all, cut) = match &summary {
+        Some(summary) => {
+            let all = summary
+                .metadata_indexes
+                .iter()
+                .filter_map(|i| mcap::read::metadata(bytes, i).ok())
+                .map(|m| (m.name, m.metadata))
+                .collect::<BTreeMap<_, _>>();
+            (all, None)
+        }
+        None => {
+            let cut = readable::cut(bytes)
+                .ok_or_else(|| format!("{}: its summary cannot be read", path.display()))?;
+            (readable::metadata(bytes, &cut), Some(cut))
+        }
+    };
+    let meta = all.get("lida.run").cloned().ok_or_else(|| {
+        let where_ = cut
+            .map(|c| format!(" in its readable part ({c})"))
+            .unwrap_or_default();
+        format!("{}: no lida.run metadata{where_}", path.display())
+    })?;
+    Ok((meta, cut))
+}
+
+/// Reads the recording at `path`: its `lida.run` metadata and its frame and SMS output
+/// messages, which must pair up one to one. Of a recording the recorder did not finish, only
+/// the whole chunks are read, and the cycles whose frame and output both made it.
 fn read_recording(path: &Path) -> Result<Recording, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let summary = mcap::Summary::read(&bytes)
-        .map_err(|e| format!("{}: {e}", path.display()))?
-        .ok_or_else(|| {
-            format!(
-                "{}: no summary (an unfinished recording cannot be verified)",
-                path.display()
-            )
-        })?;
-    let meta = summary
-        .metadata_indexes
-        .iter()
-        .filter_map(|i| mcap::read::metadata(&bytes, i).ok())
-        .find(|m| m.name == "lida.run")
-        .ok_or_else(|| format!("{}: no lida.run metadata", path.display()))?
-        .metadata;
+    let bytes = readable::read(path)?;
+    let (meta, cut) = run_metadata(path, &bytes)?;
     let get = |k: &str| meta.get(k).cloned().unwrap_or_default();
     let agent: AgentConfig =
         toml::from_str(&get("agent_config")).map_err(|e| format!("recorded agent config: {e}"))?;
@@ -122,7 +150,12 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
     let mut outputs = Vec::new();
     let mut live_switches = Vec::new();
     for message in mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())? {
-        let m = message.map_err(|e| format!("{}: {e}", path.display()))?;
+        let m = match message {
+            Ok(m) => m,
+            // An unfinished recording: what came before the cut is what there is.
+            Err(_) if cut.is_some() => break,
+            Err(e) => return Err(format!("{}: {e}", path.display())),
+        };
         match routes.route(&m.channel.topic) {
             crate::Route::Frame => frames.push(
                 serde_json::from_slice::<SensorFrame>(&m.data)
@@ -143,6 +176,17 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
             _ => {}
         }
     }
+    if let Some(cut) = &cut {
+        let whole = frames.len().min(outputs.len());
+        if whole == 0 {
+            return Err(format!(
+                "{}: no whole cycle to verify ({cut})",
+                path.display()
+            ));
+        }
+        frames.truncate(whole);
+        outputs.truncate(whole);
+    }
     if frames.len() != outputs.len() {
         return Err(format!(
             "{} frames but {} SMS outputs recorded",
@@ -157,6 +201,7 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
         frames,
         outputs,
         live_switches,
+        cut,
     })
 }
 
@@ -169,7 +214,9 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
         frames,
         outputs,
         live_switches,
+        cut,
     } = read_recording(path)?;
+    let last = frames.last().map(|f| (f.stamp.trial, f.stamp.step));
     let switches = live_switches.len();
     agent.sms.switch.extend(live_switches);
     let modules =
@@ -198,6 +245,8 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
             return Ok(Verification {
                 cycles: i as u64,
                 live_switches: switches,
+                cut,
+                last,
                 divergence: Some(Divergence {
                     trial: frame.stamp.trial,
                     step: frame.stamp.step,
@@ -211,6 +260,8 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
     Ok(Verification {
         cycles: frames.len() as u64,
         live_switches: switches,
+        cut,
+        last,
         divergence: None,
     })
 }

@@ -68,16 +68,16 @@ pub fn inspect(args: InspectArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
+    let unfinished = match &report.cut {
+        _ if report.has_summary => String::new(),
+        Some(cut) => format!(" (no summary: the recorder did not finish; {cut})"),
+        None => " (no summary: the recorder did not finish)".to_owned(),
+    };
     println!(
-        "{}: {} messages on {} channels{}",
+        "{}: {} messages on {} channels{unfinished}",
         args.file.display(),
         report.messages,
         report.channels.len(),
-        if report.has_summary {
-            ""
-        } else {
-            " (no summary: the recorder did not finish)"
-        }
     );
     println!(
         "{:<52} {:<34} {:>8} {:>5} {:>24}",
@@ -416,6 +416,12 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
                  recording{switches}",
                 v.cycles
             );
+            if let (Some(cut), Some((trial, step))) = (v.cut, v.last) {
+                println!(
+                    "the recording is unfinished ({cut}): verified up to trial {trial} step \
+                     {step}, its last whole cycle"
+                );
+            }
             Ok(())
         }
         Some(d) => anyhow::bail!(
