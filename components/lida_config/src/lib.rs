@@ -10,6 +10,9 @@
 //!    the modules once, [`validate_placement`] checks a placement against the graph's component
 //!    names; what passes is used downstream without further checks.
 //!
+//! [`load_agent_with`] and [`load_world_with`] set [`Override`]s in the merged table between 1
+//! and 2 (a sweep's axes).
+//!
 //! Every error is a [`ConfigError`] naming the file, the line and the field.
 
 // Config errors happen once, at start-up, and carry file, line and field: boxing them buys
@@ -21,6 +24,7 @@ mod graph;
 mod locate;
 mod merge;
 mod modules;
+mod overrides;
 mod placement;
 mod scripts;
 mod validate;
@@ -30,6 +34,7 @@ pub use graph::{
     DEFAULT_GRAPH, default_graph, external_schema, graph_or_default, load_graph, parse_graph,
 };
 pub use modules::{AgentModules, layout_of};
+pub use overrides::Override;
 pub use placement::{
     LOCAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore, Transport,
     check_placement, load_placement, validate_placement,
@@ -74,14 +79,31 @@ impl<T> Loaded<T> {
 /// names (relative to the file that names each), checking their syntax. Does not validate
 /// cross references: see [`validate_agent`].
 pub fn load_agent(path: impl AsRef<Path>) -> Result<Loaded<AgentConfig>, ConfigError> {
-    let mut agent = load(path.as_ref(), true)?;
+    load_agent_with(path, &[])
+}
+
+/// [`load_agent`] with `overrides` set in the merged table before it is deserialized, so each
+/// overridden value is parsed and checked like one in the file (see [`Override`]).
+pub fn load_agent_with(
+    path: impl AsRef<Path>,
+    overrides: &[Override],
+) -> Result<Loaded<AgentConfig>, ConfigError> {
+    let mut agent = load(path.as_ref(), true, overrides)?;
     scripts::read_scripts(&mut agent)?;
     Ok(agent)
 }
 
 /// Loads and parses a world file.
 pub fn load_world(path: impl AsRef<Path>) -> Result<Loaded<WorldConfig>, ConfigError> {
-    load(path.as_ref(), false)
+    load_world_with(path, &[])
+}
+
+/// [`load_world`] with `overrides` set in the table before it is deserialized.
+pub fn load_world_with(
+    path: impl AsRef<Path>,
+    overrides: &[Override],
+) -> Result<Loaded<WorldConfig>, ConfigError> {
+    load(path.as_ref(), false, overrides)
 }
 
 /// Loads, parses and validates an agent and a world together.
@@ -96,8 +118,13 @@ pub fn load_pair(
     Ok((agent, world))
 }
 
-fn load<T: DeserializeOwned>(path: &Path, allow_extends: bool) -> Result<Loaded<T>, ConfigError> {
-    let (table, sources) = merge::read_merged(path, allow_extends)?;
+fn load<T: DeserializeOwned>(
+    path: &Path,
+    allow_extends: bool,
+    overrides: &[Override],
+) -> Result<Loaded<T>, ConfigError> {
+    let (mut table, sources) = merge::read_merged(path, allow_extends)?;
+    overrides::apply(&mut table, overrides, path)?;
     let config = serde_path_to_error::deserialize(toml::Value::Table(table))
         .map_err(|e| locate::locate_serde(&sources, &e))?;
     Ok(Loaded { config, sources })

@@ -99,7 +99,7 @@ pub struct PlacementConfig {
 /// Loads and parses a placement file. Does not check the components: see
 /// [`validate_placement`].
 pub fn load_placement(path: impl AsRef<Path>) -> Result<Loaded<PlacementConfig>, ConfigError> {
-    crate::load(path.as_ref(), false)
+    crate::load(path.as_ref(), false, &[])
 }
 
 /// Validates a loaded placement against the names of the graph's `components`.

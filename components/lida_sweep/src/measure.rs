@@ -1,0 +1,151 @@
+//! Running one cell for one seed in process, and what a sweep keeps of each trial beyond the
+//! run report: per FSM, the mean β of its updates, its error memory (n, s) at the trial's end,
+//! and the share of the trial's commands it issued.
+
+use lida_core::config::{AgentConfig, WorldConfig};
+use lida_core::{MotorCommand, RewardEvent, RunId};
+use lida_runtime::{Observer, Protocol, RunError, RunReport, TrialReport, run_in_process};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// One FSM in one trial.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FsmTrial {
+    /// Mean learning rate of its reward updates in the trial (none without updates).
+    pub mean_beta: Option<f64>,
+    /// Its error memory's n as of its last update so far (none before the first).
+    pub n: Option<f64>,
+    /// Its error memory's s, as `n`.
+    pub s: Option<f64>,
+    /// The share of the trial's commands it issued (0 without commands).
+    pub occupancy: f64,
+}
+
+/// Everything a run gives the results.
+#[derive(Clone, Debug)]
+pub struct RunOutcome {
+    /// The run's report.
+    pub report: RunReport,
+    /// Per trial, per FSM name.
+    pub fsm: Vec<BTreeMap<String, FsmTrial>>,
+    /// The world's box names, in config order (the keys of a trial's per-box distances).
+    pub boxes: Vec<String>,
+    /// Wall-clock seconds the run took.
+    pub elapsed_s: f64,
+}
+
+/// The protocol of one sweep run.
+#[derive(Clone, Copy, Debug)]
+pub struct RunPlan {
+    /// Trials.
+    pub trials: u32,
+    /// Steps per trial.
+    pub steps: u32,
+    /// Reward curve sampling interval.
+    pub sample_every: u32,
+}
+
+/// Runs `agent` in `world` with `seed` under `plan`, in process.
+pub fn run_one(
+    agent: &AgentConfig,
+    world: &WorldConfig,
+    plan: RunPlan,
+    cell: u32,
+    seed: u64,
+) -> Result<RunOutcome, RunError> {
+    let protocol = Protocol {
+        run_id: RunId::new(format!("sweep-{cell}-{seed}")),
+        seed,
+        trials: plan.trials,
+        steps: plan.steps,
+        sample_every: plan.sample_every,
+        ..Protocol::default()
+    };
+    let started = Instant::now();
+    let mut measure = Measure::new(agent.sms.priority.clone());
+    let report = run_in_process(agent, world, &protocol, &mut measure)?;
+    Ok(RunOutcome {
+        report,
+        fsm: measure.trials,
+        boxes: world.boxes.iter().map(|b| b.name.clone()).collect(),
+        elapsed_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Per FSM, what the trial in progress has seen.
+#[derive(Clone, Default)]
+struct Tally {
+    beta_sum: f64,
+    updates: u64,
+    commands: u64,
+    n: Option<f64>,
+    s: Option<f64>,
+}
+
+/// The observer that keeps the per-trial FSM statistics.
+struct Measure {
+    names: Vec<String>,
+    tallies: Vec<Tally>,
+    trials: Vec<BTreeMap<String, FsmTrial>>,
+}
+
+impl Measure {
+    fn new(names: Vec<String>) -> Self {
+        let tallies = vec![Tally::default(); names.len()];
+        Self {
+            names,
+            tallies,
+            trials: Vec::new(),
+        }
+    }
+}
+
+impl Observer for Measure {
+    fn on_command(&mut self, command: &MotorCommand) {
+        if let Some(t) = self.tallies.get_mut(command.fsm) {
+            t.commands += 1;
+        }
+    }
+
+    fn on_reward(&mut self, event: &RewardEvent) {
+        let Some(update) = &event.update else { return };
+        let Some(k) = self.names.iter().position(|n| *n == update.fsm) else {
+            return;
+        };
+        let t = &mut self.tallies[k];
+        t.beta_sum += update.beta;
+        t.updates += 1;
+        t.n = Some(update.n);
+        t.s = Some(update.s);
+    }
+
+    fn on_trial_end(&mut self, _trial: &TrialReport) {
+        let commands: u64 = self.tallies.iter().map(|t| t.commands).sum();
+        let trial = self
+            .names
+            .iter()
+            .zip(&mut self.tallies)
+            .map(|(name, t)| {
+                let fsm = FsmTrial {
+                    mean_beta: (t.updates > 0).then(|| t.beta_sum / t.updates as f64),
+                    n: t.n,
+                    s: t.s,
+                    occupancy: if commands == 0 {
+                        0.0
+                    } else {
+                        t.commands as f64 / commands as f64
+                    },
+                };
+                // The error memory goes on across trials; the rest is per trial.
+                *t = Tally {
+                    n: t.n,
+                    s: t.s,
+                    ..Tally::default()
+                };
+                (name.clone(), fsm)
+            })
+            .collect();
+        self.trials.push(trial);
+    }
+}

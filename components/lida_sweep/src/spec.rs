@@ -1,0 +1,181 @@
+//! The sweep file as written: agents, worlds, seeds, the protocol, `[[axis]]` and `[[cell]]`
+//! entries, each with the byte span it came from so that errors name its line.
+
+use lida_config::ConfigError;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// A sweep file, parsed.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// The sweep's name (the default output directory is `out/sweep/<name>`).
+    pub name: String,
+    /// Agent files, relative to the sweep file (shipped names also resolve to the built-ins).
+    #[serde(default)]
+    pub agents: Vec<Spanned<String>>,
+    /// World files, as agents.
+    pub worlds: Vec<Spanned<String>>,
+    /// The seeds every cell runs.
+    pub seeds: Spanned<Seeds>,
+    /// Trials per run.
+    pub trials: u32,
+    /// Steps per trial.
+    pub steps: u32,
+    /// The pusher's average reward is sampled every this many steps (default 50, as
+    /// `lida experiment`).
+    #[serde(default = "default_sample_every")]
+    pub sample_every: u32,
+    /// The axes: their product, for every agent and world, is the grid.
+    #[serde(default, rename = "axis")]
+    pub axes: Vec<Spanned<Axis>>,
+    /// Extra named cells (controls, say), each an agent with overrides.
+    #[serde(default, rename = "cell")]
+    pub cells: Vec<Spanned<ExtraCell>>,
+}
+
+fn default_sample_every() -> u32 {
+    50
+}
+
+/// The seeds: a list, or `count` consecutive seeds from `from`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged, deny_unknown_fields)]
+pub enum Seeds {
+    /// `seeds = [0, 1, 2]`.
+    List(Vec<u64>),
+    /// `seeds = { from = 0, count = 30 }`.
+    Range {
+        /// The first seed.
+        from: u64,
+        /// How many.
+        count: u64,
+    },
+}
+
+impl Seeds {
+    /// The seeds, in order.
+    pub fn list(&self) -> Vec<u64> {
+        match self {
+            Seeds::List(seeds) => seeds.clone(),
+            Seeds::Range { from, count } => (0..*count).map(|k| from + k).collect(),
+        }
+    }
+}
+
+/// One axis: a path into the agent (`agent:...`) or the world (`world:...`) and its values.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Axis {
+    /// `agent:<dotted path>` or `world:<dotted path>` (see `lida_config::Override`).
+    pub path: String,
+    /// The values the path takes, one cell each.
+    pub values: Vec<toml::Value>,
+}
+
+/// A named cell beside the grid.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExtraCell {
+    /// The cell's label.
+    pub label: String,
+    /// Its agent file.
+    pub agent: String,
+    /// Its world file (default: one cell per world of the sweep).
+    #[serde(default)]
+    pub world: Option<String>,
+    /// Overrides: path (`agent:...`, `world:...`) → value.
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+/// A sweep file read and parsed, with its text (for the results and for error lines).
+#[derive(Clone, Debug)]
+pub struct SweepFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// Its text, as given.
+    pub text: String,
+    /// Its contents.
+    pub spec: SweepSpec,
+}
+
+impl SweepFile {
+    /// Reads and parses the sweep file at `path`.
+    pub fn read(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::file(path, format!("cannot read: {e}")))?;
+        Self::parse(path, text)
+    }
+
+    /// Parses `text`, the sweep file at `path`.
+    pub fn parse(path: &Path, text: String) -> Result<Self, ConfigError> {
+        let spec: SweepSpec = toml::from_str(&text).map_err(|e| {
+            let (line, column) = e.span().map(|s| line_column(&text, s.start)).unzip();
+            ConfigError {
+                line,
+                column,
+                message: e.message().trim().to_owned(),
+                ..ConfigError::file(path, "")
+            }
+        })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            text,
+            spec,
+        })
+    }
+
+    /// The directory relative files are named from.
+    pub fn dir(&self) -> &Path {
+        self.path.parent().unwrap_or(Path::new(""))
+    }
+
+    /// An error at byte `offset` of the sweep file, about `field`.
+    pub fn error_at(&self, offset: usize, field: &str, message: impl Into<String>) -> ConfigError {
+        let (line, column) = line_column(&self.text, offset);
+        ConfigError {
+            line: Some(line),
+            column: Some(column),
+            field: Some(field.to_owned()),
+            message: message.into(),
+            ..ConfigError::file(&self.path, "")
+        }
+    }
+}
+
+/// 1-based line and column of byte `offset` in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sweep_file_parses_with_its_lines() {
+        let text = "name = \"t\"\nagents = [\"a.toml\"]\nworlds = [\"w.toml\"]\n\
+                    seeds = { from = 3, count = 2 }\ntrials = 2\nsteps = 10\n\
+                    [[axis]]\npath = \"agent:sms.initial_q\"\nvalues = [0.0, 1.0]\n";
+        let f = SweepFile::parse(Path::new("s.toml"), text.into()).unwrap();
+        assert_eq!(f.spec.seeds.get_ref().list(), [3, 4]);
+        assert_eq!(f.spec.sample_every, 50);
+        let axis = &f.spec.axes[0];
+        assert_eq!(line_column(text, axis.span().start).0, 7);
+        assert_eq!(axis.get_ref().values.len(), 2);
+    }
+
+    #[test]
+    fn an_unknown_key_names_its_line() {
+        let text = "name = \"t\"\nworlds = []\nseeds = [0]\ntrials = 1\nsteps = 1\nstep = 2\n";
+        let e = SweepFile::parse(Path::new("s.toml"), text.into()).unwrap_err();
+        assert_eq!(e.line, Some(6), "{e}");
+        assert!(e.message.contains("unknown field `step`"), "{e}");
+    }
+}
