@@ -32,7 +32,11 @@ impl Override {
 }
 
 /// Applies every override to `table`, in order; `file` names the config in errors.
-pub(crate) fn apply(table: &mut Table, overrides: &[Override], file: &Path) -> Result<(), ConfigError> {
+pub(crate) fn apply(
+    table: &mut Table,
+    overrides: &[Override],
+    file: &Path,
+) -> Result<(), ConfigError> {
     for o in overrides {
         let segments: Vec<&str> = o.path.split('.').collect();
         if segments.iter().any(|s| s.is_empty()) {
@@ -65,7 +69,12 @@ fn set_in_table(table: &mut Table, path: &[&str], value: &Value) -> Result<(), S
 }
 
 /// Sets `value` at `path` below `current`, which was reached by the key `key`.
-fn set_in_value(current: &mut Value, key: &str, path: &[&str], value: &Value) -> Result<(), String> {
+fn set_in_value(
+    current: &mut Value,
+    key: &str,
+    path: &[&str],
+    value: &Value,
+) -> Result<(), String> {
     match current {
         Value::Table(t) => set_in_table(t, path, value),
         Value::Array(items) => {
@@ -81,10 +90,7 @@ fn set_in_value(current: &mut Value, key: &str, path: &[&str], value: &Value) ->
             }
             Ok(())
         }
-        other => Err(format!(
-            "`{key}` is a {}, not a table",
-            other.type_str()
-        )),
+        other => Err(format!("`{key}` is a {}, not a table", other.type_str())),
     }
 }
 
@@ -103,16 +109,22 @@ fn select<'a>(items: &'a mut [Value], selector: &str) -> Result<Vec<&'a mut Valu
             .map(|v| vec![v])
             .ok_or_else(|| format!("no element {index} (the array has {len})"));
     }
-    let names: Vec<String> = items.iter().filter_map(name_of).map(str::to_owned).collect();
+    let names: Vec<String> = items
+        .iter()
+        .filter_map(name_of)
+        .map(str::to_owned)
+        .collect();
     match items.iter_mut().find(|v| name_of(v) == Some(selector)) {
         Some(v) => Ok(vec![v]),
-        None => Err(match crate::error::did_you_mean(selector, names.iter().map(String::as_str)) {
-            Some(s) => format!("no element named `{selector}` (did you mean `{s}`?)"),
-            None => format!(
-                "no element named `{selector}`; the names are: {}",
-                names.join(", ")
-            ),
-        }),
+        None => Err(
+            match crate::error::did_you_mean(selector, names.iter().map(String::as_str)) {
+                Some(s) => format!("no element named `{selector}` (did you mean `{s}`?)"),
+                None => format!(
+                    "no element named `{selector}`; the names are: {}",
+                    names.join(", ")
+                ),
+            },
+        ),
     }
 }
 
@@ -145,7 +157,10 @@ mod tests {
             Override::new("box.0.friction", 0.7),
         ])
         .unwrap();
-        assert_eq!(t["sms"]["learning_rate"]["params"]["theta"], Value::Float(0.01));
+        assert_eq!(
+            t["sms"]["learning_rate"]["params"]["theta"],
+            Value::Float(0.01)
+        );
         assert_eq!(t["box"][0]["mass"], Value::Float(0.2));
         assert_eq!(t["box"][1]["mass"], Value::Float(0.3));
         assert_eq!(t["box"][0]["friction"], Value::Float(0.7));

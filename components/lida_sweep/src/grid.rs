@@ -91,7 +91,11 @@ fn split_path(
         ));
     };
     if path.is_empty() {
-        return Err(file.error_at(offset, "path", format!("`{written}`: no path after the colon")));
+        return Err(file.error_at(
+            offset,
+            "path",
+            format!("`{written}`: no path after the colon"),
+        ));
     }
     Ok(CellOverride {
         written: written.to_owned(),
@@ -127,7 +131,15 @@ pub fn cells(file: &SweepFile) -> Result<Vec<CellSpec>, ConfigError> {
                 for o in combo {
                     label = format!("{label} {}={}", o.written, o.set.value);
                 }
-                push(&mut out, file, label, agent.get_ref(), world.get_ref(), combo.clone(), agent.span().start)?;
+                push(
+                    &mut out,
+                    file,
+                    label,
+                    agent.get_ref(),
+                    world.get_ref(),
+                    combo.clone(),
+                    agent.span().start,
+                )?;
             }
         }
     }
@@ -148,11 +160,23 @@ pub fn cells(file: &SweepFile) -> Result<Vec<CellSpec>, ConfigError> {
             } else {
                 cell.label.clone()
             };
-            push(&mut out, file, label, &cell.agent, world, overrides.clone(), offset)?;
+            push(
+                &mut out,
+                file,
+                label,
+                &cell.agent,
+                world,
+                overrides.clone(),
+                offset,
+            )?;
         }
     }
     if out.is_empty() {
-        return Err(file.error_at(0, "agents", "the sweep has no cell: name agents or add a [[cell]]"));
+        return Err(file.error_at(
+            0,
+            "agents",
+            "the sweep has no cell: name agents or add a [[cell]]",
+        ));
     }
     Ok(out)
 }
@@ -191,7 +215,11 @@ fn axis_combinations(file: &SweepFile) -> Result<Vec<Vec<CellOverride>>, ConfigE
     for axis in &file.spec.axes {
         let (offset, a) = (axis.span().start, axis.get_ref());
         if a.values.is_empty() {
-            return Err(file.error_at(offset, "values", format!("axis `{}` has no values", a.path)));
+            return Err(file.error_at(
+                offset,
+                "values",
+                format!("axis `{}` has no values", a.path),
+            ));
         }
         if seen.insert(a.path.as_str(), ()).is_some() {
             return Err(file.error_at(offset, "path", format!("two axes vary `{}`", a.path)));
@@ -235,9 +263,18 @@ mod tests {
         ));
         let cells = cells(&f).unwrap();
         assert_eq!(cells.len(), 2 * 2 * 3 + 1);
-        assert_eq!(cells[0].label, "dyn agent:sms.initial_q=0.0 world:box.*.mass=0.1");
-        assert_eq!(cells[1].label, "dyn agent:sms.initial_q=0.0 world:box.*.mass=0.2");
-        assert_eq!(cells[6].label, "c agent:sms.initial_q=0.0 world:box.*.mass=0.1");
+        assert_eq!(
+            cells[0].label,
+            "dyn agent:sms.initial_q=0.0 world:box.*.mass=0.1"
+        );
+        assert_eq!(
+            cells[1].label,
+            "dyn agent:sms.initial_q=0.0 world:box.*.mass=0.2"
+        );
+        assert_eq!(
+            cells[6].label,
+            "c agent:sms.initial_q=0.0 world:box.*.mass=0.1"
+        );
         assert_eq!(cells[12].label, "ctl");
         assert_eq!(cells[12].cell, 12);
         assert_eq!(cells[1].overrides_of(Target::World)[0].path, "box.*.mass");
@@ -249,7 +286,9 @@ mod tests {
 
     #[test]
     fn a_path_without_its_target_names_the_axis_line() {
-        let f = file(&format!("{HEAD}[[axis]]\npath = \"sms.initial_q\"\nvalues = [0.0]\n"));
+        let f = file(&format!(
+            "{HEAD}[[axis]]\npath = \"sms.initial_q\"\nvalues = [0.0]\n"
+        ));
         let e = cells(&f).unwrap_err();
         assert_eq!(e.line, Some(7), "{e}");
         assert!(e.message.contains("starts with `agent:`"), "{e}");

@@ -67,7 +67,10 @@ pub fn prepare(file: &SweepFile, resolve: &impl Resolve) -> Result<Vec<PreparedC
     let mut sorted = seeds.clone();
     sorted.sort_unstable();
     sorted.dedup();
-    if sorted.len() != seeds.len() || seeds.is_empty() || sorted.iter().any(|&s| s > i64::MAX as u64) {
+    if sorted.len() != seeds.len()
+        || seeds.is_empty()
+        || sorted.iter().any(|&s| s > i64::MAX as u64)
+    {
         return Err(file.error_at(
             file.spec.seeds.span().start,
             "seeds",
@@ -106,10 +109,9 @@ fn prepare_cell(
 /// A config error of a cell, located at the sweep file's entry it is most likely about.
 fn cell_error(file: &SweepFile, cell: &CellSpec, error: ConfigError) -> ConfigError {
     let field = error.field.as_deref().unwrap_or("");
-    let about = cell
-        .overrides
-        .iter()
-        .find(|o| same_path(&o.set.path, field) || o.set.path.starts_with(field) && !field.is_empty());
+    let about = cell.overrides.iter().find(|o| {
+        same_path(&o.set.path, field) || o.set.path.starts_with(field) && !field.is_empty()
+    });
     let offset = about.map_or(cell.offset, |o| o.offset);
     let what = about.map_or_else(|| "agent".to_owned(), |o| o.written.clone());
     file.error_at(offset, &what, format!("cell `{}`: {error}", cell.label))
@@ -120,7 +122,10 @@ fn cell_error(file: &SweepFile, cell: &CellSpec, error: ConfigError) -> ConfigEr
 fn same_path(path: &str, field: &str) -> bool {
     let field = field.replace('[', ".").replace(']', "");
     let (a, b): (Vec<&str>, Vec<&str>) = (path.split('.').collect(), field.split('.').collect());
-    a.len() <= b.len() && a.iter().zip(&b).all(|(x, y)| x == y || *x == "*" || y.parse::<usize>().is_ok())
+    a.len() <= b.len()
+        && a.iter()
+            .zip(&b)
+            .all(|(x, y)| x == y || *x == "*" || y.parse::<usize>().is_ok())
 }
 
 /// FNV-1a 64 over the canonical JSON (keys sorted) of `agent` and `world`: stable across

@@ -11,6 +11,7 @@ mod policy;
 mod priority;
 mod record;
 mod run;
+mod sweep;
 mod topic;
 mod trace;
 
@@ -34,6 +35,9 @@ enum Command {
     /// Run the paper's six conditions (or the given agents) over many seeds, in parallel, and
     /// write Table 1, Figure 5, runs.csv and summary.json.
     Experiment(experiment::ExperimentArgs),
+    /// Run a sweep file's grid (agents × worlds × axis values × seeds) into
+    /// DIR/results.sqlite, resuming where an earlier run of it stopped.
+    Sweep(sweep::SweepArgs),
     /// Start the whole graph as child processes over Zenoh (one per component by default),
     /// run the protocol in lockstep and stop every child cleanly.
     Launch(launch::LaunchArgs),
@@ -72,6 +76,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => experiment::run(args),
+        Command::Sweep(args) => sweep::run(args),
         Command::Launch(args) => launch::run(args),
         Command::Node(args) => node::run(args),
         Command::Topic(args) => topic::topic(args),

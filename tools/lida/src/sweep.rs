@@ -1,0 +1,168 @@
+//! `lida sweep SWEEP.toml`: every cell of a sweep's grid × its seeds, run in process in
+//! parallel, each run's rows written to `DIR/results.sqlite` in one transaction as it ends.
+//! Run again, it does only the runs the database lacks.
+
+use crate::defaults;
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use lida_config::ConfigError;
+use lida_sweep::{DbError, PreparedCell, Resolve, ResultsDb, RunPlan, SweepFile};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Arguments of `lida sweep`.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// The sweep file (TOML): agents, worlds, seeds, trials, steps, `[[axis]]` and `[[cell]]`.
+    file: PathBuf,
+    /// Output directory (default `out/sweep/<name>`); the results go to `results.sqlite` there.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+/// Files named in a sweep file: relative to it; a shipped name that is not there is the
+/// working directory's file or the built-in copy.
+struct Files<'a>(&'a defaults::Configs);
+
+impl Resolve for Files<'_> {
+    fn resolve(&self, written: &str, dir: &Path) -> PathBuf {
+        let beside = dir.join(written);
+        if beside.exists() {
+            return beside;
+        }
+        self.0.resolve(Path::new(written)).unwrap_or(beside)
+    }
+
+    fn shown(&self, error: ConfigError) -> ConfigError {
+        self.0.shown(error)
+    }
+}
+
+/// Runs `lida sweep`.
+pub fn run(args: SweepArgs) -> Result<()> {
+    let configs = defaults::Configs::default();
+    let file = SweepFile::read(&args.file)?;
+    let cells = lida_sweep::prepare(&file, &Files(&configs))?;
+    let spec = &file.spec;
+    let plan = RunPlan {
+        trials: spec.trials,
+        steps: spec.steps,
+        sample_every: spec.sample_every,
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("out/sweep").join(&spec.name));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let db_path = out.join("results.sqlite");
+    let mut db =
+        ResultsDb::open(&db_path).with_context(|| format!("opening {}", db_path.display()))?;
+    db.record_sweep(&file.path, &file.text, &now_utc())?;
+    let hashed: Vec<_> = cells
+        .iter()
+        .map(|c| (c.spec.clone(), c.config_hash.clone()))
+        .collect();
+    db.sync_cells(&hashed, plan)
+        .map_err(|e| changed(&file, e))?;
+    let done = db.done()?;
+    let seeds = spec.seeds.get_ref().list();
+    let total = cells.len() * seeds.len();
+    let tasks: Vec<(&PreparedCell, u64)> = cells
+        .iter()
+        .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
+        .filter(|(c, s)| !done.contains(&(c.spec.cell, *s)))
+        .collect();
+    eprintln!(
+        "sweep `{}`: {} cells × {} seeds = {total} runs, {} already in {}",
+        spec.name,
+        cells.len(),
+        seeds.len(),
+        total - tasks.len(),
+        db_path.display()
+    );
+    let started = std::time::Instant::now();
+    run_tasks(&tasks, plan, args.jobs, Mutex::new(db))?;
+    eprintln!(
+        "{} runs in {:.2} s; results in {}",
+        tasks.len(),
+        started.elapsed().as_secs_f64(),
+        db_path.display()
+    );
+    Ok(())
+}
+
+/// Runs `tasks` on `jobs` threads with a progress bar, each run's rows written as it ends.
+fn run_tasks(
+    tasks: &[(&PreparedCell, u64)],
+    plan: RunPlan,
+    jobs: Option<usize>,
+    db: Mutex<ResultsDb>,
+) -> Result<()> {
+    let progress = ProgressBar::new(tasks.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs ({eta} left) {msg}",
+        )
+        .context("progress bar template")?,
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .context("starting worker threads")?;
+    let result = pool.install(|| {
+        tasks
+            .par_iter()
+            .try_for_each(|&(cell, seed)| -> Result<()> {
+                let label = &cell.spec.label;
+                let outcome =
+                    lida_sweep::run_one(&cell.agent, &cell.world, plan, cell.spec.cell, seed)
+                        .with_context(|| format!("cell `{label}` seed {seed}"))?;
+                db.lock()
+                    .map_err(|_| anyhow::anyhow!("a worker panicked while writing"))?
+                    .write_run(cell.spec.cell, seed, plan, &outcome)
+                    .with_context(|| format!("writing cell `{label}` seed {seed}"))?;
+                progress.inc(1);
+                Ok(())
+            })
+    });
+    progress.finish_and_clear();
+    result
+}
+
+/// A database that ran another sweep: an input error naming the sweep file (exit 2).
+fn changed(file: &SweepFile, error: DbError) -> anyhow::Error {
+    match error {
+        DbError::CellChanged { .. } | DbError::ProtocolChanged { .. } => {
+            ConfigError::file(&file.path, error.to_string()).into()
+        }
+        other => other.into(),
+    }
+}
+
+/// The time now, UTC, as `YYYY-MM-DDTHH:MM:SSZ`.
+fn now_utc() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Howard Hinnant's civil_from_days, for days since 1970-01-01 (never negative here).
+    let z = days + 719_468;
+    let era = z / 146_097;
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + u64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}

@@ -1,0 +1,322 @@
+//! `lida sweep` end to end: the paper's sweep gives `lida experiment`'s numbers and its θ = 0
+//! control equals constant_0.5 bit for bit; a sweep killed with SIGKILL and run again ends
+//! with exactly the rows of an uninterrupted one; a bad cell exits 2 naming the sweep file's
+//! line; a resumed sweep whose file changed is refused.
+
+mod common;
+
+use common::{lida, ok, root};
+use rusqlite::types::Value;
+use rusqlite::{Connection, OpenFlags};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Every row of `sql` in the database at `db`.
+fn rows(db: &Path, sql: &str) -> Vec<Vec<Value>> {
+    let conn = Connection::open_with_flags(db, OpenFlags::SQLITE_OPEN_READ_ONLY).unwrap();
+    let mut statement = conn.prepare(sql).unwrap();
+    let columns = statement.column_count();
+    statement
+        .query_map([], |r| (0..columns).map(|k| r.get::<_, Value>(k)).collect())
+        .unwrap()
+        .map(Result::unwrap)
+        .collect()
+}
+
+/// Runs `lida sweep file --out out` plus `extra` and returns its stderr.
+fn sweep(file: &Path, out: &Path, extra: &[&str]) -> String {
+    let output = lida()
+        .arg("sweep")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "lida sweep: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8(output.stderr).unwrap()
+}
+
+/// experiments/paper.toml with a short protocol (2 seeds, 2 trials, 100 steps), written to
+/// `dir`.
+fn short_paper(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("experiments/paper.toml")).unwrap();
+    let mut short = String::new();
+    for line in text.lines() {
+        let line = match line.split(" =").next() {
+            Some("seeds") => "seeds = [0, 1]",
+            Some("trials") => "trials = 2",
+            Some("steps") => "steps = 100",
+            _ => line,
+        };
+        short.push_str(line);
+        short.push('\n');
+    }
+    assert_ne!(short, text, "the protocol lines were replaced");
+    let file = dir.join("paper.toml");
+    std::fs::write(&file, short).unwrap();
+    file
+}
+
+/// Per (label, seed): box distance, displacement, pusher's average reward, report JSON.
+type RunsByLabel = BTreeMap<(String, i64), (f64, f64, f64, String)>;
+
+fn runs_by_label(db: &Path) -> RunsByLabel {
+    rows(
+        db,
+        "SELECT label, seed, box_distance_m, box_displacement_m, pusher_avg_reward, metrics \
+         FROM runs JOIN cells USING (cell)",
+    )
+    .into_iter()
+    .map(|r| match &r[..] {
+        [
+            Value::Text(l),
+            Value::Integer(s),
+            Value::Real(d),
+            Value::Real(x),
+            Value::Real(p),
+            Value::Text(m),
+        ] => ((l.clone(), *s), (*d, *x, *p, m.clone())),
+        other => panic!("unexpected row {other:?}"),
+    })
+    .collect()
+}
+
+#[test]
+fn the_paper_sweep_gives_experiments_numbers_and_theta0_equals_constant_half() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = short_paper(dir.path());
+    let out = dir.path().join("sweep");
+    sweep(&file, &out, &[]);
+    let db = out.join("results.sqlite");
+    let runs = runs_by_label(&db);
+    assert_eq!(runs.len(), 8 * 2, "8 cells × 2 seeds");
+    let experiment = dir.path().join("experiment");
+    let args = [
+        "experiment",
+        "--seeds",
+        "2",
+        "--trials",
+        "2",
+        "--steps",
+        "100",
+        "--out",
+    ];
+    ok(
+        lida().args(args).arg(&experiment).output().unwrap(),
+        "lida experiment",
+    );
+    let csv = std::fs::read_to_string(experiment.join("runs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (d, x, p) = (
+        column("total_box_distance_m"),
+        column("box_displacement_m"),
+        column("pusher_avg_reward_final"),
+    );
+    let mut compared = 0;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let key = (f[0].to_owned(), f[1].parse::<i64>().unwrap());
+        let got = &runs[&key];
+        let number = |k: usize| f[k].parse::<f64>().unwrap();
+        assert_eq!(got.0, number(d), "{key:?} box distance");
+        assert_eq!(got.1, number(x), "{key:?} box displacement");
+        assert_eq!(got.2, number(p), "{key:?} pusher's average reward");
+        compared += 1;
+    }
+    assert_eq!(compared, 6 * 2, "every paper condition and seed compared");
+    let trials = |label: &str| {
+        rows(
+            &db,
+            &format!(
+                "SELECT seed, trial, box_distance_m, box_displacement_m, per_box, pusher_reward, fsm \
+                 FROM trials JOIN cells USING (cell) WHERE label = '{label}' ORDER BY seed, trial"
+            ),
+        )
+    };
+    for seed in [0, 1] {
+        let half = &runs[&("constant_0.5".to_owned(), seed)];
+        assert_eq!(
+            &runs[&("dynamic_theta0".to_owned(), seed)],
+            half,
+            "seed {seed}"
+        );
+        assert_ne!(
+            &runs[&("constant_1.0".to_owned(), seed)],
+            half,
+            "seed {seed}"
+        );
+    }
+    let (theta0, half) = (trials("dynamic_theta0"), trials("constant_0.5"));
+    assert_eq!(theta0.len(), 2 * 2);
+    assert_eq!(theta0, half, "per trial too, mean β and (n, s) included");
+    let Value::Text(fsm) = &half[0][6] else {
+        panic!("fsm is JSON text")
+    };
+    assert!(fsm.contains("\"mean_beta\":0.5"), "{fsm}");
+}
+
+/// A sweep of 16 runs: two agents × two initial Q values × four seeds, each long enough
+/// (2 × 1500 steps) that a kill lands between the first runs and the last.
+fn killable_sweep(dir: &Path) -> PathBuf {
+    let file = dir.join("kill.toml");
+    std::fs::write(
+        &file,
+        "name = \"kill\"\n\
+         agents = [\"agent_configs/dynamic.toml\", \"agent_configs/constant_0.5.toml\"]\n\
+         worlds = [\"world_configs/paper_arena.toml\"]\n\
+         seeds = { from = 0, count = 4 }\ntrials = 2\nsteps = 1500\n\
+         [[axis]]\npath = \"agent:sms.initial_q\"\nvalues = [0.0, 0.5]\n",
+    )
+    .unwrap();
+    file
+}
+
+fn count_runs(db: &Path) -> i64 {
+    if !db.exists() {
+        return 0;
+    }
+    let Ok(conn) = Connection::open_with_flags(db, OpenFlags::SQLITE_OPEN_READ_ONLY) else {
+        return 0;
+    };
+    conn.query_row("SELECT COUNT(*) FROM runs", [], |r| r.get(0))
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = killable_sweep(dir.path());
+    let whole = dir.path().join("whole");
+    sweep(&file, &whole, &[]);
+    let killed = dir.path().join("killed");
+    let mut child = lida()
+        .arg("sweep")
+        .arg(&file)
+        .arg("--out")
+        .arg(&killed)
+        .args(["--jobs", "1"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let db = killed.join("results.sqlite");
+    let watchdog = Instant::now() + Duration::from_secs(120);
+    while count_runs(&db) < 3 {
+        assert!(
+            Instant::now() < watchdog,
+            "no runs written within the watchdog"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let before = count_runs(&db);
+    assert!(
+        before < 16,
+        "killed halfway, not at the end ({before} runs)"
+    );
+    let rerun = sweep(&file, &killed, &[]);
+    assert!(rerun.contains(&format!("{before} already")), "{rerun}");
+    let (a, b) = (whole.join("results.sqlite"), db);
+    for sql in [
+        "SELECT cell, seed, trials, steps, box_distance_m, box_displacement_m, \
+         pusher_avg_reward, metrics FROM runs ORDER BY cell, seed",
+        "SELECT * FROM trials ORDER BY cell, seed, trial",
+        "SELECT * FROM cells ORDER BY cell",
+    ] {
+        let (whole, resumed) = (rows(&a, sql), rows(&b, sql));
+        assert!(!whole.is_empty());
+        assert_eq!(resumed, whole, "{sql}");
+    }
+    assert_eq!(rows(&b, "SELECT * FROM runs").len(), 16);
+    assert_eq!(rows(&b, "SELECT * FROM trials").len(), 16 * 2);
+    let again = sweep(&file, &killed, &[]);
+    assert!(again.contains("16 already"), "{again}");
+}
+
+/// `lida sweep` of a file with `body` after a valid head: its exit code and stderr.
+fn sweep_error(body: &str) -> (Option<i32>, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.toml");
+    let head = "name = \"bad\"\nagents = [\"agent_configs/dynamic.toml\"]\n\
+                worlds = [\"world_configs/paper_arena.toml\"]\nseeds = [0]\ntrials = 1\nsteps = 5\n";
+    std::fs::write(&file, format!("{head}{body}")).unwrap();
+    let out = lida()
+        .arg("sweep")
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    assert!(
+        !dir.path().join("out/results.sqlite").exists(),
+        "nothing ran"
+    );
+    (out.status.code(), String::from_utf8(out.stderr).unwrap())
+}
+
+#[test]
+fn a_bad_cell_exits_2_naming_the_sweep_files_line() {
+    let (code, err) = sweep_error(
+        "\n[[axis]]\npath = \"agent:sms.initial_q\"\nvalues = [0.0]\n\
+         [[axis]]\npath = \"agent:sms.gamma\"\nvalues = [0.9, \"high\"]\n",
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("bad.toml:11:"),
+        "the second axis's line: {err}"
+    );
+    assert!(err.contains("sms.gamma"), "{err}");
+    let (code, err) = sweep_error(
+        "[[cell]]\nlabel = \"heavy\"\nagent = \"agent_configs/dynamic.toml\"\n\
+         set = { \"world:box.box_midle.mass\" = 1.0 }\n",
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("bad.toml:7:"), "the cell's line: {err}");
+    assert!(err.contains("did you mean `box_middle`"), "{err}");
+    let (code, err) = sweep_error("[[axis]]\npath = \"sms.gamma\"\nvalues = [0.9]\n");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("bad.toml:7:") && err.contains("agent:"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_resumed_sweep_whose_file_changed_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("s.toml");
+    let text = |q: &str| {
+        format!(
+            "name = \"s\"\nagents = [\"agent_configs/dynamic.toml\"]\n\
+             worlds = [\"world_configs/paper_arena.toml\"]\nseeds = [0]\ntrials = 1\nsteps = 5\n\
+             [[axis]]\npath = \"agent:sms.initial_q\"\nvalues = [{q}]\n"
+        )
+    };
+    std::fs::write(&file, text("0.0")).unwrap();
+    let out = dir.path().join("out");
+    sweep(&file, &out, &[]);
+    std::fs::write(&file, text("0.25")).unwrap();
+    let again = lida()
+        .arg("sweep")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(2), "{err}");
+    assert!(err.contains("the sweep file changed"), "{err}");
+    assert_eq!(
+        rows(&out.join("results.sqlite"), "SELECT * FROM runs").len(),
+        1
+    );
+}
