@@ -1,4 +1,4 @@
-//! The shipped configs, built into the binary. A shipped name (`agent_configs/dynamic.toml`,
+//! The shipped configs (and sweep files), built into the binary. A shipped name (`agent_configs/dynamic.toml`,
 //! `world_configs/paper_arena.toml`) means the file of that name in the working directory when
 //! there is one, else the copy built in: written, with the rest of the shipped files, to a
 //! private directory that lives as long as the command, so that `extends` and error locations
@@ -56,6 +56,11 @@ const BUILT_IN: &[(&str, &str)] = &[
     (
         "world_configs/paper_arena.toml",
         include_str!("../../../world_configs/paper_arena.toml"),
+    ),
+    // The paper's experiment as a sweep (`lida sweep experiments/paper.toml`).
+    (
+        "experiments/paper.toml",
+        include_str!("../../../experiments/paper.toml"),
     ),
     // The learning-rate scripts the shipped agents name (relative to them).
     (
@@ -189,6 +194,7 @@ mod tests {
             ("agent_configs", ".toml"),
             ("world_configs", ".toml"),
             ("agent_configs/policies", ".rhai"),
+            ("experiments", ".toml"),
         ] {
             for entry in std::fs::read_dir(checkout().join(dir)).unwrap() {
                 let name = entry.unwrap().file_name().into_string().unwrap();

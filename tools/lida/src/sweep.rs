@@ -16,6 +16,7 @@ use std::sync::Mutex;
 #[derive(Args, Debug)]
 pub struct SweepArgs {
     /// The sweep file (TOML): agents, worlds, seeds, trials, steps, `[[axis]]` and `[[cell]]`.
+    /// `experiments/paper.toml` is built in (used when the working directory has no such file).
     file: PathBuf,
     /// Output directory (default `out/sweep/<name>`); the results go to `results.sqlite` there.
     #[arg(long)]
@@ -46,8 +47,10 @@ impl Resolve for Files<'_> {
 /// Runs `lida sweep`.
 pub fn run(args: SweepArgs) -> Result<()> {
     let configs = defaults::Configs::default();
-    let file = SweepFile::read(&args.file)?;
-    let cells = lida_sweep::prepare(&file, &Files(&configs))?;
+    let mut file = SweepFile::read(&configs.resolve(&args.file)?).map_err(|e| configs.shown(e))?;
+    let cells = lida_sweep::prepare(&file, &Files(&configs)).map_err(|e| configs.shown(e))?;
+    // The sweep file as the user named it (a built-in one's private copy goes away).
+    file.path.clone_from(&args.file);
     let spec = &file.spec;
     let plan = RunPlan {
         trials: spec.trials,

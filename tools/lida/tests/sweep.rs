@@ -96,6 +96,12 @@ fn the_paper_sweep_gives_experiments_numbers_and_theta0_equals_constant_half() {
     let db = out.join("results.sqlite");
     let runs = runs_by_label(&db);
     assert_eq!(runs.len(), 8 * 2, "8 cells × 2 seeds");
+    let given = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(
+        rows(&db, "SELECT value FROM sweep WHERE key = 'file'"),
+        [[Value::Text(given)]],
+        "the sweep file as given"
+    );
     let experiment = dir.path().join("experiment");
     let args = [
         "experiment",
