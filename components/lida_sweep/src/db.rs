@@ -223,3 +223,97 @@ impl ResultsDb {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::CellSpec;
+    use lida_runtime::{RunReport, TrialReport};
+    use std::collections::BTreeMap;
+
+    const PLAN: RunPlan = RunPlan {
+        trials: 2,
+        steps: 10,
+        sample_every: 5,
+    };
+
+    fn cell(label: &str) -> CellSpec {
+        CellSpec {
+            cell: 0,
+            label: label.into(),
+            agent: "a.toml".into(),
+            world: "w.toml".into(),
+            overrides: Vec::new(),
+            offset: 0,
+        }
+    }
+
+    fn outcome() -> RunOutcome {
+        let trial = |k: u32| {
+            let mut t = TrialReport {
+                trial: k,
+                metrics: Default::default(),
+                tracked_reward_sum: 1.5,
+                steps: 10,
+            };
+            t.metrics.box_distance_m = 0.25 * f64::from(k + 1);
+            t.metrics.per_box_distance_m = vec![t.metrics.box_distance_m];
+            t
+        };
+        RunOutcome {
+            report: RunReport {
+                trials: vec![trial(0), trial(1)],
+                tracked_reward_curve: vec![0.1, 0.2, 0.3, 0.4],
+                tracked_reward_sum: 3.0,
+                steps_run: 20,
+                reward_updates: 20,
+                broadcasts: 22,
+                missed_updates: 0,
+            },
+            fsm: vec![BTreeMap::new(), BTreeMap::new()],
+            boxes: vec!["b".into()],
+            elapsed_s: 0.01,
+        }
+    }
+
+    #[test]
+    fn a_written_run_is_done_after_reopening_and_a_changed_cell_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.sqlite");
+        let mut db = ResultsDb::open(&path).unwrap();
+        db.sync_cells(&[(cell("c"), "00ff".into())], PLAN).unwrap();
+        db.write_run(0, 7, PLAN, &outcome()).unwrap();
+        drop(db);
+        let mut db = ResultsDb::open(&path).unwrap();
+        db.sync_cells(&[(cell("c"), "00ff".into())], PLAN).unwrap();
+        assert_eq!(db.done().unwrap(), BTreeSet::from([(0, 7)]));
+        let (distance, reward): (f64, f64) = db
+            .conn
+            .query_row(
+                "SELECT box_distance_m, pusher_avg_reward FROM runs",
+                [],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
+            .unwrap();
+        assert_eq!((distance, reward), (0.75, 3.0 / 20.0));
+        let per_box: String = db
+            .conn
+            .query_row("SELECT per_box FROM trials WHERE trial = 1", [], |r| {
+                r.get(0)
+            })
+            .unwrap();
+        assert_eq!(per_box, r#"{"b":0.5}"#);
+        assert!(
+            db.write_run(0, 7, PLAN, &outcome()).is_err(),
+            "a run is written once"
+        );
+        let changed = db.sync_cells(&[(cell("c"), "0100".into())], PLAN);
+        assert!(matches!(changed, Err(DbError::CellChanged { cell: 0, .. })));
+        let longer = RunPlan { steps: 20, ..PLAN };
+        let changed = db.sync_cells(&[(cell("c"), "00ff".into())], longer);
+        assert!(matches!(
+            changed,
+            Err(DbError::ProtocolChanged { steps: 20, .. })
+        ));
+    }
+}
