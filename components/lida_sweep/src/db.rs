@@ -64,6 +64,19 @@ pub enum DbError {
     Seed(u64),
 }
 
+/// A cell's runs so far, summed up (what `lida sweep` prints at its end).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellMeans {
+    /// The cell's label.
+    pub label: String,
+    /// Its runs in the database.
+    pub runs: u32,
+    /// Their mean summed box distance (m).
+    pub box_distance_m: Option<f64>,
+    /// Their mean pusher's average reward.
+    pub pusher_avg_reward: Option<f64>,
+}
+
 /// An open results database.
 pub struct ResultsDb {
     conn: Connection,
@@ -162,6 +175,24 @@ impl ResultsDb {
             done.insert((cell, seed.cast_unsigned()));
         }
         Ok(done)
+    }
+
+    /// Per cell, in cell order: its label, its runs so far, and their mean box distance and
+    /// mean pusher's average reward (none without runs).
+    pub fn cell_means(&self) -> Result<Vec<CellMeans>, DbError> {
+        let mut statement = self.conn.prepare(
+            "SELECT label, COUNT(seed), AVG(box_distance_m), AVG(pusher_avg_reward) \
+             FROM cells LEFT JOIN runs USING (cell) GROUP BY cell ORDER BY cell",
+        )?;
+        let rows = statement.query_map([], |r| {
+            Ok(CellMeans {
+                label: r.get(0)?,
+                runs: r.get(1)?,
+                box_distance_m: r.get(2)?,
+                pusher_avg_reward: r.get(3)?,
+            })
+        })?;
+        Ok(rows.collect::<Result<_, _>>()?)
     }
 
     /// Writes a run's row and its trials' rows in one transaction.
@@ -303,6 +334,9 @@ mod tests {
             })
             .unwrap();
         assert_eq!(per_box, r#"{"b":0.5}"#);
+        let means = db.cell_means().unwrap();
+        assert_eq!(means.len(), 1);
+        assert_eq!((means[0].runs, means[0].box_distance_m), (1, Some(0.75)));
         assert!(
             db.write_run(0, 7, PLAN, &outcome()).is_err(),
             "a run is written once"

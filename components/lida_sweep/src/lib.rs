@@ -18,7 +18,7 @@ pub mod grid;
 pub mod measure;
 pub mod spec;
 
-pub use db::{DbError, ResultsDb};
+pub use db::{CellMeans, DbError, ResultsDb};
 pub use grid::{CellSpec, Target};
 pub use measure::{FsmTrial, RunOutcome, RunPlan, run_one};
 pub use spec::{SweepFile, SweepSpec};

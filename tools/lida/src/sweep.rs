@@ -89,14 +89,42 @@ pub fn run(args: SweepArgs) -> Result<()> {
         db_path.display()
     );
     let started = std::time::Instant::now();
-    run_tasks(&tasks, plan, args.jobs, Mutex::new(db))?;
+    let db = Mutex::new(db);
+    run_tasks(&tasks, plan, args.jobs, &db)?;
     eprintln!(
         "{} runs in {:.2} s; results in {}",
         tasks.len(),
         started.elapsed().as_secs_f64(),
         db_path.display()
     );
+    let means = db
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker panicked while writing"))?
+        .cell_means()?;
+    print!("{}", render_means(&means));
     Ok(())
+}
+
+/// Per cell: runs, mean summed box distance and mean pusher's average reward, one line each.
+fn render_means(means: &[lida_sweep::CellMeans]) -> String {
+    let width = means
+        .iter()
+        .map(|m| m.label.len())
+        .max()
+        .unwrap_or(0)
+        .max(4);
+    let mut text = format!("{:width$}  runs  box distance (m)  pusher reward\n", "cell");
+    let show = |v: Option<f64>| v.map_or_else(|| "-".to_owned(), |v| format!("{v:.4}"));
+    for m in means {
+        text.push_str(&format!(
+            "{:width$}  {:>4}  {:>16}  {:>13}\n",
+            m.label,
+            m.runs,
+            show(m.box_distance_m),
+            show(m.pusher_avg_reward)
+        ));
+    }
+    text
 }
 
 /// Runs `tasks` on `jobs` threads with a progress bar, each run's rows written as it ends.
@@ -104,7 +132,7 @@ fn run_tasks(
     tasks: &[(&PreparedCell, u64)],
     plan: RunPlan,
     jobs: Option<usize>,
-    db: Mutex<ResultsDb>,
+    db: &Mutex<ResultsDb>,
 ) -> Result<()> {
     let progress = ProgressBar::new(tasks.len() as u64).with_style(
         ProgressStyle::with_template(

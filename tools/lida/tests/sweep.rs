@@ -24,7 +24,8 @@ fn rows(db: &Path, sql: &str) -> Vec<Vec<Value>> {
         .collect()
 }
 
-/// Runs `lida sweep file --out out` plus `extra` and returns its stderr.
+/// Runs `lida sweep file --out out` plus `extra` and returns its stderr (its stdout, the
+/// table of cell means, is checked to name each cell's label).
 fn sweep(file: &Path, out: &Path, extra: &[&str]) -> String {
     let output = lida()
         .arg("sweep")
@@ -39,6 +40,14 @@ fn sweep(file: &Path, out: &Path, extra: &[&str]) -> String {
         "lida sweep: {}",
         String::from_utf8_lossy(&output.stderr)
     );
+    let table = String::from_utf8(output.stdout).unwrap();
+    let db = out.join("results.sqlite");
+    for label in rows(&db, "SELECT label FROM cells") {
+        let Value::Text(label) = &label[0] else {
+            panic!("a label is text")
+        };
+        assert!(table.contains(label.as_str()), "{label} in\n{table}");
+    }
     String::from_utf8(output.stderr).unwrap()
 }
 
