@@ -4,6 +4,7 @@
 
 use crate::grid::CellSpec;
 use crate::measure::{RunOutcome, RunPlan};
+use lida_runtime::RunReport;
 use rusqlite::{Connection, OptionalExtension, params};
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -195,6 +196,26 @@ impl ResultsDb {
         Ok(rows.collect::<Result<_, _>>()?)
     }
 
+    /// Every run's report, by cell then seed.
+    pub fn reports(&self) -> Result<Vec<(u32, u64, RunReport)>, DbError> {
+        let mut statement = self
+            .conn
+            .prepare("SELECT cell, seed, metrics FROM runs ORDER BY cell, seed")?;
+        let rows = statement.query_map([], |r| {
+            Ok((
+                r.get::<_, u32>(0)?,
+                r.get::<_, i64>(1)?,
+                r.get::<_, String>(2)?,
+            ))
+        })?;
+        let mut reports = Vec::new();
+        for row in rows {
+            let (cell, seed, metrics) = row?;
+            reports.push((cell, seed.cast_unsigned(), serde_json::from_str(&metrics)?));
+        }
+        Ok(reports)
+    }
+
     /// Writes a run's row and its trials' rows in one transaction.
     pub fn write_run(
         &mut self,
@@ -259,7 +280,7 @@ impl ResultsDb {
 mod tests {
     use super::*;
     use crate::grid::CellSpec;
-    use lida_runtime::{RunReport, TrialReport};
+    use lida_runtime::TrialReport;
     use std::collections::BTreeMap;
 
     const PLAN: RunPlan = RunPlan {
@@ -337,6 +358,7 @@ mod tests {
         let means = db.cell_means().unwrap();
         assert_eq!(means.len(), 1);
         assert_eq!((means[0].runs, means[0].box_distance_m), (1, Some(0.75)));
+        assert_eq!(db.reports().unwrap(), [(0, 7, outcome().report)]);
         assert!(
             db.write_run(0, 7, PLAN, &outcome()).is_err(),
             "a run is written once"

@@ -1,17 +1,15 @@
 //! `lida experiment`: the paper's six conditions (or the agents given) over many seeds, run in
-//! parallel across cores, aggregated into Table 1, Figure 5, runs.csv and summary.json.
+//! parallel across cores, aggregated into Table 1, Figure 5, runs.csv and summary.json. It is
+//! the paper's preset of `lida sweep`: the same loading, runs and database.
 
-use crate::defaults;
+use crate::{defaults, sweep};
 use anyhow::{Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
-use lida_core::RunId;
-use lida_core::config::{AgentConfig, WorldConfig};
 use lida_experiment::{ConditionResult, Protocol as OutputProtocol, RunRecord};
-use lida_runtime::{Protocol, RunReport, run_in_process};
-use rayon::prelude::*;
-use std::path::PathBuf;
-use std::time::Duration;
+use lida_runtime::RunReport;
+use lida_sweep::{PreparedCell, ResultsDb, RunPlan, SweepFile};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// Arguments of `lida experiment`.
 #[derive(Args, Debug)]
@@ -46,28 +44,65 @@ pub struct ExperimentArgs {
     agents: Vec<PathBuf>,
 }
 
-/// Runs `lida experiment`.
+/// Runs `lida experiment`: the paper's sweep preset. It writes the sweep of the conditions
+/// and the protocol asked for to `DIR/experiment.toml`, runs it as `lida sweep` does into a
+/// fresh `DIR/results.sqlite`, and writes Table 1, Figure 5, runs.csv and summary.json from
+/// the database.
 pub fn run(args: ExperimentArgs) -> Result<()> {
     let configs = defaults::Configs::default();
     let world = configs.load_world(&args.world)?;
     lida_config::validate_world(&world).map_err(|e| configs.shown(e))?;
-    let agents = load_agents(&configs, &args.agents, &world.config)?;
-    let tasks: Vec<(usize, u64)> = (0..agents.len())
-        .flat_map(|c| (0..u64::from(args.seeds)).map(move |s| (c, args.first_seed + s)))
-        .collect();
-    let (reports, elapsed) = run_tasks(&args, &agents, &world.config, &tasks)?;
-    let mut conditions: Vec<ConditionResult> = agents
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let file = write_sweep(&args)?;
+    let cells =
+        lida_sweep::prepare(&file, &sweep::Files(&configs)).map_err(|e| configs.shown(e))?;
+    check_names(&cells)?;
+    let db_path = args.out.join("results.sqlite");
+    // A fresh database: an experiment's outputs are always those of the runs just made.
+    for suffix in ["", "-wal", "-shm"] {
+        let path = PathBuf::from(format!("{}{suffix}", db_path.display()));
+        if path.exists() {
+            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
+        }
+    }
+    let plan = RunPlan {
+        trials: args.trials,
+        steps: args.steps,
+        sample_every: args.sample_every,
+    };
+    let mut db =
+        ResultsDb::open(&db_path).with_context(|| format!("opening {}", db_path.display()))?;
+    db.record_sweep(&file.path, &file.text, &sweep::now_utc())?;
+    let hashed: Vec<_> = cells
         .iter()
-        .map(|a| ConditionResult {
-            name: a.name.clone(),
+        .map(|c| (c.spec.clone(), c.config_hash.clone()))
+        .collect();
+    db.sync_cells(&hashed, plan)?;
+    let seeds = file.spec.seeds.get_ref().list();
+    let tasks: Vec<_> = cells
+        .iter()
+        .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
+        .collect();
+    let started = std::time::Instant::now();
+    let db = Mutex::new(db);
+    sweep::run_tasks(&tasks, plan, args.jobs, &db)?;
+    let elapsed = started.elapsed();
+    let reports = db
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker panicked while writing"))?
+        .reports()?;
+    let mut conditions: Vec<ConditionResult> = cells
+        .iter()
+        .map(|c| ConditionResult {
+            name: c.agent.name.clone(),
             runs: Vec::new(),
         })
         .collect();
-    for (&(c, seed), report) in tasks.iter().zip(reports) {
-        let report = report?;
-        conditions[c]
-            .runs
-            .push(record(&agents[c].name, seed, &report));
+    for (cell, seed, report) in &reports {
+        let condition = &mut conditions[*cell as usize];
+        let record = record(&condition.name, *seed, report);
+        condition.runs.push(record);
     }
     let protocol = OutputProtocol {
         world: args.world.display().to_string(),
@@ -76,15 +111,15 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
         seeds: args.seeds,
         first_seed: args.first_seed,
         sample_every: args.sample_every,
-        gamma: agents.first().map(|a| a.sms.gamma),
-        epsilon: agents.first().map(|a| a.sms.epsilon),
+        gamma: cells.first().map(|c| c.agent.sms.gamma),
+        epsilon: cells.first().map(|c| c.agent.sms.epsilon),
     };
     let summary = lida_experiment::write_outputs(&args.out, &protocol, &conditions)
         .with_context(|| format!("writing outputs to {}", args.out.display()))?;
     eprintln!(
         "{} runs ({} conditions × {} seeds × {} trials × {} steps) in {:.2} s; outputs in {}",
         tasks.len(),
-        agents.len(),
+        cells.len(),
         args.seeds,
         args.trials,
         args.steps,
@@ -95,74 +130,45 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     Ok(())
 }
 
-/// The conditions: the agent configs at `paths` (default: the paper's six), each validated
-/// against `world`, with distinct names.
-fn load_agents(
-    configs: &defaults::Configs,
-    paths: &[PathBuf],
-    world: &WorldConfig,
-) -> Result<Vec<AgentConfig>> {
-    let paths: Vec<PathBuf> = if paths.is_empty() {
+/// Writes the experiment as a sweep file, `DIR/experiment.toml` (the conditions as given,
+/// default the paper's six; the seeds and protocol of the flags), and reads it back.
+fn write_sweep(args: &ExperimentArgs) -> Result<SweepFile> {
+    let agents: Vec<PathBuf> = if args.agents.is_empty() {
         defaults::conditions().map(defaults::condition).collect()
     } else {
-        paths.to_vec()
+        args.agents.clone()
     };
-    let mut agents: Vec<AgentConfig> = Vec::with_capacity(paths.len());
-    for path in &paths {
-        let agent = configs.load_agent(path)?;
-        lida_config::validate_agent(&agent, world).map_err(|e| configs.shown(e))?;
-        if agents.iter().any(|a| a.name == agent.config.name) {
-            anyhow::bail!(
-                "two agents are named `{}` ({}): condition names must differ",
-                agent.config.name,
-                path.display()
-            );
-        }
-        agents.push(agent.config);
-    }
-    Ok(agents)
+    let quoted = |p: &Path| toml::Value::String(p.display().to_string()).to_string();
+    let agents: Vec<String> = agents.iter().map(|p| quoted(p)).collect();
+    let text = format!(
+        "# Written by `lida experiment`; `lida sweep` run from the same directory runs it the same way.\n\
+         name = \"experiment\"\nagents = [{}]\nworlds = [{}]\n\
+         seeds = {{ from = {}, count = {} }}\ntrials = {}\nsteps = {}\nsample_every = {}\n",
+        agents.join(", "),
+        quoted(&args.world),
+        args.first_seed,
+        args.seeds,
+        args.trials,
+        args.steps,
+        args.sample_every
+    );
+    let path = args.out.join("experiment.toml");
+    std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
+    Ok(SweepFile::parse(&path, text)?)
 }
 
-/// Runs every (condition, seed) of `tasks` in process, in parallel on `args.jobs` threads
-/// with a progress bar: the reports in task order, and the time they took together.
-fn run_tasks(
-    args: &ExperimentArgs,
-    agents: &[AgentConfig],
-    world: &WorldConfig,
-    tasks: &[(usize, u64)],
-) -> Result<(Vec<Result<RunReport>>, Duration)> {
-    let progress = ProgressBar::new(tasks.len() as u64).with_style(
-        ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs ({eta} left) {msg}",
-        )
-        .context("progress bar template")?,
-    );
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.jobs.unwrap_or(0))
-        .build()
-        .context("starting worker threads")?;
-    let started = std::time::Instant::now();
-    let reports: Vec<Result<RunReport>> = pool.install(|| {
-        tasks
-            .par_iter()
-            .map(|&(c, seed)| {
-                let protocol = Protocol {
-                    run_id: RunId::new(format!("experiment-{}-{seed}", agents[c].name)),
-                    seed,
-                    trials: args.trials,
-                    steps: args.steps,
-                    sample_every: args.sample_every,
-                    ..Protocol::default()
-                };
-                let report = run_in_process(&agents[c], world, &protocol, &mut ())
-                    .with_context(|| format!("condition {} seed {seed}", agents[c].name));
-                progress.inc(1);
-                report
-            })
-            .collect()
-    });
-    progress.finish_and_clear();
-    Ok((reports, started.elapsed()))
+/// Conditions go by their agents' names: these must differ.
+fn check_names(cells: &[PreparedCell]) -> Result<()> {
+    for (k, cell) in cells.iter().enumerate() {
+        if cells[..k].iter().any(|c| c.agent.name == cell.agent.name) {
+            anyhow::bail!(
+                "two agents are named `{}` ({}): condition names must differ",
+                cell.agent.name,
+                cell.spec.agent
+            );
+        }
+    }
+    Ok(())
 }
 
 fn record(condition: &str, seed: u64, report: &RunReport) -> RunRecord {

@@ -28,7 +28,7 @@ pub struct SweepArgs {
 
 /// Files named in a sweep file: relative to it; a shipped name that is not there is the
 /// working directory's file or the built-in copy.
-struct Files<'a>(&'a defaults::Configs);
+pub(crate) struct Files<'a>(pub(crate) &'a defaults::Configs);
 
 impl Resolve for Files<'_> {
     fn resolve(&self, written: &str, dir: &Path) -> PathBuf {
@@ -128,7 +128,7 @@ fn render_means(means: &[lida_sweep::CellMeans]) -> String {
 }
 
 /// Runs `tasks` on `jobs` threads with a progress bar, each run's rows written as it ends.
-fn run_tasks(
+pub(crate) fn run_tasks(
     tasks: &[(&PreparedCell, u64)],
     plan: RunPlan,
     jobs: Option<usize>,
@@ -175,7 +175,7 @@ fn changed(file: &SweepFile, error: DbError) -> anyhow::Error {
 }
 
 /// The time now, UTC, as `YYYY-MM-DDTHH:MM:SSZ`.
-fn now_utc() -> String {
+pub(crate) fn now_utc() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
