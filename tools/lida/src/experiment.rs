@@ -52,33 +52,27 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     let configs = defaults::Configs::default();
     let world = configs.load_world(&args.world)?;
     lida_config::validate_world(&world).map_err(|e| configs.shown(e))?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    let file = write_sweep(&args)?;
+    let file = experiment_sweep(&args)?;
+    // The agents' own errors first, naming their files as `lida run` does (the sweep's would
+    // name the experiment.toml written below).
+    for agent in &args.agents {
+        let agent = configs.load_agent(agent)?;
+        lida_config::validate_agent(&agent, &world.config).map_err(|e| configs.shown(e))?;
+    }
     let cells =
         lida_sweep::prepare(&file, &sweep::Files(&configs)).map_err(|e| configs.shown(e))?;
     check_names(&cells)?;
-    let db_path = args.out.join("results.sqlite");
-    // A fresh database: an experiment's outputs are always those of the runs just made.
-    for suffix in ["", "-wal", "-shm"] {
-        let path = PathBuf::from(format!("{}{suffix}", db_path.display()));
-        if path.exists() {
-            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
-        }
-    }
+    // Only valid input leaves files behind.
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::write(&file.path, &file.text)
+        .with_context(|| format!("writing {}", file.path.display()))?;
     let plan = RunPlan {
         trials: args.trials,
         steps: args.steps,
         sample_every: args.sample_every,
     };
-    let mut db =
-        ResultsDb::open(&db_path).with_context(|| format!("opening {}", db_path.display()))?;
-    db.record_sweep(&file.path, &file.text, &sweep::now_utc())?;
-    let hashed: Vec<_> = cells
-        .iter()
-        .map(|c| (c.spec.clone(), c.config_hash.clone()))
-        .collect();
-    db.sync_cells(&hashed, plan)?;
+    let db = fresh_db(&args.out, &file, &cells, plan)?;
     let seeds = file.spec.seeds.get_ref().list();
     let tasks: Vec<_> = cells
         .iter()
@@ -130,9 +124,35 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     Ok(())
 }
 
-/// Writes the experiment as a sweep file, `DIR/experiment.toml` (the conditions as given,
-/// default the paper's six; the seeds and protocol of the flags), and reads it back.
-fn write_sweep(args: &ExperimentArgs) -> Result<SweepFile> {
+/// A fresh `DIR/results.sqlite` holding the sweep file and its cells: an experiment's outputs
+/// are always those of the runs just made.
+fn fresh_db(
+    dir: &Path,
+    file: &SweepFile,
+    cells: &[PreparedCell],
+    plan: RunPlan,
+) -> Result<ResultsDb> {
+    let db_path = dir.join("results.sqlite");
+    for suffix in ["", "-wal", "-shm"] {
+        let path = PathBuf::from(format!("{}{suffix}", db_path.display()));
+        if path.exists() {
+            std::fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
+        }
+    }
+    let mut db =
+        ResultsDb::open(&db_path).with_context(|| format!("opening {}", db_path.display()))?;
+    db.record_sweep(&file.path, &file.text, &sweep::now_utc())?;
+    let hashed: Vec<_> = cells
+        .iter()
+        .map(|c| (c.spec.clone(), c.config_hash.clone()))
+        .collect();
+    db.sync_cells(&hashed, plan)?;
+    Ok(db)
+}
+
+/// The experiment as a sweep file, to be written to `DIR/experiment.toml`: the conditions as
+/// given (default the paper's six), the seeds and protocol of the flags.
+fn experiment_sweep(args: &ExperimentArgs) -> Result<SweepFile> {
     let agents: Vec<PathBuf> = if args.agents.is_empty() {
         defaults::conditions().map(defaults::condition).collect()
     } else {
@@ -152,9 +172,7 @@ fn write_sweep(args: &ExperimentArgs) -> Result<SweepFile> {
         args.steps,
         args.sample_every
     );
-    let path = args.out.join("experiment.toml");
-    std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
-    Ok(SweepFile::parse(&path, text)?)
+    Ok(SweepFile::parse(&args.out.join("experiment.toml"), text)?)
 }
 
 /// Conditions go by their agents' names: these must differ.
