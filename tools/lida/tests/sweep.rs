@@ -147,6 +147,25 @@ fn the_paper_sweep_gives_experiments_numbers_and_theta0_equals_constant_half() {
         compared += 1;
     }
     assert_eq!(compared, 6 * 2, "every paper condition and seed compared");
+    // `lida experiment` runs through the sweep's machinery too: `lida run` is the independent
+    // reference for a whole report.
+    for (label, agent, seed) in [
+        ("dynamic", "agent_configs/dynamic.toml", 1),
+        ("handcoded", "agent_configs/handcoded.toml", 0),
+    ] {
+        let report = ok(
+            lida()
+                .args(["run", "--agent", agent, "--trials", "2", "--steps", "100"])
+                .args(["--seed", &seed.to_string(), "--json"])
+                .output()
+                .unwrap(),
+            "lida run",
+        );
+        let direct: serde_json::Value = serde_json::from_str(&report).unwrap();
+        let swept: serde_json::Value =
+            serde_json::from_str(&runs[&(label.into(), seed)].3).unwrap();
+        assert_eq!(swept, direct, "{label} seed {seed}: the whole report");
+    }
     let trials = |label: &str| {
         rows(
             &db,
