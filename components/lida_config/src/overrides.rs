@@ -179,4 +179,32 @@ mod tests {
         let e = applied(&[Override::new("sms..x", 1.0)]).unwrap_err();
         assert!(e.message.contains("empty segment"), "{e}");
     }
+
+    /// A shipped config of the checkout.
+    fn shipped(name: &str) -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../..")
+            .join(name)
+    }
+
+    #[test]
+    fn the_loader_parses_and_checks_an_overridden_value_like_a_written_one() {
+        let dynamic = shipped("agent_configs/dynamic.toml");
+        let theta = [Override::new("sms.learning_rate.params.theta", 0.0)];
+        let agent = crate::load_agent_with(&dynamic, &theta).unwrap();
+        let rate = agent.config.sms.learning_rate.unwrap();
+        assert_eq!(rate.params["theta"], 0.0);
+        let bad = [Override::new("sms.gamma", "high")];
+        let e = crate::load_agent_with(&dynamic, &bad).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("sms.gamma"), "{e}");
+        assert!(
+            e.file.ends_with("agent_configs/base.toml") && e.line.is_some(),
+            "{e}"
+        );
+        let world = shipped("world_configs/paper_arena.toml");
+        let heavy = [Override::new("box.box_middle.mass", 0.4)];
+        let w = crate::load_world_with(&world, &heavy).unwrap();
+        let masses: Vec<f64> = w.config.boxes.iter().map(|b| b.mass).collect();
+        assert_eq!(masses, [0.1, 0.4, 0.1]);
+    }
 }
