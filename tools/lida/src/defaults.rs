@@ -85,7 +85,35 @@ const BUILT_IN: &[(&str, &str)] = &[
         "world_configs/switching_mirror.toml",
         include_str!("../../../world_configs/switching_mirror.toml"),
     ),
-    // The paper's experiment as a sweep (`lida sweep experiments/paper.toml`).
+    // The experiments as sweeps (`lida sweep experiments/paper.toml`, ...).
+    (
+        "experiments/ablations.toml",
+        include_str!("../../../experiments/ablations.toml"),
+    ),
+    (
+        "experiments/beta.toml",
+        include_str!("../../../experiments/beta.toml"),
+    ),
+    (
+        "experiments/layouts.toml",
+        include_str!("../../../experiments/layouts.toml"),
+    ),
+    (
+        "experiments/noise.toml",
+        include_str!("../../../experiments/noise.toml"),
+    ),
+    (
+        "experiments/policies.toml",
+        include_str!("../../../experiments/policies.toml"),
+    ),
+    (
+        "experiments/switching.toml",
+        include_str!("../../../experiments/switching.toml"),
+    ),
+    (
+        "experiments/theta.toml",
+        include_str!("../../../experiments/theta.toml"),
+    ),
     (
         "experiments/paper.toml",
         include_str!("../../../experiments/paper.toml"),
