@@ -31,6 +31,7 @@ mod hops;
 mod load;
 mod policies;
 mod recording;
+mod sweep;
 
 use recording::LockstepRows;
 
@@ -55,6 +56,10 @@ pub struct BenchArgs {
     /// seeds × 10 trials): its time, and the time of the database's reading alone.
     #[arg(long)]
     report: bool,
+    /// Measure only `lida sweep`: runs per second on 1 and 2 worker threads, and the share of
+    /// its time spent writing results.
+    #[arg(long)]
+    sweep: bool,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
@@ -158,6 +163,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     if args.report {
         return report_bench();
+    }
+    if args.sweep {
+        let dir = scratch_dir()?;
+        let result = sweep::run(&defaults::Configs::default(), &dir);
+        let _ = std::fs::remove_dir_all(&dir);
+        return result;
     }
     let hops = Hops::measure(args.round_trips)?;
 
