@@ -56,6 +56,9 @@ pub struct CellStats {
     pub runs: usize,
     /// Per metric.
     pub metrics: BTreeMap<String, Summary>,
+    /// Per FSM: each run's mean β (the mean over its trials of the trial's mean β), their mean
+    /// with its interval across runs. FSMs that never learned are absent.
+    pub beta: BTreeMap<String, Estimate>,
 }
 
 /// A comparison of two cells on one metric.
@@ -143,7 +146,40 @@ fn cell_stats(cell: &Cell, config: &Bootstrap) -> Result<CellStats, ReportError>
         label: cell.label.clone(),
         runs: cell.runs.len(),
         metrics,
+        beta: beta_stats(cell, config)?,
     })
+}
+
+/// Per FSM, the mean over runs of each run's mean β, with its interval.
+fn beta_stats(cell: &Cell, config: &Bootstrap) -> Result<BTreeMap<String, Estimate>, ReportError> {
+    let fsms: std::collections::BTreeSet<&String> = cell
+        .runs
+        .iter()
+        .flat_map(|r| r.trial_beta.iter().flat_map(|t| t.keys()))
+        .collect();
+    let mut out = BTreeMap::new();
+    for fsm in fsms {
+        let per_run: Vec<f64> = cell
+            .runs
+            .iter()
+            .filter_map(|r| {
+                let b: Vec<f64> = r
+                    .trial_beta
+                    .iter()
+                    .filter_map(|t| t.get(fsm).copied())
+                    .collect();
+                (!b.is_empty()).then(|| b.iter().sum::<f64>() / b.len() as f64)
+            })
+            .filter(|b| b.is_finite())
+            .collect();
+        let Ok(sample) = Sample::from_runs(per_run) else {
+            continue;
+        };
+        let e = interval_estimates(&sample, &[Statistic::Mean], config)
+            .map_err(|e| ReportError::stats(&cell.label, &format!("mean β of {fsm}"), e))?;
+        out.insert(fsm.clone(), e[0]);
+    }
+    Ok(out)
 }
 
 /// The pairs to compare: the options', or the `dynamic` (else first) cell against the others.

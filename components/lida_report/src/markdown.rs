@@ -37,6 +37,7 @@ pub fn render(analysis: &Analysis, figures: &[Written], options: &Options, dir: 
         }
         md.push('\n');
     }
+    beta_table(&mut md, analysis);
     if !analysis.pairs.is_empty() {
         md.push_str("## Comparisons (box distance)\n\n| X | Y | P(X > Y) | Welch t | p | Holm p |\n|---|---|---|---|---|---|\n");
         for p in &analysis.pairs {
@@ -78,4 +79,28 @@ pub fn render(analysis: &Analysis, figures: &[Written], options: &Options, dir: 
         let _ = writeln!(md, "{}\n\n![{}]({})\n", f.caption, f.caption, rel.display());
     }
     md
+}
+
+/// The mean β per FSM of every cell, if any cell learned.
+fn beta_table(md: &mut String, analysis: &Analysis) {
+    let fsms: std::collections::BTreeSet<&String> =
+        analysis.cells.iter().flat_map(|c| c.beta.keys()).collect();
+    if !fsms.is_empty() {
+        md.push_str(
+            "## Mean β per FSM (each run's mean over its trials; mean over runs)\n\n| cell |",
+        );
+        for fsm in &fsms {
+            let _ = write!(md, " {fsm} |");
+        }
+        md.push_str(&format!("\n|---|{}\n", "---|".repeat(fsms.len())));
+        for cell in &analysis.cells {
+            let _ = write!(md, "| {} |", cell.label);
+            for fsm in &fsms {
+                let value = cell.beta.get(*fsm).map_or_else(|| "–".to_owned(), est);
+                let _ = write!(md, " {value} |");
+            }
+            md.push('\n');
+        }
+        md.push('\n');
+    }
 }

@@ -101,6 +101,9 @@ fn the_report_gives_hand_computed_iqm_and_probability_of_improvement() {
     assert_eq!(pair["improvement"]["point"], 0.65625);
     assert!(pair["holm_p"].as_f64().unwrap() >= pair["welch"]["p_value"].as_f64().unwrap());
     assert!(json["paper"].is_null(), "no paper conditions here");
+    // Each run's pusher β: trials at 0.5 and 0.6, so 0.55 in every run.
+    let beta = &json["cells"][0]["beta"]["pusher"]["point"];
+    assert!((beta.as_f64().unwrap() - 0.55).abs() < 1e-12, "{beta}");
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(md.contains("| dynamic | 8 | 4.5000 ["), "{md}");
     for figure in [
