@@ -5,9 +5,9 @@
 
 mod common;
 
-use common::{header, paper_world, root};
+use common::{header, paper_world, root, toml_files};
 use lida_config::{ConfigError, load_agent, load_world, validate_agent, validate_world};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 #[allow(clippy::result_large_err)] // a test helper; see lida_config
 fn check(path: &Path) -> Result<(), ConfigError> {
@@ -23,11 +23,7 @@ fn check(path: &Path) -> Result<(), ConfigError> {
 
 #[test]
 fn every_corpus_file_passes_or_fails_as_it_says() {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("tests/data/configs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    files.sort();
+    let files = toml_files(&root().join("tests/data/configs"));
     let (mut valid, mut invalid) = (0, 0);
     for path in &files {
         let text = std::fs::read_to_string(path).unwrap();
