@@ -218,6 +218,7 @@ fn the_world_reference_names_every_key_a_world_may_hold() {
     world.robot.sensors[0].enabled = false;
     world.robot.sensors[0].range_m = Some(0.2);
     world.robot.turn_gain = -1.0;
+    world.boxes[0].ground_friction = 0.3;
     assert!(world.events.iter().any(|e| e.at.step.is_some()));
     let world = serde_json::to_value(&world).unwrap();
     assert_documented(world, "world_configs/paper_arena.toml");

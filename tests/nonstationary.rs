@@ -63,6 +63,30 @@ fn boxes_of_1000_kg_from_the_fourth_trial_on_all_but_stop_moving() {
     }
 }
 
+/// The done-when of the issue: with Coulomb friction between boxes and ground
+/// (`heavy_boxes_on_rough_ground.toml`, μ = 0.3), an event that makes every box 1000 kg at
+/// trial index 3 stops them: under 1 mm a trial from then on, while they moved before.
+#[test]
+fn boxes_of_1000_kg_on_rough_ground_do_not_move() {
+    let world = shipped_world("heavy_boxes_on_rough_ground");
+    for seed in 0..5 {
+        let (report, _) = run("handcoded", &world, seed, 10);
+        let distance: Vec<f64> = report
+            .trials
+            .iter()
+            .map(|t| t.metrics.box_distance_m)
+            .collect();
+        let (light, heavy) = distance.split_at(3);
+        // The numbers of docs/findings.md ("A 1000 kg box on rough ground").
+        eprintln!("seed {seed}: box distance per trial (m): {distance:.5?}");
+        assert!(light.iter().all(|d| *d > 0.0), "seed {seed}: {distance:?}");
+        assert!(
+            heavy.iter().all(|d| *d < 0.001),
+            "seed {seed}: {distance:?}"
+        );
+    }
+}
+
 #[test]
 fn a_world_with_every_kind_of_change_is_deterministic_by_seed() {
     let mut world = shipped_world("switching_mirror");

@@ -129,6 +129,7 @@ fn check_boxes(w: &WorldConfig) -> Result<(), InvalidConfig> {
         non_negative(&format!("{p}.friction"), b.friction)?;
         non_negative(&format!("{p}.linear_damping"), b.linear_damping)?;
         non_negative(&format!("{p}.angular_damping"), b.angular_damping)?;
+        non_negative(&format!("{p}.ground_friction"), b.ground_friction)?;
         inside(&format!("{p}.pose"), w, b.pose.x, b.pose.y)?;
     }
     Ok(())

@@ -97,6 +97,7 @@ pub(crate) fn validate(config: &WorldConfig) -> Result<(), WorldError> {
         non_negative(format!("box[{i}].friction"), b.friction)?;
         non_negative(format!("box[{i}].linear_damping"), b.linear_damping)?;
         non_negative(format!("box[{i}].angular_damping"), b.angular_damping)?;
+        non_negative(format!("box[{i}].ground_friction"), b.ground_friction)?;
         finite(format!("box[{i}].pose.x"), b.pose.x)?;
         finite(format!("box[{i}].pose.y"), b.pose.y)?;
         finite(format!("box[{i}].pose.heading_deg"), b.pose.heading_deg)?;

@@ -27,11 +27,13 @@
 //! (seed, stream name, trial), and a world that uses neither takes none.
 //!
 //! Files: `scene.rs` builds the rapier sets from the config, `sensors.rs` holds the
-//! distance, bump and stuck sensors, `metrics.rs` the trial metrics, `timeline.rs` the
+//! distance, bump and stuck sensors, `ground.rs` the boxes' Coulomb ground friction,
+//! `metrics.rs` the trial metrics, `timeline.rs` the
 //! changes over a run, `regime.rs` the regime process, `error.rs` the error type and the
 //! config checks.
 
 mod error;
+mod ground;
 mod metrics;
 mod regime;
 mod scene;
@@ -294,7 +296,7 @@ impl World {
             let heading = *body.rotation();
             body.set_linvel(heading * Vector::X * motion.speed, true);
             body.set_angvel(motion.angvel, true);
-            self.scene.physics.step();
+            self.scene.step();
             on_substep(substep, self);
         }
         let body = &mut self.scene.physics.bodies[robot];

@@ -4,7 +4,9 @@
 //! reset, so every trial starts from a bit-identical physics state.
 //!
 //! Physics choices that the config does not spell out:
-//! - Top-down world: gravity is zero; ground friction is the boxes' linear and angular damping.
+//! - Top-down world: gravity is zero; ground friction is the boxes' linear and angular damping,
+//!   plus, for boxes that set `ground_friction`, a Coulomb friction applied after each substep
+//!   (`ground.rs`).
 //! - `IntegrationParameters::length_unit` is [`LENGTH_UNIT`] (0.1 m) because the bodies are
 //!   centimetre-sized: rapier's slop, prediction distance and contact-recycling distance are
 //!   scaled to it. Contact recycling is off so contacts are recomputed every substep.
@@ -21,6 +23,7 @@
 //!   robot-box-wall stops the robot (≤ 1 mm overlap), which is what makes it stuck; the price
 //!   is that an off-centre box turns the robot slightly while pushed (~1° over 40 steps).
 
+use crate::ground::Ground;
 use lida_core::config::{PoseConfig, WorldConfig};
 use rapier2d::prelude::*;
 
@@ -44,6 +47,8 @@ pub(crate) struct Scene {
     pub walls: Vec<ColliderHandle>,
     /// Physics time step (one substep) in seconds.
     pub dt: f32,
+    /// The boxes' Coulomb friction with the ground (`ground.rs`).
+    ground: Ground,
 }
 
 fn pose_of(pose: &PoseConfig) -> Pose {
@@ -94,14 +99,15 @@ impl Scene {
             box_colliders,
             walls,
             dt,
+            ground: Ground::new(config, dt),
         };
         scene.refresh();
         scene
     }
 
     /// Carries the changes from `old` to `new` (the same world but for the values an event
-    /// or a regime sets) into the bodies and colliders: box mass, friction and damping, wall
-    /// friction. Only what differs is touched; rapier takes a new mass into the body's mass
+    /// or a regime sets) into the bodies and colliders: box mass, friction, damping and ground
+    /// friction, wall friction. Only what differs is touched; rapier takes a new mass into the body's mass
     /// properties at the next step.
     pub fn retune(&mut self, old: &WorldConfig, new: &WorldConfig) {
         let bodies = &mut self.physics.bodies;
@@ -122,11 +128,24 @@ impl Scene {
                 body.set_angular_damping(b.angular_damping as f32);
             }
         }
+        if old
+            .boxes
+            .iter()
+            .zip(&new.boxes)
+            .any(|(a, b)| a.ground_friction != b.ground_friction)
+        {
+            self.ground = Ground::new(new, self.dt);
+        }
         if old.arena.wall_friction != new.arena.wall_friction {
             for &wall in &self.walls {
                 colliders[wall].set_friction(new.arena.wall_friction as f32);
             }
         }
+    }
+
+    /// One physics substep, with the ground's friction on the boxes.
+    pub fn step(&mut self) {
+        self.ground.step(&mut self.physics, &self.boxes, self.dt);
     }
 
     /// Brings broad phase, narrow phase and collider poses up to date with user changes

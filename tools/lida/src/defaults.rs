@@ -58,6 +58,10 @@ const BUILT_IN: &[(&str, &str)] = &[
         include_str!("../../../world_configs/heavy_boxes_at_4.toml"),
     ),
     (
+        "world_configs/heavy_boxes_on_rough_ground.toml",
+        include_str!("../../../world_configs/heavy_boxes_on_rough_ground.toml"),
+    ),
+    (
         "world_configs/layout_far.toml",
         include_str!("../../../world_configs/layout_far.toml"),
     ),

@@ -109,6 +109,11 @@ fn main() -> ExitCode {
                 eprintln!("error: {}", describe(&error));
                 return ExitCode::from(2);
             }
+            // A sweep stopped by Ctrl-C: what was written stays, a rerun resumes.
+            if let Some(stopped) = error.downcast_ref::<sweep::Interrupted>() {
+                eprintln!("{stopped}");
+                return ExitCode::from(130);
+            }
             // A reader that went away (`lida topic echo ... | head`) is not an error.
             if error.chain().any(|e| {
                 e.downcast_ref::<std::io::Error>()

@@ -10,7 +10,8 @@ use lida_config::ConfigError;
 use lida_sweep::{DbError, PreparedCell, Resolve, ResultsDb, RunPlan, SweepFile};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// Arguments of `lida sweep`.
 #[derive(Args, Debug)]
@@ -127,7 +128,49 @@ fn render_means(means: &[lida_sweep::CellMeans]) -> String {
     text
 }
 
+/// A sweep stopped by Ctrl-C (or SIGTERM): the runs in flight were finished and written, the
+/// rest left for the next `lida sweep` of the same file (exit code 130).
+#[derive(Debug)]
+pub(crate) struct Interrupted {
+    /// Runs written since this invocation started.
+    pub written: usize,
+    /// Runs this invocation had to do.
+    pub total: usize,
+    /// Runs still missing.
+    pub left: usize,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "interrupted: {} of {} runs written this time; run the same command again to do \
+             the remaining {}",
+            self.written, self.total, self.left
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// The first Ctrl-C (or SIGTERM) sets `stop`: no run starts after it, the ones in flight end
+/// and are written. A second one exits at once; the run being written is then rolled back by
+/// SQLite, so the database still holds whole runs only.
+fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nstopping: finishing the runs in flight (Ctrl-C again to quit now)");
+    })
+    .context("installing the Ctrl-C handler")?;
+    Ok(stop)
+}
+
 /// Runs `tasks` on `jobs` threads with a progress bar, each run's rows written as it ends.
+/// Ctrl-C stops it between runs with [`Interrupted`].
 pub(crate) fn run_tasks(
     tasks: &[(&PreparedCell, u64)],
     plan: RunPlan,
@@ -144,10 +187,15 @@ pub(crate) fn run_tasks(
         .num_threads(jobs.unwrap_or(0))
         .build()
         .context("starting worker threads")?;
+    let stop = stop_on_ctrl_c()?;
+    let written = AtomicUsize::new(0);
     let result = pool.install(|| {
         tasks
             .par_iter()
             .try_for_each(|&(cell, seed)| -> Result<()> {
+                if stop.load(Ordering::SeqCst) {
+                    return Ok(());
+                }
                 let label = &cell.spec.label;
                 let outcome =
                     lida_sweep::run_one(&cell.agent, &cell.world, plan, cell.spec.cell, seed)
@@ -156,12 +204,23 @@ pub(crate) fn run_tasks(
                     .map_err(|_| anyhow::anyhow!("a worker panicked while writing"))?
                     .write_run(cell.spec.cell, seed, plan, &outcome)
                     .with_context(|| format!("writing cell `{label}` seed {seed}"))?;
+                written.fetch_add(1, Ordering::SeqCst);
                 progress.inc(1);
                 Ok(())
             })
     });
     progress.finish_and_clear();
-    result
+    result?;
+    let written = written.into_inner();
+    if written < tasks.len() {
+        return Err(Interrupted {
+            written,
+            total: tasks.len(),
+            left: tasks.len() - written,
+        }
+        .into());
+    }
+    Ok(())
 }
 
 /// A database that ran another sweep: an input error naming the sweep file (exit 2).

@@ -1,5 +1,5 @@
 //! `lida sweep` end to end: the paper's sweep gives `lida experiment`'s numbers and its θ = 0
-//! control equals constant_0.5 bit for bit; a sweep killed with SIGKILL and run again ends
+//! control equals constant_0.5 bit for bit; a sweep killed with SIGKILL (or stopped with Ctrl-C) and run again ends
 //! with exactly the rows of an uninterrupted one; a bad cell exits 2 naming the sweep file's
 //! line; a resumed sweep whose file changed is refused.
 
@@ -224,8 +224,18 @@ fn count_runs(db: &Path) -> i64 {
         .unwrap_or(0)
 }
 
-#[test]
-fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_one() {
+/// How a test stops a sweep halfway.
+#[derive(Clone, Copy, PartialEq)]
+enum Stop {
+    /// SIGKILL: the runs in flight are lost.
+    Kill,
+    /// SIGINT, as Ctrl-C sends: the runs in flight are finished, the sweep exits 130.
+    Interrupt,
+}
+
+/// Stops a one-job sweep once it has written 3 runs, runs it again, and checks that it ends
+/// with exactly the rows of an uninterrupted sweep.
+fn stopped_and_rerun_equals_uninterrupted(stop: Stop) {
     let dir = tempfile::tempdir().unwrap();
     let file = killable_sweep(dir.path());
     let whole = dir.path().join("whole");
@@ -237,7 +247,7 @@ fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_
         .arg("--out")
         .arg(&killed)
         .args(["--jobs", "1"])
-        .stderr(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     let db = killed.join("results.sqlite");
@@ -250,12 +260,27 @@ fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_
         assert!(child.try_wait().unwrap().is_none(), "the sweep ended early");
         std::thread::sleep(Duration::from_millis(20));
     }
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
+    match stop {
+        Stop::Kill => child.kill().unwrap(),
+        Stop::Interrupt => {
+            let pid = child.id().to_string();
+            let sent = std::process::Command::new("kill")
+                .args(["-INT", &pid])
+                .status()
+                .unwrap();
+            assert!(sent.success());
+        }
+    }
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if stop == Stop::Interrupt {
+        assert_eq!(out.status.code(), Some(130), "{stderr}");
+        assert!(stderr.contains("run the same command again"), "{stderr}");
+    }
     let before = count_runs(&db);
     assert!(
         before < 16,
-        "killed halfway, not at the end ({before} runs)"
+        "stopped halfway, not at the end ({before} runs)"
     );
     let rerun = sweep(&file, &killed, &[]);
     assert!(rerun.contains(&format!("{before} already")), "{rerun}");
@@ -274,6 +299,16 @@ fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_
     assert_eq!(rows(&b, "SELECT * FROM trials").len(), 16 * 2);
     let again = sweep(&file, &killed, &[]);
     assert!(again.contains("16 already"), "{again}");
+}
+
+#[test]
+fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_one() {
+    stopped_and_rerun_equals_uninterrupted(Stop::Kill);
+}
+
+#[test]
+fn a_sweep_stopped_with_ctrl_c_finishes_its_run_exits_130_and_resumes_to_the_same_rows() {
+    stopped_and_rerun_equals_uninterrupted(Stop::Interrupt);
 }
 
 /// `lida sweep` of a file with `body` after a valid head: its exit code and stderr.

@@ -4,9 +4,7 @@
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
+use super::is_zero;
 
 /// A whole agent file, after merging it over its `extends` base.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

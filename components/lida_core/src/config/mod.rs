@@ -69,3 +69,9 @@ impl std::fmt::Display for InvalidConfig {
 }
 
 impl std::error::Error for InvalidConfig {}
+
+/// Whether `x` is zero: optional numbers that default to 0 are left out of a config's JSON
+/// form, so a config that does not use them serializes (and hashes) as before they existed.
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}

@@ -5,7 +5,7 @@
 //! | path | value |
 //! |---|---|
 //! | `box.<name\|*>.mass` | number > 0 (kg) |
-//! | `box.<name\|*>.friction`, `.linear_damping`, `.angular_damping` | number ≥ 0 |
+//! | `box.<name\|*>.friction`, `.linear_damping`, `.angular_damping`, `.ground_friction` | number ≥ 0 |
 //! | `arena.wall_friction` | number ≥ 0 |
 //! | `robot.forward_speed` | number ≥ 0 (m/s) |
 //! | `robot.turn_gain` | finite number (−1 mirrors every turn) |
@@ -178,6 +178,13 @@ const FIELDS: &[Field] = &[
         kind: Kind::Number(Range::NonNegative),
         get: |w, i| Value::Number(w.boxes[i].angular_damping),
         set: |w, i, v| w.boxes[i].angular_damping = v.number(),
+    },
+    Field {
+        list: List::Box,
+        name: "ground_friction",
+        kind: Kind::Number(Range::NonNegative),
+        get: |w, i| Value::Number(w.boxes[i].ground_friction),
+        set: |w, i, v| w.boxes[i].ground_friction = v.number(),
     },
     Field {
         list: List::Fixed,

@@ -110,6 +110,11 @@ pub struct BoxConfig {
     pub linear_damping: f64,
     /// Angular damping: the ground's resistance to spinning, in 1/s.
     pub angular_damping: f64,
+    /// Coulomb friction coefficient between the box and the ground (0, the default: none, the
+    /// ground is the damping alone). Unlike damping it has a static part: a box the robot
+    /// pushes with less than `ground_friction × mass × 9.81 N` does not move.
+    #[serde(default, skip_serializing_if = "super::is_zero")]
+    pub ground_friction: f64,
     /// Initial pose.
     pub pose: PoseConfig,
 }

@@ -20,6 +20,7 @@ pub fn paper_box(name: &str, x: f64, y: f64) -> BoxConfig {
         friction: 0.5,
         linear_damping: 5.0,
         angular_damping: 5.0,
+        ground_friction: 0.0,
         pose: PoseConfig {
             x,
             y,

@@ -18,6 +18,7 @@ fn world() -> WorldConfig {
         friction: 0.5,
         linear_damping: 5.0,
         angular_damping: 5.0,
+        ground_friction: 0.0,
         pose,
     };
     WorldConfig {
