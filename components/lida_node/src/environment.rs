@@ -8,10 +8,11 @@
 //! - `free_run.rs`: a loop on the wall clock.
 
 use crate::frames::{FramesMode, cycle_frame};
+use crate::gate::{Gate, gated_sink};
 use crate::message::Message;
 use crate::node::{
-    Event, NodeError, Presence, Reader, Sink, announce, channel_sink, subscribe_control,
-    subscribe_inputs,
+    Dropped, Event, NodeError, Presence, Reader, Sink, announce, channel_sink, key_of,
+    subscribe_control, subscribe_inputs,
 };
 use crate::wiring::Wiring;
 use lida_config::AgentModules;
@@ -153,13 +154,21 @@ pub fn run_environment(
 ) -> Result<(), NodeError> {
     let name = instance.name.as_str();
     let (tx, rx) = mpsc::channel();
-    let _control = subscribe_control(session, run, tx.clone())?;
+    let dropped = Dropped::default();
+    let _control = subscribe_control(session, run, tx.clone(), &dropped)?;
     // Lockstep steps the world in the callback that delivers the SMS's output: no thread
     // hand-off on the critical path. Until the lockstep exists (and in free-run) outputs go to
-    // this thread's channel.
+    // this thread's channel. Only the outputs of the cycle due pass (none before the start).
     let slot: Arc<Mutex<Option<EnvironmentLockstep>>> = Arc::new(Mutex::new(None));
-    let sink = lockstep_sink(&slot, &tx);
-    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring)?;
+    let gate = Arc::new(Mutex::new(Gate::new(
+        run,
+        instance.inputs.len(),
+        false,
+        dropped.clone(),
+    )));
+    let input_keys = instance.inputs.iter().map(|i| key_of(run, &i.from));
+    let sink = gated_sink(&gate, input_keys.collect(), lockstep_sink(&slot, &tx));
+    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring, &dropped)?;
     let _inbox = Reader::inbox(run, instance, wiring, sink.clone(), tx.clone())?;
     let publishers = Publishers::declare(session, run, name, wiring)?;
     let presence = Presence::watch(session, run)?;
@@ -167,6 +176,7 @@ pub fn run_environment(
     let Some(protocol) = wait_for_start(&rx, &publishers.run)? else {
         return Ok(());
     };
+    gate.lock().map_err(|_| NodeError::Closed)?.start(&protocol);
     presence.wait_for_all(
         wiring,
         &protocol.wait_for,
@@ -202,7 +212,8 @@ pub fn run_environment(
         // find the report.
         while !matches!(rx.recv(), Ok(Event::Stop) | Err(_)) {}
     }
-    crate::node::publish_stats(session, run, name, steps - missed, missed);
+    let processed = steps - missed;
+    crate::node::publish_stats(session, run, name, processed, missed, dropped.total());
     Ok(())
 }
 

@@ -5,7 +5,8 @@
 //! - [`message`]: the closed enum of bus messages, decoded by the port table's types
 //!   (`lida_graph` holds the table and the run's graph).
 //! - [`adapters`]: one module of `AgentModules` per component, on the bus.
-//! - [`node`]: the lockstep node runner, liveliness, `@describe`.
+//! - [`node`]: the lockstep node runner, liveliness, `@describe`; `gate.rs`: which messages
+//!   of strangers a node drops (and counts).
 //! - [`environment`]: the environment node that owns time and drives the lockstep.
 //! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches.
 //! - [`placement`]: which components share a process, and on which host.
@@ -15,6 +16,7 @@
 pub mod adapters;
 pub mod environment;
 pub mod frames;
+mod gate;
 pub mod launcher;
 pub mod message;
 pub mod node;

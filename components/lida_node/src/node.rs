@@ -6,6 +6,8 @@
 //! per publisher), in the thread that delivered the last one.
 
 use crate::adapters::{Adapter, CycleError};
+pub(crate) use crate::gate::Dropped;
+use crate::gate::{Gate, HELD_BEFORE_START};
 pub(crate) use crate::presence::Presence;
 pub(crate) use crate::reader::Reader;
 
@@ -110,28 +112,35 @@ pub(crate) enum Event {
     Failed(NodeError),
 }
 
-/// Subscribes to the control port; start/stop become events.
+/// Subscribes to the control port; start/stop become events. A start that does not decode or
+/// is for another run, and a stop with a payload (the launcher's is empty), are dropped and
+/// counted; other control keys are not this subscriber's.
 pub(crate) fn subscribe_control(
     session: &Session,
     run: &str,
     tx: mpsc::Sender<Event>,
+    dropped: &Dropped,
 ) -> Result<zenoh::pubsub::Subscriber<()>, TransportError> {
     let key = keys::data(run, "control", "*");
-    let start_key = control_key(run, "start");
+    let (start_key, stop_key) = (control_key(run, "start"), control_key(run, "stop"));
+    let (run, dropped) = (run.to_owned(), dropped.clone());
     session
         .declare_subscriber(&key)
         .callback(move |sample| {
             let k = sample.key_expr().as_str();
+            let payload = sample.payload().to_bytes();
             let event = if k == start_key {
-                match lida_transport::decode::<Protocol>(k, &sample.payload().to_bytes()) {
-                    Ok(p) => Event::Start(p),
-                    Err(e) => {
-                        tracing::error!("{e}");
-                        return;
-                    }
+                match lida_transport::decode::<Protocol>(k, &payload) {
+                    Ok(p) if p.run_id.as_str() == run => Event::Start(p),
+                    Ok(p) => return dropped.count(format_args!("`{k}`: for run `{}`", p.run_id)),
+                    Err(e) => return dropped.count(e),
                 }
-            } else {
+            } else if k == stop_key && payload.is_empty() {
                 Event::Stop
+            } else if k == stop_key {
+                return dropped.count(format_args!("`{k}`: a stop has no payload"));
+            } else {
+                return;
             };
             let _ = tx.send(event);
         })
@@ -168,13 +177,14 @@ pub(crate) fn key_of(run: &str, port: &PortRef) -> String {
 }
 
 /// Subscribes on Zenoh to the inputs of `instance` that `wiring` does not put on shared
-/// memory.
+/// memory; a payload that does not decode is counted in `dropped`.
 pub(crate) fn subscribe_inputs(
     session: &Session,
     run: &str,
     instance: &Instance,
     sink: &Sink,
     wiring: &Wiring,
+    dropped: &Dropped,
 ) -> Result<Vec<zenoh::pubsub::Subscriber<()>>, TransportError> {
     let mut subscribers = Vec::new();
     for (index, input) in instance.inputs.iter().enumerate() {
@@ -183,14 +193,14 @@ pub(crate) fn subscribe_inputs(
         }
         let key = key_of(run, &input.from);
         let message = input_type(&input.message);
-        let sink = sink.clone();
+        let (sink, dropped) = (sink.clone(), dropped.clone());
         let subscriber = session
             .declare_subscriber(&key)
             .callback(move |sample| {
                 let k = sample.key_expr().as_str();
                 match Message::decode(message, k, &sample.payload().to_bytes()) {
                     Ok(message) => sink(index, message),
-                    Err(e) => tracing::error!("dropped a message: {e}"),
+                    Err(e) => dropped.count(e),
                 }
             })
             .wait()
@@ -210,6 +220,9 @@ pub struct NodeStats {
     /// Steps it skipped (free-run: inputs superseded before it got to them; the environment:
     /// steps with no command in time).
     pub missed: u64,
+    /// Messages it dropped: undecodable, for another run, or stamped for a cycle not due.
+    #[serde(default)]
+    pub dropped: u64,
 }
 
 /// Publishes a component's stats.
@@ -219,11 +232,13 @@ pub(crate) fn publish_stats(
     component: &str,
     processed: u64,
     missed: u64,
+    dropped: u64,
 ) {
     let stats = NodeStats {
         component: component.to_owned(),
         processed,
         missed,
+        dropped,
     };
     if let Err(e) = session
         .put(
@@ -326,8 +341,8 @@ fn output_publishers(
     Ok((shm, publisher, output_key))
 }
 
-/// The sink of a component's inputs: queues each message and runs every cycle whose inputs
-/// are in, in the calling thread; a failure goes to the node's loop.
+/// The sink of a component's inputs: queues each message its gate admits and runs every cycle
+/// whose inputs are in, in the calling thread; a failure goes to the node's loop.
 fn cycle_sink(
     state: &std::sync::Arc<std::sync::Mutex<Lockstep>>,
     tx: &mpsc::Sender<Event>,
@@ -336,6 +351,15 @@ fn cycle_sink(
     let tx = std::sync::Mutex::new(tx.clone());
     std::sync::Arc::new(move |index, message| {
         let Ok(mut state) = state.lock() else { return };
+        let state = &mut *state;
+        let key = &state.input_keys[index];
+        if !state.gate.started() && state.queues[index].len() >= HELD_BEFORE_START {
+            state.gate.drop_held(key);
+            return;
+        }
+        if !state.gate.admit(index, message.stamp(), key) {
+            return;
+        }
         state.queues[index].push_back(message);
         if let Err(e) = state.run_ready_cycles()
             && let Ok(tx) = tx.lock()
@@ -361,7 +385,8 @@ pub fn run_component(
         return Err(NodeError::External(instance.name.clone()));
     };
     let (tx, rx) = mpsc::channel();
-    let _control = subscribe_control(session, run, tx.clone())?;
+    let dropped = Dropped::default();
+    let _control = subscribe_control(session, run, tx.clone(), &dropped)?;
     let (shm, publisher, output_key) = output_publishers(session, run, instance, wiring)?;
     let switches = (kind == lida_graph::ComponentKind::Sms)
         .then(|| SwitchDesk::open(session, run, &instance.name))
@@ -383,9 +408,15 @@ pub fn run_component(
         failed: false,
         processed: 0,
         missed: 0,
+        gate: Gate::new(run, instance.inputs.len(), true, dropped.clone()),
+        input_keys: instance
+            .inputs
+            .iter()
+            .map(|i| key_of(run, &i.from))
+            .collect(),
     }));
     let sink = cycle_sink(&state, &tx);
-    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring)?;
+    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring, &dropped)?;
     let shm_frames = instance
         .inputs
         .iter()
@@ -407,10 +438,21 @@ pub fn run_component(
         match event {
             Event::Stop => {
                 let state = state.lock().map_err(|_| NodeError::Closed)?;
-                publish_stats(session, run, &instance.name, state.processed, state.missed);
+                let (processed, missed) = (state.processed, state.missed);
+                publish_stats(
+                    session,
+                    run,
+                    &instance.name,
+                    processed,
+                    missed,
+                    dropped.total(),
+                );
                 return Ok(());
             }
             Event::Failed(e) => return Err(e),
+            Event::Start(_) if state.lock().is_ok_and(|s| s.adapter.is_some()) => {
+                dropped.count("a second start of the run");
+            }
             Event::Start(protocol) => {
                 presence.wait_for_all(wiring, &protocol.wait_for, Duration::from_secs(10))?;
                 let registry = crate::policy::registry_for(kind, run, options);
@@ -419,6 +461,7 @@ pub fn run_component(
                 let mut adapter = Adapter::new(kind, modules);
                 adapter.asynchronous = protocol.free_run.is_some();
                 state.adapter = Some(adapter);
+                state.start_gate(&protocol);
                 state.run_ready_cycles()?;
             }
             Event::Input(..) | Event::Finished => {}
@@ -441,9 +484,23 @@ struct Lockstep {
     failed: bool,
     processed: u64,
     missed: u64,
+    /// Which messages each input takes.
+    gate: Gate,
+    /// Each input's key (for the log of drops).
+    input_keys: Vec<String>,
 }
 
 impl Lockstep {
+    /// The run started: the gate learns its cycles, and what each input held until now passes
+    /// it again, in order.
+    fn start_gate(&mut self, protocol: &Protocol) {
+        self.gate.start(protocol);
+        for (index, queue) in self.queues.iter_mut().enumerate() {
+            let key = &self.input_keys[index];
+            queue.retain(|m| self.gate.admit(index, m.stamp(), key));
+        }
+    }
+
     /// The inputs of the next cycle, if it can run. Lockstep: one message from every port, in
     /// order. Free-run: the newest message of the first port (older ones are missed steps);
     /// the newest of the others, or an explicit "nothing" where none came since the last cycle.

@@ -30,6 +30,7 @@ impl ReportBuilder {
                 reward_updates: 0,
                 broadcasts: 0,
                 missed_updates: 0,
+                dropped_messages: 0,
             },
             tracked,
             sample_every: u64::from(sample_every.max(1)),

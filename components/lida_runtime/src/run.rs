@@ -154,6 +154,16 @@ pub struct RunReport {
     pub broadcasts: u64,
     /// Commands never rewarded because no broadcast followed them.
     pub missed_updates: u64,
+    /// Distributed runs: messages the nodes and the launcher dropped from the bus (undecodable,
+    /// for another run, or stamped for a cycle not due: a stranger's). Left out of the JSON
+    /// when 0, so a run nobody disturbed has the same report in every placement; a disturbed
+    /// one differs from it by this field only.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub dropped_messages: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 impl RunReport {

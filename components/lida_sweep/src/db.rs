@@ -321,6 +321,7 @@ mod tests {
                 reward_updates: 20,
                 broadcasts: 22,
                 missed_updates: 0,
+                dropped_messages: 0,
             },
             fsm: vec![BTreeMap::new(), BTreeMap::new()],
             boxes: vec!["b".into()],

@@ -1,8 +1,11 @@
 //! Opening Zenoh sessions the way every lida process does: multicast scouting off (runs on one
 //! network never discover each other by accident), scouting delay 0 (a further session in one
-//! process otherwise stalls ~500 ms), explicit listen and connect endpoints.
+//! process otherwise stalls ~500 ms), explicit listen and connect endpoints. A config file
+//! (`--zenoh-config`) may add credentials and TLS (docs/distributed.md); one holding a password
+//! that others may read is warned about.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
 use zenoh::{Config, Session, Wait};
 
 /// The role of a session.
@@ -38,6 +41,10 @@ pub struct SessionOptions {
     pub connect: Vec<String>,
     /// A Zenoh JSON5 config file to start from (our settings are applied over it).
     pub config_file: Option<PathBuf>,
+    /// The link lease this session announces: the others drop it after this long without a
+    /// word from it (`None`: the file's or Zenoh's default, 10 s). A partition shorter than the
+    /// leases on both sides of a link loses nothing: TCP delivers what waited.
+    pub lease: Option<Duration>,
 }
 
 impl SessionOptions {
@@ -49,6 +56,7 @@ impl SessionOptions {
             listen: vec!["tcp/127.0.0.1:0".into()],
             connect,
             config_file: None,
+            lease: None,
         }
     }
 
@@ -59,6 +67,7 @@ impl SessionOptions {
             listen: Vec::new(),
             connect,
             config_file: None,
+            lease: None,
         }
     }
 }
@@ -120,15 +129,38 @@ fn set(config: &mut Config, key: &str, json5: &str) -> Result<(), TransportError
         })
 }
 
+/// Warns when the Zenoh config at `path` holds a password and others than its owner may read
+/// it (passwords belong in files only their user can read, never on a command line).
+fn warn_if_readable(path: &Path) {
+    use std::os::unix::fs::PermissionsExt;
+    let Ok(meta) = std::fs::metadata(path) else {
+        return;
+    };
+    let holds_password = std::fs::read_to_string(path).is_ok_and(|text| text.contains("password"));
+    if holds_password && meta.permissions().mode() & 0o077 != 0 {
+        tracing::warn!(
+            "{} holds a password and others may read it: chmod 600 it",
+            path.display()
+        );
+    }
+}
+
 /// Builds the Zenoh config of `options`.
 pub fn config(options: &SessionOptions) -> Result<Config, TransportError> {
     let mut config = match &options.config_file {
-        Some(path) => Config::from_file(path).map_err(|e| TransportError::Config {
-            what: format!("file {}", path.display()),
-            reason: e.to_string(),
-        })?,
+        Some(path) => {
+            warn_if_readable(path);
+            Config::from_file(path).map_err(|e| TransportError::Config {
+                what: format!("file {}", path.display()),
+                reason: e.to_string(),
+            })?
+        }
         None => Config::default(),
     };
+    if let Some(lease) = options.lease {
+        let ms = lease.as_millis().max(1).to_string();
+        set(&mut config, "transport/link/tx/lease", &ms)?;
+    }
     set(
         &mut config,
         "mode",

@@ -44,6 +44,24 @@ pub struct LaunchArgs {
     /// advances on its own clock and a command applies when it arrives.
     #[arg(long)]
     free_run: Option<f64>,
+    /// A Zenoh JSON5 config for the launcher's session and every child's (credentials, TLS),
+    /// e.g. a copy of examples/zenoh/lida-client.json5; with `--connect` only. Every session
+    /// is then a client of the router. docs/distributed.md.
+    #[arg(long, requires = "connect")]
+    zenoh_config: Option<PathBuf>,
+    /// Seconds a host may stay unreachable: a shorter partition pauses the run, which goes on
+    /// when the link returns; a longer one stops it, naming the unreachable components. Every
+    /// session announces it as its link lease (the router's own lease must be at least this).
+    #[arg(long, default_value_t = 30.0, value_parser = parse_seconds)]
+    peer_timeout: f64,
+}
+
+/// A positive, finite number of seconds.
+pub(crate) fn parse_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s.is_finite() && s > 0.0 => Ok(s),
+        _ => Err(format!("`{text}` is not a positive number of seconds")),
+    }
 }
 
 struct Follow {
@@ -158,6 +176,11 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     options.listen.clone_from(&args.listen);
     options.connect.clone_from(&args.connect);
     options.node_cpus.clone_from(&args.node_cpus);
+    options.zenoh_config = args
+        .zenoh_config
+        .as_ref()
+        .map(|p| std::path::absolute(p).unwrap_or(p.clone()));
+    options.peer_timeout = Duration::from_secs_f64(args.peer_timeout);
     follow_launch(&options, &args.run, &agent.config.name, &world.config)
 }
 
@@ -217,6 +240,8 @@ fn options(
         ready_timeout: Duration::from_secs(30),
         node_cpus: None,
         in_process: false,
+        zenoh_config: None,
+        peer_timeout: lida_node::launcher::DEFAULT_PEER_TIMEOUT,
     })
 }
 

@@ -47,6 +47,10 @@ pub struct NodeArgs {
     /// placement's `spin_us`).
     #[arg(long, default_value_t = lida_transport::frames::DEFAULT_SPIN.as_micros() as u64, value_parser = clap::value_parser!(u64).range(..=lida_node::placement::MAX_SPIN_US))]
     spin_us: u64,
+    /// Seconds the router may stay unreachable: the session's link lease (a shorter partition
+    /// pauses the run and loses nothing). `lida launch` passes its `--peer-timeout`.
+    #[arg(long, default_value_t = 30.0, value_parser = crate::launch::parse_seconds)]
+    peer_timeout: f64,
 }
 
 /// `--frames`: the command line's names of [`FramesMode`].
@@ -103,6 +107,7 @@ pub fn run(args: NodeArgs) -> Result<()> {
         Session::Client => SessionOptions::client(connect),
     };
     session.config_file = args.zenoh_config;
+    session.lease = Some(std::time::Duration::from_secs_f64(args.peer_timeout));
     let wiring = lida_node::wiring::Wiring {
         graph,
         frames: args.frames.into(),

@@ -152,6 +152,10 @@ pub struct RecordArgs {
     /// than drop messages.
     #[arg(long, value_enum, default_value_t = Priority::Background)]
     priority: Priority,
+    /// A Zenoh JSON5 config to start from: credentials (the recorder then joins as a client
+    /// of the router), TLS. `lida launch --zenoh-config` passes its own. docs/distributed.md.
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
 }
 
 /// Runs `lida record` until Ctrl-C (or until the run's environment publishes its report).
@@ -160,7 +164,13 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let mut priority = PriorityControl::start(args.priority);
     // A peer: declarations and tokens reach each node over one direct link, in order, so a
     // node that has seen the recorder's token also knows its subscription.
-    let session = lida_transport::open(&SessionOptions::peer(args.connect.clone()))
+    // With credentials, a client: a peer would take gossiped links it cannot authenticate.
+    let mut options = match args.zenoh_config {
+        Some(_) => SessionOptions::client(args.connect.clone()),
+        None => SessionOptions::peer(args.connect.clone()),
+    };
+    options.config_file.clone_from(&args.zenoh_config);
+    let session = lida_transport::open(&options)
         .with_context(|| format!("connecting to {:?}", args.connect))?;
     let graph = Arc::new(lida_config::graph_or_default(args.graph.as_deref())?.config);
     let recorder = Recorder::create(&args.output, &live_info(&args, graph.clone())?)?;

@@ -135,4 +135,10 @@ pub(crate) fn print_report(name: &str, protocol: &Protocol, report: &RunReport) 
         "{} steps, {} broadcasts, {} reward updates, {} commands unrewarded",
         report.steps_run, report.broadcasts, report.reward_updates, report.missed_updates
     );
+    if report.dropped_messages > 0 {
+        println!(
+            "{} messages dropped from the bus (undecodable, another run's, or out of step)",
+            report.dropped_messages
+        );
+    }
 }

@@ -18,17 +18,22 @@ pub(crate) struct ConnectArgs {
     /// Zenoh endpoint of a launcher's router (default: where `lida launch` listens by default).
     #[arg(long, global = true, default_value = DEFAULT_ENDPOINT)]
     connect: Vec<String>,
+    /// A Zenoh JSON5 config to start from: credentials (e.g. a copy of
+    /// examples/zenoh/viewer-client.json5), TLS. docs/distributed.md.
+    #[arg(long, global = true)]
+    zenoh_config: Option<std::path::PathBuf>,
 }
 
 impl ConnectArgs {
     pub(crate) fn open(&self) -> Result<Session> {
-        let session = lida_transport::open(&SessionOptions::client(self.connect.clone()))
-            .with_context(|| {
-                format!(
-                    "connecting to {:?} (is a `lida launch` running?)",
-                    self.connect
-                )
-            })?;
+        let mut options = SessionOptions::client(self.connect.clone());
+        options.config_file.clone_from(&self.zenoh_config);
+        let session = lida_transport::open(&options).with_context(|| {
+            format!(
+                "connecting to {:?} (is a `lida launch` running?)",
+                self.connect
+            )
+        })?;
         Ok(session)
     }
 }

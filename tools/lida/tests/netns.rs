@@ -1,14 +1,19 @@
 //! Across machines: two hosts as network namespaces joined by a veth pair, `zenohd` on the
 //! first, the environment on the first and every agent module on the second. The run equals
-//! `lida run` with the same seed. Needs root and iproute2 (CI runs as root) and `zenohd` on the
-//! PATH (`.ci/run` installs it). The namespaces, the veth pair and every process are removed at
-//! the end, also when the test fails.
+//! `lida run` with the same seed: through a plain router; through one with logins and an
+//! access-control list (`examples/zenoh/router.json5`: strangers refused, a viewer watches but
+//! cannot put); across a 3 s link drop; and a partition longer than `--peer-timeout` stops the
+//! run naming the unreachable components. Needs root and iproute2 (CI runs as root), `zenohd`
+//! on the PATH (`.ci/run` installs it) and Python's eclipse-zenoh. The namespaces, the veth
+//! pair and every process are removed at the end, also when the test fails.
 
 mod common;
 
-use common::root;
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use common::{root, run_id};
+use std::io::{BufRead, BufReader, Lines};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdout, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 fn ip(args: &[&str]) {
@@ -23,23 +28,30 @@ fn ip(args: &[&str]) {
     );
 }
 
+/// Host pairs made by this test process (each pair's names must be unique on the machine).
+static PAIRS: AtomicU32 = AtomicU32::new(0);
+
 /// Two namespaces `<tag>a` and `<tag>b` with 10.199.<n>.1 and .2 on a veth pair.
 struct Hosts {
     a: String,
     b: String,
+    /// The veth end in `a`.
+    va: String,
     addr_a: String,
     children: Vec<Child>,
 }
 
 impl Hosts {
     fn new() -> Self {
-        let n = std::process::id() % 250 + 1;
-        let tag = format!("lida{}", std::process::id() % 100_000);
+        let id = std::process::id() % 10_000 * 10 + PAIRS.fetch_add(1, Ordering::Relaxed);
+        let n = id % 250 + 1;
+        let tag = format!("lida{id}");
         let (a, b) = (format!("{tag}a"), format!("{tag}b"));
         let (va, vb) = (format!("{tag}va"), format!("{tag}vb"));
         let hosts = Self {
             a: a.clone(),
             b: b.clone(),
+            va: va.clone(),
             addr_a: format!("10.199.{n}.1"),
             children: Vec::new(),
         };
@@ -74,18 +86,197 @@ impl Hosts {
     }
 
     fn spawn(&mut self, ns: &str, program: &str, args: &[String], stdout: Stdio) -> &mut Child {
+        self.spawn_with(ns, program, args, stdout, Stdio::inherit())
+    }
+
+    fn spawn_with(
+        &mut self,
+        ns: &str,
+        program: &str,
+        args: &[String],
+        stdout: Stdio,
+        stderr: Stdio,
+    ) -> &mut Child {
         let child = Command::new("ip")
             .args(["netns", "exec", ns, program])
             .args(args)
             .current_dir(root())
             .env("RUST_LOG", "error")
             .stdout(stdout)
-            .stderr(Stdio::inherit())
+            .stderr(stderr)
             .spawn()
             .unwrap();
         self.children.push(child);
         self.children.last_mut().unwrap()
     }
+
+    /// Takes the veth link between the hosts down or up.
+    fn link(&self, up: bool) {
+        let state = if up { "up" } else { "down" };
+        ip(&["-n", &self.a, "link", "set", &self.va, state]);
+    }
+
+    /// Starts `zenohd` on host a with `examples/zenoh/router.json5` (logins from `users`, the
+    /// ACL) and waits until it listens; returns its endpoint.
+    fn secure_router(&mut self, users: &Path) -> String {
+        let router = format!("tcp/{}:7447", self.addr_a);
+        let args = [
+            "-c".to_string(),
+            "examples/zenoh/router.json5".into(),
+            format!(
+                "--cfg=transport/auth/usrpwd/dictionary_file:{:?}",
+                users.display().to_string()
+            ),
+            format!("--cfg=listen/endpoints:[{:?}]", router),
+        ];
+        let a = self.a.clone();
+        self.spawn(&a, "zenohd", &args, Stdio::null());
+        self.wait_for_port(7447);
+        router
+    }
+
+    /// Waits until something listens on `port` of host a.
+    fn wait_for_port(&self, port: u16) {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let probe = format!("exec 3<>/dev/tcp/{}/{port}", self.addr_a);
+        while !Command::new("ip")
+            .args(["netns", "exec", &self.a, "bash", "-c", &probe])
+            .stderr(Stdio::null())
+            .status()
+            .unwrap()
+            .success()
+        {
+            assert!(Instant::now() < deadline, "zenohd did not listen");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// Starts `lida launch` on host a with the environment there and every agent module on
+    /// host b (started from the command the launcher prints); returns the launcher's index
+    /// and the rest of its standard output.
+    fn launch_two_hosts(
+        &mut self,
+        args: &[String],
+        stderr: Stdio,
+    ) -> (usize, Lines<BufReader<ChildStdout>>) {
+        let placement = std::env::temp_dir().join(format!("lida-{}-two_hosts.toml", self.a));
+        std::fs::write(&placement, TWO_HOSTS).unwrap();
+        let mut launch_args: Vec<String> = ["launch", "--json", "--placement"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        launch_args.push(placement.display().to_string());
+        launch_args.extend_from_slice(args);
+        let a = self.a.clone();
+        let lida = env!("CARGO_BIN_EXE_lida");
+        let launcher = self.spawn_with(&a, lida, &launch_args, Stdio::piped(), stderr);
+        let mut lines = BufReader::new(launcher.stdout.take().unwrap()).lines();
+        let index = self.children.len() - 1;
+        // The launcher prints the command for the other host first.
+        let command = lines.next().unwrap().unwrap();
+        let remote = command
+            .strip_prefix("on host agent-host: ")
+            .unwrap_or_else(|| panic!("{command}"));
+        let mut words = remote.split_whitespace().map(str::to_owned);
+        let program = words.next().unwrap();
+        let args: Vec<String> = words.collect();
+        assert!(
+            args.contains(&"zenoh".to_string()),
+            "frames go over Zenoh across hosts: {remote}"
+        );
+        let b = self.b.clone();
+        self.spawn(&b, &program, &args, Stdio::null());
+        (index, lines)
+    }
+
+    /// Waits up to `seconds` for child `index` to exit; its status.
+    fn wait(&mut self, index: usize, seconds: u64) -> std::process::ExitStatus {
+        let deadline = Instant::now() + Duration::from_secs(seconds);
+        loop {
+            if let Some(status) = self.children[index].try_wait().unwrap() {
+                return status;
+            }
+            assert!(Instant::now() < deadline, "the two-host run did not finish");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Whether child `index` still runs.
+    fn running(&mut self, index: usize) -> bool {
+        self.children[index].try_wait().unwrap().is_none()
+    }
+}
+
+/// The environment on the launcher's host, every agent module on `agent-host`.
+const TWO_HOSTS: &str = "[[process]]\ncomponents = [\"environment\"]\n\n[[process]]\ncomponents = [\"sensory_memory\", \"pam\", \"csm\", \"attention\", \"global_workspace\", \"procedural_memory\", \"action_selection\", \"sms\"]\nhost = \"agent-host\"\n";
+
+/// The logins of a secure router: its dictionary and the two users' client configs, made from
+/// the shipped `examples/zenoh/*-client.json5` with fresh passwords, readable by their owner
+/// only.
+struct Logins {
+    users: PathBuf,
+    lida: PathBuf,
+    viewer: PathBuf,
+    /// User `lida` with a wrong password.
+    wrong: PathBuf,
+}
+
+impl Logins {
+    fn write(dir: &Path) -> Self {
+        use std::os::unix::fs::PermissionsExt;
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos();
+        let password = |user: &str| format!("{user}-{nanos:x}-{}", std::process::id());
+        let private = |name: &str, text: String| {
+            let path = dir.join(name);
+            std::fs::write(&path, text).unwrap();
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
+            path
+        };
+        let client = |template: &str, user: &str, pass: &str| {
+            let text =
+                std::fs::read_to_string(root().join("examples/zenoh").join(template)).unwrap();
+            let placeholder = format!("CHANGE-ME-{user}");
+            assert!(text.contains(&placeholder), "{template} has a placeholder");
+            text.replace(&placeholder, pass)
+        };
+        let (lida, viewer) = (password("lida"), password("viewer"));
+        Self {
+            users: private("users.txt", format!("lida:{lida}\nviewer:{viewer}\n")),
+            lida: private("lida.json5", client("lida-client.json5", "lida", &lida)),
+            viewer: private(
+                "viewer.json5",
+                client("viewer-client.json5", "viewer", &viewer),
+            ),
+            wrong: private("wrong.json5", client("lida-client.json5", "lida", "not-it")),
+        }
+    }
+}
+
+/// `lida run --json` with `args` (and `--trace trace`): the report every placement must give.
+fn reference(args: &[&str], trace: &Path) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_lida"))
+        .args(["run", "--json", "--trace"])
+        .arg(trace)
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// Strings to a command line.
+fn strings(words: &[&str]) -> Vec<String> {
+    words.iter().map(|w| w.to_string()).collect()
+}
+
+/// The report a launcher printed (the rest of its standard output).
+fn report(lines: Lines<BufReader<ChildStdout>>) -> serde_json::Value {
+    let text: String = lines.map(|l| l.unwrap()).collect::<Vec<_>>().join("\n");
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"))
 }
 
 impl Drop for Hosts {
@@ -176,5 +367,185 @@ fn environment_and_agent_on_two_hosts_through_zenohd_give_the_same_run() {
     assert_eq!(
         got, want,
         "two hosts through zenohd give the same run as one process"
+    );
+}
+
+#[test]
+fn nodes_log_in_as_lida_strangers_are_refused_and_a_viewer_watches_but_cannot_put() {
+    let lida = env!("CARGO_BIN_EXE_lida");
+    let dir = tempfile::tempdir().unwrap();
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "300"];
+    let want = reference(&protocol, &dir.path().join("want.jsonl"));
+    let mut hosts = Hosts::new();
+    let logins = Logins::write(dir.path());
+    let router = hosts.secure_router(&logins.users);
+    // No credentials, or a wrong password: refused at the handshake.
+    for config in [None, Some(&logins.wrong)] {
+        let mut args = strings(&["netns", "exec", &hosts.b, lida, "topic", "list"]);
+        args.extend(["--connect".into(), router.clone()]);
+        if let Some(path) = config {
+            args.extend(["--zenoh-config".into(), path.display().to_string()]);
+        }
+        let out = Command::new("ip").args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && stderr.contains("connecting to"),
+            "a client without valid credentials ({config:?}) was let in: {stderr}"
+        );
+    }
+    let run = run_id("acl");
+    let b = hosts.b.clone();
+    let viewer = logins.viewer.display().to_string();
+    let sms_key = format!("lida/{run}/sms/output");
+    let echo = strings(&[
+        "topic",
+        "echo",
+        &sms_key,
+        "--count",
+        "5",
+        "--connect",
+        &router,
+        "--zenoh-config",
+        &viewer,
+    ]);
+    hosts.spawn(&b, lida, &echo, Stdio::piped());
+    let echo_index = hosts.children.len() - 1;
+    let script = root().join("tests/python/forge_as_viewer.py");
+    let forge = [
+        script.display().to_string(),
+        router.clone(),
+        run.clone(),
+        viewer.clone(),
+        logins.lida.display().to_string(),
+    ];
+    let forger = hosts.spawn(&b, "python3", &forge, Stdio::piped());
+    let mut forged = BufReader::new(forger.stdout.take().unwrap()).lines();
+    assert_eq!(forged.next().unwrap().unwrap(), "ready");
+    let trace = dir.path().join("got.jsonl");
+    let mut args = strings(&protocol);
+    args.extend(strings(&["--run-id", &run, "--connect", &router]));
+    args.extend(["--zenoh-config".into(), logins.lida.display().to_string()]);
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    let (launcher, lines) = hosts.launch_two_hosts(&args, Stdio::inherit());
+    let got = report(lines);
+    let status = hosts.wait(launcher, 120);
+    assert!(status.success(), "launcher: {status}");
+    assert_eq!(got, want, "an authenticated two-host run is the same run");
+    assert_eq!(
+        std::fs::read(&trace).unwrap(),
+        std::fs::read(dir.path().join("want.jsonl")).unwrap(),
+        "the viewer's forgeries changed the trace"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&forged.next().unwrap().unwrap()).unwrap();
+    eprintln!("the viewer's forgeries: {summary}");
+    assert!(summary["sent"].as_u64().unwrap() > 0, "{summary}");
+    assert!(summary["genuine"].as_u64().unwrap() > 0, "{summary}");
+    assert_eq!(
+        summary["forged_seen"], 0,
+        "the router let the viewer's puts through: {summary}"
+    );
+    assert!(hosts.wait(echo_index, 10).success());
+    let mut echoed = String::new();
+    std::io::Read::read_to_string(
+        hosts.children[echo_index].stdout.as_mut().unwrap(),
+        &mut echoed,
+    )
+    .unwrap();
+    assert_eq!(echoed.lines().count(), 5, "{echoed}");
+    assert!(
+        echoed.lines().all(|l| l.starts_with(&sms_key)),
+        "the viewer sees the run: {echoed}"
+    );
+}
+
+#[test]
+fn a_three_second_link_drop_pauses_a_lockstep_run_that_then_loses_no_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "600"];
+    let want = reference(&protocol, &dir.path().join("want.jsonl"));
+    let mut hosts = Hosts::new();
+    let logins = Logins::write(dir.path());
+    let router = hosts.secure_router(&logins.users);
+    let trace = dir.path().join("got.jsonl");
+    let mut args = strings(&protocol);
+    args.extend(strings(&[
+        "--run-id",
+        &run_id("drop"),
+        "--connect",
+        &router,
+    ]));
+    args.extend(["--zenoh-config".into(), logins.lida.display().to_string()]);
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    let (launcher, lines) = hosts.launch_two_hosts(&args, Stdio::inherit());
+    // Mid-run: the trace has its first lines.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::metadata(&trace).map_or(0, |m| m.len()) == 0 {
+        assert!(Instant::now() < deadline, "the run did not start");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(
+        hosts.running(launcher),
+        "the run ended before the link drop"
+    );
+    hosts.link(false);
+    std::thread::sleep(Duration::from_secs(3));
+    let paused = hosts.running(launcher);
+    hosts.link(true);
+    assert!(paused, "the run ended while its hosts were apart");
+    let got = report(lines);
+    let status = hosts.wait(launcher, 120);
+    assert!(status.success(), "launcher: {status}");
+    assert_eq!(got, want, "the run after the link drop is the same run");
+    assert_eq!(
+        std::fs::read(&trace).unwrap(),
+        std::fs::read(dir.path().join("want.jsonl")).unwrap(),
+        "the link drop lost or repeated a step"
+    );
+}
+
+#[test]
+fn hosts_apart_longer_than_the_peer_timeout_stop_the_run_naming_the_unreachable_components() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut hosts = Hosts::new();
+    let logins = Logins::write(dir.path());
+    let router = hosts.secure_router(&logins.users);
+    let trace = dir.path().join("got.jsonl");
+    let mut args = strings(&["--seed", "5", "--trials", "2", "--steps", "5000"]);
+    args.extend(strings(&[
+        "--run-id",
+        &run_id("apart"),
+        "--connect",
+        &router,
+    ]));
+    args.extend(strings(&["--peer-timeout", "4"]));
+    args.extend(["--zenoh-config".into(), logins.lida.display().to_string()]);
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    let (launcher, _lines) = hosts.launch_two_hosts(&args, Stdio::piped());
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::metadata(&trace).map_or(0, |m| m.len()) == 0 {
+        assert!(Instant::now() < deadline, "the run did not start");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    hosts.link(false);
+    let status = hosts.wait(launcher, 40);
+    hosts.link(true);
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(
+        hosts.children[launcher].stderr.as_mut().unwrap(),
+        &mut stderr,
+    )
+    .unwrap();
+    assert!(!status.success(), "the run went on without its agent");
+    assert!(
+        stderr.contains("unreachable") && stderr.contains("4 s"),
+        "{stderr}"
+    );
+    for component in ["sensory_memory", "pam", "sms"] {
+        assert!(stderr.contains(component), "{component} named: {stderr}");
+    }
+    assert!(
+        !stderr.contains("environment,") && !stderr.contains(": environment"),
+        "the environment's host was reachable: {stderr}"
     );
 }

@@ -171,6 +171,7 @@ pub(super) fn recorder_args(
         .into_iter()
         .chain(shm.then(|| "--shm-frames".to_owned()))
         .chain(graph_args(options))
+        .chain(zenoh_config_args(options))
         .collect();
     // Ports carried over shared memory: read there too, so that the nodes' Zenoh
     // publications of them have no subscriber to send to.
@@ -220,6 +221,11 @@ pub(super) fn node_args(
         args.extend(["--shm-peers".to_owned(), peers.join(",")]);
     }
     args.extend(graph_args(options));
+    args.extend(zenoh_config_args(options));
+    args.extend([
+        "--peer-timeout".to_owned(),
+        options.peer_timeout.as_secs_f64().to_string(),
+    ]);
     if let Some(us) = spin_us {
         args.extend(["--spin-us".to_owned(), us.to_string()]);
     }
@@ -232,5 +238,14 @@ fn graph_args(options: &LaunchOptions) -> Vec<String> {
         .graph_file
         .iter()
         .flat_map(|f| ["--graph".to_owned(), f.display().to_string()])
+        .collect()
+}
+
+/// `--zenoh-config FILE` when the run's sessions have a config (credentials, TLS).
+fn zenoh_config_args(options: &LaunchOptions) -> Vec<String> {
+    options
+        .zenoh_config
+        .iter()
+        .flat_map(|f| ["--zenoh-config".to_owned(), f.display().to_string()])
         .collect()
 }

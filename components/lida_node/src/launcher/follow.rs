@@ -4,6 +4,7 @@
 use super::children::Children;
 use super::{LAUNCHER, LaunchError, LaunchEvent, LaunchObserver, LaunchOptions};
 use crate::environment::TrialEnd;
+use crate::gate::{Dropped, Gate};
 use lida_graph::{ComponentKind, ports};
 use lida_runtime::{Protocol, RunReport};
 use lida_transport::{TransportError, decode, encode, keys};
@@ -82,6 +83,14 @@ struct Follower<'a> {
     outputs: u64,
     /// The keys its events arrive on (for error messages).
     keys: FollowKeys,
+    /// Where they arrive.
+    rx: &'a mpsc::Receiver<LaunchEvent>,
+    /// Which SMS outputs are the run's (the trace and progress show those only).
+    gate: Gate,
+    /// The trial whose end is due next.
+    next_trial: u32,
+    /// Messages dropped: undecodable, another run's, out of step.
+    dropped: Dropped,
 }
 
 /// The keys of the messages the launcher follows, in the run's graph.
@@ -123,6 +132,9 @@ pub(super) fn follow(
         waiting.push("recorder");
     }
     let deadline = Instant::now() + options.ready_timeout;
+    let dropped = Dropped::default();
+    let mut gate = Gate::new(options.protocol.run_id.as_str(), 1, false, dropped.clone());
+    gate.start(&options.protocol);
     let mut follower = Follower {
         options,
         session,
@@ -132,6 +144,10 @@ pub(super) fn follow(
         drain: Drain::new(&options.protocol),
         outputs: 0,
         keys: FollowKeys::of(options),
+        rx,
+        gate,
+        next_trial: 0,
+        dropped,
     };
     let mut phase = Phase::Starting {
         waiting,
@@ -139,7 +155,10 @@ pub(super) fn follow(
     };
     loop {
         phase = match phase {
-            Phase::Draining { report, since } if follower.drain.over(follower.outputs, since) => {
+            Phase::Draining { mut report, since }
+                if follower.drain.over(follower.outputs, since) =>
+            {
+                report.dropped_messages = follower.dropped.total();
                 return Ok(report);
             }
             phase => phase,
@@ -204,6 +223,9 @@ impl Follower<'_> {
                 }
             }
             (phase, LaunchEvent::Alive(_)) => phase,
+            (_, LaunchEvent::Dead(name)) if self.is_remote(&name) => {
+                return Err(self.unreachable(name));
+            }
             (_, LaunchEvent::Dead(name)) if name != LAUNCHER && name != "recorder" => {
                 let status = children
                     .exited()
@@ -218,35 +240,102 @@ impl Follower<'_> {
             (phase, LaunchEvent::Dead(_)) => phase,
             (phase, LaunchEvent::Sms(bytes)) => self.on_sms(phase, &bytes),
             (phase, LaunchEvent::Trial(bytes)) => {
-                match decode::<TrialEnd>(&self.keys.trial, &bytes) {
-                    Ok(end) => self.observer.on_trial(&end),
-                    Err(e) => tracing::error!("dropped a message: {e}"),
-                }
+                self.on_trial(&bytes);
                 phase
             }
-            (phase, LaunchEvent::Report(bytes)) => match decode(&self.keys.report, &bytes) {
-                Ok(report) => Phase::Draining {
-                    report,
-                    since: Instant::now(),
-                },
-                Err(e) => {
-                    tracing::error!("dropped a message: {e}");
-                    phase
-                }
-            },
+            (Phase::Running, LaunchEvent::Report(bytes)) => self.on_report(&bytes),
+            (phase, LaunchEvent::Report(_)) => {
+                self.dropped
+                    .count("a report before the start or after the run's");
+                phase
+            }
             (phase, LaunchEvent::Stats(_)) => phase,
         })
     }
 
-    /// An SMS output: counted and shown; in free-run, draining waits for quiet from now on.
+    /// Whether component `name` runs on another host than the launcher's.
+    fn is_remote(&self, name: &str) -> bool {
+        self.options
+            .placement
+            .host_of(name)
+            .is_some_and(|host| host != "local")
+    }
+
+    /// A remote component's token went away: its host was unreachable for longer than the
+    /// lease every session announces (the peer timeout), or it died. The other components of
+    /// unreachable hosts go within moments: they are gathered for a second to name them all.
+    fn unreachable(&self, first: String) -> LaunchError {
+        let mut components = vec![first];
+        let until = Instant::now() + Duration::from_secs(1);
+        while let Some(left) = until.checked_duration_since(Instant::now()) {
+            match self.rx.recv_timeout(left) {
+                Ok(LaunchEvent::Dead(name)) if self.is_remote(&name) => components.push(name),
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+        components.sort_by_key(|c| self.options.graph.names().position(|n| n == c));
+        LaunchError::Unreachable {
+            components: components.join(", "),
+            seconds: self.options.peer_timeout.as_secs_f64(),
+        }
+    }
+
+    /// A trial's end, shown if it is the one due (the closing cycle of the next trial).
+    fn on_trial(&mut self, bytes: &[u8]) {
+        let key = &self.keys.trial;
+        let steps = self.options.protocol.steps;
+        match decode::<TrialEnd>(key, bytes) {
+            Ok(end)
+                if end.stamp.run_id == self.options.protocol.run_id
+                    && (end.stamp.trial, end.stamp.step) == (self.next_trial, steps)
+                    && end.stamp.closing =>
+            {
+                self.next_trial += 1;
+                self.observer.on_trial(&end);
+            }
+            Ok(end) => self.dropped.count(format_args!(
+                "`{key}`: trial {} step {} is not the end due (trial {})",
+                end.stamp.trial, end.stamp.step, self.next_trial
+            )),
+            Err(e) => self.dropped.count(e),
+        }
+    }
+
+    /// The run's report, if it is one of this run's length.
+    fn on_report<'p>(&mut self, bytes: &[u8]) -> Phase<'p> {
+        let trials = self.options.protocol.trials as usize;
+        match decode::<RunReport>(&self.keys.report, bytes) {
+            Ok(report) if report.trials.len() == trials => Phase::Draining {
+                report,
+                since: Instant::now(),
+            },
+            Ok(report) => {
+                let key = &self.keys.report;
+                let got = report.trials.len();
+                self.dropped.count(format_args!(
+                    "`{key}`: {got} trials, not the run's {trials}"
+                ));
+                Phase::Running
+            }
+            Err(e) => {
+                self.dropped.count(e);
+                Phase::Running
+            }
+        }
+    }
+
+    /// An SMS output: counted and shown if it is the run's cycle due; in free-run, draining
+    /// waits for quiet from now on.
     fn on_sms<'p>(&mut self, phase: Phase<'p>, bytes: &[u8]) -> Phase<'p> {
-        match decode(&self.keys.sms, bytes) {
-            Ok(cycle) => {
+        match decode::<lida_core::SmsCycle>(&self.keys.sms, bytes) {
+            Ok(cycle) if self.gate.admit(0, &cycle.stamp, &self.keys.sms) => {
                 self.outputs += 1;
                 self.observer.on_sms(&cycle);
             }
+            Ok(_) => return phase,
             Err(e) => {
-                tracing::error!("dropped a message: {e}");
+                self.dropped.count(e);
                 return phase;
             }
         }

@@ -70,7 +70,17 @@ pub struct LaunchOptions {
     /// Run the placement's (single, local) process in this process, on threads, instead of
     /// as a `lida node` child: `lida run` of a graph with external components.
     pub in_process: bool,
+    /// A Zenoh JSON5 config for the launcher's session and its children's (credentials, TLS:
+    /// docs/distributed.md); with one, every session is a client of the router.
+    pub zenoh_config: Option<PathBuf>,
+    /// How long a remote host may stay unreachable before the run stops naming its
+    /// components: every session's link lease (a shorter partition pauses the run and loses
+    /// nothing).
+    pub peer_timeout: Duration,
 }
+
+/// How long hosts may stay apart before a run stops, unless `--peer-timeout` says otherwise.
+pub const DEFAULT_PEER_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Follows a launched run.
 pub trait LaunchObserver {
@@ -119,6 +129,17 @@ pub enum LaunchError {
         component: String,
         /// Its exit status, if known.
         status: String,
+    },
+    /// Components on other hosts became unreachable for longer than the peer timeout (or
+    /// died there).
+    #[error(
+        "unreachable for more than the peer timeout ({seconds} s), or dead: {components} (their host's link to the router is down, or they exited)"
+    )]
+    Unreachable {
+        /// Which, comma-separated.
+        components: String,
+        /// The peer timeout.
+        seconds: f64,
     },
     /// A child exited with an error after the run.
     #[error("process `{components}` exited with {status}")]
@@ -170,11 +191,20 @@ pub(super) fn command_source(graph: &Graph) -> PortRef {
 /// Opens the embedded router at `listen`, or at [`DEFAULT_ENDPOINT`], or at a free port if that
 /// one is taken; returns it with the endpoint it listens on.
 pub fn open_router(listen: Option<&str>) -> Result<(Session, String), TransportError> {
+    open_router_leased(listen, None)
+}
+
+/// [`open_router`], announcing `lease` (`None`: Zenoh's default).
+fn open_router_leased(
+    listen: Option<&str>,
+    lease: Option<Duration>,
+) -> Result<(Session, String), TransportError> {
     let options = |endpoint: &str| SessionOptions {
         mode: Mode::Router,
         listen: vec![endpoint.to_owned()],
         connect: Vec::new(),
         config_file: None,
+        lease,
     };
     if let Some(endpoint) = listen {
         // The nodes are told this endpoint: "port 0" becomes the port the router listens on.
@@ -216,12 +246,18 @@ pub fn launch(
     let started = Instant::now();
     let run = options.protocol.run_id.as_str().to_owned();
     let (session, endpoint) = match &options.connect {
-        // An existing router (e.g. zenohd for a multi-host run): join it as a peer.
-        Some(router) => (
-            lida_transport::open(&SessionOptions::peer(vec![router.clone()]))?,
-            router.clone(),
-        ),
-        None => open_router(options.listen.as_deref())?,
+        // An existing router (e.g. zenohd for a multi-host run): join it as a peer (as a
+        // client with credentials: a peer would take gossiped links it cannot authenticate).
+        Some(router) => {
+            let mut session = match options.zenoh_config {
+                Some(_) => SessionOptions::client(vec![router.clone()]),
+                None => SessionOptions::peer(vec![router.clone()]),
+            };
+            session.config_file.clone_from(&options.zenoh_config);
+            session.lease = Some(options.peer_timeout);
+            (lida_transport::open(&session)?, router.clone())
+        }
+        None => open_router_leased(options.listen.as_deref(), Some(options.peer_timeout))?,
     };
     let (tx, rx) = mpsc::channel();
     let _presence = LauncherPresence::declare(&session, &run, tx.clone())?;
@@ -264,7 +300,9 @@ pub fn launch(
     if let Some((components, status)) = failures.into_iter().next() {
         return Err(LaunchError::ChildFailed { components, status });
     }
+    let mut report = report;
     let stats = collect_stats(&options.graph, &rx);
+    report.dropped_messages += stats.iter().map(|s| s.dropped).sum::<u64>();
     Ok(Launched { report, stats })
 }
 
@@ -375,7 +413,11 @@ fn start_children(
         .processes
         .iter()
         .all(|p| p.host == "local");
-    let session_role = if local { "peer" } else { "client" };
+    let session_role = if local && options.zenoh_config.is_none() {
+        "peer"
+    } else {
+        "client"
+    };
     let mut children = Children::default();
     let mut cpus = CpuPlan::new(
         &allowed_cpus(),
@@ -431,8 +473,13 @@ fn collect_stats(graph: &Graph, rx: &mpsc::Receiver<LaunchEvent>) -> Vec<NodeSta
         .filter(|i| i.kind().is_some())
         .count();
     while stats.len() < builtins && Instant::now() < deadline {
+        // One per built-in component of the graph: anything else on a stats key is a stranger's.
         if let Ok(LaunchEvent::Stats(bytes)) = rx.recv_timeout(Duration::from_millis(20))
             && let Ok(s) = decode::<NodeStats>(ports::STATS_PORT, &bytes)
+            && graph
+                .instance(&s.component)
+                .is_some_and(|i| i.kind().is_some())
+            && !stats.iter().any(|t: &NodeStats| t.component == s.component)
         {
             stats.push(s);
         }

@@ -331,6 +331,8 @@ fn lockstep_options(agent: &Path, world: &Path, steps: u32) -> Result<LaunchOpti
         ready_timeout: Duration::from_secs(30),
         node_cpus: None,
         in_process: false,
+        zenoh_config: None,
+        peer_timeout: lida_node::launcher::DEFAULT_PEER_TIMEOUT,
     })
 }
 

@@ -105,6 +105,8 @@ fn on_the_bus(agent: &Path, world: &Path, graph_file: Option<&Path>) -> Result<f
         ready_timeout: std::time::Duration::from_secs(30),
         node_cpus: None,
         in_process: true,
+        zenoh_config: None,
+        peer_timeout: lida_node::launcher::DEFAULT_PEER_TIMEOUT,
     };
     let started = Instant::now();
     let launched = launch(&options, &mut (), &AtomicBool::new(false))?;
