@@ -393,28 +393,9 @@ pub fn run_component(
         .transpose()?;
     // Cycles run in the callback that delivers the last missing input: no thread hand-off
     // on the critical path.
-    let state = std::sync::Arc::new(std::sync::Mutex::new(Lockstep {
-        adapter: None,
-        queues: vec![VecDeque::new(); instance.inputs.len()],
-        types: instance
-            .inputs
-            .iter()
-            .map(|i| input_type(&i.message))
-            .collect(),
-        shm,
-        publisher,
-        output_key,
-        switches,
-        failed: false,
-        processed: 0,
-        missed: 0,
-        gate: Gate::new(run, instance.inputs.len(), true, dropped.clone()),
-        input_keys: instance
-            .inputs
-            .iter()
-            .map(|i| key_of(run, &i.from))
-            .collect(),
-    }));
+    let outputs = (shm, publisher, output_key);
+    let state = Lockstep::new(run, instance, outputs, switches, &dropped);
+    let state = std::sync::Arc::new(std::sync::Mutex::new(state));
     let sink = cycle_sink(&state, &tx);
     let _inputs = subscribe_inputs(session, run, instance, &sink, wiring, &dropped)?;
     let shm_frames = instance
@@ -491,6 +472,43 @@ struct Lockstep {
 }
 
 impl Lockstep {
+    /// The state of `instance` of `run` before the start, publishing on `outputs` (shared
+    /// memory, Zenoh, its key); its gate counts drops in `dropped`.
+    fn new(
+        run: &str,
+        instance: &Instance,
+        (shm, publisher, output_key): (
+            Option<ShmPublisher>,
+            zenoh::pubsub::Publisher<'static>,
+            String,
+        ),
+        switches: Option<SwitchDesk>,
+        dropped: &Dropped,
+    ) -> Self {
+        Self {
+            adapter: None,
+            queues: vec![VecDeque::new(); instance.inputs.len()],
+            types: instance
+                .inputs
+                .iter()
+                .map(|i| input_type(&i.message))
+                .collect(),
+            shm,
+            publisher,
+            output_key,
+            switches,
+            failed: false,
+            processed: 0,
+            missed: 0,
+            gate: Gate::new(run, instance.inputs.len(), true, dropped.clone()),
+            input_keys: instance
+                .inputs
+                .iter()
+                .map(|i| key_of(run, &i.from))
+                .collect(),
+        }
+    }
+
     /// The run started: the gate learns its cycles, and what each input held until now passes
     /// it again, in order.
     fn start_gate(&mut self, protocol: &Protocol) {

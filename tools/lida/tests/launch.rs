@@ -543,11 +543,11 @@ fn garbage_on_the_bus_is_reported_and_dropped_and_changes_nothing() {
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     assert!(sent > 0);
     let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
-    assert_eq!(
-        json(&ok(out, "launch with garbage")),
-        json(&expect),
-        "garbage changed the run"
-    );
+    let mut got = json(&ok(out, "launch with garbage"));
+    // The report counts what it dropped (and has the field only then).
+    let dropped = got.as_object_mut().unwrap().remove("dropped_messages");
+    assert!(dropped.and_then(|d| d.as_u64()).is_some_and(|d| d > 0));
+    assert_eq!(got, json(&expect), "garbage changed the run");
     assert!(
         stderr.contains("dropped a message") && stderr.contains("/pam/percept"),
         "the error names the key: {stderr}"
