@@ -2,9 +2,9 @@
 //! first, the environment on the first and every agent module on the second. The run equals
 //! `lida run` with the same seed: through a plain router; through one with logins and an
 //! access-control list (`examples/zenoh/router.json5`: strangers refused, a viewer watches but
-//! cannot put); across a 3 s link drop; and a partition longer than `--peer-timeout` stops the
+//! cannot put), also over TLS; across a 3 s link drop; and a partition longer than `--peer-timeout` stops the
 //! run naming the unreachable components. Needs root and iproute2 (CI runs as root), `zenohd`
-//! on the PATH (`.ci/run` installs it) and Python's eclipse-zenoh. The namespaces, the veth
+//! on the PATH (`.ci/run` installs it), `openssl` and Python's eclipse-zenoh. The namespaces, the veth
 //! pair and every process are removed at the end, also when the test fails.
 
 mod common;
@@ -135,6 +135,35 @@ impl Hosts {
         router
     }
 
+    /// Starts `zenohd` on host a as [`Hosts::secure_router`] does, listening on TLS only with
+    /// the key and certificate in `tls` (`router-key.pem`, `router-cert.pem`); returns its
+    /// endpoint.
+    fn secure_tls_router(&mut self, users: &Path, tls: &Path) -> String {
+        let router = format!("tls/{}:7448", self.addr_a);
+        let file = |name: &str| format!("{:?}", tls.join(name).display().to_string());
+        let args = [
+            "-c".to_string(),
+            "examples/zenoh/router.json5".into(),
+            format!(
+                "--cfg=transport/auth/usrpwd/dictionary_file:{:?}",
+                users.display().to_string()
+            ),
+            format!("--cfg=listen/endpoints:[{:?}]", router),
+            format!(
+                "--cfg=transport/link/tls/listen_private_key:{}",
+                file("router-key.pem")
+            ),
+            format!(
+                "--cfg=transport/link/tls/listen_certificate:{}",
+                file("router-cert.pem")
+            ),
+        ];
+        let a = self.a.clone();
+        self.spawn(&a, "zenohd", &args, Stdio::null());
+        self.wait_for_port(7448);
+        router
+    }
+
     /// Waits until something listens on `port` of host a.
     fn wait_for_port(&self, port: u16) {
         let deadline = Instant::now() + Duration::from_secs(30);
@@ -253,6 +282,77 @@ impl Logins {
             wrong: private("wrong.json5", client("lida-client.json5", "lida", "not-it")),
         }
     }
+}
+
+/// A test CA in `dir` (`ca.pem`) and the router's key and certificate for `address`, signed by
+/// it (`router-key.pem`, `router-cert.pem`), made with `openssl`.
+fn tls_files(dir: &Path, address: &str) {
+    let openssl = |args: &[&str]| {
+        let out = Command::new("openssl")
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .expect("openssl is installed");
+        assert!(
+            out.status.success(),
+            "openssl {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let (days, rsa) = (["-days", "2"], ["-newkey", "rsa:2048", "-nodes"]);
+    openssl(
+        &[
+            &["req", "-x509"][..],
+            &rsa,
+            &days,
+            &["-keyout", "ca.key", "-out", "ca.pem"],
+            &["-subj", "/CN=lida test CA"],
+        ]
+        .concat(),
+    );
+    openssl(
+        &[
+            &["req"][..],
+            &rsa,
+            &[
+                "-keyout",
+                "router-key.pem",
+                "-out",
+                "router.csr",
+                "-subj",
+                "/CN=router",
+            ],
+        ]
+        .concat(),
+    );
+    std::fs::write(
+        dir.join("san.ext"),
+        format!("subjectAltName=IP:{address}\n"),
+    )
+    .unwrap();
+    openssl(
+        &[
+            &[
+                "x509",
+                "-req",
+                "-in",
+                "router.csr",
+                "-CA",
+                "ca.pem",
+                "-CAkey",
+                "ca.key",
+            ][..],
+            &[
+                "-CAcreateserial",
+                "-out",
+                "router-cert.pem",
+                "-extfile",
+                "san.ext",
+            ],
+            &days,
+        ]
+        .concat(),
+    );
 }
 
 /// `lida run --json` with `args` (and `--trace trace`): the report every placement must give.
@@ -548,4 +648,49 @@ fn hosts_apart_longer_than_the_peer_timeout_stop_the_run_naming_the_unreachable_
         !stderr.contains("environment,") && !stderr.contains(": environment"),
         "the environment's host was reachable: {stderr}"
     );
+}
+
+#[test]
+fn an_authenticated_two_host_run_over_tls_is_the_same_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "60"];
+    let want = reference(&protocol, &dir.path().join("want.jsonl"));
+    let mut hosts = Hosts::new();
+    let logins = Logins::write(dir.path());
+    tls_files(dir.path(), &hosts.addr_a.clone());
+    let router = hosts.secure_tls_router(&logins.users, dir.path());
+    // The lida user's client config with the CA that signed the router's certificate.
+    let ca = dir.path().join("ca.pem").display().to_string();
+    let lida = std::fs::read_to_string(&logins.lida).unwrap();
+    let tls_client = dir.path().join("lida-tls.json5");
+    std::fs::write(
+        &tls_client,
+        lida.replacen(
+            "link: {",
+            &format!("link: {{ tls: {{ root_ca_certificate: {ca:?} }},"),
+            1,
+        ),
+    )
+    .unwrap();
+    // Without the CA the router's certificate is not trusted: no session.
+    let lida_exe = env!("CARGO_BIN_EXE_lida");
+    let mut list = strings(&["netns", "exec", &hosts.b, lida_exe, "topic", "list"]);
+    list.extend(strings(&["--connect", &router, "--zenoh-config"]));
+    let out = Command::new("ip")
+        .args(&list)
+        .arg(&logins.lida)
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success(),
+        "a client that does not trust the certificate got in"
+    );
+    let mut args = strings(&protocol);
+    args.extend(strings(&["--run-id", &run_id("tls"), "--connect", &router]));
+    args.extend(["--zenoh-config".into(), tls_client.display().to_string()]);
+    let (launcher, lines) = hosts.launch_two_hosts(&args, Stdio::inherit());
+    let got = report(lines);
+    let status = hosts.wait(launcher, 120);
+    assert!(status.success(), "launcher: {status}");
+    assert_eq!(got, want, "over TLS, the same run");
 }
