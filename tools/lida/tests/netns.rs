@@ -2,10 +2,11 @@
 //! first, the environment on the first and every agent module on the second. The run equals
 //! `lida run` with the same seed: through a plain router; through one with logins and an
 //! access-control list (`examples/zenoh/router.json5`: strangers refused, a viewer watches but
-//! cannot put), also over TLS; across a 3 s link drop; and a partition longer than `--peer-timeout` stops the
-//! run naming the unreachable components. Needs root and iproute2 (CI runs as root), `zenohd`
-//! on the PATH (`.ci/run` installs it), `openssl` and Python's eclipse-zenoh. The namespaces, the veth
-//! pair and every process are removed at the end, also when the test fails.
+//! cannot put), also over TLS; across a 3 s link drop; and a partition longer than
+//! `--peer-timeout` stops the run naming the unreachable components. Needs root and iproute2
+//! (CI runs as root), `zenohd` on the PATH (`.ci/run` installs it), `openssl` and Python's
+//! eclipse-zenoh. The namespaces, the veth pair and every process are removed at the end, also
+//! when the test fails.
 
 mod common;
 
