@@ -21,6 +21,7 @@ mod background;
 pub mod foxglove;
 mod inspect;
 mod live;
+mod paths;
 pub mod readable;
 mod recorder;
 mod route;
@@ -33,6 +34,7 @@ pub use live::{
     DRAIN_PERIOD, FrameSource, LiveError, LiveFrame, LiveRecorder, PortSource, QUIET_AFTER_REPORT,
     RawSubsteps, SourceError,
 };
+pub use paths::{RecordedPaths, TrialPaths, read_paths};
 pub use recorder::{RecordError, Recorder, RunInfo};
 pub use route::{PortId, Route, Routes};
 pub use schemas::{Drawing, drawing_schema, schema_of};

@@ -95,7 +95,7 @@ struct Recording {
 
 /// The `lida.run` metadata of a recording (from its summary, or for one the recorder did not
 /// finish from its whole records), and where such a recording's whole records end.
-fn run_metadata(
+pub(crate) fn run_metadata(
     path: &Path,
     bytes: &[u8],
 ) -> Result<(BTreeMap<String, String>, Option<Cut>), String> {

@@ -13,6 +13,7 @@
 //! - [`synthetic`]: a database of any size, for `lida bench --report`.
 
 pub mod analysis;
+pub mod arena;
 pub mod chart;
 pub mod db;
 pub mod figures;

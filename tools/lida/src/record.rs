@@ -15,7 +15,7 @@ use lida_record::{
 use lida_runtime::Protocol;
 use lida_transport::frames::{FLAG_CYCLE, RawFrame};
 use lida_transport::{SessionOptions, keys};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -59,11 +59,55 @@ pub struct InspectArgs {
     /// Print as JSON.
     #[arg(long)]
     json: bool,
+    /// Also draw one trial top down into this PNG: the arena, each box's path from its start
+    /// (outline) to its end (filled) and the robot's (grey disc to black disc).
+    #[arg(long, value_name = "PNG")]
+    plot: Option<PathBuf>,
+    /// The trial `--plot` draws (from 0, as in stamps; default: the last recorded).
+    #[arg(long, requires = "plot")]
+    trial: Option<u32>,
+}
+
+/// Draws one trial of the recording `file` into `png` (`lida inspect --plot`).
+fn plot_trial(file: &Path, png: &Path, trial: Option<u32>) -> Result<()> {
+    let paths = lida_record::read_paths(file).map_err(|e| anyhow!(e))?;
+    let chosen = match trial {
+        Some(t) => paths.trial(t).ok_or_else(|| {
+            let there: Vec<String> = paths.trials.iter().map(|t| t.trial.to_string()).collect();
+            anyhow!(
+                "{}: no frames of trial {t} (trials recorded: {})",
+                file.display(),
+                there.join(", ")
+            )
+        })?,
+        None => paths
+            .trials
+            .last()
+            .ok_or_else(|| anyhow!("{}: no trial recorded", file.display()))?,
+    };
+    let title = format!(
+        "run {}, trial {} ({} cycles)",
+        paths.run_id,
+        chosen.trial,
+        chosen.robot.len()
+    );
+    let picture = lida_report::arena::ArenaPicture {
+        world: &paths.world,
+        robot: &chosen.robot,
+        boxes: &chosen.boxes,
+        title: &title,
+    };
+    lida_report::arena::draw_arena(png, &picture)?;
+    eprintln!("drew trial {} into {}", chosen.trial, png.display());
+    Ok(())
 }
 
 /// Runs `lida inspect`.
 pub fn inspect(args: InspectArgs) -> Result<()> {
     let report = lida_record::inspect(&args.file).map_err(|e| anyhow!(e))?;
+    if let Some(png) = &args.plot {
+        plot_trial(&args.file, png, args.trial)?;
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());

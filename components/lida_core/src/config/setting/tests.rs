@@ -129,7 +129,11 @@ fn every_path_of_the_table_sets_its_field() {
     assert!(!off.robot.sensors[0].enabled);
     let short = set(&w, "robot.sensor.*.range_m", n(0.1)).unwrap();
     assert_eq!(short.robot.sensors[0].range_m, Some(0.1));
-    assert_eq!(all_paths(&w).len(), 4 * 3 + 4 + 2 * 2 + 2 * 2);
+    assert_eq!(
+        set(&w, "box.left.ground_friction", n(0.3)).unwrap().boxes[0].ground_friction,
+        0.3
+    );
+    assert_eq!(all_paths(&w).len(), 5 * 3 + 4 + 2 * 2 + 2 * 2);
 }
 
 #[test]
