@@ -63,6 +63,14 @@ pub enum DbError {
     /// A seed does not fit SQLite's integers.
     #[error("seed {0} does not fit a 64-bit signed integer")]
     Seed(u64),
+    /// A database that cannot be merged into this one (see [`crate::merge`]).
+    #[error("cannot merge {}: {why}", shard.display())]
+    NotMergeable {
+        /// The database refused.
+        shard: std::path::PathBuf,
+        /// Why.
+        why: String,
+    },
 }
 
 /// A cell's runs so far, summed up (what `lida sweep` prints at its end).
@@ -80,7 +88,7 @@ pub struct CellMeans {
 
 /// An open results database.
 pub struct ResultsDb {
-    conn: Connection,
+    pub(crate) conn: Connection,
 }
 
 impl ResultsDb {
@@ -277,19 +285,19 @@ impl ResultsDb {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::grid::CellSpec;
     use lida_runtime::TrialReport;
     use std::collections::BTreeMap;
 
-    const PLAN: RunPlan = RunPlan {
+    pub(crate) const PLAN: RunPlan = RunPlan {
         trials: 2,
         steps: 10,
         sample_every: 5,
     };
 
-    fn cell(label: &str) -> CellSpec {
+    pub(crate) fn cell(label: &str) -> CellSpec {
         CellSpec {
             cell: 0,
             label: label.into(),
@@ -300,7 +308,7 @@ mod tests {
         }
     }
 
-    fn outcome() -> RunOutcome {
+    pub(crate) fn outcome() -> RunOutcome {
         let trial = |k: u32| {
             let mut t = TrialReport {
                 trial: k,

@@ -8,7 +8,10 @@
 //! error names the sweep file's line. Each (cell, seed) runs in process ([`measure`]) and its
 //! results go to SQLite ([`db`]) in one transaction, so a sweep resumes where it stopped.
 //!
-//! This crate does not schedule the runs: the `lida` command runs them on a thread pool.
+//! A sweep splits into shards ([`shard`]: `--shard i/N`) whose databases [`merge`] joins.
+//!
+//! This crate does not schedule the runs: the `lida` command runs them on a thread pool or
+//! hands them to workers over Zenoh.
 
 // Config errors happen once, at start-up, and carry file, line and field.
 #![allow(clippy::result_large_err)]
@@ -16,11 +19,16 @@
 pub mod db;
 pub mod grid;
 pub mod measure;
+pub mod merge;
+pub mod remote;
+pub mod shard;
 pub mod spec;
 
 pub use db::{CellMeans, DbError, ResultsDb};
 pub use grid::{CellSpec, Target};
 pub use measure::{FsmTrial, RunOutcome, RunPlan, run_one};
+pub use merge::Merged;
+pub use shard::Shard;
 pub use spec::{SweepFile, SweepSpec};
 
 use lida_config::ConfigError;

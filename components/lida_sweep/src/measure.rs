@@ -5,12 +5,12 @@
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{MotorCommand, RewardEvent, RunId};
 use lida_runtime::{Observer, Protocol, RunError, RunReport, TrialReport, run_in_process};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// One FSM in one trial.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FsmTrial {
     /// Mean learning rate of its reward updates in the trial (none without updates).
     pub mean_beta: Option<f64>,
@@ -23,7 +23,7 @@ pub struct FsmTrial {
 }
 
 /// Everything a run gives the results.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RunOutcome {
     /// The run's report.
     pub report: RunReport,
@@ -36,7 +36,7 @@ pub struct RunOutcome {
 }
 
 /// The protocol of one sweep run.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RunPlan {
     /// Trials.
     pub trials: u32,

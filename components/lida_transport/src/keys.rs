@@ -31,6 +31,41 @@ pub fn run_all(run: &str) -> String {
 /// `lida/*/alive/*`: every component of every run (for `lida graph` and `lida topic`).
 pub const ALL_ALIVE: &str = "lida/*/alive/*";
 
+/// The chunk after [`ROOT`] of every key of sweep workers (`lida sweep --workers`, `lida
+/// worker`): it stands where a run id stands, and `lida/sweep/alive/*` is never declared, so
+/// workers never show as a run's components.
+pub const SWEEP: &str = "sweep";
+
+/// `lida/sweep/worker/<worker>/<slots>`: a sweep worker's liveliness token, naming the worker
+/// and how many runs it takes at once. `worker` obeys [`check_run_id`].
+pub fn worker_alive(worker: &str, slots: usize) -> String {
+    format!("{ROOT}/{SWEEP}/worker/{worker}/{slots}")
+}
+
+/// `lida/sweep/worker/*/*`: every sweep worker's liveliness token.
+pub const ALL_WORKERS: &str = "lida/sweep/worker/*/*";
+
+/// The worker and its slots that a key of [`worker_alive`] names.
+pub fn parse_worker_alive(key: &str) -> Option<(&str, usize)> {
+    let rest = key.strip_prefix(ROOT)?.strip_prefix('/')?;
+    let rest = rest.strip_prefix(SWEEP)?.strip_prefix("/worker/")?;
+    let (worker, slots) = rest.split_once('/')?;
+    let slots = slots.parse().ok().filter(|&s| s > 0)?;
+    valid_chunk(worker).then_some((worker, slots))
+}
+
+/// `lida/sweep/job/<worker>`: the runs handed to one worker (each worker its own key, so a
+/// job reaches exactly one).
+pub fn worker_jobs(worker: &str) -> String {
+    format!("{ROOT}/{SWEEP}/job/{worker}")
+}
+
+/// `lida/sweep/result/<sweep>`: the workers' replies to one sweep (each `lida sweep
+/// --workers` its own id, obeying [`check_run_id`]).
+pub fn sweep_results(sweep: &str) -> String {
+    format!("{ROOT}/{SWEEP}/result/{sweep}")
+}
+
 /// Splits `lida/<run>/<component>/<port...>` into its parts.
 pub fn parse(key: &str) -> Option<(&str, &str, &str)> {
     let rest = key.strip_prefix(ROOT)?.strip_prefix('/')?;
@@ -110,6 +145,23 @@ mod tests {
         assert_eq!(parse("lida/r1/sms/output"), Some(("r1", "sms", "output")));
         assert_eq!(parse("other/r1/sms/output"), None);
         assert!(valid_chunk("run-42") && !valid_chunk("a/b") && !valid_chunk(""));
+    }
+
+    #[test]
+    fn a_workers_token_names_it_and_its_slots() {
+        let key = worker_alive("host-12", 2);
+        assert_eq!(key, "lida/sweep/worker/host-12/2");
+        assert_eq!(parse_worker_alive(&key), Some(("host-12", 2)));
+        for bad in [
+            "lida/sweep/worker/host-12/0",
+            "lida/sweep/worker/host-12/x",
+            "lida/sweep/worker/host-12",
+            "lida/r1/alive/sms",
+        ] {
+            assert_eq!(parse_worker_alive(bad), None, "{bad}");
+        }
+        assert_eq!(worker_jobs("w"), "lida/sweep/job/w");
+        assert_eq!(sweep_results("s1"), "lida/sweep/result/s1");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 mod bench;
 mod defaults;
+mod dispatch;
 mod experiment;
 mod launch;
 mod node;
@@ -15,6 +16,7 @@ mod run;
 mod sweep;
 mod topic;
 mod trace;
+mod worker;
 
 use clap::{Parser, Subcommand};
 use lida_config::ConfigError;
@@ -39,6 +41,8 @@ enum Command {
     /// Run a sweep file's grid (agents × worlds × axis values × seeds) into
     /// DIR/results.sqlite, resuming where an earlier run of it stopped.
     Sweep(sweep::SweepArgs),
+    /// Serve sweep runs over Zenoh to `lida sweep FILE --connect E --workers`.
+    Worker(worker::WorkerArgs),
     /// Start the whole graph as child processes over Zenoh (one per component by default),
     /// run the protocol in lockstep and stop every child cleanly.
     Launch(launch::LaunchArgs),
@@ -81,6 +85,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Worker(args) => worker::run(args),
         Command::Launch(args) => launch::run(args),
         Command::Node(args) => node::run(args),
         Command::Topic(args) => topic::topic(args),

@@ -1,29 +1,72 @@
 //! `lida sweep SWEEP.toml`: every cell of a sweep's grid × its seeds, run in process in
 //! parallel, each run's rows written to `DIR/results.sqlite` in one transaction as it ends.
-//! Run again, it does only the runs the database lacks.
+//! Run again, it does only the runs the database lacks. `--shard i/N` runs one shard of the
+//! grid, `lida sweep merge` joins the shards' databases.
 
 use crate::defaults;
 use anyhow::{Context, Result};
-use clap::Args;
+use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use lida_config::ConfigError;
-use lida_sweep::{DbError, PreparedCell, Resolve, ResultsDb, RunPlan, SweepFile};
+use lida_sweep::{DbError, PreparedCell, Resolve, ResultsDb, RunPlan, Shard, SweepFile};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 /// Arguments of `lida sweep`.
 #[derive(Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct SweepArgs {
+    #[command(subcommand)]
+    command: Option<SweepCommand>,
     /// The sweep file (TOML): agents, worlds, seeds, trials, steps, `[[axis]]` and `[[cell]]`.
     /// `experiments/paper.toml` is built in (used when the working directory has no such file).
-    file: PathBuf,
+    #[arg(required = true)]
+    file: Option<PathBuf>,
     /// Output directory (default `out/sweep/<name>`); the results go to `results.sqlite` there.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Worker threads (default: one per core).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "workers")]
     jobs: Option<usize>,
+    /// Hand the runs to `lida worker`s over Zenoh (at the router of `--connect`) instead of
+    /// running them here; each run's rows are written as it returns.
+    #[arg(long, requires = "connect")]
+    workers: bool,
+    /// The Zenoh router the workers connect to (e.g. `tcp/10.0.0.1:7447`).
+    #[arg(long)]
+    connect: Vec<String>,
+    /// A Zenoh JSON5 config file to start from (e.g. credentials; our settings go over it).
+    #[arg(long, requires = "workers")]
+    zenoh_config: Option<PathBuf>,
+    /// With `--workers`: stop (keeping every run written) after this many seconds without
+    /// any live worker.
+    #[arg(long, default_value_t = 60, value_name = "SECONDS")]
+    wait_workers: u64,
+    /// Run only shard i of N (0 <= i < N): the (cell, seed) pairs whose number, in grid order
+    /// (cell after cell, each cell's seeds in the file's order), is i modulo N. Join the
+    /// shards' databases with `lida sweep merge`.
+    #[arg(long, value_name = "i/N")]
+    shard: Option<Shard>,
+}
+
+/// The subcommands of `lida sweep`.
+#[derive(Subcommand, Debug)]
+enum SweepCommand {
+    /// Merge the databases of a sweep's shards into OUT/results.sqlite: each shard must hold
+    /// the same sweep file and cells, a run two of them hold must have the same rows; merging
+    /// again adds nothing.
+    Merge(MergeArgs),
+}
+
+/// Arguments of `lida sweep merge`.
+#[derive(Args, Debug)]
+struct MergeArgs {
+    /// The output directory (its results.sqlite is created or added to).
+    out: PathBuf,
+    /// The shards: output directories of `lida sweep --shard` (or their results.sqlite files).
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
 }
 
 /// Files named in a sweep file: relative to it; a shipped name that is not there is the
@@ -44,14 +87,22 @@ impl Resolve for Files<'_> {
     }
 }
 
-/// Runs `lida sweep`.
-pub fn run(args: SweepArgs) -> Result<()> {
-    let configs = defaults::Configs::default();
-    let mut file = SweepFile::read(&configs.resolve(&args.file)?).map_err(|e| configs.shown(e))?;
-    let cells = lida_sweep::prepare(&file, &Files(&configs)).map_err(|e| configs.shown(e))?;
+/// A sweep file prepared, its database opened and synced, and the runs it still lacks.
+struct Opened {
+    file: SweepFile,
+    cells: Vec<PreparedCell>,
+    plan: RunPlan,
+    db: ResultsDb,
+    db_path: PathBuf,
+}
+
+/// Reads and validates the sweep file, opens its database and adds the cells it lacks.
+fn open(args: &SweepArgs, file: &Path, configs: &defaults::Configs) -> Result<Opened> {
+    let mut sweep_file = SweepFile::read(&configs.resolve(file)?).map_err(|e| configs.shown(e))?;
+    let cells = lida_sweep::prepare(&sweep_file, &Files(configs)).map_err(|e| configs.shown(e))?;
     // The sweep file as the user named it (a built-in one's private copy goes away).
-    file.path.clone_from(&args.file);
-    let spec = &file.spec;
+    sweep_file.path = file.to_path_buf();
+    let spec = &sweep_file.spec;
     let plan = RunPlan {
         trials: spec.trials,
         steps: spec.steps,
@@ -65,42 +116,114 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let db_path = out.join("results.sqlite");
     let mut db =
         ResultsDb::open(&db_path).with_context(|| format!("opening {}", db_path.display()))?;
-    db.record_sweep(&file.path, &file.text, &now_utc())?;
+    db.record_sweep(&sweep_file.path, &sweep_file.text, &now_utc())?;
     let hashed: Vec<_> = cells
         .iter()
         .map(|c| (c.spec.clone(), c.config_hash.clone()))
         .collect();
     db.sync_cells(&hashed, plan)
-        .map_err(|e| changed(&file, e))?;
+        .map_err(|e| changed(&sweep_file, e))?;
+    Ok(Opened {
+        file: sweep_file,
+        cells,
+        plan,
+        db,
+        db_path,
+    })
+}
+
+/// Runs `lida sweep`.
+pub fn run(args: SweepArgs) -> Result<()> {
+    if let Some(SweepCommand::Merge(merge)) = &args.command {
+        return run_merge(merge);
+    }
+    let file = args.file.as_deref().context("a sweep file is needed")?;
+    let configs = defaults::Configs::default();
+    let Opened {
+        file,
+        cells,
+        plan,
+        db,
+        db_path,
+    } = open(&args, file, &configs)?;
+    let spec = &file.spec;
     let done = db.done()?;
     let seeds = spec.seeds.get_ref().list();
     let total = cells.len() * seeds.len();
-    let tasks: Vec<(&PreparedCell, u64)> = cells
+    let shard = args.shard.unwrap_or(Shard::ALL);
+    let mine = lida_sweep::shard::pairs(cells.len() as u32, &seeds, shard);
+    let tasks: Vec<(&PreparedCell, u64)> = mine
         .iter()
-        .flat_map(|c| seeds.iter().map(move |&s| (c, s)))
-        .filter(|(c, s)| !done.contains(&(c.spec.cell, *s)))
+        .filter(|pair| !done.contains(pair))
+        .map(|&(cell, seed)| (&cells[cell as usize], seed))
         .collect();
+    let of_shard = match args.shard {
+        Some(shard) => format!(", {} in shard {shard}", mine.len()),
+        None => String::new(),
+    };
     eprintln!(
-        "sweep `{}`: {} cells × {} seeds = {total} runs, {} already in {}",
+        "sweep `{}`: {} cells × {} seeds = {total} runs{of_shard}, {} already in {}",
         spec.name,
         cells.len(),
         seeds.len(),
-        total - tasks.len(),
+        mine.len() - tasks.len(),
         db_path.display()
     );
     let started = std::time::Instant::now();
-    let db = Mutex::new(db);
-    run_tasks(&tasks, plan, args.jobs, &db)?;
+    let db = if args.workers {
+        let pool = crate::dispatch::Pool {
+            connect: args.connect.clone(),
+            zenoh_config: args.zenoh_config.clone(),
+            wait: std::time::Duration::from_secs(args.wait_workers),
+        };
+        let mut db = db;
+        let by_worker = crate::dispatch::run_on_workers(&tasks, plan, &mut db, &pool)?;
+        eprintln!("{by_worker}");
+        db
+    } else {
+        let db = Mutex::new(db);
+        run_tasks(&tasks, plan, args.jobs, &db)?;
+        db.into_inner()
+            .map_err(|_| anyhow::anyhow!("a worker panicked while writing"))?
+    };
     eprintln!(
         "{} runs in {:.2} s; results in {}",
         tasks.len(),
         started.elapsed().as_secs_f64(),
         db_path.display()
     );
-    let means = db
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a worker panicked while writing"))?
-        .cell_means()?;
+    let means = db.cell_means()?;
+    print!("{}", render_means(&means));
+    Ok(())
+}
+
+/// Runs `lida sweep merge`.
+fn run_merge(args: &MergeArgs) -> Result<()> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let db_path = args.out.join("results.sqlite");
+    let mut db =
+        ResultsDb::open(&db_path).with_context(|| format!("opening {}", db_path.display()))?;
+    for shard in &args.shards {
+        let path = if shard.is_dir() {
+            shard.join("results.sqlite")
+        } else {
+            shard.clone()
+        };
+        let merged = db.merge(&path).map_err(|e| match e {
+            DbError::NotMergeable { .. } => ConfigError::file(&path, e.to_string()).into(),
+            other => anyhow::Error::new(other).context(format!("merging {}", path.display())),
+        })?;
+        eprintln!(
+            "{}: {} runs, {} new",
+            path.display(),
+            merged.runs,
+            merged.added
+        );
+    }
+    let means = db.cell_means()?;
+    let runs: u32 = means.iter().map(|m| m.runs).sum();
+    eprintln!("{runs} runs in {}", db_path.display());
     print!("{}", render_means(&means));
     Ok(())
 }

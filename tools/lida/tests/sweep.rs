@@ -1,7 +1,8 @@
 //! `lida sweep` end to end: the paper's sweep gives `lida experiment`'s numbers and its θ = 0
 //! control equals constant_0.5 bit for bit; a sweep killed with SIGKILL and run again ends
 //! with exactly the rows of an uninterrupted one; a bad cell exits 2 naming the sweep file's
-//! line; a resumed sweep whose file changed is refused.
+//! line; a resumed sweep whose file changed is refused; three shards merged give the rows of
+//! the whole sweep, and merging refuses another sweep's shard.
 
 mod common;
 
@@ -260,12 +261,7 @@ fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_
     let rerun = sweep(&file, &killed, &[]);
     assert!(rerun.contains(&format!("{before} already")), "{rerun}");
     let (a, b) = (whole.join("results.sqlite"), db);
-    for sql in [
-        "SELECT cell, seed, trials, steps, box_distance_m, box_displacement_m, \
-         pusher_avg_reward, metrics FROM runs ORDER BY cell, seed",
-        "SELECT * FROM trials ORDER BY cell, seed, trial",
-        "SELECT * FROM cells ORDER BY cell",
-    ] {
+    for sql in SAME_ROWS {
         let (whole, resumed) = (rows(&a, sql), rows(&b, sql));
         assert!(!whole.is_empty());
         assert_eq!(resumed, whole, "{sql}");
@@ -274,6 +270,77 @@ fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_
     assert_eq!(rows(&b, "SELECT * FROM trials").len(), 16 * 2);
     let again = sweep(&file, &killed, &[]);
     assert!(again.contains("16 already"), "{again}");
+}
+
+/// The rows of the runs (all but the wall-clock time), trials and cells, in order.
+const SAME_ROWS: [&str; 3] = [
+    "SELECT cell, seed, trials, steps, box_distance_m, box_displacement_m, \
+     pusher_avg_reward, metrics FROM runs ORDER BY cell, seed",
+    "SELECT * FROM trials ORDER BY cell, seed, trial",
+    "SELECT * FROM cells ORDER BY cell",
+];
+
+/// `lida sweep merge out shards...`: its exit code and stderr.
+fn merge(out: &Path, shards: &[PathBuf]) -> (Option<i32>, String) {
+    let output = lida()
+        .args(["sweep", "merge"])
+        .arg(out)
+        .args(shards)
+        .output()
+        .unwrap();
+    (
+        output.status.code(),
+        String::from_utf8(output.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn three_shards_merged_give_the_rows_of_the_whole_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = short_paper(dir.path());
+    let whole = dir.path().join("whole");
+    sweep(&file, &whole, &[]);
+    let shards: Vec<PathBuf> = (0..3).map(|i| dir.path().join(format!("s{i}"))).collect();
+    for (i, out) in shards.iter().enumerate() {
+        let err = sweep(&file, out, &["--shard", &format!("{i}/3")]);
+        assert!(err.contains(&format!("in shard {i}/3")), "{err}");
+        // Pair k = cell × 2 + seed number (seeds [0, 1]) is in shard k mod 3.
+        let pairs = rows(&out.join("results.sqlite"), "SELECT cell, seed FROM runs");
+        assert_eq!(pairs.len(), if i == 0 { 6 } else { 5 }, "shard {i}");
+        for pair in pairs {
+            let [Value::Integer(cell), Value::Integer(seed)] = pair[..] else {
+                panic!("{pair:?}")
+            };
+            assert_eq!((cell * 2 + seed) % 3, i as i64, "cell {cell} seed {seed}");
+        }
+    }
+    let merged = dir.path().join("merged");
+    let (code, err) = merge(&merged, &shards);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("16 runs in"), "{err}");
+    let (a, b) = (whole.join("results.sqlite"), merged.join("results.sqlite"));
+    for sql in SAME_ROWS {
+        let (whole, merged) = (rows(&a, sql), rows(&b, sql));
+        assert!(!whole.is_empty());
+        assert_eq!(merged, whole, "{sql}");
+    }
+    let (code, err) = merge(&merged, &shards[1..]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("5 runs, 0 new"), "merging again adds nothing: {err}");
+    assert_eq!(rows(&b, SAME_ROWS[0]), rows(&a, SAME_ROWS[0]));
+    // A shard of another sweep file (one more seed) is refused, naming it.
+    let text = std::fs::read_to_string(&file).unwrap();
+    let other_file = dir.path().join("other.toml");
+    std::fs::write(&other_file, text.replace("seeds = [0, 1]", "seeds = [0, 1, 2]")).unwrap();
+    let other = dir.path().join("other");
+    sweep(&other_file, &other, &["--shard", "2/3"]);
+    let (code, err) = merge(&merged, &[other.clone()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("another sweep file") && err.contains(&other.display().to_string()),
+        "{err}"
+    );
+    assert_eq!(rows(&b, SAME_ROWS[0]), rows(&a, SAME_ROWS[0]), "unchanged");
 }
 
 /// `lida sweep` of a file with `body` after a valid head: its exit code and stderr.

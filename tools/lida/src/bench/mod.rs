@@ -9,7 +9,7 @@
 //! nodes that never poll), the two-process cycle, the in-process cycle with and without recording, the
 //! ratios of cycle to raw hops, and the time from launch to the first cycle. Medians of
 //! alternating rounds; nothing is asserted. `--policies` measures the learning-rate policies
-//! instead (see [`policies`]).
+//! instead (see [`policies`]), `--sweep` a local sweep, `--workers` a sweep on workers.
 
 use crate::defaults;
 use crate::launch::CycleClock;
@@ -32,6 +32,7 @@ mod load;
 mod policies;
 mod recording;
 mod sweep;
+mod workers;
 
 use recording::LockstepRows;
 
@@ -60,6 +61,10 @@ pub struct BenchArgs {
     /// its time spent writing results.
     #[arg(long)]
     sweep: bool,
+    /// Measure only `lida sweep --workers`: runs per second on one `lida worker` and on two,
+    /// over Zenoh on loopback, next to one local thread.
+    #[arg(long)]
+    workers: bool,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
@@ -164,9 +169,14 @@ pub fn run(args: BenchArgs) -> Result<()> {
     if args.report {
         return report_bench();
     }
-    if args.sweep {
+    if args.sweep || args.workers {
         let dir = scratch_dir()?;
-        let result = sweep::run(&defaults::Configs::default(), &dir);
+        let configs = defaults::Configs::default();
+        let result = if args.sweep {
+            sweep::run(&configs, &dir)
+        } else {
+            workers::run(&configs, &dir)
+        };
         let _ = std::fs::remove_dir_all(&dir);
         return result;
     }

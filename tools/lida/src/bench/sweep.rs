@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 const SEEDS: u64 = 4;
 
 /// (runs per second, seconds spent writing, seconds in all) of one sweep on `jobs` threads.
-fn sweep_once(
+pub(super) fn sweep_once(
     cells: &[PreparedCell],
     plan: RunPlan,
     jobs: usize,
