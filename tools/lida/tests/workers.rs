@@ -1,7 +1,7 @@
 //! `lida sweep --workers` and `lida worker` end to end: through `zenohd` on loopback, two
 //! workers give a database whose rows equal a local sweep's; across three network namespaces
 //! (`zenohd` and the sweep on the first, a worker on each of the others, joined by veth pairs),
-//! with one worker SIGKILLed mid-sweep, they still do, its run in flight done by the other.
+//! with one worker SIGKILLed mid-sweep, they still do, its runs in flight done by the other.
 //! Needs `zenohd` on the PATH; the namespace test needs root and iproute2 (CI has both). Every
 //! process, namespace and veth pair is removed at the end, also when a test fails.
 
@@ -271,8 +271,9 @@ fn workers_on_two_hosts_one_sigkilled_mid_sweep_give_the_rows_of_a_local_sweep()
     hosts.spawn(0, "zenohd", &zenohd, Stdio::null());
     std::thread::sleep(Duration::from_millis(500));
     let names = [format!("{tag}-b"), format!("{tag}-c")];
-    for (host, router) in [(1, &to_b), (2, &to_c)] {
-        let args = ["worker", "--connect", router, "--jobs", "1", "--name"];
+    // Worker b has two slots, so it has a run in flight whenever it is killed (until the end).
+    for (host, router, slots) in [(1, &to_b, "2"), (2, &to_c, "1")] {
+        let args = ["worker", "--connect", router, "--jobs", slots, "--name"];
         let name = names[host - 1].as_str();
         let worker = hosts.spawn(host, lida, &[&args[..], &[name]].concat(), Stdio::piped());
         wait_serving(worker.stderr.take().unwrap());
@@ -302,8 +303,6 @@ fn workers_on_two_hosts_one_sigkilled_mid_sweep_give_the_rows_of_a_local_sweep()
         assert!(Instant::now() < watchdog, "no runs written in time");
         std::thread::sleep(Duration::from_millis(20));
     }
-    // Away from the moment a run was written (when a worker may be between two runs).
-    std::thread::sleep(Duration::from_millis(300));
     let before = count_runs(&db);
     hosts.children.0[1].kill().unwrap(); // worker b, SIGKILL
     let sweep = hosts.children.0.last_mut().unwrap();
@@ -317,10 +316,15 @@ fn workers_on_two_hosts_one_sigkilled_mid_sweep_give_the_rows_of_a_local_sweep()
     let err = reader.join().unwrap();
     assert!(status.success(), "{err}");
     assert!(before < 12, "killed mid-sweep, not at its end ({before} runs)");
-    assert!(
-        err.contains(&format!("worker `{}` is gone: its 1 run(s) in flight", names[0])),
-        "{err}"
-    );
+    let gone = format!("worker `{}` is gone: its ", names[0]);
+    let lost: usize = err
+        .split_once(&gone)
+        .and_then(|(_, rest)| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("the sweep saw worker b go: {err}"));
+    assert!(lost >= 1, "worker b had runs in flight: {err}");
+    let by_c = format!("`{}` ", names[1]);
+    assert!(err.contains(&by_c), "worker c did runs: {err}");
     assert_same_rows(&db, &want);
     drop(hosts);
     common::assert_no_orphans(&tag);
