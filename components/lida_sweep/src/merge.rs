@@ -209,7 +209,10 @@ mod tests {
             (&dir.path().join("none.sqlite"), "no such file"),
         ] {
             let e = out.merge(path).unwrap_err().to_string();
-            assert!(e.contains(why) && e.contains(&path.display().to_string()), "{e}");
+            assert!(
+                e.contains(why) && e.contains(&path.display().to_string()),
+                "{e}"
+            );
         }
         let forged = shard(dir.path(), "e.sqlite", "s", "00ff", &[0]);
         let conn = rusqlite::Connection::open(&forged).unwrap();

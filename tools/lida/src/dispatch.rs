@@ -146,8 +146,7 @@ fn subscribe(
         .declare_subscriber(keys::ALL_WORKERS)
         .history(true)
         .callback(move |sample| {
-            let Some((worker, slots)) = keys::parse_worker_alive(sample.key_expr().as_str())
-            else {
+            let Some((worker, slots)) = keys::parse_worker_alive(sample.key_expr().as_str()) else {
                 return;
             };
             let _ = tx.send(match sample.kind() {

@@ -40,7 +40,10 @@ pub fn run(args: WorkerArgs) -> Result<()> {
     let slots = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
     });
-    anyhow::ensure!(slots > 0, "--jobs 0: a worker runs at least one job at once");
+    anyhow::ensure!(
+        slots > 0,
+        "--jobs 0: a worker runs at least one job at once"
+    );
     let name = args.name.clone().unwrap_or_else(default_name);
     keys::check_run_id(&name).context("--name")?;
     let options = SessionOptions {
@@ -130,6 +133,10 @@ fn default_name() -> String {
         .chars()
         .filter(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'))
         .collect();
-    let host = if host.is_empty() { "worker".into() } else { host };
+    let host = if host.is_empty() {
+        "worker".into()
+    } else {
+        host
+    };
     format!("{host}-{}", std::process::id())
 }

@@ -326,12 +326,19 @@ fn three_shards_merged_give_the_rows_of_the_whole_sweep() {
     }
     let (code, err) = merge(&merged, &shards[1..]);
     assert_eq!(code, Some(0), "{err}");
-    assert!(err.contains("5 runs, 0 new"), "merging again adds nothing: {err}");
+    assert!(
+        err.contains("5 runs, 0 new"),
+        "merging again adds nothing: {err}"
+    );
     assert_eq!(rows(&b, SAME_ROWS[0]), rows(&a, SAME_ROWS[0]));
     // A shard of another sweep file (one more seed) is refused, naming it.
     let text = std::fs::read_to_string(&file).unwrap();
     let other_file = dir.path().join("other.toml");
-    std::fs::write(&other_file, text.replace("seeds = [0, 1]", "seeds = [0, 1, 2]")).unwrap();
+    std::fs::write(
+        &other_file,
+        text.replace("seeds = [0, 1]", "seeds = [0, 1, 2]"),
+    )
+    .unwrap();
     let other = dir.path().join("other");
     sweep(&other_file, &other, &["--shard", "2/3"]);
     let (code, err) = merge(&merged, &[other.clone()]);

@@ -1,5 +1,5 @@
 //! `lida sweep --workers` and `lida worker` end to end: through `zenohd` on loopback, two
-//! workers give a database whose rows equal a local sweep's; across three network namespaces
+//! workers (one sent garbage first) give a database whose rows equal a local sweep's; across three network namespaces
 //! (`zenohd` and the sweep on the first, a worker on each of the others, joined by veth pairs),
 //! with one worker SIGKILLed mid-sweep, they still do, its runs in flight done by the other.
 //! Needs `zenohd` on the PATH; the namespace test needs root and iproute2 (CI has both). Every
@@ -13,7 +13,9 @@ use rusqlite::{Connection, OpenFlags};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStderr, Command, Stdio};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+use zenoh::Wait;
 
 /// The rows of the runs (all but the wall-clock time), trials and cells, in order.
 const SAME_ROWS: [&str; 3] = [
@@ -83,13 +85,34 @@ fn assert_same_rows(got: &Path, want: &Path) {
     assert_eq!(rows(got, "SELECT * FROM runs").len(), 12);
 }
 
-/// Reads a worker's stderr until it says it serves (its token is then declared).
-fn wait_serving(stderr: ChildStderr) {
+/// Reads a worker's stderr until it says it serves (its token is then declared); the lines
+/// after that, as they come.
+fn wait_serving(stderr: ChildStderr) -> Arc<Mutex<Vec<String>>> {
     let mut lines = BufReader::new(stderr).lines();
     let line = lines.next().expect("the worker says it serves").unwrap();
     assert!(line.contains("slot(s), connected to"), "{line}");
     // Keep draining, so the worker never blocks on a full pipe.
-    std::thread::spawn(move || for _ in lines {});
+    let later = Arc::new(Mutex::new(Vec::new()));
+    let keep = later.clone();
+    std::thread::spawn(move || {
+        for line in lines.map_while(Result::ok) {
+            keep.lock().unwrap().push(line);
+        }
+    });
+    later
+}
+
+/// A Zenoh client config for the router at `endpoint`.
+fn client_of(endpoint: &str) -> zenoh::Config {
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", r#""client""#.to_owned()),
+        ("scouting/multicast/enabled", "false".into()),
+        ("connect/endpoints", format!(r#"["{endpoint}"]"#)),
+    ] {
+        config.insert_json5(key, &value).unwrap();
+    }
+    config
 }
 
 /// Processes the test started, killed and reaped at the end.
@@ -120,16 +143,22 @@ fn two_workers_through_zenohd_on_loopback_give_the_rows_of_a_local_sweep() {
         .spawn()
         .expect("zenohd is on the PATH");
     children.0.push(zenohd);
+    let mut logs = Vec::new();
     for k in 0..2 {
         let mut worker = lida()
             .args(["worker", "--connect", &router, "--jobs", "1"])
             .args(["--name", &format!("{tag}-w{k}")])
+            .env("RUST_LOG", "warn,zenoh=error")
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        wait_serving(worker.stderr.take().unwrap());
+        logs.push(wait_serving(worker.stderr.take().unwrap()));
         children.0.push(worker);
     }
+    // Garbage on a worker's job key: logged and dropped, the worker serves on.
+    let session = zenoh::open(client_of(&router)).wait().unwrap();
+    let job_key = format!("lida/sweep/job/{tag}-w0");
+    session.put(&job_key, "{ not a job").wait().unwrap();
     let out = dir.path().join("remote");
     let sweep = lida()
         .arg("sweep")
@@ -142,9 +171,17 @@ fn two_workers_through_zenohd_on_loopback_give_the_rows_of_a_local_sweep() {
     let err = String::from_utf8_lossy(&sweep.stderr);
     assert!(sweep.status.success(), "{err}");
     for k in 0..2 {
-        assert!(err.contains(&format!("`{tag}-w{k}` ")), "both worked: {err}");
+        assert!(
+            err.contains(&format!("`{tag}-w{k}` ")),
+            "both worked: {err}"
+        );
     }
     assert_same_rows(&out.join("results.sqlite"), &want);
+    let logged = logs[0].lock().unwrap().join("\n");
+    assert!(
+        logged.contains(&format!("cannot decode the message on `{job_key}`")),
+        "{logged}"
+    );
     drop(children);
     common::assert_no_orphans(&tag);
 }
@@ -174,9 +211,15 @@ fn a_sweep_without_workers_stops_naming_the_router_and_keeps_its_database() {
         .unwrap();
     let err = String::from_utf8_lossy(&sweep.stderr);
     assert_eq!(sweep.status.code(), Some(1), "{err}");
-    assert!(err.contains("no live worker on") && err.contains(&router), "{err}");
+    assert!(
+        err.contains("no live worker on") && err.contains(&router),
+        "{err}"
+    );
     assert!(err.contains("12 runs left"), "{err}");
-    assert_eq!(rows(&out.join("results.sqlite"), "SELECT * FROM cells").len(), 4);
+    assert_eq!(
+        rows(&out.join("results.sqlite"), "SELECT * FROM cells").len(),
+        4
+    );
 }
 
 fn ip(args: &[&str]) {
@@ -213,7 +256,9 @@ impl Hosts {
         }
         for (far, net) in [(&names[1], 197), (&names[2], 198)] {
             let (near_dev, far_dev) = (format!("{far}x"), format!("{far}y"));
-            ip(&["link", "add", &near_dev, "type", "veth", "peer", "name", &far_dev]);
+            ip(&[
+                "link", "add", &near_dev, "type", "veth", "peer", "name", &far_dev,
+            ]);
             ip(&["link", "set", &near_dev, "netns", &names[0]]);
             ip(&["link", "set", &far_dev, "netns", far]);
             for (ns, dev, host) in [(&names[0], &near_dev, 1), (far, &far_dev, 2)] {
@@ -315,7 +360,10 @@ fn workers_on_two_hosts_one_sigkilled_mid_sweep_give_the_rows_of_a_local_sweep()
     };
     let err = reader.join().unwrap();
     assert!(status.success(), "{err}");
-    assert!(before < 12, "killed mid-sweep, not at its end ({before} runs)");
+    assert!(
+        before < 12,
+        "killed mid-sweep, not at its end ({before} runs)"
+    );
     let gone = format!("worker `{}` is gone: its ", names[0]);
     let lost: usize = err
         .split_once(&gone)

@@ -39,7 +39,15 @@ fn start_workers(endpoint: &str, count: usize, round: usize) -> Result<Workers> 
     for k in 0..count {
         let name = format!("bench-{}-{round}-{k}", std::process::id());
         let mut child = Command::new(std::env::current_exe()?)
-            .args(["worker", "--connect", endpoint, "--jobs", "1", "--name", &name])
+            .args([
+                "worker",
+                "--connect",
+                endpoint,
+                "--jobs",
+                "1",
+                "--name",
+                &name,
+            ])
             .env("RUST_LOG", "error")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -109,7 +117,11 @@ pub fn run(configs: &Configs, dir: &Path) -> Result<()> {
         let rate = |count| on_workers(&tasks, &cells, plan, (&endpoint, count, round), &db);
         one.push(rate(1).context("1 worker")?);
         two.push(rate(2).context("2 workers")?);
-        local.push(super::sweep::sweep_once(&cells, plan, 1, &db).context("1 job")?.0);
+        local.push(
+            super::sweep::sweep_once(&cells, plan, 1, &db)
+                .context("1 job")?
+                .0,
+        );
     }
     let (one, two, local) = (median(one), median(two), median(local));
     println!(
@@ -125,6 +137,9 @@ pub fn run(configs: &Configs, dir: &Path) -> Result<()> {
         "  1 worker     {one:>8.2} runs/s   {:.2}× 1 local job",
         one / local
     );
-    println!("  2 workers    {two:>8.2} runs/s   {:.2}× 1 worker", two / one);
+    println!(
+        "  2 workers    {two:>8.2} runs/s   {:.2}× 1 worker",
+        two / one
+    );
     Ok(())
 }
