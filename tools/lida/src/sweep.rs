@@ -34,7 +34,7 @@ pub struct SweepArgs {
     #[arg(long, requires = "connect")]
     workers: bool,
     /// The Zenoh router the workers connect to (e.g. `tcp/10.0.0.1:7447`).
-    #[arg(long)]
+    #[arg(long, requires = "workers")]
     connect: Vec<String>,
     /// A Zenoh JSON5 config file to start from (e.g. credentials; our settings go over it).
     #[arg(long, requires = "workers")]
@@ -211,7 +211,9 @@ fn run_merge(args: &MergeArgs) -> Result<()> {
             shard.clone()
         };
         let merged = db.merge(&path).map_err(|e| match e {
-            DbError::NotMergeable { .. } => ConfigError::file(&path, e.to_string()).into(),
+            DbError::NotMergeable { why, .. } => {
+                ConfigError::file(&path, format!("cannot merge: {why}")).into()
+            }
             other => anyhow::Error::new(other).context(format!("merging {}", path.display())),
         })?;
         eprintln!(

@@ -341,7 +341,7 @@ fn three_shards_merged_give_the_rows_of_the_whole_sweep() {
     .unwrap();
     let other = dir.path().join("other");
     sweep(&other_file, &other, &["--shard", "2/3"]);
-    let (code, err) = merge(&merged, &[other.clone()]);
+    let (code, err) = merge(&merged, std::slice::from_ref(&other));
     assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("another sweep file") && err.contains(&other.display().to_string()),
