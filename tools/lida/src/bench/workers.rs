@@ -1,5 +1,6 @@
 //! `lida bench --workers`: a sweep handed to one `lida worker` and to two (`lida sweep
-//! --workers`), in runs per second, next to the same sweep on one local thread. The grid is
+//! --workers`), in runs per second, next to the same sweep on one local thread and on two (the
+//! control: what a second core gives at all on this machine at the time). The grid is
 //! the paper's sweep (its eight cells) over `SEEDS` seeds; the router is embedded in this
 //! process on a free loopback port, each worker is a child process with one slot, started and
 //! serving before the clock starts. Medians of alternating rounds; nothing is asserted.
@@ -18,7 +19,7 @@ use std::time::{Duration, Instant};
 
 /// Seeds of each cell.
 const SEEDS: u64 = 4;
-/// Rounds of (one worker, two workers, one local thread).
+/// Rounds of (one worker, two workers, one local thread, two local threads).
 const ROUNDS: usize = 3;
 
 /// Worker processes, killed when dropped.
@@ -112,18 +113,17 @@ pub fn run(configs: &Configs, dir: &Path) -> Result<()> {
         config_file: None,
     })?;
     let db = dir.join("workers.sqlite");
-    let (mut one, mut two, mut local) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut one, mut two, mut local, mut local2) = (vec![], vec![], vec![], vec![]);
     for round in 0..ROUNDS {
         let rate = |count| on_workers(&tasks, &cells, plan, (&endpoint, count, round), &db);
         one.push(rate(1).context("1 worker")?);
         two.push(rate(2).context("2 workers")?);
-        local.push(
-            super::sweep::sweep_once(&cells, plan, 1, &db)
-                .context("1 job")?
-                .0,
-        );
+        let threads = |jobs| super::sweep::sweep_once(&cells, plan, jobs, &db);
+        local.push(threads(1).context("1 job")?.0);
+        local2.push(threads(2).context("2 jobs")?.0);
     }
-    let (one, two, local) = (median(one), median(two), median(local));
+    let (one, two) = (median(one), median(two));
+    let (local, local2) = (median(local), median(local2));
     println!(
         "sweep on workers: the paper's {} cells × {SEEDS} seeds = {} runs of {} × {}, over \
          Zenoh on loopback, one slot per worker (medians of {ROUNDS})",
@@ -133,6 +133,11 @@ pub fn run(configs: &Configs, dir: &Path) -> Result<()> {
         plan.steps
     );
     println!("  1 local job  {local:>8.2} runs/s");
+    println!(
+        "  2 local jobs {local2:>8.2} runs/s   {:.2}× 1 local job (what a second thread gets \
+         on this machine now)",
+        local2 / local
+    );
     println!(
         "  1 worker     {one:>8.2} runs/s   {:.2}× 1 local job",
         one / local
