@@ -35,6 +35,11 @@ impl GlobalWorkspace {
     pub fn broadcasts(&self) -> u64 {
         self.broadcasts
     }
+
+    /// Sets the count of broadcasts (a checkpoint's, when a run resumes).
+    pub fn set_broadcasts(&mut self, broadcasts: u64) {
+        self.broadcasts = broadcasts;
+    }
 }
 
 impl Component for GlobalWorkspace {

@@ -195,9 +195,44 @@ impl ProtocolDriver {
         }
     }
 
+    /// A run under `protocol` that goes on from a checkpoint taken at the start of
+    /// `state.trial` ([`ProtocolDriver::checkpoint`]): the next action resets the world for
+    /// that trial, and the report goes on from the trials before it.
+    pub fn resume(
+        protocol: Protocol,
+        step_ns: u64,
+        state: crate::checkpoint::DriverState,
+    ) -> Self {
+        Self {
+            protocol,
+            step_ns,
+            cycles: state.cycles,
+            report: state.report,
+            state: State::TrialStart { trial: state.trial },
+        }
+    }
+
     /// The protocol it drives.
     pub fn protocol(&self) -> &Protocol {
         &self.protocol
+    }
+
+    /// The trial whose world was just reset, if no cycle of it was sensed yet.
+    pub(crate) fn trial_start(&self) -> Option<u32> {
+        match self.state {
+            State::Ready { trial, step: 0 } => Some(trial),
+            _ => None,
+        }
+    }
+
+    /// Cycles sensed so far.
+    pub(crate) fn cycles(&self) -> u64 {
+        self.cycles
+    }
+
+    /// The accounting so far.
+    pub(crate) fn report_builder(&self) -> &ReportBuilder {
+        &self.report
     }
 
     /// What to do next; see [`Action`].

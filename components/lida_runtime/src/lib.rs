@@ -1,5 +1,7 @@
 //! Runs agents in their world.
 //!
+//! - [`checkpoint`]: a run's state at the start of a trial (memories, accounting), kept in a
+//!   state directory, to resume or rewind a run without changing its result.
 //! - [`cycle`]: one cognitive cycle of every agent module, wired in process (the order of
 //!   ARCHITECTURE.md's data flow).
 //! - [`driver`]: the run protocol as a pure state machine (no world, no transport, no clock)
@@ -7,12 +9,17 @@
 //! - [`run`]: the paper's protocol (trials × steps, the world reset at each trial, memories
 //!   kept), lockstep, with an [`Observer`] for traces and recordings, and its [`RunReport`].
 
+pub mod checkpoint;
 pub mod cycle;
 pub mod driver;
 pub mod report;
 pub mod run;
 
+pub use checkpoint::{CheckpointError, RunCheckpoint, StateDir};
 pub use cycle::{CognitiveCycle, CycleMessages, CycleOutput};
 pub use driver::{Action, DriverError, Outcome, ProtocolDriver};
 pub use report::ReportBuilder;
-pub use run::{Observer, Protocol, RunError, RunReport, TrialReport, run_in_process};
+pub use run::{
+    CheckpointHook, Observer, Protocol, RunControl, RunError, RunReport, TrialReport,
+    run_controlled, run_in_process, run_in_process_controlled,
+};

@@ -5,8 +5,9 @@ use crate::run::{RunReport, TrialReport};
 use lida_core::{RewardEvent, Stamp};
 use lida_environment::TrialMetrics;
 
-/// Builds a [`RunReport`] from the cycles of a run, in order.
-#[derive(Clone, Debug)]
+/// Builds a [`RunReport`] from the cycles of a run, in order. Its state serializes (exactly:
+/// floats round-trip) for checkpoints.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ReportBuilder {
     report: RunReport,
     tracked: usize,

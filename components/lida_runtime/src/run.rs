@@ -3,6 +3,7 @@
 //! `steps + 1` sensory cycles: the last one only senses, so that the command of the last step
 //! is rewarded too. [`ProtocolDriver`] says what to do when; [`run_with`] does it in process.
 
+use crate::checkpoint::{self, CheckpointError, RunCheckpoint};
 use crate::cycle::{CognitiveCycle, CycleMessages};
 use crate::driver::{Action, DriverError, Outcome, ProtocolDriver};
 use lida_config::AgentModules;
@@ -188,6 +189,32 @@ pub enum RunError {
     /// The learning-rate policy gave a β that is not finite in [0, 1].
     #[error("{0}")]
     Policy(#[from] PolicyError),
+    /// A checkpoint could not be taken, saved or put back.
+    #[error("{0}")]
+    Checkpoint(#[from] CheckpointError),
+}
+
+/// Called at the start of every trial with the run's checkpoint there, and the observer (so
+/// that it can flush what it wrote and say how much: [`RunCheckpoint::trace_len`]).
+pub type CheckpointHook<'a, O> =
+    &'a mut dyn FnMut(RunCheckpoint, &mut O) -> Result<(), CheckpointError>;
+
+/// Where an in-process run starts, and what it does at each trial's start.
+pub struct RunControl<'a, O> {
+    /// Go on from this checkpoint (of the same configs and protocol) instead of from the
+    /// first trial.
+    pub resume: Option<RunCheckpoint>,
+    /// Take a checkpoint at the start of every trial and hand it here.
+    pub checkpoints: Option<CheckpointHook<'a, O>>,
+}
+
+impl<O> Default for RunControl<'_, O> {
+    fn default() -> Self {
+        Self {
+            resume: None,
+            checkpoints: None,
+        }
+    }
 }
 
 /// Runs `agent` in `world` under `protocol`, in one process, lockstep.
@@ -204,10 +231,34 @@ pub fn run_in_process(
 
 /// Runs an already-built cycle in an already-built world (benchmarks reuse them).
 pub fn run_with(
-    mut cycle: CognitiveCycle,
+    cycle: CognitiveCycle,
     world: &mut World,
     protocol: &Protocol,
     observer: &mut impl Observer,
+) -> Result<RunReport, RunError> {
+    run_controlled(cycle, world, protocol, observer, RunControl::default())
+}
+
+/// [`run_in_process`], resumed from a checkpoint and/or taking them, as `control` says.
+pub fn run_in_process_controlled<O: Observer>(
+    agent: &AgentConfig,
+    world: &WorldConfig,
+    protocol: &Protocol,
+    observer: &mut O,
+    control: RunControl<'_, O>,
+) -> Result<RunReport, RunError> {
+    let modules = AgentModules::build(agent, world, protocol.seed)?;
+    let mut world = World::seeded(world, protocol.seed)?;
+    run_controlled(CognitiveCycle::new(modules), &mut world, protocol, observer, control)
+}
+
+/// [`run_with`], resumed from a checkpoint and/or taking them, as `control` says.
+pub fn run_controlled<O: Observer>(
+    mut cycle: CognitiveCycle,
+    world: &mut World,
+    protocol: &Protocol,
+    observer: &mut O,
+    mut control: RunControl<'_, O>,
 ) -> Result<RunReport, RunError> {
     if protocol.sample_every == 0 {
         return Err(RunError::ZeroSampling);
@@ -217,7 +268,13 @@ pub fn run_with(
         .sms
         .fsm_index(&protocol.tracked_fsm)
         .ok_or_else(|| RunError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
-    let mut driver = ProtocolDriver::new(protocol.clone(), world.step_duration_ns(), tracked);
+    let mut driver = match control.resume.take() {
+        Some(checkpoint) => {
+            checkpoint::restore_modules(&mut cycle.modules, &checkpoint.modules)?;
+            ProtocolDriver::resume(protocol.clone(), world.step_duration_ns(), checkpoint.driver)
+        }
+        None => ProtocolDriver::new(protocol.clone(), world.step_duration_ns(), tracked),
+    };
     // Keeping every message costs time: only for observers that want them (recorders).
     let recording = observer.wants_messages();
     // The command of the cycle in flight, for the observer once it is applied.
@@ -227,6 +284,18 @@ pub fn run_with(
             Action::ResetWorld { trial } => {
                 world.start_trial(trial);
                 cycle.start_trial(trial);
+                if let Some(hook) = control.checkpoints.as_mut() {
+                    let checkpoint = RunCheckpoint {
+                        protocol: protocol.clone(),
+                        driver: driver.checkpoint().ok_or(DriverError::OutOfOrder {
+                            call: "checkpoint",
+                            state: "is not at a trial's start",
+                        })?,
+                        modules: checkpoint::modules_state(&cycle.modules)?,
+                        trace_len: None,
+                    };
+                    hook(checkpoint, observer)?;
+                }
             }
             Action::Sense(stamp) => {
                 let frame = world.sense(stamp);

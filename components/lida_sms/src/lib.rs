@@ -6,10 +6,12 @@
 //! - [`noise`]: seeded Gaussian noise on an FSM's rewards.
 //! - [`policy`]: learning-rate policies behind a trait, in a registry keyed by TOML name.
 //! - [`schedule`]: reward schedules and handcoded rules, compiled from the agent config.
+//! - [`checkpoint`]: the state that lasts across trials, saved and restored as one value.
 //! - [`switch`]: policy switches during a run, declared or live.
 //! - [`sms`]: the module itself: behaviour in, dorsal-stream bits in, conscious broadcast in,
 //!   motor command and reward events out.
 
+pub mod checkpoint;
 pub mod errors;
 pub mod fsm;
 pub mod network;
@@ -20,6 +22,7 @@ pub mod schedule;
 pub mod sms;
 pub mod switch;
 
+pub use checkpoint::{RestoreError, SmsState};
 pub use errors::{EntryHistory, ErrorMemory};
 pub use policy::{LearningRatePolicy, PolicyError, PolicyRegistry, Rate, UpdateContext};
 pub use rewards::QTable;

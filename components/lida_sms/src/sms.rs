@@ -44,7 +44,7 @@ pub struct SmsOutput {
 }
 
 /// Counters over the whole run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct SmsStats {
     /// Rewards computed (one per broadcast that found a pending command).
     pub rewards: u64,
@@ -156,6 +156,26 @@ impl SensoryMotorSystem {
     /// Counters so far.
     pub fn stats(&self) -> SmsStats {
         self.stats
+    }
+
+    /// Sets the counters (a restored checkpoint's).
+    pub(crate) fn set_stats(&mut self, stats: SmsStats) {
+        self.stats = stats;
+    }
+
+    /// The FSMs, to restore their memories.
+    pub(crate) fn fsms_mut(&mut self) -> &mut [Fsm] {
+        &mut self.fsms
+    }
+
+    /// The policy switches.
+    pub(crate) fn switches(&self) -> &Switches {
+        &self.switches
+    }
+
+    /// The policy switches, to restore them.
+    pub(crate) fn switches_mut(&mut self) -> &mut Switches {
+        &mut self.switches
     }
 
     /// Asks for a live policy switch of `fsm` (every FSM if none), applied at the next update

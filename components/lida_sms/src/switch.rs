@@ -12,7 +12,7 @@ use crate::policy::{PolicyError, PolicyFailure, PolicyProblem, PolicyRegistry};
 use lida_core::InvalidConfig;
 use lida_core::config::{LearningRateConfig, SwitchConfig};
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 
 /// Where a switch came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -54,7 +54,7 @@ impl AppliedSwitch {
     }
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct Pending {
     at: (u32, u32),
     fsm: Option<String>,
@@ -68,8 +68,23 @@ struct Pending {
 pub struct Switches {
     registry: PolicyRegistry,
     declared: VecDeque<Pending>,
+    /// How many declared switches the config has (those applied are popped off `declared`).
+    declared_total: usize,
     live: Vec<Pending>,
     applied: Vec<AppliedSwitch>,
+    /// The policy each switched FSM is under now, by FSM name.
+    in_force: BTreeMap<String, LearningRateConfig>,
+    /// Every declared switch, in stamp order (to restore `declared` from a count).
+    all_declared: Vec<Pending>,
+}
+
+/// What of the switches lasts across trials (part of [`crate::checkpoint::SmsState`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SwitchesState {
+    /// Declared switches applied so far.
+    declared_applied: usize,
+    /// Live switches asked for and not applied yet.
+    live: Vec<Pending>,
 }
 
 impl Switches {
@@ -102,10 +117,56 @@ impl Switches {
         pending.sort_by_key(|p| p.at);
         Ok(Self {
             registry: registry.clone(),
+            declared_total: pending.len(),
+            all_declared: pending.clone(),
             declared: pending.into(),
             live: Vec::new(),
             applied: Vec::new(),
+            in_force: BTreeMap::new(),
         })
+    }
+
+    /// The registry switched policies are built from.
+    pub fn registry(&self) -> &PolicyRegistry {
+        &self.registry
+    }
+
+    /// The policy each switched FSM is under now, by FSM name.
+    pub fn in_force(&self) -> &BTreeMap<String, LearningRateConfig> {
+        &self.in_force
+    }
+
+    /// What lasts across trials.
+    pub fn state(&self) -> SwitchesState {
+        SwitchesState {
+            declared_applied: self.declared_total - self.declared.len(),
+            live: self.live.clone(),
+        }
+    }
+
+    /// Puts a [`Self::state`] of switches built from the same config back; the FSMs'
+    /// policies are the caller's (`in_force` is set from them by [`Self::restore_in_force`]).
+    pub fn restore(&mut self, state: &SwitchesState) -> Result<(), String> {
+        if state.declared_applied > self.all_declared.len() {
+            return Err(format!(
+                "{} declared switches applied, the config has {}",
+                state.declared_applied,
+                self.all_declared.len()
+            ));
+        }
+        self.declared = self.all_declared[state.declared_applied..]
+            .iter()
+            .cloned()
+            .collect();
+        self.live.clone_from(&state.live);
+        self.applied.clear();
+        self.in_force.clear();
+        Ok(())
+    }
+
+    /// Says that FSM `fsm` is under `config` (after a restore).
+    pub fn restore_in_force(&mut self, fsm: &str, config: LearningRateConfig) {
+        self.in_force.insert(fsm.to_owned(), config);
     }
 
     /// Queues a live switch for the next update, after checking it as a declared one is.
@@ -168,6 +229,8 @@ impl Switches {
                     problem: PolicyProblem::Failed(PolicyFailure::new(format!("switching: {e}"))),
                 })?;
             fsm.set_policy(policy);
+            self.in_force
+                .insert(fsm.name.clone(), p.learning_rate.clone());
         }
         self.applied.push(AppliedSwitch {
             trial,
