@@ -296,6 +296,10 @@ ports! {
 /// [`MessageType::NodeStats`].
 pub const STATS_PORT: &str = "stats";
 
+/// The port a stateful component (and the environment, for its accounting) publishes its
+/// checkpoint on at the start of every trial: a `lida_runtime::ComponentCheckpoint` as JSON.
+pub const CHECKPOINT_PORT: &str = "checkpoint";
+
 /// The SMS's port for live learning-rate switch requests (`lida policy set`): JSON
 /// `lida_sms::SwitchRequest`s, outside the cycle.
 pub const SWITCH_PORT: &str = "learning_rate";

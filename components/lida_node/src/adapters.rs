@@ -8,6 +8,7 @@ use lida_config::AgentModules;
 use lida_core::{Component, SmsCycle, Stamp, Stamped};
 use lida_graph::ComponentKind;
 use lida_sms::SmsInput;
+use lida_runtime::checkpoint::{self, CheckpointError, ComponentCheckpoint, RunCheckpoint};
 use lida_transport::encode;
 
 /// A cycle's inputs did not fit together.
@@ -42,6 +43,9 @@ pub enum CycleError {
     /// The SMS's learning-rate policy gave a β that is not finite in [0, 1].
     #[error("sms: {0}")]
     Policy(#[from] lida_sms::PolicyError),
+    /// The module's checkpoint could not be taken.
+    #[error("{0}")]
+    Checkpoint(#[from] CheckpointError),
 }
 
 /// One module on the bus.
@@ -51,6 +55,10 @@ pub struct Adapter {
     trial: Option<u32>,
     /// Free-run: inputs of different cycles may be combined (no stamp check).
     pub asynchronous: bool,
+    /// Take a checkpoint of the module at the start of every trial.
+    pub checkpoints: bool,
+    /// The checkpoint taken at the start of the trial of the last cycle, to publish.
+    checkpoint: Option<ComponentCheckpoint>,
 }
 
 impl Adapter {
@@ -61,7 +69,22 @@ impl Adapter {
             modules,
             trial: None,
             asynchronous: false,
+            checkpoints: false,
+            checkpoint: None,
         }
+    }
+
+    /// Puts the module's state from `checkpoint` back (a restarted or resumed run).
+    pub fn restore(&mut self, checkpoint: &RunCheckpoint) -> Result<(), CheckpointError> {
+        match checkpoint.modules.get(self.kind.name()) {
+            Some(state) => checkpoint::restore_module(&mut self.modules, self.kind, state),
+            None => Ok(()),
+        }
+    }
+
+    /// The checkpoint taken at the start of a trial by the last cycle, if it took one.
+    pub fn take_checkpoint(&mut self) -> Option<ComponentCheckpoint> {
+        self.checkpoint.take()
     }
 
     /// Which component it is.
@@ -94,6 +117,12 @@ impl Adapter {
         }
     }
 
+    /// The module's checkpoint at the start of trial `trial`, if it keeps state.
+    fn checkpoint_at(&self, trial: u32) -> Result<Option<ComponentCheckpoint>, CheckpointError> {
+        let state = checkpoint::module_state(&self.modules, self.kind)?;
+        Ok(state.map(|state| ComponentCheckpoint { trial, state }))
+    }
+
     /// The stamp of the cycle `inputs` belong to: the first input's, which every other input
     /// must share in lockstep (free-run combines inputs of different cycles).
     fn cycle_stamp(&self, inputs: &[Message]) -> Result<Stamp, CycleError> {
@@ -122,7 +151,11 @@ impl Adapter {
     pub fn cycle(&mut self, inputs: &[Message]) -> Result<Vec<Vec<u8>>, CycleError> {
         let component = self.kind.name();
         let first = self.cycle_stamp(inputs)?;
+        let new_trial = self.trial != Some(first.trial);
         self.start_trial_if_new(&first);
+        if new_trial && self.checkpoints {
+            self.checkpoint = self.checkpoint_at(first.trial)?;
+        }
         let wrong = |port| CycleError::WrongKind { component, port };
         let m = &mut self.modules;
         let payload = match (self.kind, inputs) {

@@ -67,6 +67,8 @@ struct Publishers<'a> {
     frame: zenoh::pubsub::Publisher<'a>,
     trial: zenoh::pubsub::Publisher<'a>,
     report: zenoh::pubsub::Publisher<'a>,
+    /// `environment/checkpoint`: the accounting at each trial's start, when asked for.
+    checkpoint: Option<zenoh::pubsub::Publisher<'a>>,
 }
 
 impl Publishers<'static> {
@@ -90,6 +92,7 @@ impl Publishers<'static> {
             frame: publisher(session, run, name, &ports::ENVIRONMENT_FRAME)?,
             trial: publisher(session, run, name, &ports::ENVIRONMENT_TRIAL)?,
             report: publisher(session, run, name, &ports::ENVIRONMENT_REPORT)?,
+            checkpoint: None,
         })
     }
 }
@@ -182,7 +185,22 @@ pub fn run_environment(
         .fsm_index(&protocol.tracked_fsm)
         .ok_or_else(|| NodeError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
     let mut world = World::seeded(world, protocol.seed)?;
-    let driver = ProtocolDriver::new(protocol.clone(), world.step_duration_ns(), tracked);
+    let step_ns = world.step_duration_ns();
+    let driver = match &protocol.resume {
+        Some(resume) => ProtocolDriver::resume(protocol.clone(), step_ns, resume.driver.clone()),
+        None => ProtocolDriver::new(protocol.clone(), step_ns, tracked),
+    };
+    let mut publishers = publishers;
+    if protocol.checkpoints {
+        let key = keys::data(run, name, ports::CHECKPOINT_PORT);
+        publishers.checkpoint = Some(
+            session
+                .declare_publisher(key.clone())
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .wait()
+                .map_err(|e| TransportError::declare("publisher", &key, e))?,
+        );
+    }
     let (finished, missed) = match protocol.free_run {
         Some(factor) => drive_free_run(&mut world, driver, factor, &publishers, &rx)?,
         None => {

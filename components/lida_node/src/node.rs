@@ -118,6 +118,7 @@ pub(crate) fn subscribe_control(
 ) -> Result<zenoh::pubsub::Subscriber<()>, TransportError> {
     let key = keys::data(run, "control", "*");
     let start_key = control_key(run, "start");
+    let stop_key = control_key(run, "stop");
     session
         .declare_subscriber(&key)
         .callback(move |sample| {
@@ -130,8 +131,11 @@ pub(crate) fn subscribe_control(
                         return;
                     }
                 }
-            } else {
+            } else if k == stop_key {
                 Event::Stop
+            } else {
+                // Other control messages (a rewind's mark) are for recorders.
+                return;
             };
             let _ = tx.send(event);
         })
@@ -379,6 +383,8 @@ pub fn run_component(
         shm,
         publisher,
         output_key,
+        checkpoint_key: keys::data(run, &instance.name, lida_graph::ports::CHECKPOINT_PORT),
+        session: session.clone(),
         switches,
         failed: false,
         processed: 0,
@@ -418,6 +424,10 @@ pub fn run_component(
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
                 let mut adapter = Adapter::new(kind, modules);
                 adapter.asynchronous = protocol.free_run.is_some();
+                adapter.checkpoints = protocol.checkpoints;
+                if let Some(resume) = &protocol.resume {
+                    adapter.restore(resume).map_err(CycleError::from)?;
+                }
                 state.adapter = Some(adapter);
                 state.run_ready_cycles()?;
             }
@@ -436,6 +446,9 @@ struct Lockstep {
     shm: Option<ShmPublisher>,
     publisher: zenoh::pubsub::Publisher<'static>,
     output_key: String,
+    /// Where its checkpoints go (`<component>/checkpoint`).
+    checkpoint_key: String,
+    session: Session,
     /// The SMS's live policy switches.
     switches: Option<SwitchDesk>,
     failed: bool,
@@ -501,6 +514,16 @@ impl Lockstep {
             let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
             if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
                 desk.report_applied(sms);
+            }
+            if let Some(checkpoint) = adapter.take_checkpoint() {
+                self.session
+                    .put(&self.checkpoint_key, lida_transport::encode(&checkpoint))
+                    .congestion_control(zenoh::qos::CongestionControl::Block)
+                    .wait()
+                    .map_err(|e| NodeError::Publish {
+                        key: self.checkpoint_key.clone(),
+                        reason: e.to_string(),
+                    })?;
             }
             for payload in outputs {
                 // The consumers on this host first: they are the critical path.

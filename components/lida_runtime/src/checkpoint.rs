@@ -138,6 +138,17 @@ pub fn restore_modules(
     Ok(())
 }
 
+/// What a component publishes at the start of every trial on its
+/// `lida_graph::ports::CHECKPOINT_PORT`: a stateful module's [`ModuleState`], or the
+/// environment's [`DriverState`] as JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ComponentCheckpoint {
+    /// The trial that starts.
+    pub trial: u32,
+    /// The state.
+    pub state: serde_json::Value,
+}
+
 /// The protocol's position and accounting at the start of a trial.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DriverState {

@@ -15,7 +15,7 @@ pub mod driver;
 pub mod report;
 pub mod run;
 
-pub use checkpoint::{CheckpointError, RunCheckpoint, StateDir};
+pub use checkpoint::{CheckpointError, ComponentCheckpoint, RunCheckpoint, StateDir};
 pub use cycle::{CognitiveCycle, CycleMessages, CycleOutput};
 pub use driver::{Action, DriverError, Outcome, ProtocolDriver};
 pub use report::ReportBuilder;

@@ -40,6 +40,14 @@ pub struct Protocol {
     /// every node must see before it publishes, so that they miss no message.
     #[serde(default)]
     pub wait_for: Vec<String>,
+    /// Distributed runs only: go on from this checkpoint (a restarted or resumed launch);
+    /// every node puts its module's state back and the environment its accounting.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resume: Option<Box<crate::checkpoint::RunCheckpoint>>,
+    /// Distributed runs only: every stateful component (and the environment) publishes its
+    /// checkpoint at the start of every trial (`lida launch --restart` or `--state-dir`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub checkpoints: bool,
 }
 
 impl Protocol {
@@ -67,6 +75,8 @@ impl Default for Protocol {
             tracked_fsm: "pusher".into(),
             free_run: None,
             wait_for: Vec::new(),
+            resume: None,
+            checkpoints: false,
         }
     }
 }
@@ -288,7 +298,7 @@ pub fn run_controlled<O: Observer>(
                     let checkpoint = RunCheckpoint {
                         protocol: protocol.clone(),
                         driver: driver.checkpoint().ok_or(DriverError::OutOfOrder {
-                            call: "checkpoint",
+                            call: "take a checkpoint",
                             state: "is not at a trial's start",
                         })?,
                         modules: checkpoint::modules_state(&cycle.modules)?,

@@ -44,12 +44,24 @@ pub struct LaunchArgs {
     /// advances on its own clock and a command applies when it arrives.
     #[arg(long)]
     free_run: Option<f64>,
+    /// Restart a component that dies: every node starts again and the run goes on from the
+    /// start of the trial it interrupted, with every module's state as it was there (the
+    /// result does not change). Checkpoints go to --state-dir (default
+    /// out/runs/<run>/state).
+    #[arg(long, conflicts_with = "free_run")]
+    restart: bool,
+    /// With --restart: after this many restarts of one component, its next death stops the
+    /// run.
+    #[arg(long, default_value_t = 3, requires = "restart")]
+    max_restarts: u32,
 }
 
 struct Follow {
     trace: Option<TraceWriter>,
     progress: ProgressBar,
     clock: CycleClock,
+    /// Steps per trial (to show a rewind).
+    steps: u32,
 }
 
 /// When a launched run's first and last cycles ended, and how many there were: its cycle rate.
@@ -112,6 +124,28 @@ impl LaunchObserver for Follow {
         self.progress
             .set_message(format!("trial {} done", end.stamp.trial + 1));
     }
+
+    fn trace_len(&mut self) -> Option<u64> {
+        let trace = self.trace.as_mut()?;
+        match trace.len() {
+            Ok(len) => Some(len),
+            Err(e) => {
+                tracing::error!("{e:#}");
+                None
+            }
+        }
+    }
+
+    fn rewind(&mut self, trial: u32, trace_len: Option<u64>) {
+        eprintln!("rewinding to the start of trial {}", trial + 1);
+        if let Some(trace) = self.trace.as_mut()
+            && let Err(e) = trace.truncate(trace_len.unwrap_or(0))
+        {
+            tracing::error!("{e:#}");
+        }
+        self.progress
+            .set_position(u64::from(trial) * (u64::from(self.steps) + 1));
+    }
 }
 
 /// A run id that no other run on this machine uses.
@@ -123,7 +157,22 @@ pub fn fresh_run_id() -> String {
 }
 
 /// Runs `lida launch`.
-pub fn run(args: LaunchArgs) -> Result<()> {
+pub fn run(mut args: LaunchArgs) -> Result<()> {
+    let resume = match args.run.resume.clone() {
+        Some(dir) => {
+            let (_, manifest, checkpoint) = crate::state::open(&dir)?;
+            manifest.apply(&mut args.run);
+            args.run.state_dir = Some(dir);
+            eprintln!(
+                "resuming run {} at trial {} of {}",
+                manifest.run_id,
+                checkpoint.trial() + 1,
+                manifest.trials
+            );
+            Some(checkpoint)
+        }
+        None => None,
+    };
     // Validate before starting anything, so bad configs exit 2 from here. `configs` holds the
     // built-in files the nodes read until the run is over.
     let configs = crate::defaults::Configs::default();
@@ -158,7 +207,30 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     options.listen.clone_from(&args.listen);
     options.connect.clone_from(&args.connect);
     options.node_cpus.clone_from(&args.node_cpus);
+    options.restart = restart_options(&args, &run_id, resume)?;
     follow_launch(&options, &args.run, &agent.config.name, &world.config)
+}
+
+/// The checkpoints of a launch: restarts if asked, the state directory (given, or by
+/// default for a restarting run; a new one gets the run's manifest), the checkpoint resumed.
+fn restart_options(
+    args: &LaunchArgs,
+    run_id: &str,
+    resume: Option<lida_runtime::RunCheckpoint>,
+) -> Result<lida_node::launcher::RestartOptions> {
+    let state_dir = args.run.state_dir.clone().or_else(|| {
+        args.restart
+            .then(|| PathBuf::from("out/runs").join(run_id).join("state"))
+    });
+    if let (Some(dir), None) = (&state_dir, &resume) {
+        crate::state::create(dir, &crate::state::Manifest::of(&args.run, run_id))?;
+    }
+    Ok(lida_node::launcher::RestartOptions {
+        restart: args.restart,
+        max_restarts: args.max_restarts,
+        state_dir,
+        resume,
+    })
 }
 
 /// `lida run` of a graph with external components: the built-in components run in this
@@ -217,6 +289,7 @@ fn options(
         ready_timeout: Duration::from_secs(30),
         node_cpus: None,
         in_process: false,
+        restart: Default::default(),
     })
 }
 
@@ -239,14 +312,25 @@ fn follow_launch(
         )
         .context("progress bar template")?,
     );
+    let resumed = options.restart.resume.as_ref();
+    let trace = match (&args.trace, resumed) {
+        (Some(path), Some(c)) => Some(TraceWriter::resume(
+            path,
+            world,
+            args.seed,
+            c.trace_len.unwrap_or(0),
+        )?),
+        (Some(path), None) => Some(TraceWriter::create(path, world, args.seed)?),
+        (None, _) => None,
+    };
+    if let Some(c) = resumed {
+        progress.set_position(u64::from(c.trial()) * (u64::from(args.steps) + 1));
+    }
     let mut follow = Follow {
-        trace: args
-            .trace
-            .as_deref()
-            .map(|path| TraceWriter::create(path, world, args.seed))
-            .transpose()?,
+        trace,
         progress,
         clock: CycleClock::default(),
+        steps: args.steps,
     };
     eprintln!("run {run_id}");
     let launched =

@@ -12,6 +12,7 @@ mod priority;
 mod record;
 mod report;
 mod run;
+mod state;
 mod sweep;
 mod topic;
 mod trace;

@@ -5,7 +5,16 @@ use crate::trace::TraceWriter;
 use anyhow::Result;
 use clap::Args;
 use lida_core::RunId;
-use lida_runtime::{Protocol, RunReport, run_in_process};
+use lida_runtime::{
+    CheckpointError, CheckpointHook, Protocol, RunCheckpoint, RunControl, RunReport,
+    run_in_process_controlled,
+};
+
+/// What `lida run` observes a run with: its trace and its recorder, each if asked for.
+type Observed<'a> = (
+    &'a mut Option<TraceWriter>,
+    &'a mut Option<lida_record::BackgroundRecorder>,
+);
 use std::path::PathBuf;
 
 /// The arguments `lida run` and `lida launch` share: what to run, and how long.
@@ -40,15 +49,40 @@ pub struct RunArgs {
     /// Record the run to this MCAP file (every message of every cycle, the configs, the seed).
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Keep the run's arguments and, at the start of every trial, its checkpoint (every
+    /// module's lasting state, the accounting, the trace's length) in this directory.
+    #[arg(long)]
+    pub state_dir: Option<PathBuf>,
+    /// Go on with the run whose state directory this is, from its last complete trial (its
+    /// arguments are the directory's; the trace is cut back to that trial and continued).
+    #[arg(long, conflicts_with_all = ["state_dir", "record"])]
+    pub resume: Option<PathBuf>,
 }
 
 /// Runs `lida run`.
-pub fn run(args: RunArgs) -> Result<()> {
+pub fn run(mut args: RunArgs) -> Result<()> {
+    let resume = match args.resume.clone() {
+        Some(dir) => {
+            let (state, manifest, checkpoint) = crate::state::open(&dir)?;
+            manifest.apply(&mut args);
+            eprintln!(
+                "resuming run {} at trial {} of {}",
+                manifest.run_id,
+                checkpoint.trial() + 1,
+                manifest.trials
+            );
+            Some((state, manifest.run_id, checkpoint))
+        }
+        None => None,
+    };
     let configs = defaults::Configs::default();
     let (agent, world) = configs.load_pair(&args.agent, &args.world)?;
     let graph = lida_config::graph_or_default(args.graph.as_deref())?;
     lida_config::validate_agent_graph(&agent, &graph.config)?;
     if graph.config.externals().next().is_some() {
+        if args.state_dir.is_some() || resume.is_some() {
+            anyhow::bail!("--state-dir and --resume need a graph without external components");
+        }
         // External components are processes: the built-in ones run here, as nodes around an
         // embedded router, and the externals are started and supervised as in `lida launch`.
         return crate::launch::run_in_process_with_externals(
@@ -59,18 +93,27 @@ pub fn run(args: RunArgs) -> Result<()> {
             graph,
         );
     }
+    let run_id = match &resume {
+        Some((_, id, _)) => id.clone(),
+        None => format!("run-{}", args.seed),
+    };
     let protocol = Protocol {
-        run_id: RunId::new(format!("run-{}", args.seed)),
+        run_id: RunId::new(run_id.clone()),
         seed: args.seed,
         trials: args.trials,
         steps: args.steps,
         ..Protocol::default()
     };
-    let mut trace = args
-        .trace
-        .as_deref()
-        .map(|path| TraceWriter::create(path, &world.config, args.seed))
-        .transpose()?;
+    let mut trace = match (&args.trace, &resume) {
+        (Some(path), Some((_, _, checkpoint))) => Some(TraceWriter::resume(
+            path,
+            &world.config,
+            args.seed,
+            checkpoint.trace_len.unwrap_or(0),
+        )?),
+        (Some(path), None) => Some(TraceWriter::create(path, &world.config, args.seed)?),
+        (None, _) => None,
+    };
     let mut recorder = match &args.record {
         Some(path) => Some(lida_record::BackgroundRecorder::create(
             path,
@@ -78,11 +121,35 @@ pub fn run(args: RunArgs) -> Result<()> {
         )?),
         None => None,
     };
-    let report = run_in_process(
+    let state = match (&resume, &args.state_dir) {
+        (Some((state, ..)), _) => Some(state.clone()),
+        (None, Some(dir)) => Some(crate::state::create(
+            dir,
+            &crate::state::Manifest::of(&args, &run_id),
+        )?),
+        (None, None) => None,
+    };
+    let mut save = |mut checkpoint: RunCheckpoint, observer: &mut Observed<'_>| {
+        if let Some(trace) = observer.0.as_mut() {
+            checkpoint.trace_len = Some(trace.len().map_err(|e| {
+                CheckpointError::Io {
+                    path: args.trace.clone().unwrap_or_default(),
+                    source: std::io::Error::other(format!("{e:#}")),
+                }
+            })?);
+        }
+        state.as_ref().map_or(Ok(()), |s| s.save(&checkpoint))
+    };
+    let control = RunControl {
+        resume: resume.map(|(_, _, checkpoint)| checkpoint),
+        checkpoints: state.is_some().then_some(&mut save as CheckpointHook<'_, Observed<'_>>),
+    };
+    let report = run_in_process_controlled(
         &agent.config,
         &world.config,
         &protocol,
         &mut (&mut trace, &mut recorder),
+        control,
     )?;
     if let Some(trace) = trace {
         trace.finish()?;

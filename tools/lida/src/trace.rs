@@ -17,7 +17,7 @@ use lida_environment::RegimeTrace;
 use lida_runtime::Observer;
 use serde::Serialize;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 /// Writes the trace of a run to a file.
@@ -49,6 +49,55 @@ impl TraceWriter {
             error: None,
             regimes,
         })
+    }
+
+    /// Reopens the trace of a run resumed where the trace was `len` bytes long: what the run
+    /// wrote after that (the rewound part) is cut off, and new lines follow.
+    pub fn resume(path: &Path, world: &WorldConfig, seed: u64, len: u64) -> Result<Self> {
+        let regimes = RegimeTrace::new(world, seed).context("the world's regimes")?;
+        let context = || format!("cannot reopen trace file {}", path.display());
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .with_context(context)?;
+        let found = file.metadata().with_context(context)?.len();
+        if found < len {
+            anyhow::bail!(
+                "trace file {} is {found} bytes, shorter than the {len} its checkpoint says: \
+                 not this run's trace",
+                path.display()
+            );
+        }
+        file.set_len(len).with_context(context)?;
+        file.seek(SeekFrom::End(0)).with_context(context)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            out: BufWriter::new(file),
+            error: None,
+            regimes,
+        })
+    }
+
+    /// Flushes what was written and says how long the file is now (for a checkpoint).
+    pub fn len(&mut self) -> Result<u64> {
+        if let Some(e) = self.error.take() {
+            return Err(e).with_context(|| format!("writing trace file {}", self.path.display()));
+        }
+        let context = || format!("writing trace file {}", self.path.display());
+        self.out.flush().with_context(context)?;
+        self.out.get_mut().stream_position().with_context(context)
+    }
+
+    /// Cuts the file back to `len` bytes (a rewound trial's lines go) and writes on from there.
+    pub fn truncate(&mut self, len: u64) -> Result<()> {
+        let context = || format!("cutting trace file {}", self.path.display());
+        self.out.flush().with_context(context)?;
+        let file = self.out.get_mut();
+        file.set_len(len).with_context(context)?;
+        file.seek(SeekFrom::Start(len)).with_context(context)?;
+        Ok(())
     }
 
     /// Flushes the file; reports the first write error, if any.

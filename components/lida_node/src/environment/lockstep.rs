@@ -7,7 +7,7 @@ use crate::frames::substep_frame;
 use crate::node::NodeError;
 use lida_core::{SmsCycle, Stamp};
 use lida_environment::World;
-use lida_runtime::{Action, Outcome, ProtocolDriver};
+use lida_runtime::{Action, ComponentCheckpoint, Outcome, ProtocolDriver};
 use lida_transport::encode;
 
 /// The lockstep run: each output of the cycle in flight is accounted, its command applied
@@ -49,7 +49,10 @@ impl EnvironmentLockstep {
     fn advance(&mut self) -> Result<bool, NodeError> {
         loop {
             match self.driver.next_action()? {
-                Action::ResetWorld { trial } => self.world.start_trial(trial),
+                Action::ResetWorld { trial } => {
+                    self.world.start_trial(trial);
+                    self.publish_checkpoint(trial)?;
+                }
                 Action::Sense(stamp) => {
                     self.publishers.sense_and_publish(&mut self.world, stamp)?;
                     return Ok(false);
@@ -65,6 +68,20 @@ impl EnvironmentLockstep {
                 }
             }
         }
+    }
+
+    /// Publishes the accounting at the start of `trial`, if checkpoints were asked for.
+    fn publish_checkpoint(&self, trial: u32) -> Result<(), NodeError> {
+        let (Some(publisher), Some(state)) =
+            (&self.publishers.checkpoint, self.driver.checkpoint())
+        else {
+            return Ok(());
+        };
+        let state = serde_json::to_value(&state).map_err(|e| NodeError::Publish {
+            key: publisher.key_expr().to_string(),
+            reason: e.to_string(),
+        })?;
+        Publishers::put(publisher, encode(&ComponentCheckpoint { trial, state }))
     }
 
     /// Steps the world with the command of cycle `stamp`, publishing the substep frames.

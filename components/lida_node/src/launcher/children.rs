@@ -16,6 +16,16 @@ const ASK_AGAIN: Duration = Duration::from_millis(250);
 pub(super) struct Children {
     pub(super) children: Vec<(String, Child)>,
     pub(super) recorder: Option<Child>,
+    /// How the local node processes were started (to start them again): the executable,
+    /// their CPUs, and each one's components and arguments.
+    pub(super) nodes: Option<NodeCommands>,
+}
+
+/// The command lines of the local node processes.
+pub(super) struct NodeCommands {
+    pub(super) exe: std::path::PathBuf,
+    pub(super) cpus: Option<Vec<usize>>,
+    pub(super) commands: Vec<(String, Vec<String>)>,
 }
 
 impl Children {
@@ -33,6 +43,27 @@ impl Children {
             }
         }
         None
+    }
+
+    /// Kills every node process (not the recorder) and waits for them.
+    pub(super) fn kill_nodes(&mut self) {
+        for (_, child) in &mut self.children {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        self.children.clear();
+    }
+
+    /// Starts the local node processes again, as they were started first.
+    pub(super) fn respawn_nodes(&mut self) -> Result<(), LaunchError> {
+        let Some(nodes) = &self.nodes else {
+            return Ok(());
+        };
+        for (components, args) in &nodes.commands {
+            let child = spawn(&nodes.exe, args, nodes.cpus.as_deref())?;
+            self.children.push((components.clone(), child));
+        }
+        Ok(())
     }
 
     /// Waits up to `grace` for every child, calling `ask` (which tells them to stop) at once

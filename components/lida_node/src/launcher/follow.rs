@@ -7,6 +7,9 @@ use crate::environment::TrialEnd;
 use lida_graph::{ComponentKind, ports};
 use lida_runtime::{Protocol, RunReport};
 use lida_transport::{TransportError, decode, encode, keys};
+use super::restart::Keeper;
+use lida_runtime::RunCheckpoint;
+use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -78,10 +81,20 @@ struct Follower<'a> {
     observer: &'a mut dyn LaunchObserver,
     started: Instant,
     drain: Drain,
-    /// SMS outputs seen.
+    /// SMS outputs seen (counting those of the trials before a checkpoint resumed from).
     outputs: u64,
     /// The keys its events arrive on (for error messages).
     keys: FollowKeys,
+    /// When the participants must be up by (the start, or a restart).
+    deadline: Instant,
+    /// The run's checkpoints.
+    keeper: Keeper,
+    /// The trial of the newest SMS output seen since the (re)start.
+    trial: Option<u32>,
+    /// The checkpoint the next start goes on from.
+    resume: Option<RunCheckpoint>,
+    /// The participants whose liveliness tokens are up.
+    alive: BTreeSet<String>,
 }
 
 /// The keys of the messages the launcher follows, in the run's graph.
@@ -122,7 +135,7 @@ pub(super) fn follow(
     if options.record.is_some() {
         waiting.push("recorder");
     }
-    let deadline = Instant::now() + options.ready_timeout;
+    let resume = options.restart.resume.clone();
     let mut follower = Follower {
         options,
         session,
@@ -130,8 +143,13 @@ pub(super) fn follow(
         observer,
         started,
         drain: Drain::new(&options.protocol),
-        outputs: 0,
+        outputs: resume.as_ref().map_or(0, |c| cycles_before(&options.protocol, c)),
         keys: FollowKeys::of(options),
+        deadline: Instant::now() + options.ready_timeout,
+        keeper: Keeper::new(&options.graph, &options.protocol, &options.restart)?,
+        trial: None,
+        resume,
+        alive: BTreeSet::new(),
     };
     let mut phase = Phase::Starting {
         waiting,
@@ -148,10 +166,16 @@ pub(super) fn follow(
             return Err(LaunchError::Interrupted);
         }
         if let Some((components, status)) = children.exited() {
-            return Err(LaunchError::ComponentDied {
-                component: components,
-                status,
-            });
+            if !options.restart.restart {
+                return Err(LaunchError::ComponentDied {
+                    component: components,
+                    status,
+                });
+            }
+            let first = components.split(',').next().unwrap_or_default().to_owned();
+            tracing::warn!("`{components}` exited ({status})");
+            phase = follower.restart(&first, children, rx)?;
+            continue;
         }
         if let Phase::Starting { waiting, .. } = &phase {
             // Before the start, a recorder that exited (it could not create its file, say: it
@@ -159,7 +183,7 @@ pub(super) fn follow(
             if let Some(status) = children.recorder_exited() {
                 return Err(LaunchError::RecorderFailed { status });
             }
-            if Instant::now() > deadline {
+            if Instant::now() > follower.deadline {
                 return Err(LaunchError::NotReady {
                     seconds: options.ready_timeout.as_secs(),
                     missing: waiting.join(", "),
@@ -167,23 +191,25 @@ pub(super) fn follow(
             }
         }
         phase = match rx.recv_timeout(Duration::from_millis(50)) {
-            Ok(event) => follower.on_event(phase, event, children)?,
+            Ok(event) => follower.on_event(phase, event, children, rx)?,
             Err(mpsc::RecvTimeoutError::Timeout) => phase,
             Err(mpsc::RecvTimeoutError::Disconnected) => return Err(LaunchError::Interrupted),
         };
     }
 }
 
-impl Follower<'_> {
+impl<'a> Follower<'a> {
     /// The phase after `event`. A payload that does not decode is reported and dropped, never
     /// fatal.
-    fn on_event<'p>(
+    fn on_event(
         &mut self,
-        phase: Phase<'p>,
+        phase: Phase<'a>,
         event: LaunchEvent,
         children: &mut Children,
-    ) -> Result<Phase<'p>, LaunchError> {
+        rx: &mpsc::Receiver<LaunchEvent>,
+    ) -> Result<Phase<'a>, LaunchError> {
         Ok(match (phase, event) {
+            (phase, LaunchEvent::Alive(name)) if !self.alive.insert(name.clone()) => phase,
             (
                 Phase::Starting {
                     mut waiting,
@@ -204,6 +230,12 @@ impl Follower<'_> {
                 }
             }
             (phase, LaunchEvent::Alive(_)) => phase,
+            (phase, LaunchEvent::Dead(name)) if !self.alive.remove(&name) => phase,
+            (_, LaunchEvent::Dead(name))
+                if name != LAUNCHER && name != "recorder" && self.options.restart.restart =>
+            {
+                self.restart(&name, children, rx)?
+            }
             (_, LaunchEvent::Dead(name)) if name != LAUNCHER && name != "recorder" => {
                 let status = children
                     .exited()
@@ -216,7 +248,15 @@ impl Follower<'_> {
             }
             (phase, LaunchEvent::Dead(name)) if name == "recorder" => recorder_gone(phase),
             (phase, LaunchEvent::Dead(_)) => phase,
+            // Outputs before the start are a killed generation's: the run rewound past them.
+            (phase @ Phase::Starting { .. }, LaunchEvent::Sms(_)) => phase,
             (phase, LaunchEvent::Sms(bytes)) => self.on_sms(phase, &bytes),
+            (phase, LaunchEvent::Checkpoint(component, bytes)) => {
+                if !matches!(phase, Phase::Starting { .. }) {
+                    self.keeper.on_checkpoint(&component, &bytes);
+                }
+                phase
+            }
             (phase, LaunchEvent::Trial(bytes)) => {
                 match decode::<TrialEnd>(&self.keys.trial, &bytes) {
                     Ok(end) => self.observer.on_trial(&end),
@@ -239,10 +279,18 @@ impl Follower<'_> {
     }
 
     /// An SMS output: counted and shown; in free-run, draining waits for quiet from now on.
-    fn on_sms<'p>(&mut self, phase: Phase<'p>, bytes: &[u8]) -> Phase<'p> {
-        match decode(&self.keys.sms, bytes) {
+    fn on_sms(&mut self, phase: Phase<'a>, bytes: &[u8]) -> Phase<'a> {
+        match decode::<lida_core::SmsCycle>(&self.keys.sms, bytes) {
             Ok(cycle) => {
                 self.outputs += 1;
+                let trial = cycle.stamp.trial;
+                if self.trial.is_none_or(|t| t < trial) {
+                    self.trial = Some(trial);
+                    if self.options.restart.checkpoints() {
+                        let len = self.observer.trace_len();
+                        self.keeper.on_trial_output(trial, len);
+                    }
+                }
                 self.observer.on_sms(&cycle);
             }
             Err(e) => {
@@ -268,6 +316,8 @@ impl Follower<'_> {
         if recorder_alive {
             protocol.wait_for.push("recorder".into());
         }
+        protocol.checkpoints = self.options.restart.checkpoints();
+        protocol.resume = self.resume.clone().map(Box::new);
         let run = protocol.run_id.as_str();
         self.session
             .put(crate::node::control_key(run, "start"), encode(&protocol))
@@ -275,6 +325,67 @@ impl Follower<'_> {
             .map_err(|e| TransportError::declare("put", "control/start", e))?;
         Ok(())
     }
+
+    /// `dead` died: every node stops, the trace rewinds to the newest complete checkpoint,
+    /// the nodes start again and (once they are all up) go on from it.
+    fn restart(
+        &mut self,
+        dead: &str,
+        children: &mut Children,
+        rx: &mpsc::Receiver<LaunchEvent>,
+    ) -> Result<Phase<'a>, LaunchError> {
+        let checkpoint = self.keeper.rewind(dead)?;
+        let trial = checkpoint.as_ref().map_or(0, RunCheckpoint::trial);
+        tracing::warn!("`{dead}` died: every node restarts, the run goes on from trial {trial}");
+        children.kill_nodes();
+        self.wait_until_gone(rx);
+        if let Err(e) = lida_transport::frames::cleanup_stale() {
+            tracing::warn!("iceoryx2 cleanup: {e}");
+        }
+        let run = self.options.protocol.run_id.as_str();
+        let mark = serde_json::json!({"trial": trial, "component": dead});
+        let _ = self
+            .session
+            .put(crate::node::control_key(run, "rewind"), mark.to_string())
+            .wait();
+        self.observer
+            .rewind(trial, checkpoint.as_ref().and_then(|c| c.trace_len));
+        self.outputs = checkpoint
+            .as_ref()
+            .map_or(0, |c| cycles_before(&self.options.protocol, c));
+        self.trial = None;
+        self.resume = checkpoint;
+        children.respawn_nodes()?;
+        self.deadline = Instant::now() + self.options.ready_timeout;
+        Ok(Phase::Starting {
+            waiting: self.options.graph.names().collect(),
+            recorder_alive: self.alive.contains("recorder"),
+        })
+    }
+
+    /// Waits (up to 10 s) until no component's token is up, dropping what the killed nodes
+    /// sent meanwhile.
+    fn wait_until_gone(&mut self, rx: &mpsc::Receiver<LaunchEvent>) {
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let names: Vec<&str> = self.options.graph.names().collect();
+        while names.iter().any(|n| self.alive.contains(*n)) && Instant::now() < deadline {
+            match rx.recv_timeout(Duration::from_millis(50)) {
+                Ok(LaunchEvent::Dead(name)) => {
+                    self.alive.remove(&name);
+                }
+                Ok(LaunchEvent::Alive(name)) => {
+                    self.alive.insert(name);
+                }
+                Ok(_) | Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => return,
+            }
+        }
+    }
+}
+
+/// The SMS outputs of the trials before `checkpoint`'s (each trial has steps + 1 cycles).
+fn cycles_before(protocol: &Protocol, checkpoint: &RunCheckpoint) -> u64 {
+    u64::from(checkpoint.trial()) * (u64::from(protocol.steps) + 1)
 }
 
 /// The recorder's token went away: the run goes on without it. A recorder that died holds

@@ -23,10 +23,12 @@ mod children;
 pub mod cpus;
 mod external;
 mod follow;
+mod restart;
 mod sms;
 
-use children::{Children, finish_recorder, node_args, recorder_args, spawn};
+use children::{Children, NodeCommands, finish_recorder, node_args, recorder_args, spawn};
 pub use cpus::{CpuPlan, allowed_cpus};
+pub use restart::RestartOptions;
 pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
 use follow::follow;
 use sms::read_sms_outputs;
@@ -70,6 +72,8 @@ pub struct LaunchOptions {
     /// Run the placement's (single, local) process in this process, on threads, instead of
     /// as a `lida node` child: `lida run` of a graph with external components.
     pub in_process: bool,
+    /// Checkpoints, restarts and resuming (`--restart`, `--state-dir`, `--resume`).
+    pub restart: RestartOptions,
 }
 
 /// Follows a launched run.
@@ -80,6 +84,13 @@ pub trait LaunchObserver {
     fn on_sms(&mut self, _cycle: &SmsCycle) {}
     /// A trial ended.
     fn on_trial(&mut self, _end: &TrialEnd) {}
+    /// Flushes what it wrote of the run and says the trace's length (for a checkpoint).
+    fn trace_len(&mut self) -> Option<u64> {
+        None
+    }
+    /// The run rewinds to the start of `trial`, where the trace was `trace_len` long: what it
+    /// wrote since goes.
+    fn rewind(&mut self, _trial: u32, _trace_len: Option<u64>) {}
 }
 
 impl LaunchObserver for () {}
@@ -128,6 +139,19 @@ pub enum LaunchError {
         /// Its status.
         status: String,
     },
+    /// A component died more often than it may be restarted.
+    #[error(
+        "component `{component}` died again after {restarts} restart(s) (--max-restarts): the run stops"
+    )]
+    TooManyRestarts {
+        /// Which.
+        component: String,
+        /// Restarts it had.
+        restarts: u32,
+    },
+    /// Checkpoints could not be kept, or a restart is not possible for this launch.
+    #[error("checkpoints: {0}")]
+    Checkpoint(String),
     /// Interrupted (Ctrl-C); the children were stopped.
     #[error("interrupted; every component was stopped")]
     Interrupted,
@@ -156,6 +180,8 @@ enum LaunchEvent {
     Report(Vec<u8>),
     /// A node's stats (`*/stats`), sent as it stops.
     Stats(Vec<u8>),
+    /// A component's checkpoint at a trial's start (`<component>/checkpoint`).
+    Checkpoint(String, Vec<u8>),
 }
 
 /// The output wired to the environment's command input (the SMS's, in the paper's graph): its
@@ -215,6 +241,17 @@ pub fn launch(
 ) -> Result<Launched, LaunchError> {
     let started = Instant::now();
     let run = options.protocol.run_id.as_str().to_owned();
+    if options.restart.checkpoints()
+        && (options.in_process
+            || options.graph.externals().next().is_some()
+            || options.protocol.free_run.is_some())
+    {
+        return Err(LaunchError::Checkpoint(
+            "restarts and checkpoints need a lockstep run of built-in components only \
+             (no external components, no free-run)"
+                .into(),
+        ));
+    }
     let (session, endpoint) = match &options.connect {
         // An existing router (e.g. zenohd for a multi-host run): join it as a peer.
         Some(router) => (
@@ -351,6 +388,25 @@ impl Followed {
             let key = keys::data(run, component, port);
             subscribers.push(subscribe(session, key, tx.clone(), wrap)?);
         }
+        if options.restart.checkpoints() {
+            let key = keys::data(run, "*", ports::CHECKPOINT_PORT);
+            let declared = session
+                .declare_subscriber(&key)
+                .callback(move |sample| {
+                    let component = sample
+                        .key_expr()
+                        .as_str()
+                        .split('/')
+                        .nth(2)
+                        .unwrap_or_default()
+                        .to_owned();
+                    let bytes = sample.payload().to_bytes().into_owned();
+                    let _ = tx.send(LaunchEvent::Checkpoint(component, bytes));
+                })
+                .wait()
+                .map_err(|e| TransportError::declare("subscriber", &key, e))?;
+            subscribers.push(declared);
+        }
         Ok(Self {
             _sms_reader: sms_reader,
             _subscribers: subscribers,
@@ -397,6 +453,7 @@ fn start_children(
     let in_process = if options.in_process {
         Some(start_in_process(options, run, endpoint, spin_us)?)
     } else {
+        let mut commands = Vec::new();
         for (index, group) in options.placement.processes.iter().enumerate() {
             let args = node_args(options, index, run, endpoint, session_role, spin_us);
             if group.host != "local" {
@@ -404,9 +461,14 @@ fn start_children(
                 println!("on host {}: {command}", group.host);
                 continue;
             }
-            let child = spawn(&options.exe, &args, cpus.nodes.as_deref())?;
-            children.children.push((group.components.join(","), child));
+            commands.push((group.components.join(","), args));
         }
+        children.nodes = Some(NodeCommands {
+            exe: options.exe.clone(),
+            cpus: cpus.nodes.clone(),
+            commands,
+        });
+        children.respawn_nodes()?;
         None
     };
     let agent = match graph.externals().next() {

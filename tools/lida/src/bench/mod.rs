@@ -31,6 +31,7 @@ mod hops;
 mod load;
 mod policies;
 mod recording;
+mod restart;
 mod sweep;
 
 use recording::LockstepRows;
@@ -60,6 +61,10 @@ pub struct BenchArgs {
     /// its time spent writing results.
     #[arg(long)]
     sweep: bool,
+    /// Measure only restarts: a lockstep launch with and without checkpoints (their cost),
+    /// and the time from a SIGKILLed SMS to the restarted run's first cycle.
+    #[arg(long)]
+    restart: bool,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
@@ -167,6 +172,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
     if args.sweep {
         let dir = scratch_dir()?;
         let result = sweep::run(&defaults::Configs::default(), &dir);
+        let _ = std::fs::remove_dir_all(&dir);
+        return result;
+    }
+    if args.restart {
+        let configs = defaults::Configs::default();
+        let agent = configs.resolve(&defaults::condition("dynamic"))?;
+        let world = configs.resolve(&defaults::world())?;
+        let dir = scratch_dir()?;
+        let result = restart::run(&agent, &world, &dir, args.rounds);
         let _ = std::fs::remove_dir_all(&dir);
         return result;
     }
@@ -331,6 +345,7 @@ fn lockstep_options(agent: &Path, world: &Path, steps: u32) -> Result<LaunchOpti
         ready_timeout: Duration::from_secs(30),
         node_cpus: None,
         in_process: false,
+        restart: Default::default(),
     })
 }
 

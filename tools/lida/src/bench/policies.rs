@@ -105,6 +105,7 @@ fn on_the_bus(agent: &Path, world: &Path, graph_file: Option<&Path>) -> Result<f
         ready_timeout: std::time::Duration::from_secs(30),
         node_cpus: None,
         in_process: true,
+        restart: Default::default(),
     };
     let started = Instant::now();
     let launched = launch(&options, &mut (), &AtomicBool::new(false))?;

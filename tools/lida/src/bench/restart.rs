@@ -1,0 +1,155 @@
+//! `lida bench --restart`: what restarts cost, in one run. Rounds alternate a launched
+//! lockstep run (10 trials × 500 steps, one process per component) without checkpoints and
+//! the same run keeping them (`--state-dir`: every stateful component and the environment
+//! publish a checkpoint at each trial's start, the launcher writes it atomically); the ratio
+//! of their median seconds per cycle is checkpointing's cost. Then runs with `--restart`
+//! whose SMS is SIGKILLed mid-run: the time from the kill to the first cycle of the restarted
+//! run (every node restarted, the state put back).
+
+use super::{lockstep_options, median};
+use crate::launch::CycleClock;
+use anyhow::{Context, Result};
+use lida_core::{RunId, SmsCycle};
+use lida_node::launcher::{LaunchObserver, LaunchOptions, RestartOptions, launch};
+use lida_runtime::Protocol;
+use lida_transport::session::free_loopback_endpoint;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// Cycles per trial × trials of the measured runs.
+const TRIALS: u32 = 10;
+const STEPS: u32 = 500;
+
+/// Runs `lida bench --restart` with `rounds` rounds.
+pub fn run(agent: &Path, world: &Path, dir: &Path, rounds: usize) -> Result<()> {
+    let mut base = lockstep_options(agent, world, STEPS)?;
+    base.protocol.trials = TRIALS;
+    let fresh = |restart: RestartOptions| -> Result<LaunchOptions> {
+        Ok(LaunchOptions {
+            protocol: Protocol {
+                run_id: RunId::new(crate::launch::fresh_run_id()),
+                ..base.protocol.clone()
+            },
+            listen: Some(free_loopback_endpoint()?),
+            restart,
+            ..base.clone()
+        })
+    };
+    let (mut plain, mut kept) = (Vec::new(), Vec::new());
+    for round in 0..rounds.max(1) {
+        plain.push(cycle_of(&fresh(RestartOptions::default())?)?);
+        let state = RestartOptions {
+            state_dir: Some(dir.join(format!("state-{round}"))),
+            ..RestartOptions::default()
+        };
+        kept.push(cycle_of(&fresh(state)?)?);
+    }
+    let (p, k) = (median(plain.clone()), median(kept.clone()));
+    println!(
+        "lockstep {TRIALS} × {STEPS}, no checkpoints      {:>9.1} µs/cycle (runs: {})",
+        p * 1e6,
+        super::list_us(&plain)
+    );
+    println!(
+        "the same, checkpoints kept      {:>9.1} µs/cycle (runs: {})",
+        k * 1e6,
+        super::list_us(&kept)
+    );
+    println!(
+        "checkpointing costs {:+.2}% of the lockstep cycle (goal <= 3%)",
+        (k / p - 1.0) * 100.0
+    );
+    let mut restarts = Vec::new();
+    for round in 0..rounds.max(1) {
+        let options = fresh(RestartOptions {
+            restart: true,
+            state_dir: Some(dir.join(format!("restart-{round}"))),
+            ..RestartOptions::default()
+        })?;
+        restarts.push(restart_time(&options)?);
+    }
+    println!(
+        "SMS SIGKILLed to the restarted run's first cycle: {:.0} ms median (runs: {}; goal < 1 s)",
+        median(restarts.clone()) * 1e3,
+        restarts
+            .iter()
+            .map(|t| format!("{:.0}", t * 1e3))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    Ok(())
+}
+
+/// Seconds per cycle of a launch.
+fn cycle_of(options: &LaunchOptions) -> Result<f64> {
+    let mut clock = Clock(CycleClock::default());
+    launch(options, &mut clock, &AtomicBool::new(false))?;
+    clock.0.seconds_per_cycle().context("fewer than two cycles")
+}
+
+struct Clock(CycleClock);
+
+impl LaunchObserver for Clock {
+    fn on_sms(&mut self, _cycle: &SmsCycle) {
+        self.0.tick();
+    }
+}
+
+/// Kills the SMS of a `--restart` launch in the middle of its third trial; seconds from the
+/// kill to the first SMS output after the restart.
+fn restart_time(options: &LaunchOptions) -> Result<f64> {
+    let mut killer = Killer {
+        run: options.protocol.run_id.as_str().to_owned(),
+        at: 2 * (u64::from(STEPS) + 1) + u64::from(STEPS) / 2,
+        outputs: 0,
+        killed: None,
+        rewound: false,
+        first_after: None,
+    };
+    launch(options, &mut killer, &AtomicBool::new(false))?;
+    let killed = killer.killed.context("the SMS was never killed")?;
+    let first = killer.first_after.context("no cycle after the restart")?;
+    Ok((first - killed).as_secs_f64())
+}
+
+/// Kills the SMS after `at` outputs, and notes when the first output after the rewind came.
+struct Killer {
+    run: String,
+    at: u64,
+    outputs: u64,
+    killed: Option<Instant>,
+    rewound: bool,
+    first_after: Option<Instant>,
+}
+
+impl LaunchObserver for Killer {
+    fn on_sms(&mut self, _cycle: &SmsCycle) {
+        self.outputs += 1;
+        if self.rewound && self.first_after.is_none() {
+            self.first_after = Some(Instant::now());
+        }
+        if self.outputs == self.at && self.killed.is_none() {
+            if let Some(pid) = sms_node(&self.run) {
+                // SAFETY: kill(2) with a pid this bench's launch started; no memory involved.
+                unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+                self.killed = Some(Instant::now());
+            }
+        }
+    }
+
+    fn rewind(&mut self, _trial: u32, _trace_len: Option<u64>) {
+        self.rewound = true;
+    }
+}
+
+/// The pid of run `run`'s SMS node process.
+fn sms_node(run: &str) -> Option<u32> {
+    std::fs::read_dir("/proc").ok()?.flatten().find_map(|entry| {
+        let pid: u32 = entry.file_name().to_str()?.parse().ok()?;
+        let cmd = std::fs::read(entry.path().join("cmdline")).ok()?;
+        let args: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+        let ours = args.len() > 2 && args[1] == b"node" && args[2] == b"sms";
+        (ours && args.iter().any(|a| *a == run.as_bytes())).then_some(pid)
+    })
+}
