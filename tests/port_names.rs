@@ -40,7 +40,10 @@ fn each_port_name_is_a_literal_in_at_most_one_source_file() {
     let names: Vec<&str> = lida_graph::PORTS
         .iter()
         .map(|p| p.name)
-        .chain([lida_graph::ports::STATS_PORT, lida_graph::ports::CHECKPOINT_PORT])
+        .chain([
+            lida_graph::ports::STATS_PORT,
+            lida_graph::ports::CHECKPOINT_PORT,
+        ])
         .collect();
     // Words that are port names and also something else: a script's `ctx.trial` is the
     // update's trial, not the environment's `trial` port.

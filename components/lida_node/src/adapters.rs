@@ -7,8 +7,8 @@ use crate::message::Message;
 use lida_config::AgentModules;
 use lida_core::{Component, SmsCycle, Stamp, Stamped};
 use lida_graph::ComponentKind;
-use lida_sms::SmsInput;
 use lida_runtime::checkpoint::{self, CheckpointError, ComponentCheckpoint, RunCheckpoint};
+use lida_sms::SmsInput;
 use lida_transport::encode;
 
 /// A cycle's inputs did not fit together.

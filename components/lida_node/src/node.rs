@@ -421,19 +421,30 @@ pub fn run_component(
                 presence.wait_for_all(wiring, &protocol.wait_for, Duration::from_secs(10))?;
                 let registry = crate::policy::registry_for(kind, run, options);
                 let modules = AgentModules::build_with(agent, world, protocol.seed, &registry)?;
+                let adapter = started_adapter(kind, modules, &protocol)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
-                let mut adapter = Adapter::new(kind, modules);
-                adapter.asynchronous = protocol.free_run.is_some();
-                adapter.checkpoints = protocol.checkpoints;
-                if let Some(resume) = &protocol.resume {
-                    adapter.restore(resume).map_err(CycleError::from)?;
-                }
                 state.adapter = Some(adapter);
                 state.run_ready_cycles()?;
             }
             Event::Input(..) | Event::Finished => {}
         }
     }
+}
+
+/// The adapter of `kind` over `modules` for the run `protocol` starts: free-run or lockstep,
+/// taking checkpoints or not, its module's state put back from the checkpoint it resumes.
+fn started_adapter(
+    kind: lida_graph::ComponentKind,
+    modules: AgentModules,
+    protocol: &Protocol,
+) -> Result<Adapter, NodeError> {
+    let mut adapter = Adapter::new(kind, modules);
+    adapter.asynchronous = protocol.free_run.is_some();
+    adapter.checkpoints = protocol.checkpoints;
+    if let Some(resume) = &protocol.resume {
+        adapter.restore(resume).map_err(CycleError::from)?;
+    }
+    Ok(adapter)
 }
 
 /// A component's lockstep state: its module (once started), a FIFO per input port, its

@@ -198,11 +198,7 @@ impl ProtocolDriver {
     /// A run under `protocol` that goes on from a checkpoint taken at the start of
     /// `state.trial` ([`ProtocolDriver::checkpoint`]): the next action resets the world for
     /// that trial, and the report goes on from the trials before it.
-    pub fn resume(
-        protocol: Protocol,
-        step_ns: u64,
-        state: crate::checkpoint::DriverState,
-    ) -> Self {
+    pub fn resume(protocol: Protocol, step_ns: u64, state: crate::checkpoint::DriverState) -> Self {
         Self {
             protocol,
             step_ns,

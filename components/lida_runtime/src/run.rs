@@ -259,7 +259,13 @@ pub fn run_in_process_controlled<O: Observer>(
 ) -> Result<RunReport, RunError> {
     let modules = AgentModules::build(agent, world, protocol.seed)?;
     let mut world = World::seeded(world, protocol.seed)?;
-    run_controlled(CognitiveCycle::new(modules), &mut world, protocol, observer, control)
+    run_controlled(
+        CognitiveCycle::new(modules),
+        &mut world,
+        protocol,
+        observer,
+        control,
+    )
 }
 
 /// [`run_with`], resumed from a checkpoint and/or taking them, as `control` says.
@@ -281,7 +287,11 @@ pub fn run_controlled<O: Observer>(
     let mut driver = match control.resume.take() {
         Some(checkpoint) => {
             checkpoint::restore_modules(&mut cycle.modules, &checkpoint.modules)?;
-            ProtocolDriver::resume(protocol.clone(), world.step_duration_ns(), checkpoint.driver)
+            ProtocolDriver::resume(
+                protocol.clone(),
+                world.step_duration_ns(),
+                checkpoint.driver,
+            )
         }
         None => ProtocolDriver::new(protocol.clone(), world.step_duration_ns(), tracked),
     };

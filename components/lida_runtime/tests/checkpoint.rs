@@ -31,7 +31,9 @@ fn configs() -> (AgentConfig, WorldConfig) {
         step,
         fsm: Some("pusher".into()),
         learning_rate: LearningRateConfig {
-            params: beta.map(|b| [("beta".to_owned(), b)].into()).unwrap_or_default(),
+            params: beta
+                .map(|b| [("beta".to_owned(), b)].into())
+                .unwrap_or_default(),
             ..LearningRateConfig::named(policy)
         },
     };
@@ -70,7 +72,10 @@ fn a_run_resumed_at_any_trial_start_equals_the_undisturbed_run() {
         checkpoints: Some(&mut keep),
     });
     assert_eq!(saved.len(), 3, "one checkpoint per trial");
-    assert_eq!(run(RunControl::default()), (report.clone(), rewards.clone()));
+    assert_eq!(
+        run(RunControl::default()),
+        (report.clone(), rewards.clone())
+    );
     let dir = tempfile::tempdir().unwrap();
     let state = StateDir::create(dir.path()).unwrap();
     for checkpoint in saved.into_iter().skip(1) {

@@ -59,22 +59,46 @@ pub struct RunArgs {
     pub resume: Option<PathBuf>,
 }
 
+/// A run to resume: its state directory, run id and newest checkpoint.
+type Resumed = (lida_runtime::StateDir, String, RunCheckpoint);
+
+/// `--resume DIR`: the run's arguments put into `args`, and what to go on from.
+fn resumed(args: &mut RunArgs) -> Result<Option<Resumed>> {
+    let Some(dir) = args.resume.clone() else {
+        return Ok(None);
+    };
+    let (state, manifest, checkpoint) = crate::state::open(&dir)?;
+    manifest.apply(args);
+    eprintln!(
+        "resuming run {} at trial {} of {}",
+        manifest.run_id,
+        checkpoint.trial() + 1,
+        manifest.trials
+    );
+    Ok(Some((state, manifest.run_id, checkpoint)))
+}
+
+/// The run's trace: a new file, or the resumed one cut back to its checkpoint's length.
+fn open_trace(
+    args: &RunArgs,
+    world: &lida_core::config::WorldConfig,
+    resume: Option<&RunCheckpoint>,
+) -> Result<Option<TraceWriter>> {
+    Ok(match (&args.trace, resume) {
+        (Some(path), Some(c)) => Some(TraceWriter::resume(
+            path,
+            world,
+            args.seed,
+            c.trace_len.unwrap_or(0),
+        )?),
+        (Some(path), None) => Some(TraceWriter::create(path, world, args.seed)?),
+        (None, _) => None,
+    })
+}
+
 /// Runs `lida run`.
 pub fn run(mut args: RunArgs) -> Result<()> {
-    let resume = match args.resume.clone() {
-        Some(dir) => {
-            let (state, manifest, checkpoint) = crate::state::open(&dir)?;
-            manifest.apply(&mut args);
-            eprintln!(
-                "resuming run {} at trial {} of {}",
-                manifest.run_id,
-                checkpoint.trial() + 1,
-                manifest.trials
-            );
-            Some((state, manifest.run_id, checkpoint))
-        }
-        None => None,
-    };
+    let resume = resumed(&mut args)?;
     let configs = defaults::Configs::default();
     let (agent, world) = configs.load_pair(&args.agent, &args.world)?;
     let graph = lida_config::graph_or_default(args.graph.as_deref())?;
@@ -104,16 +128,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         steps: args.steps,
         ..Protocol::default()
     };
-    let mut trace = match (&args.trace, &resume) {
-        (Some(path), Some((_, _, checkpoint))) => Some(TraceWriter::resume(
-            path,
-            &world.config,
-            args.seed,
-            checkpoint.trace_len.unwrap_or(0),
-        )?),
-        (Some(path), None) => Some(TraceWriter::create(path, &world.config, args.seed)?),
-        (None, _) => None,
-    };
+    let mut trace = open_trace(&args, &world.config, resume.as_ref().map(|r| &r.2))?;
     let mut recorder = match &args.record {
         Some(path) => Some(lida_record::BackgroundRecorder::create(
             path,
@@ -131,18 +146,18 @@ pub fn run(mut args: RunArgs) -> Result<()> {
     };
     let mut save = |mut checkpoint: RunCheckpoint, observer: &mut Observed<'_>| {
         if let Some(trace) = observer.0.as_mut() {
-            checkpoint.trace_len = Some(trace.len().map_err(|e| {
-                CheckpointError::Io {
-                    path: args.trace.clone().unwrap_or_default(),
-                    source: std::io::Error::other(format!("{e:#}")),
-                }
+            checkpoint.trace_len = Some(trace.len().map_err(|e| CheckpointError::Io {
+                path: args.trace.clone().unwrap_or_default(),
+                source: std::io::Error::other(format!("{e:#}")),
             })?);
         }
         state.as_ref().map_or(Ok(()), |s| s.save(&checkpoint))
     };
     let control = RunControl {
         resume: resume.map(|(_, _, checkpoint)| checkpoint),
-        checkpoints: state.is_some().then_some(&mut save as CheckpointHook<'_, Observed<'_>>),
+        checkpoints: state
+            .is_some()
+            .then_some(&mut save as CheckpointHook<'_, Observed<'_>>),
     };
     let report = run_in_process_controlled(
         &agent.config,
@@ -151,6 +166,21 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         &mut (&mut trace, &mut recorder),
         control,
     )?;
+    finish(trace, recorder, &args)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_report(&agent.config.name, &protocol, &report);
+    }
+    Ok(())
+}
+
+/// Finishes the trace and the recording.
+fn finish(
+    trace: Option<TraceWriter>,
+    recorder: Option<lida_record::BackgroundRecorder>,
+    args: &RunArgs,
+) -> Result<()> {
     if let Some(trace) = trace {
         trace.finish()?;
     }
@@ -163,11 +193,6 @@ pub fn run(mut args: RunArgs) -> Result<()> {
                 .unwrap_or(std::path::Path::new("?"))
                 .display()
         );
-    }
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        print_report(&agent.config.name, &protocol, &report);
     }
     Ok(())
 }

@@ -38,9 +38,13 @@ fn undisturbed(dir: &Path) -> (serde_json::Value, Vec<u8>) {
     let run = run_id("calm");
     let trace = dir.join("calm.jsonl");
     let state = dir.join("calm-state");
-    let out = launch(&run, &trace, &["--restart", "--state-dir", state.to_str().unwrap()])
-        .wait_with_output()
-        .unwrap();
+    let out = launch(
+        &run,
+        &trace,
+        &["--restart", "--state-dir", state.to_str().unwrap()],
+    )
+    .wait_with_output()
+    .unwrap();
     let report = json(&ok(out, "undisturbed launch"));
     assert_no_orphans(&run);
     (report, std::fs::read(&trace).unwrap())
@@ -93,7 +97,10 @@ fn finish(mut child: Child, what: &str) -> Output {
 fn wait_for_step(trace: &Path, at: u32, what: &str) {
     let deadline = Instant::now() + Duration::from_secs(60);
     while trace_progress(trace).is_none_or(|p| p < at) {
-        assert!(Instant::now() < deadline, "{what}: the run never reached step {at}");
+        assert!(
+            Instant::now() < deadline,
+            "{what}: the run never reached step {at}"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
 }
@@ -123,7 +130,11 @@ fn kill_each(components: &[&str]) {
         let run = run_id(&format!("kill-{component}"));
         let path = dir.path().join(format!("{component}.jsonl"));
         let state = dir.path().join(format!("{component}-state"));
-        let child = launch(&run, &path, &["--restart", "--state-dir", state.to_str().unwrap()]);
+        let child = launch(
+            &run,
+            &path,
+            &["--restart", "--state-dir", state.to_str().unwrap()],
+        );
         let step = random_step(component);
         // The trace has a line only for rewarded commands: the kill lands at or just after
         // the step drawn.
@@ -135,10 +146,16 @@ fn kill_each(components: &[&str]) {
         let out = finish(child, component);
         let stderr = String::from_utf8_lossy(&out.stderr).to_string();
         let got = json(&ok(out, component));
-        assert!(stderr.contains("rewinding to the start of trial"), "{component}: {stderr}");
+        assert!(
+            stderr.contains("rewinding to the start of trial"),
+            "{component}: {stderr}"
+        );
         assert_eq!(got, report, "{component}: the report of the restarted run");
         let got_trace = std::fs::read(&path).unwrap();
-        assert!(got_trace == trace, "{component}: the trace of the restarted run differs");
+        assert!(
+            got_trace == trace,
+            "{component}: the trace of the restarted run differs"
+        );
         assert_no_orphans(&run);
     }
 }
@@ -164,7 +181,15 @@ fn a_component_that_keeps_dying_stops_the_run_naming_it() {
     let run = run_id("flaky");
     let path = dir.path().join("flaky.jsonl");
     let child = lida()
-        .args(["launch", "--trials", "1000", "--steps", "300", "--listen", "tcp/127.0.0.1:0"])
+        .args([
+            "launch",
+            "--trials",
+            "1000",
+            "--steps",
+            "300",
+            "--listen",
+            "tcp/127.0.0.1:0",
+        ])
         .args(["--run-id", &run, "--restart", "--max-restarts", "1"])
         .args(["--trace", path.to_str().unwrap()])
         .args(["--state-dir", dir.path().join("s").to_str().unwrap()])
@@ -213,16 +238,28 @@ fn a_killed_launcher_is_resumed_with_the_same_trace() {
     let _ = finish(child, "the killed launcher");
     assert_no_orphans(&run);
     let out = lida()
-        .args(["launch", "--json", "--listen", "tcp/127.0.0.1:0", "--resume"])
+        .args([
+            "launch",
+            "--json",
+            "--listen",
+            "tcp/127.0.0.1:0",
+            "--resume",
+        ])
         .arg(&state)
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     let got = json(&ok(out, "lida launch --resume"));
     assert!(stderr.contains("resuming run"), "{stderr}");
-    assert!(!stderr.contains("at trial 1 of"), "resumed past trial 1: {stderr}");
+    assert!(
+        !stderr.contains("at trial 1 of"),
+        "resumed past trial 1: {stderr}"
+    );
     assert_eq!(got, report, "the resumed run's report");
-    assert!(std::fs::read(&path).unwrap() == trace, "the resumed run's trace");
+    assert!(
+        std::fs::read(&path).unwrap() == trace,
+        "the resumed run's trace"
+    );
 }
 
 #[test]
@@ -242,13 +279,25 @@ fn lida_run_resumes_from_its_state_dir_with_the_same_trace() {
     let report = run(&[], &plain);
     let state = dir.path().join("state");
     let kept = dir.path().join("kept.jsonl");
-    assert_eq!(run(&["--state-dir", state.to_str().unwrap()], &kept), report);
+    assert_eq!(
+        run(&["--state-dir", state.to_str().unwrap()], &kept),
+        report
+    );
     let checkpoint: serde_json::Value =
         json(&std::fs::read_to_string(state.join("checkpoint.json")).unwrap());
-    assert_eq!(checkpoint["driver"]["trial"], 3, "the newest checkpoint: the last trial's");
+    assert_eq!(
+        checkpoint["driver"]["trial"], 3,
+        "the newest checkpoint: the last trial's"
+    );
     // Resuming reruns the last trial over the finished trace: it cuts it back and writes it
     // again, the same.
-    let out = lida().arg("run").arg("--resume").arg(&state).arg("--json").output().unwrap();
+    let out = lida()
+        .arg("run")
+        .arg("--resume")
+        .arg(&state)
+        .arg("--json")
+        .output()
+        .unwrap();
     assert_eq!(json(&ok(out, "lida run --resume")), report);
     assert!(std::fs::read(&kept).unwrap() == std::fs::read(&plain).unwrap());
     let missing = lida()

@@ -2,13 +2,13 @@
 //! and the last SMS outputs drained), as a closed set of phases.
 
 use super::children::Children;
+use super::restart::Keeper;
 use super::{LAUNCHER, LaunchError, LaunchEvent, LaunchObserver, LaunchOptions};
 use crate::environment::TrialEnd;
 use lida_graph::{ComponentKind, ports};
+use lida_runtime::RunCheckpoint;
 use lida_runtime::{Protocol, RunReport};
 use lida_transport::{TransportError, decode, encode, keys};
-use super::restart::Keeper;
-use lida_runtime::RunCheckpoint;
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -143,7 +143,9 @@ pub(super) fn follow(
         observer,
         started,
         drain: Drain::new(&options.protocol),
-        outputs: resume.as_ref().map_or(0, |c| cycles_before(&options.protocol, c)),
+        outputs: resume
+            .as_ref()
+            .map_or(0, |c| cycles_before(&options.protocol, c)),
         keys: FollowKeys::of(options),
         deadline: Instant::now() + options.ready_timeout,
         keeper: Keeper::new(&options.graph, &options.protocol, &options.restart)?,

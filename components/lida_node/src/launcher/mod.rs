@@ -28,9 +28,9 @@ mod sms;
 
 use children::{Children, NodeCommands, finish_recorder, node_args, recorder_args, spawn};
 pub use cpus::{CpuPlan, allowed_cpus};
-pub use restart::RestartOptions;
 pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
 use follow::follow;
+pub use restart::RestartOptions;
 use sms::read_sms_outputs;
 
 /// Where `lida launch` listens unless told otherwise, and where clients look first.

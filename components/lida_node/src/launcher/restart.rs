@@ -137,7 +137,11 @@ impl Keeper {
         let (Some(driver), Some(trace_len)) = (&parts.driver, parts.trace_len) else {
             return;
         };
-        if self.stateful.values().any(|k| !parts.modules.contains_key(k)) {
+        if self
+            .stateful
+            .values()
+            .any(|k| !parts.modules.contains_key(k))
+        {
             return;
         }
         let checkpoint = RunCheckpoint {

@@ -129,12 +129,13 @@ impl LaunchObserver for Killer {
         if self.rewound && self.first_after.is_none() {
             self.first_after = Some(Instant::now());
         }
-        if self.outputs == self.at && self.killed.is_none() {
-            if let Some(pid) = sms_node(&self.run) {
-                // SAFETY: kill(2) with a pid this bench's launch started; no memory involved.
-                unsafe { libc::kill(pid as i32, libc::SIGKILL) };
-                self.killed = Some(Instant::now());
-            }
+        if self.outputs == self.at
+            && self.killed.is_none()
+            && let Some(pid) = sms_node(&self.run)
+        {
+            // SAFETY: kill(2) with a pid this bench's launch started; no memory involved.
+            unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+            self.killed = Some(Instant::now());
         }
     }
 
@@ -145,11 +146,14 @@ impl LaunchObserver for Killer {
 
 /// The pid of run `run`'s SMS node process.
 fn sms_node(run: &str) -> Option<u32> {
-    std::fs::read_dir("/proc").ok()?.flatten().find_map(|entry| {
-        let pid: u32 = entry.file_name().to_str()?.parse().ok()?;
-        let cmd = std::fs::read(entry.path().join("cmdline")).ok()?;
-        let args: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
-        let ours = args.len() > 2 && args[1] == b"node" && args[2] == b"sms";
-        (ours && args.iter().any(|a| *a == run.as_bytes())).then_some(pid)
-    })
+    std::fs::read_dir("/proc")
+        .ok()?
+        .flatten()
+        .find_map(|entry| {
+            let pid: u32 = entry.file_name().to_str()?.parse().ok()?;
+            let cmd = std::fs::read(entry.path().join("cmdline")).ok()?;
+            let args: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+            let ours = args.len() > 2 && args[1] == b"node" && args[2] == b"sms";
+            (ours && args.contains(&run.as_bytes())).then_some(pid)
+        })
 }
