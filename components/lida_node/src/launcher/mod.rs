@@ -241,6 +241,19 @@ pub fn launch(
 ) -> Result<Launched, LaunchError> {
     let started = Instant::now();
     let run = options.protocol.run_id.as_str().to_owned();
+    if options.restart.restart
+        && options
+            .placement
+            .processes
+            .iter()
+            .any(|p| p.host != "local")
+    {
+        return Err(LaunchError::Checkpoint(
+            "--restart restarts the nodes of this host only: a placement on other hosts is \
+             not supported yet (--state-dir and --resume are)"
+                .into(),
+        ));
+    }
     if options.restart.checkpoints()
         && (options.in_process
             || options.graph.externals().next().is_some()
