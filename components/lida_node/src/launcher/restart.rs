@@ -66,7 +66,8 @@ pub(super) struct Keeper {
     environment: String,
     parts: BTreeMap<u32, Parts>,
     latest: Option<RunCheckpoint>,
-    state_dir: Option<StateDir>,
+    /// The state directory's writer thread, fed the newest checkpoints.
+    writer: Option<std::sync::mpsc::Sender<RunCheckpoint>>,
     /// Restarts so far, per component.
     restarts: BTreeMap<String, u32>,
     max_restarts: u32,
@@ -98,7 +99,7 @@ impl Keeper {
             environment: graph.name_of(ComponentKind::Environment).to_owned(),
             parts: BTreeMap::new(),
             latest: options.resume.clone(),
-            state_dir,
+            writer: state_dir.map(spawn_writer),
             restarts: BTreeMap::new(),
             max_restarts: options.max_restarts,
         })
@@ -155,10 +156,10 @@ impl Keeper {
             modules: parts.modules.clone(),
             trace_len,
         };
-        if let Some(dir) = &self.state_dir
-            && let Err(e) = dir.save(&checkpoint)
-        {
-            tracing::error!("{e}: the previous checkpoint stays");
+        if let Some(writer) = &self.writer {
+            // Written on a thread of its own: a slow disk must not keep the launcher from
+            // draining the SMS's outputs (whose full buffers would stall the run).
+            let _ = writer.send(checkpoint.clone());
         }
         self.latest = Some(checkpoint);
         self.parts = self.parts.split_off(&(trial + 1));
@@ -178,4 +179,21 @@ impl Keeper {
         self.parts.clear();
         Ok(self.latest.clone())
     }
+}
+
+/// A thread that writes each checkpoint it is sent to `dir` (only the newest of those waiting),
+/// until its sender goes.
+fn spawn_writer(dir: StateDir) -> std::sync::mpsc::Sender<RunCheckpoint> {
+    let (tx, rx) = std::sync::mpsc::channel::<RunCheckpoint>();
+    std::thread::spawn(move || {
+        while let Ok(mut checkpoint) = rx.recv() {
+            while let Ok(newer) = rx.try_recv() {
+                checkpoint = newer;
+            }
+            if let Err(e) = dir.save(&checkpoint) {
+                tracing::error!("{e}: the previous checkpoint stays");
+            }
+        }
+    });
+    tx
 }
