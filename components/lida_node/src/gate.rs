@@ -72,7 +72,8 @@ impl Gate {
         }
     }
 
-    /// The run started with `protocol`: from now on each input admits its cycles in order.
+    /// The run started with `protocol`: from now on each input admits its cycles in order,
+    /// from the first of the trial it goes on from (0, or a checkpoint's after a restart).
     pub(crate) fn start(&mut self, protocol: &Protocol) {
         let free_run = protocol.free_run.is_some();
         self.plan = Some(Plan {
@@ -80,7 +81,8 @@ impl Gate {
             steps: protocol.steps,
             free_run,
         });
-        let first = (!free_run).then_some((0, 0));
+        let trial = protocol.resume.as_ref().map_or(0, |c| c.trial());
+        let first = (!free_run).then_some((trial, 0));
         self.cursor.iter_mut().for_each(|c| *c = first);
     }
 

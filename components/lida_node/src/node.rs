@@ -140,6 +140,7 @@ pub(crate) fn subscribe_control(
             } else if k == stop_key {
                 return dropped.count(format_args!("`{k}`: a stop has no payload"));
             } else {
+                // Other control messages (a rewind's mark) are for recorders.
                 return;
             };
             let _ = tx.send(event);
@@ -394,7 +395,7 @@ pub fn run_component(
     // Cycles run in the callback that delivers the last missing input: no thread hand-off
     // on the critical path.
     let outputs = (shm, publisher, output_key);
-    let state = Lockstep::new(run, instance, outputs, switches, &dropped);
+    let state = Lockstep::new(run, instance, outputs, switches, &dropped, session);
     let state = std::sync::Arc::new(std::sync::Mutex::new(state));
     let sink = cycle_sink(&state, &tx);
     let _inputs = subscribe_inputs(session, run, instance, &sink, wiring, &dropped)?;
@@ -438,9 +439,8 @@ pub fn run_component(
                 presence.wait_for_all(wiring, &protocol.wait_for, Duration::from_secs(10))?;
                 let registry = crate::policy::registry_for(kind, run, options);
                 let modules = AgentModules::build_with(agent, world, protocol.seed, &registry)?;
+                let adapter = started_adapter(kind, modules, &protocol)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
-                let mut adapter = Adapter::new(kind, modules);
-                adapter.asynchronous = protocol.free_run.is_some();
                 state.adapter = Some(adapter);
                 state.start_gate(&protocol);
                 state.run_ready_cycles()?;
@@ -448,6 +448,22 @@ pub fn run_component(
             Event::Input(..) | Event::Finished => {}
         }
     }
+}
+
+/// The adapter of `kind` over `modules` for the run `protocol` starts: free-run or lockstep,
+/// taking checkpoints or not, its module's state put back from the checkpoint it resumes.
+fn started_adapter(
+    kind: lida_graph::ComponentKind,
+    modules: AgentModules,
+    protocol: &Protocol,
+) -> Result<Adapter, NodeError> {
+    let mut adapter = Adapter::new(kind, modules);
+    adapter.asynchronous = protocol.free_run.is_some();
+    adapter.checkpoints = protocol.checkpoints;
+    if let Some(resume) = &protocol.resume {
+        adapter.restore(resume).map_err(CycleError::from)?;
+    }
+    Ok(adapter)
 }
 
 /// A component's lockstep state: its module (once started), a FIFO per input port, its
@@ -460,6 +476,9 @@ struct Lockstep {
     shm: Option<ShmPublisher>,
     publisher: zenoh::pubsub::Publisher<'static>,
     output_key: String,
+    /// Where its checkpoints go (`<component>/checkpoint`).
+    checkpoint_key: String,
+    session: Session,
     /// The SMS's live policy switches.
     switches: Option<SwitchDesk>,
     failed: bool,
@@ -473,7 +492,8 @@ struct Lockstep {
 
 impl Lockstep {
     /// The state of `instance` of `run` before the start, publishing on `outputs` (shared
-    /// memory, Zenoh, its key); its gate counts drops in `dropped`.
+    /// memory, Zenoh, its key) and its checkpoints through `session`; its gate counts drops
+    /// in `dropped`.
     fn new(
         run: &str,
         instance: &Instance,
@@ -484,6 +504,7 @@ impl Lockstep {
         ),
         switches: Option<SwitchDesk>,
         dropped: &Dropped,
+        session: &Session,
     ) -> Self {
         Self {
             adapter: None,
@@ -496,6 +517,8 @@ impl Lockstep {
             shm,
             publisher,
             output_key,
+            checkpoint_key: keys::data(run, &instance.name, lida_graph::ports::CHECKPOINT_PORT),
+            session: session.clone(),
             switches,
             failed: false,
             processed: 0,
@@ -576,6 +599,16 @@ impl Lockstep {
             let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
             if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
                 desk.report_applied(sms);
+            }
+            if let Some(checkpoint) = adapter.take_checkpoint() {
+                self.session
+                    .put(&self.checkpoint_key, lida_transport::encode(&checkpoint))
+                    .congestion_control(zenoh::qos::CongestionControl::Block)
+                    .wait()
+                    .map_err(|e| NodeError::Publish {
+                        key: self.checkpoint_key.clone(),
+                        reason: e.to_string(),
+                    })?;
             }
             for payload in outputs {
                 // The consumers on this host first: they are the critical path.

@@ -13,6 +13,7 @@ mod priority;
 mod record;
 mod report;
 mod run;
+mod state;
 mod sweep;
 mod topic;
 mod trace;

@@ -31,6 +31,7 @@ mod hops;
 mod load;
 mod policies;
 mod recording;
+mod restart;
 mod sweep;
 mod workers;
 
@@ -65,6 +66,10 @@ pub struct BenchArgs {
     /// over Zenoh on loopback, next to one local thread.
     #[arg(long)]
     workers: bool,
+    /// Measure only restarts: a lockstep launch with and without checkpoints (their cost),
+    /// and the time from a SIGKILLed SMS to the restarted run's first cycle.
+    #[arg(long)]
+    restart: bool,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
@@ -177,6 +182,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
         } else {
             workers::run(&configs, &dir)
         };
+        let _ = std::fs::remove_dir_all(&dir);
+        return result;
+    }
+    if args.restart {
+        let configs = defaults::Configs::default();
+        let agent = configs.resolve(&defaults::condition("dynamic"))?;
+        let world = configs.resolve(&defaults::world())?;
+        let dir = scratch_dir()?;
+        let result = restart::run(&agent, &world, &dir, args.rounds);
         let _ = std::fs::remove_dir_all(&dir);
         return result;
     }
@@ -343,6 +357,7 @@ fn lockstep_options(agent: &Path, world: &Path, steps: u32) -> Result<LaunchOpti
         in_process: false,
         zenoh_config: None,
         peer_timeout: lida_node::launcher::DEFAULT_PEER_TIMEOUT,
+        restart: Default::default(),
     })
 }
 

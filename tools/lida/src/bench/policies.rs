@@ -107,6 +107,7 @@ fn on_the_bus(agent: &Path, world: &Path, graph_file: Option<&Path>) -> Result<f
         in_process: true,
         zenoh_config: None,
         peer_timeout: lida_node::launcher::DEFAULT_PEER_TIMEOUT,
+        restart: Default::default(),
     };
     let started = Instant::now();
     let launched = launch(&options, &mut (), &AtomicBool::new(false))?;
