@@ -189,27 +189,10 @@ pub fn run_environment(
         p.wait_for_subscribers(1, std::time::Duration::from_secs(10))
             .map_err(NodeError::FramesNotSubscribed)?;
     }
-    let modules = AgentModules::build(agent, world, protocol.seed)?;
-    let tracked = modules
-        .sms
-        .fsm_index(&protocol.tracked_fsm)
-        .ok_or_else(|| NodeError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
-    let mut world = World::seeded(world, protocol.seed)?;
-    let step_ns = world.step_duration_ns();
-    let driver = match &protocol.resume {
-        Some(resume) => ProtocolDriver::resume(protocol.clone(), step_ns, resume.driver.clone()),
-        None => ProtocolDriver::new(protocol.clone(), step_ns, tracked),
-    };
+    let (mut world, driver) = world_and_driver(agent, world, &protocol)?;
     let mut publishers = publishers;
     if protocol.checkpoints {
-        let key = keys::data(run, name, ports::CHECKPOINT_PORT);
-        publishers.checkpoint = Some(
-            session
-                .declare_publisher(key.clone())
-                .congestion_control(zenoh::qos::CongestionControl::Block)
-                .wait()
-                .map_err(|e| TransportError::declare("publisher", &key, e))?,
-        );
+        publishers.checkpoint = Some(checkpoint_publisher(session, run, name)?);
     }
     let (finished, missed) = match protocol.free_run {
         Some(factor) => drive_free_run(&mut world, driver, factor, &publishers, &rx)?,
@@ -233,6 +216,41 @@ pub fn run_environment(
     let processed = steps - missed;
     crate::node::publish_stats(session, run, name, processed, missed, dropped.total());
     Ok(())
+}
+
+/// The world of the run and its protocol's driver: new, or going on from the checkpoint in
+/// `protocol` (a restarted or resumed launch).
+fn world_and_driver(
+    agent: &AgentConfig,
+    world: &WorldConfig,
+    protocol: &lida_runtime::Protocol,
+) -> Result<(World, ProtocolDriver), NodeError> {
+    let modules = AgentModules::build(agent, world, protocol.seed)?;
+    let tracked = modules
+        .sms
+        .fsm_index(&protocol.tracked_fsm)
+        .ok_or_else(|| NodeError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
+    let world = World::seeded(world, protocol.seed)?;
+    let step_ns = world.step_duration_ns();
+    let driver = match &protocol.resume {
+        Some(resume) => ProtocolDriver::resume(protocol.clone(), step_ns, resume.driver.clone()),
+        None => ProtocolDriver::new(protocol.clone(), step_ns, tracked),
+    };
+    Ok((world, driver))
+}
+
+/// The publisher of the environment's checkpoints (`<environment>/checkpoint`).
+fn checkpoint_publisher(
+    session: &Session,
+    run: &str,
+    name: &str,
+) -> Result<zenoh::pubsub::Publisher<'static>, NodeError> {
+    let key = keys::data(run, name, ports::CHECKPOINT_PORT);
+    Ok(session
+        .declare_publisher(key.clone())
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .wait()
+        .map_err(|e| TransportError::declare("publisher", &key, e))?)
 }
 
 /// The sink of the environment's input (the SMS's outputs): once the lockstep is in `slot`,

@@ -127,6 +127,42 @@ impl FollowKeys {
     }
 }
 
+impl<'a> Follower<'a> {
+    /// The follower of a run about to start (or go on from `--resume`'s checkpoint).
+    fn new(
+        options: &'a LaunchOptions,
+        session: &'a Session,
+        endpoint: &'a str,
+        observer: &'a mut dyn LaunchObserver,
+        started: Instant,
+    ) -> Result<Self, LaunchError> {
+        let resume = options.restart.resume.clone();
+        let dropped = Dropped::default();
+        let gate = Gate::new(options.protocol.run_id.as_str(), 1, false, dropped.clone());
+        let follower = Follower {
+            options,
+            session,
+            endpoint,
+            observer,
+            started,
+            drain: Drain::new(&options.protocol),
+            outputs: resume
+                .as_ref()
+                .map_or(0, |c| cycles_before(&options.protocol, c)),
+            keys: FollowKeys::of(options),
+            deadline: Instant::now() + options.ready_timeout,
+            keeper: Keeper::new(&options.graph, &options.protocol, &options.restart)?,
+            trial: None,
+            resume,
+            alive: BTreeSet::new(),
+            gate,
+            next_trial: 0,
+            dropped,
+        };
+        Ok(follower)
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 pub(super) fn follow(
     options: &LaunchOptions,
@@ -142,29 +178,7 @@ pub(super) fn follow(
     if options.record.is_some() {
         waiting.push("recorder");
     }
-    let resume = options.restart.resume.clone();
-    let dropped = Dropped::default();
-    let gate = Gate::new(options.protocol.run_id.as_str(), 1, false, dropped.clone());
-    let mut follower = Follower {
-        options,
-        session,
-        endpoint,
-        observer,
-        started,
-        drain: Drain::new(&options.protocol),
-        outputs: resume
-            .as_ref()
-            .map_or(0, |c| cycles_before(&options.protocol, c)),
-        keys: FollowKeys::of(options),
-        deadline: Instant::now() + options.ready_timeout,
-        keeper: Keeper::new(&options.graph, &options.protocol, &options.restart)?,
-        trial: None,
-        resume,
-        alive: BTreeSet::new(),
-        gate,
-        next_trial: 0,
-        dropped,
-    };
+    let mut follower = Follower::new(options, session, endpoint, observer, started)?;
     follower.restart_gate();
     let mut phase = Phase::Starting {
         waiting,

@@ -262,15 +262,8 @@ fn subscribe(
         .map_err(|e| TransportError::declare("subscriber", &key, e))
 }
 
-/// Launches the graph, runs the protocol and stops everything. Returns the run's report, as
-/// the environment node accounted it.
-pub fn launch(
-    options: &LaunchOptions,
-    observer: &mut dyn LaunchObserver,
-    interrupted: &AtomicBool,
-) -> Result<Launched, LaunchError> {
-    let started = Instant::now();
-    let run = options.protocol.run_id.as_str().to_owned();
+/// What `--restart` and checkpoints cannot do yet, refused before anything starts.
+fn check_restart(options: &LaunchOptions) -> Result<(), LaunchError> {
     if options.restart.restart
         && options
             .placement
@@ -295,7 +288,12 @@ pub fn launch(
                 .into(),
         ));
     }
-    let (session, endpoint) = match &options.connect {
+    Ok(())
+}
+
+/// The launcher's session and the endpoint its children connect to.
+fn open_session(options: &LaunchOptions) -> Result<(Session, String), LaunchError> {
+    Ok(match &options.connect {
         // An existing router (e.g. zenohd for a multi-host run): join it as a peer (as a
         // client with credentials: a peer would take gossiped links it cannot authenticate).
         Some(router) => {
@@ -308,7 +306,20 @@ pub fn launch(
             (lida_transport::open(&session)?, router.clone())
         }
         None => open_router_leased(options.listen.as_deref(), Some(options.peer_timeout))?,
-    };
+    })
+}
+
+/// Launches the graph, runs the protocol and stops everything. Returns the run's report, as
+/// the environment node accounted it.
+pub fn launch(
+    options: &LaunchOptions,
+    observer: &mut dyn LaunchObserver,
+    interrupted: &AtomicBool,
+) -> Result<Launched, LaunchError> {
+    let started = Instant::now();
+    let run = options.protocol.run_id.as_str().to_owned();
+    check_restart(options)?;
+    let (session, endpoint) = open_session(options)?;
     let (tx, rx) = mpsc::channel();
     let _presence = LauncherPresence::declare(&session, &run, tx.clone())?;
     // A killed earlier run may have left iceoryx2 resources behind.
