@@ -345,10 +345,13 @@ impl<'a> Follower<'a> {
             tracing::warn!("iceoryx2 cleanup: {e}");
         }
         let run = self.options.protocol.run_id.as_str();
-        let mark = serde_json::json!({"trial": trial, "component": dead});
+        let mark = Rewind {
+            trial,
+            component: dead,
+        };
         let _ = self
             .session
-            .put(crate::node::control_key(run, "rewind"), mark.to_string())
+            .put(crate::node::control_key(run, "rewind"), encode(&mark))
             .wait();
         self.observer
             .rewind(trial, checkpoint.as_ref().and_then(|c| c.trace_len));
@@ -383,6 +386,14 @@ impl<'a> Follower<'a> {
             }
         }
     }
+}
+
+/// The mark of a rewind (`control/rewind`): the trial the run goes on from, and whose death
+/// caused it.
+#[derive(serde::Serialize)]
+struct Rewind<'a> {
+    trial: u32,
+    component: &'a str,
 }
 
 /// The SMS outputs of the trials before `checkpoint`'s (each trial has steps + 1 cycles).
