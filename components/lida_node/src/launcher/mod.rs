@@ -232,15 +232,9 @@ fn subscribe(
         .map_err(|e| TransportError::declare("subscriber", &key, e))
 }
 
-/// Launches the graph, runs the protocol and stops everything. Returns the run's report, as
-/// the environment node accounted it.
-pub fn launch(
-    options: &LaunchOptions,
-    observer: &mut dyn LaunchObserver,
-    interrupted: &AtomicBool,
-) -> Result<Launched, LaunchError> {
-    let started = Instant::now();
-    let run = options.protocol.run_id.as_str().to_owned();
+/// Whether `options`' checkpoints and restarts can work: lockstep, built-in components only,
+/// restarts on this host only.
+fn check_restartable(options: &LaunchOptions) -> Result<(), LaunchError> {
     if options.restart.restart
         && options
             .placement
@@ -265,6 +259,19 @@ pub fn launch(
                 .into(),
         ));
     }
+    Ok(())
+}
+
+/// Launches the graph, runs the protocol and stops everything. Returns the run's report, as
+/// the environment node accounted it.
+pub fn launch(
+    options: &LaunchOptions,
+    observer: &mut dyn LaunchObserver,
+    interrupted: &AtomicBool,
+) -> Result<Launched, LaunchError> {
+    let started = Instant::now();
+    let run = options.protocol.run_id.as_str().to_owned();
+    check_restartable(options)?;
     let (session, endpoint) = match &options.connect {
         // An existing router (e.g. zenohd for a multi-host run): join it as a peer.
         Some(router) => (
