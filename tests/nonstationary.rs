@@ -35,6 +35,19 @@ fn run(agent: &str, world: &WorldConfig, seed: u64, trials: u32) -> (RunReport, 
     (report, rewards.0)
 }
 
+/// The box distance of each of 10 trials of the handcoded agent in `world` (printed, for the
+/// numbers of docs/findings.md).
+fn handcoded_distances(world: &WorldConfig, seed: u64) -> Vec<f64> {
+    let (report, _) = run("handcoded", world, seed, 10);
+    let distance: Vec<f64> = report
+        .trials
+        .iter()
+        .map(|t| t.metrics.box_distance_m)
+        .collect();
+    eprintln!("seed {seed}: box distance per trial (m): {distance:.5?}");
+    distance
+}
+
 /// The handcoded agent, because it pushes in every trial (a learner may not: the dynamic
 /// condition of seed 4 moves no box in its second trial). Measured, seeds 0-4: 0.45-1.0 m
 /// per light trial, 5.9-8.9 mm per heavy one. Not the < 1 mm one might expect of 1000 kg:
@@ -44,15 +57,9 @@ fn run(agent: &str, world: &WorldConfig, seed: u64, trials: u32) -> (RunReport, 
 fn boxes_of_1000_kg_from_the_fourth_trial_on_all_but_stop_moving() {
     let world = shipped_world("heavy_boxes_at_4");
     for seed in 0..5 {
-        let (report, _) = run("handcoded", &world, seed, 10);
-        let distance: Vec<f64> = report
-            .trials
-            .iter()
-            .map(|t| t.metrics.box_distance_m)
-            .collect();
-        let (light, heavy) = distance.split_at(3);
         // The numbers of docs/findings.md ("A 1000 kg box still moves").
-        eprintln!("seed {seed}: box distance per trial (m): {distance:.4?}");
+        let distance = handcoded_distances(&world, seed);
+        let (light, heavy) = distance.split_at(3);
         assert!(light.iter().all(|d| *d > 0.3), "seed {seed}: {distance:?}");
         assert!(heavy.iter().all(|d| *d < 0.01), "seed {seed}: {distance:?}");
         let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len() as f64;
@@ -70,15 +77,9 @@ fn boxes_of_1000_kg_from_the_fourth_trial_on_all_but_stop_moving() {
 fn boxes_of_1000_kg_on_rough_ground_do_not_move() {
     let world = shipped_world("heavy_boxes_on_rough_ground");
     for seed in 0..5 {
-        let (report, _) = run("handcoded", &world, seed, 10);
-        let distance: Vec<f64> = report
-            .trials
-            .iter()
-            .map(|t| t.metrics.box_distance_m)
-            .collect();
-        let (light, heavy) = distance.split_at(3);
         // The numbers of docs/findings.md ("A 1000 kg box on rough ground").
-        eprintln!("seed {seed}: box distance per trial (m): {distance:.5?}");
+        let distance = handcoded_distances(&world, seed);
+        let (light, heavy) = distance.split_at(3);
         assert!(light.iter().all(|d| *d > 0.0), "seed {seed}: {distance:?}");
         assert!(
             heavy.iter().all(|d| *d < 0.001),
