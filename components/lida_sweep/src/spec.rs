@@ -36,6 +36,17 @@ pub struct SweepSpec {
     pub cells: Vec<Spanned<ExtraCell>>,
 }
 
+impl SweepSpec {
+    /// The protocol every run of the sweep follows.
+    pub fn plan(&self) -> crate::RunPlan {
+        crate::RunPlan {
+            trials: self.trials,
+            steps: self.steps,
+            sample_every: self.sample_every,
+        }
+    }
+}
+
 fn default_sample_every() -> u32 {
     50
 }

@@ -344,16 +344,7 @@ fn follow_launch(
         .context("progress bar template")?,
     );
     let resumed = options.restart.resume.as_ref();
-    let trace = match (&args.trace, resumed) {
-        (Some(path), Some(c)) => Some(TraceWriter::resume(
-            path,
-            world,
-            args.seed,
-            c.trace_len.unwrap_or(0),
-        )?),
-        (Some(path), None) => Some(TraceWriter::create(path, world, args.seed)?),
-        (None, _) => None,
-    };
+    let trace = crate::run::open_trace(args, world, resumed)?;
     if let Some(c) = resumed {
         progress.set_position(u64::from(c.trial()) * (u64::from(args.steps) + 1));
     }

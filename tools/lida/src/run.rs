@@ -79,7 +79,7 @@ fn resumed(args: &mut RunArgs) -> Result<Option<Resumed>> {
 }
 
 /// The run's trace: a new file, or the resumed one cut back to its checkpoint's length.
-fn open_trace(
+pub(crate) fn open_trace(
     args: &RunArgs,
     world: &lida_core::config::WorldConfig,
     resume: Option<&RunCheckpoint>,

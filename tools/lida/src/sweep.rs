@@ -104,11 +104,7 @@ fn open(args: &SweepArgs, file: &Path, configs: &defaults::Configs) -> Result<Op
     // The sweep file as the user named it (a built-in one's private copy goes away).
     sweep_file.path = file.to_path_buf();
     let spec = &sweep_file.spec;
-    let plan = RunPlan {
-        trials: spec.trials,
-        steps: spec.steps,
-        sample_every: spec.sample_every,
-    };
+    let plan = spec.plan();
     let out = args
         .out
         .clone()

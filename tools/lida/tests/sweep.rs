@@ -6,24 +6,13 @@
 
 mod common;
 
+use common::results::{SAME_ROWS, rows};
 use common::{lida, ok, root};
 use rusqlite::types::Value;
 use rusqlite::{Connection, OpenFlags};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-
-/// Every row of `sql` in the database at `db`.
-fn rows(db: &Path, sql: &str) -> Vec<Vec<Value>> {
-    let conn = Connection::open_with_flags(db, OpenFlags::SQLITE_OPEN_READ_ONLY).unwrap();
-    let mut statement = conn.prepare(sql).unwrap();
-    let columns = statement.column_count();
-    statement
-        .query_map([], |r| (0..columns).map(|k| r.get::<_, Value>(k)).collect())
-        .unwrap()
-        .map(Result::unwrap)
-        .collect()
-}
 
 /// Runs `lida sweep file --out out` plus `extra` and returns its stderr (its stdout, the
 /// table of cell means, is checked to name each cell's label).
@@ -306,14 +295,6 @@ fn a_sweep_killed_with_sigkill_and_rerun_ends_with_the_rows_of_an_uninterrupted_
 fn a_sweep_stopped_with_ctrl_c_finishes_its_run_exits_130_and_resumes_to_the_same_rows() {
     stopped_and_rerun_equals_uninterrupted(Stop::Interrupt);
 }
-
-/// The rows of the runs (all but the wall-clock time), trials and cells, in order.
-const SAME_ROWS: [&str; 3] = [
-    "SELECT cell, seed, trials, steps, box_distance_m, box_displacement_m, \
-     pusher_avg_reward, metrics FROM runs ORDER BY cell, seed",
-    "SELECT * FROM trials ORDER BY cell, seed, trial",
-    "SELECT * FROM cells ORDER BY cell",
-];
 
 /// `lida sweep merge out shards...`: its exit code and stderr.
 fn merge(out: &Path, shards: &[PathBuf]) -> (Option<i32>, String) {

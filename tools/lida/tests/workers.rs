@@ -7,8 +7,8 @@
 
 mod common;
 
+use common::results::{SAME_ROWS, rows};
 use common::{free_endpoint, lida, root, run_id};
-use rusqlite::types::Value;
 use rusqlite::{Connection, OpenFlags};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -16,25 +16,6 @@ use std::process::{Child, ChildStderr, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
-
-/// The rows of the runs (all but the wall-clock time), trials and cells, in order.
-const SAME_ROWS: [&str; 3] = [
-    "SELECT cell, seed, trials, steps, box_distance_m, box_displacement_m, \
-     pusher_avg_reward, metrics FROM runs ORDER BY cell, seed",
-    "SELECT * FROM trials ORDER BY cell, seed, trial",
-    "SELECT * FROM cells ORDER BY cell",
-];
-
-fn rows(db: &Path, sql: &str) -> Vec<Vec<Value>> {
-    let conn = Connection::open_with_flags(db, OpenFlags::SQLITE_OPEN_READ_ONLY).unwrap();
-    let mut statement = conn.prepare(sql).unwrap();
-    let columns = statement.column_count();
-    statement
-        .query_map([], |r| (0..columns).map(|k| r.get::<_, Value>(k)).collect())
-        .unwrap()
-        .map(Result::unwrap)
-        .collect()
-}
 
 fn count_runs(db: &Path) -> i64 {
     let Ok(conn) = Connection::open_with_flags(db, OpenFlags::SQLITE_OPEN_READ_ONLY) else {

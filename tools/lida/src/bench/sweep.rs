@@ -58,17 +58,17 @@ pub(super) fn sweep_once(
     Ok((tasks.len() as f64 / all, writing.as_secs_f64(), all))
 }
 
-/// Runs the sweep bench and prints its rows.
-pub fn run(configs: &Configs, dir: &Path) -> Result<()> {
+/// The paper's sweep (`experiments/paper.toml`, built in): its cells, validated, and its plan.
+pub(super) fn paper_sweep(configs: &Configs) -> Result<(Vec<PreparedCell>, RunPlan)> {
     let file = SweepFile::read(&configs.resolve(Path::new("experiments/paper.toml"))?)
         .map_err(|e| configs.shown(e))?;
     let cells = lida_sweep::prepare(&file, &Files(configs)).map_err(|e| configs.shown(e))?;
-    let spec = &file.spec;
-    let plan = RunPlan {
-        trials: spec.trials,
-        steps: spec.steps,
-        sample_every: spec.sample_every,
-    };
+    Ok((cells, file.spec.plan()))
+}
+
+/// Runs the sweep bench and prints its rows.
+pub fn run(configs: &Configs, dir: &Path) -> Result<()> {
+    let (cells, plan) = paper_sweep(configs)?;
     let db = dir.join("bench.sqlite");
     let (mut one, mut two, mut shares) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..3 {

@@ -8,9 +8,8 @@
 use super::median;
 use crate::defaults::Configs;
 use crate::dispatch::{Pool, run_on_workers};
-use crate::sweep::Files;
 use anyhow::{Context, Result};
-use lida_sweep::{PreparedCell, ResultsDb, RunPlan, SweepFile};
+use lida_sweep::{PreparedCell, ResultsDb, RunPlan};
 use lida_transport::{Mode, SessionOptions};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -92,15 +91,7 @@ fn on_workers(
 
 /// Runs the workers bench and prints its rows.
 pub fn run(configs: &Configs, dir: &Path) -> Result<()> {
-    let file = SweepFile::read(&configs.resolve(Path::new("experiments/paper.toml"))?)
-        .map_err(|e| configs.shown(e))?;
-    let cells = lida_sweep::prepare(&file, &Files(configs)).map_err(|e| configs.shown(e))?;
-    let spec = &file.spec;
-    let plan = RunPlan {
-        trials: spec.trials,
-        steps: spec.steps,
-        sample_every: spec.sample_every,
-    };
+    let (cells, plan) = super::sweep::paper_sweep(configs)?;
     let tasks: Vec<(&PreparedCell, u64)> = cells
         .iter()
         .flat_map(|c| (0..SEEDS).map(move |s| (c, s)))

@@ -4,6 +4,8 @@
 
 #![allow(dead_code)]
 
+pub mod results;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
