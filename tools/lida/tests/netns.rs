@@ -410,7 +410,7 @@ fn environment_and_agent_on_two_hosts_through_zenohd_give_the_same_run() {
         "--no-multicast-scouting".into(),
     ];
     hosts.spawn(&hosts.a.clone(), "zenohd", &zenohd, Stdio::null());
-    std::thread::sleep(Duration::from_millis(500));
+    hosts.wait_for_port(7447);
     let dir = tempfile::tempdir().unwrap();
     let placement = dir.path().join("two_hosts.toml");
     std::fs::write(

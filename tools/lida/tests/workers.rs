@@ -117,13 +117,7 @@ fn two_workers_through_zenohd_on_loopback_give_the_rows_of_a_local_sweep() {
     let router = free_endpoint();
     let tag = run_id("workers");
     let mut children = Children::default();
-    let zenohd = Command::new("zenohd")
-        .args(["-l", &router, "--no-multicast-scouting"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("zenohd is on the PATH");
-    children.0.push(zenohd);
+    children.0.push(common::zenohd(&router));
     let mut logs = Vec::new();
     for k in 0..2 {
         let mut worker = lida()
@@ -173,14 +167,7 @@ fn a_sweep_without_workers_stops_naming_the_router_and_keeps_its_database() {
     let file = sweep_file(dir.path(), 20);
     let router = free_endpoint();
     let mut children = Children::default();
-    children.0.push(
-        Command::new("zenohd")
-            .args(["-l", &router, "--no-multicast-scouting"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("zenohd is on the PATH"),
-    );
+    children.0.push(common::zenohd(&router));
     let out = dir.path().join("remote");
     let sweep = lida()
         .arg("sweep")
@@ -272,6 +259,28 @@ impl Hosts {
     }
 }
 
+impl Hosts {
+    /// Waits until `endpoint` (`tcp/IP:PORT`) accepts a TCP connection from `host`.
+    fn wait_listening(&self, host: usize, endpoint: &str) {
+        let (ip, port) = endpoint.trim_start_matches("tcp/").split_once(':').unwrap();
+        let probe = format!("exec 3<>/dev/tcp/{ip}/{port}");
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while !Command::new("ip")
+            .args(["netns", "exec", &self.names[host], "bash", "-c", &probe])
+            .stderr(Stdio::null())
+            .status()
+            .unwrap()
+            .success()
+        {
+            assert!(
+                Instant::now() < deadline,
+                "zenohd did not listen on {endpoint}"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
 impl Drop for Hosts {
     fn drop(&mut self) {
         for child in &mut self.children.0 {
@@ -295,7 +304,8 @@ fn workers_on_two_hosts_one_sigkilled_mid_sweep_give_the_rows_of_a_local_sweep()
     let (to_b, to_c) = (Hosts::router_for(1), Hosts::router_for(2));
     let zenohd = ["-l", &to_b, "-l", &to_c, "--no-multicast-scouting"];
     hosts.spawn(0, "zenohd", &zenohd, Stdio::null());
-    std::thread::sleep(Duration::from_millis(500));
+    hosts.wait_listening(1, &to_b);
+    hosts.wait_listening(2, &to_c);
     let names = [format!("{tag}-b"), format!("{tag}-c")];
     // Worker b has two slots, so it has a run in flight whenever it is killed (until the end).
     for (host, router, slots) in [(1, &to_b, "2"), (2, &to_c, "1")] {

@@ -37,6 +37,28 @@ pub fn free_endpoint() -> String {
     format!("tcp/127.0.0.1:{}", l.local_addr().unwrap().port())
 }
 
+/// `zenohd` listening on the loopback `endpoint` (from [`free_endpoint`]), started and waited
+/// for until it accepts TCP connections: a worker or sweep started before that fails to
+/// connect. The caller kills and reaps it.
+pub fn zenohd(endpoint: &str) -> std::process::Child {
+    let child = Command::new("zenohd")
+        .args(["-l", endpoint, "--no-multicast-scouting"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("zenohd is on the PATH");
+    let address = endpoint.trim_start_matches("tcp/");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while std::net::TcpStream::connect(address).is_err() {
+        assert!(
+            Instant::now() < deadline,
+            "zenohd did not listen on {endpoint}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
 /// Processes whose command line mentions `run`.
 pub fn processes_of(run: &str) -> Vec<u32> {
     let mut pids = Vec::new();
