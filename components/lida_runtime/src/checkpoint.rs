@@ -4,9 +4,7 @@
 //! (each stateful module's [`ModuleState`]), the run's accounting so far ([`DriverState`]) and
 //! the position in the trace are all there is.
 //!
-//! A [`StateDir`] keeps the newest complete checkpoint of a run as `checkpoint.json`, written
-//! atomically (a temporary file in the same directory, then a rename), so a run killed at any
-//! moment leaves the previous checkpoint or the new one, never half of one.
+//! A [`StateDir`] keeps the newest complete checkpoint of a run (see [`crate::state_dir`]).
 
 use crate::driver::ProtocolDriver;
 use crate::report::ReportBuilder;
@@ -15,12 +13,40 @@ use lida_config::AgentModules;
 use lida_graph::ComponentKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// One module's state at the start of a trial, as JSON (the SMS's is a
-/// [`lida_sms::SmsState`]).
-pub type ModuleState = serde_json::Value;
+pub use crate::state_dir::{CHECKPOINT_FILE, CheckpointWriter, StateDir};
+
+/// One module's state at the start of a trial (the SMS's is a [`lida_sms::SmsState`]), as
+/// its JSON text: kept, copied, sent and written as it is, and parsed only to be put back.
+/// (A `serde_json::Value` tree of the SMS's Q tables costs ~40 times as much to build and to
+/// clone: at every trial's start, on the run's critical path.)
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct ModuleState(Box<serde_json::value::RawValue>);
+
+impl ModuleState {
+    /// The state of `value`.
+    pub fn of<T: Serialize + ?Sized>(value: &T) -> Result<Self, serde_json::Error> {
+        serde_json::value::to_raw_value(value).map(Self)
+    }
+
+    /// The state as a `T`.
+    pub fn parse<T: serde::de::DeserializeOwned>(&self) -> Result<T, serde_json::Error> {
+        serde_json::from_str(self.0.get())
+    }
+
+    /// Its JSON text.
+    pub fn json(&self) -> &str {
+        self.0.get()
+    }
+}
+
+impl PartialEq for ModuleState {
+    fn eq(&self, other: &Self) -> bool {
+        self.json() == other.json()
+    }
+}
 
 /// Why a checkpoint could not be taken, read or put back.
 #[derive(Debug, thiserror::Error)]
@@ -74,15 +100,12 @@ pub fn module_state(
     };
     match kind {
         ComponentKind::Sms => {
-            let state = modules
-                .sms
-                .checkpoint()
-                .and_then(|s| serde_json::to_value(&s));
+            let state = modules.sms.checkpoint().and_then(|s| ModuleState::of(&s));
             json("sms", state)
         }
         ComponentKind::GlobalWorkspace => json(
             "global_workspace",
-            serde_json::to_value(modules.workspace.broadcasts()),
+            ModuleState::of(&modules.workspace.broadcasts()),
         ),
         _ => Ok(None),
     }
@@ -100,11 +123,11 @@ pub fn restore_module(
     };
     match kind {
         ComponentKind::Sms => {
-            let state: lida_sms::SmsState = serde_json::from_value(state.clone()).map_err(json)?;
+            let state: lida_sms::SmsState = state.parse().map_err(json)?;
             modules.sms.restore(&state)?;
         }
         ComponentKind::GlobalWorkspace => {
-            let broadcasts: u64 = serde_json::from_value(state.clone()).map_err(json)?;
+            let broadcasts: u64 = state.parse().map_err(json)?;
             modules.workspace.set_broadcasts(broadcasts);
         }
         _ => {}
@@ -116,13 +139,81 @@ pub fn restore_module(
 pub fn modules_state(
     modules: &AgentModules,
 ) -> Result<BTreeMap<String, ModuleState>, CheckpointError> {
-    let mut states = BTreeMap::new();
-    for kind in ComponentKind::ALL {
-        if let Some(state) = module_state(modules, kind)? {
-            states.insert(kind.name().to_owned(), state);
-        }
+    ModulesSnapshot::of(modules)?.states()
+}
+
+/// Every stateful module's lasting state in the module's own types: taken at a trial's start
+/// by a copy (~10 µs for the paper's SMS), turned into [`ModuleState`]s later, off the run's
+/// thread (~25 times as long).
+#[derive(Clone, Debug)]
+pub struct ModulesSnapshot {
+    sms: lida_sms::SmsState,
+    broadcasts: u64,
+}
+
+impl ModulesSnapshot {
+    /// The snapshot of `modules`.
+    pub fn of(modules: &AgentModules) -> Result<Self, CheckpointError> {
+        Ok(Self {
+            sms: modules
+                .sms
+                .checkpoint()
+                .map_err(|source| CheckpointError::Json {
+                    component: "sms".into(),
+                    source,
+                })?,
+            broadcasts: modules.workspace.broadcasts(),
+        })
     }
-    Ok(states)
+
+    /// Its states, by component kind name (as [`module_state`] gives them).
+    pub fn states(&self) -> Result<BTreeMap<String, ModuleState>, CheckpointError> {
+        let json = |kind: ComponentKind| {
+            move |source| CheckpointError::Json {
+                component: kind.name().to_owned(),
+                source,
+            }
+        };
+        let sms = ModuleState::of(&self.sms).map_err(json(ComponentKind::Sms))?;
+        let workspace =
+            ModuleState::of(&self.broadcasts).map_err(json(ComponentKind::GlobalWorkspace))?;
+        Ok(BTreeMap::from([
+            (ComponentKind::Sms.name().to_owned(), sms),
+            (ComponentKind::GlobalWorkspace.name().to_owned(), workspace),
+        ]))
+    }
+}
+
+/// A [`RunCheckpoint`] whose module states are still a [`ModulesSnapshot`]: what an
+/// in-process run hands its checkpoint hook, cheap to take; [`PendingCheckpoint::build`]
+/// makes the checkpoint (on a writer's thread, see [`crate::CheckpointWriter`]).
+#[derive(Clone, Debug)]
+pub struct PendingCheckpoint {
+    /// The run.
+    pub protocol: Protocol,
+    /// Where the protocol is.
+    pub driver: DriverState,
+    /// Every stateful module's state.
+    pub modules: ModulesSnapshot,
+    /// The length of the run's trace up to this trial, if it writes one.
+    pub trace_len: Option<u64>,
+}
+
+impl PendingCheckpoint {
+    /// The checkpoint.
+    pub fn build(self) -> Result<RunCheckpoint, CheckpointError> {
+        Ok(RunCheckpoint {
+            protocol: self.protocol,
+            driver: self.driver,
+            modules: self.modules.states()?,
+            trace_len: self.trace_len,
+        })
+    }
+
+    /// The trial it resumes at.
+    pub fn trial(&self) -> u32 {
+        self.driver.trial
+    }
 }
 
 /// Puts every state of [`modules_state`] back.
@@ -146,7 +237,7 @@ pub struct ComponentCheckpoint {
     /// The trial that starts.
     pub trial: u32,
     /// The state.
-    pub state: serde_json::Value,
+    pub state: ModuleState,
 }
 
 /// The protocol's position and accounting at the start of a trial.
@@ -191,72 +282,6 @@ impl ProtocolDriver {
             cycles: self.cycles(),
             report: self.report_builder().clone(),
         })
-    }
-}
-
-/// The directory a run keeps its newest checkpoint in.
-#[derive(Clone, Debug)]
-pub struct StateDir {
-    path: PathBuf,
-}
-
-/// The checkpoint's file name in a state directory.
-pub const CHECKPOINT_FILE: &str = "checkpoint.json";
-
-impl StateDir {
-    /// The state directory at `path`, created if missing.
-    pub fn create(path: &Path) -> Result<Self, CheckpointError> {
-        std::fs::create_dir_all(path).map_err(|source| CheckpointError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Ok(Self {
-            path: path.to_path_buf(),
-        })
-    }
-
-    /// The directory.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// Writes `name` atomically: a temporary file beside it, synced, then renamed over it.
-    pub fn write_atomic(&self, name: &str, bytes: &[u8]) -> Result<(), CheckpointError> {
-        let target = self.path.join(name);
-        let temp = self.path.join(format!(".{name}.tmp"));
-        let io = |source| CheckpointError::Io {
-            path: target.clone(),
-            source,
-        };
-        let mut file = std::fs::File::create(&temp).map_err(io)?;
-        file.write_all(bytes).map_err(io)?;
-        file.sync_all().map_err(io)?;
-        std::fs::rename(&temp, &target).map_err(io)
-    }
-
-    /// Replaces the checkpoint with `checkpoint`.
-    pub fn save(&self, checkpoint: &RunCheckpoint) -> Result<(), CheckpointError> {
-        let bytes = serde_json::to_vec(checkpoint).map_err(|source| CheckpointError::Json {
-            component: "run".into(),
-            source,
-        })?;
-        self.write_atomic(CHECKPOINT_FILE, &bytes)
-    }
-
-    /// The newest checkpoint, if one was saved.
-    pub fn load(&self) -> Result<Option<RunCheckpoint>, CheckpointError> {
-        let path = self.path.join(CHECKPOINT_FILE);
-        let bytes = match std::fs::read(&path) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => return Err(CheckpointError::Io { path, source }),
-        };
-        serde_json::from_slice(&bytes)
-            .map(Some)
-            .map_err(|source| CheckpointError::Json {
-                component: format!("run ({})", path.display()),
-                source,
-            })
     }
 }
 

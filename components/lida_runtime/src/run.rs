@@ -3,7 +3,7 @@
 //! `steps + 1` sensory cycles: the last one only senses, so that the command of the last step
 //! is rewarded too. [`ProtocolDriver`] says what to do when; [`run_with`] does it in process.
 
-use crate::checkpoint::{self, CheckpointError, RunCheckpoint};
+use crate::checkpoint::{self, CheckpointError, PendingCheckpoint, RunCheckpoint};
 use crate::cycle::{CognitiveCycle, CycleMessages};
 use crate::driver::{Action, DriverError, Outcome, ProtocolDriver};
 use lida_config::AgentModules;
@@ -214,10 +214,11 @@ pub enum RunError {
     Checkpoint(#[from] CheckpointError),
 }
 
-/// Called at the start of every trial with the run's checkpoint there, and the observer (so
-/// that it can flush what it wrote and say how much: [`RunCheckpoint::trace_len`]).
+/// Called at the start of every trial with the run's checkpoint there (still to be built:
+/// [`PendingCheckpoint::build`]), and the observer (so that it can flush what it wrote and
+/// say how much: [`PendingCheckpoint::trace_len`]).
 pub type CheckpointHook<'a, O> =
-    &'a mut dyn FnMut(RunCheckpoint, &mut O) -> Result<(), CheckpointError>;
+    &'a mut dyn FnMut(PendingCheckpoint, &mut O) -> Result<(), CheckpointError>;
 
 /// Where an in-process run starts, and what it does at each trial's start.
 pub struct RunControl<'a, O> {
@@ -315,13 +316,13 @@ pub fn run_controlled<O: Observer>(
                 world.start_trial(trial);
                 cycle.start_trial(trial);
                 if let Some(hook) = control.checkpoints.as_mut() {
-                    let checkpoint = RunCheckpoint {
+                    let checkpoint = PendingCheckpoint {
                         protocol: protocol.clone(),
                         driver: driver.checkpoint().ok_or(DriverError::OutOfOrder {
                             call: "take a checkpoint",
                             state: "is not at a trial's start",
                         })?,
-                        modules: checkpoint::modules_state(&cycle.modules)?,
+                        modules: checkpoint::ModulesSnapshot::of(&cycle.modules)?,
                         trace_len: None,
                     };
                     hook(checkpoint, observer)?;

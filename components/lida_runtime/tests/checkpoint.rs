@@ -5,7 +5,8 @@
 use lida_core::RewardEvent;
 use lida_core::config::{AgentConfig, LearningRateConfig, SwitchConfig, WorldConfig};
 use lida_runtime::{
-    Observer, Protocol, RunCheckpoint, RunControl, RunReport, StateDir, run_in_process_controlled,
+    Observer, PendingCheckpoint, Protocol, RunCheckpoint, RunControl, RunReport, StateDir,
+    run_in_process_controlled,
 };
 use std::path::Path;
 
@@ -63,8 +64,8 @@ fn run(control: RunControl<'_, Rewards>) -> (RunReport, Vec<RewardEvent>) {
 #[test]
 fn a_run_resumed_at_any_trial_start_equals_the_undisturbed_run() {
     let mut saved: Vec<RunCheckpoint> = Vec::new();
-    let mut keep = |c: RunCheckpoint, _: &mut Rewards| {
-        saved.push(c);
+    let mut keep = |c: PendingCheckpoint, _: &mut Rewards| {
+        saved.push(c.build()?);
         Ok(())
     };
     let (report, rewards) = run(RunControl {
@@ -101,8 +102,8 @@ fn a_run_resumed_at_any_trial_start_equals_the_undisturbed_run() {
 #[test]
 fn a_checkpoint_of_another_agent_is_refused_naming_the_sms() {
     let mut saved = Vec::new();
-    let mut keep = |c: RunCheckpoint, _: &mut Rewards| {
-        saved.push(c);
+    let mut keep = |c: PendingCheckpoint, _: &mut Rewards| {
+        saved.push(c.build()?);
         Ok(())
     };
     run(RunControl {
@@ -111,7 +112,9 @@ fn a_checkpoint_of_another_agent_is_refused_naming_the_sms() {
     });
     let mut bad = saved.pop().unwrap();
     let sms = bad.modules.get_mut("sms").unwrap();
-    sms["fsms"][0]["name"] = "nobody".into();
+    let mut state: serde_json::Value = sms.parse().unwrap();
+    state["fsms"][0]["name"] = "nobody".into();
+    *sms = lida_runtime::checkpoint::ModuleState::of(&state).unwrap();
     let (agent, world) = configs();
     let error = run_in_process_controlled(
         &agent,

@@ -2,12 +2,12 @@
 
 use crate::defaults;
 use crate::trace::TraceWriter;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use lida_core::RunId;
 use lida_runtime::{
-    CheckpointError, CheckpointHook, Protocol, RunCheckpoint, RunControl, RunReport,
-    run_in_process_controlled,
+    CheckpointError, CheckpointHook, PendingCheckpoint, Protocol, RunCheckpoint, RunControl,
+    RunReport, run_in_process_controlled,
 };
 
 /// What `lida run` observes a run with: its trace and its recorder, each if asked for.
@@ -144,14 +144,19 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         )?),
         (None, None) => None,
     };
-    let mut save = |mut checkpoint: RunCheckpoint, observer: &mut Observed<'_>| {
+    // Written on a thread of its own: the disk's sync must not hold up the cycles.
+    let writer = state.clone().map(lida_runtime::CheckpointWriter::spawn);
+    let mut save = |mut checkpoint: PendingCheckpoint, observer: &mut Observed<'_>| {
         if let Some(trace) = observer.0.as_mut() {
             checkpoint.trace_len = Some(trace.len().map_err(|e| CheckpointError::Io {
                 path: args.trace.clone().unwrap_or_default(),
                 source: std::io::Error::other(format!("{e:#}")),
             })?);
         }
-        state.as_ref().map_or(Ok(()), |s| s.save(&checkpoint))
+        if let Some(writer) = &writer {
+            writer.send(checkpoint);
+        }
+        Ok(())
     };
     let control = RunControl {
         resume: resume.map(|(_, _, checkpoint)| checkpoint),
@@ -167,12 +172,13 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         control,
     )?;
     finish(trace, recorder, &args)?;
+    let saved = writer.map_or(Ok(()), lida_runtime::CheckpointWriter::finish);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_report(&agent.config.name, &protocol, &report);
     }
-    Ok(())
+    saved.context("a checkpoint was not written (the one before it stays)")
 }
 
 /// Finishes the trace and the recording.

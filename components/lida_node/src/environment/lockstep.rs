@@ -77,10 +77,11 @@ impl EnvironmentLockstep {
         else {
             return Ok(());
         };
-        let state = serde_json::to_value(&state).map_err(|e| NodeError::Publish {
-            key: publisher.key_expr().to_string(),
-            reason: e.to_string(),
-        })?;
+        let state =
+            lida_runtime::checkpoint::ModuleState::of(&state).map_err(|e| NodeError::Publish {
+                key: publisher.key_expr().to_string(),
+                reason: e.to_string(),
+            })?;
         Publishers::put(publisher, encode(&ComponentCheckpoint { trial, state }))
     }
 

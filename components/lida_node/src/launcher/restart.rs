@@ -13,7 +13,7 @@
 use super::LaunchError;
 use lida_graph::{ComponentKind, Graph};
 use lida_runtime::checkpoint::{ComponentCheckpoint, DriverState, RunCheckpoint, is_stateful};
-use lida_runtime::{Protocol, StateDir};
+use lida_runtime::{CheckpointWriter, Protocol, StateDir};
 use std::collections::BTreeMap;
 
 /// How a launch restarts its components.
@@ -51,7 +51,7 @@ impl RestartOptions {
 #[derive(Default)]
 struct Parts {
     /// Stateful modules' states, by component kind name.
-    modules: BTreeMap<String, serde_json::Value>,
+    modules: BTreeMap<String, lida_runtime::checkpoint::ModuleState>,
     /// The environment's accounting.
     driver: Option<DriverState>,
     /// The trace's length before the trial's first SMS output (`Some(None)`: no trace).
@@ -66,8 +66,9 @@ pub(super) struct Keeper {
     environment: String,
     parts: BTreeMap<u32, Parts>,
     latest: Option<RunCheckpoint>,
-    /// The state directory's writer thread, fed the newest checkpoints.
-    writer: Option<std::sync::mpsc::Sender<RunCheckpoint>>,
+    /// The state directory's writer thread, fed the newest checkpoints (joined on drop, so
+    /// the last one is written).
+    writer: Option<CheckpointWriter>,
     /// Restarts so far, per component.
     restarts: BTreeMap<String, u32>,
     max_restarts: u32,
@@ -99,7 +100,7 @@ impl Keeper {
             environment: graph.name_of(ComponentKind::Environment).to_owned(),
             parts: BTreeMap::new(),
             latest: options.resume.clone(),
-            writer: state_dir.map(spawn_writer),
+            writer: state_dir.map(CheckpointWriter::spawn),
             restarts: BTreeMap::new(),
             max_restarts: options.max_restarts,
         })
@@ -114,7 +115,7 @@ impl Keeper {
         };
         let parts = self.parts.entry(checkpoint.trial).or_default();
         if component == self.environment {
-            match serde_json::from_value(checkpoint.state) {
+            match checkpoint.state.parse() {
                 Ok(driver) => parts.driver = Some(driver),
                 Err(e) => return tracing::error!("dropped the environment's checkpoint: {e}"),
             }
@@ -159,7 +160,7 @@ impl Keeper {
         if let Some(writer) = &self.writer {
             // Written on a thread of its own: a slow disk must not keep the launcher from
             // draining the SMS's outputs (whose full buffers would stall the run).
-            let _ = writer.send(checkpoint.clone());
+            writer.send(checkpoint.clone());
         }
         self.latest = Some(checkpoint);
         self.parts = self.parts.split_off(&(trial + 1));
@@ -179,21 +180,4 @@ impl Keeper {
         self.parts.clear();
         Ok(self.latest.clone())
     }
-}
-
-/// A thread that writes each checkpoint it is sent to `dir` (only the newest of those waiting),
-/// until its sender goes.
-fn spawn_writer(dir: StateDir) -> std::sync::mpsc::Sender<RunCheckpoint> {
-    let (tx, rx) = std::sync::mpsc::channel::<RunCheckpoint>();
-    std::thread::spawn(move || {
-        while let Ok(mut checkpoint) = rx.recv() {
-            while let Ok(newer) = rx.try_recv() {
-                checkpoint = newer;
-            }
-            if let Err(e) = dir.save(&checkpoint) {
-                tracing::error!("{e}: the previous checkpoint stays");
-            }
-        }
-    });
-    tx
 }

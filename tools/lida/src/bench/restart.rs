@@ -1,8 +1,9 @@
 //! `lida bench --restart`: what restarts cost, in one run. Rounds alternate a launched
 //! lockstep run (10 trials × 500 steps, one process per component) without checkpoints and
 //! the same run keeping them (`--state-dir`: every stateful component and the environment
-//! publish a checkpoint at each trial's start, the launcher writes it atomically); the ratio
-//! of their median seconds per cycle is checkpointing's cost. Then runs with `--restart`
+//! publish a checkpoint at each trial's start, the launcher writes it atomically), and
+//! in-process runs without and with a state directory (`lida run --state-dir`); the median of
+//! the paired runs' ratios of seconds per cycle is checkpointing's cost. Then runs with `--restart`
 //! whose SMS is SIGKILLed mid-run: the time from the kill to the first cycle of the restarted
 //! run (every node restarted, the state put back).
 
@@ -11,7 +12,9 @@ use crate::launch::CycleClock;
 use anyhow::{Context, Result};
 use lida_core::{RunId, SmsCycle};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, RestartOptions, launch};
-use lida_runtime::Protocol;
+use lida_runtime::{
+    CheckpointHook, CheckpointWriter, Protocol, RunControl, StateDir, run_in_process_controlled,
+};
 use lida_transport::session::free_loopback_endpoint;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
@@ -36,30 +39,27 @@ pub fn run(agent: &Path, world: &Path, dir: &Path, rounds: usize) -> Result<()> 
             ..base.clone()
         })
     };
-    let (mut plain, mut kept) = (Vec::new(), Vec::new());
+    let (mut plain, mut kept, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
     for round in 0..rounds.max(1) {
-        plain.push(cycle_of(&fresh(RestartOptions::default())?)?);
         let state = RestartOptions {
             state_dir: Some(dir.join(format!("state-{round}"))),
             ..RestartOptions::default()
         };
-        kept.push(cycle_of(&fresh(state)?)?);
+        // Alternate which goes first, so a drift of the machine weighs on both alike.
+        let (p, k) = if round % 2 == 0 {
+            let p = cycle_of(&fresh(RestartOptions::default())?)?;
+            (p, cycle_of(&fresh(state)?)?)
+        } else {
+            let k = cycle_of(&fresh(state)?)?;
+            (cycle_of(&fresh(RestartOptions::default())?)?, k)
+        };
+        plain.push(p);
+        kept.push(k);
+        ratios.push(k / p);
     }
-    let (p, k) = (median(plain.clone()), median(kept.clone()));
-    println!(
-        "lockstep {TRIALS} × {STEPS}, no checkpoints      {:>9.1} µs/cycle (runs: {})",
-        p * 1e6,
-        super::list_us(&plain)
-    );
-    println!(
-        "the same, checkpoints kept      {:>9.1} µs/cycle (runs: {})",
-        k * 1e6,
-        super::list_us(&kept)
-    );
-    println!(
-        "checkpointing costs {:+.2}% of the lockstep cycle (goal <= 3%)",
-        (k / p - 1.0) * 100.0
-    );
+    print_cost("launched lockstep", &plain, &kept, &ratios);
+    let (plain, kept, ratios) = in_process(agent, world, dir, rounds)?;
+    print_cost("one process (`lida run`)", &plain, &kept, &ratios);
     let mut restarts = Vec::new();
     for round in 0..rounds.max(1) {
         let options = fresh(RestartOptions {
@@ -80,6 +80,84 @@ pub fn run(agent: &Path, world: &Path, dir: &Path, rounds: usize) -> Result<()> 
     );
     Ok(())
 }
+
+/// Prints the cost of checkpoints from paired runs: every run's µs a cycle, and the median
+/// of the pairs' ratios (a pair ran back to back, so a machine that drifts over the bench
+/// does not tip the ratio).
+fn print_cost(what: &str, plain: &[f64], kept: &[f64], ratios: &[f64]) {
+    println!(
+        "{what}, {TRIALS} × {STEPS}, no checkpoints  {:>9.1} µs/cycle (runs: {})",
+        median(plain.to_vec()) * 1e6,
+        super::list_us(plain)
+    );
+    println!(
+        "{what}, checkpoints kept          {:>9.1} µs/cycle (runs: {})",
+        median(kept.to_vec()) * 1e6,
+        super::list_us(kept)
+    );
+    println!(
+        "{what}: checkpointing costs {:+.2}% of the cycle, median of {} paired runs (pairs: {}; goal <= 3%)",
+        (median(ratios.to_vec()) - 1.0) * 100.0,
+        ratios.len(),
+        ratios
+            .iter()
+            .map(|r| format!("{:+.1}%", (r - 1.0) * 100.0))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+}
+
+/// Paired in-process runs of the agent without and with a state directory, as `lida run
+/// --state-dir` keeps it (checkpoints written by a [`CheckpointWriter`]): seconds per cycle
+/// of each, and each pair's ratio.
+fn in_process(agent: &Path, world: &Path, dir: &Path, rounds: usize) -> Result<Runs> {
+    let agent = lida_config::load_agent(agent)?.config;
+    let world = lida_config::load_world(world)?.config;
+    let protocol = Protocol {
+        trials: TRIALS,
+        steps: STEPS,
+        ..Protocol::default()
+    };
+    let once = |state: Option<StateDir>| -> Result<f64> {
+        let start = Instant::now();
+        let writer = state.map(CheckpointWriter::spawn);
+        let mut save = |checkpoint, _: &mut ()| {
+            if let Some(writer) = &writer {
+                writer.send(checkpoint);
+            }
+            Ok(())
+        };
+        let control = RunControl {
+            resume: None,
+            checkpoints: writer
+                .is_some()
+                .then_some(&mut save as CheckpointHook<'_, ()>),
+        };
+        run_in_process_controlled(&agent, &world, &protocol, &mut (), control)?;
+        if let Some(writer) = writer {
+            writer.finish()?;
+        }
+        Ok(start.elapsed().as_secs_f64() / f64::from(TRIALS * STEPS))
+    };
+    let (mut plain, mut kept, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    for round in 0..rounds.max(1) * 4 {
+        let state = StateDir::create(&dir.join(format!("in-process-{round}")))?;
+        let (p, k) = if round % 2 == 0 {
+            let p = once(None)?;
+            (p, once(Some(state))?)
+        } else {
+            let k = once(Some(state))?;
+            (once(None)?, k)
+        };
+        plain.push(p);
+        kept.push(k);
+        ratios.push(k / p);
+    }
+    Ok((plain, kept, ratios))
+}
+
+/// Seconds per cycle without and with checkpoints, and their paired ratios.
+type Runs = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// Seconds per cycle of a launch.
 fn cycle_of(options: &LaunchOptions) -> Result<f64> {
