@@ -10,6 +10,9 @@ use std::path::PathBuf;
 
 /// The `<component>` of the runtime's control keys (`lida/<run>/control/<what>`: start, stop).
 pub const CONTROL: &str = "control";
+/// The `<what>` of the control key that marks a rewind (`lida/<run>/control/rewind`: a
+/// restarted run goes on from the start of a trial).
+pub const REWIND: &str = "rewind";
 /// The `<component>` of the channels a recorder draws for Foxglove (`lida/<run>/foxglove/..`).
 pub const FOXGLOVE: &str = "foxglove";
 

@@ -19,6 +19,7 @@
 
 mod background;
 pub mod foxglove;
+mod hold;
 mod inspect;
 mod live;
 mod paths;

@@ -202,9 +202,30 @@ impl LiveRecorder {
         let route = self.recorder.routes().route(key);
         match route {
             Route::Control | Route::Foreign => Ok(()),
+            Route::Rewind => self.rewind(key, payload),
             Route::Substeps => self.write_substeps(key, payload),
             _ => self.write(key, route, payload),
         }
+    }
+
+    /// A rewind's mark: what the dead run left in shared memory is drained first (the
+    /// launcher marks the rewind once its nodes are gone, and starts the new ones after), then
+    /// the recording drops the part rewound.
+    fn rewind(&mut self, key: &str, payload: &[u8]) -> Result<(), LiveError> {
+        #[derive(serde::Deserialize)]
+        struct Mark {
+            trial: u32,
+        }
+        let mark = match serde_json::from_slice::<Mark>(payload) {
+            Ok(mark) => mark,
+            Err(e) => {
+                tracing::warn!("{key}: not a rewind mark, not recorded: {e}");
+                return Ok(());
+            }
+        };
+        self.drain_ports()?;
+        self.drain_frames()?;
+        Ok(self.recorder.rewind(key, mark.trial, payload)?)
     }
 
     fn write(&mut self, key: &str, route: Route, payload: &[u8]) -> Result<(), LiveError> {

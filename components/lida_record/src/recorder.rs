@@ -1,5 +1,6 @@
 //! The MCAP writer of a run.
 
+use crate::hold::{Held, TrialHold};
 use crate::route::{Route, Routes};
 use crate::schemas::Drawing;
 use lida_core::{MotorCommand, RewardEvent, SensorFrame, SubstepFrame};
@@ -88,6 +89,8 @@ pub struct Recorder {
     /// The run's keys, decoded against its graph.
     routes: Routes,
     last_time: u64,
+    /// The newest log time written into the file.
+    written_time: u64,
     messages: u64,
     error: Option<RecordError>,
     /// Stamp of the last frame written (the trial end of an in-process run carries it).
@@ -103,6 +106,8 @@ pub struct Recorder {
     /// The key of each (kind, port) of an in-process cycle, under the graph's instance names,
     /// made once.
     cycle_keys: HashMap<(ComponentKind, &'static str), String>,
+    /// The two newest trials, held back while the run may rewind ([`Recorder::hold_trials`]).
+    hold: Option<TrialHold>,
 }
 
 /// The keys of the channels the recorder writes without being given the key.
@@ -183,6 +188,7 @@ impl Recorder {
             keys: OwnKeys::new(&routes),
             routes,
             last_time: 0,
+            written_time: 0,
             messages: 0,
             error: None,
             last_stamp: lida_core::Stamp::default(),
@@ -192,7 +198,41 @@ impl Recorder {
             scene_buffer: Vec::new(),
             json_buffer: Vec::new(),
             cycle_keys: HashMap::new(),
+            hold: None,
         })
+    }
+
+    /// Holds back the messages of the two newest trials, for a run that may rewind (`lida
+    /// launch --restart`): a [`Recorder::rewind`] then drops the part rewound (see
+    /// [`crate::hold`]).
+    pub fn hold_trials(mut self) -> Self {
+        self.hold = Some(TrialHold::default());
+        self
+    }
+
+    /// The run rewound to the start of `trial` (the `control/rewind` mark, `json`, arrived on
+    /// `key`): drops the messages held of that trial and later, and writes the mark.
+    pub fn rewind(&mut self, key: &str, trial: u32, json: &[u8]) -> Result<(), RecordError> {
+        if let Some(hold) = &mut self.hold {
+            let dropped = hold.rewind(trial);
+            if dropped.already_written {
+                tracing::warn!(
+                    "the run rewound to trial {trial}, further back than the recording holds: \
+                     it keeps part of the rewound cycles"
+                );
+            }
+            for (channel, first) in &dropped.sequences {
+                if let Some(c) = self.channels.values_mut().find(|c| c.id == *channel) {
+                    c.sequence = first - 1;
+                }
+            }
+            self.last_time = hold.last_log_time().unwrap_or(self.written_time);
+            tracing::info!(
+                "rewind to trial {trial}: dropped {} recorded messages",
+                dropped.messages
+            );
+        }
+        self.write_message(key, None, json)
     }
 
     fn mcap_err(&self, e: mcap::McapError) -> RecordError {
@@ -224,12 +264,46 @@ impl Recorder {
             log_time: time,
             publish_time: time,
         };
+        let Some(hold) = &mut self.hold else {
+            return self.write_now(&header, json);
+        };
+        hold.push(Held {
+            channel: header.channel_id,
+            sequence: header.sequence,
+            log_time: time,
+            virtual_ns: virtual_ns.unwrap_or(time),
+            bytes: json.to_vec(),
+        });
+        for held in hold.ready() {
+            self.write_held(held)?;
+        }
+        Ok(())
+    }
+
+    /// Writes a message held back.
+    fn write_held(&mut self, held: Held) -> Result<(), RecordError> {
+        let header = mcap::records::MessageHeader {
+            channel_id: held.channel,
+            sequence: held.sequence,
+            log_time: held.log_time,
+            publish_time: held.log_time,
+        };
+        self.write_now(&header, &held.bytes)
+    }
+
+    /// Writes a message into the file.
+    fn write_now(
+        &mut self,
+        header: &mcap::records::MessageHeader,
+        bytes: &[u8],
+    ) -> Result<(), RecordError> {
         self.writer
-            .write_to_known_channel(&header, json)
+            .write_to_known_channel(header, bytes)
             .map_err(|e| RecordError::Mcap {
                 path: self.path.clone(),
                 reason: e.to_string(),
             })?;
+        self.written_time = self.written_time.max(header.log_time);
         self.messages += 1;
         Ok(())
     }
@@ -310,6 +384,9 @@ impl Recorder {
 
     /// After a frame: its scene, and its stamp for the trial end.
     fn frame_written(&mut self, frame: &SensorFrame) -> Result<(), RecordError> {
+        if let Some(hold) = &mut self.hold {
+            hold.saw_frame(frame.stamp.trial, frame.stamp.virtual_ns);
+        }
         self.draw(frame)?;
         self.last_stamp = frame.stamp.clone();
         Ok(())
@@ -399,6 +476,9 @@ impl Recorder {
     pub fn finish(mut self) -> Result<u64, RecordError> {
         if let Some(e) = self.error.take() {
             return Err(e);
+        }
+        for held in self.hold.as_mut().map(TrialHold::drain).unwrap_or_default() {
+            self.write_held(held)?;
         }
         self.writer.finish().map_err(|e| self.mcap_err(e))?;
         Ok(self.messages)

@@ -4,7 +4,7 @@
 //! carries, so renamed instances and external components route like the built-in ones.
 
 use crate::schemas::{self, Drawing};
-use lida_graph::graph::{CONTROL, FOXGLOVE};
+use lida_graph::graph::{CONTROL, FOXGLOVE, REWIND};
 use lida_graph::{ComponentKind, Direction, Graph, MessageType, PortRef, Role, ports};
 use std::sync::Arc;
 
@@ -27,6 +27,9 @@ pub struct PortId {
 pub enum Route {
     /// `control/<what>`: the runtime's start and stop signals; not recorded.
     Control,
+    /// `control/rewind`: a restarted run goes on from the start of a trial; recorded, and
+    /// what the recording holds of that trial and later is dropped.
+    Rewind,
     /// The environment's substep frames (raw frames over Zenoh, or JSON).
     Substeps,
     /// The environment's sensory frame: recorded, and drawn for Foxglove.
@@ -96,7 +99,11 @@ impl Routes {
             return Route::Foreign;
         };
         if component == CONTROL {
-            return Route::Control;
+            return if port == REWIND {
+                Route::Rewind
+            } else {
+                Route::Control
+            };
         }
         if component == FOXGLOVE {
             return Drawing::from_port(port).map_or(Route::Other, Route::Foxglove);
@@ -145,7 +152,7 @@ impl Routes {
             Route::Stats => schemas::schema_of(MessageType::NodeStats),
             Route::Foxglove(drawing) => schemas::drawing_schema(drawing),
             Route::Port(id) => self.port_schema(id),
-            Route::Control | Route::Other | Route::Foreign => {
+            Route::Control | Route::Rewind | Route::Other | Route::Foreign => {
                 let (component, port) = self.split(key).unwrap_or(("?", "?"));
                 schemas::object(format!("lida.{component}.{port}"))
             }
@@ -201,6 +208,7 @@ mod tests {
         let r = routes("agent_configs/graphs/lida_cycle.toml");
         assert_eq!(r.route("lida/r1/control/start"), Route::Control);
         assert_eq!(r.route("lida/r1/control/stop"), Route::Control);
+        assert_eq!(r.route("lida/r1/control/rewind"), Route::Rewind);
         assert_eq!(r.route("lida/r1/environment/substeps"), Route::Substeps);
         assert_eq!(r.route("lida/r1/environment/frame"), Route::Frame);
         assert_eq!(r.route("lida/r1/environment/report"), Route::Report);

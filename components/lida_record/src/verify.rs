@@ -42,6 +42,10 @@ pub struct Verification {
     pub cut: Option<Cut>,
     /// Trial and step of the last cycle checked.
     pub last: Option<(u32, u32)>,
+    /// The trials the run rewound to (`control/rewind` marks of a `lida launch --restart`),
+    /// in order. The recording holds each rewound cycle once (the recorder drops the part
+    /// rewound; of a recorder that did not, the part before the mark is left out here).
+    pub rewinds: Vec<u32>,
     /// The first divergence, if any.
     pub divergence: Option<Divergence>,
 }
@@ -91,6 +95,8 @@ struct Recording {
     live_switches: Vec<SwitchConfig>,
     /// For a recording the recorder did not finish: where its whole records end.
     cut: Option<Cut>,
+    /// The trials rewound to.
+    rewinds: Vec<u32>,
 }
 
 /// The `lida.run` metadata of a recording (from its summary, or for one the recorder did not
@@ -149,6 +155,7 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
     let mut frames = Vec::new();
     let mut outputs = Vec::new();
     let mut live_switches = Vec::new();
+    let mut rewinds = Vec::new();
     for message in mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())? {
         let m = match message {
             Ok(m) => m,
@@ -172,6 +179,17 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
                 if applied.source == SwitchSource::Live {
                     live_switches.push(applied.as_declared());
                 }
+            }
+            crate::Route::Rewind => {
+                let trial = serde_json::from_slice::<Value>(&m.data)
+                    .ok()
+                    .and_then(|mark| mark["trial"].as_u64())
+                    .ok_or_else(|| format!("{}: a rewind mark without a trial", m.channel.topic))?
+                    as u32;
+                // What a recorder that did not hold trials back kept of the rewound part.
+                frames.retain(|f: &SensorFrame| f.stamp.trial < trial);
+                outputs.retain(|o: &Value| o["stamp"]["trial"].as_u64() < Some(u64::from(trial)));
+                rewinds.push(trial);
             }
             _ => {}
         }
@@ -202,6 +220,7 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
         outputs,
         live_switches,
         cut,
+        rewinds,
     })
 }
 
@@ -215,6 +234,7 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
         outputs,
         live_switches,
         cut,
+        rewinds,
     } = read_recording(path)?;
     let last = frames.last().map(|f| (f.stamp.trial, f.stamp.step));
     let switches = live_switches.len();
@@ -247,6 +267,7 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
                 live_switches: switches,
                 cut,
                 last,
+                rewinds,
                 divergence: Some(Divergence {
                     trial: frame.stamp.trial,
                     step: frame.stamp.step,
@@ -262,6 +283,7 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
         live_switches: switches,
         cut,
         last,
+        rewinds,
         divergence: None,
     })
 }

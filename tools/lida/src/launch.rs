@@ -241,12 +241,6 @@ fn restart_options(
     run_id: &str,
     resume: Option<lida_runtime::RunCheckpoint>,
 ) -> Result<lida_node::launcher::RestartOptions> {
-    if args.restart && args.run.record.is_some() {
-        anyhow::bail!(
-            "--restart with --record: a recording cannot drop a rewound trial yet; record \
-             without --restart"
-        );
-    }
     let state_dir = args.run.state_dir.clone().or_else(|| {
         args.restart
             .then(|| PathBuf::from("out/runs").join(run_id).join("state"))

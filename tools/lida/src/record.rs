@@ -200,6 +200,12 @@ pub struct RecordArgs {
     /// of the router), TLS. `lida launch --zenoh-config` passes its own. docs/distributed.md.
     #[arg(long)]
     zenoh_config: Option<PathBuf>,
+    /// Hold back the messages of the two newest trials, so that a rewind of the run (`lida
+    /// launch --restart`, marked on `control/rewind`) drops the part rewound: the recording
+    /// then holds every cycle once. `lida launch --restart --record` passes it. Costs two
+    /// trials of messages in memory; they are written when the recording finishes.
+    #[arg(long)]
+    hold_trials: bool,
 }
 
 /// Runs `lida record` until Ctrl-C (or until the run's environment publishes its report).
@@ -217,7 +223,10 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let session = lida_transport::open(&options)
         .with_context(|| format!("connecting to {:?}", args.connect))?;
     let graph = Arc::new(lida_config::graph_or_default(args.graph.as_deref())?.config);
-    let recorder = Recorder::create(&args.output, &live_info(&args, graph.clone())?)?;
+    let mut recorder = Recorder::create(&args.output, &live_info(&args, graph.clone())?)?;
+    if args.hold_trials {
+        recorder = recorder.hold_trials();
+    }
     let shm_ports = parse_ports(&graph, &args.shm_ports)?;
     let zenoh_keys = if shm_ports.is_empty() && !args.shm_frames {
         vec![keys::run_all(&args.run_id)]
@@ -427,6 +436,8 @@ fn keys_not_on_shm(routes: &Routes, shm: &[PortRef], frames: bool) -> Vec<String
     // (`**` matches the request key itself too).
     let sms = graph.name_of(lida_graph::ComponentKind::Sms);
     keys.push(routes.key(sms, &format!("{}/**", ports::SWITCH_PORT)));
+    // A restarted run's rewinds (`lida launch --restart`).
+    keys.push(routes.key(lida_graph::graph::CONTROL, lida_graph::graph::REWIND));
     keys
 }
 
@@ -470,6 +481,15 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
                  recording{switches}",
                 v.cycles
             );
+            if !v.rewinds.is_empty() {
+                let trials: Vec<String> = v.rewinds.iter().map(|t| (t + 1).to_string()).collect();
+                println!(
+                    "the run restarted {} time(s), rewinding to the start of trial {}: each \
+                     rewound cycle is verified once",
+                    v.rewinds.len(),
+                    trials.join(", ")
+                );
+            }
             if let (Some(cut), Some((trial, step))) = (v.cut, v.last) {
                 println!(
                     "the recording is unfinished ({cut}): verified up to trial {trial} step \

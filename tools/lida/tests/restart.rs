@@ -312,3 +312,97 @@ fn lida_run_resumes_from_its_state_dir_with_the_same_trace() {
         String::from_utf8_lossy(&missing.stderr)
     );
 }
+
+/// The independent Python reader's counts and digests of `file`'s channels, by the key below
+/// `lida/<run>/`.
+fn channels_of(file: &Path) -> serde_json::Value {
+    let out = Command::new("python3")
+        .arg(common::root().join("tests/python/read_mcap.py"))
+        .arg(file)
+        .output()
+        .unwrap();
+    let read = json(&ok(out, "python mcap"));
+    let mut by_port = serde_json::Map::new();
+    for (topic, count) in read["counts"].as_object().unwrap() {
+        let port = topic.splitn(3, '/').nth(2).unwrap().to_owned();
+        by_port.insert(
+            port,
+            serde_json::json!({"count": count, "sha256": read["sha256"][topic]}),
+        );
+    }
+    serde_json::Value::Object(by_port)
+}
+
+#[test]
+fn a_recorded_restarted_run_records_each_cycle_once_and_verifies() {
+    let dir = tempfile::tempdir().unwrap();
+    // One run id for both (one after the other): the messages' stamps hold it.
+    let run = run_id("recorded");
+    let record = |tag: &str, kill: Option<&str>| {
+        let (trace, file) = (
+            dir.path().join(format!("{tag}.jsonl")),
+            dir.path().join(format!("{tag}.mcap")),
+        );
+        let state = dir.path().join(format!("{tag}-state"));
+        let child = launch(
+            &run,
+            &trace,
+            &[
+                "--restart",
+                "--state-dir",
+                state.to_str().unwrap(),
+                "--record",
+                file.to_str().unwrap(),
+            ],
+        );
+        if let Some(component) = kill {
+            // In the middle of the second trial.
+            wait_for_step(&trace, STEPS + STEPS / 2, component);
+            sigkill(node_of(&run, component).unwrap_or_else(|| panic!("no {component} node")));
+        }
+        let out = finish(child, tag);
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        let report = json(&ok(out, tag));
+        assert_eq!(
+            kill.is_some(),
+            stderr.contains("rewinding to the start of trial 2"),
+            "{stderr}"
+        );
+        assert_no_orphans(&run);
+        (report, std::fs::read(&trace).unwrap(), file)
+    };
+    let (report, trace, calm) = record("rec-calm", None);
+    let (got_report, got_trace, killed) = record("rec-killed", Some("sms"));
+    assert_eq!(got_report, report);
+    assert!(got_trace == trace, "the trace of the restarted run differs");
+    let (want, got) = (channels_of(&calm), channels_of(&killed));
+    // Every cycle's messages once, in order: the rewound part is not in the recording.
+    for port in [
+        "environment/frame",
+        "environment/substeps",
+        "pam/percept",
+        "sms/output",
+        "foxglove/scene",
+    ] {
+        assert_eq!(got[port], want[port], "{port}");
+    }
+    assert_eq!(want["sms/output"]["count"], TRIALS * (STEPS + 1));
+    // The rewind is marked in the recording, and `lida replay --verify` accepts it.
+    assert_eq!(got["control/rewind"]["count"], 1);
+    assert!(want.get("control/rewind").is_none());
+    let out = lida()
+        .arg("replay")
+        .arg(&killed)
+        .arg("--verify")
+        .output()
+        .unwrap();
+    let said = ok(out, "lida replay --verify");
+    assert!(
+        said.contains(&format!("verified {} cycles", TRIALS * (STEPS + 1))),
+        "{said}"
+    );
+    assert!(
+        said.contains("restarted 1 time(s), rewinding to the start of trial 2"),
+        "{said}"
+    );
+}

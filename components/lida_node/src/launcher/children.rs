@@ -201,6 +201,9 @@ pub(super) fn recorder_args(
     let mut args: Vec<String> = args
         .into_iter()
         .chain(shm.then(|| "--shm-frames".to_owned()))
+        // A run that may rewind: the recorder holds the newest trials back, to drop the part
+        // rewound.
+        .chain(options.restart.restart.then(|| "--hold-trials".to_owned()))
         .chain(graph_args(options))
         .chain(zenoh_config_args(options))
         .collect();

@@ -460,7 +460,10 @@ impl<'a> Follower<'a> {
         };
         let _ = self
             .session
-            .put(crate::node::control_key(run, "rewind"), encode(&mark))
+            .put(
+                crate::node::control_key(run, lida_graph::graph::REWIND),
+                encode(&mark),
+            )
             .wait();
         self.observer
             .rewind(trial, checkpoint.as_ref().and_then(|c| c.trace_len));
