@@ -1,9 +1,12 @@
 """Checks a recording's Foxglove channels against Foxglove's own SDK (PyPI `foxglove-sdk`).
 
-Every message on a channel whose schema is `foxglove.<Name>` is rebuilt, field by field, as
-the SDK's `foxglove.messages.<Name>` and encoded with it. A field the SDK does not know, a
-field it has and the message lacks (Foxglove's JSON schemas require them all), a wrong type or
-an enum value out of range fails the check, naming the channel, the message and the field path.
+A channel whose schema is `foxglove.<Name>` must be protobuf with the SDK's own schema (the
+FileDescriptorSet of `foxglove.messages.<Name>.get_schema()`). Each of its messages is decoded
+with Google's `protobuf` package from the schema the recording holds (not from lida's code),
+rebuilt field by field as the SDK's `foxglove.messages.<Name>` and encoded again with it: the
+bytes must be the recorded ones. A field the SDK does not know, a field the message lacks, a
+wrong type or an enum value out of range fails the check, naming the channel, the message and
+the field path.
 
 Usage: check_foxglove.py FILE.mcap   -> prints {"checked": {schema: count}} as JSON, exit 0;
                                         on the first mismatch prints it on stderr, exit 1.
@@ -14,6 +17,8 @@ import json
 import sys
 
 import foxglove.messages as fm
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from google.protobuf.descriptor import FieldDescriptor
 from mcap.reader import make_reader
 
 # Which SDK type a nested field holds ("[T]": a list of T). Leaves (numbers, strings, bools)
@@ -89,25 +94,64 @@ def build(type_name, value, path):
         raise Mismatch(f"{path}: the SDK refuses this {type_name}: {e}") from e
 
 
+def decoder(schema):
+    """The protobuf class of `schema` (a FileDescriptorSet), built by Google's protobuf."""
+    files = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+    pool = descriptor_pool.DescriptorPool()
+    for f in files.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+
+
+def as_dict(message):
+    """A decoded protobuf message as the SDK's constructors take it: every field, time as
+    {sec, nsec}, enums as their numbers."""
+    name = message.DESCRIPTOR.full_name
+    if name in ("google.protobuf.Timestamp", "google.protobuf.Duration"):
+        return {"sec": message.seconds, "nsec": message.nanos}
+    out = {}
+    for field in message.DESCRIPTOR.fields:
+        value = getattr(message, field.name)
+        is_message = field.type == FieldDescriptor.TYPE_MESSAGE
+        if field.label == FieldDescriptor.LABEL_REPEATED:
+            out[field.name] = [as_dict(v) if is_message else v for v in value]
+        elif is_message:
+            if not message.HasField(field.name):
+                raise Mismatch(f"{name}.{field.name} is not set")
+            out[field.name] = as_dict(value)
+        else:
+            out[field.name] = value
+    return out
+
+
 def main():
     checked = {}
+    decoders = {}
     with open(sys.argv[1], "rb") as f:
         for schema, channel, message in make_reader(f).iter_messages():
             if schema is None or not schema.name.startswith("foxglove."):
                 continue
             name = schema.name[len("foxglove."):]
-            if channel.message_encoding != "json":
-                raise SystemExit(f"{channel.topic}: encoding {channel.message_encoding}, not json")
+            if channel.message_encoding != "protobuf" or schema.encoding != "protobuf":
+                raise SystemExit(
+                    f"{channel.topic}: encoding {channel.message_encoding} with a "
+                    f"{schema.encoding} schema, not protobuf")
             sdk = getattr(fm, name)
-            if sdk.get_schema().name != schema.name:
-                raise SystemExit(f"{channel.topic}: schema {schema.name} vs SDK {sdk.get_schema().name}")
+            theirs = sdk.get_schema()
+            if theirs.name != schema.name or bytes(theirs.data) != bytes(schema.data):
+                raise SystemExit(f"{channel.topic}: schema {schema.name} is not the SDK's")
             where = f"{channel.topic} #{message.sequence}"
+            if schema.id not in decoders:
+                decoders[schema.id] = decoder(schema)
             try:
-                built = build(name, json.loads(message.data), where)
+                decoded = decoders[schema.id].FromString(message.data)
+                built = build(name, as_dict(decoded), where)
             except Mismatch as e:
-                print(e, file=sys.stderr)
+                print(f"{where}: {e}", file=sys.stderr)
                 sys.exit(1)
-            built.encode()
+            if bytes(built.encode()) != bytes(message.data):
+                print(f"{where}: the SDK encodes the decoded message differently", file=sys.stderr)
+                sys.exit(1)
             checked[schema.name] = checked.get(schema.name, 0) + 1
     print(json.dumps({"checked": checked}))
 

@@ -2,7 +2,8 @@
 
 usage: read_mcap.py FILE [--truncated]
 
-Validates every chunk's CRC, decodes every message as JSON, checks the schema encoding and
+Validates every chunk's CRC, decodes every JSON message as JSON (the Foxglove channels are
+protobuf with protobuf schemas: check_foxglove.py decodes those), checks the schema encoding and
 the metadata, and prints {"counts": {topic: n}, "metadata": {...}, "schemas": [...],
 "channels": {topic: {"schema": name, "schema_data": text}}, "sha256": {topic: digest}} as JSON.
 With --truncated (a recorder killed before finishing), reads the file as a stream and counts
@@ -23,17 +24,20 @@ def read_finished(path):
     with open(path, "rb") as f:
         reader = make_reader(f, validate_crcs=True)
         for schema, channel, message in reader.iter_messages():
-            assert schema.encoding == "jsonschema", schema.encoding
-            assert isinstance(json.loads(schema.data), dict)
-            assert channel.message_encoding == "json"
-            body = json.loads(message.data)
-            assert isinstance(body, dict), channel.topic
+            if channel.message_encoding == "protobuf":
+                assert schema.encoding == "protobuf", schema.encoding
+            else:
+                assert schema.encoding == "jsonschema", schema.encoding
+                assert isinstance(json.loads(schema.data), dict)
+                assert channel.message_encoding == "json"
+                body = json.loads(message.data)
+                assert isinstance(body, dict), channel.topic
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             digests.setdefault(channel.topic, hashlib.sha256()).update(message.data)
             schemas.add(schema.name)
             channels.setdefault(
                 channel.topic,
-                {"schema": schema.name, "schema_data": schema.data.decode("utf-8")},
+                {"schema": schema.name, "schema_data": schema.data.decode("utf-8", "replace")},
             )
         for record in reader.iter_metadata():
             metadata[record.name] = record.metadata
@@ -54,10 +58,11 @@ def read_truncated(path):
         try:
             for record in reader.records:
                 if isinstance(record, Channel):
-                    channels[record.id] = record.topic
+                    channels[record.id] = (record.topic, record.message_encoding)
                 elif isinstance(record, Message):
-                    json.loads(record.data)
-                    topic = channels[record.channel_id]
+                    topic, encoding = channels[record.channel_id]
+                    if encoding == "json":
+                        json.loads(record.data)
                     counts[topic] = counts.get(topic, 0) + 1
         except Exception as e:  # noqa: BLE001 - the unfinished tail
             return {"counts": counts, "tail_error": type(e).__name__}

@@ -10,11 +10,12 @@ use std::path::PathBuf;
 
 /// The `<component>` of the runtime's control keys (`lida/<run>/control/<what>`: start, stop).
 pub const CONTROL: &str = "control";
-/// The `<component>` of the channels a recorder draws for Foxglove (`lida/<run>/foxglove/..`).
+/// The `<component>` under which recorders once drew Foxglove's channels
+/// (`lida/<run>/foxglove/..`; they are `/lida/..` topics now): still no component's name.
 pub const FOXGLOVE: &str = "foxglove";
 
 /// Names a component may not take: they are keys of the runtime itself.
-pub const RESERVED_NAMES: &[&str] = &[CONTROL, "launcher", "recorder", "alive", FOXGLOVE];
+pub const RESERVED_NAMES: &[&str] = &[CONTROL, "launcher", "recorder", "viewer", "alive", FOXGLOVE];
 
 /// The type on a port: one of the table's, or an external component's own.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]

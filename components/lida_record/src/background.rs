@@ -177,12 +177,36 @@ mod tests {
             .unwrap();
         let n = recorder.finish().unwrap();
         let mut recorder = BackgroundRecorder::create(&background, &info).unwrap();
-        lida_runtime::run_in_process(&agent.config, &world.config, &protocol, &mut recorder)
-            .unwrap();
+        let report =
+            lida_runtime::run_in_process(&agent.config, &world.config, &protocol, &mut recorder)
+                .unwrap();
         assert_eq!(recorder.finish().unwrap(), n);
-        // 11 channels a cycle (9 messages, scene, transform), 5 substep frames a step
-        // applied, and the trial ends.
-        assert_eq!(n, 2 * 61 * 11 + 2 * 60 * 5 + 2);
+        let counts: std::collections::BTreeMap<String, u64> = crate::inspect(&inline)
+            .unwrap()
+            .channels
+            .into_iter()
+            .map(|c| (c.topic, c.messages))
+            .collect();
+        let drawn = |prefix: &str| -> u64 {
+            counts
+                .iter()
+                .filter(|(t, _)| t.starts_with(prefix))
+                .map(|(_, n)| n)
+                .sum()
+        };
+        // Foxglove's: a scene and a transform a cycle, a reward event per update, the two
+        // trial ends, and the policy of each FSM that learned, once.
+        assert_eq!(counts["/lida/scene"], 2 * 61);
+        assert_eq!(counts["/lida/tf"], 2 * 61);
+        assert_eq!(counts["/lida/trial"], 2);
+        assert_eq!(drawn("/lida/fsm/"), report.reward_updates);
+        let policies = drawn("/lida/policy");
+        assert!((1..=4).contains(&policies), "{policies}");
+        // The run's own: 9 messages a cycle, 5 substep frames a step applied, the trial ends.
+        assert_eq!(
+            n,
+            2 * 61 * 9 + 2 * 60 * 5 + 2 + 2 * 61 * 2 + 2 + report.reward_updates + policies
+        );
         assert!(std::fs::read(&inline).unwrap() == std::fs::read(&background).unwrap());
     }
 

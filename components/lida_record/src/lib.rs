@@ -11,8 +11,13 @@
 //! - [`LiveRecorder`]: the drain loop of `lida record`, fed by a channel of `(key, payload)`
 //!   and by shared-memory ports and frames behind [`PortSource`] and [`FrameSource`].
 //! - [`BackgroundRecorder`]: the same recorder on a writer thread, for in-process runs.
-//! - [`foxglove`]: `foxglove.SceneUpdate` and `foxglove.FrameTransform` channels that draw the
-//!   arena, boxes, robot and sensor rays in Foxglove.
+//! - [`foxglove`]: `foxglove.SceneUpdate` and `foxglove.FrameTransform` (the Foxglove SDK's
+//!   messages) that draw the arena, boxes, robot and sensor rays in Foxglove.
+//! - [`view`]: the [`Drawer`], the one mapping from a run's messages to what Foxglove is
+//!   shown (scene, transform, per-FSM rewards and β, trial ends, the policy in force), written
+//!   by the recorder and served live by `lida view`.
+//! - [`serve`]: the live viewer, a Foxglove WebSocket server fed the [`Drawer`]'s channels
+//!   on a thread of its own, never making the run wait.
 //! - [`inspect`]: channels, schemas, counts, time range, sequence gaps and configs of a file.
 //! - [`verify`]: rebuilds the agent from the recorded configs, feeds it the recorded frames and
 //!   checks every motor command and reward update against the recording.
@@ -26,7 +31,9 @@ pub mod readable;
 mod recorder;
 mod route;
 mod schemas;
+pub mod serve;
 mod verify;
+pub mod view;
 
 pub use background::BackgroundRecorder;
 pub use inspect::{ChannelReport, Inspection, inspect};
@@ -37,5 +44,7 @@ pub use live::{
 pub use paths::{RecordedPaths, TrialPaths, read_paths};
 pub use recorder::{RecordError, Recorder, RunInfo};
 pub use route::{PortId, Route, Routes};
-pub use schemas::{Drawing, drawing_schema, schema_of};
+pub use schemas::schema_of;
+pub use serve::{Feed, FeedSender, ViewError, ViewFeed, ViewServer};
 pub use verify::{Divergence, Verification, verify};
+pub use view::{Drawer, Emit, ViewChannel};

@@ -1,7 +1,7 @@
 //! The MCAP writer of a run.
 
 use crate::route::{Route, Routes};
-use crate::schemas::Drawing;
+use crate::view::{Drawer, ViewChannel};
 use lida_core::{MotorCommand, RewardEvent, SensorFrame, SubstepFrame};
 use lida_graph::{ComponentKind, Graph, ports};
 use lida_runtime::{CycleMessages, Observer, TrialReport};
@@ -70,6 +70,20 @@ pub(crate) fn stamp_time(json: &[u8]) -> Option<u64> {
         .map(|t| t.virtual_ns)
 }
 
+/// The JSON of the distributed environment's `environment/trial` (`TrialEnd`) for an
+/// in-process trial that ended at the cycle `stamp`.
+pub(crate) fn trial_end_json(
+    stamp: &lida_core::Stamp,
+    metrics: &lida_environment::TrialMetrics,
+) -> Vec<u8> {
+    #[derive(serde::Serialize)]
+    struct TrialEnd<'a> {
+        stamp: &'a lida_core::Stamp,
+        metrics: &'a lida_environment::TrialMetrics,
+    }
+    serde_json::to_vec(&TrialEnd { stamp, metrics }).unwrap_or_default()
+}
+
 /// Chunks are flushed at this size, so that little is lost if the recorder is killed.
 const CHUNK_SIZE: u64 = 256 * 1024;
 
@@ -92,11 +106,10 @@ pub struct Recorder {
     error: Option<RecordError>,
     /// Stamp of the last frame written (the trial end of an in-process run carries it).
     last_stamp: lida_core::Stamp,
-    /// The world, when the run info holds it: frames then also draw a Foxglove scene.
-    scenes: Option<crate::foxglove::SceneWriter>,
-    /// Reused for each scene's JSON.
-    scene_buffer: Vec<u8>,
-    /// Reused for each substep frame's and transform's JSON.
+    /// Foxglove's channels, drawn from the messages (the scene when the run info holds the
+    /// world); `None` only while it draws.
+    drawer: Option<Drawer>,
+    /// Reused for each substep frame's JSON.
     json_buffer: Vec<u8>,
     /// The keys the recorder writes on by itself, made once.
     keys: OwnKeys,
@@ -113,10 +126,6 @@ struct OwnKeys {
     substeps: String,
     /// The environment's trial ends (in process).
     trial: String,
-    /// Foxglove's scene.
-    scene: String,
-    /// Foxglove's robot transform.
-    tf: String,
 }
 
 impl OwnKeys {
@@ -125,8 +134,6 @@ impl OwnKeys {
             frame: routes.environment_key(&ports::ENVIRONMENT_FRAME),
             substeps: routes.environment_key(&ports::ENVIRONMENT_SUBSTEPS),
             trial: routes.environment_key(&ports::ENVIRONMENT_TRIAL),
-            scene: routes.drawing_key(Drawing::Scene),
-            tf: routes.drawing_key(Drawing::Tf),
         }
     }
 }
@@ -186,10 +193,7 @@ impl Recorder {
             messages: 0,
             error: None,
             last_stamp: lida_core::Stamp::default(),
-            scenes: toml::from_str(&info.world_config)
-                .ok()
-                .map(crate::foxglove::SceneWriter::new),
-            scene_buffer: Vec::new(),
+            drawer: Some(Drawer::from_toml(&info.world_config, &info.agent_config)),
             json_buffer: Vec::new(),
             cycle_keys: HashMap::new(),
         })
@@ -232,6 +236,63 @@ impl Recorder {
             })?;
         self.messages += 1;
         Ok(())
+    }
+
+    /// A Foxglove channel's message, at virtual time `t`.
+    fn write_drawn(
+        &mut self,
+        channel: &ViewChannel,
+        t: u64,
+        bytes: &[u8],
+    ) -> Result<(), RecordError> {
+        if !self.channels.contains_key(&channel.topic) {
+            let schema = &channel.schema;
+            let key = (
+                schema.name.clone(),
+                String::from_utf8_lossy(&schema.data).into_owned(),
+            );
+            let schema_id = match self.schemas.get(&key) {
+                Some(id) => *id,
+                None => {
+                    let id = self
+                        .writer
+                        .add_schema(&schema.name, &schema.encoding, &schema.data)
+                        .map_err(|e| self.mcap_err(e))?;
+                    self.schemas.insert(key, id);
+                    id
+                }
+            };
+            let id = self
+                .writer
+                .add_channel(
+                    schema_id,
+                    &channel.topic,
+                    channel.message_encoding,
+                    &BTreeMap::new(),
+                )
+                .map_err(|e| self.mcap_err(e))?;
+            self.channels
+                .insert(channel.topic.clone(), Channel { id, sequence: 0 });
+        }
+        self.write_message(&channel.topic, Some(t), bytes)
+    }
+
+    /// Draws with the drawer (`draw` gets it and an emit that writes each drawn message).
+    fn draw_with(
+        &mut self,
+        draw: impl FnOnce(&mut Drawer, &mut crate::view::Emit<'_>),
+    ) -> Result<(), RecordError> {
+        let Some(mut drawer) = self.drawer.take() else {
+            return Ok(());
+        };
+        let mut result = Ok(());
+        draw(&mut drawer, &mut |channel, t, bytes| {
+            if result.is_ok() {
+                result = self.write_drawn(channel, t, bytes);
+            }
+        });
+        self.drawer = Some(drawer);
+        result
     }
 
     /// The channel of `key`, with the schema of its port in the run's graph.
@@ -292,10 +353,13 @@ impl Recorder {
             None => virtual_ns.or_else(|| stamp_time(json)),
         };
         self.write_message(key, time, json)?;
-        if let Some(frame) = frame {
-            self.frame_written(&frame)?;
+        match frame {
+            Some(frame) => self.frame_written(&frame),
+            None => match crate::view::drawn(&self.routes, route) {
+                Some(input) => self.draw_with(|drawer, emit| drawer.message(input, json, emit)),
+                None => Ok(()),
+            },
         }
-        Ok(())
     }
 
     /// Writes a sensory frame already at hand with its JSON (`json` must encode `frame`): as
@@ -315,36 +379,9 @@ impl Recorder {
         Ok(())
     }
 
-    /// The Foxglove scene and robot transform of a frame, on `lida/<run>/foxglove/{scene,tf}`
-    /// (when the run info held the world).
+    /// The Foxglove scene and robot transform of a frame.
     fn draw(&mut self, frame: &SensorFrame) -> Result<(), RecordError> {
-        let Some(scenes) = &self.scenes else {
-            return Ok(());
-        };
-        let mut scene = std::mem::take(&mut self.scene_buffer);
-        if let Err(e) = scenes.write(frame, &mut scene) {
-            tracing::warn!("cannot draw the scene of step {}: {e}", frame.stamp.step);
-        }
-        let mut tf = std::mem::take(&mut self.json_buffer);
-        tf.clear();
-        let transform = crate::foxglove::robot_transform(frame.stamp.virtual_ns, &frame.robot);
-        if let Err(e) = serde_json::to_writer(&mut tf, &transform) {
-            tracing::warn!(
-                "cannot encode the transform of step {}: {e}",
-                frame.stamp.step
-            );
-        }
-        let (scene_key, tf_key) = (
-            std::mem::take(&mut self.keys.scene),
-            std::mem::take(&mut self.keys.tf),
-        );
-        let t = Some(frame.stamp.virtual_ns);
-        let written = self
-            .write_message(&scene_key, t, &scene)
-            .and_then(|()| self.write_message(&tf_key, t, &tf));
-        (self.scene_buffer, self.json_buffer) = (scene, tf);
-        (self.keys.scene, self.keys.tf) = (scene_key, tf_key);
-        written
+        self.draw_with(|drawer, emit| drawer.frame(frame, emit))
     }
 
     /// Writes every message of an in-process cycle on the key its node would publish it on:
@@ -370,7 +407,8 @@ impl Recorder {
             });
         }
         result?;
-        self.frame_written(&messages.frame)
+        self.frame_written(&messages.frame)?;
+        self.draw_with(|drawer, emit| drawer.sms(&messages.sms, emit))
     }
 
     /// Writes one substep frame on the environment's `substeps` key.
@@ -432,18 +470,8 @@ impl Observer for Recorder {
     }
 
     fn on_trial_end(&mut self, trial: &TrialReport) {
-        // The same message as the distributed environment's `environment/trial` (TrialEnd).
         let key = self.keys.trial.clone();
-        #[derive(serde::Serialize)]
-        struct TrialEnd<'a> {
-            stamp: &'a lida_core::Stamp,
-            metrics: &'a lida_environment::TrialMetrics,
-        }
-        let end = TrialEnd {
-            stamp: &self.last_stamp,
-            metrics: &trial.metrics,
-        };
-        let json = serde_json::to_vec(&end).unwrap_or_default();
+        let json = trial_end_json(&self.last_stamp, &trial.metrics);
         let result = self.write(&key, None, &json);
         self.keep(result);
     }
@@ -500,7 +528,6 @@ mod tests {
             ("world/substeps", "lida.SubstepFrame"),
             ("world/trial", "lida.TrialEnd"),
             ("pam/percept", "lida.Percept"),
-            ("foxglove/scene", "foxglove.SceneUpdate"),
         ] {
             let topic = format!("lida/{run}/{port}");
             assert_eq!(
@@ -513,6 +540,8 @@ mod tests {
             !channels.keys().any(|t| t.contains("/environment/")),
             "{channels:?}"
         );
+        assert_eq!(channels["/lida/scene"], "foxglove.SceneUpdate");
+        assert_eq!(channels["/lida/fsm/pusher"], "lida.RewardEvent");
     }
 
     #[test]

@@ -3,8 +3,8 @@
 //! default instance names, says which component is the environment and what type each port
 //! carries, so renamed instances and external components route like the built-in ones.
 
-use crate::schemas::{self, Drawing};
-use lida_graph::graph::{CONTROL, FOXGLOVE};
+use crate::schemas;
+use lida_graph::graph::CONTROL;
 use lida_graph::{ComponentKind, Direction, Graph, MessageType, PortRef, Role, ports};
 use std::sync::Arc;
 
@@ -37,8 +37,6 @@ pub enum Route {
     Port(PortId),
     /// A component's stats (every component, built-in or not, publishes them at the end).
     Stats,
-    /// A channel the recorder draws for Foxglove.
-    Foxglove(Drawing),
     /// A key of this run that the graph does not name: recorded with an "object" schema.
     Other,
     /// Not a key of this run: another run's, or not `lida/<run>/<component>/<port>` at all.
@@ -79,11 +77,6 @@ impl Routes {
         self.key(self.graph.name_of(ComponentKind::Environment), spec.name)
     }
 
-    /// The key of a Foxglove channel.
-    pub fn drawing_key(&self, drawing: Drawing) -> String {
-        self.key(FOXGLOVE, drawing.port())
-    }
-
     /// The `<component>` and `<port>` of a key of this run (the port may hold further `/`).
     pub fn split<'k>(&self, key: &'k str) -> Option<(&'k str, &'k str)> {
         let (component, port) = key.strip_prefix(&self.prefix)?.split_once('/')?;
@@ -97,9 +90,6 @@ impl Routes {
         };
         if component == CONTROL {
             return Route::Control;
-        }
-        if component == FOXGLOVE {
-            return Drawing::from_port(port).map_or(Route::Other, Route::Foxglove);
         }
         if port == ports::STATS_PORT {
             return Route::Stats;
@@ -135,15 +125,14 @@ impl Routes {
     }
 
     /// (schema name, JSON schema) of the channel `key`, which routes to `route`: the type of
-    /// its port in the graph (an external's from its declared schema file), Foxglove's own, or
-    /// an object for keys the graph does not name.
+    /// its port in the graph (an external's from its declared schema file), or an object for
+    /// keys the graph does not name.
     pub fn schema(&self, key: &str, route: Route) -> (String, String) {
         match route {
             Route::Frame => schemas::schema_of(MessageType::SensorFrame),
             Route::Substeps => schemas::schema_of(MessageType::SubstepFrame),
             Route::Report => schemas::schema_of(MessageType::RunReport),
             Route::Stats => schemas::schema_of(MessageType::NodeStats),
-            Route::Foxglove(drawing) => schemas::drawing_schema(drawing),
             Route::Port(id) => self.port_schema(id),
             Route::Control | Route::Other | Route::Foreign => {
                 let (component, port) = self.split(key).unwrap_or(("?", "?"));
@@ -207,11 +196,6 @@ mod tests {
         assert_eq!(r.route("lida/r1/pam/stats"), Route::Stats);
         assert_eq!(r.route("lida/r1/my_external/stats"), Route::Stats);
         assert_eq!(
-            r.route("lida/r1/foxglove/scene"),
-            Route::Foxglove(Drawing::Scene)
-        );
-        assert_eq!(r.route("lida/r1/foxglove/tf"), Route::Foxglove(Drawing::Tf));
-        assert_eq!(
             port(&r, "lida/r1/environment/trial").as_deref(),
             Some("environment/trial")
         );
@@ -227,7 +211,7 @@ mod tests {
         for key in [
             "lida/r1/pam/frame",
             "lida/r1/nobody/percept",
-            "lida/r1/foxglove/other",
+            "lida/r1/foxglove/scene",
             "lida/r1/pam/percept/extra",
         ] {
             assert_eq!(r.route(key), Route::Other, "{key}");

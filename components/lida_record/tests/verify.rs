@@ -108,6 +108,7 @@ fn a_recording_verifies_and_a_changed_command_is_the_first_divergence() {
 
 #[test]
 fn the_scene_draws_walls_boxes_robot_and_one_segment_per_sensor_ray() {
+    use foxglove::{Decode, Encode};
     let world = lida_config::load_world(root().join("world_configs/paper_arena.toml"))
         .unwrap()
         .config;
@@ -116,78 +117,50 @@ fn the_scene_draws_walls_boxes_robot_and_one_segment_per_sensor_ray() {
         virtual_ns: 1_500_000_000,
         ..Default::default()
     });
-    let scene = serde_json::to_value(lida_record::foxglove::scene(&world, &frame)).unwrap();
-    let entities = scene["entities"].as_array().unwrap();
-    let ids: Vec<&str> = entities.iter().map(|e| e["id"].as_str().unwrap()).collect();
+    let scene = lida_record::foxglove::scene(&world, &frame);
+    // Through the SDK's encoding and back, as Foxglove reads it.
+    let mut bytes = Vec::new();
+    scene.encode(&mut bytes).unwrap();
+    let scene = foxglove::messages::SceneUpdate::decode(bytes.as_slice()).unwrap();
+    let entities = &scene.entities;
+    let ids: Vec<&str> = entities.iter().map(|e| e.id.as_str()).collect();
     assert_eq!(ids, ["walls", "boxes", "robot"]);
-    assert_eq!(
-        entities[0]["cubes"].as_array().unwrap().len(),
-        4 + world.walls.len()
-    );
-    assert_eq!(
-        entities[1]["cubes"].as_array().unwrap().len(),
-        world.boxes.len()
-    );
-    // Rays are LINE_LISTs (type 2): two points per sensor, green ones in range.
-    let lines = entities[2]["lines"].as_array().unwrap();
-    assert!(lines.iter().all(|l| l["type"] == 2));
-    let points: usize = lines
-        .iter()
-        .map(|l| l["points"].as_array().unwrap().len())
-        .sum();
+    assert_eq!(entities[0].cubes.len(), 4 + world.walls.len());
+    assert_eq!(entities[1].cubes.len(), world.boxes.len());
+    // Rays are LINE_LISTs: two points per sensor, green ones in range.
+    let lines = &entities[2].lines;
+    let list = foxglove::messages::line_primitive::Type::LineList as i32;
+    assert!(lines.iter().all(|l| l.r#type == list));
+    let points: usize = lines.iter().map(|l| l.points.len()).sum();
     assert_eq!(points, 2 * world.robot.sensors.len());
     let in_range = frame.ranges.iter().filter(|r| r.is_some()).count();
     let green = lines
         .iter()
-        .find(|l| l["color"]["g"] == 0.8)
-        .map_or(0, |l| l["points"].as_array().unwrap().len() / 2);
+        .find(|l| l.color.is_some_and(|c| c.g == 0.8))
+        .map_or(0, |l| l.points.len() / 2);
     assert_eq!(green, in_range);
-    assert_eq!(
-        entities[2]["timestamp"],
-        serde_json::json!({"sec": 1, "nsec": 500_000_000})
-    );
-    // Every field Foxglove's SceneEntity schema requires is there.
-    for field in [
-        "timestamp",
-        "frame_id",
-        "id",
-        "lifetime",
-        "frame_locked",
-        "metadata",
-        "arrows",
-        "cubes",
-        "spheres",
-        "cylinders",
-        "lines",
-        "triangles",
-        "texts",
-        "models",
-    ] {
-        assert!(entities.iter().all(|e| e.get(field).is_some()), "{field}");
-    }
-    let box0 = &entities[1]["cubes"][0]["pose"]["position"];
-    assert!((box0["x"].as_f64().unwrap() - world.boxes[0].pose.x).abs() < 1e-6);
+    let t = entities[2].timestamp.unwrap();
+    assert_eq!((t.sec(), t.nsec()), (1, 500_000_000));
+    let box0 = entities[1].cubes[0].pose.unwrap().position.unwrap();
+    assert!((box0.x - world.boxes[0].pose.x).abs() < 1e-9);
 }
 
 #[test]
-fn the_scene_writer_writes_exactly_the_scene() {
+fn the_scene_writer_draws_exactly_the_scene() {
     let world = lida_config::load_world(root().join("world_configs/paper_arena.toml"))
         .unwrap()
         .config;
     let writer = lida_record::foxglove::SceneWriter::new(world.clone());
     let mut w = lida_environment::World::new(&world).unwrap();
-    let mut out = Vec::new();
     for step in 0..30u32 {
         let frame = w.sense(lida_core::Stamp {
             step,
             virtual_ns: u64::from(step) * 1_700_000_123,
             ..Default::default()
         });
-        writer.write(&frame, &mut out).unwrap();
-        let expected = serde_json::to_vec(&lida_record::foxglove::scene(&world, &frame)).unwrap();
         assert_eq!(
-            String::from_utf8_lossy(&out),
-            String::from_utf8_lossy(&expected)
+            writer.scene(&frame),
+            lida_record::foxglove::scene(&world, &frame)
         );
         w.apply(step as usize % 3).unwrap();
     }

@@ -315,7 +315,13 @@ fn options(
             .record
             .as_ref()
             .map(|p| std::path::absolute(p).unwrap_or(p.clone())),
-        ready_timeout: Duration::from_secs(30),
+        view: args.view.then(|| args.serve.to_args()),
+        // A viewer that waits for its client may take as long as the user does.
+        ready_timeout: Duration::from_secs(if args.view && args.serve.view_wait {
+            24 * 3600
+        } else {
+            30
+        }),
         node_cpus: None,
         in_process: false,
         zenoh_config: None,

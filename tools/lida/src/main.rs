@@ -17,6 +17,7 @@ mod state;
 mod sweep;
 mod topic;
 mod trace;
+mod view;
 mod worker;
 
 use clap::{Parser, Subcommand};
@@ -58,6 +59,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Record a live run (every key under lida/<run-id>/**) to an MCAP file.
     Record(record::RecordArgs),
+    /// Serve a live run to Foxglove (WebSocket): the arena, the robot, its rays, per FSM the
+    /// rewards, β, Q, n and s, the trial metrics and the learning-rate policy.
+    View(view::ViewArgs),
     /// Channels, schemas, message counts, time range, gaps and configs of a recording.
     Inspect(record::InspectArgs),
     /// Verify a recording: recompute every motor command and reward update from the recorded
@@ -94,6 +98,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::Record(args) => record::record(args),
         Command::Inspect(args) => record::inspect(args),
+        Command::View(args) => view::view(args),
         Command::Replay(args) => record::replay(args),
         Command::Policies(args) => policies::run(args),
         Command::Policy(args) => policy::run(args),

@@ -451,10 +451,19 @@ pub struct ReplayArgs {
     /// Republishing: wait this long before the first message, so that subscribers can join.
     #[arg(long, default_value_t = 1000)]
     delay_ms: u64,
+    /// Serve the recording's Foxglove channels live to Foxglove (at --speed) instead of
+    /// republishing it on Zenoh.
+    #[arg(long, conflicts_with = "verify")]
+    view: bool,
+    #[command(flatten)]
+    serve: crate::view::ServeArgs,
 }
 
 /// Runs `lida replay`.
 pub fn replay(args: ReplayArgs) -> Result<()> {
+    if args.view {
+        return crate::view::replay(&args.file, args.speed, &args.serve);
+    }
     if !args.verify {
         return republish(&args);
     }

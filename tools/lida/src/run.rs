@@ -10,10 +10,14 @@ use lida_runtime::{
     run_in_process_controlled,
 };
 
-/// What `lida run` observes a run with: its trace and its recorder, each if asked for.
+/// What `lida run` observes a run with: its trace, its recorder and its viewer, each if asked
+/// for.
 type Observed<'a> = (
     &'a mut Option<TraceWriter>,
-    &'a mut Option<lida_record::BackgroundRecorder>,
+    (
+        &'a mut Option<lida_record::BackgroundRecorder>,
+        &'a mut Option<lida_record::ViewFeed>,
+    ),
 );
 use std::path::PathBuf;
 
@@ -57,6 +61,12 @@ pub struct RunArgs {
     /// arguments are the directory's; the trace is cut back to that trial and continued).
     #[arg(long, conflicts_with_all = ["state_dir", "record"])]
     pub resume: Option<PathBuf>,
+    /// Serve the run live to Foxglove (connect Foxglove to ws://localhost:8765; --port,
+    /// --view-wait). Watching changes nothing of the run: a slow viewer misses messages.
+    #[arg(long)]
+    pub view: bool,
+    #[command(flatten)]
+    pub serve: crate::view::ServeArgs,
 }
 
 /// A run to resume: its state directory, run id and newest checkpoint.
@@ -136,6 +146,17 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         )?),
         None => None,
     };
+    let mut viewer = match args.view {
+        true => Some(crate::view::serve(
+            &args.serve,
+            lida_record::Drawer::new(
+                Some(world.config.clone()),
+                agent.config.sms.priority.clone(),
+            ),
+            &|| false,
+        )?),
+        false => None,
+    };
     let state = match (&resume, &args.state_dir) {
         (Some((state, ..)), _) => Some(state.clone()),
         (None, Some(dir)) => Some(crate::state::create(
@@ -163,10 +184,13 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         &agent.config,
         &world.config,
         &protocol,
-        &mut (&mut trace, &mut recorder),
+        &mut (&mut trace, (&mut recorder, &mut viewer)),
         control,
     )?;
     finish(trace, recorder, &args)?;
+    if let Some(viewer) = viewer {
+        crate::view::finish(viewer);
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

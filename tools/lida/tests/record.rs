@@ -149,8 +149,8 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
     }
     // Foxglove: a scene and a robot transform per frame, under Foxglove's schema names.
     for r in [&ra, &rb] {
-        assert_eq!(r["counts"]["lida/run-3/foxglove/scene"], 2 * 71);
-        assert_eq!(r["counts"]["lida/run-3/foxglove/tf"], 2 * 71);
+        assert_eq!(r["counts"]["/lida/scene"], 2 * 71);
+        assert_eq!(r["counts"]["/lida/tf"], 2 * 71);
         let schemas: Vec<&str> = r["schemas"]
             .as_array()
             .unwrap()
@@ -163,12 +163,10 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
             "{schemas:?}"
         );
     }
-    assert_eq!(
-        ra["sha256"]["lida/run-3/foxglove/scene"],
-        rb["sha256"]["lida/run-3/foxglove/scene"]
-    );
-    // Foxglove's own SDK (PyPI foxglove-sdk) rebuilds and encodes every scene and transform:
-    // field names, required fields, types and enum values as Foxglove defines them.
+    assert_eq!(ra["sha256"]["/lida/scene"], rb["sha256"]["/lida/scene"]);
+    // Foxglove's own SDK (PyPI foxglove-sdk) schemas; every scene and transform decoded by
+    // Google's protobuf from the recorded schema, rebuilt and encoded again by the SDK: field
+    // names, types and enum values as Foxglove defines them, the same bytes.
     let out = Command::new("python3")
         .arg(root().join("tests/python/check_foxglove.py"))
         .arg(&b)

@@ -16,6 +16,8 @@ const ASK_AGAIN: Duration = Duration::from_millis(250);
 pub(super) struct Children {
     pub(super) children: Vec<(String, Child)>,
     pub(super) recorder: Option<Child>,
+    /// The Foxglove viewer (`lida view`).
+    pub(super) viewer: Option<Child>,
     /// How the local node processes were started (to start them again): the executable,
     /// their CPUs, and each one's components and arguments.
     pub(super) nodes: Option<NodeCommands>,
@@ -108,7 +110,10 @@ impl Children {
 impl Drop for Children {
     fn drop(&mut self) {
         let nodes = self.children.iter_mut().map(|(_, child)| child);
-        for child in nodes.chain(self.recorder.as_mut()) {
+        for child in nodes
+            .chain(self.recorder.as_mut())
+            .chain(self.viewer.as_mut())
+        {
             let _ = child.kill();
             let _ = child.wait();
         }
@@ -132,8 +137,9 @@ pub(super) fn spawn(
     })
 }
 
-/// Lets the recorder finish its file: it stops by itself after the report; otherwise (an
-/// interrupted or failed run) it is asked to stop like Ctrl-C would.
+/// Lets the recorder finish its file (or the viewer its clients' queues): it stops by itself
+/// after the report; otherwise (an interrupted or failed run) it is asked to stop like Ctrl-C
+/// would.
 pub(super) fn finish_recorder(child: &mut Child, completed: bool) {
     let deadline = Instant::now() + Duration::from_secs(if completed { 10 } else { 0 });
     loop {
@@ -216,6 +222,28 @@ pub(super) fn recorder_args(
         args.extend(["--shm-ports".to_owned(), ports.join(",")]);
     }
     args
+}
+
+/// The command line of the Foxglove viewer of `run`: `lida view` joined to the run, announcing
+/// itself once subscribed, with the launch's further arguments.
+pub(super) fn viewer_args(options: &LaunchOptions, run: &str, endpoint: &str) -> Vec<String> {
+    let head = [
+        "view".to_owned(),
+        "--run-id".into(),
+        run.to_owned(),
+        "--connect".into(),
+        endpoint.to_owned(),
+        "--announce".into(),
+        "--agent".into(),
+        options.agent.display().to_string(),
+        "--world".into(),
+        options.world.display().to_string(),
+    ];
+    head.into_iter()
+        .chain(graph_args(options))
+        .chain(zenoh_config_args(options))
+        .chain(options.view.iter().flatten().cloned())
+        .collect()
 }
 
 /// The command line of node process `index` of the placement: its components, the run, and

@@ -178,6 +178,9 @@ pub(super) fn follow(
     if options.record.is_some() {
         waiting.push("recorder");
     }
+    if options.view.is_some() {
+        waiting.push("viewer");
+    }
     let mut follower = Follower::new(options, session, endpoint, observer, started)?;
     follower.restart_gate();
     let mut phase = Phase::Starting {
@@ -426,6 +429,9 @@ impl<'a> Follower<'a> {
         let mut protocol = self.options.protocol.clone();
         if recorder_alive {
             protocol.wait_for.push("recorder".into());
+        }
+        if self.options.view.is_some() {
+            protocol.wait_for.push("viewer".into());
         }
         protocol.checkpoints = self.options.restart.checkpoints();
         protocol.resume = self.resume.clone().map(Box::new);

@@ -26,7 +26,9 @@ mod follow;
 mod restart;
 mod sms;
 
-use children::{Children, NodeCommands, finish_recorder, node_args, recorder_args, spawn};
+use children::{
+    Children, NodeCommands, finish_recorder, node_args, recorder_args, spawn, viewer_args,
+};
 pub use cpus::{CpuPlan, allowed_cpus};
 pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
 use follow::follow;
@@ -64,6 +66,9 @@ pub struct LaunchOptions {
     pub exe: PathBuf,
     /// Record the run to this MCAP file (a `lida record` child, up before the run starts).
     pub record: Option<PathBuf>,
+    /// Serve the run live to Foxglove: a `lida view` child with these further arguments (its
+    /// port, the configs), up before the run starts, as the recorder is.
+    pub view: Option<Vec<String>>,
     /// How long components may take to come up.
     pub ready_timeout: Duration,
     /// Pin every local node to these CPUs, whatever [`CpuPlan`] says (`None`: as it says). The
@@ -345,6 +350,9 @@ pub fn launch(
     if let Some(mut child) = children.recorder.take() {
         finish_recorder(&mut child, result.is_ok());
     }
+    if let Some(mut child) = children.viewer.take() {
+        finish_recorder(&mut child, result.is_ok());
+    }
     // Stop: tell every node, give them a moment, then make sure.
     let stop_key = crate::node::control_key(&run, "stop");
     let ask = || {
@@ -515,6 +523,10 @@ fn start_children(
         let frames = options.placement.frames_mode(graph);
         let args = recorder_args(options, run, endpoint, frames);
         children.recorder = Some(spawn(&options.exe, &args, cpus.recorder.as_deref())?);
+    }
+    if options.view.is_some() {
+        let args = viewer_args(options, run, endpoint);
+        children.viewer = Some(spawn(&options.exe, &args, cpus.recorder.as_deref())?);
     }
     let in_process = if options.in_process {
         Some(start_in_process(options, run, endpoint, spin_us)?)

@@ -33,6 +33,7 @@ mod policies;
 mod recording;
 mod restart;
 mod sweep;
+mod view;
 mod workers;
 
 use recording::LockstepRows;
@@ -70,6 +71,10 @@ pub struct BenchArgs {
     /// and the time from a SIGKILLed SMS to the restarted run's first cycle.
     #[arg(long)]
     restart: bool,
+    /// Measure only `--view`: lockstep cycles per second with a Foxglove viewer and a client
+    /// attached against without, and their ratio.
+    #[arg(long)]
+    view: bool,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
@@ -193,6 +198,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let result = restart::run(&agent, &world, &dir, args.rounds);
         let _ = std::fs::remove_dir_all(&dir);
         return result;
+    }
+    if args.view {
+        let configs = defaults::Configs::default();
+        let agent = configs.resolve(&defaults::condition("dynamic"))?;
+        let world = configs.resolve(&defaults::world())?;
+        return view::run(&lockstep_options(&agent, &world, args.steps)?, args.rounds);
     }
     let hops = Hops::measure(args.round_trips)?;
 
@@ -351,6 +362,7 @@ fn lockstep_options(agent: &Path, world: &Path, steps: u32) -> Result<LaunchOpti
         listen: Some(free_loopback_endpoint()?),
         connect: None,
         record: None,
+        view: None,
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
         node_cpus: None,

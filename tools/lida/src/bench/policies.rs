@@ -101,6 +101,7 @@ fn on_the_bus(agent: &Path, world: &Path, graph_file: Option<&Path>) -> Result<f
         listen: Some(lida_transport::session::free_loopback_endpoint()?),
         connect: None,
         record: None,
+        view: None,
         exe: std::env::current_exe()?,
         ready_timeout: std::time::Duration::from_secs(30),
         node_cpus: None,

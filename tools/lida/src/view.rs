@@ -1,0 +1,251 @@
+//! `lida view` and the `--view` of `lida run`, `lida launch` and `lida replay`: a run served
+//! live to Foxglove by the Foxglove SDK's WebSocket server (`lida_record::serve`), drawn by
+//! the same mapping as the recordings' Foxglove channels (`lida_record::Drawer`).
+//!
+//! `lida view --run-id R` joins a live run as an observer from any host: it only subscribes
+//! (so it works with the read-only `viewer` login of examples/zenoh/viewer-client.json5),
+//! and hands what it hears to the server's thread without ever blocking the subscription.
+
+use anyhow::{Context, Result, anyhow};
+use clap::Args;
+use lida_graph::{ComponentKind, ports};
+use lida_record::serve::{DEFAULT_PORT, Feed, ViewFeed, ViewServer};
+use lida_record::view::drawn;
+use lida_record::{Drawer, Route, Routes};
+use lida_transport::{SessionOptions, keys};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+/// Where and how the Foxglove server serves (`lida view`, and `--view` elsewhere).
+#[derive(Args, Clone, Debug)]
+pub struct ServeArgs {
+    /// The Foxglove WebSocket server's port (0: a free one). The server prints
+    /// `foxglove: ws://HOST:PORT` on stderr once it listens.
+    #[arg(long, default_value_t = DEFAULT_PORT)]
+    pub port: u16,
+    /// The address the Foxglove server binds (0.0.0.0: reachable from other machines).
+    #[arg(long, default_value = "127.0.0.1")]
+    pub view_host: String,
+    /// Before the first step, wait for a Foxglove client to subscribe (and 0.5 s more for the
+    /// rest of its subscriptions), so that it sees the run from its start.
+    #[arg(long)]
+    pub view_wait: bool,
+}
+
+impl ServeArgs {
+    /// The arguments that give these settings to a `lida view` child.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut args = vec![
+            "--port".to_owned(),
+            self.port.to_string(),
+            "--view-host".to_owned(),
+            self.view_host.clone(),
+        ];
+        if self.view_wait {
+            args.push("--view-wait".to_owned());
+        }
+        args
+    }
+}
+
+/// Starts the server for `drawer`'s channels, prints where it listens, waits for a client if
+/// asked (until `give_up`), and starts its thread.
+pub fn serve(args: &ServeArgs, drawer: Drawer, give_up: &dyn Fn() -> bool) -> Result<ViewFeed> {
+    let server = ViewServer::start(&args.view_host, args.port, drawer.channels())?;
+    eprintln!("foxglove: ws://{}:{}", args.view_host, server.port());
+    if args.view_wait {
+        eprintln!("waiting for a Foxglove client to subscribe (--view-wait)");
+        server.wait_for_subscriber(give_up);
+    }
+    Ok(ViewFeed::start(server, drawer)?)
+}
+
+/// Finishes a viewer: what is queued is sent, the clients get a moment to read it.
+pub fn finish(feed: ViewFeed) {
+    let dropped = feed.finish();
+    if dropped > 0 {
+        eprintln!("the viewer was behind: {dropped} messages were not shown");
+    }
+}
+
+/// `lida view`.
+#[derive(Args, Debug)]
+pub struct ViewArgs {
+    /// The run to watch.
+    #[arg(long)]
+    run_id: String,
+    /// Zenoh endpoint of the run's router.
+    #[arg(long, default_value = lida_node::launcher::DEFAULT_ENDPOINT)]
+    connect: Vec<String>,
+    /// A Zenoh JSON5 config (credentials, TLS): the viewer then joins as a client of the
+    /// router; the read-only `viewer` login is enough.
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
+    /// The run's agent config: its FSMs name the channels (built in as for `lida run`).
+    #[arg(long, default_value_os_t = crate::defaults::condition("dynamic"))]
+    agent: PathBuf,
+    /// The run's world config: its arena is drawn.
+    #[arg(long, default_value_os_t = crate::defaults::world())]
+    world: PathBuf,
+    /// The run's component graph (default: the paper's, built in).
+    #[arg(long)]
+    graph: Option<PathBuf>,
+    #[command(flatten)]
+    serve: ServeArgs,
+    /// Declare a liveliness token once subscribed (`lida launch --view` waits for it before
+    /// starting the run). Needs a login that may declare tokens.
+    #[arg(long, hide = true)]
+    announce: bool,
+}
+
+/// Runs `lida view` until Ctrl-C, or until the run's report and a quiet moment after it.
+pub fn view(args: ViewArgs) -> Result<()> {
+    keys::check_run_id(&args.run_id)?;
+    let configs = crate::defaults::Configs::default();
+    let (agent, world) = configs.load_pair(&args.agent, &args.world)?;
+    let graph = Arc::new(lida_config::graph_or_default(args.graph.as_deref())?.config);
+    let routes = Routes::new(&args.run_id, graph);
+    let mut options = match args.zenoh_config {
+        Some(_) => SessionOptions::client(args.connect.clone()),
+        None => SessionOptions::peer(args.connect.clone()),
+    };
+    options.config_file.clone_from(&args.zenoh_config);
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let drawer = Drawer::new(Some(world.config), agent.config.sms.priority.clone());
+    let feed = serve(&args.serve, drawer, &|| stop.load(Ordering::Relaxed))?;
+    let session = lida_transport::open(&options)
+        .with_context(|| format!("connecting to {:?}", args.connect))?;
+    let reported = Arc::new(AtomicBool::new(false));
+    let last = Arc::new(std::sync::Mutex::new(Instant::now()));
+    let sender = feed
+        .sender()
+        .ok_or_else(|| anyhow!("the viewer has stopped"))?;
+    let (flag, heard) = (reported.clone(), last.clone());
+    let routes = Arc::new(routes);
+    let on_sample = {
+        let routes = routes.clone();
+        Arc::new(move |key: &str, payload: Vec<u8>| {
+            let route = routes.route(key);
+            if let Ok(mut t) = heard.lock() {
+                *t = Instant::now();
+            }
+            match (route, drawn(&routes, route)) {
+                (Route::Report, _) => flag.store(true, Ordering::Relaxed),
+                (_, Some(input)) => sender.send(Feed::Bus(input, payload)),
+                _ => {}
+            }
+        })
+    };
+    // Only what is drawn, and the report that ends the run: not the high-rate substeps.
+    let sms = routes.graph().name_of(ComponentKind::Sms);
+    let keys = [
+        routes.environment_key(&ports::ENVIRONMENT_FRAME),
+        routes.environment_key(&ports::ENVIRONMENT_TRIAL),
+        routes.environment_key(&ports::ENVIRONMENT_REPORT),
+        routes.key(sms, ports::SMS_OUTPUT.name),
+    ];
+    let subscribers = keys
+        .iter()
+        .map(|key| {
+            let on_sample = on_sample.clone();
+            session
+                .declare_subscriber(key)
+                .callback(move |sample| {
+                    on_sample(
+                        sample.key_expr().as_str(),
+                        sample.payload().to_bytes().into_owned(),
+                    )
+                })
+                .wait()
+                .map_err(|e| anyhow!("subscribe {key}: {e}"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let _token = match args.announce {
+        true => Some(
+            session
+                .liveliness()
+                .declare_token(keys::alive(&args.run_id, "viewer"))
+                .wait()
+                .map_err(|e| anyhow!("viewer's token: {e}"))?,
+        ),
+        false => None,
+    };
+    eprintln!("viewing run {} (Ctrl-C to stop)", args.run_id);
+    while !stop.load(Ordering::Relaxed) {
+        let quiet = last.lock().map_or(Duration::ZERO, |t| t.elapsed());
+        if reported.load(Ordering::Relaxed) && quiet >= lida_record::QUIET_AFTER_REPORT {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    drop(subscribers);
+    finish(feed);
+    Ok(())
+}
+
+/// `lida replay F.mcap --view`: the recording's Foxglove channels (`/lida/..`, drawn when it
+/// was recorded) served live at `speed` times the recorded virtual time (0: at once).
+pub fn replay(file: &std::path::Path, speed: f64, serve_args: &ServeArgs) -> Result<()> {
+    let bytes = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
+    let stream =
+        || mcap::MessageStream::new(&bytes).map_err(|e| anyhow!("{}: {e}", file.display()));
+    // Every channel first, so that a client sees them all advertised when it connects.
+    let mut channels: Vec<lida_record::ViewChannel> = Vec::new();
+    for message in stream()? {
+        let m = message.map_err(|e| anyhow!("{}: {e}", file.display()))?;
+        if let Some(channel) = view_channel(&m.channel)
+            && !channels.iter().any(|c| c.topic == channel.topic)
+        {
+            channels.push(channel);
+        }
+    }
+    if channels.is_empty() {
+        anyhow::bail!(
+            "{}: no Foxglove channels (/lida/..) to show: it was recorded without them",
+            file.display()
+        );
+    }
+    let server = ViewServer::start(&serve_args.view_host, serve_args.port, &channels)?;
+    eprintln!("foxglove: ws://{}:{}", serve_args.view_host, server.port());
+    if serve_args.view_wait {
+        eprintln!("waiting for a Foxglove client to subscribe (--view-wait)");
+        server.wait_for_subscriber(&|| false);
+    }
+    let mut server = server;
+    let (start, mut first) = (Instant::now(), None);
+    let mut shown = 0u64;
+    for message in stream()? {
+        let m = message.map_err(|e| anyhow!("{}: {e}", file.display()))?;
+        let Some(channel) = channels.iter().find(|c| c.topic == m.channel.topic) else {
+            continue;
+        };
+        let t0 = *first.get_or_insert(m.log_time);
+        if speed > 0.0 {
+            let due = Duration::from_secs_f64(m.log_time.saturating_sub(t0) as f64 * 1e-9 / speed);
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        server.log(channel, &m.data);
+        shown += 1;
+    }
+    eprintln!("showed {shown} messages");
+    server.finish();
+    Ok(())
+}
+
+/// The Foxglove channel a recorded channel is, if it is one of the drawn ones.
+fn view_channel(channel: &mcap::Channel<'_>) -> Option<lida_record::ViewChannel> {
+    let schema = channel.schema.as_ref()?;
+    lida_record::ViewChannel::recorded(
+        &channel.topic,
+        &channel.message_encoding,
+        (&schema.name, &schema.encoding, &schema.data),
+    )
+}

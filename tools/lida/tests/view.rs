@@ -1,0 +1,228 @@
+//! Watching runs live in Foxglove: a Python client (the `websockets` package, subprotocol
+//! `foxglove.sdk.v1`) connects to `lida run --view` and `lida launch --view`, takes the
+//! advertised channels, subscribes, decodes the scene (protobuf) and the β of every update;
+//! the β it hears are the trace's, and the trace with a viewer (attached throughout, or gone
+//! mid-run) is byte for byte the trace without one.
+
+mod common;
+
+use common::{assert_no_orphans, free_endpoint, lida, ok, root, run_id};
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// Kills and reaps a child when dropped (a failed assertion leaves nothing running).
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `cmd` with its stderr read line by line; returns the child, the port of the
+/// `foxglove: ws://HOST:PORT` line it printed, and the rest of its stderr as it comes.
+fn start_viewed(cmd: &mut Command) -> (Reaped, u16, mpsc::Receiver<String>) {
+    let mut child = Reaped(
+        cmd.stderr(Stdio::piped())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let stderr = child.0.stderr.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let mut seen = Vec::new();
+    loop {
+        let line = rx
+            .recv_timeout(Duration::from_secs(60))
+            .unwrap_or_else(|_| panic!("no `foxglove:` line; stderr so far: {seen:?}"));
+        if let Some(port) = line
+            .strip_prefix("foxglove: ws://127.0.0.1:")
+            .and_then(|p| p.parse().ok())
+        {
+            return (child, port, rx);
+        }
+        seen.push(line);
+    }
+}
+
+/// The Python client on `port` (leaving after `leave_after` data messages, if given).
+fn client(port: u16, leave_after: Option<u32>) -> Child {
+    let mut cmd = Command::new("python3");
+    cmd.arg(root().join("tests/python/view_client.py"))
+        .arg(port.to_string());
+    if let Some(n) = leave_after {
+        cmd.args(["--leave-after", &n.to_string()]);
+    }
+    cmd.stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits for `child` to succeed; the rest of its stderr names why if it did not.
+fn succeeded(mut child: Reaped, stderr: &mpsc::Receiver<String>, what: &str) {
+    let status = child.0.wait().unwrap();
+    let rest: Vec<String> = stderr.try_iter().collect();
+    assert!(status.success(), "{what}: {status}; {rest:?}");
+}
+
+/// The (trial, step, fsm, β) of each line of a trace file.
+fn trace_betas(path: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            serde_json::json!([v["trial"], v["step"], v["fsm"], v["beta"]])
+        })
+        .collect()
+}
+
+fn heard(client: Child) -> serde_json::Value {
+    let out = client.wait_with_output().unwrap();
+    serde_json::from_str(&ok(out, "view_client.py")).unwrap()
+}
+
+/// The arguments of the runs here: two short trials, a trace.
+fn run_args<'c>(cmd: &'c mut Command, trace: &Path) -> &'c mut Command {
+    cmd.args(["--trials", "2", "--steps", "40", "--seed", "5"])
+        .arg("--trace")
+        .arg(trace)
+}
+
+/// What every client that stayed must have heard: the channels, a scene drawn with the
+/// SDK's protobuf, a transform per frame, every β of the trace in order.
+fn assert_heard_the_run(heard: &serde_json::Value, trace: &Path) {
+    let channels = &heard["channels"];
+    assert_eq!(channels["/lida/scene"], "protobuf", "{channels}");
+    assert_eq!(channels["/lida/tf"], "protobuf", "{channels}");
+    assert_eq!(channels["/lida/fsm/pusher"], "json", "{channels}");
+    assert_eq!(channels["/lida/trial"], "json", "{channels}");
+    assert_eq!(heard["counts"]["/lida/scene"], 2 * 41);
+    assert_eq!(heard["counts"]["/lida/tf"], 2 * 41);
+    assert_eq!(heard["counts"]["/lida/trial"], 2);
+    assert_eq!(
+        heard["scene_entities"],
+        serde_json::json!(["walls", "boxes", "robot"])
+    );
+    let betas = trace_betas(trace);
+    assert!(!betas.is_empty(), "the run made no update");
+    assert_eq!(heard["beta"], serde_json::Value::Array(betas));
+}
+
+#[test]
+fn a_foxglove_client_of_lida_run_hears_every_beta_of_the_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plain, viewed) = (
+        dir.path().join("plain.jsonl"),
+        dir.path().join("viewed.jsonl"),
+    );
+    ok(
+        run_args(lida().arg("run"), &plain).output().unwrap(),
+        "lida run",
+    );
+    let (run, port, stderr) = start_viewed(run_args(lida().arg("run"), &viewed).args([
+        "--view",
+        "--port",
+        "0",
+        "--view-wait",
+    ]));
+    let client = client(port, None);
+    succeeded(run, &stderr, "lida run --view");
+    assert_heard_the_run(&heard(client), &viewed);
+    assert_eq!(
+        std::fs::read(&plain).unwrap(),
+        std::fs::read(&viewed).unwrap()
+    );
+}
+
+/// `lida launch --view` of run `run` into `trace`, with `client_leaves_after` as the client.
+fn launch_viewed(run: &str, trace: &Path, leave_after: Option<u32>) -> serde_json::Value {
+    let (launch, port, stderr) = start_viewed(
+        run_args(lida().arg("launch"), trace)
+            .args(["--run-id", run, "--listen", &free_endpoint()])
+            .args(["--view", "--port", "0", "--view-wait"]),
+    );
+    let client = client(port, leave_after);
+    succeeded(launch, &stderr, "lida launch --view");
+    let heard = heard(client);
+    assert_no_orphans(run);
+    heard
+}
+
+#[test]
+fn a_foxglove_client_of_lida_launch_hears_every_beta_and_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plain, viewed) = (
+        dir.path().join("plain.jsonl"),
+        dir.path().join("viewed.jsonl"),
+    );
+    let run = run_id("view-plain");
+    ok(
+        run_args(lida().arg("launch"), &plain)
+            .args(["--run-id", &run, "--listen", &free_endpoint()])
+            .output()
+            .unwrap(),
+        "lida launch",
+    );
+    assert_no_orphans(&run);
+    let heard = launch_viewed(&run_id("viewed"), &viewed, None);
+    assert_heard_the_run(&heard, &viewed);
+    assert_eq!(
+        std::fs::read(&plain).unwrap(),
+        std::fs::read(&viewed).unwrap()
+    );
+}
+
+#[test]
+fn a_viewer_that_leaves_mid_run_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plain, viewed) = (
+        dir.path().join("plain.jsonl"),
+        dir.path().join("left.jsonl"),
+    );
+    ok(
+        run_args(lida().arg("run"), &plain).output().unwrap(),
+        "lida run",
+    );
+    let heard = launch_viewed(&run_id("view-left"), &viewed, Some(40));
+    // It left after 40 messages: a few cycles of the first trial, none of the trial ends.
+    let counted: u64 = heard["counts"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(counted, 40, "{heard}");
+    assert!(heard["counts"].get("/lida/trial").is_none(), "{heard}");
+    // The launched trace equals the in-process one (launch = run), so the viewer that left
+    // changed nothing.
+    assert_eq!(
+        std::fs::read(&plain).unwrap(),
+        std::fs::read(&viewed).unwrap()
+    );
+}
+
+#[test]
+fn a_taken_port_is_an_error_naming_it() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port().to_string();
+    let out = lida()
+        .args([
+            "run", "--trials", "1", "--steps", "5", "--view", "--port", &port,
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains(&format!("127.0.0.1:{port}")), "{stderr}");
+}
