@@ -113,7 +113,7 @@ def as_dict(message):
     for field in message.DESCRIPTOR.fields:
         value = getattr(message, field.name)
         is_message = field.type == FieldDescriptor.TYPE_MESSAGE
-        if field.label == FieldDescriptor.LABEL_REPEATED:
+        if field.is_repeated:
             out[field.name] = [as_dict(v) if is_message else v for v in value]
         elif is_message:
             if not message.HasField(field.name):

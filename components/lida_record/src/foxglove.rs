@@ -5,7 +5,7 @@
 //! the SDK's encoding (protobuf) with the SDK's schemas (`Encode::get_schema`).
 
 use foxglove::messages::{
-    Color, CubePrimitive, CylinderPrimitive, FrameTransform, LinePrimitive, Point3, Pose,
+    Color, CubePrimitive, CylinderPrimitive, Duration, FrameTransform, LinePrimitive, Point3, Pose,
     Quaternion, SceneEntity, SceneUpdate, Timestamp, Vector3, line_primitive,
 };
 use lida_core::config::WorldConfig;
@@ -65,6 +65,8 @@ fn entity(id: &str, frame: &str, t: Timestamp) -> SceneEntity {
         timestamp: Some(t),
         frame_id: frame.to_owned(),
         id: id.to_owned(),
+        // Zero: until replaced.
+        lifetime: Some(Duration::new(0, 0)),
         frame_locked: frame != ARENA_FRAME,
         ..SceneEntity::default()
     }

@@ -541,7 +541,17 @@ mod tests {
             "{channels:?}"
         );
         assert_eq!(channels["/lida/scene"], "foxglove.SceneUpdate");
-        assert_eq!(channels["/lida/fsm/pusher"], "lida.RewardEvent");
+        // Without the agent in the run info, an FSM's channel is named by its updates.
+        let fsms: Vec<&String> = channels
+            .keys()
+            .filter(|t| t.starts_with("/lida/fsm/"))
+            .collect();
+        assert!(!fsms.is_empty(), "{channels:?}");
+        assert!(
+            fsms.iter()
+                .all(|t| ["unwedger", "pusher", "finder"].contains(&&t["/lida/fsm/".len()..])),
+            "{fsms:?}"
+        );
     }
 
     #[test]

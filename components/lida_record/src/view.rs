@@ -141,7 +141,7 @@ impl Drawer {
             buffer: Vec::new(),
         };
         for fsm in 0..drawer.fsms.len() {
-            drawer.fsm_channel(fsm);
+            drawer.fsm_channel(fsm, None);
         }
         drawer
     }
@@ -160,15 +160,17 @@ impl Drawer {
         &self.channels
     }
 
-    fn fsm_channel(&mut self, fsm: usize) -> usize {
+    /// The channel of FSM `fsm` (in priority order), named as the configs say, else as its
+    /// update does (`seen`), else by its index.
+    fn fsm_channel(&mut self, fsm: usize, seen: Option<&str>) -> usize {
         if let Some(c) = self.fsm_channels.get(&fsm) {
             return *c;
         }
-        let name = self
-            .fsms
-            .get(fsm)
-            .cloned()
-            .unwrap_or_else(|| format!("fsm{fsm}"));
+        let name = match (self.fsms.get(fsm), seen) {
+            (Some(name), _) => name.clone(),
+            (None, Some(name)) => name.to_owned(),
+            (None, None) => format!("fsm{fsm}"),
+        };
         let schema = schemars::schema_for!(lida_core::RewardEvent);
         let schema = (
             "lida.RewardEvent".to_owned(),
@@ -205,7 +207,8 @@ impl Drawer {
             return;
         };
         let t = event.stamp.virtual_ns;
-        let channel = self.fsm_channel(event.fsm);
+        let seen = event.update.as_ref().map(|u| u.fsm.as_str());
+        let channel = self.fsm_channel(event.fsm, seen);
         self.buffer.clear();
         if serde_json::to_writer(&mut self.buffer, event).is_ok() {
             emit(&self.channels[channel], t, &self.buffer);

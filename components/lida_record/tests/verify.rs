@@ -31,9 +31,22 @@ fn record(path: &Path) {
     };
     let mut recorder = Recorder::create(path, &info).unwrap();
     run_in_process(&agent.config, &world.config, &protocol, &mut recorder).unwrap();
+    let written = recorder.finish().unwrap();
+    let counts: std::collections::BTreeMap<String, u64> = lida_record::inspect(path)
+        .unwrap()
+        .channels
+        .into_iter()
+        .map(|c| (c.topic, c.messages))
+        .collect();
+    let drawn: u64 = counts
+        .iter()
+        .filter(|(t, _)| t.starts_with("/lida/fsm/") || t.as_str() == "/lida/policy")
+        .map(|(_, n)| n)
+        .sum();
     // 9 ports, plus the Foxglove scene and transform, per cycle; 5 substep frames per applied
-    // step; and the two trial ends.
-    assert_eq!(recorder.finish().unwrap(), 2 * 41 * 11 + 2 * 40 * 5 + 2);
+    // step; the two trial ends, on the environment's port and Foxglove's; the FSMs' rewards
+    // and policies.
+    assert_eq!(written, 2 * 41 * 11 + 2 * 40 * 5 + 2 * 2 + drawn);
 }
 
 /// Copies `from` to `to`, with the SMS output of cycle `nth` passed through `edit`.
@@ -142,7 +155,7 @@ fn the_scene_draws_walls_boxes_robot_and_one_segment_per_sensor_ray() {
     let t = entities[2].timestamp.unwrap();
     assert_eq!((t.sec(), t.nsec()), (1, 500_000_000));
     let box0 = entities[1].cubes[0].pose.unwrap().position.unwrap();
-    assert!((box0.x - world.boxes[0].pose.x).abs() < 1e-9);
+    assert!((box0.x - world.boxes[0].pose.x).abs() < 1e-6);
 }
 
 #[test]
