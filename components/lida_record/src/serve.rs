@@ -10,7 +10,7 @@ use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{ChannelBuilder, Context, RawChannel, WebSocketServer, WebSocketServerHandle};
 use lida_runtime::{CycleMessages, Observer, TrialReport};
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -161,8 +161,10 @@ impl ViewServer {
         while self.clients() > 0 && start.elapsed() < LINGER {
             std::thread::sleep(Duration::from_millis(20));
         }
+        // The server's tasks end in the background: a client that never closes its end
+        // cannot hold the process.
         if let Some(handle) = self.handle.take() {
-            handle.stop().wait_blocking();
+            handle.stop().detach_all();
         }
     }
 }
@@ -180,6 +182,8 @@ pub enum Feed {
 /// The viewer's thread: a [`Drawer`] and a [`ViewServer`] fed through a bounded queue.
 pub struct ViewFeed {
     sender: Option<mpsc::SyncSender<Feed>>,
+    /// Set by [`ViewFeed::finish`]: the thread draws what is queued and stops.
+    closing: Arc<AtomicBool>,
     dropped: Arc<AtomicU64>,
     port: u16,
     thread: Option<JoinHandle<()>>,
@@ -192,6 +196,8 @@ impl ViewFeed {
     pub fn start(server: ViewServer, mut drawer: Drawer) -> Result<Self, ViewError> {
         let (sender, receiver) = mpsc::sync_channel::<Feed>(QUEUE);
         let port = server.port();
+        let closing = Arc::new(AtomicBool::new(false));
+        let done = closing.clone();
         let thread = std::thread::Builder::new()
             .name("foxglove-view".into())
             .spawn(move || {
@@ -199,7 +205,19 @@ impl ViewFeed {
                 let mut emit = |channel: &ViewChannel, _t: u64, bytes: &[u8]| {
                     server.log(channel, bytes);
                 };
-                for item in receiver {
+                // Until closed: by its owner (a bus subscription may still hold a sender), or
+                // when every sender is gone.
+                loop {
+                    let item = match receiver.recv_timeout(Duration::from_millis(50)) {
+                        Ok(item) => item,
+                        Err(mpsc::RecvTimeoutError::Timeout) if !done.load(Ordering::Relaxed) => {
+                            continue;
+                        }
+                        Err(_) => match receiver.try_recv() {
+                            Ok(item) => item,
+                            Err(_) => break,
+                        },
+                    };
                     match item {
                         Feed::Cycle(messages) => {
                             drawer.frame(&messages.frame, &mut emit);
@@ -213,6 +231,7 @@ impl ViewFeed {
             })?;
         Ok(Self {
             sender: Some(sender),
+            closing,
             dropped: Arc::new(AtomicU64::new(0)),
             port,
             thread: Some(thread),
@@ -256,6 +275,7 @@ impl ViewFeed {
 
     fn close(&mut self) {
         self.sender = None;
+        self.closing.store(true, Ordering::Relaxed);
         if let Some(thread) = self.thread.take() {
             let _ = thread.join();
         }

@@ -146,17 +146,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         )?),
         None => None,
     };
-    let mut viewer = match args.view {
-        true => Some(crate::view::serve(
-            &args.serve,
-            lida_record::Drawer::new(
-                Some(world.config.clone()),
-                agent.config.sms.priority.clone(),
-            ),
-            &|| false,
-        )?),
-        false => None,
-    };
+    let mut viewer = viewer(&args, &agent.config, &world.config)?;
     let state = match (&resume, &args.state_dir) {
         (Some((state, ..)), _) => Some(state.clone()),
         (None, Some(dir)) => Some(crate::state::create(
@@ -188,15 +178,27 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         control,
     )?;
     finish(trace, recorder, &args)?;
-    if let Some(viewer) = viewer {
-        crate::view::finish(viewer);
-    }
+    crate::view::finish(viewer);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_report(&agent.config.name, &protocol, &report);
     }
     Ok(())
+}
+
+/// The Foxglove viewer of `--view`, serving (and with `--view-wait`, subscribed to) before
+/// the first step.
+fn viewer(
+    args: &RunArgs,
+    agent: &lida_core::config::AgentConfig,
+    world: &lida_core::config::WorldConfig,
+) -> Result<Option<lida_record::ViewFeed>> {
+    if !args.view {
+        return Ok(None);
+    }
+    let drawer = lida_record::Drawer::new(Some(world.clone()), agent.sms.priority.clone());
+    Ok(Some(crate::view::serve(&args.serve, drawer, &|| false)?))
 }
 
 /// Finishes the trace and the recording.

@@ -63,8 +63,12 @@ pub fn serve(args: &ServeArgs, drawer: Drawer, give_up: &dyn Fn() -> bool) -> Re
     Ok(ViewFeed::start(server, drawer)?)
 }
 
-/// Finishes a viewer: what is queued is sent, the clients get a moment to read it.
-pub fn finish(feed: ViewFeed) {
+/// Finishes a viewer, if there is one: what is queued is sent, the clients get a moment to
+/// read it.
+pub fn finish(feed: Option<ViewFeed>) {
+    let Some(feed) = feed else {
+        return;
+    };
     let dropped = feed.finish();
     if dropped > 0 {
         eprintln!("the viewer was behind: {dropped} messages were not shown");
@@ -121,28 +125,60 @@ pub fn view(args: ViewArgs) -> Result<()> {
     let feed = serve(&args.serve, drawer, &|| stop.load(Ordering::Relaxed))?;
     let session = lida_transport::open(&options)
         .with_context(|| format!("connecting to {:?}", args.connect))?;
-    let reported = Arc::new(AtomicBool::new(false));
-    let last = Arc::new(std::sync::Mutex::new(Instant::now()));
+    let watch = Watch::default();
     let sender = feed
         .sender()
         .ok_or_else(|| anyhow!("the viewer has stopped"))?;
-    let (flag, heard) = (reported.clone(), last.clone());
-    let routes = Arc::new(routes);
-    let on_sample = {
-        let routes = routes.clone();
-        Arc::new(move |key: &str, payload: Vec<u8>| {
-            let route = routes.route(key);
-            if let Ok(mut t) = heard.lock() {
-                *t = Instant::now();
-            }
-            match (route, drawn(&routes, route)) {
-                (Route::Report, _) => flag.store(true, Ordering::Relaxed),
-                (_, Some(input)) => sender.send(Feed::Bus(input, payload)),
-                _ => {}
-            }
-        })
+    let subscribers = subscribe(&session, Arc::new(routes), sender, &watch)?;
+    let _token = match args.announce {
+        true => Some(
+            session
+                .liveliness()
+                .declare_token(keys::alive(&args.run_id, "viewer"))
+                .wait()
+                .map_err(|e| anyhow!("viewer's token: {e}"))?,
+        ),
+        false => None,
     };
-    // Only what is drawn, and the report that ends the run: not the high-rate substeps.
+    eprintln!("viewing run {} (Ctrl-C to stop)", args.run_id);
+    while !stop.load(Ordering::Relaxed) {
+        let quiet = watch.last.lock().map_or(Duration::ZERO, |t| t.elapsed());
+        if watch.reported.load(Ordering::Relaxed) && quiet >= lida_record::QUIET_AFTER_REPORT {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    drop(subscribers);
+    finish(Some(feed));
+    Ok(())
+}
+
+/// What the viewer's subscriptions tell its main loop: the report came, and when anything
+/// last did.
+#[derive(Clone)]
+struct Watch {
+    reported: Arc<AtomicBool>,
+    last: Arc<std::sync::Mutex<Instant>>,
+}
+
+impl Default for Watch {
+    fn default() -> Self {
+        Self {
+            reported: Arc::default(),
+            last: Arc::new(std::sync::Mutex::new(Instant::now())),
+        }
+    }
+}
+
+/// Subscribes to what is drawn (the environment's frames and trial ends, the SMS's output)
+/// and to the report that ends the run, not to the high-rate substeps: each sample goes to
+/// `sender`, which never waits.
+fn subscribe(
+    session: &zenoh::Session,
+    routes: Arc<Routes>,
+    sender: lida_record::FeedSender,
+    watch: &Watch,
+) -> Result<Vec<zenoh::pubsub::Subscriber<()>>> {
     let sms = routes.graph().name_of(ComponentKind::Sms);
     let keys = [
         routes.environment_key(&ports::ENVIRONMENT_FRAME),
@@ -150,8 +186,21 @@ pub fn view(args: ViewArgs) -> Result<()> {
         routes.environment_key(&ports::ENVIRONMENT_REPORT),
         routes.key(sms, ports::SMS_OUTPUT.name),
     ];
-    let subscribers = keys
-        .iter()
+    let on_sample = {
+        let watch = watch.clone();
+        Arc::new(move |key: &str, payload: Vec<u8>| {
+            let route = routes.route(key);
+            if let Ok(mut t) = watch.last.lock() {
+                *t = Instant::now();
+            }
+            match (route, drawn(&routes, route)) {
+                (Route::Report, _) => watch.reported.store(true, Ordering::Relaxed),
+                (_, Some(input)) => sender.send(Feed::Bus(input, payload)),
+                _ => {}
+            }
+        })
+    };
+    keys.iter()
         .map(|key| {
             let on_sample = on_sample.clone();
             session
@@ -165,28 +214,7 @@ pub fn view(args: ViewArgs) -> Result<()> {
                 .wait()
                 .map_err(|e| anyhow!("subscribe {key}: {e}"))
         })
-        .collect::<Result<Vec<_>>>()?;
-    let _token = match args.announce {
-        true => Some(
-            session
-                .liveliness()
-                .declare_token(keys::alive(&args.run_id, "viewer"))
-                .wait()
-                .map_err(|e| anyhow!("viewer's token: {e}"))?,
-        ),
-        false => None,
-    };
-    eprintln!("viewing run {} (Ctrl-C to stop)", args.run_id);
-    while !stop.load(Ordering::Relaxed) {
-        let quiet = last.lock().map_or(Duration::ZERO, |t| t.elapsed());
-        if reported.load(Ordering::Relaxed) && quiet >= lida_record::QUIET_AFTER_REPORT {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    drop(subscribers);
-    finish(feed);
-    Ok(())
+        .collect()
 }
 
 /// `lida replay F.mcap --view`: the recording's Foxglove channels (`/lida/..`, drawn when it
