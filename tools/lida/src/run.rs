@@ -10,10 +10,14 @@ use lida_runtime::{
     RunReport, run_in_process_controlled,
 };
 
-/// What `lida run` observes a run with: its trace and its recorder, each if asked for.
+/// What `lida run` observes a run with: its trace, its recorder and its viewer, each if asked
+/// for.
 type Observed<'a> = (
     &'a mut Option<TraceWriter>,
-    &'a mut Option<lida_record::BackgroundRecorder>,
+    (
+        &'a mut Option<lida_record::BackgroundRecorder>,
+        &'a mut Option<lida_record::ViewFeed>,
+    ),
 );
 use std::path::PathBuf;
 
@@ -57,6 +61,12 @@ pub struct RunArgs {
     /// arguments are the directory's; the trace is cut back to that trial and continued).
     #[arg(long, conflicts_with_all = ["state_dir", "record"])]
     pub resume: Option<PathBuf>,
+    /// Serve the run live to Foxglove (connect Foxglove to ws://localhost:8765; --port,
+    /// --view-wait). Watching changes nothing of the run: a slow viewer misses messages.
+    #[arg(long)]
+    pub view: bool,
+    #[command(flatten)]
+    pub serve: crate::view::ServeArgs,
 }
 
 /// A run to resume: its state directory, run id and newest checkpoint.
@@ -136,6 +146,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         )?),
         None => None,
     };
+    let mut viewer = viewer(&args, &agent.config, &world.config)?;
     let state = match (&resume, &args.state_dir) {
         (Some((state, ..)), _) => Some(state.clone()),
         (None, Some(dir)) => Some(crate::state::create(
@@ -168,17 +179,32 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         &agent.config,
         &world.config,
         &protocol,
-        &mut (&mut trace, &mut recorder),
+        &mut (&mut trace, (&mut recorder, &mut viewer)),
         control,
     )?;
     finish(trace, recorder, &args)?;
     let saved = writer.map_or(Ok(()), lida_runtime::CheckpointWriter::finish);
+    crate::view::finish(viewer);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_report(&agent.config.name, &protocol, &report);
     }
     saved.context("a checkpoint was not written (the one before it stays)")
+}
+
+/// The Foxglove viewer of `--view`, serving (and with `--view-wait`, subscribed to) before
+/// the first step.
+fn viewer(
+    args: &RunArgs,
+    agent: &lida_core::config::AgentConfig,
+    world: &lida_core::config::WorldConfig,
+) -> Result<Option<lida_record::ViewFeed>> {
+    if !args.view {
+        return Ok(None);
+    }
+    let drawer = lida_record::Drawer::new(Some(world.clone()), agent.sms.priority.clone());
+    Ok(Some(crate::view::serve(&args.serve, drawer, &|| false)?))
 }
 
 /// Finishes the trace and the recording.

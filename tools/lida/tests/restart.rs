@@ -314,7 +314,7 @@ fn lida_run_resumes_from_its_state_dir_with_the_same_trace() {
 }
 
 /// The independent Python reader's counts and digests of `file`'s channels, by the key below
-/// `lida/<run>/`.
+/// `lida/<run>/` (Foxglove's topics as they are).
 fn channels_of(file: &Path) -> serde_json::Value {
     let out = Command::new("python3")
         .arg(common::root().join("tests/python/read_mcap.py"))
@@ -324,7 +324,11 @@ fn channels_of(file: &Path) -> serde_json::Value {
     let read = json(&ok(out, "python mcap"));
     let mut by_port = serde_json::Map::new();
     for (topic, count) in read["counts"].as_object().unwrap() {
-        let port = topic.splitn(3, '/').nth(2).unwrap().to_owned();
+        // `lida/<run>/<component>/<port>`, or a Foxglove topic (`/lida/scene`) as it is.
+        let port = match topic.strip_prefix("lida/") {
+            Some(rest) => rest.split_once('/').unwrap().1.to_owned(),
+            None => topic.clone(),
+        };
         by_port.insert(
             port,
             serde_json::json!({"count": count, "sha256": read["sha256"][topic]}),
@@ -382,7 +386,7 @@ fn a_recorded_restarted_run_records_each_cycle_once_and_verifies() {
         "environment/substeps",
         "pam/percept",
         "sms/output",
-        "foxglove/scene",
+        "/lida/scene",
     ] {
         assert_eq!(got[port], want[port], "{port}");
     }
