@@ -12,6 +12,13 @@
 
 use std::collections::{BTreeMap, VecDeque};
 
+/// The part of a `control/rewind` mark the recording needs: the trial the run goes on from.
+#[derive(serde::Deserialize)]
+pub(crate) struct RewindMark {
+    /// That trial.
+    pub trial: u32,
+}
+
 /// A message held back.
 pub(crate) struct Held {
     /// Its channel.

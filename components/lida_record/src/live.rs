@@ -212,11 +212,7 @@ impl LiveRecorder {
     /// launcher marks the rewind once its nodes are gone, and starts the new ones after), then
     /// the recording drops the part rewound.
     fn rewind(&mut self, key: &str, payload: &[u8]) -> Result<(), LiveError> {
-        #[derive(serde::Deserialize)]
-        struct Mark {
-            trial: u32,
-        }
-        let mark = match serde_json::from_slice::<Mark>(payload) {
+        let mark = match serde_json::from_slice::<crate::hold::RewindMark>(payload) {
             Ok(mark) => mark,
             Err(e) => {
                 tracing::warn!("{key}: not a rewind mark, not recorded: {e}");

@@ -10,6 +10,7 @@ use lida_core::{SensorFrame, SmsCycle};
 use lida_graph::{ComponentKind, ports};
 use lida_runtime::CognitiveCycle;
 use lida_sms::{AppliedSwitch, SwitchSource};
+use serde::Deserialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -181,14 +182,14 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
                 }
             }
             crate::Route::Rewind => {
-                let trial = serde_json::from_slice::<Value>(&m.data)
-                    .ok()
-                    .and_then(|mark| mark["trial"].as_u64())
-                    .ok_or_else(|| format!("{}: a rewind mark without a trial", m.channel.topic))?
-                    as u32;
+                let trial = serde_json::from_slice::<crate::hold::RewindMark>(&m.data)
+                    .map_err(|e| format!("{}: not a rewind mark: {e}", m.channel.topic))?
+                    .trial;
                 // What a recorder that did not hold trials back kept of the rewound part.
                 frames.retain(|f: &SensorFrame| f.stamp.trial < trial);
-                outputs.retain(|o: &Value| o["stamp"]["trial"].as_u64() < Some(u64::from(trial)));
+                outputs.retain(|o: &Value| {
+                    lida_core::Stamp::deserialize(&o["stamp"]).is_ok_and(|s| s.trial < trial)
+                });
                 rewinds.push(trial);
             }
             _ => {}
