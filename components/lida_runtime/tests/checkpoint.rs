@@ -5,8 +5,8 @@
 use lida_core::RewardEvent;
 use lida_core::config::{AgentConfig, LearningRateConfig, SwitchConfig, WorldConfig};
 use lida_runtime::{
-    Observer, PendingCheckpoint, Protocol, RunCheckpoint, RunControl, RunReport, StateDir,
-    run_in_process_controlled,
+    CheckpointWriter, Observer, PendingCheckpoint, Protocol, RunCheckpoint, RunControl, RunReport,
+    StateDir, run_in_process_controlled,
 };
 use std::path::Path;
 
@@ -79,6 +79,13 @@ fn a_run_resumed_at_any_trial_start_equals_the_undisturbed_run() {
     );
     let dir = tempfile::tempdir().unwrap();
     let state = StateDir::create(dir.path()).unwrap();
+    // The writer of `lida run --state-dir`, fed every checkpoint at once, leaves the last one.
+    let writer = CheckpointWriter::spawn(state.clone());
+    for checkpoint in &saved {
+        writer.send(checkpoint.clone());
+    }
+    writer.finish().unwrap();
+    assert_eq!(state.load().unwrap().as_ref(), saved.last());
     for checkpoint in saved.into_iter().skip(1) {
         let trial = checkpoint.trial();
         state.save(&checkpoint).unwrap();

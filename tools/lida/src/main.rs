@@ -13,6 +13,7 @@ mod priority;
 mod record;
 mod report;
 mod run;
+mod shm_sources;
 mod state;
 mod sweep;
 mod topic;

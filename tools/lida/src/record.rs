@@ -2,18 +2,17 @@
 //! run's bus, to MCAP).
 
 use crate::priority::{Priority, PriorityControl};
+use crate::shm_sources::{ShmFrames, ShmPorts};
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use lida_config::Loaded;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_graph::{Graph, PortRef, ports};
-use lida_node::frames::{sensor_frame, substep_message};
+use lida_node::frames::substep_message;
 use lida_node::launcher::DEFAULT_ENDPOINT;
-use lida_record::{
-    FrameSource, LiveFrame, LiveRecorder, PortSource, Recorder, Route, Routes, RunInfo, SourceError,
-};
+use lida_record::{LiveRecorder, Recorder, Route, Routes, RunInfo, SourceError};
 use lida_runtime::Protocol;
-use lida_transport::frames::{FLAG_CYCLE, RawFrame};
+use lida_transport::frames::RawFrame;
 use lida_transport::{SessionOptions, keys};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -333,46 +332,9 @@ fn live_sources(
     if args.shm_frames {
         let frames = lida_transport::frames::FrameSubscriber::open_polling(&args.run_id)
             .map_err(|e| anyhow!("substep frames over iceoryx2: {e}"))?;
-        live = live.with_frames(Box::new(ShmFrames { frames, run_id }));
+        live = live.with_frames(Box::new(ShmFrames::new(frames, run_id)));
     }
     Ok(live)
-}
-
-/// The ports over iceoryx2 shared memory.
-struct ShmPorts(lida_transport::ports::ShmInbox);
-
-impl PortSource for ShmPorts {
-    fn drain(&mut self, each: &mut dyn FnMut(usize, &[u8])) -> Result<usize, SourceError> {
-        self.0
-            .drain(&mut |index, payload| each(index, payload))
-            .map_err(|e| SourceError(format!("ports over iceoryx2: {e}")))
-    }
-}
-
-/// The frames over iceoryx2 shared memory.
-struct ShmFrames {
-    frames: lida_transport::frames::FrameSubscriber,
-    run_id: lida_core::RunId,
-}
-
-impl FrameSource for ShmFrames {
-    fn try_next(&mut self) -> Result<Option<LiveFrame>, SourceError> {
-        let raw = self
-            .frames
-            .try_receive()
-            .map_err(|e| SourceError(format!("substep frames over iceoryx2: {e}")))?;
-        Ok(raw.map(|raw| {
-            if raw.flags & FLAG_CYCLE == 0 {
-                LiveFrame::Substep(substep_message(&raw, &self.run_id))
-            } else {
-                // The cycle frame carries every field exactly: its JSON is the bytes the
-                // environment puts on Zenoh.
-                let frame = sensor_frame(&raw, &self.run_id);
-                let json = lida_transport::encode(&frame);
-                LiveFrame::Cycle(frame, json)
-            }
-        }))
-    }
 }
 
 /// The CPU time (user and system) this process has used so far.

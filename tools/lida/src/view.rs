@@ -6,12 +6,14 @@
 //! (so it works with the read-only `viewer` login of examples/zenoh/viewer-client.json5),
 //! and hands what it hears to the server's thread without ever blocking the subscription.
 
+use crate::shm_sources::{ShmFrames, ShmPorts};
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use lida_graph::{ComponentKind, ports};
 use lida_record::serve::{DEFAULT_PORT, Feed, ViewFeed, ViewServer};
-use lida_record::view::drawn;
+use lida_record::view::{Input, drawn};
 use lida_record::{Drawer, Route, Routes};
+use lida_record::{FrameSource, LiveFrame, PortSource};
 use lida_transport::{SessionOptions, keys};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -103,6 +105,83 @@ pub struct ViewArgs {
     /// starting the run). Needs a login that may declare tokens.
     #[arg(long, hide = true)]
     announce: bool,
+    /// Read the cycle frames from the run's iceoryx2 shared memory instead of Zenoh (the
+    /// environment runs on this host with frames over shared memory; `lida launch --view`
+    /// says so), polled on a timer like the recorder's.
+    #[arg(long)]
+    shm_frames: bool,
+    /// Ports to read from the run's iceoryx2 shared memory instead of Zenoh, comma-separated
+    /// `component/port` (`lida launch --view` passes the SMS's output where it travels
+    /// there). Polled on a timer: the run's nodes send the viewer nothing over Zenoh and never
+    /// wake it, so watching takes no CPU time from their pollers.
+    #[arg(long, value_delimiter = ',')]
+    shm_ports: Vec<String>,
+}
+
+/// What `lida view` reads from shared memory (`--shm-frames`, `--shm-ports`).
+struct ShmSources {
+    frames: Option<ShmFrames>,
+    ports: Option<(ShmPorts, Vec<Option<Input>>)>,
+}
+
+impl ShmSources {
+    fn open(args: &ViewArgs, routes: &Routes) -> Result<Option<Self>> {
+        if !args.shm_frames && args.shm_ports.is_empty() {
+            return Ok(None);
+        }
+        let run = lida_core::RunId::new(args.run_id.clone());
+        let frames = match args.shm_frames {
+            true => Some(ShmFrames::new(
+                lida_transport::frames::FrameSubscriber::open_polling(&args.run_id)
+                    .map_err(|e| anyhow!("frames over iceoryx2: {e}"))?,
+                run,
+            )),
+            false => None,
+        };
+        let mut names = Vec::new();
+        let mut inputs = Vec::new();
+        for name in &args.shm_ports {
+            let (component, port) = name
+                .split_once('/')
+                .ok_or_else(|| anyhow!("--shm-ports: `{name}` is not component/port"))?;
+            names.push((component, port));
+            inputs.push(drawn(routes, routes.route(&routes.key(component, port))));
+        }
+        let ports = match names.is_empty() {
+            true => None,
+            false => Some((
+                ShmPorts(
+                    lida_transport::ports::ShmInbox::open_polling(&args.run_id, &names)
+                        .map_err(|e| anyhow!("ports over iceoryx2: {e}"))?,
+                ),
+                inputs,
+            )),
+        };
+        Ok(Some(Self { frames, ports }))
+    }
+
+    /// Hands what waits to `sender` (the cycle frames and drawn ports; substeps are drained
+    /// and dropped); whether anything came.
+    fn drain(&mut self, sender: &lida_record::FeedSender) -> Result<bool> {
+        let mut any = false;
+        if let Some(frames) = &mut self.frames {
+            while let Some(frame) = frames.try_next()? {
+                any = true;
+                if let LiveFrame::Cycle(_, json) = frame {
+                    sender.send(Feed::Bus(Input::Frame, json));
+                }
+            }
+        }
+        if let Some((ports, inputs)) = &mut self.ports {
+            let n = ports.drain(&mut |index, payload| {
+                if let Some(Some(input)) = inputs.get(index) {
+                    sender.send(Feed::Bus(*input, payload.to_vec()));
+                }
+            })?;
+            any |= n > 0;
+        }
+        Ok(any)
+    }
 }
 
 /// Runs `lida view` until Ctrl-C, or until the run's report and a quiet moment after it.
@@ -129,7 +208,12 @@ pub fn view(args: ViewArgs) -> Result<()> {
     let sender = feed
         .sender()
         .ok_or_else(|| anyhow!("the viewer has stopped"))?;
-    let subscribers = subscribe(&session, Arc::new(routes), sender, &watch)?;
+    let mut shm = ShmSources::open(&args, &routes)?;
+    let on_shm = ShmKeys {
+        frames: args.shm_frames,
+        ports: args.shm_ports.clone(),
+    };
+    let subscribers = subscribe(&session, Arc::new(routes), sender.clone(), &watch, &on_shm)?;
     let _token = match args.announce {
         true => Some(
             session
@@ -142,15 +226,31 @@ pub fn view(args: ViewArgs) -> Result<()> {
     };
     eprintln!("viewing run {} (Ctrl-C to stop)", args.run_id);
     while !stop.load(Ordering::Relaxed) {
+        if let Some(shm) = &mut shm
+            && shm.drain(&sender)?
+            && let Ok(mut t) = watch.last.lock()
+        {
+            *t = Instant::now();
+        }
         let quiet = watch.last.lock().map_or(Duration::ZERO, |t| t.elapsed());
         if watch.reported.load(Ordering::Relaxed) && quiet >= lida_record::QUIET_AFTER_REPORT {
             break;
         }
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(match shm {
+            Some(_) => lida_record::DRAIN_PERIOD,
+            None => Duration::from_millis(20),
+        });
     }
     drop(subscribers);
     finish(Some(feed));
     Ok(())
+}
+
+/// What `lida view` reads from shared memory rather than subscribe to.
+struct ShmKeys {
+    frames: bool,
+    /// `component/port`.
+    ports: Vec<String>,
 }
 
 /// What the viewer's subscriptions tell its main loop: the report came, and when anything
@@ -178,14 +278,21 @@ fn subscribe(
     routes: Arc<Routes>,
     sender: lida_record::FeedSender,
     watch: &Watch,
+    on_shm: &ShmKeys,
 ) -> Result<Vec<zenoh::pubsub::Subscriber<()>>> {
     let sms = routes.graph().name_of(ComponentKind::Sms);
-    let keys = [
-        routes.environment_key(&ports::ENVIRONMENT_FRAME),
-        routes.environment_key(&ports::ENVIRONMENT_TRIAL),
-        routes.environment_key(&ports::ENVIRONMENT_REPORT),
-        routes.key(sms, ports::SMS_OUTPUT.name),
-    ];
+    let frame = (!on_shm.frames).then(|| routes.environment_key(&ports::ENVIRONMENT_FRAME));
+    let output = [sms, ports::SMS_OUTPUT.name].join("/");
+    let output = (!on_shm.ports.contains(&output)).then(|| routes.key(sms, ports::SMS_OUTPUT.name));
+    let keys: Vec<String> = [
+        frame,
+        Some(routes.environment_key(&ports::ENVIRONMENT_TRIAL)),
+        Some(routes.environment_key(&ports::ENVIRONMENT_REPORT)),
+        output,
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
     let on_sample = {
         let watch = watch.clone();
         Arc::new(move |key: &str, payload: Vec<u8>| {

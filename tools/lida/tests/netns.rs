@@ -473,6 +473,7 @@ fn environment_and_agent_on_two_hosts_through_zenohd_give_the_same_run() {
 
 #[test]
 fn nodes_log_in_as_lida_strangers_are_refused_and_a_viewer_watches_but_cannot_put() {
+    // The viewer watches twice: `lida topic echo`, and `lida view` with a Foxglove client.
     let lida = env!("CARGO_BIN_EXE_lida");
     let dir = tempfile::tempdir().unwrap();
     let protocol = ["--seed", "5", "--trials", "2", "--steps", "300"];
@@ -519,6 +520,37 @@ fn nodes_log_in_as_lida_strangers_are_refused_and_a_viewer_watches_but_cannot_pu
         viewer.clone(),
         logins.lida.display().to_string(),
     ];
+    // `lida view` as the viewer, and a Foxglove client of it, on host b.
+    // With --view-wait it subscribes to the run once the client has subscribed to it.
+    let view = strings(&[
+        "view",
+        "--run-id",
+        &run,
+        "--connect",
+        &router,
+        "--port",
+        "0",
+    ]);
+    let view = [view, strings(&["--view-wait", "--zenoh-config", &viewer])].concat();
+    let stderr = hosts
+        .spawn_with(&b, lida, &view, Stdio::null(), Stdio::piped())
+        .stderr
+        .take()
+        .unwrap();
+    let (port, said) = common::viewer_port(stderr);
+    let client = root()
+        .join("tests/python/view_client.py")
+        .display()
+        .to_string();
+    hosts.spawn(&b, "python3", &[client, port.to_string()], Stdio::piped());
+    let client_index = hosts.children.len() - 1;
+    let watching = said.recv_timeout(Duration::from_secs(60));
+    assert!(
+        watching
+            .as_ref()
+            .is_ok_and(|l| l.starts_with("viewing run")),
+        "lida view as the viewer: {watching:?}"
+    );
     let forger = hosts.spawn(&b, "python3", &forge, Stdio::piped());
     let mut forged = BufReader::new(forger.stdout.take().unwrap()).lines();
     assert_eq!(forged.next().unwrap().unwrap(), "ready");
@@ -554,6 +586,22 @@ fn nodes_log_in_as_lida_strangers_are_refused_and_a_viewer_watches_but_cannot_pu
     )
     .unwrap();
     assert_eq!(echoed.lines().count(), 5, "{echoed}");
+    // The viewer's `lida view` joined through the ACL and showed every β of the run.
+    assert!(hosts.wait(client_index, 30).success(), "view_client.py");
+    let mut heard = String::new();
+    std::io::Read::read_to_string(
+        hosts.children[client_index].stdout.as_mut().unwrap(),
+        &mut heard,
+    )
+    .unwrap();
+    let heard: serde_json::Value = serde_json::from_str(&heard).unwrap();
+    let betas = common::trace_betas(&trace);
+    assert!(!betas.is_empty());
+    assert_eq!(
+        heard["beta"],
+        serde_json::Value::Array(betas),
+        "what the viewer heard"
+    );
     assert!(
         echoed.lines().all(|l| l.starts_with(&sms_key)),
         "the viewer sees the run: {echoed}"

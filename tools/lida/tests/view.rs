@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{assert_no_orphans, free_endpoint, lida, ok, root, run_id};
+use common::{assert_no_orphans, free_endpoint, lida, ok, root, run_id, trace_betas};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -32,26 +32,8 @@ fn start_viewed(cmd: &mut Command) -> (Reaped, u16, mpsc::Receiver<String>) {
             .spawn()
             .unwrap(),
     );
-    let stderr = child.0.stderr.take().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    let mut seen = Vec::new();
-    loop {
-        let line = rx
-            .recv_timeout(Duration::from_secs(60))
-            .unwrap_or_else(|_| panic!("no `foxglove:` line; stderr so far: {seen:?}"));
-        if let Some(port) = line
-            .strip_prefix("foxglove: ws://127.0.0.1:")
-            .and_then(|p| p.parse().ok())
-        {
-            return (child, port, rx);
-        }
-        seen.push(line);
-    }
+    let (port, rx) = common::viewer_port(child.0.stderr.take().unwrap());
+    (child, port, rx)
 }
 
 /// The Python client on `port` (leaving after `leave_after` data messages, if given).
@@ -73,18 +55,6 @@ fn succeeded(mut child: Reaped, stderr: &mpsc::Receiver<String>, what: &str) {
     let status = child.0.wait().unwrap();
     let rest: Vec<String> = stderr.try_iter().collect();
     assert!(status.success(), "{what}: {status}; {rest:?}");
-}
-
-/// The (trial, step, fsm, β) of each line of a trace file.
-fn trace_betas(path: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .map(|l| {
-            let v: serde_json::Value = serde_json::from_str(l).unwrap();
-            serde_json::json!([v["trial"], v["step"], v["fsm"], v["beta"]])
-        })
-        .collect()
 }
 
 fn heard(client: Child) -> serde_json::Value {

@@ -196,30 +196,38 @@ pub(super) fn recorder_args(
         "--seed".into(),
         options.protocol.seed.to_string(),
     ];
-    // Frames over shared memory on this host: the recorder reads the substep frames
-    // there too.
+    args.into_iter()
+        // A run that may rewind: the recorder holds the newest trials back, to drop the part
+        // rewound.
+        .chain(options.restart.restart.then(|| "--hold-trials".to_owned()))
+        .chain(graph_args(options))
+        .chain(zenoh_config_args(options))
+        .chain(shm_args(options, frames, &|_| true))
+        .collect()
+}
+
+/// What an observer (the recorder, the viewer) of this host reads from shared memory rather
+/// than Zenoh, as its arguments: the frames, where the environment runs here with frames over
+/// shared memory, and the ports `wanted` of those carried there (so that the nodes' Zenoh
+/// publications of them have no subscriber to send to).
+fn shm_args(
+    options: &LaunchOptions,
+    frames: FramesMode,
+    wanted: &dyn Fn(&str) -> bool,
+) -> Vec<String> {
     let graph = &options.graph;
     let shm = frames == FramesMode::Shm
         && options
             .placement
             .host_of_kind(graph, ComponentKind::Environment)
             == Some("local");
-    let mut args: Vec<String> = args
-        .into_iter()
-        .chain(shm.then(|| "--shm-frames".to_owned()))
-        // A run that may rewind: the recorder holds the newest trials back, to drop the part
-        // rewound.
-        .chain(options.restart.restart.then(|| "--hold-trials".to_owned()))
-        .chain(graph_args(options))
-        .chain(zenoh_config_args(options))
-        .collect();
-    // Ports carried over shared memory: read there too, so that the nodes' Zenoh
-    // publications of them have no subscriber to send to.
+    let mut args: Vec<String> = shm.then(|| "--shm-frames".to_owned()).into_iter().collect();
     let ports: Vec<String> = options
         .placement
         .local_shm_ports(graph)
         .iter()
         .map(ToString::to_string)
+        .filter(|port| wanted(port))
         .collect();
     if !ports.is_empty() {
         args.extend(["--shm-ports".to_owned(), ports.join(",")]);
@@ -229,7 +237,15 @@ pub(super) fn recorder_args(
 
 /// The command line of the Foxglove viewer of `run`: `lida view` joined to the run, announcing
 /// itself once subscribed, with the launch's further arguments.
-pub(super) fn viewer_args(options: &LaunchOptions, run: &str, endpoint: &str) -> Vec<String> {
+pub(super) fn viewer_args(
+    options: &LaunchOptions,
+    run: &str,
+    endpoint: &str,
+    frames: FramesMode,
+) -> Vec<String> {
+    // The SMS's output is all it draws of what travels over shared memory.
+    let sms = options.graph.name_of(ComponentKind::Sms);
+    let output = format!("{sms}/{}", lida_graph::ports::SMS_OUTPUT.name);
     let head = [
         "view".to_owned(),
         "--run-id".into(),
@@ -246,6 +262,7 @@ pub(super) fn viewer_args(options: &LaunchOptions, run: &str, endpoint: &str) ->
         .chain(graph_args(options))
         .chain(zenoh_config_args(options))
         .chain(options.view.iter().flatten().cloned())
+        .chain(shm_args(options, frames, &|port| port == output))
         .collect()
 }
 

@@ -30,8 +30,9 @@ impl CpuPlan {
         (self.nodes.as_ref()?.len() == 1).then_some(ONE_CPU_SPIN_US)
     }
 
-    /// The plan for a run that records (`recording`) or not, with the recorder on a core of its
-    /// own (`own_core`) or sharing them, given the CPUs the launcher may use (`allowed`,
+    /// The plan for a run that records or is viewed (`recording`: a recorder or a viewer reads
+    /// every cycle) or not, with the recorder (and the viewer) on a core of their own
+    /// (`own_core`) or sharing them, given the CPUs the launcher may use (`allowed`,
     /// ascending): the recorder on the last one, the nodes on the rest. A run that does not
     /// record, or has fewer than two CPUs, pins nothing.
     pub fn new(allowed: &[usize], recording: bool, own_core: bool) -> Self {

@@ -507,9 +507,11 @@ fn start_children(
         "client"
     };
     let mut children = Children::default();
+    // The recorder and the viewer read every cycle: like the recorder, the viewer takes a CPU
+    // away from the nodes' pollers wherever it runs, so it shares the recorder's own CPU.
     let mut cpus = CpuPlan::new(
         &allowed_cpus(),
-        options.record.is_some(),
+        options.record.is_some() || options.view.is_some(),
         options.placement.recorder_has_own_core(),
     );
     if options.node_cpus.is_some() {
@@ -519,13 +521,13 @@ fn start_children(
         tracing::info!("{plan}");
     }
     let spin_us = options.placement.spin_us.or(cpus.nodes_spin_us());
+    let frames = options.placement.frames_mode(graph);
     if options.record.is_some() {
-        let frames = options.placement.frames_mode(graph);
         let args = recorder_args(options, run, endpoint, frames);
         children.recorder = Some(spawn(&options.exe, &args, cpus.recorder.as_deref())?);
     }
     if options.view.is_some() {
-        let args = viewer_args(options, run, endpoint);
+        let args = viewer_args(options, run, endpoint, frames);
         children.viewer = Some(spawn(&options.exe, &args, cpus.recorder.as_deref())?);
     }
     let in_process = if options.in_process {

@@ -1,12 +1,14 @@
 //! `lida bench --view`: what watching a run in Foxglove costs it. In one bench run, lockstep
 //! launches without a viewer and with `--view` and a Foxglove client attached (a WebSocket
 //! client on the `foxglove.sdk.v1` subprotocol that subscribes to every channel and reads
-//! everything), alternating, median seconds per cycle of each and their ratio (goal: ≤ 5%).
+//! everything), and launches without a viewer whose nodes are where a viewed run puts them
+//! (the viewer takes the recorder's CPU of its own), alternating; median seconds per cycle of
+//! each and the costs (goal: ≤ 5%).
 
 use super::{launched_cycle, list_us, median};
 use anyhow::{Context, Result, anyhow};
 use lida_core::RunId;
-use lida_node::launcher::LaunchOptions;
+use lida_node::launcher::{CpuPlan, LaunchOptions, allowed_cpus};
 use lida_runtime::Protocol;
 use lida_transport::session::free_loopback_endpoint;
 use std::time::{Duration, Instant};
@@ -74,9 +76,18 @@ pub(super) fn run(options: &LaunchOptions, rounds: usize) -> Result<()> {
             ..options.clone()
         })
     };
+    // A viewed run puts its nodes on the CPUs the recorder would leave them: the control is
+    // the same nodes there without a viewer.
+    let plan = CpuPlan::new(&allowed_cpus(), true, true);
     let (mut plain, mut viewed, mut read) = (Vec::new(), Vec::new(), Vec::new());
+    let mut pinned = Vec::new();
     for _ in 0..rounds.max(1) {
         plain.push(launched_cycle(&fresh()?)?.0);
+        let alone = LaunchOptions {
+            node_cpus: plan.nodes.clone(),
+            ..fresh()?
+        };
+        pinned.push(launched_cycle(&alone)?.0);
         let port = free_port()?;
         let mut watched = fresh()?;
         watched.view = Some(
@@ -93,7 +104,11 @@ pub(super) fn run(options: &LaunchOptions, rounds: usize) -> Result<()> {
         );
     }
     let cycles = f64::from(options.protocol.steps + 1);
-    let (p, v) = (median(plain.clone()), median(viewed.clone()));
+    let (p, a, v) = (
+        median(plain.clone()),
+        median(pinned.clone()),
+        median(viewed.clone()),
+    );
     println!(
         "lockstep cycle, 9 processes                 {:>9.1} µs  ({:.0} cycles/s; runs: {})",
         p * 1e6,
@@ -101,13 +116,25 @@ pub(super) fn run(options: &LaunchOptions, rounds: usize) -> Result<()> {
         list_us(&plain)
     );
     println!(
-        "the same with --view and a client attached  {:>9.1} µs  ({:.0} cycles/s; viewing costs {:+.1}%, goal ≤ 5%; the client read {:.1} messages a cycle; runs: {})",
+        "the same, nodes on CPU {:<20} {:>9.1} µs  ({:.0} cycles/s; where --view puts them; runs: {})",
+        plan.nodes
+            .as_ref()
+            .map_or("all".into(), |c| format!("{c:?}")),
+        a * 1e6,
+        1.0 / a,
+        list_us(&pinned)
+    );
+    println!(
+        "with --view and a client attached           {:>9.1} µs  ({:.0} cycles/s; the client read {:.1} messages a cycle; runs: {})",
         v * 1e6,
         1.0 / v,
-        (v / p - 1.0) * 100.0,
         median(read.iter().map(|&n| n as f64).collect()) / cycles,
         list_us(&viewed)
     );
-    println!("ratio viewed / plain: {:.3}", v / p);
+    println!(
+        "viewing costs {:+.1}% against the plain run, {:+.1}% against its nodes alone where it puts them (goal ≤ 5%)",
+        (v / p - 1.0) * 100.0,
+        (v / a - 1.0) * 100.0
+    );
     Ok(())
 }

@@ -59,6 +59,49 @@ pub fn zenohd(endpoint: &str) -> std::process::Child {
     child
 }
 
+/// The (trial, step, fsm, β) of each line of a trace file: what a Foxglove client of `--view`
+/// hears on the FSMs' channels (`tests/python/view_client.py`).
+pub fn trace_betas(path: &std::path::Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            serde_json::json!([v["trial"], v["step"], v["fsm"], v["beta"]])
+        })
+        .collect()
+}
+
+/// Reads a viewer's `stderr` (on a thread, to its end) until its `foxglove:
+/// ws://127.0.0.1:PORT` line: the port, and the lines after it as they come.
+pub fn viewer_port(
+    stderr: impl std::io::Read + Send + 'static,
+) -> (u16, std::sync::mpsc::Receiver<String>) {
+    use std::io::BufRead;
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = tx.send(line);
+        }
+    });
+    let mut seen = Vec::new();
+    loop {
+        let line = rx
+            .recv_timeout(Duration::from_secs(60))
+            .unwrap_or_else(|_| panic!("no `foxglove:` line; stderr so far: {seen:?}"));
+        if let Some(port) = line
+            .strip_prefix("foxglove: ws://127.0.0.1:")
+            .and_then(|p| p.parse().ok())
+        {
+            return (port, rx);
+        }
+        seen.push(line);
+    }
+}
+
 /// Processes whose command line mentions `run`.
 pub fn processes_of(run: &str) -> Vec<u32> {
     let mut pids = Vec::new();
