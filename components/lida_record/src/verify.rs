@@ -132,12 +132,26 @@ pub(crate) fn run_metadata(
     Ok((meta, cut))
 }
 
-/// Reads the recording at `path`: its `lida.run` metadata and its frame and SMS output
-/// messages, which must pair up one to one. Of a recording the recorder did not finish, only
-/// the whole chunks are read, and the cycles whose frame and output both made it.
-fn read_recording(path: &Path) -> Result<Recording, String> {
-    let bytes = readable::read(path)?;
-    let (meta, cut) = run_metadata(path, &bytes)?;
+/// A rewind's mark (`json`, on `topic`): leaves out what a recorder that did not hold trials
+/// back kept of the part rewound; the trial rewound to.
+fn rewind(
+    json: &[u8],
+    topic: &str,
+    frames: &mut Vec<SensorFrame>,
+    outputs: &mut Vec<Value>,
+) -> Result<u32, String> {
+    let trial = serde_json::from_slice::<crate::hold::RewindMark>(json)
+        .map_err(|e| format!("{topic}: not a rewind mark: {e}"))?
+        .trial;
+    frames.retain(|f| f.stamp.trial < trial);
+    outputs.retain(|o| lida_core::Stamp::deserialize(&o["stamp"]).is_ok_and(|s| s.trial < trial));
+    Ok(trial)
+}
+
+/// The agent and world configs and the seed a recording's `lida.run` metadata holds.
+fn recorded_configs(
+    meta: &BTreeMap<String, String>,
+) -> Result<(AgentConfig, WorldConfig, u64), String> {
     let get = |k: &str| meta.get(k).cloned().unwrap_or_default();
     let agent: AgentConfig =
         toml::from_str(&get("agent_config")).map_err(|e| format!("recorded agent config: {e}"))?;
@@ -146,9 +160,19 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
     let seed: u64 = get("seed")
         .parse()
         .map_err(|e| format!("recorded seed: {e}"))?;
+    Ok((agent, world, seed))
+}
+
+/// Reads the recording at `path`: its `lida.run` metadata and its frame and SMS output
+/// messages, which must pair up one to one. Of a recording the recorder did not finish, only
+/// the whole chunks are read, and the cycles whose frame and output both made it.
+fn read_recording(path: &Path) -> Result<Recording, String> {
+    let bytes = readable::read(path)?;
+    let (meta, cut) = run_metadata(path, &bytes)?;
+    let (agent, world, seed) = recorded_configs(&meta)?;
     // Keys decode against the paper's graph: the one whose modules a replay rebuilds.
     let routes = crate::Routes::new(
-        &get("run_id"),
+        &meta.get("run_id").cloned().unwrap_or_default(),
         std::sync::Arc::new(lida_config::default_graph().config),
     );
     let commands = routes.graph().command_source().cloned();
@@ -182,15 +206,12 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
                 }
             }
             crate::Route::Rewind => {
-                let trial = serde_json::from_slice::<crate::hold::RewindMark>(&m.data)
-                    .map_err(|e| format!("{}: not a rewind mark: {e}", m.channel.topic))?
-                    .trial;
-                // What a recorder that did not hold trials back kept of the rewound part.
-                frames.retain(|f: &SensorFrame| f.stamp.trial < trial);
-                outputs.retain(|o: &Value| {
-                    lida_core::Stamp::deserialize(&o["stamp"]).is_ok_and(|s| s.trial < trial)
-                });
-                rewinds.push(trial);
+                rewinds.push(rewind(
+                    &m.data,
+                    &m.channel.topic,
+                    &mut frames,
+                    &mut outputs,
+                )?);
             }
             _ => {}
         }

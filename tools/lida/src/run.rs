@@ -147,16 +147,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         None => None,
     };
     let mut viewer = viewer(&args, &agent.config, &world.config)?;
-    let state = match (&resume, &args.state_dir) {
-        (Some((state, ..)), _) => Some(state.clone()),
-        (None, Some(dir)) => Some(crate::state::create(
-            dir,
-            &crate::state::Manifest::of(&args, &run_id),
-        )?),
-        (None, None) => None,
-    };
-    // Written on a thread of its own: the disk's sync must not hold up the cycles.
-    let writer = state.clone().map(lida_runtime::CheckpointWriter::spawn);
+    let writer = checkpoint_writer(&args, resume.as_ref(), &run_id)?;
     let mut save = |mut checkpoint: PendingCheckpoint, observer: &mut Observed<'_>| {
         if let Some(trace) = observer.0.as_mut() {
             checkpoint.trace_len = Some(trace.len().map_err(|e| CheckpointError::Io {
@@ -171,7 +162,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
     };
     let control = RunControl {
         resume: resume.map(|(_, _, checkpoint)| checkpoint),
-        checkpoints: state
+        checkpoints: writer
             .is_some()
             .then_some(&mut save as CheckpointHook<'_, Observed<'_>>),
     };
@@ -191,6 +182,22 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         print_report(&agent.config.name, &protocol, &report);
     }
     saved.context("a checkpoint was not written (the one before it stays)")
+}
+
+/// The writer of the run's checkpoints into its state directory (the resumed one's, or a new
+/// one with the run's manifest), if it keeps one: on a thread of its own, so that the disk
+/// never holds up the cycles.
+fn checkpoint_writer(
+    args: &RunArgs,
+    resume: Option<&Resumed>,
+    run_id: &str,
+) -> Result<Option<lida_runtime::CheckpointWriter>> {
+    let state = match (resume, &args.state_dir) {
+        (Some((state, ..)), _) => state.clone(),
+        (None, Some(dir)) => crate::state::create(dir, &crate::state::Manifest::of(args, run_id))?,
+        (None, None) => return Ok(None),
+    };
+    Ok(Some(lida_runtime::CheckpointWriter::spawn(state)))
 }
 
 /// The Foxglove viewer of `--view`, serving (and with `--view-wait`, subscribed to) before

@@ -544,13 +544,17 @@ fn nodes_log_in_as_lida_strangers_are_refused_and_a_viewer_watches_but_cannot_pu
         .to_string();
     hosts.spawn(&b, "python3", &[client, port.to_string()], Stdio::piped());
     let client_index = hosts.children.len() - 1;
-    let watching = said.recv_timeout(Duration::from_secs(60));
-    assert!(
-        watching
-            .as_ref()
-            .is_ok_and(|l| l.starts_with("viewing run")),
-        "lida view as the viewer: {watching:?}"
-    );
+    // Subscribed to the run once it says so (after "waiting for a Foxglove client").
+    let mut lines = Vec::new();
+    while !lines
+        .last()
+        .is_some_and(|l: &String| l.starts_with("viewing run"))
+    {
+        match said.recv_timeout(Duration::from_secs(60)) {
+            Ok(line) => lines.push(line),
+            Err(e) => panic!("lida view as the viewer ({e}): {lines:?}"),
+        }
+    }
     let forger = hosts.spawn(&b, "python3", &forge, Stdio::piped());
     let mut forged = BufReader::new(forger.stdout.take().unwrap()).lines();
     assert_eq!(forged.next().unwrap().unwrap(), "ready");

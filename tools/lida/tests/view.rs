@@ -7,11 +7,9 @@
 mod common;
 
 use common::{assert_no_orphans, free_endpoint, lida, ok, root, run_id, trace_betas};
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
-use std::time::Duration;
 
 /// Kills and reaps a child when dropped (a failed assertion leaves nothing running).
 struct Reaped(Child);
