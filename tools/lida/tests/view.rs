@@ -194,3 +194,29 @@ fn a_taken_port_is_an_error_naming_it() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains(&format!("127.0.0.1:{port}")), "{stderr}");
 }
+
+#[test]
+fn a_foxglove_client_of_lida_replay_hears_the_recorded_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let (trace, file) = (dir.path().join("run.jsonl"), dir.path().join("run.mcap"));
+    ok(
+        run_args(lida().arg("run"), &trace)
+            .arg("--record")
+            .arg(&file)
+            .output()
+            .unwrap(),
+        "lida run --record",
+    );
+    // As fast as it goes: the run's few hundred messages fit the SDK's backlog of a client.
+    let (replay, port, stderr) = start_viewed(lida().arg("replay").arg(&file).args([
+        "--view",
+        "--port",
+        "0",
+        "--view-wait",
+        "--speed",
+        "0",
+    ]));
+    let client = client(port, None);
+    succeeded(replay, &stderr, "lida replay --view");
+    assert_heard_the_run(&heard(client), &trace);
+}
