@@ -27,4 +27,4 @@ pub use errors::{EntryHistory, ErrorMemory};
 pub use policy::{LearningRatePolicy, PolicyError, PolicyRegistry, Rate, UpdateContext};
 pub use rewards::QTable;
 pub use sms::{SensoryMotorSystem, SmsInput, SmsOutput};
-pub use switch::{AppliedSwitch, SwitchRejected, SwitchRequest, SwitchSource};
+pub use switch::{AppliedSwitch, SwitchRejected, SwitchRequest, SwitchSource, SwitchesState};

@@ -71,6 +71,8 @@ pub struct Switches {
     /// How many declared switches the config has (those applied are popped off `declared`).
     declared_total: usize,
     live: Vec<Pending>,
+    /// Live switches of a rerun part, due at their stamps (see [`SwitchesState::replay_live`]).
+    replayed: VecDeque<Pending>,
     applied: Vec<AppliedSwitch>,
     /// The policy each switched FSM is under now, by FSM name.
     in_force: BTreeMap<String, LearningRateConfig>,
@@ -85,6 +87,30 @@ pub struct SwitchesState {
     declared_applied: usize,
     /// Live switches asked for and not applied yet.
     live: Vec<Pending>,
+    /// Live switches to apply again at the stamps they took effect at, in stamp order: those
+    /// of a part of the run that a rewind reruns ([`SwitchesState::replay_live`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    replayed: Vec<Pending>,
+}
+
+impl SwitchesState {
+    /// Has the live switch `applied` (taken effect in a part of the run a rewind reruns)
+    /// apply again at its stamp, where it took effect the first time, so that the rerun is
+    /// the run. A switch already waiting to be replayed is not added twice.
+    pub fn replay_live(&mut self, applied: &AppliedSwitch) {
+        let pending = Pending {
+            at: (applied.trial, applied.step),
+            fsm: applied.fsm.clone(),
+            learning_rate: applied.learning_rate.clone(),
+            source: SwitchSource::Live,
+            request: applied.request.clone(),
+        };
+        if !self.replayed.contains(&pending) {
+            self.replayed.push(pending);
+            // Stable: switches at one stamp apply in the order they did.
+            self.replayed.sort_by_key(|p| p.at);
+        }
+    }
 }
 
 impl Switches {
@@ -121,6 +147,7 @@ impl Switches {
             all_declared: pending.clone(),
             declared: pending.into(),
             live: Vec::new(),
+            replayed: VecDeque::new(),
             applied: Vec::new(),
             in_force: BTreeMap::new(),
         })
@@ -141,6 +168,7 @@ impl Switches {
         SwitchesState {
             declared_applied: self.declared_total - self.declared.len(),
             live: self.live.clone(),
+            replayed: self.replayed.iter().cloned().collect(),
         }
     }
 
@@ -159,6 +187,7 @@ impl Switches {
             .cloned()
             .collect();
         self.live.clone_from(&state.live);
+        self.replayed = state.replayed.iter().cloned().collect();
         self.applied.clear();
         self.in_force.clear();
         Ok(())
@@ -198,6 +227,11 @@ impl Switches {
     ) -> Result<(), PolicyError> {
         while self.declared.front().is_some_and(|p| p.at <= (trial, step)) {
             if let Some(p) = self.declared.pop_front() {
+                self.apply(p, trial, step, fsms)?;
+            }
+        }
+        while self.replayed.front().is_some_and(|p| p.at <= (trial, step)) {
+            if let Some(p) = self.replayed.pop_front() {
                 self.apply(p, trial, step, fsms)?;
             }
         }

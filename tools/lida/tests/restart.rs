@@ -410,3 +410,72 @@ fn a_recorded_restarted_run_records_each_cycle_once_and_verifies() {
         "{said}"
     );
 }
+
+#[test]
+fn a_live_switch_in_a_rewound_trial_applies_again_where_it_did() {
+    let dir = tempfile::tempdir().unwrap();
+    let (run, endpoint) = (run_id("live-restart"), common::free_endpoint());
+    let trace = dir.path().join("killed.jsonl");
+    let state = dir.path().join("state");
+    let child = lida()
+        .arg("launch")
+        .args(protocol())
+        .args(["--run-id", &run, "--listen", &endpoint])
+        .args(["--trace", trace.to_str().unwrap()])
+        .args(["--restart", "--state-dir", state.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Early in the second trial: a live switch, then the SMS killed in the same trial.
+    wait_for_step(&trace, STEPS + 20, "the live switch");
+    let set = lida()
+        .args(["policy", "set", "--run-id", &run, "--connect", &endpoint])
+        .args(["constant", "--param", "beta=0.25"])
+        .output()
+        .unwrap();
+    let said = ok(set, "lida policy set");
+    // "every FSM: `constant` in force from trial T step S"
+    let stamp: Vec<u32> = said
+        .rsplit("trial ")
+        .next()
+        .unwrap()
+        .split(" step ")
+        .map(|n| n.trim().parse().unwrap())
+        .collect();
+    let (trial, step) = (stamp[0], stamp[1]);
+    wait_for_step(&trace, trial * STEPS + step + 30, "after the switch");
+    sigkill(node_of(&run, "sms").expect("the sms node"));
+    let out = finish(child, "the restarted launch");
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    ok(out, "the restarted launch");
+    assert!(
+        stderr.contains(&format!("rewinding to the start of trial {}", trial + 1)),
+        "the kill fell in the switch's trial: {stderr}"
+    );
+    assert_no_orphans(&run);
+    // The same run with the switch declared at the stamp it took effect at.
+    let declared = dir.path().join("declared.toml");
+    std::fs::write(
+        &declared,
+        format!(
+            "extends = {:?}\nname = \"dynamic\"\n\n[[sms.switch]]\ntrial = {trial}\nstep = {step}\n\
+             learning_rate = {{ policy = \"constant\", params = {{ beta = 0.25 }} }}\n",
+            common::root().join("agent_configs/dynamic.toml").display()
+        ),
+    )
+    .unwrap();
+    let want = dir.path().join("declared.jsonl");
+    let out = lida()
+        .arg("run")
+        .args(protocol())
+        .args(["--agent", declared.to_str().unwrap()])
+        .args(["--trace", want.to_str().unwrap()])
+        .output()
+        .unwrap();
+    ok(out, "lida run with the switch declared");
+    assert!(
+        std::fs::read(&trace).unwrap() == std::fs::read(&want).unwrap(),
+        "the restarted run's trace is not the run with the switch where it took effect"
+    );
+}

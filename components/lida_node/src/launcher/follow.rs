@@ -112,6 +112,8 @@ struct FollowKeys {
     trial: String,
     /// The environment's report.
     report: String,
+    /// The learning-rate switches the SMS applied.
+    applied: String,
 }
 
 impl FollowKeys {
@@ -123,6 +125,11 @@ impl FollowKeys {
             sms: keys::data(run, &sms.component, &sms.port),
             trial: keys::data(run, environment, ports::ENVIRONMENT_TRIAL.name),
             report: keys::data(run, environment, ports::ENVIRONMENT_REPORT.name),
+            applied: keys::data(
+                run,
+                options.graph.name_of(ComponentKind::Sms),
+                ports::APPLIED_PORT,
+            ),
         }
     }
 }
@@ -289,6 +296,10 @@ impl<'a> Follower<'a> {
             // Outputs before the start are a killed generation's: the run rewound past them.
             (phase @ Phase::Starting { .. }, LaunchEvent::Sms(_)) => phase,
             (phase, LaunchEvent::Sms(bytes)) => self.on_sms(phase, &bytes),
+            (phase, LaunchEvent::Applied(bytes)) => {
+                self.keeper.on_applied(&self.keys.applied, &bytes);
+                phase
+            }
             (phase, LaunchEvent::Checkpoint(component, bytes)) => {
                 if !matches!(phase, Phase::Starting { .. }) {
                     self.keeper.on_checkpoint(&component, &bytes);

@@ -208,6 +208,8 @@ enum LaunchEvent {
     Stats(Vec<u8>),
     /// A component's checkpoint at a trial's start (`<component>/checkpoint`).
     Checkpoint(String, Vec<u8>),
+    /// A learning-rate switch the SMS applied (`sms/learning_rate/applied`).
+    Applied(Vec<u8>),
 }
 
 /// The output wired to the environment's command input (the SMS's, in the paper's graph): its
@@ -457,6 +459,12 @@ impl Followed {
         for (port, component, wrap) in followed {
             let key = keys::data(run, component, port);
             subscribers.push(subscribe(session, key, tx.clone(), wrap)?);
+        }
+        if options.restart.restart {
+            // The live switches the SMS applies, for a rewind to replay.
+            let sms = graph.name_of(ComponentKind::Sms);
+            let key = keys::data(run, sms, ports::APPLIED_PORT);
+            subscribers.push(subscribe(session, key, tx.clone(), LaunchEvent::Applied)?);
         }
         if options.restart.checkpoints() {
             let key = keys::data(run, "*", ports::CHECKPOINT_PORT);

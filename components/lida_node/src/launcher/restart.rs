@@ -12,8 +12,11 @@
 
 use super::LaunchError;
 use lida_graph::{ComponentKind, Graph};
-use lida_runtime::checkpoint::{ComponentCheckpoint, DriverState, RunCheckpoint, is_stateful};
+use lida_runtime::checkpoint::{
+    ComponentCheckpoint, DriverState, ModuleState, RunCheckpoint, is_stateful,
+};
 use lida_runtime::{CheckpointWriter, Protocol, StateDir};
+use lida_sms::{AppliedSwitch, SwitchSource};
 use std::collections::BTreeMap;
 
 /// How a launch restarts its components.
@@ -51,7 +54,7 @@ impl RestartOptions {
 #[derive(Default)]
 struct Parts {
     /// Stateful modules' states, by component kind name.
-    modules: BTreeMap<String, lida_runtime::checkpoint::ModuleState>,
+    modules: BTreeMap<String, ModuleState>,
     /// The environment's accounting.
     driver: Option<DriverState>,
     /// The trace's length before the trial's first SMS output (`Some(None)`: no trace).
@@ -72,6 +75,9 @@ pub(super) struct Keeper {
     /// Restarts so far, per component.
     restarts: BTreeMap<String, u32>,
     max_restarts: u32,
+    /// The live learning-rate switches the SMS applied (`lida policy set`): a rewind has
+    /// those of the part rerun apply again where they took effect.
+    live_switches: Vec<AppliedSwitch>,
 }
 
 impl Keeper {
@@ -103,6 +109,7 @@ impl Keeper {
             writer: state_dir.map(CheckpointWriter::spawn),
             restarts: BTreeMap::new(),
             max_restarts: options.max_restarts,
+            live_switches: Vec::new(),
         })
     }
 
@@ -123,6 +130,18 @@ impl Keeper {
             parts.modules.insert(kind.clone(), checkpoint.state);
         }
         self.complete(checkpoint.trial);
+    }
+
+    /// The SMS applied a learning-rate switch (on `sms/learning_rate/applied`): a live one is
+    /// kept, once, for a rewind to replay.
+    pub(super) fn on_applied(&mut self, key: &str, bytes: &[u8]) {
+        match lida_transport::decode::<AppliedSwitch>(key, bytes) {
+            Ok(a) if a.source == SwitchSource::Live && !self.live_switches.contains(&a) => {
+                self.live_switches.push(a);
+            }
+            Ok(_) => {}
+            Err(e) => tracing::error!("dropped a message: {e}"),
+        }
     }
 
     /// The first SMS output of `trial` arrived; the trace was `trace_len` long before it.
@@ -178,6 +197,32 @@ impl Keeper {
         }
         *restarts += 1;
         self.parts.clear();
-        Ok(self.latest.clone())
+        let Some(mut checkpoint) = self.latest.clone() else {
+            return Ok(None);
+        };
+        self.replay_live_switches(&mut checkpoint)?;
+        Ok(Some(checkpoint))
+    }
+
+    /// Has the live switches applied from `checkpoint`'s trial on apply again in the rerun, at
+    /// their stamps: they go into the SMS state's switches to replay.
+    fn replay_live_switches(&self, checkpoint: &mut RunCheckpoint) -> Result<(), LaunchError> {
+        let trial = checkpoint.trial();
+        let rerun: Vec<&AppliedSwitch> = self
+            .live_switches
+            .iter()
+            .filter(|a| a.trial >= trial)
+            .collect();
+        let sms = ComponentKind::Sms.name();
+        let (false, Some(state)) = (rerun.is_empty(), checkpoint.modules.get_mut(sms)) else {
+            return Ok(());
+        };
+        let bad = |e: serde_json::Error| LaunchError::Checkpoint(format!("the SMS's state: {e}"));
+        let mut sms_state: lida_sms::SmsState = state.parse().map_err(bad)?;
+        for applied in rerun {
+            sms_state.switches.replay_live(applied);
+        }
+        *state = ModuleState::of(&sms_state).map_err(bad)?;
+        Ok(())
     }
 }
