@@ -50,10 +50,16 @@ pub struct LaunchArgs {
     #[arg(long, requires = "connect")]
     zenoh_config: Option<PathBuf>,
     /// Seconds a host may stay unreachable: a shorter partition pauses the run, which goes on
-    /// when the link returns; a longer one stops it, naming the unreachable components. Every
+    /// when the link returns; a longer one stops it, naming the unreachable components (with
+    /// --restart, the run waits up to --ready-timeout for them to start again). Every
     /// session announces it as its link lease (the router's own lease must be at least this).
     #[arg(long, default_value_t = 30.0, value_parser = parse_seconds)]
     peer_timeout: f64,
+    /// Seconds the components may take to come up, at the start and after a restart: a
+    /// restart-enabled run whose hosts were apart waits this long for the nodes of the other
+    /// hosts to be started again.
+    #[arg(long, default_value_t = 30.0, value_parser = parse_seconds)]
+    ready_timeout: f64,
     /// Restart a component that dies: every node starts again and the run goes on from the
     /// start of the trial it interrupted, with every module's state as it was there (the
     /// result does not change). Checkpoints go to --state-dir (default
@@ -230,6 +236,9 @@ pub fn run(mut args: LaunchArgs) -> Result<()> {
         .as_ref()
         .map(|p| std::path::absolute(p).unwrap_or(p.clone()));
     options.peer_timeout = Duration::from_secs_f64(args.peer_timeout);
+    options.ready_timeout = options
+        .ready_timeout
+        .max(Duration::from_secs_f64(args.ready_timeout));
     options.restart = restart_options(&args, &run_id, resume)?;
     follow_launch(&options, &args.run, &agent.config.name, &world.config)
 }

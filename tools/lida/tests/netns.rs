@@ -40,6 +40,8 @@ struct Hosts {
     va: String,
     addr_a: String,
     children: Vec<Child>,
+    /// The command the launcher printed for host b (program, arguments).
+    remote: Option<(String, Vec<String>)>,
 }
 
 impl Hosts {
@@ -55,6 +57,7 @@ impl Hosts {
             va: va.clone(),
             addr_a: format!("10.199.{n}.1"),
             children: Vec::new(),
+            remote: None,
         };
         ip(&["netns", "add", &a]);
         ip(&["netns", "add", &b]);
@@ -214,9 +217,16 @@ impl Hosts {
             args.contains(&"zenoh".to_string()),
             "frames go over Zenoh across hosts: {remote}"
         );
+        self.remote = Some((program, args));
+        self.start_remote();
+        (index, lines)
+    }
+
+    /// Starts (again) on host b the command the launcher printed for it.
+    fn start_remote(&mut self) {
+        let (program, args) = self.remote.clone().expect("a two-host launch");
         let b = self.b.clone();
         self.spawn(&b, &program, &args, Stdio::null());
-        (index, lines)
     }
 
     /// Waits up to `seconds` for child `index` to exit; its status.
@@ -700,6 +710,75 @@ fn hosts_apart_longer_than_the_peer_timeout_stop_the_run_naming_the_unreachable_
     assert!(
         !stderr.contains("environment,") && !stderr.contains(": environment"),
         "the environment's host was reachable: {stderr}"
+    );
+}
+
+#[test]
+fn a_restart_enabled_run_waits_for_hosts_apart_past_the_peer_timeout_and_loses_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let protocol = ["--seed", "5", "--trials", "3", "--steps", "400"];
+    let want = reference(&protocol, &dir.path().join("want.jsonl"));
+    let mut hosts = Hosts::new();
+    let logins = Logins::write(dir.path());
+    let router = hosts.secure_router(&logins.users);
+    let trace = dir.path().join("got.jsonl");
+    let mut args = strings(&protocol);
+    args.extend(strings(&[
+        "--run-id",
+        &run_id("rejoin"),
+        "--connect",
+        &router,
+    ]));
+    args.extend(strings(&[
+        "--peer-timeout",
+        "2",
+        "--restart",
+        "--ready-timeout",
+        "60",
+    ]));
+    args.extend(strings(&[
+        "--state-dir",
+        dir.path().join("state").to_str().unwrap(),
+    ]));
+    args.extend(["--zenoh-config".into(), logins.lida.display().to_string()]);
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    let (launcher, lines) = hosts.launch_two_hosts(&args, Stdio::piped());
+    // In the second trial, the hosts go apart for longer than the peer timeout: the agent's
+    // nodes take the launcher for gone and exit, the launcher waits for them.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::read_to_string(&trace).map_or(0, |t| t.lines().count()) < 150 {
+        assert!(
+            Instant::now() < deadline,
+            "the run did not reach its second trial"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    hosts.link(false);
+    std::thread::sleep(Duration::from_secs(5));
+    hosts.link(true);
+    // Host b's operator starts its command again.
+    hosts.start_remote();
+    let got = report(lines);
+    let status = hosts.wait(launcher, 120);
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(
+        hosts.children[launcher].stderr.as_mut().unwrap(),
+        &mut stderr,
+    )
+    .unwrap();
+    assert!(status.success(), "launcher: {status}: {stderr}");
+    assert!(
+        stderr.contains("waiting up to 60 s") && stderr.contains("agent-host"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("rewinding to the start of trial"),
+        "{stderr}"
+    );
+    assert_eq!(got, want, "the rejoined run's report");
+    assert!(
+        std::fs::read(&trace).unwrap() == std::fs::read(dir.path().join("want.jsonl")).unwrap(),
+        "the rejoined run's trace"
     );
 }
 

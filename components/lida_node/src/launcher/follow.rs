@@ -273,7 +273,9 @@ impl<'a> Follower<'a> {
             }
             (phase, LaunchEvent::Alive(_)) => phase,
             (phase, LaunchEvent::Dead(name)) if !self.alive.remove(&name) => phase,
-            (_, LaunchEvent::Dead(name)) if self.is_remote(&name) => {
+            (_, LaunchEvent::Dead(name))
+                if self.is_remote(&name) && !self.options.restart.restart =>
+            {
                 return Err(self.unreachable(name, rx));
             }
             (_, LaunchEvent::Dead(name))
@@ -318,6 +320,20 @@ impl<'a> Follower<'a> {
             }
             (phase, LaunchEvent::Stats(_)) => phase,
         })
+    }
+
+    /// The other hosts of the placement.
+    fn remote_hosts(&self) -> Vec<String> {
+        let mut hosts: Vec<String> = self
+            .options
+            .placement
+            .processes
+            .iter()
+            .map(|p| p.host.clone())
+            .filter(|h| h != "local")
+            .collect();
+        hosts.dedup();
+        hosts
     }
 
     /// Whether component `name` runs on another host than the launcher's.
@@ -466,11 +482,24 @@ impl<'a> Follower<'a> {
         let trial = checkpoint.as_ref().map_or(0, RunCheckpoint::trial);
         tracing::warn!("`{dead}` died: every node restarts, the run goes on from trial {trial}");
         children.kill_nodes();
+        let run = self.options.protocol.run_id.as_str();
+        let remote = self.remote_hosts();
+        if !remote.is_empty() {
+            // Nodes on other hosts are not the launcher's to kill: still running, they stop
+            // when told; gone (their host apart longer than the peer timeout), they are gone.
+            let stop = crate::node::control_key(run, "stop");
+            let _ = self.session.put(stop, Vec::<u8>::new()).wait();
+            eprintln!(
+                "waiting up to {:.0} s for the components on {} to start again (the commands \
+                 printed at the start)",
+                self.options.ready_timeout.as_secs_f64(),
+                remote.join(", ")
+            );
+        }
         self.wait_until_gone(rx);
         if let Err(e) = lida_transport::frames::cleanup_stale() {
             tracing::warn!("iceoryx2 cleanup: {e}");
         }
-        let run = self.options.protocol.run_id.as_str();
         let mark = Rewind {
             trial,
             component: dead,

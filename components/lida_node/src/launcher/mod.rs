@@ -271,19 +271,6 @@ fn subscribe(
 
 /// What `--restart` and checkpoints cannot do yet, refused before anything starts.
 fn check_restart(options: &LaunchOptions) -> Result<(), LaunchError> {
-    if options.restart.restart
-        && options
-            .placement
-            .processes
-            .iter()
-            .any(|p| p.host != "local")
-    {
-        return Err(LaunchError::Checkpoint(
-            "--restart restarts the nodes of this host only: a placement on other hosts is \
-             not supported yet (--state-dir and --resume are)"
-                .into(),
-        ));
-    }
     if options.restart.checkpoints()
         && (options.in_process
             || options.graph.externals().next().is_some()
