@@ -379,6 +379,24 @@ fn reference(args: &[&str], trace: &Path) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
+/// The arguments of a two-host launch of `protocol` through a secure router on host a, as
+/// user `lida`, as run `<tag>`, its trace at `got.jsonl` in `dir` (returned too).
+fn secure_launch(
+    hosts: &mut Hosts,
+    dir: &Path,
+    protocol: &[&str],
+    tag: &str,
+) -> (Vec<String>, PathBuf) {
+    let logins = Logins::write(dir);
+    let router = hosts.secure_router(&logins.users);
+    let trace = dir.join("got.jsonl");
+    let mut args = strings(protocol);
+    args.extend(strings(&["--run-id", &run_id(tag), "--connect", &router]));
+    args.extend(["--zenoh-config".into(), logins.lida.display().to_string()]);
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    (args, trace)
+}
+
 /// Strings to a command line.
 fn strings(words: &[&str]) -> Vec<String> {
     words.iter().map(|w| w.to_string()).collect()
@@ -628,18 +646,7 @@ fn a_three_second_link_drop_pauses_a_lockstep_run_that_then_loses_no_step() {
     let protocol = ["--seed", "5", "--trials", "2", "--steps", "600"];
     let want = reference(&protocol, &dir.path().join("want.jsonl"));
     let mut hosts = Hosts::new();
-    let logins = Logins::write(dir.path());
-    let router = hosts.secure_router(&logins.users);
-    let trace = dir.path().join("got.jsonl");
-    let mut args = strings(&protocol);
-    args.extend(strings(&[
-        "--run-id",
-        &run_id("drop"),
-        "--connect",
-        &router,
-    ]));
-    args.extend(["--zenoh-config".into(), logins.lida.display().to_string()]);
-    args.extend(["--trace".into(), trace.display().to_string()]);
+    let (args, trace) = secure_launch(&mut hosts, dir.path(), &protocol, "drop");
     let (launcher, lines) = hosts.launch_two_hosts(&args, Stdio::inherit());
     // Mid-run: the trace has its first lines.
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -671,19 +678,9 @@ fn a_three_second_link_drop_pauses_a_lockstep_run_that_then_loses_no_step() {
 fn hosts_apart_longer_than_the_peer_timeout_stop_the_run_naming_the_unreachable_components() {
     let dir = tempfile::tempdir().unwrap();
     let mut hosts = Hosts::new();
-    let logins = Logins::write(dir.path());
-    let router = hosts.secure_router(&logins.users);
-    let trace = dir.path().join("got.jsonl");
-    let mut args = strings(&["--seed", "5", "--trials", "2", "--steps", "5000"]);
-    args.extend(strings(&[
-        "--run-id",
-        &run_id("apart"),
-        "--connect",
-        &router,
-    ]));
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "5000"];
+    let (mut args, trace) = secure_launch(&mut hosts, dir.path(), &protocol, "apart");
     args.extend(strings(&["--peer-timeout", "4"]));
-    args.extend(["--zenoh-config".into(), logins.lida.display().to_string()]);
-    args.extend(["--trace".into(), trace.display().to_string()]);
     let (launcher, _lines) = hosts.launch_two_hosts(&args, Stdio::piped());
     let deadline = Instant::now() + Duration::from_secs(60);
     while std::fs::metadata(&trace).map_or(0, |m| m.len()) == 0 {
@@ -719,16 +716,7 @@ fn a_restart_enabled_run_waits_for_hosts_apart_past_the_peer_timeout_and_loses_n
     let protocol = ["--seed", "5", "--trials", "3", "--steps", "400"];
     let want = reference(&protocol, &dir.path().join("want.jsonl"));
     let mut hosts = Hosts::new();
-    let logins = Logins::write(dir.path());
-    let router = hosts.secure_router(&logins.users);
-    let trace = dir.path().join("got.jsonl");
-    let mut args = strings(&protocol);
-    args.extend(strings(&[
-        "--run-id",
-        &run_id("rejoin"),
-        "--connect",
-        &router,
-    ]));
+    let (mut args, trace) = secure_launch(&mut hosts, dir.path(), &protocol, "rejoin");
     args.extend(strings(&[
         "--peer-timeout",
         "2",
@@ -740,8 +728,6 @@ fn a_restart_enabled_run_waits_for_hosts_apart_past_the_peer_timeout_and_loses_n
         "--state-dir",
         dir.path().join("state").to_str().unwrap(),
     ]));
-    args.extend(["--zenoh-config".into(), logins.lida.display().to_string()]);
-    args.extend(["--trace".into(), trace.display().to_string()]);
     let (launcher, lines) = hosts.launch_two_hosts(&args, Stdio::piped());
     // In the second trial, the hosts go apart for longer than the peer timeout: the agent's
     // nodes take the launcher for gone and exit, the launcher waits for them.

@@ -371,20 +371,13 @@ fn a_live_switch_on_a_launched_lockstep_run_shows_in_trace_and_recording_and_ver
         .unwrap();
     let said = ok(set, "lida policy set");
     assert!(launch.wait().unwrap().success(), "the launch");
-    // "every FSM: `constant` in force from trial T step S"
-    let stamp: Vec<u32> = said
-        .rsplit("trial ")
-        .next()
-        .unwrap()
-        .split(" step ")
-        .map(|n| n.trim().parse().unwrap())
-        .collect();
+    let (trial, step) = common::switched_at(&said);
     let lines = policies(&trace);
     let first = lines
         .iter()
         .position(|l| l.3 == "constant")
         .expect("the switch is in the trace");
-    assert_eq!(vec![lines[first].0, lines[first].1], stamp, "{said}");
+    assert_eq!((lines[first].0, lines[first].1), (trial, step), "{said}");
     assert!(
         lines[first..]
             .iter()

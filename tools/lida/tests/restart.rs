@@ -435,15 +435,7 @@ fn a_live_switch_in_a_rewound_trial_applies_again_where_it_did() {
         .output()
         .unwrap();
     let said = ok(set, "lida policy set");
-    // "every FSM: `constant` in force from trial T step S"
-    let stamp: Vec<u32> = said
-        .rsplit("trial ")
-        .next()
-        .unwrap()
-        .split(" step ")
-        .map(|n| n.trim().parse().unwrap())
-        .collect();
-    let (trial, step) = (stamp[0], stamp[1]);
+    let (trial, step) = common::switched_at(&said);
     wait_for_step(&trace, trial * STEPS + step + 30, "after the switch");
     sigkill(node_of(&run, "sms").expect("the sms node"));
     let out = finish(child, "the restarted launch");

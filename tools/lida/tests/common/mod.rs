@@ -102,6 +102,19 @@ pub fn viewer_port(
     }
 }
 
+/// The (trial, step) a live switch took effect at, from what `lida policy set` printed
+/// ("every FSM: `constant` in force from trial T step S").
+pub fn switched_at(said: &str) -> (u32, u32) {
+    let stamp: Vec<u32> = said
+        .rsplit("trial ")
+        .next()
+        .unwrap()
+        .split(" step ")
+        .map(|n| n.trim().parse().unwrap())
+        .collect();
+    (stamp[0], stamp[1])
+}
+
 /// Processes whose command line mentions `run`.
 pub fn processes_of(run: &str) -> Vec<u32> {
     let mut pids = Vec::new();
