@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{free_endpoint, lida, ok, run_id};
+use common::{PORTS, free_endpoint, lida, ok, run_id};
 use serde_json::Value;
 use std::process::Stdio;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -17,38 +17,6 @@ use zenoh::Wait;
 
 /// Messages a second.
 const RATE: f64 = 10_000.0;
-
-/// The ports whose genuine messages the flood replays with changed stamps.
-const PORTS: [&str; 9] = [
-    "environment/frame",
-    "sensory_memory/data",
-    "pam/percept",
-    "csm/situation",
-    "attention/coalition",
-    "global_workspace/broadcast",
-    "procedural_memory/behaviours",
-    "action_selection/behaviour",
-    "sms/output",
-];
-
-fn client(endpoint: &str) -> zenoh::Session {
-    let mut config = zenoh::Config::default();
-    config.insert_json5("mode", "\"client\"").unwrap();
-    config
-        .insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    config
-        .insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(30);
-    loop {
-        match zenoh::open(config.clone()).wait() {
-            Ok(s) => return s,
-            Err(e) => assert!(Instant::now() < deadline, "cannot reach the launcher: {e}"),
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
 
 /// A genuine message with its stamp changed in the `n`-th of five ways (none of them the
 /// cycle due anywhere when it arrives), or `None` if that way does not apply.
@@ -132,7 +100,7 @@ fn a_flood_of_strangers_messages_changes_nothing_and_is_counted_in_the_report() 
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let session = client(&endpoint);
+    let session = common::zenoh_session(&endpoint);
     // The genuine messages the flood changes: the latest one of each port.
     let seen = Arc::new(Mutex::new(Vec::<(String, Value)>::new()));
     let store = seen.clone();

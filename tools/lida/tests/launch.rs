@@ -506,23 +506,8 @@ fn garbage_on_the_bus_is_reported_and_dropped_and_changes_nothing() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut config = zenoh::Config::default();
-    config.insert_json5("mode", "\"client\"").unwrap();
-    config
-        .insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    config
-        .insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
-        .unwrap();
-    // One connection attempt at a time, until the launcher's router is up.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let session = loop {
-        match zenoh::open(config.clone()).wait() {
-            Ok(s) => break s,
-            Err(e) => assert!(Instant::now() < deadline, "cannot reach the launcher: {e}"),
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    // Tried again until the launcher's router is up.
+    let session = common::zenoh_session(&endpoint);
     let pid = launch.id();
     let injector = std::thread::spawn(move || {
         let mut sent = 0;

@@ -10,24 +10,14 @@
 
 mod common;
 
+use common::ip;
+
 use common::{root, run_id};
 use std::io::{BufRead, BufReader, Lines};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
-
-fn ip(args: &[&str]) {
-    let out = Command::new("ip")
-        .args(args)
-        .output()
-        .expect("iproute2 `ip` is installed");
-    assert!(
-        out.status.success(),
-        "ip {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 /// Host pairs made by this test process (each pair's names must be unique on the machine).
 static PAIRS: AtomicU32 = AtomicU32::new(0);
@@ -421,15 +411,9 @@ impl Drop for Hosts {
 
 #[test]
 fn environment_and_agent_on_two_hosts_through_zenohd_give_the_same_run() {
-    let lida = env!("CARGO_BIN_EXE_lida");
-    let expected = Command::new(lida)
-        .args([
-            "run", "--seed", "5", "--trials", "2", "--steps", "60", "--json",
-        ])
-        .current_dir(root())
-        .output()
-        .unwrap();
-    assert!(expected.status.success());
+    let dir = tempfile::tempdir().unwrap();
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "60"];
+    let want = reference(&protocol, &dir.path().join("want.jsonl"));
     let mut hosts = Hosts::new();
     let router = format!("tcp/{}:7447", hosts.addr_a);
     let zenohd = [
@@ -439,60 +423,12 @@ fn environment_and_agent_on_two_hosts_through_zenohd_give_the_same_run() {
     ];
     hosts.spawn(&hosts.a.clone(), "zenohd", &zenohd, Stdio::null());
     hosts.wait_for_port(7447);
-    let dir = tempfile::tempdir().unwrap();
-    let placement = dir.path().join("two_hosts.toml");
-    std::fs::write(
-        &placement,
-        "[[process]]\ncomponents = [\"environment\"]\n\n[[process]]\ncomponents = [\"sensory_memory\", \"pam\", \"csm\", \"attention\", \"global_workspace\", \"procedural_memory\", \"action_selection\", \"sms\"]\nhost = \"agent-host\"\n",
-    )
-    .unwrap();
-    let launch_args: Vec<String> = [
-        "launch",
-        "--seed",
-        "5",
-        "--trials",
-        "2",
-        "--steps",
-        "60",
-        "--json",
-        "--connect",
-        &router,
-        "--placement",
-        placement.to_str().unwrap(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let a = hosts.a.clone();
-    let launcher = hosts.spawn(&a, lida, &launch_args, Stdio::piped());
-    let mut lines = BufReader::new(launcher.stdout.take().unwrap()).lines();
-    // The launcher prints the command for the other host first.
-    let command = lines.next().unwrap().unwrap();
-    let remote = command
-        .strip_prefix("on host agent-host: ")
-        .unwrap_or_else(|| panic!("{command}"));
-    let mut words = remote.split_whitespace().map(str::to_owned);
-    let program = words.next().unwrap();
-    let args: Vec<String> = words.collect();
-    assert!(
-        args.contains(&"zenoh".to_string()),
-        "frames go over Zenoh across hosts: {remote}"
-    );
-    let b = hosts.b.clone();
-    hosts.spawn(&b, &program, &args, Stdio::null());
-    let report: String = lines.map(|l| l.unwrap()).collect::<Vec<_>>().join("\n");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let launcher = &mut hosts.children[1];
-    loop {
-        if let Some(status) = launcher.try_wait().unwrap() {
-            assert!(status.success(), "launcher: {status}\n{report}");
-            break;
-        }
-        assert!(Instant::now() < deadline, "the two-host run did not finish");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let got: serde_json::Value = serde_json::from_str(&report).unwrap();
-    let want: serde_json::Value = serde_json::from_slice(&expected.stdout).unwrap();
+    let mut args = strings(&protocol);
+    args.extend(["--connect".into(), router]);
+    let (launcher, lines) = hosts.launch_two_hosts(&args, Stdio::inherit());
+    let got = report(lines);
+    let status = hosts.wait(launcher, 60);
+    assert!(status.success(), "launcher: {status}");
     assert_eq!(
         got, want,
         "two hosts through zenohd give the same run as one process"

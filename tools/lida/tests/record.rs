@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{assert_no_orphans, free_endpoint, lida, ok, processes_of, root, run_id};
+use common::{PORTS, assert_no_orphans, free_endpoint, lida, ok, processes_of, root, run_id};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -56,18 +56,6 @@ fn python_read(file: &Path, truncated: bool) -> serde_json::Value {
     );
     serde_json::from_slice(&out.stdout).unwrap()
 }
-
-const PORTS: [&str; 9] = [
-    "environment/frame",
-    "sensory_memory/data",
-    "pam/percept",
-    "csm/situation",
-    "attention/coalition",
-    "global_workspace/broadcast",
-    "procedural_memory/behaviours",
-    "action_selection/behaviour",
-    "sms/output",
-];
 
 #[test]
 fn in_process_and_distributed_recordings_hold_the_same_messages() {

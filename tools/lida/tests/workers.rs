@@ -7,6 +7,8 @@
 
 mod common;
 
+use common::ip;
+
 use common::results::{SAME_ROWS, rows};
 use common::{free_endpoint, lida, root, run_id};
 use rusqlite::{Connection, OpenFlags};
@@ -83,19 +85,6 @@ fn wait_serving(stderr: ChildStderr) -> Arc<Mutex<Vec<String>>> {
     later
 }
 
-/// A Zenoh client config for the router at `endpoint`.
-fn client_of(endpoint: &str) -> zenoh::Config {
-    let mut config = zenoh::Config::default();
-    for (key, value) in [
-        ("mode", r#""client""#.to_owned()),
-        ("scouting/multicast/enabled", "false".into()),
-        ("connect/endpoints", format!(r#"["{endpoint}"]"#)),
-    ] {
-        config.insert_json5(key, &value).unwrap();
-    }
-    config
-}
-
 /// Processes the test started, killed and reaped at the end.
 #[derive(Default)]
 struct Children(Vec<Child>);
@@ -131,7 +120,7 @@ fn two_workers_through_zenohd_on_loopback_give_the_rows_of_a_local_sweep() {
         children.0.push(worker);
     }
     // Garbage on a worker's job key: logged and dropped, the worker serves on.
-    let session = zenoh::open(client_of(&router)).wait().unwrap();
+    let session = zenoh::open(common::zenoh_client(&router)).wait().unwrap();
     let job_key = format!("lida/sweep/job/{tag}-w0");
     session.put(&job_key, "{ not a job").wait().unwrap();
     let out = dir.path().join("remote");
@@ -187,18 +176,6 @@ fn a_sweep_without_workers_stops_naming_the_router_and_keeps_its_database() {
     assert_eq!(
         rows(&out.join("results.sqlite"), "SELECT * FROM cells").len(),
         4
-    );
-}
-
-fn ip(args: &[&str]) {
-    let out = Command::new("ip")
-        .args(args)
-        .output()
-        .expect("iproute2 `ip` is installed");
-    assert!(
-        out.status.success(),
-        "ip {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
     );
 }
 

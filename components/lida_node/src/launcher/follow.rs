@@ -332,6 +332,7 @@ impl<'a> Follower<'a> {
             .map(|p| p.host.clone())
             .filter(|h| h != "local")
             .collect();
+        hosts.sort();
         hosts.dedup();
         hosts
     }

@@ -291,7 +291,8 @@ pub fn cleanup_stale() -> Result<usize, FrameError> {
         removed += remove_broken_node_folders(iox_config(), BROKEN_NODE_AGE);
     }
     // Those still there are harmless; say what to do about them.
-    for (id, e) in failed.into_iter().filter(|(id, _)| still_listed(id)) {
+    let listed = listed_nodes();
+    for (id, e) in failed.into_iter().filter(|(id, _)| listed.contains(id)) {
         tracing::warn!(
             node = %id,
             error = ?e,
@@ -307,19 +308,18 @@ pub fn cleanup_stale() -> Result<usize, FrameError> {
 /// process left: a live process writes the details within moments of making the folder.
 const BROKEN_NODE_AGE: Duration = Duration::from_secs(10);
 
-/// Whether a node of the Debug id `id` is still listed.
-fn still_listed(id: &str) -> bool {
-    let mut found = false;
+/// The Debug ids of the nodes listed now.
+fn listed_nodes() -> std::collections::BTreeSet<String> {
+    let mut listed = std::collections::BTreeSet::new();
     let _ = Node::<Ipc>::list(iox_config(), |state| {
-        let listed = match &state {
+        listed.insert(match &state {
             NodeState::Dead(view) => format!("{:?}", view.id()),
             NodeState::Alive(view) => format!("{:?}", view.id()),
             NodeState::Inaccessible(id) | NodeState::Undefined(id) => format!("{id:?}"),
-        };
-        found |= listed == id;
+        });
         CallbackProgression::Continue
     });
-    found
+    listed
 }
 
 /// Removes the node folders iceoryx2 cannot remove itself: a process killed while it set its

@@ -17,12 +17,8 @@ use std::time::{Duration, Instant};
 const SEEDS: u64 = 4;
 
 /// (runs per second, seconds spent writing, seconds in all) of one sweep on `jobs` threads.
-pub(super) fn sweep_once(
-    cells: &[PreparedCell],
-    plan: RunPlan,
-    jobs: usize,
-    db_path: &Path,
-) -> Result<(f64, f64, f64)> {
+/// A new results database at `db_path` (an old one removed) holding `cells` under `plan`.
+pub(super) fn fresh_db(cells: &[PreparedCell], plan: RunPlan, db_path: &Path) -> Result<ResultsDb> {
     let _ = std::fs::remove_file(db_path);
     let mut db = ResultsDb::open(db_path)?;
     let hashed: Vec<_> = cells
@@ -30,7 +26,16 @@ pub(super) fn sweep_once(
         .map(|c| (c.spec.clone(), c.config_hash.clone()))
         .collect();
     db.sync_cells(&hashed, plan)?;
-    let db = Mutex::new(db);
+    Ok(db)
+}
+
+pub(super) fn sweep_once(
+    cells: &[PreparedCell],
+    plan: RunPlan,
+    jobs: usize,
+    db_path: &Path,
+) -> Result<(f64, f64, f64)> {
+    let db = Mutex::new(fresh_db(cells, plan, db_path)?);
     let writing = Mutex::new(Duration::ZERO);
     let tasks: Vec<(&PreparedCell, u64)> = cells
         .iter()

@@ -9,7 +9,7 @@ use super::median;
 use crate::defaults::Configs;
 use crate::dispatch::{Pool, run_on_workers};
 use anyhow::{Context, Result};
-use lida_sweep::{PreparedCell, ResultsDb, RunPlan};
+use lida_sweep::{PreparedCell, RunPlan};
 use lida_transport::{Mode, SessionOptions};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -72,13 +72,7 @@ fn on_workers(
     db_path: &Path,
 ) -> Result<f64> {
     let _workers = start_workers(endpoint, count, round)?;
-    let _ = std::fs::remove_file(db_path);
-    let mut db = ResultsDb::open(db_path)?;
-    let hashed: Vec<_> = cells
-        .iter()
-        .map(|c| (c.spec.clone(), c.config_hash.clone()))
-        .collect();
-    db.sync_cells(&hashed, plan)?;
+    let mut db = super::sweep::fresh_db(cells, plan, db_path)?;
     let pool = Pool {
         connect: vec![endpoint.to_owned()],
         zenoh_config: None,

@@ -115,6 +115,59 @@ pub fn switched_at(said: &str) -> (u32, u32) {
     (stamp[0], stamp[1])
 }
 
+/// The output port of each of the paper's nine components, as `component/port`.
+pub const PORTS: [&str; 9] = [
+    "environment/frame",
+    "sensory_memory/data",
+    "pam/percept",
+    "csm/situation",
+    "attention/coalition",
+    "global_workspace/broadcast",
+    "procedural_memory/behaviours",
+    "action_selection/behaviour",
+    "sms/output",
+];
+
+/// Runs `ip ARGS` (iproute2), failing the test with its stderr if it fails.
+pub fn ip(args: &[&str]) {
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .expect("iproute2 `ip` is installed");
+    assert!(
+        out.status.success(),
+        "ip {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A Zenoh client config for the router at `endpoint` (no scouting).
+pub fn zenoh_client(endpoint: &str) -> zenoh::Config {
+    let mut config = zenoh::Config::default();
+    for (key, value) in [
+        ("mode", r#""client""#.to_owned()),
+        ("scouting/multicast/enabled", "false".into()),
+        ("connect/endpoints", format!(r#"["{endpoint}"]"#)),
+    ] {
+        config.insert_json5(key, &value).unwrap();
+    }
+    config
+}
+
+/// A client session of the router at `endpoint`, tried again until it is up (30 s at most).
+pub fn zenoh_session(endpoint: &str) -> zenoh::Session {
+    use zenoh::Wait;
+    let config = zenoh_client(endpoint);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        match zenoh::open(config.clone()).wait() {
+            Ok(s) => return s,
+            Err(e) => assert!(Instant::now() < deadline, "cannot reach the router: {e}"),
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// Processes whose command line mentions `run`.
 pub fn processes_of(run: &str) -> Vec<u32> {
     let mut pids = Vec::new();
