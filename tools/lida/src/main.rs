@@ -1,24 +1,38 @@
 //! `lida`: the command users run. Thin `main`: parse arguments, set up logs, call the command,
 //! map errors to exit codes (2 for bad input such as a config error, 1 otherwise).
 
-mod bench;
 mod defaults;
-mod dispatch;
 mod experiment;
-mod launch;
-mod node;
 mod policies;
-mod policy;
-mod priority;
-mod record;
 mod report;
 mod run;
-mod shm_sources;
 mod state;
 mod sweep;
-mod topic;
 mod trace;
+mod watch;
+
+// The bus: the distributed runtime, recording and viewing (feature `bus`, on by default).
+#[cfg(feature = "bus")]
+mod bench;
+#[cfg(feature = "bus")]
+mod dispatch;
+#[cfg(feature = "bus")]
+mod launch;
+#[cfg(feature = "bus")]
+mod node;
+#[cfg(feature = "bus")]
+mod policy;
+#[cfg(feature = "bus")]
+mod priority;
+#[cfg(feature = "bus")]
+mod record;
+#[cfg(feature = "bus")]
+mod shm_sources;
+#[cfg(feature = "bus")]
+mod topic;
+#[cfg(feature = "bus")]
 mod view;
+#[cfg(feature = "bus")]
 mod worker;
 
 use clap::{Parser, Subcommand};
@@ -44,32 +58,43 @@ enum Command {
     /// Run a sweep file's grid (agents × worlds × axis values × seeds) into
     /// DIR/results.sqlite, resuming where an earlier run of it stopped.
     Sweep(sweep::SweepArgs),
+    #[cfg(feature = "bus")]
     /// Serve sweep runs over Zenoh to `lida sweep FILE --connect E --workers`.
     Worker(worker::WorkerArgs),
+    #[cfg(feature = "bus")]
     /// Start the whole graph as child processes over Zenoh (one per component by default),
     /// run the protocol in lockstep and stop every child cleanly.
     Launch(launch::LaunchArgs),
+    #[cfg(feature = "bus")]
     /// Run one or more components (comma-separated) as this process, joined to a run.
     Node(node::NodeArgs),
+    #[cfg(feature = "bus")]
     /// Look at the topics of live runs: list, echo, hz.
     Topic(topic::TopicArgs),
+    #[cfg(feature = "bus")]
     /// Print the running components, their liveliness and their wiring (text and Graphviz DOT).
     Graph(topic::GraphArgs),
+    #[cfg(feature = "bus")]
     /// Measure the distributed runtime: Zenoh hop, iceoryx2 frame, lockstep cycle over
     /// processes, in-process cycle, their ratio, launch to first cycle.
     Bench(bench::BenchArgs),
+    #[cfg(feature = "bus")]
     /// Record a live run (every key under lida/<run-id>/**) to an MCAP file.
     Record(record::RecordArgs),
+    #[cfg(feature = "bus")]
     /// Serve a live run to Foxglove (WebSocket): the arena, the robot, its rays, per FSM the
     /// rewards, β, Q, n and s, the trial metrics and the learning-rate policy.
     View(view::ViewArgs),
+    #[cfg(feature = "bus")]
     /// Channels, schemas, message counts, time range, gaps and configs of a recording.
     Inspect(record::InspectArgs),
+    #[cfg(feature = "bus")]
     /// Verify a recording: recompute every motor command and reward update from the recorded
     /// configs and frames (`--verify`).
     Replay(record::ReplayArgs),
     /// List the learning-rate policies: rules, parameters, defaults, sources.
     Policies(policies::PoliciesArgs),
+    #[cfg(feature = "bus")]
     /// Switch a live run's learning-rate policy (`lida policy set`).
     Policy(policy::PolicyArgs),
     /// Statistics, tables and figures of a sweep's results.sqlite (report.md, report.json,
@@ -91,17 +116,28 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Sweep(args) => sweep::run(args),
+        #[cfg(feature = "bus")]
         Command::Worker(args) => worker::run(args),
+        #[cfg(feature = "bus")]
         Command::Launch(args) => launch::run(args),
+        #[cfg(feature = "bus")]
         Command::Node(args) => node::run(args),
+        #[cfg(feature = "bus")]
         Command::Topic(args) => topic::topic(args),
+        #[cfg(feature = "bus")]
         Command::Graph(args) => topic::graph(args),
+        #[cfg(feature = "bus")]
         Command::Bench(args) => bench::run(args),
+        #[cfg(feature = "bus")]
         Command::Record(args) => record::record(args),
+        #[cfg(feature = "bus")]
         Command::Inspect(args) => record::inspect(args),
+        #[cfg(feature = "bus")]
         Command::View(args) => view::view(args),
+        #[cfg(feature = "bus")]
         Command::Replay(args) => record::replay(args),
         Command::Policies(args) => policies::run(args),
+        #[cfg(feature = "bus")]
         Command::Policy(args) => policy::run(args),
         Command::Report(args) => report::run(args),
     };
@@ -114,6 +150,7 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
             // A placement this machine cannot run (`--node-cpus`).
+            #[cfg(feature = "bus")]
             if error
                 .downcast_ref::<lida_node::placement::PlacementError>()
                 .is_some()
@@ -161,7 +198,7 @@ fn describe(error: &anyhow::Error) -> String {
     text
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "bus"))]
 mod tests {
     use super::describe;
 

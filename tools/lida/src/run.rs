@@ -15,8 +15,8 @@ use lida_runtime::{
 type Observed<'a> = (
     &'a mut Option<TraceWriter>,
     (
-        &'a mut Option<lida_record::BackgroundRecorder>,
-        &'a mut Option<lida_record::ViewFeed>,
+        &'a mut Option<crate::watch::Recorder>,
+        &'a mut Option<crate::watch::Viewer>,
     ),
 );
 use std::path::PathBuf;
@@ -66,7 +66,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub view: bool,
     #[command(flatten)]
-    pub serve: crate::view::ServeArgs,
+    pub serve: crate::watch::ServeArgs,
 }
 
 /// A run to resume: its state directory, run id and newest checkpoint.
@@ -119,13 +119,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         }
         // External components are processes: the built-in ones run here, as nodes around an
         // embedded router, and the externals are started and supervised as in `lida launch`.
-        return crate::launch::run_in_process_with_externals(
-            &args,
-            &configs,
-            &agent,
-            &world.config,
-            graph,
-        );
+        return crate::watch::run_with_externals(&args, &configs, &agent, &world.config, graph);
     }
     let run_id = match &resume {
         Some((_, id, _)) => id.clone(),
@@ -139,14 +133,8 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         ..Protocol::default()
     };
     let mut trace = open_trace(&args, &world.config, resume.as_ref().map(|r| &r.2))?;
-    let mut recorder = match &args.record {
-        Some(path) => Some(lida_record::BackgroundRecorder::create(
-            path,
-            &crate::record::run_info(&protocol, &agent, &world, &graph.config, "in-process"),
-        )?),
-        None => None,
-    };
-    let mut viewer = viewer(&args, &agent.config, &world.config)?;
+    let mut recorder = crate::watch::recorder(&args, &protocol, &agent, &world, &graph.config)?;
+    let mut viewer = crate::watch::viewer(&args, &agent.config, &world.config)?;
     let writer = checkpoint_writer(&args, resume.as_ref(), &run_id)?;
     let mut save = |mut checkpoint: PendingCheckpoint, observer: &mut Observed<'_>| {
         if let Some(trace) = observer.0.as_mut() {
@@ -173,9 +161,12 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         &mut (&mut trace, (&mut recorder, &mut viewer)),
         control,
     )?;
-    finish(trace, recorder, &args)?;
+    if let Some(trace) = trace {
+        trace.finish()?;
+    }
+    crate::watch::finish_recording(recorder, &args)?;
     let saved = writer.map_or(Ok(()), lida_runtime::CheckpointWriter::finish);
-    crate::view::finish(viewer);
+    crate::watch::finish_viewer(viewer);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -198,42 +189,6 @@ fn checkpoint_writer(
         (None, None) => return Ok(None),
     };
     Ok(Some(lida_runtime::CheckpointWriter::spawn(state)))
-}
-
-/// The Foxglove viewer of `--view`, serving (and with `--view-wait`, subscribed to) before
-/// the first step.
-fn viewer(
-    args: &RunArgs,
-    agent: &lida_core::config::AgentConfig,
-    world: &lida_core::config::WorldConfig,
-) -> Result<Option<lida_record::ViewFeed>> {
-    if !args.view {
-        return Ok(None);
-    }
-    let drawer = lida_record::Drawer::new(Some(world.clone()), agent.sms.priority.clone());
-    Ok(Some(crate::view::serve(&args.serve, drawer, &|| false)?))
-}
-
-/// Finishes the trace and the recording.
-fn finish(
-    trace: Option<TraceWriter>,
-    recorder: Option<lida_record::BackgroundRecorder>,
-    args: &RunArgs,
-) -> Result<()> {
-    if let Some(trace) = trace {
-        trace.finish()?;
-    }
-    if let Some(recorder) = recorder {
-        let n = recorder.finish()?;
-        eprintln!(
-            "recorded {n} messages to {}",
-            args.record
-                .as_deref()
-                .unwrap_or(std::path::Path::new("?"))
-                .display()
-        );
-    }
-    Ok(())
 }
 
 pub(crate) fn print_report(name: &str, protocol: &Protocol, report: &RunReport) {

@@ -168,15 +168,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
     );
     let started = std::time::Instant::now();
     let db = if args.workers {
-        let pool = crate::dispatch::Pool {
-            connect: args.connect.clone(),
-            zenoh_config: args.zenoh_config.clone(),
-            wait: std::time::Duration::from_secs(args.wait_workers),
-        };
-        let mut db = db;
-        let by_worker = crate::dispatch::run_on_workers(&tasks, plan, &mut db, &pool)?;
-        eprintln!("{by_worker}");
-        db
+        on_workers(&args, &tasks, plan, db)?
     } else {
         let db = Mutex::new(db);
         run_tasks(&tasks, plan, args.jobs, &db)?;
@@ -192,6 +184,35 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let means = db.cell_means()?;
     print!("{}", render_means(&means));
     Ok(())
+}
+
+/// `--workers`: the runs handed to `lida worker`s over Zenoh, each written as it returns.
+#[cfg(feature = "bus")]
+fn on_workers(
+    args: &SweepArgs,
+    tasks: &[(&PreparedCell, u64)],
+    plan: RunPlan,
+    mut db: ResultsDb,
+) -> Result<ResultsDb> {
+    let pool = crate::dispatch::Pool {
+        connect: args.connect.clone(),
+        zenoh_config: args.zenoh_config.clone(),
+        wait: std::time::Duration::from_secs(args.wait_workers),
+    };
+    let by_worker = crate::dispatch::run_on_workers(tasks, plan, &mut db, &pool)?;
+    eprintln!("{by_worker}");
+    Ok(db)
+}
+
+/// `--workers` in a build without the bus: refused.
+#[cfg(not(feature = "bus"))]
+fn on_workers(
+    _: &SweepArgs,
+    _: &[(&PreparedCell, u64)],
+    _: RunPlan,
+    _: ResultsDb,
+) -> Result<ResultsDb> {
+    Err(crate::watch::needs_bus("--workers"))
 }
 
 /// Runs `lida sweep merge`.

@@ -91,6 +91,7 @@ impl TraceWriter {
     }
 
     /// Cuts the file back to `len` bytes (a rewound trial's lines go) and writes on from there.
+    #[cfg(feature = "bus")]
     pub fn truncate(&mut self, len: u64) -> Result<()> {
         let context = || format!("cutting trace file {}", self.path.display());
         self.out.flush().with_context(context)?;

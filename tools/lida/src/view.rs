@@ -10,7 +10,7 @@ use crate::shm_sources::{ShmFrames, ShmPorts};
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use lida_graph::{ComponentKind, ports};
-use lida_record::serve::{DEFAULT_PORT, Feed, ViewFeed, ViewServer};
+use lida_record::serve::{Feed, ViewFeed, ViewServer};
 use lida_record::view::{Input, drawn};
 use lida_record::{Drawer, Route, Routes};
 use lida_record::{FrameSource, LiveFrame, PortSource};
@@ -21,37 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
-/// Where and how the Foxglove server serves (`lida view`, and `--view` elsewhere).
-#[derive(Args, Clone, Debug)]
-pub struct ServeArgs {
-    /// The Foxglove WebSocket server's port (0: a free one). The server prints
-    /// `foxglove: ws://HOST:PORT` on stderr once it listens.
-    #[arg(long, default_value_t = DEFAULT_PORT)]
-    pub port: u16,
-    /// The address the Foxglove server binds (0.0.0.0: reachable from other machines).
-    #[arg(long, default_value = "127.0.0.1")]
-    pub view_host: String,
-    /// Before the first step, wait for a Foxglove client to subscribe (and 0.5 s more for the
-    /// rest of its subscriptions), so that it sees the run from its start.
-    #[arg(long)]
-    pub view_wait: bool,
-}
-
-impl ServeArgs {
-    /// The arguments that give these settings to a `lida view` child.
-    pub fn to_args(&self) -> Vec<String> {
-        let mut args = vec![
-            "--port".to_owned(),
-            self.port.to_string(),
-            "--view-host".to_owned(),
-            self.view_host.clone(),
-        ];
-        if self.view_wait {
-            args.push("--view-wait".to_owned());
-        }
-        args
-    }
-}
+pub use crate::watch::ServeArgs;
 
 /// Starts the server for `drawer`'s channels, prints where it listens, waits for a client if
 /// asked (until `give_up`), and starts its thread.
