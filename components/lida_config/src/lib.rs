@@ -36,8 +36,8 @@ pub use graph::{
 pub use modules::{AgentModules, layout_of};
 pub use overrides::Override;
 pub use placement::{
-    LOCAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore, Transport,
-    check_placement, load_placement, validate_placement,
+    HostConfig, LOCAL_HOST, MANUAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore,
+    Transport, check_placement, load_placement, validate_placement,
 };
 pub use validate::{check_world, validate_agent, validate_agent_graph, validate_world};
 

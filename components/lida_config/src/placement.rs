@@ -12,9 +12,16 @@
 //! [[process]]
 //! components = ["sensory_memory", "pam", "csm", "attention", "global_workspace",
 //!               "procedural_memory", "action_selection", "sms"]
-//! host = "agent-host"     # not "local": the launcher prints the command to run there
+//! host = "agent-host"     # not "local": started over ssh (below), or printed to run by hand
+//!
+//! [hosts.agent-host]
+//! ssh = "lida@10.0.0.2"   # the ssh destination: the user's keys, agent and ssh_config apply
+//! lida = "/opt/lida/bin/lida"   # optional: the remote binary (default `lida` on its PATH)
+//! workdir = "/tmp"        # optional: where the remote processes run (default: ssh's)
 //! ```
 //!
+//! A process on a host with an `ssh` entry is started by the launcher over ssh; on a host
+//! without one (or `host = "manual"`) the launcher prints its command for someone to run.
 //! [`load_placement`] parses (unknown keys, bad enum values and wrong types are errors naming
 //! the field, with "did you mean"); [`validate_placement`] checks the values and that every
 //! component of the graph it is given appears exactly once.
@@ -22,6 +29,7 @@
 use crate::{ConfigError, Loaded};
 use lida_core::InvalidConfig;
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The longest `spin_us` accepted: 10 ms (polling longer than that only burns CPU).
@@ -29,6 +37,25 @@ pub const MAX_SPIN_US: u64 = 10_000;
 
 /// The host the launcher runs itself: processes placed there are started by it.
 pub const LOCAL_HOST: &str = "local";
+
+/// A host whose processes the launcher does not start: it prints their commands instead (as
+/// it does for any host without an `ssh` entry).
+pub const MANUAL_HOST: &str = "manual";
+
+/// How the launcher reaches a host (`[hosts.NAME]`).
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HostConfig {
+    /// The ssh destination (`user@host`, a `Host` alias of the user's ssh_config, or
+    /// `ssh://user@host:port`), passed to the system's `ssh`.
+    pub ssh: String,
+    /// The `lida` binary there (default: `lida`, found on the remote PATH).
+    #[serde(default)]
+    pub lida: Option<String>,
+    /// The folder the remote processes run in (default: where ssh starts them, the home).
+    #[serde(default)]
+    pub workdir: Option<String>,
+}
 
 /// How a stream travels between two processes of one host.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -94,6 +121,17 @@ pub struct PlacementConfig {
     /// The processes (`[[process]]`).
     #[serde(rename = "process")]
     pub processes: Vec<ProcessGroup>,
+    /// How to reach the hosts the processes name (`[hosts.NAME]`); a host without an entry is
+    /// started by hand.
+    #[serde(default)]
+    pub hosts: BTreeMap<String, HostConfig>,
+}
+
+impl PlacementConfig {
+    /// How the launcher reaches `host`: `None` for the local host and hosts started by hand.
+    pub fn ssh_host(&self, host: &str) -> Option<&HostConfig> {
+        self.hosts.get(host)
+    }
 }
 
 /// Loads and parses a placement file. Does not check the components: see
@@ -160,6 +198,50 @@ pub fn check_placement(
             "process",
             format!("component `{missing}` is not placed"),
         ));
+    }
+    check_hosts(placement)
+}
+
+/// Every `[hosts.NAME]` entry names a host a process runs on (not `local` or `manual`), with
+/// an ssh destination that cannot be taken for an option, and non-empty paths.
+fn check_hosts(placement: &PlacementConfig) -> Result<(), InvalidConfig> {
+    let used: Vec<&str> = placement
+        .processes
+        .iter()
+        .map(|p| p.host.as_str())
+        .filter(|h| *h != LOCAL_HOST && *h != MANUAL_HOST)
+        .collect();
+    for (name, host) in &placement.hosts {
+        let path = |field: &str| format!("hosts.{name}.{field}");
+        if name == LOCAL_HOST || name == MANUAL_HOST {
+            return Err(InvalidConfig::new(
+                format!("hosts.{name}"),
+                format!(
+                    "`{name}` is not a host to reach over ssh: processes there are not started remotely"
+                ),
+            ));
+        }
+        if !used.contains(&name.as_str()) {
+            let mut e =
+                InvalidConfig::unknown(format!("hosts.{name}"), "host", name, used.iter().copied());
+            e.message = format!("{}: no process runs there", e.message);
+            return Err(e);
+        }
+        let ssh = host.ssh.trim();
+        if ssh.is_empty() || ssh.starts_with('-') || ssh.contains(char::is_whitespace) {
+            return Err(InvalidConfig::new(
+                path("ssh"),
+                format!(
+                    "`{}`: an ssh destination such as `user@host` (no spaces, not starting with `-`)",
+                    host.ssh
+                ),
+            ));
+        }
+        for (field, value) in [("lida", &host.lida), ("workdir", &host.workdir)] {
+            if value.as_ref().is_some_and(|v| v.trim().is_empty()) {
+                return Err(InvalidConfig::new(path(field), "must not be empty"));
+            }
+        }
     }
     Ok(())
 }
@@ -228,6 +310,47 @@ mod tests {
             check_placement(&p, &NAMES).unwrap_err().path,
             "process[1].host"
         );
+    }
+
+    #[test]
+    fn hosts_name_used_hosts_with_a_destination() {
+        let with = |entry: &str| {
+            let text = format!(
+                "[[process]]\ncomponents = [\"environment\"]\n[[process]]\ncomponents = [\"pam\", \"sms\"]\nhost = \"h\"\n{entry}"
+            );
+            check_placement(&parse(&text).unwrap(), &NAMES)
+        };
+        assert_eq!(with("[hosts.h]\nssh = \"lida@10.0.0.2\"\n"), Ok(()));
+        let p = parse(
+            "process = []\n[hosts.h]\nssh = \"u@h\"\nlida = \"/opt/lida\"\nworkdir = \"/tmp\"\n",
+        )
+        .unwrap();
+        let h = p.ssh_host("h").unwrap();
+        assert_eq!(
+            (h.lida.as_deref(), h.workdir.as_deref()),
+            (Some("/opt/lida"), Some("/tmp"))
+        );
+        assert!(p.ssh_host("local").is_none());
+        let e = with("[hosts.hh]\nssh = \"u@h\"\n").unwrap_err();
+        assert_eq!(e.path, "hosts.hh");
+        assert!(e.message.contains("no process runs there"), "{e}");
+        assert_eq!(e.candidates, ["h"]);
+        for bad in ["-oProxyCommand=x", "", "a b"] {
+            let e = with(&format!("[hosts.h]\nssh = {bad:?}\n")).unwrap_err();
+            assert_eq!(e.path, "hosts.h.ssh", "{bad}");
+        }
+        assert_eq!(
+            with("[hosts.h]\nssh = \"u@h\"\nlida = \" \"\n")
+                .unwrap_err()
+                .path,
+            "hosts.h.lida"
+        );
+        assert_eq!(
+            with("[hosts.local]\nssh = \"u@h\"\n").unwrap_err().path,
+            "hosts.local"
+        );
+        let err = parse("process = []\n[hosts.h]\nssh = \"u@h\"\nuser = \"x\"\n").unwrap_err();
+        assert!(err.to_string().contains("unknown field `user`"), "{err}");
     }
 
     #[test]

@@ -11,7 +11,9 @@
 //! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches.
 //! - [`placement`]: which components share a process, and on which host.
 //! - [`wiring`]: which messages of a process go over shared memory, which over Zenoh.
-//! - [`launcher`]: the embedded router, child processes, start, collection, clean stop.
+//! - [`launcher`]: the embedded router, child processes (local, and over ssh on other hosts),
+//!   start, collection, clean stop.
+//! - [`shipped`]: the run a node started over ssh is given on its standard input.
 
 pub mod adapters;
 pub mod environment;
@@ -25,6 +27,7 @@ pub mod policy;
 mod presence;
 pub mod process;
 mod reader;
+pub mod shipped;
 pub mod wiring;
 
 pub use lida_graph::ComponentKind;

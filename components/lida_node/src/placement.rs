@@ -24,7 +24,8 @@ use std::path::Path;
 use std::sync::Arc;
 
 pub use lida_config::{
-    LOCAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore, Transport,
+    HostConfig, LOCAL_HOST, MANUAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore,
+    Transport,
 };
 
 /// A placement: a [`PlacementConfig`] (its fields read through `Deref`, as
@@ -76,6 +77,7 @@ fn with_processes(processes: Vec<ProcessGroup>) -> Placement {
         spin_us: None,
         recorder_core: None,
         processes,
+        hosts: Default::default(),
     })
 }
 

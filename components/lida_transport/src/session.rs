@@ -41,6 +41,10 @@ pub struct SessionOptions {
     pub connect: Vec<String>,
     /// A Zenoh JSON5 config file to start from (our settings are applied over it).
     pub config_file: Option<PathBuf>,
+    /// A Zenoh JSON5 config's text, used instead of `config_file`: a node started over ssh is
+    /// given its config (credentials included) on its standard input, never as a file or an
+    /// argument there.
+    pub config_text: Option<String>,
     /// The link lease this session announces: the others drop it after this long without a
     /// word from it (`None`: the file's or Zenoh's default, 10 s). A partition shorter than the
     /// leases on both sides of a link loses nothing: TCP delivers what waited.
@@ -56,6 +60,7 @@ impl SessionOptions {
             listen: vec!["tcp/127.0.0.1:0".into()],
             connect,
             config_file: None,
+            config_text: None,
             lease: None,
         }
     }
@@ -67,6 +72,7 @@ impl SessionOptions {
             listen: Vec::new(),
             connect,
             config_file: None,
+            config_text: None,
             lease: None,
         }
     }
@@ -148,6 +154,13 @@ fn warn_if_readable(path: &Path) {
 /// Builds the Zenoh config of `options`.
 pub fn config(options: &SessionOptions) -> Result<Config, TransportError> {
     let mut config = match &options.config_file {
+        _ if options.config_text.is_some() => {
+            let text = options.config_text.as_deref().unwrap_or_default();
+            Config::from_json5(text).map_err(|e| TransportError::Config {
+                what: "the config given on standard input".into(),
+                reason: e.to_string(),
+            })?
+        }
         Some(path) => {
             warn_if_readable(path);
             Config::from_file(path).map_err(|e| TransportError::Config {

@@ -81,6 +81,7 @@ pub(crate) fn run_on_workers(
 ) -> Result<String> {
     let options = SessionOptions {
         config_file: pool.zenoh_config.clone(),
+        config_text: None,
         ..SessionOptions::client(pool.connect.clone())
     };
     let session = lida_transport::open(&options)?;

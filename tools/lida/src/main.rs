@@ -26,9 +26,18 @@ use lida_config::ConfigError;
 use std::io::IsTerminal;
 use std::process::ExitCode;
 
+/// The version and git revision of this build (`lida --version`): the launcher refuses a remote
+/// `lida` whose `--version` says otherwise.
+const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (",
+    env!("LIDA_GIT_REVISION"),
+    ")"
+);
+
 /// Sensorimotor learning in LIDA: a box-pushing robot that learns with a dynamic learning rate.
 #[derive(Parser, Debug)]
-#[command(name = "lida", version, about, long_about = None)]
+#[command(name = "lida", version = VERSION, about, long_about = None)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -18,11 +18,16 @@ pub struct NodeArgs {
     #[arg(long)]
     graph: Option<PathBuf>,
     /// Agent config (TOML).
-    #[arg(long)]
-    agent: PathBuf,
+    #[arg(long, required_unless_present = "run_stdin")]
+    agent: Option<PathBuf>,
     /// World config (TOML).
-    #[arg(long)]
-    world: PathBuf,
+    #[arg(long, required_unless_present = "run_stdin")]
+    world: Option<PathBuf>,
+    /// Read the run (agent, world, graph, Zenoh config) from the first line of standard input
+    /// instead of files, and exit when standard input ends: how `lida launch` starts a node on
+    /// another host over ssh (the line is `lida_node::shipped::ShippedRun` as JSON).
+    #[arg(long, conflicts_with_all = ["agent", "world", "graph", "zenoh_config"])]
+    run_stdin: bool,
     /// The run to join.
     #[arg(long)]
     run_id: String,
@@ -81,9 +86,72 @@ enum Session {
     Client,
 }
 
+/// Exit code of a node started with `--run-stdin` whose standard input ended: its ssh session
+/// closed.
+const SESSION_CLOSED: i32 = 4;
+
+/// The run a node is given: from files, or shipped on standard input.
+struct Given {
+    graph: std::sync::Arc<lida_graph::Graph>,
+    agent: lida_core::config::AgentConfig,
+    world: lida_core::config::WorldConfig,
+    zenoh_config: Option<String>,
+}
+
+impl Given {
+    fn from_files(args: &NodeArgs) -> Result<Self> {
+        let graph = lida_config::graph_or_default(args.graph.as_deref())?.config;
+        let (Some(agent), Some(world)) = (&args.agent, &args.world) else {
+            bail!("--agent and --world are needed without --run-stdin");
+        };
+        let (agent, world) = lida_config::load_pair(agent, world)?;
+        Ok(Self {
+            graph: std::sync::Arc::new(graph),
+            agent: agent.config,
+            world: world.config,
+            zenoh_config: None,
+        })
+    }
+
+    /// The first line of standard input; the rest is watched on a thread: its end (the ssh
+    /// session closed) ends the process.
+    fn from_stdin() -> Result<Self> {
+        use std::io::Read;
+        let mut line = String::new();
+        std::io::stdin()
+            .read_line(&mut line)
+            .context("reading the run from standard input")?;
+        let shipped = lida_node::shipped::ShippedRun::from_line(&line)?;
+        let graph = match &shipped.graph {
+            Some(files) => {
+                let dir = tempfile::tempdir().context("a folder for the shipped graph")?;
+                files.load(dir.path())?
+            }
+            None => lida_config::default_graph().config,
+        };
+        std::thread::spawn(|| {
+            let mut sink = [0u8; 256];
+            while std::io::stdin().read(&mut sink).is_ok_and(|n| n > 0) {}
+            tracing::error!("standard input ended (the ssh session closed): exiting");
+            std::process::exit(SESSION_CLOSED);
+        });
+        Ok(Self {
+            graph: std::sync::Arc::new(graph),
+            agent: shipped.agent,
+            world: shipped.world,
+            zenoh_config: shipped.zenoh_config,
+        })
+    }
+}
+
 /// Runs `lida node`.
 pub fn run(args: NodeArgs) -> Result<()> {
-    let graph = std::sync::Arc::new(lida_config::graph_or_default(args.graph.as_deref())?.config);
+    let given = if args.run_stdin {
+        Given::from_stdin()?
+    } else {
+        Given::from_files(&args)?
+    };
+    let graph = given.graph;
     let names = components(&graph, args.components.split(','), "")?;
     let shm_peers = components(
         &graph,
@@ -96,7 +164,6 @@ pub fn run(args: NodeArgs) -> Result<()> {
             args.run_id
         );
     }
-    let (agent, world) = lida_config::load_pair(&args.agent, &args.world)?;
     let connect = if args.connect.is_empty() {
         vec![DEFAULT_ENDPOINT.to_owned()]
     } else {
@@ -107,6 +174,7 @@ pub fn run(args: NodeArgs) -> Result<()> {
         Session::Client => SessionOptions::client(connect),
     };
     session.config_file = args.zenoh_config;
+    session.config_text = given.zenoh_config;
     session.lease = Some(std::time::Duration::from_secs_f64(args.peer_timeout));
     let wiring = lida_node::wiring::Wiring {
         graph,
@@ -117,8 +185,8 @@ pub fn run(args: NodeArgs) -> Result<()> {
     lida_node::process::run_process(
         &names,
         &args.run_id,
-        &agent.config,
-        &world.config,
+        &given.agent,
+        &given.world,
         &session,
         &wiring,
     )

@@ -48,6 +48,7 @@ pub fn run(args: WorkerArgs) -> Result<()> {
     keys::check_run_id(&name).context("--name")?;
     let options = SessionOptions {
         config_file: args.zenoh_config.clone(),
+        config_text: None,
         ..SessionOptions::client(args.connect.clone())
     };
     let session = lida_transport::open(&options)?;

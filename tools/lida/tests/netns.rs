@@ -12,6 +12,7 @@ mod common;
 
 use common::ip;
 
+use common::logins::Logins;
 use common::{root, run_id};
 use std::io::{BufRead, BufReader, Lines};
 use std::path::{Path, PathBuf};
@@ -239,51 +240,6 @@ impl Hosts {
 
 /// The environment on the launcher's host, every agent module on `agent-host`.
 const TWO_HOSTS: &str = "[[process]]\ncomponents = [\"environment\"]\n\n[[process]]\ncomponents = [\"sensory_memory\", \"pam\", \"csm\", \"attention\", \"global_workspace\", \"procedural_memory\", \"action_selection\", \"sms\"]\nhost = \"agent-host\"\n";
-
-/// The logins of a secure router: its dictionary and the two users' client configs, made from
-/// the shipped `examples/zenoh/*-client.json5` with fresh passwords, readable by their owner
-/// only.
-struct Logins {
-    users: PathBuf,
-    lida: PathBuf,
-    viewer: PathBuf,
-    /// User `lida` with a wrong password.
-    wrong: PathBuf,
-}
-
-impl Logins {
-    fn write(dir: &Path) -> Self {
-        use std::os::unix::fs::PermissionsExt;
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap()
-            .as_nanos();
-        let password = |user: &str| format!("{user}-{nanos:x}-{}", std::process::id());
-        let private = |name: &str, text: String| {
-            let path = dir.join(name);
-            std::fs::write(&path, text).unwrap();
-            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
-            path
-        };
-        let client = |template: &str, user: &str, pass: &str| {
-            let text =
-                std::fs::read_to_string(root().join("examples/zenoh").join(template)).unwrap();
-            let placeholder = format!("CHANGE-ME-{user}");
-            assert!(text.contains(&placeholder), "{template} has a placeholder");
-            text.replace(&placeholder, pass)
-        };
-        let (lida, viewer) = (password("lida"), password("viewer"));
-        Self {
-            users: private("users.txt", format!("lida:{lida}\nviewer:{viewer}\n")),
-            lida: private("lida.json5", client("lida-client.json5", "lida", &lida)),
-            viewer: private(
-                "viewer.json5",
-                client("viewer-client.json5", "viewer", &viewer),
-            ),
-            wrong: private("wrong.json5", client("lida-client.json5", "lida", "not-it")),
-        }
-    }
-}
 
 /// A test CA in `dir` (`ca.pem`) and the router's key and certificate for `address`, signed by
 /// it (`router-key.pem`, `router-cert.pem`), made with `openssl`.

@@ -1,10 +1,13 @@
 //! The launcher's child processes: the command lines of a node process and of the recorder
-//! (each carrying its share of the placement), starting them, and stopping them cleanly.
+//! (each carrying its share of the placement), starting them (on this host, or on another over
+//! ssh: `ssh.rs`), and stopping them cleanly.
 
+use super::ssh::SshHosts;
 use super::{LaunchError, LaunchOptions};
 use crate::frames::FramesMode;
 use lida_graph::ComponentKind;
 use std::process::{Child, Command, Stdio};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// How often [`Children::stop`] repeats its request while children are still up.
@@ -18,16 +21,44 @@ pub(super) struct Children {
     pub(super) recorder: Option<Child>,
     /// The Foxglove viewer (`lida view`).
     pub(super) viewer: Option<Child>,
-    /// How the local node processes were started (to start them again): the executable,
+    /// How the node processes were started (to start them again): the executable,
     /// their CPUs, and each one's components and arguments.
     pub(super) nodes: Option<NodeCommands>,
+    /// The ssh connections to the other hosts (closed when this is dropped, after the
+    /// children).
+    pub(super) ssh: Option<SshHosts>,
+    /// The threads copying each remote node's output here, by its components.
+    streams: Vec<(String, Vec<JoinHandle<()>>)>,
 }
 
-/// The command lines of the local node processes.
+/// The command lines of the node processes.
 pub(super) struct NodeCommands {
     pub(super) exe: std::path::PathBuf,
     pub(super) cpus: Option<Vec<usize>>,
+    /// Local ones: components and arguments.
     pub(super) commands: Vec<(String, Vec<String>)>,
+    /// Those started over ssh.
+    pub(super) remote: Vec<RemoteCommand>,
+}
+
+/// A node process started on another host over ssh.
+pub(super) struct RemoteCommand {
+    /// The host's name in the placement.
+    pub(super) host: String,
+    /// Its components, comma-separated.
+    pub(super) components: String,
+    /// Its `lida` arguments (no file paths: its run comes on its standard input).
+    pub(super) args: Vec<String>,
+}
+
+impl NodeCommands {
+    /// The host a node process of `components` was started on over ssh.
+    fn remote_host(&self, components: &str) -> Option<&str> {
+        self.remote
+            .iter()
+            .find(|r| r.components == components)
+            .map(|r| r.host.as_str())
+    }
 }
 
 impl Children {
@@ -37,11 +68,20 @@ impl Children {
         Some(status.to_string())
     }
 
-    /// The group whose process has exited, with its status.
+    /// The group whose process has exited, with its status (for one on another host: that
+    /// its ssh session ended, naming the host).
     pub(super) fn exited(&mut self) -> Option<(String, String)> {
         for (name, child) in &mut self.children {
             if let Ok(Some(status)) = child.try_wait() {
-                return Some((name.clone(), status.to_string()));
+                let status = match self.nodes.as_ref().and_then(|n| n.remote_host(name)) {
+                    Some(host) => {
+                        // What it said last, before the failure is reported.
+                        drain_streams(&mut self.streams, name);
+                        format!("its ssh session to host `{host}` ended: {status}")
+                    }
+                    None => status.to_string(),
+                };
+                return Some((name.clone(), status));
             }
         }
         None
@@ -56,7 +96,7 @@ impl Children {
         self.children.clear();
     }
 
-    /// Starts the local node processes again, as they were started first.
+    /// Starts the node processes again (here and over ssh), as they were started first.
     pub(super) fn respawn_nodes(&mut self) -> Result<(), LaunchError> {
         let Some(nodes) = &self.nodes else {
             return Ok(());
@@ -64,6 +104,12 @@ impl Children {
         for (components, args) in &nodes.commands {
             let child = spawn(&nodes.exe, args, nodes.cpus.as_deref())?;
             self.children.push((components.clone(), child));
+        }
+        for remote in &nodes.remote {
+            let Some(ssh) = &self.ssh else { break };
+            let (child, streams) = ssh.spawn(&remote.host, &remote.components, &remote.args)?;
+            self.children.push((remote.components.clone(), child));
+            self.streams.push((remote.components.clone(), streams));
         }
         Ok(())
     }
@@ -105,6 +151,18 @@ impl Children {
         self.children.clear();
         failures
     }
+}
+
+/// Waits a moment (at most 1 s) for the output threads of the remote node `name` to copy the
+/// rest of what it said.
+fn drain_streams(streams: &mut Vec<(String, Vec<JoinHandle<()>>)>, name: &str) {
+    let deadline = Instant::now() + Duration::from_secs(1);
+    for (_, threads) in streams.iter().filter(|(n, _)| n == name) {
+        while threads.iter().any(|t| !t.is_finished()) && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    streams.retain(|(n, threads)| n != name || threads.iter().any(|t| !t.is_finished()));
 }
 
 impl Drop for Children {
@@ -308,6 +366,30 @@ pub(super) fn node_args(
     if let Some(us) = spin_us {
         args.extend(["--spin-us".to_owned(), us.to_string()]);
     }
+    args
+}
+
+/// The arguments of node process `index` started over ssh: [`node_args`] without the files
+/// (agent, world, graph, Zenoh config), which it is given on its standard input instead.
+pub(super) fn remote_node_args(
+    options: &LaunchOptions,
+    index: usize,
+    run: &str,
+    endpoint: &str,
+    spin_us: Option<u64>,
+) -> Vec<String> {
+    let local = node_args(options, index, run, endpoint, "client", spin_us);
+    let files = ["--agent", "--world", "--graph", "--zenoh-config"];
+    let mut args = Vec::with_capacity(local.len());
+    let mut words = local.into_iter();
+    while let Some(word) = words.next() {
+        if files.contains(&word.as_str()) {
+            words.next();
+        } else {
+            args.push(word);
+        }
+    }
+    args.push("--run-stdin".into());
     args
 }
 

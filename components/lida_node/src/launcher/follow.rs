@@ -322,17 +322,17 @@ impl<'a> Follower<'a> {
         })
     }
 
-    /// The other hosts of the placement.
+    /// The other hosts of the placement whose nodes are started by hand (not over ssh).
     fn remote_hosts(&self) -> Vec<String> {
-        let mut hosts: Vec<String> = self
-            .options
-            .placement
+        let placement = &self.options.placement;
+        let mut hosts: Vec<String> = placement
             .processes
             .iter()
             .map(|p| p.host.clone())
-            .filter(|h| h != "local")
+            .filter(|h| h != "local" && placement.ssh_host(h).is_none())
             .collect();
         hosts.sort();
+        hosts.sort_unstable();
         hosts.dedup();
         hosts
     }
@@ -359,7 +359,15 @@ impl<'a> Follower<'a> {
             }
         }
         components.sort_by_key(|c| self.options.graph.names().position(|n| n == c));
+        let placement = &self.options.placement;
+        let mut hosts: Vec<&str> = components
+            .iter()
+            .filter_map(|c| placement.host_of(c))
+            .collect();
+        hosts.sort_unstable();
+        hosts.dedup();
         LaunchError::Unreachable {
+            hosts: hosts.join(", "),
             components: components.join(", "),
             seconds: self.options.peer_timeout.as_secs_f64(),
         }

@@ -21,9 +21,11 @@ mod follow;
 mod options;
 mod restart;
 mod sms;
+mod ssh;
 
 use children::{
-    Children, NodeCommands, finish_recorder, node_args, recorder_args, spawn, viewer_args,
+    Children, NodeCommands, RemoteCommand, finish_recorder, node_args, recorder_args,
+    remote_node_args, spawn, viewer_args,
 };
 pub use cpus::{CpuPlan, allowed_cpus};
 pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
@@ -33,6 +35,7 @@ pub use options::{
 };
 pub use restart::RestartOptions;
 use sms::read_sms_outputs;
+pub use ssh::SSH_COMMAND_VAR;
 
 /// What the launcher hears while it follows a run (raw payloads: decoded where handled).
 enum LaunchEvent {
@@ -79,6 +82,7 @@ fn open_router_leased(
         listen: vec![endpoint.to_owned()],
         connect: Vec::new(),
         config_file: None,
+        config_text: None,
         lease,
     };
     if let Some(endpoint) = listen {
@@ -370,20 +374,13 @@ fn start_children(
     let in_process = if options.in_process {
         Some(start_in_process(options, run, endpoint, spin_us)?)
     } else {
-        let mut commands = Vec::new();
-        for (index, group) in options.placement.processes.iter().enumerate() {
-            let args = node_args(options, index, run, endpoint, session_role, spin_us);
-            if group.host != "local" {
-                let command = format!("{} {}", options.exe.display(), args.join(" "));
-                println!("on host {}: {command}", group.host);
-                continue;
-            }
-            commands.push((group.components.join(","), args));
-        }
+        let (commands, remote) = node_commands(options, endpoint, session_role, spin_us);
+        children.ssh = ssh::connect(options, endpoint)?;
         children.nodes = Some(NodeCommands {
             exe: options.exe.clone(),
             cpus: cpus.nodes.clone(),
             commands,
+            remote,
         });
         children.respawn_nodes()?;
         None
@@ -397,6 +394,37 @@ fn start_children(
         children.children.push((instance.name.clone(), child));
     }
     Ok((children, in_process))
+}
+
+/// The node processes of the placement: the local ones' components and arguments, those
+/// started over ssh; the command of a process on a host without an ssh entry (or `manual`) is
+/// printed for someone to run there.
+fn node_commands(
+    options: &LaunchOptions,
+    endpoint: &str,
+    session_role: &str,
+    spin_us: Option<u64>,
+) -> (Vec<(String, Vec<String>)>, Vec<RemoteCommand>) {
+    let run = options.protocol.run_id.as_str();
+    let (mut local, mut remote) = (Vec::new(), Vec::new());
+    for (index, group) in options.placement.processes.iter().enumerate() {
+        let components = group.components.join(",");
+        if group.host == crate::placement::LOCAL_HOST {
+            let args = node_args(options, index, run, endpoint, session_role, spin_us);
+            local.push((components, args));
+        } else if options.placement.ssh_host(&group.host).is_some() {
+            remote.push(RemoteCommand {
+                host: group.host.clone(),
+                components,
+                args: remote_node_args(options, index, run, endpoint, spin_us),
+            });
+        } else {
+            let args = node_args(options, index, run, endpoint, session_role, spin_us);
+            let command = format!("{} {}", options.exe.display(), args.join(" "));
+            println!("on host {}: {command}", group.host);
+        }
+    }
+    (local, remote)
 }
 
 /// The stats every built-in node sent before exiting (in the channel by now, or soon), in the

@@ -128,11 +128,13 @@ pub enum LaunchError {
     /// Components on other hosts became unreachable for longer than the peer timeout (or
     /// died there).
     #[error(
-        "unreachable for more than the peer timeout ({seconds} s), or dead: {components} (their host's link to the router is down, or they exited)"
+        "unreachable for more than the peer timeout ({seconds} s), or dead: {components} on {hosts} (their host's link to the router is down, or they exited)"
     )]
     Unreachable {
         /// Which, comma-separated.
         components: String,
+        /// Their hosts, comma-separated.
+        hosts: String,
         /// The peer timeout.
         seconds: f64,
     },
@@ -157,6 +159,26 @@ pub enum LaunchError {
     /// Checkpoints could not be kept, or a restart is not possible for this launch.
     #[error("checkpoints: {0}")]
     Checkpoint(String),
+    /// A host of the placement could not be used over ssh.
+    #[error("host `{host}`: {reason}")]
+    Remote {
+        /// The host's name in the placement.
+        host: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A host runs another build of lida than the launcher.
+    #[error(
+        "host `{host}` runs {remote}, this launcher is {local}: install this build there (its `lida` in the host's entry)"
+    )]
+    VersionMismatch {
+        /// The host's name in the placement.
+        host: String,
+        /// What its `lida --version` said, and which binary.
+        remote: String,
+        /// What this launcher's `lida --version` says.
+        local: String,
+    },
     /// Interrupted (Ctrl-C); the children were stopped.
     #[error("interrupted; every component was stopped")]
     Interrupted,

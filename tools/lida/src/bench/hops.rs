@@ -51,6 +51,7 @@ pub fn ring(relays: usize, rounds: Rounds) -> Result<f64> {
         listen: vec![endpoint.clone()],
         connect: vec![],
         config_file: None,
+        config_text: None,
         lease: None,
     })?;
     let prefix = format!("bench/{}", crate::launch::fresh_run_id());

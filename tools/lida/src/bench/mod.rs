@@ -9,7 +9,8 @@
 //! nodes that never poll), the two-process cycle, the in-process cycle with and without recording, the
 //! ratios of cycle to raw hops, and the time from launch to the first cycle. Medians of
 //! alternating rounds; nothing is asserted. `--policies` measures the learning-rate policies
-//! instead (see [`policies`]), `--sweep` a local sweep, `--workers` a sweep on workers.
+//! instead (see [`policies`]), `--sweep` a local sweep, `--workers` a sweep on workers, `--ssh`
+//! the start-up of a launch over ssh ([`ssh`]).
 
 use crate::defaults;
 use crate::launch::CycleClock;
@@ -32,6 +33,7 @@ mod load;
 mod policies;
 mod recording;
 mod restart;
+mod ssh;
 mod sweep;
 mod view;
 mod workers;
@@ -75,6 +77,15 @@ pub struct BenchArgs {
     /// attached against without, and their ratio.
     #[arg(long)]
     view: bool,
+    /// Measure only the start-up of a launch over ssh: launch to first cycle with this
+    /// placement (its `[hosts.NAME] ssh` entries) against one on this host alone. Needs
+    /// `--listen` at an address the other hosts reach (`tools/bench/ssh_namespaces.sh` sets
+    /// it all up in two network namespaces).
+    #[arg(long, value_name = "PLACEMENT", requires = "listen")]
+    ssh: Option<std::path::PathBuf>,
+    /// With `--ssh`: where the launcher's embedded router listens (e.g. tcp/10.0.0.1:7447).
+    #[arg(long, requires = "ssh")]
+    listen: Option<String>,
     /// Internal: be a relay process of the Zenoh measurements (endpoint, input key, output key).
     #[arg(long, hide = true, num_args = 3)]
     relay: Option<Vec<String>>,
@@ -198,6 +209,13 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let result = restart::run(&agent, &world, &dir, args.rounds);
         let _ = std::fs::remove_dir_all(&dir);
         return result;
+    }
+    if let (Some(placement), Some(listen)) = (&args.ssh, &args.listen) {
+        let configs = defaults::Configs::default();
+        let agent = configs.resolve(&defaults::condition("dynamic"))?;
+        let world = configs.resolve(&defaults::world())?;
+        let options = lockstep_options(&agent, &world, 20)?;
+        return ssh::run(&options, placement, listen, args.rounds);
     }
     if args.view {
         let configs = defaults::Configs::default();

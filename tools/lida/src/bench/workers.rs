@@ -96,6 +96,7 @@ pub fn run(configs: &Configs, dir: &Path) -> Result<()> {
         listen: vec![endpoint.clone()],
         connect: Vec::new(),
         config_file: None,
+        config_text: None,
         lease: None,
     })?;
     let db = dir.join("workers.sqlite");

@@ -4,7 +4,9 @@
 
 #![allow(dead_code)]
 
+pub mod logins;
 pub mod results;
+pub mod sshnet;
 
 use std::path::PathBuf;
 use std::process::{Command, Output};

@@ -1,0 +1,340 @@
+//! Many machines from one command: `lida launch` on host A starts every agent module on host B
+//! itself, over ssh (`[hosts.agent-host] ssh = ...` in the placement), through a `zenohd` with
+//! logins on a third namespace (`common::sshnet`). The run equals `lida run`'s byte for byte;
+//! with `--restart` a SIGKILLed SMS on B is started again over ssh with the same result; a
+//! killed ssh session fails the launch naming the host; a `lida` of another build on B is
+//! refused before anything starts, and what a remote node says comes back prefixed
+//! `host/components`. No process's command line ever holds the Zenoh password, and no process
+//! of the run is left afterwards. Needs root, iproute2, `zenohd`, openssh-server and
+//! openssh-client (`.ci/run` installs them).
+
+mod common;
+
+use common::sshnet::SshNet;
+use common::{assert_no_orphans, root, run_id};
+use std::io::Read;
+use std::path::Path;
+use std::process::{Child, Command};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// The agent modules' process on B, as the launcher starts it.
+const AGENT: &str =
+    "sensory_memory,pam,csm,attention,global_workspace,procedural_memory,action_selection,sms";
+
+/// `lida run --json` with `protocol` and `--trace trace`: the report every placement must give.
+fn reference(protocol: &[&str], trace: &Path) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_lida"))
+        .args(["run", "--json", "--trace"])
+        .arg(trace)
+        .args(protocol)
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn strings(words: &[&str]) -> Vec<String> {
+    words.iter().map(|w| w.to_string()).collect()
+}
+
+/// Watches every process's command line until dropped: whether one ever held `secret`, and
+/// how many scans saw a node started over ssh (so the watch saw the run).
+struct ArgvWatch {
+    stop: Arc<AtomicBool>,
+    leaked: Arc<std::sync::Mutex<Vec<String>>>,
+    remote_seen: Arc<AtomicUsize>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl ArgvWatch {
+    fn start(secret: String) -> Self {
+        let stop = Arc::new(AtomicBool::new(false));
+        let leaked = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let remote_seen = Arc::new(AtomicUsize::new(0));
+        let (s, l, r) = (stop.clone(), leaked.clone(), remote_seen.clone());
+        let thread = std::thread::spawn(move || {
+            while !s.load(Ordering::Relaxed) {
+                for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+                    let Ok(raw) = std::fs::read(entry.path().join("cmdline")) else {
+                        continue;
+                    };
+                    let line = String::from_utf8_lossy(&raw).replace('\0', " ");
+                    if line.contains(&secret) {
+                        l.lock().unwrap().push(line.clone());
+                    }
+                    if line.contains("--run-stdin") {
+                        r.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        });
+        Self {
+            stop,
+            leaked,
+            remote_seen,
+            thread: Some(thread),
+        }
+    }
+
+    /// Stops watching; the command lines that held the secret, and the scans that saw a
+    /// remote node.
+    fn finish(mut self) -> (Vec<String>, usize) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            t.join().unwrap();
+        }
+        let leaked = self.leaked.lock().unwrap().clone();
+        (leaked, self.remote_seen.load(Ordering::Relaxed))
+    }
+}
+
+/// Waits up to `seconds` for `child` to exit (else kills it and fails); its status, standard
+/// output and error.
+fn finish(child: &mut Child, seconds: u64) -> (std::process::ExitStatus, String, String) {
+    let read = |mut from: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = from.read_to_string(&mut text);
+            text
+        })
+    };
+    let out = read(Box::new(child.stdout.take().unwrap()));
+    let err = read(Box::new(child.stderr.take().unwrap()));
+    let deadline = Instant::now() + Duration::from_secs(seconds);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "the launch did not end in {seconds} s: {}",
+                err.join().unwrap()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    (status, out.join().unwrap(), err.join().unwrap())
+}
+
+/// Waits until the trace at `path` has `lines` lines.
+fn wait_for_trace(path: &Path, lines: usize) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while std::fs::read_to_string(path).map_or(0, |t| t.lines().count()) < lines {
+        assert!(Instant::now() < deadline, "the run did not get that far");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The pid of the node process on B (its command line names the run and `--run-stdin`).
+fn remote_node(run: &str) -> u32 {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let found = common::processes_of(run).into_iter().find(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline"))
+                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("--run-stdin"))
+        });
+        if let Some(pid) = found {
+            return pid;
+        }
+        assert!(Instant::now() < deadline, "no node of {run} on host b");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn kill(pid: u32) {
+    let status = Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+#[test]
+fn one_launch_puts_the_agent_on_host_b_over_ssh_and_gives_lida_runs_trace() {
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "60"];
+    let mut net = SshNet::new();
+    let want = reference(&protocol, &net.file("want.jsonl"));
+    let run = run_id("ssh");
+    let placement = net.placement(Path::new(env!("CARGO_BIN_EXE_lida")));
+    let trace = net.file("got.jsonl");
+    let mut args = strings(&protocol);
+    args.extend(strings(&["--json", "--run-id", &run, "--placement"]));
+    args.push(placement.display().to_string());
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    let password = net.logins.lida_password.clone();
+    assert!(
+        std::fs::read_to_string(&net.logins.lida)
+            .unwrap()
+            .contains(&password)
+    );
+    let watch = ArgvWatch::start(password);
+    let launcher = net.launch(&args);
+    let (status, stdout, stderr) = finish(launcher, 120);
+    let (leaked, remote_seen) = watch.finish();
+    assert!(status.success(), "launcher: {status}: {stderr}");
+    let got: serde_json::Value =
+        serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    assert_eq!(got, want, "the agent on host b over ssh gives the same run");
+    assert_eq!(
+        std::fs::read(&trace).unwrap(),
+        std::fs::read(net.file("want.jsonl")).unwrap(),
+        "the trace of a run started over ssh"
+    );
+    assert!(
+        !stdout.contains("on host"),
+        "nothing to start by hand: {stdout}"
+    );
+    assert!(remote_seen > 0, "the watch never saw the node on host b");
+    assert_eq!(
+        leaked,
+        Vec::<String>::new(),
+        "the password on a command line"
+    );
+    // One shared connection: sshd accepted one login for the version check and the node.
+    let log = std::fs::read_to_string(net.file("sshd.log")).unwrap();
+    assert_eq!(log.matches("Accepted publickey").count(), 1, "{log}");
+    assert_no_orphans(&run);
+}
+
+#[test]
+fn a_sigkilled_sms_on_host_b_is_started_again_over_ssh_with_the_same_result() {
+    let protocol = ["--seed", "5", "--trials", "3", "--steps", "400"];
+    let mut net = SshNet::new();
+    let want = reference(&protocol, &net.file("want.jsonl"));
+    let run = run_id("sshre");
+    let placement = net.placement(Path::new(env!("CARGO_BIN_EXE_lida")));
+    let trace = net.file("got.jsonl");
+    let mut args = strings(&protocol);
+    args.extend(strings(&[
+        "--json",
+        "--run-id",
+        &run,
+        "--restart",
+        "--placement",
+    ]));
+    args.push(placement.display().to_string());
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    args.extend([
+        "--state-dir".into(),
+        net.file("state").display().to_string(),
+    ]);
+    net.launch(&args);
+    let index = net.children.len() - 1;
+    wait_for_trace(&trace, 150);
+    kill(remote_node(&run));
+    let (status, stdout, stderr) = finish(&mut net.children[index], 180);
+    assert!(status.success(), "launcher: {status}: {stderr}");
+    assert!(
+        stderr.contains("rewinding to the start of trial"),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains("waiting up to"),
+        "nobody starts anything by hand: {stderr}"
+    );
+    let got: serde_json::Value =
+        serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    assert_eq!(got, want, "the restarted run's report");
+    assert_eq!(
+        std::fs::read(&trace).unwrap(),
+        std::fs::read(net.file("want.jsonl")).unwrap(),
+        "the restarted run's trace"
+    );
+    assert_no_orphans(&run);
+}
+
+#[test]
+fn a_killed_ssh_session_fails_the_launch_naming_the_host() {
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "5000"];
+    let mut net = SshNet::new();
+    let run = run_id("sshcut");
+    let placement = net.placement(Path::new(env!("CARGO_BIN_EXE_lida")));
+    let trace = net.file("got.jsonl");
+    let mut args = strings(&protocol);
+    args.extend(strings(&[
+        "--run-id",
+        &run,
+        "--peer-timeout",
+        "20",
+        "--placement",
+    ]));
+    args.push(placement.display().to_string());
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    net.launch(&args);
+    let index = net.children.len() - 1;
+    wait_for_trace(&trace, 10);
+    let sessions = net.sshd_sessions();
+    assert!(!sessions.is_empty(), "no ssh session on host b");
+    for pid in sessions {
+        kill(pid);
+    }
+    // Within the peer timeout: the launcher hears of it from ssh, not from a lease.
+    let (status, _, stderr) = finish(&mut net.children[index], 20);
+    assert!(!status.success(), "the run went on without its agent");
+    assert!(stderr.contains("agent-host"), "the host is named: {stderr}");
+    assert_no_orphans(&run);
+}
+
+/// A `lida` in `dir` whose `--version` says `version` and which, asked for anything else,
+/// says so on its standard error and exits 3.
+fn fake(dir: &Path, name: &str, version: &str) -> std::path::PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let path = dir.join(name);
+    let script = format!(
+        "#!/bin/sh\nif [ \"$1\" = --version ]; then echo '{version}'; exit 0; fi\n\
+         echo \"not lida: $1 $2\" >&2\nexit 3\n"
+    );
+    std::fs::write(&path, script).unwrap();
+    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
+    path
+}
+
+#[test]
+fn a_lida_of_another_build_on_host_b_is_refused_and_a_remote_nodes_words_come_back() {
+    let mut net = SshNet::new();
+    let mine = Command::new(env!("CARGO_BIN_EXE_lida"))
+        .arg("--version")
+        .output()
+        .unwrap();
+    let mine = String::from_utf8(mine.stdout).unwrap().trim().to_owned();
+    assert!(mine.starts_with("lida ") && mine.contains('('), "{mine}");
+    let other = "lida 0.0.1 (0123456789ab)";
+    let run = run_id("sshold");
+    let placement = net.placement(&fake(net.dir.path(), "old-lida", other));
+    let args = [
+        strings(&["--run-id", &run, "--placement"]),
+        vec![placement.display().to_string()],
+    ]
+    .concat();
+    let (status, _, stderr) = finish(net.launch(&args), 60);
+    assert!(!status.success(), "a lida of another build was used");
+    assert!(
+        stderr.contains(other) && stderr.contains(&mine),
+        "both builds named: {stderr}"
+    );
+    assert!(stderr.contains("agent-host"), "{stderr}");
+    assert_no_orphans(&run);
+    // The same version, but not lida: what it says comes back, prefixed with host and components.
+    let run = run_id("sshfake");
+    let placement = net.placement(&fake(net.dir.path(), "fake-lida", &mine));
+    let args = [
+        strings(&["--run-id", &run, "--placement"]),
+        vec![placement.display().to_string()],
+    ]
+    .concat();
+    let (status, _, stderr) = finish(net.launch(&args), 60);
+    assert!(!status.success(), "a node that exited made no failure");
+    let said = format!("agent-host/{AGENT}: not lida: node {AGENT}");
+    assert!(stderr.contains(&said), "{said}: {stderr}");
+    assert!(
+        stderr.contains("ssh session to host `agent-host` ended"),
+        "{stderr}"
+    );
+    assert_no_orphans(&run);
+}
