@@ -82,6 +82,8 @@ enum Model {
     PearceHall([f64; 4], HashMap<Entry, f64>),
     DeltaBarDelta([f64; 4], HashMap<Entry, (f64, f64)>),
     Idbd(f64, f64, HashMap<Entry, (f64, f64)>),
+    /// α0, μ, τ; per entry (α, h, v).
+    Autostep([f64; 3], HashMap<Entry, (f64, f64, f64)>),
     Herzfeld {
         beta0: f64,
         sigma: f64,
@@ -148,6 +150,18 @@ impl Model {
                 let beta = l.exp();
                 *h = *h * f64::max(0.0, 1.0 - beta) + beta * d;
                 (beta, None)
+            }
+            Model::Autostep([alpha0, mu, tau], state) => {
+                // Mahmood et al. (2012), Table 1, with one-hot features (x = 1).
+                let (a, h, v) = state.entry(entry(u)).or_insert((*alpha0, 0.0, 0.0));
+                let g = d * *h;
+                *v = f64::max(g.abs(), *v + *a * (g.abs() - *v) / *tau);
+                if *v > 0.0 {
+                    *a *= (*mu * g / *v).exp();
+                }
+                *a /= f64::max(*a, 1.0);
+                *h = *h * (1.0 - *a) + *a * d;
+                (*a, None)
             }
             Model::Herzfeld {
                 beta0,
@@ -291,6 +305,20 @@ fn delta_bar_delta_follows_its_formula() {
 fn idbd_follows_its_formula() {
     let model = Model::Idbd(0.5, 0.01, HashMap::new());
     assert!(check("idbd", &trace("idbd", None, &[]), model) > 10);
+}
+
+#[test]
+fn autostep_follows_its_formula() {
+    let params = [("alpha0", 0.3), ("mu", 0.05), ("tau", 100.0)];
+    let model = Model::Autostep([0.3, 0.05, 100.0], HashMap::new());
+    assert!(check("autostep", &trace("autostep", None, &params), model) > 10);
+}
+
+#[test]
+fn the_alpha_bound_is_the_constant_one_in_the_tabular_sms() {
+    // One-hot features: ‖x‖² = 1 at every update, so α never leaves alpha0 = 1.
+    let updates = trace("alpha_bound", None, &[]);
+    assert_eq!(check("alpha_bound", &updates, Model::Constant(1.0)), 1);
 }
 
 #[test]

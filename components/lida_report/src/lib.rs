@@ -11,12 +11,16 @@
 //!   Figure 5 with IQM bands, performance profiles; PNG and SVG.
 //! - [`markdown`]: `report.md`. `report.json` holds the same numbers for programs.
 //! - [`synthetic`]: a database of any size, for `lida bench --report`.
+//! - [`lab`] (figures: [`lab_figures`]): the report of a `lida lab` database (`kind = lab`):
+//!   the settings chosen on the tuning seeds and their held-out scores.
 
 pub mod analysis;
 pub mod arena;
 pub mod chart;
 pub mod db;
 pub mod figures;
+pub mod lab;
+pub mod lab_figures;
 pub mod markdown;
 pub mod synthetic;
 
@@ -57,6 +61,9 @@ pub enum ReportError {
     /// A file could not be written.
     #[error("{0}: {1}")]
     Write(PathBuf, std::io::Error),
+    /// A lab database (`lida lab`) could not be read, or its task file no longer parses.
+    #[error("{0}: {1}")]
+    Lab(PathBuf, String),
 }
 
 impl ReportError {

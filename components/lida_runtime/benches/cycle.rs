@@ -214,6 +214,8 @@ fn policy_per_update<'a>(config: &LearningRateConfig, updates: &'a [RewardUpdate
                 visits: u.visits,
                 trial: u.trial,
                 step: u.step,
+                x: 1.0,
+                x_norm_sq: 1.0,
             };
             (index(&mut fsms, &u.fsm), ctx)
         })

@@ -130,6 +130,8 @@ impl Fsm {
             visits: history.visits,
             trial: t.trial,
             step: t.step,
+            x: 1.0,
+            x_norm_sq: 1.0,
         };
         let (policy, rate) = match self.policy.as_mut() {
             Some(p) => (

@@ -9,8 +9,9 @@ use rusqlite::{Connection, OptionalExtension, params};
 use std::collections::BTreeSet;
 use std::path::Path;
 
-/// The schema, created if missing (the columns `lida report` reads).
-const SCHEMA: &str = "
+/// The schema, created if missing (the columns `lida report` reads). `lida lab` writes the
+/// same tables (`lida_lab::db`).
+pub const SCHEMA: &str = "
 CREATE TABLE IF NOT EXISTS sweep(key TEXT PRIMARY KEY, value TEXT);
 CREATE TABLE IF NOT EXISTS cells(
     cell INTEGER PRIMARY KEY, label TEXT NOT NULL, agent TEXT NOT NULL, world TEXT NOT NULL,

@@ -5,6 +5,7 @@ mod bench;
 mod defaults;
 mod dispatch;
 mod experiment;
+mod lab;
 mod launch;
 mod node;
 mod policies;
@@ -44,6 +45,10 @@ enum Command {
     /// Run a sweep file's grid (agents × worlds × axis values × seeds) into
     /// DIR/results.sqlite, resuming where an earlier run of it stopped.
     Sweep(sweep::SweepArgs),
+    /// Run the SMS's learning-rate policies on a canonical task (Herzfeld's z-switching, a
+    /// drifting bandit, Sutton 1992's tracking): tuned on one set of seeds, reported on
+    /// another, into DIR/results.sqlite (read by `lida report DIR`).
+    Lab(lab::LabArgs),
     /// Serve sweep runs over Zenoh to `lida sweep FILE --connect E --workers`.
     Worker(worker::WorkerArgs),
     /// Start the whole graph as child processes over Zenoh (one per component by default),
@@ -91,6 +96,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Lab(args) => lab::run(args),
         Command::Worker(args) => worker::run(args),
         Command::Launch(args) => launch::run(args),
         Command::Node(args) => node::run(args),

@@ -37,6 +37,27 @@ pub fn run(args: ReportArgs) -> Result<()> {
         pairs: args.pairs,
     };
     let started = std::time::Instant::now();
+    // A `lida lab` database (its `sweep` table says `kind = lab`) has a report of its own.
+    let db = args.dir.join("results.sqlite");
+    let lab = if db.exists() {
+        lida_report::lab::read(&db)?
+    } else {
+        None
+    };
+    if let Some(runs) = lab {
+        let (analysis, markdown, figures) = lida_report::lab::report(&args.dir, &runs, &options)
+            .with_context(|| format!("reporting {}", args.dir.display()))?;
+        println!(
+            "lab `{}`: {} rows × {} conditions: wrote {} and {} figures in {:.2} s",
+            analysis.name,
+            analysis.rows.len(),
+            analysis.conditions.len(),
+            markdown.display(),
+            figures.len(),
+            started.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
     let report = lida_report::report(&args.dir, &options)
         .with_context(|| format!("reporting {}", args.dir.display()))?;
     let runs: usize = report.analysis.cells.iter().map(|c| c.runs).sum();

@@ -277,7 +277,7 @@ impl std::error::Error for Interrupted {}
 /// The first Ctrl-C (or SIGTERM) sets `stop`: no run starts after it, the ones in flight end
 /// and are written. A second one exits at once; the run being written is then rolled back by
 /// SQLite, so the database still holds whole runs only.
-fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>> {
+pub(crate) fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || {

@@ -1,7 +1,8 @@
 //! `delta_bar_delta`: a learning rate per entry that grows while the error keeps its sign and
 //! shrinks when it flips (Jacobs, *Increased rates of convergence through learning rate
-//! adaptation*, Neural Networks 1, 1988). The update uses β = b; afterwards, if δ·δ̄ > 0,
-//! b ← min(1, b + κ); if δ·δ̄ < 0, b ← (1 − φ)·b; then δ̄ ← (1 − θ)·δ + θ·δ̄.
+//! adaptation*, Neural Networks 1, 1988). The update uses β = b; afterwards, with g = δ·x the
+//! weight's gradient (δ in the tabular SMS, x = 1), if g·δ̄ > 0, b ← min(1, b + κ); if
+//! g·δ̄ < 0, b ← (1 − φ)·b; then δ̄ ← (1 − θ)·g + θ·δ̄.
 
 use super::{
     Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
@@ -14,8 +15,9 @@ use serde::{Deserialize, Serialize};
 /// The description of `delta_bar_delta`.
 pub const INFO: PolicyInfo = PolicyInfo {
     name: "delta_bar_delta",
-    rule: "per entry: β = b; then if δ·δ̄ > 0: b ← min(1, b + kappa), if δ·δ̄ < 0: b ← (1 − phi)·b; \
-           δ̄ ← (1 − theta)·δ + theta·δ̄; b starts at beta0, δ̄ at 0",
+    rule: "per entry: β = b; then with g = δ·x (x = 1 in the tabular SMS): if g·δ̄ > 0: \
+           b ← min(1, b + kappa), if g·δ̄ < 0: b ← (1 − phi)·b; δ̄ ← (1 − theta)·g + theta·δ̄; \
+           b starts at beta0, δ̄ at 0",
     source: "Jacobs, Increased rates of convergence through learning rate adaptation, \
              Neural Networks 1 (1988)",
     scoped: false,
@@ -98,7 +100,7 @@ impl LearningRatePolicy for DeltaBarDelta {
             .entries
             .get_or(ctx.entry, || DbdEntry { b: b0, trace: 0.0 });
         let beta = e.b;
-        let delta = ctx.delta;
+        let delta = ctx.delta * ctx.x;
         let agreement = delta * e.trace;
         if agreement > 0.0 {
             e.b = (e.b + self.kappa).min(1.0);
@@ -132,5 +134,17 @@ mod tests {
             &betas(p.as_mut(), &[(0, 1.0), (0, 1.0), (0, 1.0)]),
             &[0.98, 0.98, 1.0],
         );
+    }
+
+    #[test]
+    fn the_gradient_is_the_error_times_the_input() {
+        // θ = 0, so δ̄ is the last g = δ·x. δ = 1 with x = 1, then δ = 1 with x = −1: g = −1
+        // disagrees with δ̄ = 1 and b shrinks by φ, where the error alone kept its sign.
+        let mut p = build("delta_bar_delta", None, &[("theta", 0.0)]);
+        let mut c = ctx(0, 1.0, 0);
+        assert_eq!(p.rate(&c).unwrap().beta, 0.5);
+        c.x = -1.0;
+        assert_eq!(p.rate(&c).unwrap().beta, 0.5);
+        assert_eq!(p.rate(&c).unwrap().beta, 0.4);
     }
 }

@@ -1,7 +1,9 @@
 //! `idbd`: Incremental Delta-Bar-Delta with one-hot features, a log learning rate per entry
 //! adapted by meta-gradient descent (Sutton, *Adapting bias by gradient descent: an incremental
-//! version of delta-bar-delta*, AAAI 1992): L ← min(0, L + μ·δ·h), β = e^L; after the update
-//! h ← h·max(0, 1 − β) + β·δ.
+//! version of delta-bar-delta*, AAAI 1992): L ← min(0, L + μ·δ·x·h), β = e^L; after the update
+//! h ← h·max(0, 1 − β·x²) + β·δ·x, with x the weight's input (1 in the tabular SMS, where this
+//! is L ← min(0, L + μ·δ·h), h ← h·max(0, 1 − β) + β·δ). Sutton's L is not capped; the cap
+//! at 0 keeps β ≤ 1, as every policy's β must be.
 
 use super::{
     Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
@@ -14,8 +16,8 @@ use serde::{Deserialize, Serialize};
 /// The description of `idbd`.
 pub const INFO: PolicyInfo = PolicyInfo {
     name: "idbd",
-    rule: "per entry: L ← min(0, L + mu·δ·h), β = e^L; after the update h ← h·max(0, 1 − β) + β·δ; \
-           L starts at ln(beta0), h at 0",
+    rule: "per entry: L ← min(0, L + mu·δ·x·h), β = e^L; after the update \
+           h ← h·max(0, 1 − β·x²) + β·δ·x (x = 1 in the tabular SMS); L starts at ln(beta0), h at 0",
     source: "Sutton, Adapting bias by gradient descent: an incremental version of \
              delta-bar-delta, AAAI (1992)",
     scoped: false,
@@ -80,10 +82,10 @@ impl LearningRatePolicy for Idbd {
             log_beta: log_beta0,
             h: 0.0,
         });
-        let delta = ctx.delta;
-        e.log_beta = (e.log_beta + self.mu * delta * e.h).min(0.0);
+        let (delta, x) = (ctx.delta, ctx.x);
+        e.log_beta = (e.log_beta + self.mu * delta * x * e.h).min(0.0);
         let beta = e.log_beta.exp();
-        e.h = e.h * (1.0 - beta).max(0.0) + beta * delta;
+        e.h = e.h * (1.0 - beta * x * x).max(0.0) + beta * delta * x;
         Ok(Rate::with_fsm_memory(beta, ctx))
     }
 
@@ -107,5 +109,18 @@ mod tests {
         // δ = 3: L = ln 0.5 + 1.5 > 0 → 0, β = 1, h = 3; δ = −1: L = −1.5.
         let got = betas(p.as_mut(), &[(0, 2.0), (0, 3.0), (0, -1.0)]);
         assert_close(&got, &[0.5, 1.0, (-1.5_f64).exp()]);
+    }
+
+    #[test]
+    fn an_input_scales_the_gradient_and_the_trace() {
+        // Sutton's linear form with x = 2: β0 = 0.05, μ = 0.1. δ = 1: L = ln 0.05, β = 0.05,
+        // h = 0·(1 − 0.2) + 0.05·1·2 = 0.1. δ = −1: L = ln 0.05 + 0.1·(−1)·2·0.1 = ln 0.05 − 0.02.
+        let mut p = build("idbd", None, &[("beta0", 0.05), ("mu", 0.1)]);
+        let mut c = ctx(0, 1.0, 0);
+        c.x = 2.0;
+        assert_close(&[p.rate(&c).unwrap().beta], &[0.05]);
+        c.delta = -1.0;
+        let want = 0.05 * (-0.02_f64).exp();
+        assert!((p.rate(&c).unwrap().beta - want).abs() < 1e-15);
     }
 }

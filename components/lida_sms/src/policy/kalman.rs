@@ -1,6 +1,9 @@
 //! `kalman`: a scalar Kalman filter per entry, whose gain is the learning rate (Geist &
 //! Pietquin, *Kalman Temporal Differences*, JAIR 39, 2010; here with one-hot features, so one
-//! variance P per entry): P′ = P + q, β = P′/(P′ + r), P ← (1 − β)·P′.
+//! variance P per entry): P′ = P + q, β = P′/(P′ + r), P ← (1 − β)·P′. A weight with input x
+//! (a linear learner; x = 1 in the tabular SMS) has the diagonal filter of that weight alone:
+//! β = min(1, P′/(x²P′ + r)), P ← (1 − β·x²)·P′, so that w ← w + β·δ·x is the Kalman step
+//! (the cap, for |x| < 1, keeps β a rate in [0, 1]; with x = 1 it never binds).
 
 use super::{
     Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
@@ -13,7 +16,8 @@ use serde::{Deserialize, Serialize};
 /// The description of `kalman`.
 pub const INFO: PolicyInfo = PolicyInfo {
     name: "kalman",
-    rule: "per entry: P′ = P + q, β = P′/(P′ + r), P ← (1 − β)·P′; P starts at p0",
+    rule: "per entry: P′ = P + q, β = min(1, P′/(x²·P′ + r)), P ← (1 − β·x²)·P′ (x = 1 in the \
+           tabular SMS); P starts at p0",
     source: "Geist & Pietquin, Kalman Temporal Differences, JAIR 39 (2010)",
     scoped: false,
     params: &[
@@ -75,8 +79,9 @@ impl LearningRatePolicy for Kalman {
         let p0 = self.p0;
         let p = self.variance.get_or(ctx.entry, || p0);
         let predicted = *p + self.q;
-        let beta = predicted / (predicted + self.r);
-        *p = (1.0 - beta) * predicted;
+        let xx = ctx.x * ctx.x;
+        let beta = (predicted / (xx * predicted + self.r)).min(1.0);
+        *p = (1.0 - beta * xx) * predicted;
         Ok(Rate::with_fsm_memory(beta, ctx))
     }
 
@@ -99,5 +104,25 @@ mod tests {
             &betas(p.as_mut(), &[(3, 1.0), (3, 1.0)]),
             &[5.0 / 6.0, 11.0 / 17.0],
         );
+    }
+
+    #[test]
+    fn an_input_gives_the_diagonal_filter_of_its_weight() {
+        // x = 2, defaults: P′ = 1.01, β = 1.01/(4·1.01 + 1) = 101/504, P = (1 − 4β)·1.01.
+        let mut p = build("kalman", None, &[]);
+        let mut c = ctx(0, 1.0, 0);
+        c.x = 2.0;
+        let b1 = 101.0 / 504.0;
+        let p1 = (1.0 - 4.0 * b1) * 1.01;
+        let b2 = (p1 + 0.01) / (4.0 * (p1 + 0.01) + 1.0);
+        let got = [p.rate(&c).unwrap().beta, p.rate(&c).unwrap().beta];
+        assert!(
+            (got[0] - b1).abs() < 1e-15 && (got[1] - b2).abs() < 1e-15,
+            "{got:?}"
+        );
+        // x = 0.1 and P′ > r: the gain P′/(0.01·P′ + r) passes 1 and is capped.
+        let mut p = build("kalman", None, &[("p0", 5.0)]);
+        c.x = 0.1;
+        assert_eq!(p.rate(&c).unwrap().beta, 1.0);
     }
 }

@@ -7,9 +7,12 @@
 //! Its state serializes to JSON ([`LearningRatePolicy::snapshot`]), for checkpoints.
 //!
 //! Built in (see [`PolicyInfo`] of each, listed by `lida policies`): `constant`, `dynamic` (the
-//! paper's), `visit_count`, `kalman`, `pearce_hall`, `delta_bar_delta`, `idbd`, `herzfeld`.
+//! paper's), `visit_count`, `kalman`, `pearce_hall`, `delta_bar_delta`, `idbd`, `herzfeld`,
+//! `autostep`, `alpha_bound`.
 //! Open: `script` (a Rhai script's `fn beta(ctx)`) and `remote` (another process's reply).
 
+mod alpha_bound;
+mod autostep;
 mod constant;
 mod delta_bar_delta;
 mod dynamic;
@@ -24,6 +27,8 @@ mod script;
 mod script_context;
 mod visit_count;
 
+pub use alpha_bound::AlphaBound;
+pub use autostep::Autostep;
 pub use constant::Constant;
 pub use delta_bar_delta::DeltaBarDelta;
 pub use dynamic::{Dynamic, ScopedMemory};
@@ -78,6 +83,14 @@ pub struct UpdateContext<'a> {
     pub trial: u32,
     /// Step of the rewarded command.
     pub step: u32,
+    /// The input of the weight being updated: the update is w ← w + β·δ·x. 1 in the tabular
+    /// SMS (one-hot features: Q(x, m) is the weight of the one active feature), where every
+    /// rule reduces to its tabular form; a linear learner (`lida lab`'s tracking task) passes
+    /// each weight's own input.
+    pub x: f64,
+    /// ‖x‖², the squared norm of the whole input vector the weight's input belongs to (1 in
+    /// the tabular SMS), for rules that bound a step by it (the α-bound).
+    pub x_norm_sq: f64,
 }
 
 /// A policy's answer: β for this update, and the memory (n, s) β was computed from (what the
@@ -237,6 +250,8 @@ pub const BUILTINS: &[(&PolicyInfo, BuiltinFactory)] = &[
     (&delta_bar_delta::INFO, DeltaBarDelta::build),
     (&idbd::INFO, Idbd::build),
     (&herzfeld::INFO, Herzfeld::build),
+    (&autostep::INFO, Autostep::build),
+    (&alpha_bound::INFO, AlphaBound::build),
 ];
 
 /// The policies whose rule is not ours: a script's, a server's. Registered with the built-ins,
@@ -362,6 +377,8 @@ pub(crate) mod testing {
             visits,
             trial: 0,
             step: 0,
+            x: 1.0,
+            x_norm_sq: 1.0,
         }
     }
 

@@ -74,8 +74,18 @@ pub struct RemoteQuery {
     pub trial: u32,
     /// Step of the rewarded command.
     pub step: u32,
+    /// The weight's input (1 in the tabular SMS; see `UpdateContext::x`).
+    #[serde(default = "one")]
+    pub x: f64,
+    /// ‖x‖² of the example (1 in the tabular SMS).
+    #[serde(default = "one")]
+    pub x_norm_sq: f64,
     /// The config's params other than `timeout_ms`.
     pub params: BTreeMap<String, f64>,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// The reply: β, optionally the memory it came from, or the server's error.
@@ -157,6 +167,8 @@ impl Remote {
             visits: ctx.visits,
             trial: ctx.trial,
             step: ctx.step,
+            x: ctx.x,
+            x_norm_sq: ctx.x_norm_sq,
             params: self.params.clone(),
         }
     }

@@ -14,7 +14,7 @@ pub(super) struct ScriptContext {
     fsm: ImmutableString,
     command: ImmutableString,
     ints: [INT; 5],
-    floats: [FLOAT; 9],
+    floats: [FLOAT; 11],
     params: ScriptParams,
 }
 
@@ -23,7 +23,7 @@ pub(super) struct ScriptContext {
 pub(super) struct ScriptParams(pub(super) Arc<Map>);
 
 const INTS: [&str; 5] = ["state", "entry", "visits", "trial", "step"];
-const FLOATS: [&str; 9] = [
+const FLOATS: [&str; 11] = [
     "reward",
     "q_before",
     "max_next_q",
@@ -33,6 +33,8 @@ const FLOATS: [&str; 9] = [
     "s",
     "entry_n",
     "entry_s",
+    "x",
+    "x_norm_sq",
 ];
 
 impl ScriptContext {
@@ -63,6 +65,8 @@ impl ScriptContext {
                 ctx.fsm_memory.s as FLOAT,
                 ctx.entry_memory.n as FLOAT,
                 ctx.entry_memory.s as FLOAT,
+                ctx.x,
+                ctx.x_norm_sq,
             ],
             params: params.clone(),
         }

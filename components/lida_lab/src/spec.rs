@@ -1,0 +1,279 @@
+//! The task file as written (`lida lab TASK.toml`): the task and its conditions, the seeds of
+//! the two phases, the tuning budget, and one `[[policy]]` entry per policy with the grid of
+//! its parameters. Every entry keeps its byte span, so errors name the file's line.
+
+use crate::tasks::TaskSpec;
+use lida_config::ConfigError;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// A task file, parsed.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabSpec {
+    /// The experiment's name (the default output directory is `out/lab/<name>`).
+    pub name: String,
+    /// The task and its parameters: `[task] kind = "herzfeld" | "bandit" | "tracking"`.
+    pub task: TaskSpec,
+    /// Settings every policy tries on the tuning seeds (a policy without parameters: one).
+    pub budget: usize,
+    /// Seeds the settings are chosen on (Patterson et al. 2024: 0–29).
+    pub tune_seeds: Seeds,
+    /// Fresh seeds the chosen settings are reported on (30–59).
+    pub eval_seeds: Seeds,
+    /// Condition parameters a shared setting is chosen across (e.g. `["z"]`: one setting for
+    /// every z, chosen per value of the others). Empty: no shared choice.
+    #[serde(default)]
+    pub share: Vec<String>,
+    /// The policies.
+    #[serde(rename = "policy")]
+    pub policies: Vec<Spanned<PolicyEntry>>,
+}
+
+/// The seeds: a list, or `count` consecutive seeds from `from`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged, deny_unknown_fields)]
+pub enum Seeds {
+    /// `[0, 1, 2]`.
+    List(Vec<u64>),
+    /// `{ from = 0, count = 30 }`.
+    Range {
+        /// The first seed.
+        from: u64,
+        /// How many.
+        count: u64,
+    },
+}
+
+impl Seeds {
+    /// The seeds, in order.
+    pub fn list(&self) -> Vec<u64> {
+        match self {
+            Seeds::List(seeds) => seeds.clone(),
+            Seeds::Range { from, count } => (0..*count).map(|k| from + k).collect(),
+        }
+    }
+}
+
+/// One policy and the grid it is tuned over.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyEntry {
+    /// Its label in tables (default: the policy's name).
+    #[serde(default)]
+    pub label: Option<String>,
+    /// The registered policy (`constant`, `dynamic`, `script`, `remote`, ...).
+    pub policy: String,
+    /// `fsm` or `entry`, for the policies with a scoped memory.
+    #[serde(default)]
+    pub scope: Option<lida_core::config::Scope>,
+    /// Parameters held fixed.
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+    /// `policy = "script"`: the Rhai file, relative to the task file.
+    #[serde(default)]
+    pub script: Option<String>,
+    /// `policy = "script"`: the most operations one call may take.
+    #[serde(default)]
+    pub max_operations: Option<u64>,
+    /// The parameter whose sensitivity curve is drawn (default: the first of `grid`).
+    #[serde(default)]
+    pub main: Option<String>,
+    /// The tuned parameters and their values; the grid is their product.
+    #[serde(default)]
+    pub grid: BTreeMap<String, Values>,
+}
+
+impl PolicyEntry {
+    /// The label in tables.
+    pub fn label(&self) -> &str {
+        self.label.as_deref().unwrap_or(&self.policy)
+    }
+}
+
+/// A tuned parameter's values.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged, deny_unknown_fields)]
+pub enum Values {
+    /// The values themselves.
+    List(Vec<f64>),
+    /// `count` values spaced evenly in log₁₀ from `log[0]` to `log[1]`; without `count`, the
+    /// budget divided by the product of the other parameters' counts.
+    Log {
+        /// The first and last value (both > 0).
+        log: [f64; 2],
+        /// How many.
+        #[serde(default)]
+        count: Option<usize>,
+    },
+    /// `count` values spaced evenly from `linear[0]` to `linear[1]`.
+    Linear {
+        /// The first and last value.
+        linear: [f64; 2],
+        /// How many (as for `log`).
+        #[serde(default)]
+        count: Option<usize>,
+    },
+}
+
+impl Values {
+    /// How many values, if fixed by the entry itself.
+    pub fn count(&self) -> Option<usize> {
+        match self {
+            Values::List(v) => Some(v.len()),
+            Values::Log { count, .. } | Values::Linear { count, .. } => *count,
+        }
+    }
+
+    /// The values, `fill` of them where the entry leaves the count open.
+    pub fn values(&self, fill: usize) -> Vec<f64> {
+        let spaced = |n: usize, f: &dyn Fn(f64) -> f64| -> Vec<f64> {
+            if n <= 1 {
+                return vec![f(0.0)];
+            }
+            (0..n)
+                .map(|k| f(k as f64 / (n - 1) as f64))
+                .map(|v| if v == 0.0 { 0.0 } else { v })
+                .collect()
+        };
+        match self {
+            Values::List(v) => v.clone(),
+            Values::Log {
+                log: [lo, hi],
+                count,
+            } => {
+                let (a, b) = (lo.log10(), hi.log10());
+                let n = count.unwrap_or(fill);
+                let mut v = spaced(n, &|t| 10f64.powf(a + (b - a) * t));
+                // The ends exactly as written (10^log10(x) need not be x).
+                v[0] = *lo;
+                if n > 1 {
+                    v[n - 1] = *hi;
+                }
+                v
+            }
+            Values::Linear {
+                linear: [lo, hi],
+                count,
+            } => {
+                let n = count.unwrap_or(fill);
+                spaced(n, &|t| lo + (hi - lo) * t)
+            }
+        }
+    }
+}
+
+/// A task file read and parsed, with its text (stored in the results, and for error lines).
+#[derive(Clone, Debug)]
+pub struct LabFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// Its text.
+    pub text: String,
+    /// Its contents.
+    pub spec: LabSpec,
+}
+
+impl LabFile {
+    /// Reads and parses the task file at `path`.
+    pub fn read(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::file(path, format!("cannot read: {e}")))?;
+        Self::parse(path, text)
+    }
+
+    /// Parses `text`, the task file at `path`.
+    pub fn parse(path: &Path, text: String) -> Result<Self, ConfigError> {
+        let spec: LabSpec = toml::from_str(&text).map_err(|e| {
+            let (line, column) = e.span().map(|s| line_column(&text, s.start)).unzip();
+            ConfigError {
+                line,
+                column,
+                message: e.message().trim().to_owned(),
+                ..ConfigError::file(path, "")
+            }
+        })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            text,
+            spec,
+        })
+    }
+
+    /// The directory relative files are named from.
+    pub fn dir(&self) -> &Path {
+        self.path.parent().unwrap_or(Path::new(""))
+    }
+
+    /// An error at byte `offset`, about `field`.
+    pub fn error_at(&self, offset: usize, field: &str, message: impl Into<String>) -> ConfigError {
+        let (line, column) = line_column(&self.text, offset);
+        ConfigError {
+            line: Some(line),
+            column: Some(column),
+            field: Some(field.to_owned()),
+            message: message.into(),
+            ..ConfigError::file(&self.path, "")
+        }
+    }
+
+    /// An error about `field`, located at the first line that starts with `key`.
+    pub fn error_about(&self, key: &str, field: &str, message: impl Into<String>) -> ConfigError {
+        let offset = self
+            .text
+            .lines()
+            .scan(0, |at, line| {
+                let start = *at;
+                *at += line.len() + 1;
+                Some((start, line))
+            })
+            .find(|(_, line)| line.trim_start().starts_with(key))
+            .map_or(0, |(start, _)| start);
+        self.error_at(offset, field, message)
+    }
+}
+
+/// 1-based line and column of byte `offset` in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_and_linear_grids_space_their_values() {
+        let log = Values::Log {
+            log: [0.001, 1.0],
+            count: None,
+        };
+        let v = log.values(4);
+        assert_eq!(v.len(), 4);
+        assert_eq!((v[0], v[3]), (0.001, 1.0));
+        assert!(
+            (v[1] - 0.01).abs() < 1e-15 && (v[2] - 0.1).abs() < 1e-15,
+            "{v:?}"
+        );
+        let lin = Values::Linear {
+            linear: [0.0, 1.0],
+            count: Some(3),
+        };
+        assert_eq!(lin.values(99), [0.0, 0.5, 1.0]);
+        assert_eq!(Values::List(vec![2.0]).count(), Some(1));
+    }
+
+    #[test]
+    fn an_unknown_key_names_its_line() {
+        let text = "name = \"t\"\nbudget = 2\ntune_seeds = [0]\neval_seeds = [1]\n\
+                    task = { kind = \"herzfeld\" }\nbudgt = 3\n[[policy]]\npolicy = \"constant\"\n";
+        let e = LabFile::parse(Path::new("t.toml"), text.into()).unwrap_err();
+        assert_eq!(e.line, Some(6), "{e}");
+        assert!(e.message.contains("budgt"), "{e}");
+    }
+}
