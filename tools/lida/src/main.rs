@@ -17,6 +17,8 @@ mod bench;
 #[cfg(feature = "bus")]
 mod dispatch;
 #[cfg(feature = "bus")]
+mod lab;
+#[cfg(feature = "bus")]
 mod launch;
 #[cfg(feature = "bus")]
 mod node;
@@ -67,6 +69,11 @@ enum Command {
     /// Run a sweep file's grid (agents × worlds × axis values × seeds) into
     /// DIR/results.sqlite, resuming where an earlier run of it stopped.
     Sweep(sweep::SweepArgs),
+    #[cfg(feature = "bus")]
+    /// Run the SMS's learning-rate policies on a canonical task (Herzfeld's z-switching, a
+    /// drifting bandit, Sutton 1992's tracking): tuned on one set of seeds, reported on
+    /// another, into DIR/results.sqlite (read by `lida report DIR`).
+    Lab(lab::LabArgs),
     #[cfg(feature = "bus")]
     /// Serve sweep runs over Zenoh to `lida sweep FILE --connect E --workers`.
     Worker(worker::WorkerArgs),
@@ -125,6 +132,8 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Sweep(args) => sweep::run(args),
+        #[cfg(feature = "bus")]
+        Command::Lab(args) => lab::run(args),
         #[cfg(feature = "bus")]
         Command::Worker(args) => worker::run(args),
         #[cfg(feature = "bus")]
