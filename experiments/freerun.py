@@ -3,10 +3,11 @@
 OUT/results.sqlite with lida_sweep's schema, so `lida report OUT` makes the tables and figures.
 
 A mode is `lockstep`, `1x`, `4x`, `10x` (`--free-run` factor), optionally with `@<D>ms`: the
-run is then split over two network namespaces joined by a veth pair with `tc netem delay D ms`
-on both ends (one-way delay D, round trip 2D): the environment and the launcher's embedded
-router on the first, the eight agent modules on the second (examples/placements/two_hosts.toml).
-Needs root and iproute2; the namespaces are removed after each run, also on failure.
+run is then split over two network namespaces joined by a veth pair: the environment and the
+launcher's embedded router on the first, the eight agent modules on the second
+(examples/placements/two_hosts.toml), whose Zenoh session goes through delay_proxy.py (one-way
+delay D, round trip 2D; this kernel has no `netem`). Needs root and iproute2; the namespaces
+and every process are removed after each run, also on failure.
 
 Per run it keeps: each trial's box distance, displacement and the pusher's average reward
 (the launcher's table), the launcher's per-component "processed / missed" counts (in the run's
@@ -20,6 +21,7 @@ deleted). A run already in the database is skipped, so the script resumes.
 import argparse
 import json
 import os
+import random
 import re
 import sqlite3
 import subprocess
@@ -88,9 +90,11 @@ def ip(*args):
 
 
 def netns_launch(cmd, tag, delay_ms, workdir):
-    """Runs the launch `cmd` over two namespaces with netem delay; its standard output."""
+    """Runs the launch `cmd` over two namespaces, the agent host's traffic through
+    delay_proxy.py (one-way `delay_ms`); its standard output."""
     n = tag % 200 + 20
     a, b, va, vb = f"lfr{tag}a", f"lfr{tag}b", f"lfr{tag}va", f"lfr{tag}vb"
+    children = []
     try:
         ip("netns", "add", a)
         ip("netns", "add", b)
@@ -101,34 +105,44 @@ def netns_launch(cmd, tag, delay_ms, workdir):
             ip("-n", ns, "addr", "add", f"10.198.{n}.{host}/24", "dev", dev)
             ip("-n", ns, "link", "set", dev, "up")
             ip("-n", ns, "link", "set", "lo", "up")
-            if delay_ms > 0:
-                subprocess.run(["ip", "netns", "exec", ns, "tc", "qdisc", "add", "dev", dev,
-                                "root", "netem", "delay", f"{delay_ms}ms"], check=True)
+        router, proxy = f"10.198.{n}.1:7447", f"10.198.{n}.2:7448"
+        children.append(subprocess.Popen(
+            ["ip", "netns", "exec", b, sys.executable,
+             os.path.join(ROOT, "experiments", "delay_proxy.py"), "--listen", proxy,
+             "--to", router, "--delay-ms", str(delay_ms)],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True))
+        children[-1].stdout.readline()  # "listening"
         placement = os.path.join(workdir, "two_hosts.toml")
         with open(placement, "w") as f:
             f.write(TWO_HOSTS)
         full = ["ip", "netns", "exec", a, *cmd, "--placement", placement,
-                "--listen", f"tcp/10.198.{n}.1:7447"]
+                "--listen", f"tcp/{router}"]
         launcher = subprocess.Popen(full, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                                     text=True, cwd=ROOT)
-        remote, out = None, []
+        children.append(launcher)
+        out = []
         for line in launcher.stdout:
-            if remote is None and line.startswith("on host agent-host: "):
+            if line.startswith("on host agent-host: "):
+                if f"tcp/{router}" not in line:
+                    raise RuntimeError(f"no --connect tcp/{router} in: {line}")
                 words = line[len("on host agent-host: "):].split()
-                remote = subprocess.Popen(["ip", "netns", "exec", b, *words], cwd=ROOT,
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                words = [w.replace(f"tcp/{router}", f"tcp/{proxy}") for w in words]
+                children.append(subprocess.Popen(
+                    ["ip", "netns", "exec", b, *words], cwd=ROOT,
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
             else:
                 out.append(line)
         launcher.wait()
-        if remote is not None:
-            try:
-                remote.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                remote.kill()
         if launcher.returncode != 0:
             raise RuntimeError(f"launch exited {launcher.returncode}")
         return "".join(out)
     finally:
+        for child in children:
+            try:
+                child.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                child.kill()
+                child.wait()
         subprocess.run(["ip", "netns", "del", a], capture_output=True)
         subprocess.run(["ip", "netns", "del", b], capture_output=True)
 
@@ -157,7 +171,8 @@ def one_run(args, cell, agent, mode, seed, tag):
 
 def store(args, cell, seed, trials, stats, beta):
     total = sum(t[0] for t in trials)
-    metrics = {"free_run": {c: {"processed": p, "missed": m} for c, (p, m) in stats.items()}}
+    metrics = {"free_run": {c: {"processed": p, "missed": m} for c, (p, m) in stats.items()},
+               "load_average_1min": os.getloadavg()[0]}
     reward = sum(t[2] for t in trials) / len(trials)
     with LOCK, sqlite3.connect(args.db) as db:
         db.execute("INSERT INTO runs VALUES (?,?,?,?,?,?,?,?,?)",
@@ -205,6 +220,8 @@ def main():
                     cell = row[0]
                 done = {r[0] for r in db.execute("SELECT seed FROM runs WHERE cell = ?", (cell,))}
             tasks += [(cell, agent, mode, s) for s in seeds_of(args.seeds) if s not in done]
+    # Modes interleaved (fixed order): every mode meets the machine's load alike.
+    random.Random(0).shuffle(tasks)
     print(f"{len(tasks)} runs to do", flush=True)
     with ThreadPoolExecutor(args.parallel) as pool:
         futures = [pool.submit(one_run, args, *t, (os.getpid() * 7 + i) % 10000)

@@ -3,8 +3,10 @@
 # acts independently and asynchronously"); every other result here is lockstep. constant 0.5
 # and dynamic, paper arena, 10 trials × 500 steps, `lida launch` (nine processes):
 # - lockstep, and free-run at 10×, 4× and 1× real time (a step is 5, 12.5 and 50 ms);
-# - free-run over two network namespaces (environment | the eight agent modules) with
-#   `tc netem delay` 0, 5 and 20 ms on both veth ends (one-way delay; round trip twice that).
+# - free-run over two network namespaces (environment | the eight agent modules) with a delay
+#   of 0, 5 and 20 ms each way between them (round trip twice that). This machine's kernel has
+#   no `netem` qdisc, so the agent host's Zenoh session goes through experiments/delay_proxy.py,
+#   which holds every byte for the delay (the 0 ms cell measures the proxy itself).
 # Measures: steps missed per component, box distance, β per trial (experiments/freerun.py
 # writes OUT/results.sqlite; `lida report OUT` makes the tables and figures).
 #
