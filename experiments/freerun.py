@@ -9,6 +9,10 @@ launcher's embedded router on the first, the eight agent modules on the second
 delay D, round trip 2D; this kernel has no `netem`). Needs root and iproute2; the namespaces
 and every process are removed after each run, also on failure.
 
+Every launch uses nodes that never poll (`spin_us = 0`, examples/placements/quiet.toml, and the
+same in the two-host placement), so that launches side by side take little CPU: with the
+default polling, ten launches at once held the 2-core machine at a load of 34, 67% system time.
+
 Per run it keeps: each trial's box distance, displacement and the pusher's average reward
 (the launcher's table), the launcher's per-component "processed / missed" counts (in the run's
 `metrics` JSON under `free_run`), and each FSM's mean β per trial from the trace (which is then
@@ -46,7 +50,7 @@ CREATE TABLE IF NOT EXISTS trials(
     PRIMARY KEY(cell, seed, trial));
 """
 TWO_HOSTS = (
-    '[[process]]\ncomponents = ["environment"]\n\n[[process]]\ncomponents = ["sensory_memory", '
+    'spin_us = 0\n\n[[process]]\ncomponents = ["environment"]\n\n[[process]]\ncomponents = ["sensory_memory", '
     '"pam", "csm", "attention", "global_workspace", "procedural_memory", "action_selection", '
     '"sms"]\nhost = "agent-host"\n'
 )
@@ -156,6 +160,7 @@ def one_run(args, cell, agent, mode, seed, tag):
         if factor is not None:
             cmd += ["--free-run", str(factor)]
         if delay is None:
+            cmd += ["--placement", os.path.join(ROOT, "examples/placements/quiet.toml")]
             done = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
             if done.returncode != 0:
                 raise RuntimeError(f"{mode} seed {seed}: {done.stderr[-500:]}")
