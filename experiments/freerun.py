@@ -225,8 +225,10 @@ def main():
                     cell = row[0]
                 done = {r[0] for r in db.execute("SELECT seed FROM runs WHERE cell = ?", (cell,))}
             tasks += [(cell, agent, mode, s) for s in seeds_of(args.seeds) if s not in done]
-    # Modes interleaved (fixed order): every mode meets the machine's load alike.
-    random.Random(0).shuffle(tasks)
+    # Seed after seed, the modes of a seed in random (fixed) order: every mode meets the
+    # machine's load alike, and a run stopped early leaves every mode with the same seeds.
+    rng = random.Random(0)
+    tasks.sort(key=lambda t: (t[3], rng.random()))
     print(f"{len(tasks)} runs to do", flush=True)
     with ThreadPoolExecutor(args.parallel) as pool:
         futures = [pool.submit(one_run, args, *t, (os.getpid() * 7 + i) % 10000)
