@@ -59,6 +59,9 @@ pub struct CellStats {
     /// Per FSM: each run's mean β (the mean over its trials of the trial's mean β), their mean
     /// with its interval across runs. FSMs that never learned are absent.
     pub beta: BTreeMap<String, Estimate>,
+    /// Free-run launches: per component, the steps it missed (mean over runs, interval).
+    /// Empty for runs without them.
+    pub missed: BTreeMap<String, Estimate>,
 }
 
 /// A comparison of two cells on one metric.
@@ -147,7 +150,32 @@ fn cell_stats(cell: &Cell, config: &Bootstrap) -> Result<CellStats, ReportError>
         runs: cell.runs.len(),
         metrics,
         beta: beta_stats(cell, config)?,
+        missed: missed_stats(cell, config)?,
     })
+}
+
+/// Per component, the mean over runs of the steps it missed, with its interval.
+fn missed_stats(
+    cell: &Cell,
+    config: &Bootstrap,
+) -> Result<BTreeMap<String, Estimate>, ReportError> {
+    let components: std::collections::BTreeSet<&String> =
+        cell.runs.iter().flat_map(|r| r.missed.keys()).collect();
+    let mut out = BTreeMap::new();
+    for c in components {
+        let per_run: Vec<f64> = cell
+            .runs
+            .iter()
+            .filter_map(|r| r.missed.get(c).copied())
+            .collect();
+        let what = format!("steps missed by {c}");
+        let sample =
+            Sample::from_runs(per_run).map_err(|e| ReportError::stats(&cell.label, &what, e))?;
+        let e = interval_estimates(&sample, &[Statistic::Mean], config)
+            .map_err(|e| ReportError::stats(&cell.label, &what, e))?;
+        out.insert(c.clone(), e[0]);
+    }
+    Ok(out)
 }
 
 /// Per FSM, the mean over runs of each run's mean β, with its interval.
@@ -235,8 +263,11 @@ fn pair_stats(
     let improvement = probability_of_improvement_ci(&sx, &sy, config)
         .map_err(|e| ReportError::stats(&label, metric, e))?;
     let values = |s: &Sample| s.scores().collect::<Vec<f64>>();
-    let welch = welch_t_test(&values(&sx), &values(&sy))
-        .map_err(|e| ReportError::stats(&label, metric, e))?;
+    let (vx, vy) = (values(&sx), values(&sy));
+    let welch = match welch_t_test(&vx, &vy) {
+        Err(lida_stats::StatsError::Undefined { .. }) => constant_welch(&vx, &vy),
+        other => other.map_err(|e| ReportError::stats(&label, metric, e))?,
+    };
     Ok(PairStats {
         x: x.label.clone(),
         y: y.label.clone(),
@@ -245,6 +276,24 @@ fn pair_stats(
         welch,
         holm_p: f64::NAN,
     })
+}
+
+/// Welch's test where both samples are constant (a sweep's cells can be: a world where no box
+/// moves gives 0 in every run): equal values differ by nothing (t = 0, p = 1), different ones
+/// without any doubt (t = ±∞, p = 0).
+fn constant_welch(x: &[f64], y: &[f64]) -> WelchTest {
+    let d = x.first().copied().unwrap_or(0.0) - y.first().copied().unwrap_or(0.0);
+    let (t, p_value) = if d == 0.0 {
+        (0.0, 1.0)
+    } else {
+        (d.signum() * f64::INFINITY, 0.0)
+    };
+    WelchTest {
+        mean_difference: d,
+        t,
+        df: (x.len() + y.len()).saturating_sub(2) as f64,
+        p_value,
+    }
 }
 
 /// The paper's ordering on box distance, if the six paper conditions are all cells.

@@ -33,6 +33,9 @@ pub struct Run {
     pub trial_distance: Vec<f64>,
     /// Per trial: per FSM, the mean β of its updates.
     pub trial_beta: Vec<BTreeMap<String, f64>>,
+    /// A free-run launch's steps missed per component (`free_run.<component>.missed` of the
+    /// run's metrics JSON, written by experiments/freerun.py); empty for other runs.
+    pub missed: BTreeMap<String, f64>,
 }
 
 /// The run metrics every report covers, in order, as the `runs` table names them.
@@ -86,19 +89,34 @@ fn read_runs(db: &Connection) -> rusqlite::Result<BTreeMap<i64, Vec<Run>>> {
             metrics.insert(*name, value.unwrap_or(f64::NAN));
         }
         let report: Option<String> = row.get(2 + METRICS.len())?;
+        let report = report.and_then(|r| serde_json::from_str::<Value>(&r).ok());
         let reward_curve = report
-            .and_then(|r| serde_json::from_str::<Value>(&r).ok())
+            .as_ref()
             .and_then(|r| serde_json::from_value(r["tracked_reward_curve"].clone()).ok())
             .unwrap_or_default();
+        let missed = report.as_ref().map(missed_of).unwrap_or_default();
         out.entry(row.get(0)?).or_default().push(Run {
             seed: row.get(1)?,
             metrics,
             reward_curve,
             trial_distance: Vec::new(),
             trial_beta: Vec::new(),
+            missed,
         });
     }
     Ok(out)
+}
+
+/// `free_run.<component>.missed` of a run's metrics JSON.
+fn missed_of(report: &Value) -> BTreeMap<String, f64> {
+    report["free_run"]
+        .as_object()
+        .map(|o| {
+            o.iter()
+                .filter_map(|(c, v)| Some((c.clone(), v["missed"].as_f64()?)))
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 type Trials = BTreeMap<(i64, i64), (Vec<f64>, Vec<BTreeMap<String, f64>>)>;

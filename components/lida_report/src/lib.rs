@@ -10,6 +10,8 @@
 //! - [`figures`] (drawn by [`chart`]): metric against each axis, learning curves, β per FSM,
 //!   Figure 5 with IQM bands, performance profiles; PNG and SVG.
 //! - [`markdown`]: `report.md`. `report.json` holds the same numbers for programs.
+//! - [`signs`], [`signs_report`]: the sign measures of the errors in `DIR/traces/` (P(same),
+//!   r₁, pooled and within an entry, t's drift), `signs.md` and their figures.
 //! - [`synthetic`]: a database of any size, for `lida bench --report`.
 
 pub mod analysis;
@@ -18,6 +20,8 @@ pub mod chart;
 pub mod db;
 pub mod figures;
 pub mod markdown;
+pub mod signs;
+pub mod signs_report;
 pub mod synthetic;
 
 pub use analysis::{Analysis, Options};
@@ -57,6 +61,9 @@ pub enum ReportError {
     /// A file could not be written.
     #[error("{0}: {1}")]
     Write(PathBuf, std::io::Error),
+    /// A trace could not be read, or a line of it is not a trace line (`path:line: why`).
+    #[error("{0}: {1}")]
+    Trace(PathBuf, String),
 }
 
 impl ReportError {

@@ -38,6 +38,7 @@ pub fn render(analysis: &Analysis, figures: &[Written], options: &Options, dir: 
         md.push('\n');
     }
     beta_table(&mut md, analysis);
+    missed_table(&mut md, analysis);
     if !analysis.pairs.is_empty() {
         md.push_str("## Comparisons (box distance)\n\n| X | Y | P(X > Y) | Welch t | p | Holm p |\n|---|---|---|---|---|---|\n");
         for p in &analysis.pairs {
@@ -103,4 +104,30 @@ fn beta_table(md: &mut String, analysis: &Analysis) {
         }
         md.push('\n');
     }
+}
+
+/// The steps missed per component of every free-run cell, if any.
+fn missed_table(md: &mut String, analysis: &Analysis) {
+    let components: std::collections::BTreeSet<&String> = analysis
+        .cells
+        .iter()
+        .flat_map(|c| c.missed.keys())
+        .collect();
+    if components.is_empty() {
+        return;
+    }
+    md.push_str("## Steps missed per component (free-run launches; mean over runs)\n\n| cell |");
+    for c in &components {
+        let _ = write!(md, " {c} |");
+    }
+    md.push_str(&format!("\n|---|{}\n", "---|".repeat(components.len())));
+    for cell in &analysis.cells {
+        let _ = write!(md, "| {} |", cell.label);
+        for c in &components {
+            let value = cell.missed.get(*c).map_or_else(|| "–".to_owned(), est);
+            let _ = write!(md, " {value} |");
+        }
+        md.push('\n');
+    }
+    md.push('\n');
 }

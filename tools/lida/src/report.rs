@@ -1,5 +1,7 @@
 //! `lida report DIR`: the statistics, tables and figures of a sweep's `DIR/results.sqlite`
-//! (`lida_report`), written to `DIR/report.md`, `DIR/report.json` and `DIR/figures/`.
+//! (`lida_report`), written to `DIR/report.md`, `DIR/report.json` and `DIR/figures/`; and,
+//! where `DIR/traces/<group>/*.jsonl` exist, the sign measures of their errors in
+//! `DIR/signs.md`, `DIR/signs.json` and `DIR/figures/signs_*`.
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -31,6 +33,13 @@ fn parse_pair(text: &str) -> Result<(String, String), String> {
 
 /// Runs `lida report`.
 pub fn run(args: ReportArgs) -> Result<()> {
+    let traces = args.dir.join("traces");
+    if traces.is_dir() {
+        signs(&args)?;
+        if !args.dir.join("results.sqlite").exists() {
+            return Ok(());
+        }
+    }
     let options = lida_report::Options {
         resamples: args.resamples,
         seed: args.seed,
@@ -46,6 +55,24 @@ pub fn run(args: ReportArgs) -> Result<()> {
         report.markdown.display(),
         report.figures.len(),
         started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// The sign measures of `DIR/traces/`.
+fn signs(args: &ReportArgs) -> Result<()> {
+    let options = lida_report::Options {
+        resamples: args.resamples,
+        seed: args.seed,
+        pairs: Vec::new(),
+    };
+    let report = lida_report::signs_report::report(&args.dir, &options)
+        .with_context(|| format!("sign measures of {}", args.dir.join("traces").display()))?;
+    println!(
+        "{} groups of traces: wrote {} and {} figures",
+        report.groups.len(),
+        report.markdown.display(),
+        report.figures.len()
     );
     Ok(())
 }

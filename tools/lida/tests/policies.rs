@@ -3,7 +3,8 @@
 //! byte for byte (but the `policy` field), in process and launched; bad policy configs exit 2
 //! naming file:line and field; a script that misbehaves and a server that dies stop the run
 //! saying so; switches, declared and live, show in the trace where they took effect, and a
-//! recording with live switches verifies.
+//! recording with live switches verifies; the `consistency` rule's script gives the built-in's
+//! trace.
 
 mod common;
 
@@ -94,6 +95,29 @@ fn the_papers_rule_as_a_script_and_as_a_python_server_gives_the_builtin_trace() 
             .iter()
             .all(|p| p.3 == "remote")
     );
+}
+
+#[test]
+fn the_consistency_rule_as_a_script_gives_the_builtin_trace() {
+    // The held-out runs of experiments/consistency.toml use the script (any lida runs it);
+    // the built-in must be the same rule to the last bit.
+    let dir = tempfile::tempdir().unwrap();
+    let mut builtin = lida();
+    builtin.args(["run", "--agent", "agent_configs/consistency.toml"]);
+    let want = trace_without_policy(builtin, &PAPER, &dir.path().join("builtin.jsonl"));
+    assert_eq!(want.lines().count(), 5000, "10 × 500 updates");
+    let mut script = lida();
+    script.args(["run", "--agent", "agent_configs/consistency_script.toml"]);
+    let got = trace_without_policy(script, &PAPER, &dir.path().join("script.jsonl"));
+    assert!(
+        got == want,
+        "the script's trace differs from the built-in's"
+    );
+    let betas: Vec<f64> = policies(&dir.path().join("builtin.jsonl"))
+        .iter()
+        .map(|p| p.4)
+        .collect();
+    assert!(betas.iter().any(|b| *b < 0.5) && betas.iter().any(|b| *b > 0.5));
 }
 
 /// An agent file in `dir` that extends the paper's dynamic agent with `sms` (TOML lines).

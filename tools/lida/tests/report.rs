@@ -148,3 +148,135 @@ fn a_database_without_runs_is_a_clear_error() {
     assert_eq!(missing.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("results.sqlite"));
 }
+
+/// A trace line of FSM `fsm`, entry (`state`, forward), error `delta`.
+fn trace_line(fsm: &str, state: u64, delta: f64) -> String {
+    format!(
+        "{{\"trial\":0,\"step\":1,\"fsm\":\"{fsm}\",\"state\":{state},\"command\":\"forward\",\
+         \"reward\":0.0,\"delta\":{delta},\"beta\":0.5,\"n\":0,\"s\":0}}"
+    )
+}
+
+#[test]
+fn the_sign_measures_of_traces_are_the_hand_computed_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let group = dir.path().join("traces").join("g");
+    std::fs::create_dir_all(&group).unwrap();
+    // Run 1, pusher: signs + + − + (states 0 0 1 0): pooled pairs ++ +− −+: P(same) = 1/3;
+    // entry 0: + + +: 2 of 2 same; entry 1: one error, no pair. t: 1 2 1 0: drift 0/4 = 0.
+    // Run 2, pusher: + + + +, all state 0: P(same) = 1 pooled and in the entry; drift 4/4 = 1.
+    let runs = [
+        vec![(0, 1.0), (0, 2.0), (1, -1.0), (0, 0.5)],
+        vec![(0, 1.0), (0, 1.0), (0, 1.0), (0, 1.0)],
+    ];
+    for (i, run) in runs.iter().enumerate() {
+        let text: Vec<String> = run
+            .iter()
+            .map(|(s, d)| trace_line("pusher", *s, *d))
+            .collect();
+        std::fs::write(group.join(format!("seed_{i}.jsonl")), text.join("\n")).unwrap();
+    }
+    let out = lida()
+        .args(["report", dir.path().to_str().unwrap(), "--resamples", "500"])
+        .output()
+        .unwrap();
+    let said = ok(out, "lida report");
+    assert!(said.contains("1 groups of traces"), "{said}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("signs.json")).unwrap())
+            .unwrap();
+    let pusher = &json["g"]["pusher"];
+    let point = |k: &str| pusher[k]["point"].as_f64().unwrap();
+    assert!((point("p_same_pooled") - (1.0 / 3.0 + 1.0) / 2.0).abs() < 1e-12);
+    assert_eq!(point("p_same_entry"), 1.0);
+    assert_eq!(point("drift"), 0.5);
+    assert!(
+        pusher["r1_entry"].is_null(),
+        "constant signs have no correlation"
+    );
+    for figure in ["signs_lags_g", "signs_t_g"] {
+        let file = dir.path().join("figures").join(format!("{figure}.png"));
+        assert!(
+            std::fs::metadata(&file).is_ok_and(|m| m.len() > 1000),
+            "{file:?}"
+        );
+    }
+    // A line that is not a trace line is named with its file and line.
+    std::fs::write(group.join("seed_9.jsonl"), "{\"fsm\": 1}\n").unwrap();
+    let out = lida()
+        .args(["report", dir.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("seed_9.jsonl:1"), "{stderr}");
+}
+
+#[test]
+fn free_run_launches_get_a_table_of_steps_missed() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = Connection::open(dir.path().join("results.sqlite")).unwrap();
+    db.execute_batch(SCHEMA).unwrap();
+    db.execute(
+        "INSERT INTO cells VALUES (0, 'dynamic 1x', 'a.toml', 'w.toml', '{}', 'h')",
+        (),
+    )
+    .unwrap();
+    for (seed, missed) in [(0, 2), (1, 4)] {
+        let metrics =
+            format!("{{\"free_run\": {{\"sms\": {{\"processed\": 98, \"missed\": {missed}}}}}}}");
+        db.execute(
+            "INSERT INTO runs VALUES (0, ?1, 1, 100, 1.0, 1.0, 0.0, ?2, 0.1)",
+            (seed, metrics),
+        )
+        .unwrap();
+    }
+    drop(db);
+    let out = lida()
+        .args(["report", dir.path().to_str().unwrap(), "--resamples", "500"])
+        .output()
+        .unwrap();
+    ok(out, "lida report");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["cells"][0]["missed"]["sms"]["point"], 3.0);
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(md.contains("## Steps missed per component"), "{md}");
+    assert!(md.contains("| dynamic 1x | 3.0000 ["), "{md}");
+}
+
+#[test]
+fn cells_where_no_box_moves_are_reported_not_refused() {
+    // A world where nothing moves gives 0 m in every run: Welch's t is 0/0 there, and the
+    // report says p = 1 instead of failing.
+    let dir = tempfile::tempdir().unwrap();
+    let db = Connection::open(dir.path().join("results.sqlite")).unwrap();
+    db.execute_batch(SCHEMA).unwrap();
+    for cell in 0..2 {
+        db.execute(
+            "INSERT INTO cells VALUES (?1, ?2, 'a.toml', 'w.toml', '{}', 'h')",
+            (cell, format!("still_{cell}")),
+        )
+        .unwrap();
+        for seed in 0..3 {
+            db.execute(
+                "INSERT INTO runs VALUES (?1, ?2, 1, 100, 0.0, 0.0, 0.0, '{}', 0.1)",
+                (cell, seed),
+            )
+            .unwrap();
+        }
+    }
+    drop(db);
+    let out = lida()
+        .args(["report", dir.path().to_str().unwrap(), "--resamples", "200"])
+        .output()
+        .unwrap();
+    ok(out, "lida report");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap())
+            .unwrap();
+    let pair = &json["pairs"][0];
+    assert_eq!(pair["welch"]["p_value"], 1.0);
+    assert_eq!(pair["improvement"]["point"], 0.5);
+}

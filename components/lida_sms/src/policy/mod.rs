@@ -7,9 +7,11 @@
 //! Its state serializes to JSON ([`LearningRatePolicy::snapshot`]), for checkpoints.
 //!
 //! Built in (see [`PolicyInfo`] of each, listed by `lida policies`): `constant`, `dynamic` (the
-//! paper's), `visit_count`, `kalman`, `pearce_hall`, `delta_bar_delta`, `idbd`, `herzfeld`.
+//! paper's), `visit_count`, `kalman`, `pearce_hall`, `delta_bar_delta`, `idbd`, `herzfeld`,
+//! `consistency` (this project's, from the box task's errors).
 //! Open: `script` (a Rhai script's `fn beta(ctx)`) and `remote` (another process's reply).
 
+mod consistency;
 mod constant;
 mod delta_bar_delta;
 mod dynamic;
@@ -24,6 +26,7 @@ mod script;
 mod script_context;
 mod visit_count;
 
+pub use consistency::Consistency;
 pub use constant::Constant;
 pub use delta_bar_delta::DeltaBarDelta;
 pub use dynamic::{Dynamic, ScopedMemory};
@@ -237,6 +240,7 @@ pub const BUILTINS: &[(&PolicyInfo, BuiltinFactory)] = &[
     (&delta_bar_delta::INFO, DeltaBarDelta::build),
     (&idbd::INFO, Idbd::build),
     (&herzfeld::INFO, Herzfeld::build),
+    (&consistency::INFO, Consistency::build),
 ];
 
 /// The policies whose rule is not ours: a script's, a server's. Registered with the built-ins,
