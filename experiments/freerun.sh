@@ -25,7 +25,9 @@
 #   constant 0.5 over dynamic is kept.
 #
 # The runs take wall time, not CPU: 250 s per run at 1×, 62.5 s at 4×, 25 s at 10×.
-# What was run within the session is stated in docs/findings.md ("Asynchrony and delay").
+# What was run within the session is stated in docs/findings.md ("Asynchrony and delay"): not
+# the 30 seeds below but 2–5 per cell, 2 launches at a time under SCHED_IDLE (`chrt --idle 0`),
+# on a loaded machine; the commands below finish the plan (the script resumes).
 set -euo pipefail
 LIDA=${LIDA:?path to a lida binary}
 PARALLEL=${PARALLEL:-3}
