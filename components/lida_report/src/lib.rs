@@ -10,6 +10,8 @@
 //! - [`figures`] (drawn by [`chart`]): metric against each axis, learning curves, β per FSM,
 //!   Figure 5 with IQM bands, performance profiles; PNG and SVG.
 //! - [`markdown`]: `report.md`. `report.json` holds the same numbers for programs.
+//! - [`signs`], [`signs_report`]: the sign measures of the errors in `DIR/traces/` (P(same),
+//!   r₁, pooled and within an entry, t's drift), `signs.md` and their figures.
 //! - [`synthetic`]: a database of any size, for `lida bench --report`.
 //! - [`lab`] (figures: [`lab_figures`]): the report of a `lida lab` database (`kind = lab`):
 //!   the settings chosen on the tuning seeds and their held-out scores.
@@ -22,6 +24,8 @@ pub mod figures;
 pub mod lab;
 pub mod lab_figures;
 pub mod markdown;
+pub mod signs;
+pub mod signs_report;
 pub mod synthetic;
 
 pub use analysis::{Analysis, Options};
@@ -64,6 +68,9 @@ pub enum ReportError {
     /// A lab database (`lida lab`) could not be read, or its task file no longer parses.
     #[error("{0}: {1}")]
     Lab(PathBuf, String),
+    /// A trace could not be read, or a line of it is not a trace line (`path:line: why`).
+    #[error("{0}: {1}")]
+    Trace(PathBuf, String),
 }
 
 impl ReportError {

@@ -8,11 +8,12 @@
 //!
 //! Built in (see [`PolicyInfo`] of each, listed by `lida policies`): `constant`, `dynamic` (the
 //! paper's), `visit_count`, `kalman`, `pearce_hall`, `delta_bar_delta`, `idbd`, `herzfeld`,
-//! `autostep`, `alpha_bound`.
+//! `autostep`, `alpha_bound`, and `consistency` (this project's, from the box task's errors).
 //! Open: `script` (a Rhai script's `fn beta(ctx)`) and `remote` (another process's reply).
 
 mod alpha_bound;
 mod autostep;
+mod consistency;
 mod constant;
 mod delta_bar_delta;
 mod dynamic;
@@ -29,6 +30,7 @@ mod visit_count;
 
 pub use alpha_bound::AlphaBound;
 pub use autostep::Autostep;
+pub use consistency::Consistency;
 pub use constant::Constant;
 pub use delta_bar_delta::DeltaBarDelta;
 pub use dynamic::{Dynamic, ScopedMemory};
@@ -252,6 +254,7 @@ pub const BUILTINS: &[(&PolicyInfo, BuiltinFactory)] = &[
     (&herzfeld::INFO, Herzfeld::build),
     (&autostep::INFO, Autostep::build),
     (&alpha_bound::INFO, AlphaBound::build),
+    (&consistency::INFO, Consistency::build),
 ];
 
 /// The policies whose rule is not ours: a script's, a server's. Registered with the built-ins,
