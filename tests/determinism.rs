@@ -3,15 +3,16 @@
 
 mod common;
 
-use lida_core::RewardEvent;
+use lida_core::{RewardEvent, Stamp, Stamped};
 use lida_runtime::{Observer, Protocol, RunReport, run_in_process};
 
 #[derive(Default)]
 struct Trace(Vec<String>);
 
 impl Observer for Trace {
-    fn on_reward(&mut self, event: &RewardEvent) {
-        self.0.push(serde_json::to_string(event).unwrap());
+    fn on_reward(&mut self, stamp: &Stamp, event: &RewardEvent) {
+        let stamped = Stamped::new(stamp.clone(), event);
+        self.0.push(serde_json::to_string(&stamped).unwrap());
     }
 }
 

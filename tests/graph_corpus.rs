@@ -1,12 +1,24 @@
-//! The graph corpus: every file under tests/data/graphs is loaded as a graph. `valid-*` files
-//! must pass; each `invalid-*` file states in its header the field its error must name
-//! (`# expect-field:`), optionally the line (`# expect-line:`) and the "did you mean"
-//! suggestion (`# expect-suggestion:`, `-` for none). The shipped graphs must pass too.
+//! The graph corpus: every file under tests/data/graphs is loaded as a graph, and its params
+//! checked against the reference agent (as `lida run` does). `valid-*` files must pass; each
+//! `invalid-*` file states in its header the field its error must name (`# expect-field:`),
+//! optionally the line (`# expect-line:`) and the "did you mean" suggestion
+//! (`# expect-suggestion:`, `-` for none). The shipped graphs must pass too.
 
 mod common;
 
 use common::{header, root, toml_files};
-use lida_config::load_graph;
+use lida_config::{ConfigError, Loaded};
+use lida_graph::Graph;
+use std::path::Path;
+
+/// Loads the graph at `path` and checks its params as a run of the reference agent would.
+fn load_graph(path: &Path) -> Result<Loaded<Graph>, ConfigError> {
+    let graph = lida_config::load_graph(path)?;
+    let agent = lida_config::load_agent(root().join("agent_configs/reference.toml")).unwrap();
+    let world = lida_config::load_world(root().join("world_configs/paper_arena.toml")).unwrap();
+    lida_runtime::registry::check_params(&agent, &world.config, &graph)?;
+    Ok(graph)
+}
 
 #[test]
 fn every_corpus_graph_passes_or_fails_as_it_says() {
@@ -14,7 +26,7 @@ fn every_corpus_graph_passes_or_fails_as_it_says() {
     for path in toml_files(&root().join("tests/data/graphs")) {
         let text = std::fs::read_to_string(&path).unwrap();
         let name = path.file_name().unwrap().to_string_lossy().to_string();
-        let result = load_graph(&path);
+        let result = load_graph(path.as_path());
         if name.starts_with("valid-") {
             valid += 1;
             if let Err(e) = result {
@@ -67,7 +79,7 @@ fn the_shipped_graphs_are_valid() {
         "lida_cycle.toml and python_attention.toml"
     );
     for path in files {
-        if let Err(e) = load_graph(&path) {
+        if let Err(e) = load_graph(path.as_path()) {
             panic!("{}: {e}", path.display());
         }
     }

@@ -6,8 +6,8 @@
 mod common;
 
 use common::{condition, root};
-use lida_core::RewardEvent;
 use lida_core::config::WorldConfig;
+use lida_core::{RewardEvent, Stamp};
 use lida_runtime::{Observer, Protocol, RunReport, run_in_process};
 
 fn shipped_world(name: &str) -> WorldConfig {
@@ -20,7 +20,7 @@ fn run(agent: &str, world: &WorldConfig, seed: u64, trials: u32) -> (RunReport, 
     #[derive(Default)]
     struct Rewards(Vec<f64>);
     impl Observer for Rewards {
-        fn on_reward(&mut self, event: &RewardEvent) {
+        fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
             self.0.push(event.reward);
         }
     }

@@ -6,12 +6,11 @@
 
 mod common;
 
-use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, LearningRateConfig, Scope};
-use lida_core::{RewardEvent, RewardUpdate};
+use lida_core::{RewardEvent, RewardUpdate, Stamp};
 use lida_environment::World;
 use lida_runtime::run::run_with;
-use lida_runtime::{CognitiveCycle, Observer, Protocol, RunError, run_in_process};
+use lida_runtime::{BuildContext, Executor, Observer, Protocol, RunError, run_in_process};
 use lida_sms::policy::{PolicyFailure, PolicyProblem};
 use lida_sms::{LearningRatePolicy, PolicyRegistry, Rate, UpdateContext};
 use std::collections::HashMap;
@@ -20,7 +19,7 @@ use std::collections::HashMap;
 struct Collect(Vec<RewardUpdate>);
 
 impl Observer for Collect {
-    fn on_reward(&mut self, event: &RewardEvent) {
+    fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
         self.0.extend(event.update.clone());
     }
 }
@@ -330,11 +329,13 @@ fn a_beta_out_of_range_stops_the_run_with_an_error_naming_it() {
     let mut registry = PolicyRegistry::with_builtins();
     registry.register("broken", |_| Ok(Box::new(Broken { after: 40, seen: 0 })));
     let world = common::paper_world();
-    let modules = AgentModules::build_with(&agent("broken", None, &[]), &world, 1, &registry);
+    let agent = agent("broken", None, &[]);
+    let ctx = BuildContext::new(&agent, &world, 1, &registry).unwrap();
+    let graph = lida_config::default_graph().config;
     let mut w = World::new(&world).unwrap();
     let mut collect = Collect::default();
     let error = run_with(
-        CognitiveCycle::new(modules.unwrap()),
+        Executor::new(&graph, &ctx).unwrap(),
         &mut w,
         &protocol(),
         &mut collect,

@@ -4,7 +4,7 @@
 mod common;
 
 use lida_config::{AgentModules, layout_of};
-use lida_core::{BitSet, Component, Percept, Stamp};
+use lida_core::{BitSet, Component, Percept};
 
 struct Fixture {
     modules: AgentModules,
@@ -35,10 +35,7 @@ impl Fixture {
         for b in bits {
             nodes.set(self.layout.index_of(b).unwrap(), true);
         }
-        let situation = self.modules.csm.process(&Percept {
-            stamp: Stamp::default(),
-            nodes,
-        });
+        let situation = self.modules.csm.process(&Percept { nodes });
         let sms = &self.modules.sms;
         let fsm = &sms.fsms()[sms.fsm_index(fsm).unwrap()];
         let command = self.commands.iter().position(|c| c == command).unwrap();

@@ -28,12 +28,11 @@ fn rewards_follow_broadcasts_and_only_the_issuer_learns() {
     let mut bits = BitSet::EMPTY;
     bits.set(layout.bump(), true);
     let behaviour = Behaviour {
-        stamp: stamp(0),
         name: "push_box".into(),
         activation: 1.0,
     };
-    let broadcast = |step| Broadcast {
-        stamp: stamp(step),
+    let broadcast = |_step: u32| Broadcast {
+        codelet: "c".into(),
         content: Situation {
             nodes: bits,
             structures: BitSet::EMPTY,
@@ -46,10 +45,8 @@ fn rewards_follow_broadcasts_and_only_the_issuer_learns() {
         let b = broadcast(step);
         m.sms
             .process(SmsInput {
-                dorsal: &SensoryData {
-                    stamp: stamp(step),
-                    bits,
-                },
+                stamp: &stamp(step),
+                dorsal: &SensoryData { bits },
                 broadcast: with_broadcast.then_some(&b),
                 behaviour: Some(&behaviour),
             })
@@ -108,7 +105,7 @@ fn rewards_follow_broadcasts_and_only_the_issuer_learns() {
 struct Collect(Vec<RewardEvent>);
 
 impl Observer for Collect {
-    fn on_reward(&mut self, event: &RewardEvent) {
+    fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
         self.0.push(event.clone());
     }
 }

@@ -40,9 +40,11 @@ def forgery(genuine: dict) -> bytes:
     stamp["virtual_ns"] += 1
     cycle = {
         "stamp": stamp,
-        "broadcast": True,
-        "command": genuine.get("command"),
-        "reward": {"stamp": stamp, "fsm": 0, "reward": MARK, "update": None},
+        "body": {
+            "broadcast": True,
+            "command": genuine["body"].get("command"),
+            "reward": {"fsm": 0, "reward": MARK, "update": None},
+        },
     }
     return json.dumps(cycle).encode()
 

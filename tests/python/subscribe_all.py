@@ -13,19 +13,22 @@ import time
 
 import zenoh
 
-# port -> fields every message on it must carry (the serde field names of lida_core::messages)
-EXPECTED = {
-    "environment/frame": ["stamp", "bits", "ranges", "robot"],
-    "sensory_memory/data": ["stamp", "bits"],
-    "pam/percept": ["stamp", "nodes"],
-    "csm/situation": ["stamp", "body"],
-    "attention/coalition": ["stamp", "codelet", "content", "activation"],
-    "global_workspace/broadcast": ["stamp", "body"],
-    "procedural_memory/behaviours": ["stamp", "body"],
-    "action_selection/behaviour": ["stamp", "body"],
-    "sms/output": ["stamp", "broadcast", "command", "reward"],
-    "environment/trial": ["stamp", "metrics"],
+# Every data port carries {"stamp": .., "body": ..}. port -> fields its body must carry (the
+# serde field names of lida_core::messages); None: the body may be null (nothing to say).
+BODY = {
+    "environment/frame": ["bits", "ranges", "robot"],
+    "sensory_memory/data": ["bits"],
+    "pam/percept": ["nodes"],
+    "csm/situation": ["nodes", "structures"],
+    "attention/coalition": ["codelet", "content", "activation"],
+    "global_workspace/broadcast": ["codelet", "content", "activation"],
+    "procedural_memory/behaviours": [],
+    "action_selection/behaviour": ["name", "activation"],
+    "sms/output": ["broadcast", "command", "reward"],
 }
+# The trial end is no data port: its own fields.
+EXPECTED = {port: ["stamp", "body"] for port in BODY}
+EXPECTED["environment/trial"] = ["stamp", "metrics"]
 STAMP = ["run_id", "trial", "step", "virtual_ns", "closing"]
 
 
@@ -64,10 +67,17 @@ def main() -> int:
                 raise ValueError(f"missing {missing}")
             if stamp["run_id"] != run:
                 raise ValueError(f"run_id {stamp['run_id']}")
-            if port == "sms/output" and message["command"] is not None:
-                assert isinstance(message["command"]["command"], int)
-            if port == "global_workspace/broadcast" and message["body"] is not None:
-                assert isinstance(message["body"]["content"]["nodes"], int)
+            body = message.get("body")
+            if isinstance(body, dict):
+                missing = [f"body.{f}" for f in BODY.get(port, []) if f not in body]
+                if missing:
+                    raise ValueError(f"missing {missing}")
+            if port == "sms/output" and body["command"] is not None:
+                assert isinstance(body["command"]["command"], int)
+            if port == "global_workspace/broadcast" and body is not None:
+                assert isinstance(body["content"]["nodes"], int)
+            if port == "procedural_memory/behaviours":
+                assert isinstance(body, list)
         except Exception as e:  # noqa: BLE001 - every failure is reported
             with lock:
                 errors.append(f"{key}: {e}")

@@ -70,7 +70,7 @@ async def listen(uri, leave_after, channels, by_sub, counts, beta, summary):
                 elif topic == "/lida/tf":
                     summary["tf_last"] = [m.translation.x, m.translation.y]
             elif topic.startswith("/lida/fsm/"):
-                event = json.loads(payload)
+                event = json.loads(payload)["body"]  # {"stamp", "body": RewardEvent}
                 u = event.get("update")
                 if u is not None:
                     beta.append([u["trial"], u["step"], u["fsm"], u["beta"]])

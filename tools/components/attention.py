@@ -2,9 +2,10 @@
 
 It reimplements lida's built-in `attention` module from the documented messages alone
 (docs/components.md): for each situation the CSM publishes it brings the whole situation to
-the Global Workspace as one coalition, with activation
+the Global Workspace as one coalition named after its instance, with activation
     base_activation + structure_bonus * (number of structures in the situation)
-(paper section 2.4; the agent config's `[attention]` table).
+(paper section 2.4; the agent config's `[attention]` table). It is the paper's codelet: an
+`[attention]` that `requires` structures is the built-in kind's, not this one's.
 
 Started by `lida launch` / `lida run` for a graph that declares it (see
 agent_configs/graphs/python_attention.toml), with LIDA_RUN_ID, LIDA_ENDPOINT, LIDA_COMPONENT and
@@ -18,19 +19,17 @@ import threading
 
 import zenoh
 
-CODELET = "whole_situation"  # the codelet's name, carried by its coalitions
-
-
-def coalition(situation: dict, base: float, bonus: float) -> dict:
-    """The coalition for one `Stamped<Situation>` message: same stamp, whole content."""
+def coalition(situation: dict, codelet: str, base: float, bonus: float) -> dict:
+    """The coalition for one situation message: `{"stamp", "body"}` in, the same stamp out
+    over the coalition's body (whole content), named `codelet`."""
     content = situation["body"]
     structures = bin(content["structures"]).count("1")
-    return {
-        "stamp": situation["stamp"],
-        "codelet": CODELET,
+    body = {
+        "codelet": codelet,
         "content": content,
         "activation": base + bonus * float(structures),
     }
+    return {"stamp": situation["stamp"], "body": body}
 
 
 def open_session(endpoint: str) -> zenoh.Session:
@@ -61,7 +60,7 @@ def main() -> int:
         nonlocal processed
         try:
             message = json.loads(sample.payload.to_bytes())
-            out = coalition(message, base, bonus)
+            out = coalition(message, name, base, bonus)
         except (ValueError, KeyError, TypeError) as e:  # garbage on the bus: report, drop
             print(f"{name}: dropped a message on {sample.key_expr}: {e}", file=sys.stderr)
             return

@@ -78,7 +78,6 @@ impl Component for ProceduralMemory {
             .iter()
             .filter(|s| s.context.holds(content.nodes, content.structures))
             .map(|s| Behaviour {
-                stamp: broadcast.stamp.clone(),
                 name: s.behaviour.clone(),
                 activation: s.activation,
             })
@@ -130,8 +129,8 @@ impl Component for ActionSelection {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lida_core::Situation;
     use lida_core::config::{Condition, SchemeConfig};
-    use lida_core::{Situation, Stamp};
 
     #[test]
     fn schemes_match_context_and_selection_takes_the_most_active() {
@@ -151,7 +150,7 @@ mod tests {
         };
         let mut pm = ProceduralMemory::new(&config, &layout, &structures).unwrap();
         let mut broadcast = Broadcast {
-            stamp: Stamp::default(),
+            codelet: "c".into(),
             content: Situation::default(),
             activation: 1.0,
         };

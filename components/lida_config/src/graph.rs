@@ -3,7 +3,7 @@
 //! names (its schemas). Errors name the file, the line and the field, like agents'.
 
 use crate::error::ConfigError;
-use crate::{Loaded, SourceFile, locate, merge};
+use crate::{Loaded, SourceFile, graph_compose, locate};
 use lida_graph::{Graph, GraphDecl, PortType, Role};
 use std::path::{Path, PathBuf};
 
@@ -16,7 +16,7 @@ const DEFAULT_GRAPH_TEXT: &str = include_str!("../../../agent_configs/graphs/lid
 /// Loads, parses and checks a graph file.
 pub fn load_graph(path: impl AsRef<Path>) -> Result<Loaded<Graph>, ConfigError> {
     let path = path.as_ref().to_path_buf();
-    let source = merge::read(&path)?;
+    let source = crate::merge::read(&path)?;
     parse_graph(source)
 }
 
@@ -38,21 +38,33 @@ pub fn graph_or_default(path: Option<&Path>) -> Result<Loaded<Graph>, ConfigErro
     path.map_or_else(|| Ok(default_graph()), load_graph)
 }
 
-/// Parses and checks a graph from its text.
+/// Parses and checks a graph from its text, merged over the graphs it `extends`
+/// ([`crate::graph_compose`]).
 pub fn parse_graph(source: SourceFile) -> Result<Loaded<Graph>, ConfigError> {
-    let table = merge::parse(&source)?;
-    let sources = vec![source];
-    let decl: GraphDecl = serde_path_to_error::deserialize(toml::Value::Table(table))
-        .map_err(|e| locate::locate_serde(&sources, &e))?;
-    let dir = sources[0]
+    let dir = source
         .path
         .parent()
         .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-    let graph = Graph::resolve(&decl, &dir).map_err(|e| locate::locate_invalid(&sources, &e))?;
-    let loaded = Loaded {
-        config: graph,
-        sources,
+    let composed = graph_compose::compose(source)?;
+    let mut loaded = Loaded {
+        config: Graph::default(),
+        sources: composed.sources,
+        origins: composed.origins,
     };
+    let decl: GraphDecl = serde_path_to_error::deserialize(toml::Value::Table(composed.table))
+        .map_err(|e| {
+            let located = locate::locate_serde(&loaded.sources, &e);
+            match &located.field {
+                Some(field) if field.starts_with("component[") => {
+                    let invalid = lida_core::InvalidConfig::new(field, located.message.clone());
+                    let mut moved = loaded.locate(&invalid);
+                    moved.suggestion.clone_from(&located.suggestion);
+                    moved
+                }
+                _ => located,
+            }
+        })?;
+    loaded.config = Graph::resolve(&decl, &dir).map_err(|e| loaded.locate(&e))?;
     check_schemas(&loaded)?;
     Ok(loaded)
 }

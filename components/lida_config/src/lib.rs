@@ -21,6 +21,7 @@
 
 mod error;
 mod graph;
+pub mod graph_compose;
 mod locate;
 mod merge;
 mod modules;
@@ -33,7 +34,7 @@ pub use error::ConfigError;
 pub use graph::{
     DEFAULT_GRAPH, default_graph, external_schema, graph_or_default, load_graph, parse_graph,
 };
-pub use modules::{AgentModules, layout_of};
+pub use modules::{AgentModules, check_behaviour, layout_of};
 pub use overrides::Override;
 pub use placement::{
     LOCAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore, Transport,
@@ -61,12 +62,20 @@ pub struct Loaded<T> {
     pub config: T,
     /// The files, most derived first.
     pub sources: Vec<SourceFile>,
+    /// A composed graph's components: which file wrote each, as which of its own (empty for
+    /// other configs).
+    pub origins: graph_compose::Origins,
 }
 
 impl<T> Loaded<T> {
-    /// Turns a module's complaint about a field into an error located in the sources.
+    /// Turns a module's complaint about a field into an error located in the sources (for a
+    /// composed graph, in the file that wrote the component's field).
     pub fn locate(&self, invalid: &lida_core::InvalidConfig) -> ConfigError {
-        locate::locate_invalid(&self.sources, invalid)
+        if self.origins.is_empty() {
+            locate::locate_invalid(&self.sources, invalid)
+        } else {
+            graph_compose::locate(&self.sources, &self.origins, invalid)
+        }
     }
 
     /// The file named on the command line.
@@ -128,5 +137,9 @@ fn load<T: DeserializeOwned>(
     overrides::apply(&mut table, overrides, path)?;
     let config = serde_path_to_error::deserialize(toml::Value::Table(table))
         .map_err(|e| locate::locate_serde(&sources, &e))?;
-    Ok(Loaded { config, sources })
+    Ok(Loaded {
+        config,
+        sources,
+        origins: Vec::new(),
+    })
 }

@@ -98,6 +98,12 @@ fn find(text: &str, path: &[Segment]) -> Option<(usize, usize)> {
     best
 }
 
+/// Whether `text` writes the whole of `path`.
+pub(crate) fn has_path(text: &str, path: &str) -> bool {
+    let segs = segments(path);
+    find(text, &segs).is_some_and(|(depth, _)| depth == segs.len())
+}
+
 /// Builds the error for `path`, located in the source that holds the most of it.
 pub(crate) fn locate_path(sources: &[SourceFile], path: &str, message: String) -> ConfigError {
     let segs = segments(path);

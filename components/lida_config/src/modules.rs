@@ -30,6 +30,25 @@ pub struct AgentModules {
     pub sms: SensoryMotorSystem,
 }
 
+/// The SMS's behaviour is one a scheme of Procedural Memory instantiates.
+pub fn check_behaviour(
+    agent: &AgentConfig,
+    procedural_memory: &ProceduralMemory,
+) -> Result<(), InvalidConfig> {
+    if procedural_memory
+        .behaviours()
+        .any(|b| b == agent.sms.behaviour)
+    {
+        return Ok(());
+    }
+    Err(InvalidConfig::unknown(
+        "sms.behaviour",
+        "behaviour (no scheme of procedural_memory instantiates it)",
+        &agent.sms.behaviour,
+        procedural_memory.behaviours(),
+    ))
+}
+
 /// The bit layout a world's sensors give.
 pub fn layout_of(world: &WorldConfig) -> BitLayout {
     let names: Vec<&str> = world
@@ -69,17 +88,7 @@ impl AgentModules {
         let structures = csm.structure_names().to_vec();
         let procedural_memory =
             ProceduralMemory::new(&agent.procedural_memory, &layout, &structures)?;
-        if !procedural_memory
-            .behaviours()
-            .any(|b| b == agent.sms.behaviour)
-        {
-            return Err(InvalidConfig::unknown(
-                "sms.behaviour",
-                "behaviour (no scheme of procedural_memory instantiates it)",
-                &agent.sms.behaviour,
-                procedural_memory.behaviours(),
-            ));
-        }
+        check_behaviour(agent, &procedural_memory)?;
         Ok(Self {
             sensory_memory: SensoryMemory::new(),
             pam: Pam::new(&agent.perception, layout.len())?,

@@ -1,7 +1,9 @@
 //! The typed messages of one cognitive cycle, in the order they flow (see ARCHITECTURE.md).
 //!
-//! Every message is a serde struct carrying the [`Stamp`] of the sensory cycle it belongs to.
-//! The documented wire encoding is JSON with these field names; bit sets are unsigned integers
+//! Every message on a port is a [`Stamped`] body: `{"stamp": .., "body": ..}`, the [`Stamp`] of
+//! the sensory cycle it belongs to and a payload type of this file, which carries no stamp of
+//! its own (`null` where a component has nothing to say in a cycle). The documented wire
+//! encoding is JSON with these field names; bit sets are unsigned integers
 //! whose bit `i` is the `i`-th name of the run's [`crate::BitLayout`] (or of the agent's node
 //! and structure lists, for percepts and situations).
 
@@ -25,8 +27,6 @@ pub struct Pose2 {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensorFrame {
-    /// The sensory cycle.
-    pub stamp: Stamp,
     /// The sensor bits: NEAR/FAR per distance sensor, bump, stuck.
     pub bits: BitSet,
     /// Distance to the nearest hit per distance sensor, in metres (`None`: nothing in range).
@@ -44,8 +44,6 @@ pub struct SensorFrame {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SubstepFrame {
-    /// The cycle whose command is being applied.
-    pub stamp: Stamp,
     /// Physics substep within the step, from 0.
     pub substep: u32,
     /// The robot's pose.
@@ -58,8 +56,6 @@ pub struct SubstepFrame {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensoryData {
-    /// The sensory cycle.
-    pub stamp: Stamp,
     /// The current bits.
     pub bits: BitSet,
 }
@@ -68,8 +64,6 @@ pub struct SensoryData {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Percept {
-    /// The sensory cycle.
-    pub stamp: Stamp,
     /// Active PAM nodes.
     pub nodes: BitSet,
 }
@@ -89,8 +83,6 @@ pub struct Situation {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Coalition {
-    /// The sensory cycle.
-    pub stamp: Stamp,
     /// Name of the attention codelet that formed it.
     pub codelet: String,
     /// The content brought to consciousness.
@@ -103,8 +95,8 @@ pub struct Coalition {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Broadcast {
-    /// The sensory cycle.
-    pub stamp: Stamp,
+    /// The attention codelet whose coalition won.
+    pub codelet: String,
     /// The winning coalition's content.
     pub content: Situation,
     /// The winning coalition's activation.
@@ -115,8 +107,6 @@ pub struct Broadcast {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Behaviour {
-    /// The sensory cycle.
-    pub stamp: Stamp,
     /// The behaviour's name (the motor plan the SMS executes for it).
     pub name: String,
     /// Activation of the scheme that instantiated it.
@@ -127,8 +117,6 @@ pub struct Behaviour {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MotorCommand {
-    /// The sensory cycle the command answers.
-    pub stamp: Stamp,
     /// Index of the command in the world's command list.
     pub command: usize,
     /// Index (in priority order) of the FSM that issued it.
@@ -198,20 +186,20 @@ mod count {
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RewardEvent {
-    /// The cycle whose broadcast cued it.
-    pub stamp: Stamp,
     /// Index of the FSM in priority order.
     pub fsm: usize,
     /// The reward.
     pub reward: f64,
     /// The Q update, in the learned mode.
     pub update: Option<RewardUpdate>,
+    /// The attention codelet whose coalition won the broadcast that cued it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub codelet: Option<String>,
 }
 
-/// A stamped body, for messages whose payload carries no stamp of its own (the CSM's situation,
-/// the Global Workspace's broadcast-or-none, Procedural Memory's candidates, Action Selection's
-/// choice). In lockstep every component publishes exactly one message per cycle on each port,
-/// so "nothing" is an explicit `null` body, never a missing message.
+/// The one envelope of every message on a data port: the cycle's stamp and the payload. In
+/// lockstep every component publishes exactly one message per cycle on each port, so
+/// "nothing" is an explicit `null` body (`Stamped<Option<T>>`), never a missing message.
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Stamped<T> {
@@ -221,14 +209,30 @@ pub struct Stamped<T> {
     pub body: T,
 }
 
+impl<T> Stamped<T> {
+    /// `body` stamped with `stamp`.
+    pub fn new(stamp: Stamp, body: T) -> Self {
+        Self { stamp, body }
+    }
+
+    /// The same stamp over `f` of the body.
+    pub fn map<U>(self, f: impl FnOnce(T) -> U) -> Stamped<U> {
+        Stamped {
+            stamp: self.stamp,
+            body: f(self.body),
+        }
+    }
+}
+
 /// What the SMS did in one cycle (SMS → environment, and anyone listening).
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SmsCycle {
-    /// The sensory cycle.
-    pub stamp: Stamp,
     /// Whether a conscious broadcast reached the SMS in this cycle.
     pub broadcast: bool,
+    /// The attention codelet whose coalition won that broadcast.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub codelet: Option<String>,
     /// The motor command (none on a closing cycle or without a behaviour).
     pub command: Option<MotorCommand>,
     /// The reward the previous command earned, cued by this cycle's broadcast.

@@ -28,7 +28,7 @@ fn main() {
         for i in 0..steps {
             bits = bits
                 .wrapping_mul(31)
-                .wrapping_add(world.sense(stamp.clone()).bits.0);
+                .wrapping_add(world.sense(stamp.clone()).body.bits.0);
             world
                 .apply(pattern[i % pattern.len()])
                 .expect("valid command");
@@ -45,7 +45,7 @@ fn main() {
     for _ in 0..cycles {
         bits = bits
             .wrapping_mul(31)
-            .wrapping_add(world.sense(stamp.clone()).bits.0);
+            .wrapping_add(world.sense(stamp.clone()).body.bits.0);
     }
     println!(
         "sense alone: {:.2} us ({bits:x})",

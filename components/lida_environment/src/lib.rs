@@ -46,7 +46,7 @@ pub use regime::{RegimeSwitches, RegimeTrace};
 pub use timeline::SENSOR_NOISE;
 
 use lida_core::config::WorldConfig;
-use lida_core::{BitLayout, BitSet, Pose2, SensorFrame, Stamp};
+use lida_core::{BitLayout, BitSet, Pose2, SensorFrame, Stamp, Stamped};
 use rapier2d::prelude::Vector;
 
 use metrics::MetricsTracker;
@@ -223,7 +223,8 @@ impl World {
 
     /// Reads every sensor at the current state and records the pose in the stuck history.
     /// Does not step the physics (it first applies what changes at this step, if anything).
-    pub fn sense(&mut self, stamp: Stamp) -> SensorFrame {
+    /// The frame is stamped with `stamp`, the cycle it opens.
+    pub fn sense(&mut self, stamp: Stamp) -> Stamped<SensorFrame> {
         self.begin_step();
         let mut ranges = Vec::with_capacity(self.sensors.len());
         self.sensors.ranges(&self.scene, &mut ranges);
@@ -238,13 +239,13 @@ impl World {
         bits.set(self.layout.stuck(), self.stuck.push(robot));
         let flip = self.current.robot.sensing.flip_probability;
         self.timeline.flip(&mut bits, self.layout.len(), flip);
-        SensorFrame {
-            stamp,
+        let frame = SensorFrame {
             bits,
             ranges,
             robot,
             boxes: self.box_poses(),
-        }
+        };
+        Stamped::new(stamp, frame)
     }
 
     /// Runs one step (`time.substeps` physics steps) with motor command `command` and adds it
@@ -380,7 +381,7 @@ mod tests {
         let mut world = World::new(&paper()).unwrap();
         let layout = world.layout().clone();
         let front_near = ["front_r1.near", "front_l1.near"].map(|n| layout.index_of(n).unwrap());
-        let first = world.sense(Stamp::default());
+        let first = world.sense(Stamp::default()).body;
         // box_middle starts 0.105 m ahead of the rim: in the front NEAR zone.
         assert!(
             front_near.iter().all(|&b| first.bits.get(b)),
@@ -392,7 +393,7 @@ mod tests {
         let mut bump_at = None;
         for step in 0..150 {
             world.apply(0).unwrap();
-            let frame = world.sense(Stamp::default());
+            let frame = world.sense(Stamp::default()).body;
             if bump_at.is_none() && frame.bits.get(layout.bump()) {
                 bump_at = Some(step);
             }

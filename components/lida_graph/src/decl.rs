@@ -7,7 +7,7 @@
 //! name = "attention"
 //! kind = "external"
 //! command = ["python3", "../../tools/components/attention.py"]
-//! inputs.situation = { from = "csm/situation", type = "Stamped<Situation>", schema = "situation.json" }
+//! inputs.situation = { from = "csm/situation", type = "Situation", schema = "situation.json" }
 //! outputs.coalition = { type = "Coalition", schema = "coalition.json" }
 //! ```
 //!
@@ -51,6 +51,21 @@ pub struct ComponentDecl {
     /// An external's command line, run in the graph file's folder.
     #[serde(default)]
     pub command: Vec<String>,
+    /// A built-in instance's parameters: inline (`params = { ... }`, the fields of its kind's
+    /// section) or the name of a section of the agent file (`params = "stuck_attention"`).
+    /// Without them it takes the agent's section of its kind.
+    #[serde(default)]
+    pub params: Option<ParamsDecl>,
+}
+
+/// Where an instance's parameters come from.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum ParamsDecl {
+    /// A section of the agent file, by name.
+    Section(String),
+    /// The parameters themselves.
+    Inline(serde_json::Map<String, serde_json::Value>),
 }
 
 /// Where an input comes from.
@@ -59,6 +74,8 @@ pub struct ComponentDecl {
 pub enum InputDecl {
     /// A built-in's input: `"<component>/<port>"`.
     Wire(String),
+    /// A built-in's input that takes many sources: `["<component>/<port>", ...]`.
+    Many(Vec<String>),
     /// An external's input, with its type and schema.
     Declared(DeclaredInput),
 }

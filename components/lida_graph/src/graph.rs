@@ -2,7 +2,7 @@
 //! its inputs resolved to the outputs that feed them, and the message type of every port.
 //! [`Graph::resolve`] is the validation: what it returns is used without further checks.
 
-use crate::decl::{ComponentDecl, EXTERNAL, GraphDecl, InputDecl};
+use crate::decl::{ComponentDecl, EXTERNAL, GraphDecl, InputDecl, ParamsDecl};
 use crate::ports::{ComponentKind, Direction, MessageType};
 use lida_core::InvalidConfig;
 use std::collections::BTreeMap;
@@ -16,6 +16,11 @@ pub const REWIND: &str = "rewind";
 /// The `<component>` under which recorders once drew Foxglove's channels
 /// (`lida/<run>/foxglove/..`; they are `/lida/..` topics now): still no component's name.
 pub const FOXGLOVE: &str = "foxglove";
+
+/// The environment's name when a graph has none (normally unreachable: a graph has one).
+const ENVIRONMENT: &str = "environment";
+/// The learner's name when nothing is wired to the environment's motor input.
+const LEARNER: &str = "sms";
 
 /// Names a component may not take: they are keys of the runtime itself.
 pub const RESERVED_NAMES: &[&str] = &[CONTROL, "launcher", "recorder", "viewer", "alive", FOXGLOVE];
@@ -103,6 +108,18 @@ pub struct External {
     pub dir: PathBuf,
 }
 
+/// Where a built-in instance's parameters come from.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Params {
+    /// The agent's section of its kind (as a graph without `params` says).
+    #[default]
+    Kind,
+    /// Given in the graph (`params = { ... }`): the fields of its kind's section.
+    Inline(serde_json::Map<String, serde_json::Value>),
+    /// The agent file's section of this name (`params = "stuck_attention"`).
+    Section(String),
+}
+
 /// One component of a graph.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Instance {
@@ -110,6 +127,8 @@ pub struct Instance {
     pub name: String,
     /// Built-in or external.
     pub role: Role,
+    /// Its parameters (built-in modules only).
+    pub params: Params,
     /// Its inputs (a built-in's in its adapter's order).
     pub inputs: Vec<Input>,
     /// Its outputs.
@@ -132,7 +151,7 @@ impl Instance {
 }
 
 /// A resolved, valid graph.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Graph {
     /// What it is, in a sentence.
     pub description: Option<String>,
@@ -148,15 +167,12 @@ impl Graph {
         for (i, c) in decl.components.iter().enumerate() {
             check_name(decl, i)?;
             let instance = declare(c, i, dir)?;
-            let twice = instance.kind().is_some()
-                && instances
-                    .iter()
-                    .any(|j: &Instance| j.kind() == instance.kind());
-            if twice {
+            let owns_time = |j: &Instance| j.kind().is_some_and(ComponentKind::owns_time);
+            if owns_time(&instance) && instances.iter().any(owns_time) {
                 return Err(InvalidConfig::new(
                     format!("component[{i}].kind"),
                     format!(
-                        "a second `{}`: a graph holds each built-in kind at most once (its module is the agent's)",
+                        "a second `{}`: a graph has one environment, which owns time",
                         c.kind
                     ),
                 ));
@@ -189,6 +205,46 @@ impl Graph {
     /// The name of the instance of `kind`, or the kind's own name if the graph has none.
     pub fn name_of(&self, kind: ComponentKind) -> &str {
         self.of_kind(kind).map_or(kind.name(), |i| i.name.as_str())
+    }
+
+    /// The components competing in a fan-in (the attention codelets whose coalitions the
+    /// Global Workspace reads, in its order) when more than one does; none otherwise.
+    pub fn competitors(&self) -> Vec<String> {
+        self.instances
+            .iter()
+            .filter_map(|i| {
+                let kind = i.kind()?;
+                let fan_in = kind.inputs().find(|p| p.fan_in)?;
+                let sources: Vec<String> = i
+                    .inputs
+                    .iter()
+                    .filter(|input| input.port == fan_in.name)
+                    .map(|input| input.from.component.clone())
+                    .collect();
+                (sources.len() > 1).then_some(sources)
+            })
+            .next()
+            .unwrap_or_default()
+    }
+
+    /// The instance that owns time: it stamps every cycle and closes the loop.
+    pub fn environment(&self) -> Option<&Instance> {
+        self.instances
+            .iter()
+            .find(|i| i.kind().is_some_and(ComponentKind::owns_time))
+    }
+
+    /// The environment's instance name (`environment` if the graph has none).
+    pub fn environment_name(&self) -> &str {
+        self.environment().map_or(ENVIRONMENT, |i| i.name.as_str())
+    }
+
+    /// The name of the component wired to the environment's motor input (the SMS in the
+    /// paper's graph): the one whose output closes the cycle, learns and takes live
+    /// learning-rate switches (`sms` if nothing is wired there).
+    pub fn learner_name(&self) -> &str {
+        self.command_source()
+            .map_or(LEARNER, |p| p.component.as_str())
     }
 
     /// Every instance's name.
@@ -227,7 +283,7 @@ impl Graph {
     /// The output wired to the environment's motor-command input: the port whose messages
     /// carry each cycle's command and reward.
     pub fn command_source(&self) -> Option<&PortRef> {
-        let environment = self.of_kind(ComponentKind::Environment)?;
+        let environment = self.environment()?;
         Some(&environment.inputs.first()?.from)
     }
 
@@ -266,35 +322,87 @@ impl Graph {
             };
             for port in order {
                 let path = format!("component[{i}].inputs.{port}");
-                let (from, declared) = match &c.inputs[port] {
-                    InputDecl::Wire(from) => (from.as_str(), None),
-                    InputDecl::Declared(d) => (d.from.as_str(), Some(d)),
+                let declared = match &c.inputs[port] {
+                    InputDecl::Declared(d) => Some(d),
+                    _ => None,
                 };
-                let from = self.source(&path, from)?;
-                let message = self.expected_type(&self.instances[i], port, declared);
-                let found = self.output(&from).map(|o| o.message.clone());
-                if found.as_ref() != Some(&message) {
-                    return Err(InvalidConfig::new(
-                        path,
-                        format!(
-                            "type mismatch: `{from}` publishes {}, but `{}`'s input `{port}` takes {}",
-                            found.as_ref().map_or("nothing", PortType::name),
-                            c.name,
-                            message.name()
-                        ),
-                    ));
+                for (path, from) in self.sources_of(c, i, port, path)? {
+                    let from = self.source(&path, from)?;
+                    let message = self.expected_type(&self.instances[i], port, declared);
+                    let found = self.output(&from).map(|o| o.message.clone());
+                    if found.as_ref() != Some(&message) {
+                        return Err(InvalidConfig::new(
+                            path,
+                            format!(
+                                "type mismatch: `{from}` publishes {}, but `{}`'s input `{port}` takes {}",
+                                found.as_ref().map_or("nothing", PortType::name),
+                                c.name,
+                                message.name()
+                            ),
+                        ));
+                    }
+                    if inputs
+                        .iter()
+                        .any(|i: &Input| i.port == port && i.from == from)
+                    {
+                        return Err(InvalidConfig::new(
+                            path,
+                            format!("`{from}` is wired to `{}`'s input `{port}` twice", c.name),
+                        ));
+                    }
+                    let schema = declared.map(|d| d.schema.clone());
+                    inputs.push(Input {
+                        port: port.to_owned(),
+                        from,
+                        message,
+                        schema,
+                    });
                 }
-                let schema = declared.map(|d| d.schema.clone());
-                inputs.push(Input {
-                    port: port.to_owned(),
-                    from,
-                    message,
-                    schema,
-                });
             }
             self.instances[i].inputs = inputs;
         }
         Ok(())
+    }
+
+    /// The sources written for input `port` of component `c` (the `i`-th), each with the
+    /// path of its field: one, or a list for an input that takes many (fan-in).
+    fn sources_of<'d>(
+        &self,
+        c: &'d ComponentDecl,
+        i: usize,
+        port: &str,
+        path: String,
+    ) -> Result<Vec<(String, &'d str)>, InvalidConfig> {
+        match &c.inputs[port] {
+            InputDecl::Wire(from) => Ok(vec![(path, from.as_str())]),
+            InputDecl::Declared(d) => Ok(vec![(path, d.from.as_str())]),
+            InputDecl::Many(list) => {
+                let fan_in = self.instances[i]
+                    .kind()
+                    .and_then(|k| k.port(Direction::Input, port))
+                    .is_some_and(|spec| spec.fan_in);
+                if !fan_in {
+                    return Err(InvalidConfig::new(
+                        path,
+                        format!(
+                            "input `{port}` of `{}` takes one source: wire it as \"<component>/<port>\", not a list",
+                            c.name
+                        ),
+                    ));
+                }
+                if list.is_empty() {
+                    return Err(InvalidConfig::new(
+                        path,
+                        format!("input `{port}` of `{}` lists no source", c.name),
+                    ));
+                }
+                Ok(list
+                    .iter()
+                    .enumerate()
+                    .map(|(j, from)| (format!("{path}[{j}]"), from.as_str()))
+                    .collect())
+            }
+        }
     }
 
     fn expected_type(
@@ -347,7 +455,7 @@ impl Graph {
     }
 
     fn check_environment(&self) -> Result<(), InvalidConfig> {
-        if self.of_kind(ComponentKind::Environment).is_none() {
+        if self.environment().is_none() {
             return Err(InvalidConfig::new(
                 "component",
                 "the graph has no `environment`: it owns time and closes the loop",
@@ -386,7 +494,10 @@ impl Graph {
             2 => return None,
             _ => {}
         }
-        if self.instances[at].kind() == Some(ComponentKind::Environment) {
+        if self.instances[at]
+            .kind()
+            .is_some_and(ComponentKind::owns_time)
+        {
             state[at] = 2;
             return None;
         }
@@ -455,10 +566,7 @@ fn declare(c: &ComponentDecl, i: usize, dir: &std::path::Path) -> Result<Instanc
         return declare_external(c, i, dir);
     }
     let Some(kind) = ComponentKind::from_name(&c.kind) else {
-        let known = ComponentKind::ALL
-            .iter()
-            .map(|k| k.name())
-            .chain([EXTERNAL]);
+        let known = ComponentKind::names().chain([EXTERNAL]);
         return Err(InvalidConfig::unknown(
             format!("component[{i}].kind"),
             "component kind",
@@ -490,6 +598,17 @@ fn declare(c: &ComponentDecl, i: usize, dir: &std::path::Path) -> Result<Instanc
             "a built-in component's input is wired as \"<component>/<port>\"",
         ));
     }
+    let params = match &c.params {
+        None => Params::Kind,
+        Some(_) if kind.owns_time() => {
+            return Err(InvalidConfig::new(
+                format!("component[{i}].params"),
+                "the environment takes no `params`: it is built from the world file",
+            ));
+        }
+        Some(ParamsDecl::Inline(fields)) => Params::Inline(fields.clone()),
+        Some(ParamsDecl::Section(name)) => Params::Section(name.clone()),
+    };
     let outputs = kind
         .outputs()
         .map(|p| Output {
@@ -502,6 +621,7 @@ fn declare(c: &ComponentDecl, i: usize, dir: &std::path::Path) -> Result<Instanc
     Ok(Instance {
         name: c.name.clone(),
         role: Role::Builtin(kind),
+        params,
         inputs: Vec::new(),
         outputs,
     })
@@ -518,10 +638,16 @@ fn declare_external(
             "an external component needs the command that starts it, e.g. [\"python3\", \"my_component.py\"]",
         ));
     }
+    if c.params.is_some() {
+        return Err(InvalidConfig::new(
+            format!("component[{i}].params"),
+            "an external component takes no `params`: it reads LIDA_AGENT_JSON",
+        ));
+    }
     if let Some((port, _)) = c
         .inputs
         .iter()
-        .find(|(_, d)| matches!(d, InputDecl::Wire(_)))
+        .find(|(_, d)| matches!(d, InputDecl::Wire(_) | InputDecl::Many(_)))
     {
         return Err(InvalidConfig::new(
             format!("component[{i}].inputs.{port}"),
@@ -544,6 +670,7 @@ fn declare_external(
             command: c.command.clone(),
             dir: dir.to_owned(),
         }),
+        params: Params::Kind,
         inputs: Vec::new(),
         outputs,
     })

@@ -15,7 +15,8 @@ pub mod decl;
 pub mod graph;
 pub mod ports;
 mod render;
+mod write;
 
 pub use decl::{EXTERNAL, GraphDecl};
-pub use graph::{External, Graph, Input, Instance, Output, PortRef, PortType, Role};
+pub use graph::{External, Graph, Input, Instance, Output, Params, PortRef, PortType, Role};
 pub use ports::{ComponentKind, Direction, MessageType, PORTS, PortSpec};

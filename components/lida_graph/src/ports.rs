@@ -56,9 +56,20 @@ impl ComponentKind {
         }
     }
 
+    /// Every kind's name, in data-flow order.
+    pub fn names() -> impl Iterator<Item = &'static str> {
+        Self::ALL.into_iter().map(Self::name)
+    }
+
     /// The kind called `name`.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|c| c.name() == name)
+    }
+
+    /// Whether it owns time: the environment, which stamps every cycle and closes the loop
+    /// (executors drive it themselves; every other kind is a module of the registry).
+    pub fn owns_time(self) -> bool {
+        self == ComponentKind::Environment
     }
 
     /// Its input ports, in the order its adapter takes them.
@@ -83,29 +94,30 @@ impl ComponentKind {
     }
 }
 
-/// The type of the messages on a port: each is a serde struct of `lida_core` (or of the
-/// runtime, for trial ends, reports and stats) with a documented JSON encoding.
+/// The type of the messages on a port. Every message of the cycle is a
+/// `lida_core::Stamped<B>`, `{"stamp": .., "body": ..}`, whose body `B` is named by
+/// [`MessageType::body`]; trial ends, reports and stats live above the core.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MessageType {
-    /// `lida_core::SensorFrame`.
+    /// Body `lida_core::SensorFrame`.
     SensorFrame,
-    /// `lida_core::SubstepFrame`.
+    /// Body `lida_core::SubstepFrame`.
     SubstepFrame,
-    /// `lida_core::SensoryData`.
+    /// Body `lida_core::SensoryData`.
     SensoryData,
-    /// `lida_core::Percept`.
+    /// Body `lida_core::Percept`.
     Percept,
-    /// `Stamped<Situation>`.
+    /// Body `lida_core::Situation`.
     Situation,
-    /// `lida_core::Coalition`.
+    /// Body `Option<Coalition>` (`null`: the codelet has nothing to say this cycle).
     Coalition,
-    /// `Stamped<Option<Broadcast>>` (`null`: no broadcast this cycle).
+    /// Body `Option<Broadcast>` (`null`: no broadcast this cycle).
     Broadcast,
-    /// `Stamped<Vec<Behaviour>>`.
+    /// Body `Vec<Behaviour>`.
     Behaviours,
-    /// `Stamped<Option<Behaviour>>` (`null`: nothing selected).
+    /// Body `Option<Behaviour>` (`null`: nothing selected).
     Behaviour,
-    /// `lida_core::SmsCycle`.
+    /// Body `lida_core::SmsCycle`.
     SmsCycle,
     /// The end of a trial with its metrics (`lida_node::environment::TrialEnd`).
     TrialEnd,
@@ -140,16 +152,36 @@ impl MessageType {
             MessageType::SubstepFrame => "SubstepFrame",
             MessageType::SensoryData => "SensoryData",
             MessageType::Percept => "Percept",
-            MessageType::Situation => "Stamped<Situation>",
+            MessageType::Situation => "Situation",
             MessageType::Coalition => "Coalition",
-            MessageType::Broadcast => "Stamped<Option<Broadcast>>",
-            MessageType::Behaviours => "Stamped<Vec<Behaviour>>",
-            MessageType::Behaviour => "Stamped<Option<Behaviour>>",
+            MessageType::Broadcast => "Broadcast",
+            MessageType::Behaviours => "Behaviours",
+            MessageType::Behaviour => "Behaviour",
             MessageType::SmsCycle => "SmsCycle",
             MessageType::TrialEnd => "TrialEnd",
             MessageType::RunReport => "RunReport",
             MessageType::NodeStats => "NodeStats",
         }
+    }
+
+    /// The Rust type of the body of its `Stamped` envelope (`None` for trial ends, reports
+    /// and stats, which are no envelopes).
+    pub fn body(self) -> Option<&'static str> {
+        Some(match self {
+            MessageType::SensorFrame => "SensorFrame",
+            MessageType::SubstepFrame => "SubstepFrame",
+            MessageType::SensoryData => "SensoryData",
+            MessageType::Percept => "Percept",
+            MessageType::Situation => "Situation",
+            MessageType::Coalition => "Option<Coalition>",
+            MessageType::Broadcast => "Option<Broadcast>",
+            MessageType::Behaviours => "Vec<Behaviour>",
+            MessageType::Behaviour => "Option<Behaviour>",
+            MessageType::SmsCycle => "SmsCycle",
+            MessageType::TrialEnd | MessageType::RunReport | MessageType::NodeStats => {
+                return None;
+            }
+        })
     }
 
     /// The type called `name`.
@@ -167,16 +199,16 @@ impl MessageType {
         };
         use schemars::schema_for;
         let schema = match self {
-            MessageType::SensorFrame => schema_for!(SensorFrame),
-            MessageType::SubstepFrame => schema_for!(SubstepFrame),
-            MessageType::SensoryData => schema_for!(SensoryData),
-            MessageType::Percept => schema_for!(Percept),
+            MessageType::SensorFrame => schema_for!(Stamped<SensorFrame>),
+            MessageType::SubstepFrame => schema_for!(Stamped<SubstepFrame>),
+            MessageType::SensoryData => schema_for!(Stamped<SensoryData>),
+            MessageType::Percept => schema_for!(Stamped<Percept>),
             MessageType::Situation => schema_for!(Stamped<Situation>),
-            MessageType::Coalition => schema_for!(Coalition),
+            MessageType::Coalition => schema_for!(Stamped<Option<Coalition>>),
             MessageType::Broadcast => schema_for!(Stamped<Option<Broadcast>>),
             MessageType::Behaviours => schema_for!(Stamped<Vec<Behaviour>>),
             MessageType::Behaviour => schema_for!(Stamped<Option<Behaviour>>),
-            MessageType::SmsCycle => schema_for!(SmsCycle),
+            MessageType::SmsCycle => schema_for!(Stamped<SmsCycle>),
             MessageType::TrialEnd | MessageType::RunReport | MessageType::NodeStats => {
                 return None;
             }
@@ -221,11 +253,14 @@ pub struct PortSpec {
     /// Whether it is part of the lockstep cycle: one message per cycle (`false`: trial ends,
     /// reports, substep frames).
     pub per_cycle: bool,
+    /// An input that takes many sources (fan-in): a list of outputs in the graph, one message
+    /// from each per cycle, in the list's order.
+    pub fan_in: bool,
 }
 
 /// Defines one constant per port and [`PORTS`], the table of them all, from one row each.
 macro_rules! ports {
-    ($($konst:ident: $kind:ident $dir:ident $name:literal $ty:ident $per_cycle:literal $doc:literal;)*) => {
+    ($($konst:ident: $kind:ident $dir:ident $name:literal $ty:ident $per_cycle:literal $($many:ident)? $doc:literal;)*) => {
         $(
             #[doc = $doc]
             pub const $konst: PortSpec = PortSpec {
@@ -235,12 +270,15 @@ macro_rules! ports {
                 message: MessageType::$ty,
                 doc: $doc,
                 per_cycle: $per_cycle,
+                fan_in: ports!(@many $($many)?),
             };
         )*
         /// Every port of every built-in kind, inputs of a kind in the order its adapter takes
         /// them.
         pub const PORTS: &[PortSpec] = &[$($konst),*];
     };
+    (@many many) => { true };
+    (@many) => { false };
 }
 
 ports! {
@@ -269,9 +307,9 @@ ports! {
     ATTENTION_SITUATION: Attention Input "situation" Situation true
         "The CSM's situation.";
     ATTENTION_COALITION: Attention Output "coalition" Coalition true
-        "The coalition it brings to the Global Workspace.";
-    GLOBAL_WORKSPACE_COALITION: GlobalWorkspace Input "coalition" Coalition true
-        "The attention codelet's coalition.";
+        "The coalition it brings to the Global Workspace (null: nothing to say).";
+    GLOBAL_WORKSPACE_COALITION: GlobalWorkspace Input "coalition" Coalition true many
+        "The attention codelets' coalitions (one or a list of sources, in competition order).";
     GLOBAL_WORKSPACE_BROADCAST: GlobalWorkspace Output "broadcast" Broadcast true
         "The conscious broadcast (null: none this cycle).";
     PROCEDURAL_MEMORY_BROADCAST: ProceduralMemory Input "broadcast" Broadcast true

@@ -1,15 +1,12 @@
-//! Thin adapters: each puts one module of `AgentModules` on the bus. An adapter takes the
-//! decoded messages of one cycle (one per input port, same stamp), tells the module when a
-//! trial starts, calls its `process` exactly as `CognitiveCycle` does, and encodes its outputs.
-//! There is no second implementation of any module here.
+//! The adapter: one module of the registry on the bus. It takes the decoded messages of one
+//! cycle (one per input of the instance, same stamp), tells the module when a trial starts,
+//! runs it through the same [`Module`] interface as the in-process executor, and encodes its
+//! outputs. There is no second implementation of any module here, and nothing per kind.
 
-use crate::message::Message;
-use lida_config::AgentModules;
-use lida_core::{Component, SmsCycle, Stamp, Stamped};
-use lida_graph::ComponentKind;
-use lida_runtime::checkpoint::{self, CheckpointError, ComponentCheckpoint, RunCheckpoint};
-use lida_sms::SmsInput;
-use lida_transport::encode;
+use crate::message::{Body, Message};
+use lida_graph::Instance;
+use lida_runtime::checkpoint::{CheckpointError, ComponentCheckpoint, RunCheckpoint};
+use lida_runtime::{Inputs, Module, ModuleError};
 
 /// A cycle's inputs did not fit together.
 #[derive(Debug, thiserror::Error)]
@@ -20,7 +17,7 @@ pub enum CycleError {
     )]
     OutOfStep {
         /// The component.
-        component: &'static str,
+        component: String,
         /// Index of the input port.
         port: usize,
         /// Expected trial.
@@ -32,13 +29,19 @@ pub enum CycleError {
         /// Step received.
         got_step: u32,
     },
-    /// A message of the wrong kind on a port (cannot happen with the graph's decoding).
-    #[error("{component}: unexpected message kind on input {port}")]
-    WrongKind {
+    /// No input at all (cannot happen: a built-in module has inputs).
+    #[error("{component}: a cycle without inputs")]
+    NoInputs {
         /// The component.
-        component: &'static str,
-        /// Index of the input port.
-        port: usize,
+        component: String,
+    },
+    /// The module failed (the SMS's learning-rate policy gave a β not finite in [0, 1]).
+    #[error("{component}: {source}")]
+    Module {
+        /// The component.
+        component: String,
+        /// The module's words.
+        source: ModuleError,
     },
     /// The SMS's learning-rate policy gave a β that is not finite in [0, 1].
     #[error("sms: {0}")]
@@ -46,12 +49,23 @@ pub enum CycleError {
     /// The module's checkpoint could not be taken.
     #[error("{0}")]
     Checkpoint(#[from] CheckpointError),
+    /// A body did not encode (cannot happen for the cycle's types).
+    #[error("{component}: encoding its output: {source}")]
+    Encode {
+        /// The component.
+        component: String,
+        /// serde's words.
+        source: serde_json::Error,
+    },
 }
 
 /// One module on the bus.
 pub struct Adapter {
-    kind: ComponentKind,
-    modules: AgentModules,
+    name: String,
+    module: Box<dyn Module>,
+    stateful: bool,
+    /// Per input port of its kind: the indices of the instance's inputs that feed it.
+    ports: Vec<Vec<usize>>,
     trial: Option<u32>,
     /// Free-run: inputs of different cycles may be combined (no stamp check).
     pub asynchronous: bool,
@@ -59,25 +73,38 @@ pub struct Adapter {
     pub checkpoints: bool,
     /// The checkpoint taken at the start of the trial of the last cycle, to publish.
     checkpoint: Option<ComponentCheckpoint>,
+    out: Vec<Body>,
 }
 
 impl Adapter {
-    /// The adapter of `kind` over freshly built `modules` (only its own module is used).
-    pub fn new(kind: ComponentKind, modules: AgentModules) -> Self {
+    /// The adapter of `instance` over its freshly built `module`.
+    pub fn new(instance: &Instance, module: Box<dyn Module>, stateful: bool) -> Self {
+        let ports = instance.kind().map_or_else(Vec::new, |kind| {
+            kind.inputs()
+                .map(|spec| {
+                    (0..instance.inputs.len())
+                        .filter(|&i| instance.inputs[i].port == spec.name)
+                        .collect()
+                })
+                .collect()
+        });
         Self {
-            kind,
-            modules,
+            name: instance.name.clone(),
+            module,
+            stateful,
+            ports,
             trial: None,
             asynchronous: false,
             checkpoints: false,
             checkpoint: None,
+            out: Vec::with_capacity(1),
         }
     }
 
     /// Puts the module's state from `checkpoint` back (a restarted or resumed run).
     pub fn restore(&mut self, checkpoint: &RunCheckpoint) -> Result<(), CheckpointError> {
-        match checkpoint.modules.get(self.kind.name()) {
-            Some(state) => checkpoint::restore_module(&mut self.modules, self.kind, state),
+        match checkpoint.modules.get(&self.name) {
+            Some(state) => self.module.restore(state),
             None => Ok(()),
         }
     }
@@ -87,55 +114,42 @@ impl Adapter {
         self.checkpoint.take()
     }
 
-    /// Which component it is.
-    pub fn kind(&self) -> ComponentKind {
-        self.kind
-    }
-
-    /// The SMS, if this is its adapter.
+    /// The SMS, if this module is one.
     pub fn sms(&mut self) -> Option<&mut lida_sms::SensoryMotorSystem> {
-        (self.kind == ComponentKind::Sms).then_some(&mut self.modules.sms)
-    }
-
-    fn start_trial_if_new(&mut self, stamp: &Stamp) {
-        if self.trial == Some(stamp.trial) {
-            return;
-        }
-        self.trial = Some(stamp.trial);
-        let t = stamp.trial;
-        let m = &mut self.modules;
-        match self.kind {
-            ComponentKind::Environment => {}
-            ComponentKind::SensoryMemory => m.sensory_memory.start_trial(t),
-            ComponentKind::Pam => m.pam.start_trial(t),
-            ComponentKind::Csm => m.csm.start_trial(t),
-            ComponentKind::Attention => m.attention.start_trial(t),
-            ComponentKind::GlobalWorkspace => m.workspace.start_trial(t),
-            ComponentKind::ProceduralMemory => m.procedural_memory.start_trial(t),
-            ComponentKind::ActionSelection => m.action_selection.start_trial(t),
-            ComponentKind::Sms => m.sms.start_trial(t),
-        }
+        self.module.sms()
     }
 
     /// The module's checkpoint at the start of trial `trial`, if it keeps state.
     fn checkpoint_at(&self, trial: u32) -> Result<Option<ComponentCheckpoint>, CheckpointError> {
-        let state = checkpoint::module_state(&self.modules, self.kind)?;
-        Ok(state.map(|state| ComponentCheckpoint { trial, state }))
+        if !self.stateful {
+            return Ok(None);
+        }
+        let json = |source| CheckpointError::Json {
+            component: self.name.clone(),
+            source,
+        };
+        let Some(snapshot) = self.module.snapshot().map_err(json)? else {
+            return Ok(None);
+        };
+        let state = snapshot.state().map_err(json)?;
+        Ok(Some(ComponentCheckpoint { trial, state }))
     }
 
     /// The stamp of the cycle `inputs` belong to: the first input's, which every other input
     /// must share in lockstep (free-run combines inputs of different cycles).
-    fn cycle_stamp(&self, inputs: &[Message]) -> Result<Stamp, CycleError> {
-        let component = self.kind.name();
-        let first = inputs
+    fn cycle_stamp(&self, inputs: &[Message]) -> Result<lida_core::Stamp, CycleError> {
+        let component = || self.name.clone();
+        let first = &inputs
             .first()
-            .ok_or(CycleError::WrongKind { component, port: 0 })?
-            .stamp();
+            .ok_or_else(|| CycleError::NoInputs {
+                component: component(),
+            })?
+            .stamp;
         for (port, input) in inputs.iter().enumerate() {
-            let s = input.stamp();
+            let s = &input.stamp;
             if !self.asynchronous && (s.trial, s.step) != (first.trial, first.step) {
                 return Err(CycleError::OutOfStep {
-                    component,
+                    component: component(),
                     port,
                     trial: first.trial,
                     step: first.step,
@@ -148,72 +162,40 @@ impl Adapter {
     }
 
     /// Processes one cycle; returns one payload per output port.
-    pub fn cycle(&mut self, inputs: &[Message]) -> Result<Vec<Vec<u8>>, CycleError> {
-        let component = self.kind.name();
-        let first = self.cycle_stamp(inputs)?;
-        let new_trial = self.trial != Some(first.trial);
-        self.start_trial_if_new(&first);
-        if new_trial && self.checkpoints {
-            self.checkpoint = self.checkpoint_at(first.trial)?;
+    pub fn cycle(&mut self, inputs: Vec<Message>) -> Result<Vec<Vec<u8>>, CycleError> {
+        let stamp = self.cycle_stamp(&inputs)?;
+        if self.trial != Some(stamp.trial) {
+            self.trial = Some(stamp.trial);
+            self.module.start_trial(stamp.trial);
+            if self.checkpoints {
+                self.checkpoint = self.checkpoint_at(stamp.trial)?;
+            }
         }
-        let wrong = |port| CycleError::WrongKind { component, port };
-        let m = &mut self.modules;
-        let payload = match (self.kind, inputs) {
-            (ComponentKind::SensoryMemory, [Message::Frame(f)]) => {
-                encode(&m.sensory_memory.process(f))
+        let slots: Vec<Option<Body>> = inputs.into_iter().map(|m| Some(m.body)).collect();
+        self.out.clear();
+        let processed =
+            self.module
+                .process(&stamp, &Inputs::new(&slots, &self.ports), &mut self.out);
+        match processed {
+            Ok(()) => {}
+            Err(ModuleError::Policy(e)) => return Err(e.into()),
+            Err(source) => {
+                return Err(CycleError::Module {
+                    component: self.name.clone(),
+                    source,
+                });
             }
-            (ComponentKind::Pam, [Message::Data(d)]) => encode(&m.pam.process(d)),
-            (ComponentKind::Csm, [Message::Percept(p)]) => encode(&Stamped {
-                stamp: p.stamp.clone(),
-                body: m.csm.process(p),
-            }),
-            (ComponentKind::Attention, [Message::Situation(s)]) => {
-                encode(&m.attention.process((&s.stamp, &s.body)))
-            }
-            (ComponentKind::GlobalWorkspace, [Message::Coalition(c)]) => {
-                let coalitions = std::slice::from_ref(c);
-                encode(&Stamped {
-                    stamp: c.stamp.clone(),
-                    body: m.workspace.process(coalitions),
-                })
-            }
-            (ComponentKind::ProceduralMemory, [Message::Broadcast(b)]) => {
-                let body = b
-                    .body
-                    .as_ref()
-                    .map(|b| m.procedural_memory.process(b))
-                    .unwrap_or_default();
-                encode(&Stamped {
-                    stamp: b.stamp.clone(),
-                    body,
-                })
-            }
-            (ComponentKind::ActionSelection, [Message::Behaviours(c)]) => encode(&Stamped {
-                stamp: c.stamp.clone(),
-                body: m.action_selection.process(&c.body),
-            }),
-            (
-                ComponentKind::Sms,
-                [
-                    Message::Data(d),
-                    Message::Broadcast(b),
-                    Message::Behaviour(a),
-                ],
-            ) => {
-                let out = m.sms.process(SmsInput {
-                    dorsal: d,
-                    broadcast: b.body.as_ref(),
-                    behaviour: a.body.as_ref(),
+        }
+        let mut payloads = Vec::with_capacity(self.out.len());
+        for body in self.out.drain(..) {
+            let mut payload = Vec::with_capacity(256);
+            body.encode(&stamp, &mut payload)
+                .map_err(|source| CycleError::Encode {
+                    component: self.name.clone(),
+                    source,
                 })?;
-                encode(&SmsCycle {
-                    stamp: d.stamp.clone(),
-                    broadcast: b.body.is_some(),
-                    command: out.command,
-                    reward: out.reward,
-                })
-            }
-            _ => return Err(wrong(0)),
-        };
-        Ok(vec![payload])
+            payloads.push(payload);
+        }
+        Ok(payloads)
     }
 }

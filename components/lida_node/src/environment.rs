@@ -9,7 +9,7 @@
 
 use crate::frames::{FramesMode, cycle_frame};
 use crate::gate::{Gate, gated_sink};
-use crate::message::Message;
+use crate::message::{Body, Message};
 use crate::node::{
     Dropped, Event, NodeError, Presence, Reader, Sink, announce, channel_sink, key_of,
     subscribe_control, subscribe_inputs,
@@ -264,11 +264,17 @@ fn lockstep_sink(slot: &Arc<Mutex<Option<EnvironmentLockstep>>>, tx: &mpsc::Send
             drop(guard);
             return forward(index, message);
         };
-        let Message::Sms(out) = message else { return };
+        let Message {
+            stamp,
+            body: Body::Sms(out),
+        } = message
+        else {
+            return;
+        };
         if lockstep.ended {
             return;
         }
-        let event = match lockstep.on_sms(&out) {
+        let event = match lockstep.on_sms(&stamp, &out) {
             Ok(true) => Event::Finished,
             Ok(false) => return,
             Err(e) => Event::Failed(e),

@@ -3,7 +3,7 @@
 //! then the cycle's sensory frame); across hosts the cycle frame goes over Zenoh as JSON and the
 //! substep frames as `RawFrame` bytes on `environment/substeps`. The placement decides.
 
-use lida_core::{BitSet, Pose2, RunId, SensorFrame, Stamp, SubstepFrame};
+use lida_core::{BitSet, Pose2, RunId, SensorFrame, Stamp, Stamped, SubstepFrame};
 use lida_transport::frames::{FLAG_CLOSING, FLAG_CYCLE, MAX_BOXES, MAX_RANGES, RawFrame};
 
 /// How frames reach Sensory Memory.
@@ -55,9 +55,15 @@ pub fn substep_frame(stamp: &Stamp, substep: u32, robot: Pose2, boxes: &[Pose2])
 }
 
 /// The raw form of a cycle's sensory frame (exact: every f64 is carried as is).
-pub fn cycle_frame(frame: &SensorFrame) -> RawFrame {
-    let mut f = substep_frame(&frame.stamp, 0, frame.robot, &frame.boxes);
-    f.flags = FLAG_CYCLE | if frame.stamp.closing { FLAG_CLOSING } else { 0 };
+pub fn cycle_frame(stamped: &Stamped<SensorFrame>) -> RawFrame {
+    let frame = &stamped.body;
+    let mut f = substep_frame(&stamped.stamp, 0, frame.robot, &frame.boxes);
+    f.flags = FLAG_CYCLE
+        | if stamped.stamp.closing {
+            FLAG_CLOSING
+        } else {
+            0
+        };
     f.bits = frame.bits.0;
     f.sensor_count = frame.ranges.len().min(MAX_RANGES) as u32;
     for (slot, r) in f.ranges.iter_mut().zip(&frame.ranges) {
@@ -67,19 +73,18 @@ pub fn cycle_frame(frame: &SensorFrame) -> RawFrame {
 }
 
 /// The substep frame a raw substep frame carries (as recordings hold it).
-pub fn substep_message(raw: &RawFrame, run_id: &RunId) -> SubstepFrame {
-    SubstepFrame {
-        stamp: stamp(raw, run_id),
+pub fn substep_message(raw: &RawFrame, run_id: &RunId) -> Stamped<SubstepFrame> {
+    let frame = SubstepFrame {
         substep: raw.substep,
         robot: robot(raw),
         boxes: boxes(raw),
-    }
+    };
+    Stamped::new(stamp(raw, run_id), frame)
 }
 
 /// The sensory frame a raw cycle frame carries.
-pub fn sensor_frame(raw: &RawFrame, run_id: &RunId) -> SensorFrame {
-    SensorFrame {
-        stamp: stamp(raw, run_id),
+pub fn sensor_frame(raw: &RawFrame, run_id: &RunId) -> Stamped<SensorFrame> {
+    let frame = SensorFrame {
         bits: BitSet(raw.bits),
         ranges: raw.ranges[..(raw.sensor_count as usize).min(MAX_RANGES)]
             .iter()
@@ -87,7 +92,8 @@ pub fn sensor_frame(raw: &RawFrame, run_id: &RunId) -> SensorFrame {
             .collect(),
         robot: robot(raw),
         boxes: boxes(raw),
-    }
+    };
+    Stamped::new(stamp(raw, run_id), frame)
 }
 
 fn stamp(raw: &RawFrame, run_id: &RunId) -> Stamp {
@@ -125,14 +131,14 @@ mod tests {
 
     #[test]
     fn cycle_frames_round_trip_exactly() {
+        let stamp = Stamp {
+            run_id: RunId::new("r"),
+            trial: 2,
+            step: 500,
+            virtual_ns: 7,
+            closing: true,
+        };
         let frame = SensorFrame {
-            stamp: Stamp {
-                run_id: RunId::new("r"),
-                trial: 2,
-                step: 500,
-                virtual_ns: 7,
-                closing: true,
-            },
             bits: BitSet(0b1011),
             ranges: vec![Some(0.123_456_789_012_345_6), None, Some(0.0)],
             robot: Pose2 {
@@ -146,6 +152,7 @@ mod tests {
                 heading: 0.1,
             }],
         };
+        let frame = Stamped::new(stamp, frame);
         assert_eq!(sensor_frame(&cycle_frame(&frame), &RunId::new("r")), frame);
     }
 }

@@ -159,7 +159,7 @@ pub(crate) fn gated_sink(gate: &Arc<Mutex<Gate>>, keys: Vec<String>, inner: Sink
         let key = keys.get(index).map_or("?", String::as_str);
         let admitted = gate
             .lock()
-            .is_ok_and(|mut gate| gate.admit(index, message.stamp(), key));
+            .is_ok_and(|mut gate| gate.admit(index, &message.stamp, key));
         if admitted {
             inner(index, message);
         }

@@ -14,10 +14,10 @@ pub(crate) use crate::reader::Reader;
 use crate::message::Message;
 use crate::policy::SwitchDesk;
 use crate::wiring::Wiring;
-use lida_config::AgentModules;
 use lida_core::InvalidConfig;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_graph::{Instance, MessageType, PortRef, PortType};
+use lida_runtime::BuildContext;
 use lida_runtime::Protocol;
 use lida_transport::ports::ShmPublisher;
 use lida_transport::{SessionOptions, TransportError, keys};
@@ -41,6 +41,9 @@ pub enum NodeError {
     /// The configs do not fit (normally caught before launch).
     #[error("config: {0}")]
     Config(#[from] InvalidConfig),
+    /// A module could not be built (normally caught before launch).
+    #[error("config: {0}")]
+    Build(#[from] lida_runtime::BuildError),
     /// Inputs of one cycle did not match.
     #[error(transparent)]
     Cycle(#[from] CycleError),
@@ -199,7 +202,7 @@ pub(crate) fn subscribe_inputs(
             .declare_subscriber(&key)
             .callback(move |sample| {
                 let k = sample.key_expr().as_str();
-                match Message::decode(message, k, &sample.payload().to_bytes()) {
+                match crate::message::decode(message, k, &sample.payload().to_bytes()) {
                     Ok(message) => sink(index, message),
                     Err(e) => dropped.count(e),
                 }
@@ -358,7 +361,7 @@ fn cycle_sink(
             state.gate.drop_held(key);
             return;
         }
-        if !state.gate.admit(index, message.stamp(), key) {
+        if !state.gate.admit(index, &message.stamp, key) {
             return;
         }
         state.queues[index].push_back(message);
@@ -389,7 +392,9 @@ pub fn run_component(
     let dropped = Dropped::default();
     let _control = subscribe_control(session, run, tx.clone(), &dropped)?;
     let (shm, publisher, output_key) = output_publishers(session, run, instance, wiring)?;
-    let switches = (kind == lida_graph::ComponentKind::Sms)
+    let row = lida_runtime::registry::kind(kind);
+    let switches = row
+        .learns
         .then(|| SwitchDesk::open(session, run, &instance.name))
         .transpose()?;
     // Cycles run in the callback that delivers the last missing input: no thread hand-off
@@ -437,9 +442,17 @@ pub fn run_component(
             }
             Event::Start(protocol) => {
                 presence.wait_for_all(wiring, &protocol.wait_for, Duration::from_secs(10))?;
-                let registry = crate::policy::registry_for(kind, run, options);
-                let modules = AgentModules::build_with(agent, world, protocol.seed, &registry)?;
-                let adapter = started_adapter(kind, modules, &protocol)?;
+                let policies = crate::policy::registry_for(row, run, options);
+                let ctx = BuildContext::new(agent, world, protocol.seed, &policies)?;
+                let index = wiring
+                    .graph
+                    .instances
+                    .iter()
+                    .position(|i| i.name == instance.name);
+                let index = index.ok_or_else(|| NodeError::NotInGraph(instance.name.clone()))?;
+                let module = lida_runtime::registry::build(&wiring.graph, index, &ctx)?;
+                let adapter =
+                    started_adapter(Adapter::new(instance, module, row.stateful), &protocol)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
                 state.adapter = Some(adapter);
                 state.start_gate(&protocol);
@@ -450,14 +463,9 @@ pub fn run_component(
     }
 }
 
-/// The adapter of `kind` over `modules` for the run `protocol` starts: free-run or lockstep,
-/// taking checkpoints or not, its module's state put back from the checkpoint it resumes.
-fn started_adapter(
-    kind: lida_graph::ComponentKind,
-    modules: AgentModules,
-    protocol: &Protocol,
-) -> Result<Adapter, NodeError> {
-    let mut adapter = Adapter::new(kind, modules);
+/// `adapter` for the run `protocol` starts: free-run or lockstep, taking checkpoints or not,
+/// its module's state put back from the checkpoint it resumes.
+fn started_adapter(mut adapter: Adapter, protocol: &Protocol) -> Result<Adapter, NodeError> {
     adapter.asynchronous = protocol.free_run.is_some();
     adapter.checkpoints = protocol.checkpoints;
     if let Some(resume) = &protocol.resume {
@@ -538,7 +546,7 @@ impl Lockstep {
         self.gate.start(protocol);
         for (index, queue) in self.queues.iter_mut().enumerate() {
             let key = &self.input_keys[index];
-            queue.retain(|m| self.gate.admit(index, m.stamp(), key));
+            queue.retain(|m| self.gate.admit(index, &m.stamp, key));
         }
     }
 
@@ -560,13 +568,14 @@ impl Lockstep {
         let first = self.queues[0].pop_back()?;
         self.missed += self.queues[0].len() as u64;
         self.queues[0].clear();
-        let stamp = first.stamp().clone();
+        let stamp = first.stamp.clone();
         let mut inputs = vec![first];
         for (index, queue) in self.queues.iter_mut().enumerate().skip(1) {
             let newest = queue.pop_back();
             queue.clear();
             // An input that cannot say "nothing" and has nothing: this step is missed.
-            let Some(input) = newest.or_else(|| Message::nothing_like(self.types[index], &stamp))
+            let Some(input) =
+                newest.or_else(|| crate::message::nothing_like(self.types[index], &stamp))
             else {
                 self.missed += 1;
                 return None;
@@ -596,7 +605,7 @@ impl Lockstep {
             if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
                 desk.hand_over(sms);
             }
-            let outputs = adapter.cycle(&inputs).inspect_err(|_| self.failed = true)?;
+            let outputs = adapter.cycle(inputs).inspect_err(|_| self.failed = true)?;
             if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
                 desk.report_applied(sms);
             }

@@ -141,15 +141,23 @@ impl Placement {
     /// environment and a built-in Sensory Memory share a host.
     pub fn frames_mode(&self, graph: &Graph) -> crate::frames::FramesMode {
         use crate::frames::FramesMode;
-        let environment = self.host_of_kind(graph, ComponentKind::Environment);
+        let environment = graph.environment().and_then(|e| self.host_of(&e.name));
+        // The built-in readers of the environment's frames (Sensory Memory in the paper's).
+        let frame = graph.environment().map(|e| lida_graph::PortRef {
+            component: e.name.clone(),
+            port: lida_graph::ports::ENVIRONMENT_FRAME.name.to_owned(),
+        });
+        let readers_here = frame.as_ref().is_some_and(|frame| {
+            let mut readers = graph
+                .consumers(frame)
+                .filter(|(i, _)| i.kind().is_some())
+                .peekable();
+            readers.peek().is_some() && readers.all(|(i, _)| self.host_of(&i.name) == environment)
+        });
         match self.frames {
             Some(Transport::Shm) => FramesMode::Shm,
             Some(Transport::Zenoh) => FramesMode::Zenoh,
-            None if environment.is_some()
-                && environment == self.host_of_kind(graph, ComponentKind::SensoryMemory) =>
-            {
-                FramesMode::Shm
-            }
+            None if environment.is_some() && readers_here => FramesMode::Shm,
             None => FramesMode::Zenoh,
         }
     }

@@ -95,16 +95,17 @@ pub fn node_registry(run: &str, options: &SessionOptions) -> PolicyRegistry {
     registry
 }
 
-/// The policies the component `kind` builds: the SMS's reach remote servers, the others never
-/// build one (their modules' SMS goes unused).
+/// The policies a component of the registry's kind `kind` builds: those of a kind that
+/// learns reach remote servers, the others never build one.
 pub fn registry_for(
-    kind: lida_graph::ComponentKind,
+    kind: &lida_runtime::Kind,
     run: &str,
     options: &SessionOptions,
 ) -> PolicyRegistry {
-    match kind {
-        lida_graph::ComponentKind::Sms => node_registry(run, options),
-        _ => PolicyRegistry::with_builtins(),
+    if kind.learns {
+        node_registry(run, options)
+    } else {
+        PolicyRegistry::with_builtins()
     }
 }
 

@@ -52,7 +52,10 @@ pub fn run_process(
         for instance in instances {
             let session = session.clone();
             handles.push(scope.spawn(move || {
-                let result = if instance.kind() == Some(lida_graph::ComponentKind::Environment) {
+                let result = if instance
+                    .kind()
+                    .is_some_and(lida_graph::ComponentKind::owns_time)
+                {
                     run_environment(&session, run, instance, agent, world, wiring)
                 } else {
                     run_component(&session, options, run, instance, agent, world, wiring)

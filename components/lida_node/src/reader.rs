@@ -2,7 +2,7 @@
 //! over iceoryx2, or a component's inbox of ports on this host.
 
 use crate::frames::sensor_frame;
-use crate::message::Message;
+use crate::message::Body;
 use crate::node::{Event, NodeError, Sink, input_type, key_of};
 use crate::wiring::Wiring;
 use lida_graph::{Instance, MessageType};
@@ -49,7 +49,7 @@ impl Reader {
             while !stop.load(std::sync::atomic::Ordering::Relaxed) {
                 match subscriber.receive_timeout(Duration::from_millis(50)) {
                     Ok(Some(raw)) if raw.flags & FLAG_CYCLE != 0 => {
-                        sink(0, Message::Frame(sensor_frame(&raw, &run_id)))
+                        sink(0, sensor_frame(&raw, &run_id).map(Body::Frame))
                     }
                     Ok(Some(_)) => substeps += 1,
                     Ok(None) => {}
@@ -96,7 +96,7 @@ impl Reader {
         Ok(Some(Self::spawn(move |stop| {
             let mut each = |j: usize, bytes: &[u8]| {
                 let (index, message, key) = &routes[j];
-                match Message::decode(*message, key, bytes) {
+                match crate::message::decode(*message, key, bytes) {
                     Ok(message) => sink(*index, message),
                     Err(e) => tracing::error!("dropped a message: {e}"),
                 }

@@ -44,7 +44,7 @@ impl Wiring {
             && self
                 .graph
                 .instance(&from.component)
-                .is_some_and(|i| i.kind() == Some(ComponentKind::Environment))
+                .is_some_and(|i| i.kind().is_some_and(ComponentKind::owns_time))
     }
 
     /// Whether a message from `from` to a built-in component of this process travels over
@@ -59,7 +59,8 @@ impl Wiring {
         if consumer.kind().is_none() {
             false
         } else if self.is_frame(from) {
-            consumer.kind() == Some(ComponentKind::SensoryMemory) && self.frames == FramesMode::Shm
+            // A built-in consumer of the frames (Sensory Memory in the paper's graph).
+            self.frames == FramesMode::Shm
         } else {
             self.over_shm(from)
         }

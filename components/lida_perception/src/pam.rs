@@ -67,9 +67,6 @@ impl Component for Pam {
             };
             nodes.set(i, *activation > 0.0 && *activation >= self.threshold);
         }
-        Percept {
-            stamp: data.stamp.clone(),
-            nodes,
-        }
+        Percept { nodes }
     }
 }

@@ -33,10 +33,7 @@ impl Component for SensoryMemory {
     }
 
     fn process(&mut self, frame: &SensorFrame) -> SensoryData {
-        let data = SensoryData {
-            stamp: frame.stamp.clone(),
-            bits: frame.bits,
-        };
+        let data = SensoryData { bits: frame.bits };
         self.current = Some(data.clone());
         data
     }

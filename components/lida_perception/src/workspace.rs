@@ -40,6 +40,36 @@ impl GlobalWorkspace {
     pub fn set_broadcasts(&mut self, broadcasts: u64) {
         self.broadcasts = broadcasts;
     }
+
+    /// LIDA's competition for consciousness among this cycle's coalitions, given in the
+    /// graph's order: outside the refractory period, the most active coalition at or above
+    /// the threshold wins and is broadcast; on a tie the first one (in graph order) wins.
+    pub fn compete<'a>(
+        &mut self,
+        coalitions: impl IntoIterator<Item = &'a Coalition>,
+    ) -> Option<Broadcast> {
+        let in_refractory = self.since_broadcast.is_some_and(|c| c < self.refractory);
+        if let Some(c) = self.since_broadcast.as_mut() {
+            *c = c.saturating_add(1);
+        }
+        if in_refractory {
+            return None;
+        }
+        let winner = coalitions
+            .into_iter()
+            .filter(|c| c.activation >= self.threshold)
+            .fold(None::<&Coalition>, |best, c| match best {
+                Some(b) if b.activation >= c.activation => Some(b),
+                _ => Some(c),
+            })?;
+        self.since_broadcast = Some(0);
+        self.broadcasts += 1;
+        Some(Broadcast {
+            codelet: winner.codelet.clone(),
+            content: winner.content.clone(),
+            activation: winner.activation,
+        })
+    }
 }
 
 impl Component for GlobalWorkspace {
@@ -55,43 +85,18 @@ impl Component for GlobalWorkspace {
     }
 
     fn process(&mut self, coalitions: &[Coalition]) -> Option<Broadcast> {
-        let in_refractory = self.since_broadcast.is_some_and(|c| c < self.refractory);
-        if let Some(c) = self.since_broadcast.as_mut() {
-            *c = c.saturating_add(1);
-        }
-        if in_refractory {
-            return None;
-        }
-        // The most active coalition; the first one on ties.
-        let winner = coalitions
-            .iter()
-            .filter(|c| c.activation >= self.threshold)
-            .fold(None::<&Coalition>, |best, c| match best {
-                Some(b) if b.activation >= c.activation => Some(b),
-                _ => Some(c),
-            })?;
-        self.since_broadcast = Some(0);
-        self.broadcasts += 1;
-        Some(Broadcast {
-            stamp: winner.stamp.clone(),
-            content: winner.content.clone(),
-            activation: winner.activation,
-        })
+        self.compete(coalitions)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lida_core::{Situation, Stamp};
+    use lida_core::Situation;
 
     fn coalition(step: u32, activation: f64) -> Coalition {
         Coalition {
-            stamp: Stamp {
-                step,
-                ..Stamp::default()
-            },
-            codelet: "c".into(),
+            codelet: format!("c{step}"),
             content: Situation::default(),
             activation,
         }

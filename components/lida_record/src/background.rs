@@ -5,7 +5,7 @@
 //! run wait: nothing is dropped.
 
 use crate::recorder::{RecordError, Recorder, RunInfo};
-use lida_core::SubstepFrame;
+use lida_core::{Stamped, SubstepFrame};
 use lida_runtime::{CycleMessages, Observer, TrialReport};
 use std::path::Path;
 use std::sync::Arc;
@@ -23,7 +23,7 @@ enum Item {
     /// Every message of a cycle (as [`Observer::on_messages`]).
     Cycle(Arc<CycleMessages>),
     /// The substep frames of a step (as [`Observer::on_substeps`]).
-    Substeps(Vec<SubstepFrame>),
+    Substeps(Vec<Stamped<SubstepFrame>>),
     /// A trial ended (as [`Observer::on_trial_end`]).
     TrialEnd(Box<TrialReport>),
 }
@@ -138,7 +138,7 @@ impl Observer for BackgroundRecorder {
         }
     }
 
-    fn on_substeps(&mut self, frames: &[SubstepFrame]) {
+    fn on_substeps(&mut self, frames: &[Stamped<SubstepFrame>]) {
         self.batch.push(Item::Substeps(frames.to_vec()));
     }
 

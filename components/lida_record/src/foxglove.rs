@@ -9,7 +9,7 @@ use foxglove::messages::{
     Quaternion, SceneEntity, SceneUpdate, Timestamp, Vector3, line_primitive,
 };
 use lida_core::config::WorldConfig;
-use lida_core::{Pose2, SensorFrame};
+use lida_core::{Pose2, SensorFrame, Stamped};
 
 /// The arena's frame.
 pub const ARENA_FRAME: &str = "arena";
@@ -74,8 +74,9 @@ fn entity(id: &str, frame: &str, t: Timestamp) -> SceneEntity {
 
 /// The scene of one sensory frame: walls, boxes, the robot and its sensor rays (green where
 /// something is in range, grey otherwise).
-pub fn scene(world: &WorldConfig, frame: &SensorFrame) -> SceneUpdate {
+pub fn scene(world: &WorldConfig, frame: &Stamped<SensorFrame>) -> SceneUpdate {
     let t = time(frame.stamp.virtual_ns);
+    let frame = &frame.body;
     SceneUpdate {
         deletions: Vec::new(),
         entities: vec![
@@ -100,9 +101,9 @@ impl SceneWriter {
         Self { world, walls }
     }
 
-    /// The scene of `frame` (equal to [`scene`]'s).
-    pub fn scene(&self, frame: &SensorFrame) -> SceneUpdate {
-        let t = time(frame.stamp.virtual_ns);
+    /// The scene of `frame` at virtual time `virtual_ns` (equal to [`scene`]'s).
+    pub fn scene(&self, virtual_ns: u64, frame: &SensorFrame) -> SceneUpdate {
+        let t = time(virtual_ns);
         let mut walls = self.walls.clone();
         walls.timestamp = Some(t);
         SceneUpdate {

@@ -11,7 +11,7 @@
 
 use crate::recorder::{RecordError, Recorder};
 use crate::route::Route;
-use lida_core::{SensorFrame, SubstepFrame};
+use lida_core::{SensorFrame, Stamped, SubstepFrame};
 use lida_graph::PortRef;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError};
@@ -50,9 +50,9 @@ pub trait PortSource {
 #[derive(Clone, Debug, PartialEq)]
 pub enum LiveFrame {
     /// A physics substep.
-    Substep(SubstepFrame),
+    Substep(Stamped<SubstepFrame>),
     /// The cycle's sensory frame, with the JSON the environment publishes of it.
-    Cycle(SensorFrame, Vec<u8>),
+    Cycle(Stamped<SensorFrame>, Vec<u8>),
 }
 
 /// The frame stream read outside the bus (the run's shared memory).
@@ -63,7 +63,7 @@ pub trait FrameSource {
 
 /// Decodes a substep frame in its transport's raw form (the bytes on the bus when frames
 /// travel over Zenoh).
-pub type RawSubsteps = Box<dyn FnMut(&[u8]) -> Result<SubstepFrame, SourceError>>;
+pub type RawSubsteps = Box<dyn FnMut(&[u8]) -> Result<Stamped<SubstepFrame>, SourceError>>;
 
 /// Where the recording stands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -241,7 +241,7 @@ impl LiveRecorder {
         };
         match raw {
             Ok(frame) => self.recorder.write_substep(&frame)?,
-            Err(_) if serde_json::from_slice::<SubstepFrame>(payload).is_ok() => self
+            Err(_) if serde_json::from_slice::<Stamped<SubstepFrame>>(payload).is_ok() => self
                 .recorder
                 .write_routed(key, Route::Substeps, None, payload)?,
             Err(e) => tracing::warn!("{key}: not a substep frame, not recorded: {e}"),
@@ -294,12 +294,14 @@ mod tests {
     use std::collections::BTreeMap;
     use std::sync::mpsc;
 
-    fn substep(step: u32) -> SubstepFrame {
+    fn substep(step: u32) -> Stamped<SubstepFrame> {
         serde_json::from_value(serde_json::json!({
             "stamp": {"run_id": "r1", "trial": 0, "step": step, "virtual_ns": 1000 * step as u64},
-            "substep": 0,
-            "robot": {"x": 0.0, "y": 0.0, "heading": 0.0},
-            "boxes": [],
+            "body": {
+                "substep": 0,
+                "robot": {"x": 0.0, "y": 0.0, "heading": 0.0},
+                "boxes": [],
+            },
         }))
         .unwrap()
     }
@@ -323,7 +325,7 @@ mod tests {
     }
 
     /// Two substep frames, then nothing.
-    struct TwoFrames(Vec<SubstepFrame>);
+    struct TwoFrames(Vec<Stamped<SubstepFrame>>);
 
     impl FrameSource for TwoFrames {
         fn try_next(&mut self) -> Result<Option<LiveFrame>, SourceError> {
@@ -404,7 +406,7 @@ mod tests {
         // Raw, JSON and the two shared-memory frames; not the garbage one.
         assert_eq!(found["lida/r1/environment/substeps"].0, 4);
         assert_eq!(found["lida/r1/environment/substeps"].1, "lida.SubstepFrame");
-        assert_eq!(found["lida/r1/csm/situation"].1, "lida.Stamped<Situation>");
+        assert_eq!(found["lida/r1/csm/situation"].1, "lida.Situation");
         assert_eq!(found["lida/r1/pam/stats"].1, "lida.NodeStats");
         assert_eq!(found["lida/r1/somebody/else"].1, "lida.somebody.else");
         assert_eq!(n, 8);

@@ -2,7 +2,7 @@
 //! with the world they moved in (what `lida inspect --plot` draws).
 
 use lida_core::config::WorldConfig;
-use lida_core::{Pose2, SensorFrame};
+use lida_core::{Pose2, SensorFrame, Stamped};
 use std::path::Path;
 
 /// One trial's poses, one per cycle, in cycle order.
@@ -57,9 +57,10 @@ pub fn read_paths(path: &Path) -> Result<RecordedPaths, String> {
         if routes.route(&m.channel.topic) != crate::Route::Frame {
             continue;
         }
-        let frame: SensorFrame =
+        let frame: Stamped<SensorFrame> =
             serde_json::from_slice(&m.data).map_err(|e| format!("frame: {e}"))?;
         let trial = frame.stamp.trial;
+        let frame = frame.body;
         if trials.last().is_none_or(|t| t.trial != trial) {
             trials.push(TrialPaths {
                 trial,

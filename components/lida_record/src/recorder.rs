@@ -3,8 +3,8 @@
 use crate::hold::{Held, TrialHold};
 use crate::route::{Route, Routes};
 use crate::view::{Drawer, ViewChannel};
-use lida_core::{MotorCommand, RewardEvent, SensorFrame, SubstepFrame};
-use lida_graph::{ComponentKind, Graph, ports};
+use lida_core::{MotorCommand, RewardEvent, SensorFrame, Stamp, Stamped, SubstepFrame};
+use lida_graph::{Graph, ports};
 use lida_runtime::{CycleMessages, Observer, TrialReport};
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -118,7 +118,8 @@ pub struct Recorder {
     keys: OwnKeys,
     /// The key of each (kind, port) of an in-process cycle, under the graph's instance names,
     /// made once.
-    cycle_keys: HashMap<(ComponentKind, &'static str), String>,
+    /// The key of each slot of the in-process cycle.
+    cycle_keys: Vec<String>,
     /// The two newest trials, held back while the run may rewind ([`Recorder::hold_trials`]).
     hold: Option<TrialHold>,
 }
@@ -165,8 +166,14 @@ impl Recorder {
             .profile("lida")
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
+        let graph = info
+            .graph
+            .clone()
+            .unwrap_or_else(|| Arc::new(lida_config::default_graph().config));
         let metadata: BTreeMap<String, String> = [
             ("run_id", info.run_id.clone()),
+            // The resolved graph that ran, as a graph file of its own: what a replay rebuilds.
+            ("graph", graph.to_toml()),
             ("seed", info.seed.to_string()),
             ("agent_config", info.agent_config.clone()),
             ("world_config", info.world_config.clone()),
@@ -182,10 +189,6 @@ impl Recorder {
                 metadata,
             })
             .map_err(mcap_err)?;
-        let graph = info
-            .graph
-            .clone()
-            .unwrap_or_else(|| Arc::new(lida_config::default_graph().config));
         let routes = Routes::new(&info.run_id, graph);
         Ok(Self {
             path: path.to_owned(),
@@ -201,7 +204,7 @@ impl Recorder {
             last_stamp: lida_core::Stamp::default(),
             drawer: Some(Drawer::from_toml(&info.world_config, &info.agent_config)),
             json_buffer: Vec::new(),
-            cycle_keys: HashMap::new(),
+            cycle_keys: Vec::new(),
             hold: None,
         })
     }
@@ -419,7 +422,7 @@ impl Recorder {
         json: &[u8],
     ) -> Result<(), RecordError> {
         let frame = match route {
-            Route::Frame => serde_json::from_slice::<SensorFrame>(json).ok(),
+            Route::Frame => serde_json::from_slice::<Stamped<SensorFrame>>(json).ok(),
             _ => None,
         };
         let time = match &frame {
@@ -428,7 +431,7 @@ impl Recorder {
         };
         self.write_message(key, time, json)?;
         match frame {
-            Some(frame) => self.frame_written(&frame),
+            Some(frame) => self.frame_written(&frame.stamp, &frame.body),
             None => match crate::view::drawn(&self.routes, route) {
                 Some(input) => self.draw_with(|drawer, emit| drawer.message(input, json, emit)),
                 None => Ok(()),
@@ -438,42 +441,44 @@ impl Recorder {
 
     /// Writes a sensory frame already at hand with its JSON (`json` must encode `frame`): as
     /// [`Recorder::write`] on the environment's frame key, without parsing the JSON back.
-    pub fn write_frame(&mut self, frame: &SensorFrame, json: &[u8]) -> Result<(), RecordError> {
+    pub fn write_frame(
+        &mut self,
+        frame: &Stamped<SensorFrame>,
+        json: &[u8],
+    ) -> Result<(), RecordError> {
         let key = std::mem::take(&mut self.keys.frame);
         let written = self.write_message(&key, Some(frame.stamp.virtual_ns), json);
         self.keys.frame = key;
         written?;
-        self.frame_written(frame)
+        self.frame_written(&frame.stamp, &frame.body)
     }
 
     /// After a frame: its scene, and its stamp for the trial end.
-    fn frame_written(&mut self, frame: &SensorFrame) -> Result<(), RecordError> {
+    fn frame_written(&mut self, stamp: &Stamp, frame: &SensorFrame) -> Result<(), RecordError> {
         if let Some(hold) = &mut self.hold {
-            hold.saw_frame(frame.stamp.trial, frame.stamp.virtual_ns);
+            hold.saw_frame(stamp.trial, stamp.virtual_ns);
         }
-        self.draw(frame)?;
-        self.last_stamp = frame.stamp.clone();
+        self.draw_with(|drawer, emit| drawer.frame(stamp, frame, emit))?;
+        self.last_stamp = stamp.clone();
         Ok(())
     }
 
-    /// The Foxglove scene and robot transform of a frame.
-    fn draw(&mut self, frame: &SensorFrame) -> Result<(), RecordError> {
-        self.draw_with(|drawer, emit| drawer.frame(frame, emit))
-    }
-
     /// Writes every message of an in-process cycle on the key its node would publish it on:
-    /// under the name of its kind's instance in the run's graph.
+    /// `lida/<run>/<instance>/<port>` of the run's graph.
     pub fn write_cycle(&mut self, messages: &CycleMessages) -> Result<(), RecordError> {
         let virtual_ns = Some(messages.virtual_ns());
         let mut result = Ok(());
         let mut keys = std::mem::take(&mut self.cycle_keys);
-        let encoded = messages.encode(&mut |spec, json| {
+        if keys.len() != messages.ports.len() {
+            keys = messages
+                .ports
+                .iter()
+                .map(|p| self.routes.key(&p.component, &p.port))
+                .collect();
+        }
+        let encoded = messages.encode(&mut |slot, _, json| {
             if result.is_ok() {
-                let routes = &self.routes;
-                let key = keys
-                    .entry((spec.kind, spec.name))
-                    .or_insert_with(|| routes.key(routes.graph().name_of(spec.kind), spec.name));
-                result = self.write_message(key, virtual_ns, json);
+                result = self.write_message(&keys[slot], virtual_ns, json);
             }
         });
         self.cycle_keys = keys;
@@ -484,12 +489,18 @@ impl Recorder {
             });
         }
         result?;
-        self.frame_written(&messages.frame)?;
-        self.draw_with(|drawer, emit| drawer.sms(&messages.sms, emit))
+        let stamp = messages.stamp();
+        if let Some(frame) = messages.frame() {
+            self.frame_written(stamp, frame)?;
+        }
+        match messages.motor() {
+            Some(sms) => self.draw_with(|drawer, emit| drawer.sms(stamp, sms, emit)),
+            None => Ok(()),
+        }
     }
 
     /// Writes one substep frame on the environment's `substeps` key.
-    pub fn write_substep(&mut self, frame: &SubstepFrame) -> Result<(), RecordError> {
+    pub fn write_substep(&mut self, frame: &Stamped<SubstepFrame>) -> Result<(), RecordError> {
         let mut json = std::mem::take(&mut self.json_buffer);
         json.clear();
         if let Err(e) = serde_json::to_writer(&mut json, frame) {
@@ -542,7 +553,7 @@ impl Observer for Recorder {
         self.keep(result);
     }
 
-    fn on_substeps(&mut self, frames: &[SubstepFrame]) {
+    fn on_substeps(&mut self, frames: &[Stamped<SubstepFrame>]) {
         for frame in frames {
             let result = self.write_substep(frame);
             self.keep(result);
@@ -556,9 +567,9 @@ impl Observer for Recorder {
         self.keep(result);
     }
 
-    fn on_frame(&mut self, _frame: &SensorFrame) {}
+    fn on_frame(&mut self, _frame: &Stamped<SensorFrame>) {}
     fn on_command(&mut self, _command: &MotorCommand) {}
-    fn on_reward(&mut self, _event: &RewardEvent) {}
+    fn on_reward(&mut self, _stamp: &Stamp, _event: &RewardEvent) {}
 }
 
 #[cfg(test)]

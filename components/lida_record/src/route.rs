@@ -5,7 +5,7 @@
 
 use crate::schemas;
 use lida_graph::graph::{CONTROL, REWIND};
-use lida_graph::{ComponentKind, Direction, Graph, MessageType, PortRef, Role, ports};
+use lida_graph::{Direction, Graph, MessageType, PortRef, Role, ports};
 use std::sync::Arc;
 
 /// The root chunk of every key (as `lida_transport::keys::ROOT`, which this crate does not
@@ -77,7 +77,7 @@ impl Routes {
 
     /// The key of the environment's port `spec` (under the environment's name in the graph).
     pub fn environment_key(&self, spec: &lida_graph::PortSpec) -> String {
-        self.key(self.graph.name_of(ComponentKind::Environment), spec.name)
+        self.key(self.graph.environment_name(), spec.name)
     }
 
     /// The `<component>` and `<port>` of a key of this run (the port may hold further `/`).
@@ -112,9 +112,11 @@ impl Routes {
         else {
             return Route::Other;
         };
-        let environment = graph.instances[instance].kind() == Some(ComponentKind::Environment);
-        let spec = ComponentKind::Environment.port(Direction::Output, port);
-        match spec.copied().filter(|_| environment) {
+        let spec = graph.instances[instance]
+            .kind()
+            .filter(|k| k.owns_time())
+            .and_then(|k| k.port(Direction::Output, port));
+        match spec.copied() {
             Some(ports::ENVIRONMENT_FRAME) => Route::Frame,
             Some(ports::ENVIRONMENT_SUBSTEPS) => Route::Substeps,
             Some(ports::ENVIRONMENT_REPORT) => Route::Report,

@@ -220,8 +220,13 @@ impl ViewFeed {
                     };
                     match item {
                         Feed::Cycle(messages) => {
-                            drawer.frame(&messages.frame, &mut emit);
-                            drawer.sms(&messages.sms, &mut emit);
+                            let stamp = messages.stamp();
+                            if let Some(frame) = messages.frame() {
+                                drawer.frame(stamp, frame, &mut emit);
+                            }
+                            if let Some(sms) = messages.motor() {
+                                drawer.sms(stamp, sms, &mut emit);
+                            }
                         }
                         Feed::Bus(input, json) => drawer.message(input, &json, &mut emit),
                         Feed::TrialEnd(t, json) => drawer.trial_end(t, &json, &mut emit),
@@ -310,7 +315,7 @@ impl Observer for ViewFeed {
     }
 
     fn on_messages(&mut self, messages: &Arc<CycleMessages>) {
-        self.last_stamp.clone_from(&messages.frame.stamp);
+        self.last_stamp.clone_from(&messages.stamp);
         self.send(Feed::Cycle(messages.clone()));
     }
 

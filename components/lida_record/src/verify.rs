@@ -4,11 +4,10 @@
 //! reported (with the stamp each took effect at) are declared in the recomputation there.
 
 use crate::readable::{self, Cut};
-use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, SwitchConfig, WorldConfig};
-use lida_core::{SensorFrame, SmsCycle};
-use lida_graph::{ComponentKind, ports};
-use lida_runtime::CognitiveCycle;
+use lida_core::{SensorFrame, SmsCycle, Stamped};
+use lida_graph::ports;
+use lida_runtime::{BuildContext, Executor};
 use lida_sms::{AppliedSwitch, SwitchSource};
 use serde::Deserialize;
 use serde_json::Value;
@@ -87,10 +86,11 @@ fn first_difference(
 /// What a recording holds that verification needs: the configs and seed of the run, and the
 /// recorded frames with the SMS output of each, in recording order.
 struct Recording {
+    graph: std::sync::Arc<lida_graph::Graph>,
     agent: AgentConfig,
     world: WorldConfig,
     seed: u64,
-    frames: Vec<SensorFrame>,
+    frames: Vec<Stamped<SensorFrame>>,
     outputs: Vec<Value>,
     /// The live policy switches the SMS reported applied, as declared switches.
     live_switches: Vec<SwitchConfig>,
@@ -137,7 +137,7 @@ pub(crate) fn run_metadata(
 fn rewind(
     json: &[u8],
     topic: &str,
-    frames: &mut Vec<SensorFrame>,
+    frames: &mut Vec<Stamped<SensorFrame>>,
     outputs: &mut Vec<Value>,
 ) -> Result<u32, String> {
     let trial = serde_json::from_slice::<crate::hold::RewindMark>(json)
@@ -146,6 +146,23 @@ fn rewind(
     frames.retain(|f| f.stamp.trial < trial);
     outputs.retain(|o| lida_core::Stamp::deserialize(&o["stamp"]).is_ok_and(|s| s.trial < trial));
     Ok(trial)
+}
+
+/// The resolved graph a recording's `lida.run` metadata holds (the paper's if it holds none).
+fn recorded_graph(
+    path: &Path,
+    meta: &BTreeMap<String, String>,
+) -> Result<lida_graph::Graph, String> {
+    let Some(text) = meta.get("graph") else {
+        return Ok(lida_config::default_graph().config);
+    };
+    let source = lida_config::SourceFile {
+        path: std::path::PathBuf::from(format!("{} (its graph)", path.display())),
+        text: text.clone(),
+    };
+    lida_config::parse_graph(source)
+        .map(|g| g.config)
+        .map_err(|e| format!("recorded graph: {e}"))
 }
 
 /// The agent and world configs and the seed a recording's `lida.run` metadata holds.
@@ -170,13 +187,19 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
     let bytes = readable::read(path)?;
     let (meta, cut) = run_metadata(path, &bytes)?;
     let (agent, world, seed) = recorded_configs(&meta)?;
-    // Keys decode against the paper's graph: the one whose modules a replay rebuilds.
+    // Keys decode against the graph that ran (the recording's metadata holds it; the paper's
+    // for recordings made before it did): the one whose modules a replay rebuilds.
+    let graph = std::sync::Arc::new(recorded_graph(path, &meta)?);
     let routes = crate::Routes::new(
         &meta.get("run_id").cloned().unwrap_or_default(),
-        std::sync::Arc::new(lida_config::default_graph().config),
+        graph.clone(),
     );
     let commands = routes.graph().command_source().cloned();
-    let sms = routes.graph().name_of(ComponentKind::Sms).to_owned();
+    // The component whose output closes the loop: its switches are the ones replayed.
+    let sms = commands
+        .as_ref()
+        .map(|c| c.component.clone())
+        .unwrap_or_default();
     let mut frames = Vec::new();
     let mut outputs = Vec::new();
     let mut live_switches = Vec::new();
@@ -190,7 +213,7 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
         };
         match routes.route(&m.channel.topic) {
             crate::Route::Frame => frames.push(
-                serde_json::from_slice::<SensorFrame>(&m.data)
+                serde_json::from_slice::<Stamped<SensorFrame>>(&m.data)
                     .map_err(|e| format!("frame: {e}"))?,
             ),
             crate::Route::Port(id) if routes.port_ref(id) == commands => outputs.push(
@@ -235,6 +258,7 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
         ));
     }
     Ok(Recording {
+        graph,
         agent,
         world,
         seed,
@@ -249,6 +273,7 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
 /// Verifies the recording at `path`.
 pub fn verify(path: &Path) -> Result<Verification, String> {
     let Recording {
+        graph,
         mut agent,
         world,
         seed,
@@ -261,28 +286,31 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
     let last = frames.last().map(|f| (f.stamp.trial, f.stamp.step));
     let switches = live_switches.len();
     agent.sms.switch.extend(live_switches);
-    let modules =
-        AgentModules::build(&agent, &world, seed).map_err(|e| format!("recorded configs: {e}"))?;
-    let mut cycle = CognitiveCycle::new(modules);
+    let policies = lida_sms::PolicyRegistry::with_builtins();
+    let ctx = BuildContext::new(&agent, &world, seed, &policies)
+        .map_err(|e| format!("recorded configs: {e}"))?;
+    let mut cycle = Executor::new(&graph, &ctx).map_err(|e| format!("recorded graph: {e}"))?;
     let mut trial = None;
     for (i, (frame, recorded)) in frames.iter().zip(&outputs).enumerate() {
         if trial != Some(frame.stamp.trial) {
             trial = Some(frame.stamp.trial);
             cycle.start_trial(frame.stamp.trial);
         }
-        let out = cycle.step(frame).map_err(|e| {
+        let out = cycle.step(frame.clone()).map_err(|e| {
             format!(
                 "recomputing trial {} step {}: {e}",
                 frame.stamp.trial, frame.stamp.step
             )
         })?;
         let recomputed = SmsCycle {
-            stamp: frame.stamp.clone(),
             broadcast: out.broadcast,
+            codelet: out.codelet,
             command: out.command,
             reward: out.reward,
         };
         let recomputed = serde_json::to_value(&recomputed).map_err(|e| e.to_string())?;
+        // The bodies: the stamp is the frame's, which the cycle was recomputed from.
+        let recorded = &recorded["body"];
         if let Some((field, recorded, recomputed)) = first_difference("", recorded, &recomputed) {
             return Ok(Verification {
                 cycles: i as u64,

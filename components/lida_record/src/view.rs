@@ -12,8 +12,8 @@ use crate::foxglove::{SceneWriter, robot_transform};
 use crate::route::{Route, Routes};
 use foxglove::{Encode, Schema};
 use lida_core::config::WorldConfig;
-use lida_core::{SensorFrame, SmsCycle};
-use lida_graph::{ComponentKind, MessageType, ports};
+use lida_core::{SensorFrame, SmsCycle, Stamp, Stamped};
+use lida_graph::{MessageType, PortType};
 use std::collections::HashMap;
 
 /// The scene's topic.
@@ -171,7 +171,7 @@ impl Drawer {
             (None, Some(name)) => name.to_owned(),
             (None, None) => format!("fsm{fsm}"),
         };
-        let schema = schemars::schema_for!(lida_core::RewardEvent);
+        let schema = schemars::schema_for!(lida_core::Stamped<lida_core::RewardEvent>);
         let schema = (
             "lida.RewardEvent".to_owned(),
             serde_json::to_string(&schema).unwrap_or_else(|_| "{}".into()),
@@ -183,11 +183,11 @@ impl Drawer {
     }
 
     /// The scene and robot transform of a sensory frame.
-    pub fn frame(&mut self, frame: &SensorFrame, emit: &mut Emit<'_>) {
-        let t = frame.stamp.virtual_ns;
+    pub fn frame(&mut self, stamp: &Stamp, frame: &SensorFrame, emit: &mut Emit<'_>) {
+        let t = stamp.virtual_ns;
         if let Some(scenes) = &self.scenes {
             self.buffer.clear();
-            if scenes.scene(frame).encode(&mut self.buffer).is_ok() {
+            if scenes.scene(t, frame).encode(&mut self.buffer).is_ok() {
                 emit(&self.channels[Slot::Scene as usize], t, &self.buffer);
             }
         }
@@ -200,17 +200,18 @@ impl Drawer {
         }
     }
 
-    /// The reward event of an SMS cycle, on its FSM's channel, and the FSM's policy if it
-    /// changed.
-    pub fn sms(&mut self, cycle: &SmsCycle, emit: &mut Emit<'_>) {
+    /// The reward event of the SMS cycle `stamp`, stamped, on its FSM's channel, and the
+    /// FSM's policy if it changed.
+    pub fn sms(&mut self, stamp: &Stamp, cycle: &SmsCycle, emit: &mut Emit<'_>) {
         let Some(event) = &cycle.reward else {
             return;
         };
-        let t = event.stamp.virtual_ns;
+        let t = stamp.virtual_ns;
         let seen = event.update.as_ref().map(|u| u.fsm.as_str());
         let channel = self.fsm_channel(event.fsm, seen);
         self.buffer.clear();
-        if serde_json::to_writer(&mut self.buffer, event).is_ok() {
+        let stamped = Stamped::new(stamp.clone(), event);
+        if serde_json::to_writer(&mut self.buffer, &stamped).is_ok() {
             emit(&self.channels[channel], t, &self.buffer);
         }
         let Some(update) = &event.update else {
@@ -242,13 +243,13 @@ impl Drawer {
     pub fn message(&mut self, input: Input, json: &[u8], emit: &mut Emit<'_>) {
         match input {
             Input::Frame => {
-                if let Ok(frame) = serde_json::from_slice::<SensorFrame>(json) {
-                    self.frame(&frame, emit);
+                if let Ok(frame) = serde_json::from_slice::<Stamped<SensorFrame>>(json) {
+                    self.frame(&frame.stamp, &frame.body, emit);
                 }
             }
             Input::Sms => {
-                if let Ok(cycle) = serde_json::from_slice::<SmsCycle>(json) {
-                    self.sms(&cycle, emit);
+                if let Ok(cycle) = serde_json::from_slice::<Stamped<SmsCycle>>(json) {
+                    self.sms(&cycle.stamp, &cycle.body, emit);
                 }
             }
             Input::Trial => {
@@ -277,13 +278,12 @@ pub fn drawn(routes: &Routes, route: Route) -> Option<Input> {
     match route {
         Route::Frame => Some(Input::Frame),
         Route::Port(id) => {
+            // By the type of the port: what the SMS outputs, the environment's trial ends.
             let instance = routes.graph().instances.get(id.instance)?;
-            let port = instance.outputs.get(id.output)?.port.as_str();
-            match instance.kind()? {
-                ComponentKind::Sms if port == ports::SMS_OUTPUT.name => Some(Input::Sms),
-                ComponentKind::Environment if port == ports::ENVIRONMENT_TRIAL.name => {
-                    Some(Input::Trial)
-                }
+            instance.kind()?;
+            match instance.outputs.get(id.output)?.message {
+                PortType::Builtin(MessageType::SmsCycle) => Some(Input::Sms),
+                PortType::Builtin(MessageType::TrialEnd) => Some(Input::Trial),
                 _ => None,
             }
         }

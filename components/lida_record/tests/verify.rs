@@ -107,8 +107,8 @@ fn a_recording_verifies_and_a_changed_command_is_the_first_divergence() {
     assert_eq!((v.cycles, v.divergence), (82, None));
     // Cycle 50 = trial 1, step 9: change its command.
     rewrite(&good, &bad, 50, |v| {
-        let c = v["command"]["command"].as_u64().unwrap();
-        v["command"]["command"] = serde_json::json!((c + 1) % 5);
+        let c = v["body"]["command"]["command"].as_u64().unwrap();
+        v["body"]["command"]["command"] = serde_json::json!((c + 1) % 5);
     });
     let v = verify(&bad).unwrap();
     let d = v.divergence.expect("the changed command is found");
@@ -146,7 +146,7 @@ fn the_scene_draws_walls_boxes_robot_and_one_segment_per_sensor_ray() {
     assert!(lines.iter().all(|l| l.r#type == list));
     let points: usize = lines.iter().map(|l| l.points.len()).sum();
     assert_eq!(points, 2 * world.robot.sensors.len());
-    let in_range = frame.ranges.iter().filter(|r| r.is_some()).count();
+    let in_range = frame.body.ranges.iter().filter(|r| r.is_some()).count();
     let green = lines
         .iter()
         .find(|l| l.color.is_some_and(|c| c.g == 0.8))
@@ -172,7 +172,7 @@ fn the_scene_writer_draws_exactly_the_scene() {
             ..Default::default()
         });
         assert_eq!(
-            writer.scene(&frame),
+            writer.scene(frame.stamp.virtual_ns, &frame.body),
             lida_record::foxglove::scene(&world, &frame)
         );
         w.apply(step as usize % 3).unwrap();

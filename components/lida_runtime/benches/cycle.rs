@@ -15,13 +15,12 @@
 //!
 //! Each figure is the median of several repetitions; nothing here is asserted.
 
-use lida_config::AgentModules;
 use lida_core::config::LearningRateConfig;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{MotorCommand, RewardEvent, RewardUpdate, Stamp};
 use lida_environment::World;
 use lida_runtime::run::run_with;
-use lida_runtime::{CognitiveCycle, Observer, Protocol};
+use lida_runtime::{BuildContext, Executor, Observer, Protocol};
 use lida_sms::policy::BUILTINS;
 use lida_sms::{ErrorMemory, PolicyRegistry, UpdateContext};
 use std::path::PathBuf;
@@ -62,10 +61,13 @@ fn run_protocol(
     protocol: &Protocol,
     observer: &mut impl Observer,
 ) -> f64 {
-    let modules = AgentModules::build(agent, world, protocol.seed).expect("modules");
+    let policies = PolicyRegistry::with_builtins();
+    let ctx = BuildContext::new(agent, world, protocol.seed, &policies).expect("context");
+    let graph = lida_config::default_graph().config;
+    let executor = Executor::new(&graph, &ctx).expect("modules");
     let mut w = World::new(world).expect("world");
     let start = Instant::now();
-    run_with(CognitiveCycle::new(modules), &mut w, protocol, observer).expect("run");
+    run_with(executor, &mut w, protocol, observer).expect("run");
     start.elapsed().as_secs_f64()
 }
 
@@ -146,7 +148,7 @@ fn main() {
 struct Updates(Vec<RewardUpdate>);
 
 impl Observer for Updates {
-    fn on_reward(&mut self, event: &RewardEvent) {
+    fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
         self.0.extend(event.update.clone());
     }
 }

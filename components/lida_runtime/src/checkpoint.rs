@@ -6,11 +6,10 @@
 //!
 //! A [`StateDir`] keeps the newest complete checkpoint of a run (see [`crate::state_dir`]).
 
+pub use crate::cycle::ModulesSnapshot;
 use crate::driver::ProtocolDriver;
 use crate::report::ReportBuilder;
 use crate::run::Protocol;
-use lida_config::AgentModules;
-use lida_graph::ComponentKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -80,110 +79,6 @@ pub enum CheckpointError {
     },
 }
 
-/// The components whose module keeps state across trials (the others start every trial
-/// afresh): the SMS (its rewards and errors databases, policies, switches) and the Global
-/// Workspace (its count of broadcasts).
-pub fn is_stateful(kind: ComponentKind) -> bool {
-    matches!(kind, ComponentKind::Sms | ComponentKind::GlobalWorkspace)
-}
-
-/// The state of `kind`'s module that lasts across trials, or `None` if it keeps none.
-pub fn module_state(
-    modules: &AgentModules,
-    kind: ComponentKind,
-) -> Result<Option<ModuleState>, CheckpointError> {
-    let json = |component: &str, r: Result<ModuleState, serde_json::Error>| {
-        r.map(Some).map_err(|source| CheckpointError::Json {
-            component: component.to_owned(),
-            source,
-        })
-    };
-    match kind {
-        ComponentKind::Sms => {
-            let state = modules.sms.checkpoint().and_then(|s| ModuleState::of(&s));
-            json("sms", state)
-        }
-        ComponentKind::GlobalWorkspace => json(
-            "global_workspace",
-            ModuleState::of(&modules.workspace.broadcasts()),
-        ),
-        _ => Ok(None),
-    }
-}
-
-/// Puts a [`module_state`] of `kind` back into freshly built `modules`.
-pub fn restore_module(
-    modules: &mut AgentModules,
-    kind: ComponentKind,
-    state: &ModuleState,
-) -> Result<(), CheckpointError> {
-    let json = |source| CheckpointError::Json {
-        component: kind.name().to_owned(),
-        source,
-    };
-    match kind {
-        ComponentKind::Sms => {
-            let state: lida_sms::SmsState = state.parse().map_err(json)?;
-            modules.sms.restore(&state)?;
-        }
-        ComponentKind::GlobalWorkspace => {
-            let broadcasts: u64 = state.parse().map_err(json)?;
-            modules.workspace.set_broadcasts(broadcasts);
-        }
-        _ => {}
-    }
-    Ok(())
-}
-
-/// Every stateful module's state, by component kind name.
-pub fn modules_state(
-    modules: &AgentModules,
-) -> Result<BTreeMap<String, ModuleState>, CheckpointError> {
-    ModulesSnapshot::of(modules)?.states()
-}
-
-/// Every stateful module's lasting state in the module's own types: taken at a trial's start
-/// by a copy (~10 µs for the paper's SMS), turned into [`ModuleState`]s later, off the run's
-/// thread (~25 times as long).
-#[derive(Clone, Debug)]
-pub struct ModulesSnapshot {
-    sms: lida_sms::SmsState,
-    broadcasts: u64,
-}
-
-impl ModulesSnapshot {
-    /// The snapshot of `modules`.
-    pub fn of(modules: &AgentModules) -> Result<Self, CheckpointError> {
-        Ok(Self {
-            sms: modules
-                .sms
-                .checkpoint()
-                .map_err(|source| CheckpointError::Json {
-                    component: "sms".into(),
-                    source,
-                })?,
-            broadcasts: modules.workspace.broadcasts(),
-        })
-    }
-
-    /// Its states, by component kind name (as [`module_state`] gives them).
-    pub fn states(&self) -> Result<BTreeMap<String, ModuleState>, CheckpointError> {
-        let json = |kind: ComponentKind| {
-            move |source| CheckpointError::Json {
-                component: kind.name().to_owned(),
-                source,
-            }
-        };
-        let sms = ModuleState::of(&self.sms).map_err(json(ComponentKind::Sms))?;
-        let workspace =
-            ModuleState::of(&self.broadcasts).map_err(json(ComponentKind::GlobalWorkspace))?;
-        Ok(BTreeMap::from([
-            (ComponentKind::Sms.name().to_owned(), sms),
-            (ComponentKind::GlobalWorkspace.name().to_owned(), workspace),
-        ]))
-    }
-}
-
 /// A [`RunCheckpoint`] whose module states are still a [`ModulesSnapshot`]: what an
 /// in-process run hands its checkpoint hook, cheap to take; [`PendingCheckpoint::build`]
 /// makes the checkpoint (on a writer's thread, see [`crate::CheckpointWriter`]).
@@ -214,19 +109,6 @@ impl PendingCheckpoint {
     pub fn trial(&self) -> u32 {
         self.driver.trial
     }
-}
-
-/// Puts every state of [`modules_state`] back.
-pub fn restore_modules(
-    modules: &mut AgentModules,
-    states: &BTreeMap<String, ModuleState>,
-) -> Result<(), CheckpointError> {
-    for kind in ComponentKind::ALL {
-        if let Some(state) = states.get(kind.name()) {
-            restore_module(modules, kind, state)?;
-        }
-    }
-    Ok(())
 }
 
 /// What a component publishes at the start of every trial on its

@@ -1,94 +1,75 @@
-//! One cognitive cycle, in process: sensory frame in, motor command (and the reward the last
-//! command earned) out. Modules run in the order of the data flow; each sees exactly the
-//! messages the distributed runtime would deliver to it.
+//! One cognitive cycle, in process: the graph's [`Schedule`] executed over the modules the
+//! registry built for its instances. A sensory frame goes into the environment's slot, every
+//! module runs in the schedule's order on its input slots and fills its output slots, and the
+//! slot wired to the environment's motor input gives the command (and the reward the last
+//! command earned). Each module sees exactly the messages a node would deliver to it.
 
-use lida_config::AgentModules;
-use lida_core::{
-    Behaviour, Broadcast, Coalition, Component, MotorCommand, Percept, RewardEvent, SensorFrame,
-    SensoryData, Situation, SmsCycle, Stamp, Stamped,
-};
-use lida_graph::{PortSpec, ports};
-use lida_sms::{PolicyError, SmsInput};
+use crate::checkpoint::{CheckpointError, ModuleState};
+use crate::module::{Body, Inputs, Module, ModuleError, SharedSnapshot};
+use crate::registry::{self, BuildContext, BuildError};
+use crate::schedule::{Schedule, ScheduleError};
+use lida_core::{MotorCommand, RewardEvent, SensorFrame, SmsCycle, Stamp, Stamped};
+use lida_graph::{Graph, PortRef};
+use std::collections::BTreeMap;
+use std::sync::Arc;
 
-/// Every message of one cycle, owned, as the distributed runtime would put them on the bus.
-/// The cycle moves its intermediate results in here instead of dropping them, so building it
-/// costs a clone of the frame and of the situation; encoding happens wherever the holder wants
-/// (a recorder does it on its own thread).
+/// Every message of one cycle, owned, as the distributed runtime would put them on the bus:
+/// each slot's body under the cycle's one stamp. The executor moves its slots in here instead
+/// of dropping them; encoding happens wherever the holder wants (a recorder does it on its
+/// own thread).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CycleMessages {
-    /// `environment/frame`.
-    pub frame: SensorFrame,
-    /// `sensory_memory/data`.
-    pub data: SensoryData,
-    /// `pam/percept`.
-    pub percept: Percept,
-    /// `csm/situation` (stamped with the cycle's stamp).
-    pub situation: Situation,
-    /// `attention/coalition`.
-    pub coalition: Coalition,
-    /// `global_workspace/broadcast`.
-    pub broadcast: Option<Broadcast>,
-    /// `procedural_memory/behaviours`.
-    pub behaviours: Vec<Behaviour>,
-    /// `action_selection/behaviour`.
-    pub behaviour: Option<Behaviour>,
-    /// `sms/output`.
-    pub sms: SmsCycle,
+    /// The cycle.
+    pub stamp: Stamp,
+    /// The output of each slot (the schedule's).
+    pub ports: Arc<Vec<PortRef>>,
+    /// The body of each slot.
+    pub bodies: Vec<Option<Body>>,
+    frame: usize,
+    motor: usize,
 }
 
 impl CycleMessages {
+    /// The cycle's stamp.
+    pub fn stamp(&self) -> &Stamp {
+        &self.stamp
+    }
+
     /// The virtual time of the cycle.
     pub fn virtual_ns(&self) -> u64 {
-        self.frame.stamp.virtual_ns
+        self.stamp.virtual_ns
     }
 
-    /// Encodes each message as the JSON its node publishes and hands it to `sink` with its
-    /// port (the port table's row), in the order of the data flow.
+    /// The environment's sensory frame.
+    pub fn frame(&self) -> Option<&SensorFrame> {
+        match self.bodies.get(self.frame)? {
+            Some(Body::Frame(f)) => Some(f),
+            _ => None,
+        }
+    }
+
+    /// What the environment's motor input received (the SMS's output).
+    pub fn motor(&self) -> Option<&SmsCycle> {
+        match self.bodies.get(self.motor)? {
+            Some(Body::Sms(s)) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// Encodes each message as the JSON its node publishes (`{"stamp", "body"}`) and hands
+    /// it to `sink` with its slot and output, in the graph's order.
     pub fn encode(
         &self,
-        sink: &mut impl FnMut(&'static PortSpec, &[u8]),
+        sink: &mut impl FnMut(usize, &PortRef, &[u8]),
     ) -> Result<(), serde_json::Error> {
-        let stamp = &self.data.stamp;
         let mut buffer = Vec::with_capacity(1024);
-        let mut put = |port: &'static PortSpec, message: &dyn erased::Json| {
+        for (slot, (port, body)) in self.ports.iter().zip(&self.bodies).enumerate() {
+            let Some(body) = body else { continue };
             buffer.clear();
-            message.write_json(&mut buffer)?;
-            sink(port, &buffer);
-            Ok::<(), serde_json::Error>(())
-        };
-        put(&ports::ENVIRONMENT_FRAME, &self.frame)?;
-        put(&ports::SENSORY_MEMORY_DATA, &self.data)?;
-        put(&ports::PAM_PERCEPT, &self.percept)?;
-        put(&ports::CSM_SITUATION, &stamped(stamp, &self.situation))?;
-        put(&ports::ATTENTION_COALITION, &self.coalition)?;
-        let broadcast = stamped(stamp, &self.broadcast);
-        put(&ports::GLOBAL_WORKSPACE_BROADCAST, &broadcast)?;
-        let behaviours = stamped(stamp, &self.behaviours);
-        put(&ports::PROCEDURAL_MEMORY_BEHAVIOURS, &behaviours)?;
-        let behaviour = stamped(stamp, &self.behaviour);
-        put(&ports::ACTION_SELECTION_BEHAVIOUR, &behaviour)?;
-        put(&ports::SMS_OUTPUT, &self.sms)
-    }
-}
-
-fn stamped<'a, T>(stamp: &Stamp, body: &'a T) -> Stamped<&'a T> {
-    Stamped {
-        stamp: stamp.clone(),
-        body,
-    }
-}
-
-/// Writing any serialisable message through one non-generic closure.
-mod erased {
-    /// A message that writes itself as JSON.
-    pub trait Json {
-        fn write_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error>;
-    }
-
-    impl<T: serde::Serialize> Json for T {
-        fn write_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
-            serde_json::to_writer(out, self)
+            body.encode(&self.stamp, &mut buffer)?;
+            sink(slot, port, &buffer);
         }
+        Ok(())
     }
 }
 
@@ -101,117 +82,187 @@ pub struct CycleOutput {
     pub reward: Option<RewardEvent>,
     /// Whether the Global Workspace broadcast in this cycle.
     pub broadcast: bool,
-    /// The situation the CSM built.
-    pub situation: Situation,
+    /// The attention codelet whose coalition won the broadcast.
+    pub codelet: Option<String>,
 }
 
-/// The agent's modules, wired for in-process execution.
+/// Why a graph could not be made into an in-process executor.
+#[derive(Debug, thiserror::Error)]
+pub enum ExecutorError {
+    /// The graph has no in-process schedule.
+    #[error(transparent)]
+    Schedule(#[from] ScheduleError),
+    /// A module could not be built.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+}
+
+/// One instance's module in the executor.
 #[derive(Debug)]
-pub struct CognitiveCycle {
-    /// The modules (public for inspection by tools and tests).
-    pub modules: AgentModules,
-    coalitions: Vec<lida_core::Coalition>,
+struct Turn {
+    name: String,
+    module: Box<dyn Module>,
+    stateful: bool,
 }
 
-impl CognitiveCycle {
-    /// Wires these modules.
-    pub fn new(modules: AgentModules) -> Self {
-        Self {
-            modules,
-            coalitions: Vec::with_capacity(1),
-        }
+/// The graph's modules, run in process in the schedule's order.
+#[derive(Debug)]
+pub struct Executor {
+    schedule: Schedule,
+    turns: Vec<Turn>,
+    slots: Vec<Option<Body>>,
+    out: Vec<Body>,
+}
+
+impl Executor {
+    /// Builds every instance of `graph` with the registry and schedules them.
+    pub fn new(graph: &Graph, ctx: &BuildContext<'_>) -> Result<Self, ExecutorError> {
+        let schedule = Schedule::of(graph)?;
+        let turns = schedule
+            .steps
+            .iter()
+            .map(|step| {
+                let instance = &graph.instances[step.instance];
+                Ok(Turn {
+                    name: instance.name.clone(),
+                    module: registry::build(graph, step.instance, ctx)?,
+                    stateful: instance.kind().is_some_and(|k| registry::kind(k).stateful),
+                })
+            })
+            .collect::<Result<_, BuildError>>()?;
+        Ok(Self {
+            slots: vec![None; schedule.slots()],
+            out: Vec::with_capacity(2),
+            schedule,
+            turns,
+        })
     }
 
     /// Tells every module a trial starts.
     pub fn start_trial(&mut self, trial: u32) {
-        let m = &mut self.modules;
-        m.sensory_memory.start_trial(trial);
-        m.pam.start_trial(trial);
-        m.csm.start_trial(trial);
-        m.attention.start_trial(trial);
-        m.workspace.start_trial(trial);
-        m.procedural_memory.start_trial(trial);
-        m.action_selection.start_trial(trial);
-        m.sms.start_trial(trial);
+        for turn in &mut self.turns {
+            turn.module.start_trial(trial);
+        }
     }
 
-    /// Runs one cycle on `frame`. Fails only when the learning-rate policy gives an invalid β.
-    pub fn step(&mut self, frame: &SensorFrame) -> Result<CycleOutput, PolicyError> {
-        Ok(self.run(frame)?.0)
+    /// Runs one cycle on `frame`. Fails only when a module does (the SMS's learning-rate
+    /// policy giving an invalid β).
+    pub fn step(&mut self, frame: Stamped<SensorFrame>) -> Result<CycleOutput, ModuleError> {
+        let stamp = frame.stamp;
+        self.run(&stamp, frame.body)?;
+        Ok(self.output(false))
     }
 
-    /// Runs one cycle on `frame` and keeps every message it passed between modules (the frame
-    /// among them: it is moved in, not copied).
+    /// Runs one cycle on `frame` and keeps every message it passed between modules.
     pub fn step_with_messages(
         &mut self,
-        frame: SensorFrame,
-    ) -> Result<(CycleOutput, CycleMessages), PolicyError> {
-        let (out, parts) = self.run(&frame)?;
+        frame: Stamped<SensorFrame>,
+    ) -> Result<(CycleOutput, CycleMessages), ModuleError> {
+        let stamp = frame.stamp;
+        self.run(&stamp, frame.body)?;
+        let output = self.output(true);
+        let bodies = std::mem::replace(&mut self.slots, vec![None; self.schedule.slots()]);
         let messages = CycleMessages {
-            frame,
-            data: parts.data,
-            percept: parts.percept,
-            situation: out.situation.clone(),
-            coalition: self.coalitions[0].clone(),
-            broadcast: parts.broadcast,
-            behaviours: parts.behaviours,
-            behaviour: parts.behaviour,
-            sms: parts.sms,
+            stamp,
+            ports: self.schedule.ports.clone(),
+            bodies,
+            frame: self.schedule.frame,
+            motor: self.schedule.motor,
         };
-        Ok((out, messages))
+        Ok((output, messages))
     }
 
-    fn run(&mut self, frame: &SensorFrame) -> Result<(CycleOutput, Parts), PolicyError> {
-        let m = &mut self.modules;
-        let data = m.sensory_memory.process(frame);
-        let percept = m.pam.process(&data);
-        let situation = m.csm.process(&percept);
-        self.coalitions.clear();
-        self.coalitions
-            .push(m.attention.process((&data.stamp, &situation)));
-        let broadcast: Option<Broadcast> = m.workspace.process(&self.coalitions);
-        let behaviours = broadcast
-            .as_ref()
-            .map(|b| m.procedural_memory.process(b))
-            .unwrap_or_default();
-        let behaviour = broadcast
-            .as_ref()
-            .and_then(|_| m.action_selection.process(&behaviours));
-        let out = m.sms.process(SmsInput {
-            dorsal: &data,
-            broadcast: broadcast.as_ref(),
-            behaviour: behaviour.as_ref(),
-        })?;
-        let sms = SmsCycle {
-            stamp: data.stamp.clone(),
-            broadcast: broadcast.is_some(),
-            command: out.command,
-            reward: out.reward,
+    fn run(&mut self, stamp: &Stamp, frame: SensorFrame) -> Result<(), ModuleError> {
+        self.slots[self.schedule.frame] = Some(Body::Frame(frame));
+        for (step, turn) in self.schedule.steps.iter().zip(&mut self.turns) {
+            self.out.clear();
+            let inputs = Inputs::new(&self.slots, &step.inputs);
+            turn.module.process(stamp, &inputs, &mut self.out)?;
+            let slots = &mut self.slots[step.outputs..step.outputs + step.output_count];
+            for (slot, body) in slots.iter_mut().zip(self.out.drain(..)) {
+                *slot = Some(body);
+            }
+        }
+        Ok(())
+    }
+
+    /// The motor slot's command and reward: moved out, or copied when the slots are kept.
+    fn output(&mut self, keep: bool) -> CycleOutput {
+        let slot = &mut self.slots[self.schedule.motor];
+        let cycle = if keep {
+            match slot {
+                Some(Body::Sms(cycle)) => Some((**cycle).clone()),
+                _ => None,
+            }
+        } else {
+            match slot.take() {
+                Some(Body::Sms(cycle)) => Some(*cycle),
+                _ => None,
+            }
         };
-        let output = CycleOutput {
-            command: sms.command.clone(),
-            reward: sms.reward.clone(),
-            broadcast: sms.broadcast,
-            situation,
-        };
-        let parts = Parts {
-            data,
-            percept,
-            broadcast,
-            behaviours,
-            behaviour,
-            sms,
-        };
-        Ok((output, parts))
+        cycle.map_or_else(CycleOutput::default, |c| CycleOutput {
+            command: c.command,
+            reward: c.reward,
+            broadcast: c.broadcast,
+            codelet: c.codelet,
+        })
+    }
+
+    /// The Sensory Motor System among the modules (the first, if several).
+    pub fn sms(&mut self) -> Option<&mut lida_sms::SensoryMotorSystem> {
+        self.turns.iter_mut().find_map(|t| t.module.sms())
+    }
+
+    /// Every stateful module's lasting state, by instance name (cheap: copies, not JSON).
+    pub fn snapshot(&self) -> Result<ModulesSnapshot, CheckpointError> {
+        let mut states = Vec::new();
+        for turn in self.turns.iter().filter(|t| t.stateful) {
+            let snapshot = turn
+                .module
+                .snapshot()
+                .map_err(|source| CheckpointError::Json {
+                    component: turn.name.clone(),
+                    source,
+                })?;
+            if let Some(snapshot) = snapshot {
+                states.push((turn.name.clone(), snapshot));
+            }
+        }
+        Ok(ModulesSnapshot(states))
+    }
+
+    /// Puts the states of a checkpoint back, each into the instance of its name.
+    pub fn restore(
+        &mut self,
+        states: &BTreeMap<String, ModuleState>,
+    ) -> Result<(), CheckpointError> {
+        for turn in &mut self.turns {
+            if let Some(state) = states.get(&turn.name) {
+                turn.module.restore(state)?;
+            }
+        }
+        Ok(())
     }
 }
 
-/// The intermediate results of a cycle that [`CycleMessages`] carries.
-struct Parts {
-    data: SensoryData,
-    percept: Percept,
-    broadcast: Option<Broadcast>,
-    behaviours: Vec<Behaviour>,
-    behaviour: Option<Behaviour>,
-    sms: SmsCycle,
+/// Every stateful module's lasting state in the module's own types: taken at a trial's start
+/// by a copy (~10 µs for the paper's SMS), turned into [`ModuleState`]s later, off the run's
+/// thread (~25 times as long).
+#[derive(Clone, Debug)]
+pub struct ModulesSnapshot(Vec<(String, SharedSnapshot)>);
+
+impl ModulesSnapshot {
+    /// Its states, by instance name.
+    pub fn states(&self) -> Result<BTreeMap<String, ModuleState>, CheckpointError> {
+        self.0
+            .iter()
+            .map(|(name, snapshot)| {
+                let state = snapshot.state().map_err(|source| CheckpointError::Json {
+                    component: name.clone(),
+                    source,
+                })?;
+                Ok((name.clone(), state))
+            })
+            .collect()
+    }
 }

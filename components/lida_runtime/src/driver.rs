@@ -40,7 +40,7 @@
 
 use crate::report::ReportBuilder;
 use crate::run::{Protocol, RunReport, TrialReport};
-use lida_core::{RewardEvent, SmsCycle, Stamp};
+use lida_core::{RewardEvent, SmsCycle, Stamp, Stamped};
 use lida_environment::TrialMetrics;
 
 /// What the caller of a [`ProtocolDriver`] does next.
@@ -83,16 +83,26 @@ pub struct Outcome<'a> {
     pub reward: Option<&'a RewardEvent>,
     /// The command chosen (its index in the world's command list).
     pub command: Option<usize>,
+    /// The attention codelet whose coalition won this cycle's broadcast.
+    pub codelet: Option<&'a str>,
 }
 
-impl<'a> From<&'a SmsCycle> for Outcome<'a> {
-    fn from(sms: &'a SmsCycle) -> Self {
+impl<'a> Outcome<'a> {
+    /// The outcome the SMS's output `sms` of the cycle `stamp` says.
+    pub fn of(stamp: &'a Stamp, sms: &'a SmsCycle) -> Self {
         Self {
-            stamp: &sms.stamp,
+            stamp,
             broadcast: sms.broadcast,
             reward: sms.reward.as_ref(),
             command: sms.command.as_ref().map(|c| c.command),
+            codelet: sms.codelet.as_deref(),
         }
+    }
+}
+
+impl<'a> From<&'a Stamped<SmsCycle>> for Outcome<'a> {
+    fn from(stamped: &'a Stamped<SmsCycle>) -> Self {
+        Self::of(&stamped.stamp, &stamped.body)
     }
 }
 
@@ -185,7 +195,8 @@ impl ProtocolDriver {
     /// A run under `protocol`, each step lasting `step_ns` of virtual time, whose report
     /// tracks the FSM at index `tracked`.
     pub fn new(protocol: Protocol, step_ns: u64, tracked: usize) -> Self {
-        let report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
+        let mut report = ReportBuilder::new(tracked, protocol.sample_every, protocol.trials);
+        report.count_wins(&protocol.codelets);
         Self {
             protocol,
             step_ns,
@@ -293,12 +304,7 @@ impl ProtocolDriver {
                 awaited_step: stamp.step,
             });
         }
-        self.report.cycle(
-            stamp,
-            outcome.broadcast,
-            outcome.reward,
-            outcome.command.is_some(),
-        );
+        self.report.cycle(stamp, &outcome);
         self.state = match std::mem::replace(&mut self.state, State::Done) {
             State::InFlight { stamp, .. } if stamp.closing => State::Closing { stamp },
             State::InFlight { stamp, .. } => State::Applying {
@@ -315,12 +321,7 @@ impl ProtocolDriver {
     /// to apply.
     pub fn account(&mut self, outcome: Outcome<'_>) -> Result<(), DriverError> {
         self.in_flight("account")?;
-        self.report.cycle(
-            outcome.stamp,
-            outcome.broadcast,
-            outcome.reward,
-            outcome.command.is_some(),
-        );
+        self.report.cycle(outcome.stamp, &outcome);
         if let State::InFlight { stamp, command } = &mut self.state
             && stamp.trial == outcome.stamp.trial
             && outcome.command.is_some()

@@ -1,9 +1,11 @@
 //! The accounting of a run, fed one cycle at a time. Both placements use it — in process and
 //! in the distributed environment node — so their reports cannot drift apart.
 
+use crate::driver::Outcome;
 use crate::run::{RunReport, TrialReport};
-use lida_core::{RewardEvent, Stamp};
+use lida_core::Stamp;
 use lida_environment::TrialMetrics;
+use std::collections::BTreeMap;
 
 /// Builds a [`RunReport`] from the cycles of a run, in order. Its state serializes (exactly:
 /// floats round-trip) for checkpoints.
@@ -32,6 +34,7 @@ impl ReportBuilder {
                 broadcasts: 0,
                 missed_updates: 0,
                 dropped_messages: 0,
+                codelet_wins: BTreeMap::new(),
             },
             tracked,
             sample_every: u64::from(sample_every.max(1)),
@@ -42,6 +45,12 @@ impl ReportBuilder {
         }
     }
 
+    /// Counts the broadcasts each of `codelets` wins (none: no count, as for the paper's one
+    /// codelet).
+    pub fn count_wins(&mut self, codelets: &[String]) {
+        self.report.codelet_wins = codelets.iter().map(|c| (c.clone(), 0)).collect();
+    }
+
     /// A trial starts: no command is pending.
     pub fn start_trial(&mut self) {
         self.pending = false;
@@ -49,17 +58,16 @@ impl ReportBuilder {
         self.trial_steps = 0;
     }
 
-    /// One cycle happened: whether it broadcast, the reward it cued, whether a command was
-    /// executed.
-    pub fn cycle(
-        &mut self,
-        stamp: &Stamp,
-        broadcast: bool,
-        reward: Option<&RewardEvent>,
-        commanded: bool,
-    ) {
+    /// The cycle `stamp` happened: whether it broadcast (and whose coalition won), the reward
+    /// it cued, whether a command was executed.
+    pub fn cycle(&mut self, stamp: &Stamp, outcome: &Outcome<'_>) {
+        let (broadcast, reward) = (outcome.broadcast, outcome.reward);
+        let commanded = outcome.command.is_some();
         let r = &mut self.report;
         r.broadcasts += u64::from(broadcast);
+        if let Some(wins) = outcome.codelet.and_then(|c| r.codelet_wins.get_mut(c)) {
+            *wins += 1;
+        }
         if self.pending && !broadcast {
             r.missed_updates += 1;
         }

@@ -1,19 +1,24 @@
 //! The run protocol (paper section 4): `trials` consecutive trials of `steps` steps; the world
 //! is reset at each trial, the agent's rewards and errors databases are kept. Each trial has
 //! `steps + 1` sensory cycles: the last one only senses, so that the command of the last step
-//! is rewarded too. [`ProtocolDriver`] says what to do when; [`run_with`] does it in process.
+//! is rewarded too. [`ProtocolDriver`] says what to do when; [`run_graph_in_process`] does it
+//! in process, executing the graph's schedule.
 
-use crate::checkpoint::{self, CheckpointError, PendingCheckpoint, RunCheckpoint};
-use crate::cycle::{CognitiveCycle, CycleMessages};
+use crate::checkpoint::{CheckpointError, PendingCheckpoint, RunCheckpoint};
+use crate::cycle::{CycleMessages, Executor, ExecutorError};
 use crate::driver::{Action, DriverError, Outcome, ProtocolDriver};
-use lida_config::AgentModules;
+use crate::module::ModuleError;
+use crate::registry::BuildContext;
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_core::{
-    InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp, SubstepFrame,
+    InvalidConfig, MotorCommand, RewardEvent, RunId, SensorFrame, Stamp, Stamped, SubstepFrame,
 };
 use lida_environment::{TrialMetrics, World, WorldError};
+use lida_graph::Graph;
 use lida_sms::PolicyError;
+use lida_sms::PolicyRegistry;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// How a run goes.
@@ -48,6 +53,11 @@ pub struct Protocol {
     /// checkpoint at the start of every trial (`lida launch --restart` or `--state-dir`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub checkpoints: bool,
+    /// The attention codelets whose broadcasts the report counts (`codelet_wins`): those
+    /// competing in the graph's Global Workspace when more than one does
+    /// ([`lida_graph::Graph::competitors`]); none for the paper's one codelet.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub codelets: Vec<String>,
 }
 
 impl Protocol {
@@ -77,6 +87,7 @@ impl Default for Protocol {
             wait_for: Vec::new(),
             resume: None,
             checkpoints: false,
+            codelets: Vec::new(),
         }
     }
 }
@@ -84,11 +95,12 @@ impl Default for Protocol {
 /// Watches a run as it goes. Every method defaults to doing nothing.
 pub trait Observer {
     /// A sensory frame was sensed.
-    fn on_frame(&mut self, _frame: &SensorFrame) {}
+    fn on_frame(&mut self, _frame: &Stamped<SensorFrame>) {}
     /// A motor command was applied.
     fn on_command(&mut self, _command: &MotorCommand) {}
-    /// An FSM earned a reward (with its Q update in the learned mode).
-    fn on_reward(&mut self, _event: &RewardEvent) {}
+    /// An FSM earned a reward (with its Q update in the learned mode), in the cycle `stamp`
+    /// whose broadcast cued it.
+    fn on_reward(&mut self, _stamp: &Stamp, _event: &RewardEvent) {}
     /// A trial ended.
     fn on_trial_end(&mut self, _trial: &TrialReport) {}
     /// Whether it wants every message of every cycle ([`Observer::on_messages`]): keeping
@@ -102,7 +114,7 @@ pub trait Observer {
     fn on_messages(&mut self, _messages: &Arc<CycleMessages>) {}
     /// The substep frames of the step just applied (only for observers that want messages:
     /// `environment/substeps`, as the distributed environment publishes them).
-    fn on_substeps(&mut self, _frames: &[SubstepFrame]) {}
+    fn on_substeps(&mut self, _frames: &[Stamped<SubstepFrame>]) {}
 }
 
 impl Observer for () {}
@@ -126,12 +138,12 @@ macro_rules! forward_observer {
 }
 
 forward_observer!(
-    on_frame(frame: &SensorFrame),
+    on_frame(frame: &Stamped<SensorFrame>),
     on_command(command: &MotorCommand),
-    on_reward(event: &RewardEvent),
+    on_reward(stamp: &Stamp, event: &RewardEvent),
     on_trial_end(trial: &TrialReport),
     on_messages(messages: &Arc<CycleMessages>),
-    on_substeps(frames: &[SubstepFrame])
+    on_substeps(frames: &[Stamped<SubstepFrame>])
 );
 
 /// One trial's outcome.
@@ -165,6 +177,10 @@ pub struct RunReport {
     pub broadcasts: u64,
     /// Commands never rewarded because no broadcast followed them.
     pub missed_updates: u64,
+    /// Conscious broadcasts won by each competing attention codelet, when the protocol counts
+    /// them (a graph with several codelets); left out of the JSON otherwise.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub codelet_wins: BTreeMap<String, u64>,
     /// Distributed runs: messages the nodes and the launcher dropped from the bus (undecodable,
     /// for another run, or stamped for a cycle not due: a stranger's). Left out of the JSON
     /// when 0, so a run nobody disturbed has the same report in every placement; a disturbed
@@ -209,9 +225,25 @@ pub enum RunError {
     /// The learning-rate policy gave a β that is not finite in [0, 1].
     #[error("{0}")]
     Policy(#[from] PolicyError),
+    /// A module failed in a cycle (other than by its policy: [`RunError::Policy`]).
+    #[error("{0}")]
+    Module(ModuleError),
+    /// The graph has no in-process executor (an external component) or a module could not
+    /// be built.
+    #[error("{0}")]
+    Executor(#[from] ExecutorError),
     /// A checkpoint could not be taken, saved or put back.
     #[error("{0}")]
     Checkpoint(#[from] CheckpointError),
+}
+
+impl From<ModuleError> for RunError {
+    fn from(e: ModuleError) -> Self {
+        match e {
+            ModuleError::Policy(e) => RunError::Policy(e),
+            e => RunError::Module(e),
+        }
+    }
 }
 
 /// Called at the start of every trial with the run's checkpoint there (still to be built:
@@ -238,26 +270,14 @@ impl<O> Default for RunControl<'_, O> {
     }
 }
 
-/// Runs `agent` in `world` under `protocol`, in one process, lockstep.
+/// Runs `agent` in `world` under `protocol`, in one process, lockstep, with the paper's graph.
 pub fn run_in_process(
     agent: &AgentConfig,
     world: &WorldConfig,
     protocol: &Protocol,
     observer: &mut impl Observer,
 ) -> Result<RunReport, RunError> {
-    let modules = AgentModules::build(agent, world, protocol.seed)?;
-    let mut world = World::seeded(world, protocol.seed)?;
-    run_with(CognitiveCycle::new(modules), &mut world, protocol, observer)
-}
-
-/// Runs an already-built cycle in an already-built world (benchmarks reuse them).
-pub fn run_with(
-    cycle: CognitiveCycle,
-    world: &mut World,
-    protocol: &Protocol,
-    observer: &mut impl Observer,
-) -> Result<RunReport, RunError> {
-    run_controlled(cycle, world, protocol, observer, RunControl::default())
+    run_in_process_controlled(agent, world, protocol, observer, RunControl::default())
 }
 
 /// [`run_in_process`], resumed from a checkpoint and/or taking them, as `control` says.
@@ -268,20 +288,40 @@ pub fn run_in_process_controlled<O: Observer>(
     observer: &mut O,
     control: RunControl<'_, O>,
 ) -> Result<RunReport, RunError> {
-    let modules = AgentModules::build(agent, world, protocol.seed)?;
+    let graph = lida_config::default_graph().config;
+    run_graph_in_process(&graph, agent, world, protocol, observer, control)
+}
+
+/// Runs the schedule of `graph` in one process, lockstep: its modules built by the registry
+/// from `agent` and `world`, the protocol driven as `control` says.
+pub fn run_graph_in_process<O: Observer>(
+    graph: &Graph,
+    agent: &AgentConfig,
+    world: &WorldConfig,
+    protocol: &Protocol,
+    observer: &mut O,
+    control: RunControl<'_, O>,
+) -> Result<RunReport, RunError> {
+    let policies = PolicyRegistry::with_builtins();
+    let ctx = BuildContext::new(agent, world, protocol.seed, &policies)?;
+    let executor = Executor::new(graph, &ctx)?;
     let mut world = World::seeded(world, protocol.seed)?;
-    run_controlled(
-        CognitiveCycle::new(modules),
-        &mut world,
-        protocol,
-        observer,
-        control,
-    )
+    run_controlled(executor, &mut world, protocol, observer, control)
+}
+
+/// Runs an already-built executor in an already-built world (benchmarks reuse them).
+pub fn run_with(
+    executor: Executor,
+    world: &mut World,
+    protocol: &Protocol,
+    observer: &mut impl Observer,
+) -> Result<RunReport, RunError> {
+    run_controlled(executor, world, protocol, observer, RunControl::default())
 }
 
 /// [`run_with`], resumed from a checkpoint and/or taking them, as `control` says.
 pub fn run_controlled<O: Observer>(
-    mut cycle: CognitiveCycle,
+    mut cycle: Executor,
     world: &mut World,
     protocol: &Protocol,
     observer: &mut O,
@@ -291,13 +331,12 @@ pub fn run_controlled<O: Observer>(
         return Err(RunError::ZeroSampling);
     }
     let tracked = cycle
-        .modules
-        .sms
-        .fsm_index(&protocol.tracked_fsm)
+        .sms()
+        .and_then(|sms| sms.fsm_index(&protocol.tracked_fsm))
         .ok_or_else(|| RunError::UnknownTrackedFsm(protocol.tracked_fsm.clone()))?;
     let mut driver = match control.resume.take() {
         Some(checkpoint) => {
-            checkpoint::restore_modules(&mut cycle.modules, &checkpoint.modules)?;
+            cycle.restore(&checkpoint.modules)?;
             ProtocolDriver::resume(
                 protocol.clone(),
                 world.step_duration_ns(),
@@ -322,7 +361,7 @@ pub fn run_controlled<O: Observer>(
                             call: "take a checkpoint",
                             state: "is not at a trial's start",
                         })?,
-                        modules: checkpoint::ModulesSnapshot::of(&cycle.modules)?,
+                        modules: cycle.snapshot()?,
                         trace_len: None,
                     };
                     hook(checkpoint, observer)?;
@@ -350,8 +389,8 @@ pub fn run_controlled<O: Observer>(
 /// Runs the cognitive cycle on `frame` and hands its outcome to the driver; returns the
 /// command it chose.
 fn think(
-    cycle: &mut CognitiveCycle,
-    frame: SensorFrame,
+    cycle: &mut Executor,
+    frame: Stamped<SensorFrame>,
     driver: &mut ProtocolDriver,
     recording: bool,
     observer: &mut impl Observer,
@@ -360,18 +399,20 @@ fn think(
         let (out, messages) = cycle.step_with_messages(frame)?;
         let messages = Arc::new(messages);
         observer.on_messages(&messages);
-        (out, messages.frame.stamp.clone())
+        (out, messages.stamp.clone())
     } else {
-        (cycle.step(&frame)?, frame.stamp)
+        let stamp = frame.stamp.clone();
+        (cycle.step(frame)?, stamp)
     };
     if let Some(event) = &out.reward {
-        observer.on_reward(event);
+        observer.on_reward(&stamp, event);
     }
     driver.outcome(Outcome {
         stamp: &stamp,
         broadcast: out.broadcast,
         reward: out.reward.as_ref(),
         command: out.command.as_ref().map(|c| c.command),
+        codelet: out.codelet.as_deref(),
     })?;
     Ok(out.command)
 }
@@ -387,12 +428,12 @@ fn apply(
     let mut substeps = Vec::new();
     world.apply_observed(command, |substep, w| {
         if recording {
-            substeps.push(SubstepFrame {
-                stamp: stamp.clone(),
+            let frame = SubstepFrame {
                 substep,
                 robot: w.robot_pose(),
                 boxes: w.box_poses(),
-            });
+            };
+            substeps.push(Stamped::new(stamp.clone(), frame));
         }
     })?;
     if recording {

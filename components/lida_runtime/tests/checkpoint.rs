@@ -2,8 +2,8 @@
 //! directory keeps it) gives the undisturbed run's report and rewards, for the paper's
 //! dynamic agent with a declared policy switch before the checkpoint and one after it.
 
-use lida_core::RewardEvent;
 use lida_core::config::{AgentConfig, LearningRateConfig, SwitchConfig, WorldConfig};
+use lida_core::{RewardEvent, Stamp, Stamped};
 use lida_runtime::{
     CheckpointWriter, Observer, PendingCheckpoint, Protocol, RunCheckpoint, RunControl, RunReport,
     StateDir, run_in_process_controlled,
@@ -14,8 +14,8 @@ use std::path::Path;
 struct Rewards(Vec<RewardEvent>);
 
 impl Observer for Rewards {
-    fn on_reward(&mut self, event: &RewardEvent) {
-        self.0.push(event.clone());
+    fn on_reward(&mut self, stamp: &Stamp, event: &RewardEvent) {
+        self.0.push(Stamped::new(stamp.clone(), event.clone()));
     }
 }
 

@@ -26,6 +26,8 @@ pub const NAME: &str = "sms";
 /// Inputs of one cycle.
 #[derive(Clone, Copy, Debug)]
 pub struct SmsInput<'a> {
+    /// The cycle (its inputs' stamp).
+    pub stamp: &'a Stamp,
     /// Sensory Memory's bits (dorsal stream).
     pub dorsal: &'a SensoryData,
     /// The conscious broadcast of this cycle, if any.
@@ -201,7 +203,11 @@ impl SensoryMotorSystem {
         self.switches.take_applied()
     }
 
-    fn learn(&mut self, broadcast: &Broadcast) -> Result<Option<RewardEvent>, PolicyError> {
+    fn learn(
+        &mut self,
+        stamp: &Stamp,
+        broadcast: &Broadcast,
+    ) -> Result<Option<RewardEvent>, PolicyError> {
         let Some(pending) = self.pending.take() else {
             return Ok(None);
         };
@@ -214,7 +220,7 @@ impl SensoryMotorSystem {
         let reward = fsm.noise.perturb(reward);
         self.stats.rewards += 1;
         let update = if self.mode == SelectionMode::Learned {
-            let (trial, step) = (broadcast.stamp.trial, pending.stamp.step);
+            let (trial, step) = (stamp.trial, pending.stamp.step);
             self.switches.apply_due(trial, step, &mut self.fsms)?;
             let fsm = &mut self.fsms[pending.fsm];
             let next_state = fsm.state(content.nodes);
@@ -225,7 +231,7 @@ impl SensoryMotorSystem {
                 reward,
                 next_state,
                 gamma: self.gamma,
-                trial: broadcast.stamp.trial,
+                trial: stamp.trial,
                 step: pending.stamp.step,
             };
             let learned = fsm.learn(&transition)?;
@@ -252,10 +258,10 @@ impl SensoryMotorSystem {
             None
         };
         Ok(Some(RewardEvent {
-            stamp: broadcast.stamp.clone(),
             fsm: pending.fsm,
             reward,
             update,
+            codelet: Some(broadcast.codelet.clone()),
         }))
     }
 
@@ -406,7 +412,7 @@ impl Component for SensoryMotorSystem {
 
     fn process(&mut self, input: SmsInput<'_>) -> Result<SmsOutput, PolicyError> {
         let reward = match input.broadcast {
-            Some(broadcast) => self.learn(broadcast)?,
+            Some(broadcast) => self.learn(input.stamp, broadcast)?,
             None => {
                 if self.pending.take().is_some() {
                     self.stats.missed += 1;
@@ -419,7 +425,7 @@ impl Component for SensoryMotorSystem {
         {
             self.executing = true;
         }
-        let stamp = &input.dorsal.stamp;
+        let stamp = input.stamp;
         if stamp.closing || !self.executing {
             return Ok(SmsOutput {
                 command: None,
@@ -443,7 +449,6 @@ impl Component for SensoryMotorSystem {
         });
         Ok(SmsOutput {
             command: Some(MotorCommand {
-                stamp: stamp.clone(),
                 command: self.fsms[fsm].commands[local_command],
                 fsm,
             }),

@@ -3,7 +3,7 @@
 //! and the share of the trial's commands it issued.
 
 use lida_core::config::{AgentConfig, WorldConfig};
-use lida_core::{MotorCommand, RewardEvent, RunId};
+use lida_core::{MotorCommand, RewardEvent, RunId, Stamp};
 use lida_runtime::{Observer, Protocol, RunError, RunReport, TrialReport, run_in_process};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -108,7 +108,7 @@ impl Observer for Measure {
         }
     }
 
-    fn on_reward(&mut self, event: &RewardEvent) {
+    fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
         let Some(update) = &event.update else { return };
         let Some(k) = self.names.iter().position(|n| *n == update.fsm) else {
             return;

@@ -35,21 +35,25 @@ pub fn decode<T: DeserializeOwned>(key: &str, payload: &[u8]) -> Result<T, Decod
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lida_core::{BitSet, SensoryData, Stamp};
+    use lida_core::{BitSet, SensoryData, Stamp, Stamped};
 
     #[test]
     fn messages_round_trip_and_garbage_is_an_error() {
-        let data = SensoryData {
-            stamp: Stamp {
-                step: 3,
-                virtual_ns: 150_000_000,
-                ..Stamp::default()
-            },
-            bits: BitSet(0b1010),
+        let stamp = Stamp {
+            step: 3,
+            virtual_ns: 150_000_000,
+            ..Stamp::default()
         };
+        let data = Stamped::new(
+            stamp,
+            SensoryData {
+                bits: BitSet(0b1010),
+            },
+        );
         let bytes = encode(&data);
-        assert_eq!(decode::<SensoryData>("k", &bytes).unwrap(), data);
-        let err = decode::<SensoryData>("lida/r/sensory_memory/data", b"\xff garbage").unwrap_err();
+        assert_eq!(decode::<Stamped<SensoryData>>("k", &bytes).unwrap(), data);
+        let err = decode::<Stamped<SensoryData>>("lida/r/sensory_memory/data", b"\xff garbage")
+            .unwrap_err();
         assert!(
             err.to_string().contains("lida/r/sensory_memory/data"),
             "{err}"

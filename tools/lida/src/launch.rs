@@ -5,7 +5,7 @@ use crate::trace::TraceWriter;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use lida_core::{RunId, SmsCycle};
+use lida_core::{RunId, SmsCycle, Stamped};
 use lida_node::environment::TrialEnd;
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
 use lida_node::placement::Placement;
@@ -136,9 +136,9 @@ impl LaunchObserver for Follow {
         );
     }
 
-    fn on_sms(&mut self, cycle: &SmsCycle) {
-        if let (Some(trace), Some(event)) = (self.trace.as_mut(), &cycle.reward) {
-            trace.on_reward(event);
+    fn on_sms(&mut self, cycle: &Stamped<SmsCycle>) {
+        if let (Some(trace), Some(event)) = (self.trace.as_mut(), &cycle.body.reward) {
+            trace.on_reward(&cycle.stamp, event);
         }
         self.progress.inc(1);
         self.clock.tick();
@@ -207,6 +207,7 @@ pub fn run(mut args: LaunchArgs) -> Result<()> {
     let (agent, world) = configs.load_pair(&files.0, &files.1)?;
     let graph = lida_config::graph_or_default(args.run.graph.as_deref())?;
     lida_config::validate_agent_graph(&agent, &graph.config)?;
+    lida_runtime::registry::check_params(&agent, &world.config, &graph)?;
     let placement = match &args.placement {
         Some(p) => Placement::load(p, &graph.config)?,
         None => Placement::one_per_component(&graph.config),
@@ -298,6 +299,7 @@ fn options(
         .graph
         .as_ref()
         .map(|p| std::path::absolute(p).unwrap_or(p.clone()));
+    let codelets = graph.config.competitors();
     Ok(LaunchOptions {
         agent: std::path::absolute(&agent).unwrap_or(agent.clone()),
         world: std::path::absolute(&world).unwrap_or(world.clone()),
@@ -309,6 +311,7 @@ fn options(
             seed: args.seed,
             trials: args.trials,
             steps: args.steps,
+            codelets,
             ..Protocol::default()
         },
         listen: None,
@@ -353,7 +356,8 @@ fn follow_launch(
         .context("progress bar template")?,
     );
     let resumed = options.restart.resume.as_ref();
-    let trace = crate::run::open_trace(args, world, resumed)?;
+    let codelets = !options.protocol.codelets.is_empty();
+    let trace = crate::run::open_trace(args, world, resumed, codelets)?;
     if let Some(c) = resumed {
         progress.set_position(u64::from(c.trial()) * (u64::from(args.steps) + 1));
     }

@@ -396,7 +396,7 @@ fn keys_not_on_shm(routes: &Routes, shm: &[PortRef], frames: bool) -> Vec<String
     keys.push(routes.key("*", ports::STATS_PORT));
     // The SMS's live learning-rate switches: requests, and the stamps they took effect at
     // (`**` matches the request key itself too).
-    let sms = graph.name_of(lida_graph::ComponentKind::Sms);
+    let sms = graph.learner_name();
     keys.push(routes.key(sms, &format!("{}/**", ports::SWITCH_PORT)));
     // A restarted run's rewinds (`lida launch --restart`).
     keys.push(routes.key(lida_graph::graph::CONTROL, lida_graph::graph::REWIND));

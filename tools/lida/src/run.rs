@@ -7,7 +7,7 @@ use clap::Args;
 use lida_core::RunId;
 use lida_runtime::{
     CheckpointError, CheckpointHook, PendingCheckpoint, Protocol, RunCheckpoint, RunControl,
-    RunReport, run_in_process_controlled,
+    RunReport, run_graph_in_process,
 };
 
 /// What `lida run` observes a run with: its trace, its recorder and its viewer, each if asked
@@ -93,8 +93,9 @@ pub(crate) fn open_trace(
     args: &RunArgs,
     world: &lida_core::config::WorldConfig,
     resume: Option<&RunCheckpoint>,
+    codelets: bool,
 ) -> Result<Option<TraceWriter>> {
-    Ok(match (&args.trace, resume) {
+    let trace = match (&args.trace, resume) {
         (Some(path), Some(c)) => Some(TraceWriter::resume(
             path,
             world,
@@ -103,7 +104,8 @@ pub(crate) fn open_trace(
         )?),
         (Some(path), None) => Some(TraceWriter::create(path, world, args.seed)?),
         (None, _) => None,
-    })
+    };
+    Ok(trace.map(|t| t.with_codelets(codelets)))
 }
 
 /// Runs `lida run`.
@@ -113,6 +115,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
     let (agent, world) = configs.load_pair(&args.agent, &args.world)?;
     let graph = lida_config::graph_or_default(args.graph.as_deref())?;
     lida_config::validate_agent_graph(&agent, &graph.config)?;
+    lida_runtime::registry::check_params(&agent, &world.config, &graph)?;
     if graph.config.externals().next().is_some() {
         if args.state_dir.is_some() || resume.is_some() {
             anyhow::bail!("--state-dir and --resume need a graph without external components");
@@ -136,9 +139,16 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         seed: args.seed,
         trials: args.trials,
         steps: args.steps,
+        codelets: graph.config.competitors(),
         ..Protocol::default()
     };
-    let mut trace = open_trace(&args, &world.config, resume.as_ref().map(|r| &r.2))?;
+    let codelets = !protocol.codelets.is_empty();
+    let mut trace = open_trace(
+        &args,
+        &world.config,
+        resume.as_ref().map(|r| &r.2),
+        codelets,
+    )?;
     let mut recorder = match &args.record {
         Some(path) => Some(lida_record::BackgroundRecorder::create(
             path,
@@ -166,7 +176,9 @@ pub fn run(mut args: RunArgs) -> Result<()> {
             .is_some()
             .then_some(&mut save as CheckpointHook<'_, Observed<'_>>),
     };
-    let report = run_in_process_controlled(
+    // The graph's schedule, executed here over the registry's modules.
+    let report = run_graph_in_process(
+        &graph.config,
         &agent.config,
         &world.config,
         &protocol,

@@ -169,7 +169,7 @@ pub struct GraphArgs {
     #[arg(long, conflicts_with = "schema")]
     graph: Option<std::path::PathBuf>,
     /// Print the JSON Schema of a built-in message type (e.g. `Coalition`,
-    /// `Stamped<Situation>`): what an external component's schema file holds.
+    /// `Situation`): what an external component's schema file holds.
     #[arg(long)]
     schema: Option<String>,
 }

@@ -9,10 +9,14 @@
 //! own regime process rerun for the run's seed (`lida_environment::RegimeTrace`), so it is
 //! the same in process and launched. A world without regimes writes the lines as before,
 //! byte for byte.
+//!
+//! With a graph of several attention codelets competing, each line also names the `codelet`
+//! whose coalition won the broadcast that cued the update; the paper's one-codelet graph
+//! writes the lines as before.
 
 use anyhow::{Context, Result};
 use lida_core::config::WorldConfig;
-use lida_core::{RewardEvent, RewardUpdate};
+use lida_core::{RewardEvent, RewardUpdate, Stamp};
 use lida_environment::RegimeTrace;
 use lida_runtime::Observer;
 use serde::Serialize;
@@ -27,14 +31,20 @@ pub struct TraceWriter {
     error: Option<std::io::Error>,
     /// The regime of each step, in a world with regimes.
     regimes: Option<RegimeTrace>,
+    /// Whether lines name the winning codelet (a graph of several).
+    codelets: bool,
 }
 
-/// A trace line in a world with regimes: the update and the regime of its step.
+/// A trace line with what the run adds to the update: the regime of its step (a world with
+/// regimes), the codelet whose broadcast cued it (a graph of several codelets).
 #[derive(Serialize)]
-struct WithRegime<'a> {
+struct Line<'a> {
     #[serde(flatten)]
     update: &'a RewardUpdate,
-    regime: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    regime: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    codelet: Option<&'a str>,
 }
 
 impl TraceWriter {
@@ -48,6 +58,7 @@ impl TraceWriter {
             out: BufWriter::new(file),
             error: None,
             regimes,
+            codelets: false,
         })
     }
 
@@ -77,7 +88,14 @@ impl TraceWriter {
             out: BufWriter::new(file),
             error: None,
             regimes,
+            codelets: false,
         })
+    }
+
+    /// Names the winning codelet on every line (a graph of several codelets).
+    pub fn with_codelets(mut self, codelets: bool) -> Self {
+        self.codelets = codelets;
+        self
     }
 
     /// Flushes what was written and says how long the file is now (for a checkpoint).
@@ -112,16 +130,22 @@ impl TraceWriter {
 }
 
 impl Observer for TraceWriter {
-    fn on_reward(&mut self, event: &RewardEvent) {
+    fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
         let Some(update) = &event.update else { return };
         if self.error.is_some() {
             return;
         }
-        let json = match &mut self.regimes {
-            None => serde_json::to_writer(&mut self.out, update),
-            Some(regimes) => {
-                let regime = regimes.label(update.trial, update.step);
-                serde_json::to_writer(&mut self.out, &WithRegime { update, regime })
+        let codelet = event.codelet.as_deref().filter(|_| self.codelets);
+        let json = match (&mut self.regimes, codelet) {
+            (None, None) => serde_json::to_writer(&mut self.out, update),
+            (regimes, codelet) => {
+                let regime = regimes.as_mut().map(|r| r.label(update.trial, update.step));
+                let line = Line {
+                    update,
+                    regime: regime.as_deref(),
+                    codelet,
+                };
+                serde_json::to_writer(&mut self.out, &line)
             }
         };
         let written = json

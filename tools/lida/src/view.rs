@@ -9,7 +9,7 @@
 use crate::shm_sources::{ShmFrames, ShmPorts};
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
-use lida_graph::{ComponentKind, ports};
+use lida_graph::ports;
 use lida_record::serve::{DEFAULT_PORT, Feed, ViewFeed, ViewServer};
 use lida_record::view::{Input, drawn};
 use lida_record::{Drawer, Route, Routes};
@@ -280,7 +280,7 @@ fn subscribe(
     watch: &Watch,
     on_shm: &ShmKeys,
 ) -> Result<Vec<zenoh::pubsub::Subscriber<()>>> {
-    let sms = routes.graph().name_of(ComponentKind::Sms);
+    let sms = routes.graph().learner_name();
     let frame = (!on_shm.frames).then(|| routes.environment_key(&ports::ENVIRONMENT_FRAME));
     let output = [sms, ports::SMS_OUTPUT.name].join("/");
     let output = (!on_shm.ports.contains(&output)).then(|| routes.key(sms, ports::SMS_OUTPUT.name));

@@ -335,7 +335,10 @@ fn topic_and_graph_see_a_live_run_and_ctrl_c_stops_it_cleanly() {
     for line in lines {
         let (_, json) = line.split_once(' ').unwrap();
         let v: serde_json::Value = serde_json::from_str(json).unwrap();
-        assert!(v["nodes"].is_u64() && v["stamp"]["step"].is_u64(), "{line}");
+        assert!(
+            v["body"]["nodes"].is_u64() && v["stamp"]["step"].is_u64(),
+            "{line}"
+        );
     }
     let hz = ok(
         lida()

@@ -250,10 +250,7 @@ fn an_external_components_channel_has_its_declared_schema_file() {
     );
     // The built-in components' channels keep their generated schemas.
     let situation = &read["channels"][&format!("lida/{id}/csm/situation")];
-    assert_eq!(
-        situation["schema"], "lida.Stamped<Situation>",
-        "{situation}"
-    );
+    assert_eq!(situation["schema"], "lida.Situation", "{situation}");
     assert_eq!(read["counts"][&format!("lida/{id}/environment/frame")], 21);
     assert_no_orphans(&id);
 }

@@ -27,6 +27,9 @@ pub struct AgentConfig {
     pub action_selection: ActionSelectionConfig,
     /// The Sensory Motor System.
     pub sms: SmsConfig,
+    /// Named parameter sections for the graph's instances (`[params.<name>]`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub params: ParamSections,
 }
 
 /// Feature detectors and PAM (one node per sensory bit) and the structure-building codelets of
@@ -75,8 +78,57 @@ pub struct Condition {
 pub struct AttentionConfig {
     /// Activation of the coalition it forms.
     pub base_activation: f64,
-    /// Added to the activation per active structure (salience of an organised situation).
+    /// Added to the activation per active structure of its content (salience of an organised
+    /// situation).
     pub structure_bonus: f64,
+    /// The structures that must all be present for it to speak (none: it always speaks, as
+    /// the paper's codelet); otherwise it publishes a `null` coalition.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub requires: Vec<String>,
+    /// What it brings to the Global Workspace: the whole situation (the paper's codelet), or
+    /// only what it attends to (the situation's nodes and the required structures).
+    #[serde(default, skip_serializing_if = "AttentionContent::is_whole")]
+    pub content: AttentionContent,
+}
+
+/// What an attention codelet brings to consciousness.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AttentionContent {
+    /// The whole current situation.
+    #[default]
+    Whole,
+    /// The situation's nodes and, of its structures, only those it requires.
+    Attended,
+}
+
+impl AttentionContent {
+    /// Whether it is [`AttentionContent::Whole`].
+    pub fn is_whole(&self) -> bool {
+        *self == AttentionContent::Whole
+    }
+}
+
+/// Named parameter sections of an agent file (`[params.<name>]`), which a graph's instance
+/// names with `params = "<name>"`: each holds the fields of its kind's section.
+pub type ParamSections = BTreeMap<String, BTreeMap<String, ParamValue>>;
+
+/// A value of a named parameter section, as TOML writes it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ParamValue {
+    /// `true` or `false`.
+    Bool(bool),
+    /// An integer.
+    Integer(i64),
+    /// A number.
+    Float(f64),
+    /// A string.
+    String(String),
+    /// A list.
+    List(Vec<ParamValue>),
+    /// A table.
+    Table(BTreeMap<String, ParamValue>),
 }
 
 /// The Global Workspace's competition for consciousness.

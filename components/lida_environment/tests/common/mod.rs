@@ -134,7 +134,7 @@ pub fn bits(world: &World, names: &[&str]) -> BitSet {
 
 /// Senses with a default stamp.
 pub fn sense(world: &mut World) -> SensorFrame {
-    world.sense(Stamp::default())
+    world.sense(Stamp::default()).body
 }
 
 /// A pose.

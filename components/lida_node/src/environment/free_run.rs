@@ -3,7 +3,7 @@
 //! step counts as missed). The wall clock is here; the [`ProtocolDriver`] decides the protocol.
 
 use super::Publishers;
-use crate::message::Message;
+use crate::message::{Body, Message};
 use crate::node::{Event, NodeError};
 use lida_environment::World;
 use lida_runtime::{Action, Outcome, ProtocolDriver};
@@ -67,7 +67,13 @@ fn account_outputs_until(
         }
         match rx.recv_timeout(deadline - now) {
             Ok(Event::Stop) => return Ok(false),
-            Ok(Event::Input(0, Message::Sms(out))) => driver.account(Outcome::from(&*out))?,
+            Ok(Event::Input(
+                0,
+                Message {
+                    stamp,
+                    body: Body::Sms(out),
+                },
+            )) => driver.account(Outcome::of(&stamp, &out))?,
             Ok(Event::Failed(e)) => return Err(e),
             Ok(_) | Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => return Err(NodeError::Closed),

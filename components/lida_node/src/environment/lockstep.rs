@@ -39,8 +39,8 @@ impl EnvironmentLockstep {
     }
 
     /// The SMS's output for the cycle in flight; `Ok(true)` once the run is over.
-    pub(super) fn on_sms(&mut self, out: &SmsCycle) -> Result<bool, NodeError> {
-        self.driver.outcome(Outcome::from(out))?;
+    pub(super) fn on_sms(&mut self, stamp: &Stamp, out: &SmsCycle) -> Result<bool, NodeError> {
+        self.driver.outcome(Outcome::of(stamp, out))?;
         self.advance()
     }
 

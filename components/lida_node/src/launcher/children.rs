@@ -3,7 +3,6 @@
 
 use super::{LaunchError, LaunchOptions};
 use crate::frames::FramesMode;
-use lida_graph::ComponentKind;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -217,10 +216,7 @@ fn shm_args(
 ) -> Vec<String> {
     let graph = &options.graph;
     let shm = frames == FramesMode::Shm
-        && options
-            .placement
-            .host_of_kind(graph, ComponentKind::Environment)
-            == Some("local");
+        && options.placement.host_of(graph.environment_name()) == Some("local");
     let mut args: Vec<String> = shm.then(|| "--shm-frames".to_owned()).into_iter().collect();
     let ports: Vec<String> = options
         .placement
@@ -244,7 +240,7 @@ pub(super) fn viewer_args(
     frames: FramesMode,
 ) -> Vec<String> {
     // The SMS's output is all it draws of what travels over shared memory.
-    let sms = options.graph.name_of(ComponentKind::Sms);
+    let sms = options.graph.learner_name();
     let output = format!("{sms}/{}", lida_graph::ports::SMS_OUTPUT.name);
     let head = [
         "view".to_owned(),

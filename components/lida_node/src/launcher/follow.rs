@@ -6,7 +6,7 @@ use super::restart::Keeper;
 use super::{LAUNCHER, LaunchError, LaunchEvent, LaunchObserver, LaunchOptions};
 use crate::environment::TrialEnd;
 use crate::gate::{Dropped, Gate};
-use lida_graph::{ComponentKind, ports};
+use lida_graph::ports;
 use lida_runtime::RunCheckpoint;
 use lida_runtime::{Protocol, RunReport};
 use lida_transport::{TransportError, decode, encode, keys};
@@ -120,16 +120,12 @@ impl FollowKeys {
     fn of(options: &LaunchOptions) -> Self {
         let run = options.protocol.run_id.as_str();
         let sms = super::command_source(&options.graph);
-        let environment = options.graph.name_of(ComponentKind::Environment);
+        let environment = options.graph.environment_name();
         Self {
             sms: keys::data(run, &sms.component, &sms.port),
             trial: keys::data(run, environment, ports::ENVIRONMENT_TRIAL.name),
             report: keys::data(run, environment, ports::ENVIRONMENT_REPORT.name),
-            applied: keys::data(
-                run,
-                options.graph.name_of(ComponentKind::Sms),
-                ports::APPLIED_PORT,
-            ),
+            applied: keys::data(run, options.graph.learner_name(), ports::APPLIED_PORT),
         }
     }
 }
@@ -421,7 +417,7 @@ impl<'a> Follower<'a> {
     /// An SMS output: counted and shown if it is the run's cycle due; in free-run, draining
     /// waits for quiet from now on.
     fn on_sms(&mut self, phase: Phase<'a>, bytes: &[u8]) -> Phase<'a> {
-        match decode::<lida_core::SmsCycle>(&self.keys.sms, bytes) {
+        match decode::<lida_core::Stamped<lida_core::SmsCycle>>(&self.keys.sms, bytes) {
             Ok(cycle) if self.gate.admit(0, &cycle.stamp, &self.keys.sms) => {
                 self.outputs += 1;
                 let trial = cycle.stamp.trial;

@@ -4,7 +4,7 @@
 //! (noticed through its liveliness token).
 
 use crate::node::NodeStats;
-use lida_graph::{ComponentKind, Graph, PortRef, ports};
+use lida_graph::{Graph, PortRef, ports};
 use lida_runtime::RunReport;
 use lida_transport::session::{concrete_endpoint, free_loopback_endpoint};
 use lida_transport::{Mode, SessionOptions, TransportError, decode, keys};
@@ -58,7 +58,7 @@ enum LaunchEvent {
 /// messages carry every cycle's command and reward.
 pub(super) fn command_source(graph: &Graph) -> PortRef {
     graph.command_source().cloned().unwrap_or_else(|| PortRef {
-        component: graph.name_of(ComponentKind::Sms).to_owned(),
+        component: graph.learner_name().to_owned(),
         port: ports::SMS_OUTPUT.name.to_owned(),
     })
 }
@@ -262,7 +262,7 @@ impl Followed {
     ) -> Result<Self, LaunchError> {
         let run = options.protocol.run_id.as_str();
         let graph = &options.graph;
-        let env = graph.name_of(ComponentKind::Environment);
+        let env = graph.environment_name();
         let sms_output = command_source(graph);
         let mut subscribers = Vec::with_capacity(4);
         let mut sms_reader = None;
@@ -291,7 +291,7 @@ impl Followed {
         }
         if options.restart.restart {
             // The live switches the SMS applies, for a rewind to replay.
-            let sms = graph.name_of(ComponentKind::Sms);
+            let sms = graph.learner_name();
             let key = keys::data(run, sms, ports::APPLIED_PORT);
             subscribers.push(subscribe(session, key, tx.clone(), LaunchEvent::Applied)?);
         }

@@ -4,7 +4,7 @@
 
 use crate::environment::TrialEnd;
 use crate::placement::Placement;
-use lida_core::SmsCycle;
+use lida_core::{SmsCycle, Stamped};
 use lida_graph::Graph;
 use lida_runtime::Protocol;
 use lida_transport::TransportError;
@@ -75,7 +75,7 @@ pub trait LaunchObserver {
     /// Every component is up; the run starts now.
     fn on_ready(&mut self, _endpoint: &str, _startup: Duration) {}
     /// The SMS finished a cycle.
-    fn on_sms(&mut self, _cycle: &SmsCycle) {}
+    fn on_sms(&mut self, _cycle: &Stamped<SmsCycle>) {}
     /// A trial ended.
     fn on_trial(&mut self, _end: &TrialEnd) {}
     /// Flushes what it wrote of the run and says the trace's length (for a checkpoint).

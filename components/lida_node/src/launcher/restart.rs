@@ -11,10 +11,9 @@
 //! trial is known: the rewind cuts the trace back to it).
 
 use super::LaunchError;
-use lida_graph::{ComponentKind, Graph};
-use lida_runtime::checkpoint::{
-    ComponentCheckpoint, DriverState, ModuleState, RunCheckpoint, is_stateful,
-};
+use lida_graph::Graph;
+use lida_runtime::checkpoint::{ComponentCheckpoint, DriverState, ModuleState, RunCheckpoint};
+use lida_runtime::registry;
 use lida_runtime::{CheckpointWriter, Protocol, StateDir};
 use lida_sms::{AppliedSwitch, SwitchSource};
 use std::collections::BTreeMap;
@@ -53,7 +52,7 @@ impl RestartOptions {
 /// The parts of the checkpoints of one trial gathered so far.
 #[derive(Default)]
 struct Parts {
-    /// Stateful modules' states, by component kind name.
+    /// Stateful modules' states, by instance name.
     modules: BTreeMap<String, ModuleState>,
     /// The environment's accounting.
     driver: Option<DriverState>,
@@ -64,9 +63,11 @@ struct Parts {
 /// The launcher's checkpoints of a run.
 pub(super) struct Keeper {
     protocol: Protocol,
-    /// Stateful instances: name → kind name.
+    /// Stateful instances: name → the name their state is kept under (the same).
     stateful: BTreeMap<String, String>,
     environment: String,
+    /// The component whose state holds the live switches to replay (the SMS).
+    learner: String,
     parts: BTreeMap<u32, Parts>,
     latest: Option<RunCheckpoint>,
     /// The state directory's writer thread, fed the newest checkpoints (joined on drop, so
@@ -87,12 +88,12 @@ impl Keeper {
         protocol: &Protocol,
         options: &RestartOptions,
     ) -> Result<Self, LaunchError> {
+        // A state is kept under its instance's name, as the in-process executor keeps it.
         let stateful = graph
             .instances
             .iter()
-            .filter_map(|i| Some((i.name.clone(), i.kind()?)))
-            .filter(|(_, kind)| is_stateful(*kind))
-            .map(|(name, kind)| (name, kind.name().to_owned()))
+            .filter(|i| i.kind().is_some_and(|k| registry::kind(k).stateful))
+            .map(|i| (i.name.clone(), i.name.clone()))
             .collect();
         let state_dir = options
             .state_dir
@@ -103,7 +104,8 @@ impl Keeper {
         Ok(Self {
             protocol: protocol.clone(),
             stateful,
-            environment: graph.name_of(ComponentKind::Environment).to_owned(),
+            environment: graph.environment_name().to_owned(),
+            learner: graph.learner_name().to_owned(),
             parts: BTreeMap::new(),
             latest: options.resume.clone(),
             writer: state_dir.map(CheckpointWriter::spawn),
@@ -213,7 +215,7 @@ impl Keeper {
             .iter()
             .filter(|a| a.trial >= trial)
             .collect();
-        let sms = ComponentKind::Sms.name();
+        let sms = self.learner.as_str();
         let (false, Some(state)) = (rerun.is_empty(), checkpoint.modules.get_mut(sms)) else {
             return Ok(());
         };

@@ -17,12 +17,12 @@ fn driver(trials: u32, steps: u32) -> ProtocolDriver {
     ProtocolDriver::new(protocol(trials, steps), STEP_NS, 0)
 }
 
-fn reward(stamp: &Stamp, value: f64) -> RewardEvent {
+fn reward(_stamp: &Stamp, value: f64) -> RewardEvent {
     RewardEvent {
-        stamp: stamp.clone(),
         fsm: 0,
         reward: value,
         update: None,
+        codelet: None,
     }
 }
 
@@ -36,6 +36,7 @@ fn outcome<'a>(
         broadcast: true,
         reward,
         command,
+        codelet: None,
     }
 }
 

@@ -55,7 +55,6 @@ fn sms(config: &SmsConfig, seed: u64) -> SensoryMotorSystem {
 /// cycle (β = 0 keeps every Q at 0, so every choice is a three-way tie).
 fn choices(sms: &mut SensoryMotorSystem, cycles: u32) -> (Vec<usize>, Vec<f64>) {
     let behaviour = Behaviour {
-        stamp: Stamp::default(),
         name: "go".into(),
         activation: 1.0,
     };
@@ -66,14 +65,14 @@ fn choices(sms: &mut SensoryMotorSystem, cycles: u32) -> (Vec<usize>, Vec<f64>) 
             ..Stamp::default()
         };
         let broadcast = Broadcast {
-            stamp: stamp.clone(),
+            codelet: "c".into(),
             content: Default::default(),
             activation: 1.0,
         };
         let out = sms
             .process(SmsInput {
+                stamp: &stamp,
                 dorsal: &SensoryData {
-                    stamp,
                     bits: BitSet::EMPTY,
                 },
                 broadcast: Some(&broadcast),

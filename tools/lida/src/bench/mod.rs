@@ -16,7 +16,7 @@ use crate::launch::CycleClock;
 use anyhow::{Context, Result};
 use clap::Args;
 use lida_core::config::{AgentConfig, WorldConfig};
-use lida_core::{RunId, SmsCycle};
+use lida_core::{RunId, SmsCycle, Stamped};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
 use lida_node::placement::{Placement, ProcessGroup, Transport};
 use lida_runtime::{Protocol, run_in_process};
@@ -113,7 +113,7 @@ impl LaunchObserver for Timing {
     fn on_ready(&mut self, _endpoint: &str, _startup: Duration) {
         self.ready = Some(Instant::now());
     }
-    fn on_sms(&mut self, _cycle: &SmsCycle) {
+    fn on_sms(&mut self, _cycle: &Stamped<SmsCycle>) {
         self.clock.tick();
     }
 }

@@ -16,7 +16,7 @@ use super::median;
 use crate::defaults::Configs;
 use anyhow::{Context, Result};
 use lida_core::config::{AgentConfig, LearningRateConfig, WorldConfig};
-use lida_core::{RewardEvent, RunId};
+use lida_core::{RewardEvent, RunId, Stamp};
 use lida_node::launcher::{LaunchOptions, launch};
 use lida_node::placement::Placement;
 use lida_runtime::{Observer, Protocol, run_in_process};
@@ -45,7 +45,7 @@ fn protocol() -> Protocol {
 struct Updates(u64);
 
 impl Observer for Updates {
-    fn on_reward(&mut self, event: &RewardEvent) {
+    fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
         self.0 += u64::from(event.update.is_some());
     }
 }

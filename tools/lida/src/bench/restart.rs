@@ -10,7 +10,7 @@
 use super::{lockstep_options, median};
 use crate::launch::CycleClock;
 use anyhow::{Context, Result};
-use lida_core::{RunId, SmsCycle};
+use lida_core::{RunId, SmsCycle, Stamped};
 use lida_node::launcher::{LaunchObserver, LaunchOptions, RestartOptions, launch};
 use lida_runtime::{
     CheckpointHook, CheckpointWriter, Protocol, RunControl, StateDir, run_in_process_controlled,
@@ -169,7 +169,7 @@ fn cycle_of(options: &LaunchOptions) -> Result<f64> {
 struct Clock(CycleClock);
 
 impl LaunchObserver for Clock {
-    fn on_sms(&mut self, _cycle: &SmsCycle) {
+    fn on_sms(&mut self, _cycle: &Stamped<SmsCycle>) {
         self.0.tick();
     }
 }
@@ -202,7 +202,7 @@ struct Killer {
 }
 
 impl LaunchObserver for Killer {
-    fn on_sms(&mut self, _cycle: &SmsCycle) {
+    fn on_sms(&mut self, _cycle: &Stamped<SmsCycle>) {
         self.outputs += 1;
         if self.rewound && self.first_after.is_none() {
             self.first_after = Some(Instant::now());
