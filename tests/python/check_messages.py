@@ -60,8 +60,9 @@ def main(path):
             if channel.message_encoding != "json" or not schema.name.startswith("lida."):
                 continue
             definition = json.loads(schema.data)
-            if "$defs" not in definition or not hasattr(messages, schema.name[5:].split("<")[-1].strip(">")):
-                continue
+            enveloped = set(definition.get("properties", {})) == {"stamp", "body"}
+            if not enveloped and not hasattr(messages, definition.get("title", "")):
+                continue  # not a message body of the cycle (e.g. a trial's end)
             check_classes(definition)
             kind, enveloped = body_kind(definition)
             value = json.loads(message.data)

@@ -21,7 +21,7 @@ def _stamp_key(stamp: Any) -> StampKey:
         raise DecodeError("stamp", f"expected a stamp object, found {type(stamp).__name__}")
     for field in ("trial", "step"):
         if not isinstance(stamp.get(field), int):
-            raise DecodeError(f"stamp.{field}", "missing field" if field not in stamp else "expected int")
+            raise DecodeError(f"stamp.{field}", "missing" if field not in stamp else "expected an int")
     return (stamp["trial"], stamp["step"], bool(stamp.get("closing", False)))
 
 
@@ -81,7 +81,7 @@ class Component(Participant):
                     raise DecodeError("", "expected a {stamp, body} object")
                 stamp_key = _stamp_key(message.get("stamp"))
                 if "body" not in message:
-                    raise DecodeError("body", "missing field")
+                    raise DecodeError("body", "missing")
                 body = None if message["body"] is None else decode(kind, message["body"], "body")
             except (ValueError, DecodeError) as e:
                 return self._undecodable(port, key, e)

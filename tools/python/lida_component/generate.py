@@ -1,6 +1,9 @@
 """Generates `messages.py`, the typed message classes, from lida's JSON schemas.
 
-    lida-python-messages tools/components/schemas -o tools/python/lida_component/messages.py
+    lida-python-messages --lida lida -o tools/python/lida_component/messages.py
+
+`--lida PATH` asks that lida for every message type's schema (`lida graph --schemas DIR`);
+a folder of schema files instead works too (`lida-python-messages DIR`).
 
 Every object type of every schema file (its root and its `$defs`) becomes a dataclass over
 `types.Message`; aliases of scalars (`BitSet`, `RunId`) become aliases; a `{stamp, body}`
@@ -12,11 +15,13 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
+import subprocess
 import sys
+import tempfile
 from typing import Any
 
 HEADER = '''"""lida's message bodies as Python classes, generated from lida's JSON schemas by
-`lida-python-messages tools/components/schemas -o tools/python/lida_component/messages.py`.
+`lida-python-messages --lida lida -o tools/python/lida_component/messages.py`.
 Do not edit: re-run the command (a test checks that this file matches the schemas)."""
 
 from __future__ import annotations
@@ -137,13 +142,24 @@ def render(schema_dir: pathlib.Path) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="lida-python-messages", description=__doc__.splitlines()[0])
-    parser.add_argument("schemas", type=pathlib.Path, help="folder of the schema files (*.json)")
+    parser.add_argument("schemas", type=pathlib.Path, nargs="?", help="a folder of schema files (*.json)")
+    parser.add_argument("--lida", help="the lida command to ask for every type's schema instead")
     parser.add_argument("-o", "--out", type=pathlib.Path, help="the file to write (default: stdout)")
     args = parser.parse_args(argv)
-    if not args.schemas.is_dir():
-        print(f"lida-python-messages: {args.schemas}: not a folder of schema files", file=sys.stderr)
-        return 2
-    text = render(args.schemas)
+    if (args.schemas is None) == (args.lida is None):
+        parser.error("give either a folder of schemas or --lida")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.schemas
+        if args.lida:
+            folder = pathlib.Path(tmp)
+            done = subprocess.run([args.lida, "graph", "--schemas", str(folder)], capture_output=True, text=True)
+            if done.returncode != 0:
+                print(f"lida-python-messages: {args.lida} graph --schemas failed: {done.stderr}", file=sys.stderr)
+                return 2
+        if not folder.is_dir():
+            print(f"lida-python-messages: {folder}: not a folder of schema files", file=sys.stderr)
+            return 2
+        text = render(folder)
     if args.out:
         args.out.write_text(text)
     else:

@@ -21,7 +21,7 @@ class Context(dict):
         try:
             return self[field]
         except KeyError:
-            raise DecodeError(field, "missing field") from None
+            raise DecodeError(field, "missing") from None
 
     def param(self, name: str, default: float) -> float:
         """The policy parameter `name` from the agent's `params`, else `default`."""

@@ -15,7 +15,7 @@ class DecodeError(ValueError):
     """A message that does not have the shape of its type: `field` is the dotted path."""
 
     def __init__(self, field: str, reason: str) -> None:
-        super().__init__(f"{reason} at field `{field}`" if field else reason)
+        super().__init__(f"field `{field}`: {reason}" if field else reason)
         self.field = field
         self.reason = reason
 
@@ -81,7 +81,7 @@ class Message:
             where = f"{path}.{name}" if path else name
             if name not in value:
                 if name in cls._required:
-                    raise DecodeError(where, "missing field")
+                    raise DecodeError(where, "missing")
                 continue
             fields[name] = decode(kind, value[name], where)
         message = cls(**fields)
