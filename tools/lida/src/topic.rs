@@ -172,6 +172,10 @@ pub struct GraphArgs {
     /// `Situation`): what an external component's schema file holds.
     #[arg(long)]
     schema: Option<String>,
+    /// Write the JSON Schema of every built-in message type into this folder, one
+    /// `<type>.json` each (snake case), as `lida-python-messages --lida` reads them.
+    #[arg(long, conflicts_with_all = ["schema", "graph"])]
+    schemas: Option<std::path::PathBuf>,
 }
 
 /// Runs `lida graph`: components with their liveliness, and the wiring, as text and DOT; or
@@ -180,6 +184,9 @@ pub fn graph(args: GraphArgs) -> Result<()> {
     let mut out = std::io::stdout().lock();
     if let Some(name) = &args.schema {
         return write_schema(&mut out, name);
+    }
+    if let Some(dir) = &args.schemas {
+        return write_schemas(dir);
     }
     if let Some(file) = &args.graph {
         return write_declared(&mut out, file, args.dot);
@@ -206,6 +213,27 @@ fn write_schema(out: &mut impl Write, name: &str) -> Result<()> {
         .schema()
         .ok_or_else(|| anyhow!("--schema `{name}`: this type has no generated schema"))?;
     writeln!(out, "{}", serde_json::to_string_pretty(&schema)?)?;
+    Ok(())
+}
+
+/// `lida graph --schemas DIR`: every type's schema, as `DIR/<snake_case type>.json`.
+fn write_schemas(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for message in lida_graph::MessageType::ALL {
+        let Some(schema) = message.schema() else {
+            continue;
+        };
+        let mut file = String::new();
+        for (i, c) in message.name().chars().enumerate() {
+            if c.is_ascii_uppercase() && i > 0 {
+                file.push('_');
+            }
+            file.push(c.to_ascii_lowercase());
+        }
+        let path = dir.join(format!("{file}.json"));
+        let text = serde_json::to_string_pretty(&schema)? + "\n";
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
     Ok(())
 }
 

@@ -141,3 +141,81 @@ fn bad_graphs_exit_2_naming_file_line_and_field() {
     }
     assert!(checked >= 10, "{checked} bad graphs");
 }
+
+/// `python3` with this checkout's `lida_component` first on its path.
+fn python() -> std::process::Command {
+    let mut c = std::process::Command::new("python3");
+    c.current_dir(root())
+        .env("PYTHONPATH", root().join("tools/python"));
+    c
+}
+
+#[test]
+fn the_python_message_classes_are_the_ones_generated_from_lidas_schemas() {
+    let out = python()
+        .args(["-m", "lida_component.generate", "--lida"])
+        .arg(env!("CARGO_BIN_EXE_lida"))
+        .output()
+        .unwrap();
+    let generated = ok(out, "lida-python-messages --lida lida");
+    let committed =
+        std::fs::read_to_string(root().join("tools/python/lida_component/messages.py")).unwrap();
+    assert!(
+        generated == committed,
+        "tools/python/lida_component/messages.py is stale: rerun \
+         `lida-python-messages --lida lida -o tools/python/lida_component/messages.py`"
+    );
+    for class in ["class Situation(Message)", "class Coalition(Message)", "class Stamp"] {
+        assert!(generated.contains(class), "{class}");
+    }
+}
+
+#[test]
+fn the_python_message_classes_decode_every_recorded_message_and_refuse_broken_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("run.mcap");
+    let mut run = lida();
+    run.args(["run", "--seed", "2", "--trials", "1", "--steps", "40", "--record"])
+        .arg(&file);
+    ok(run.output().unwrap(), "lida run --record");
+    let out = python()
+        .arg("tests/python/check_messages.py")
+        .arg(&file)
+        .output()
+        .unwrap();
+    let said: serde_json::Value = serde_json::from_str(&ok(out, "check_messages.py")).unwrap();
+    let checked = said["checked"].as_object().unwrap();
+    for port in ["csm/situation", "attention/coalition", "sms/output", "environment/frame"] {
+        let key = format!("lida/run-2/{port}");
+        assert_eq!(checked[&key], 41, "{key}: every cycle's message decoded");
+    }
+    assert!(said["refused"].as_u64().unwrap() >= 300, "{said}");
+}
+
+#[test]
+fn a_malformed_message_to_a_python_component_fails_a_lockstep_run_naming_port_sender_and_field() {
+    let id = run_id("pygarbage");
+    let endpoint = free_endpoint();
+    let launch = lida()
+        .args(["launch", "--graph", &python_graph(), "--run-id", &id])
+        .args(["--listen", &endpoint, "--trials", "2", "--steps", "3000"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let situation = format!("lida/{id}/csm/situation");
+    let stranger = python()
+        .args(["tests/python/publish_garbage.py", &endpoint, &id, "attention", &situation])
+        .output()
+        .unwrap();
+    ok(stranger, "publish_garbage.py");
+    let out = launch.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "the launch must fail: {stderr}");
+    assert!(
+        stderr.contains("attention: cannot decode input `situation` from `csm`")
+            && stderr.contains("field `body.structures`: missing"),
+        "the component names the port, the sender and the field: {stderr}"
+    );
+    assert_no_orphans(&id);
+}

@@ -20,7 +20,11 @@ pub fn root() -> PathBuf {
 /// The `lida` binary, run from the repository root, logging errors only.
 pub fn lida() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_lida"));
-    c.current_dir(root()).env("RUST_LOG", "error");
+    // The Python components it starts import this checkout's lida_component, not an older
+    // installed copy.
+    c.current_dir(root())
+        .env("RUST_LOG", "error")
+        .env("PYTHONPATH", root().join("tools/python"));
     c
 }
 
