@@ -444,15 +444,7 @@ pub fn run_component(
                 presence.wait_for_all(wiring, &protocol.wait_for, Duration::from_secs(10))?;
                 let policies = crate::policy::registry_for(row, run, options);
                 let ctx = BuildContext::new(agent, world, protocol.seed, &policies)?;
-                let index = wiring
-                    .graph
-                    .instances
-                    .iter()
-                    .position(|i| i.name == instance.name);
-                let index = index.ok_or_else(|| NodeError::NotInGraph(instance.name.clone()))?;
-                let module = lida_runtime::registry::build(&wiring.graph, index, &ctx)?;
-                let adapter =
-                    started_adapter(Adapter::new(instance, module, row.stateful), &protocol)?;
+                let adapter = started_adapter(instance, wiring, &ctx, &protocol)?;
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
                 state.adapter = Some(adapter);
                 state.start_gate(&protocol);
@@ -463,9 +455,23 @@ pub fn run_component(
     }
 }
 
-/// `adapter` for the run `protocol` starts: free-run or lockstep, taking checkpoints or not,
-/// its module's state put back from the checkpoint it resumes.
-fn started_adapter(mut adapter: Adapter, protocol: &Protocol) -> Result<Adapter, NodeError> {
+/// The adapter of `instance`'s module, built by the registry, for the run `protocol` starts:
+/// free-run or lockstep, taking checkpoints or not, its module's state put back from the
+/// checkpoint it resumes.
+fn started_adapter(
+    instance: &Instance,
+    wiring: &Wiring,
+    ctx: &BuildContext<'_>,
+    protocol: &Protocol,
+) -> Result<Adapter, NodeError> {
+    let graph = &wiring.graph;
+    let index = graph.instances.iter().position(|i| i.name == instance.name);
+    let index = index.ok_or_else(|| NodeError::NotInGraph(instance.name.clone()))?;
+    let module = lida_runtime::registry::build(graph, index, ctx)?;
+    let stateful = instance
+        .kind()
+        .is_some_and(|k| lida_runtime::registry::kind(k).stateful);
+    let mut adapter = Adapter::new(instance, module, stateful);
     adapter.asynchronous = protocol.free_run.is_some();
     adapter.checkpoints = protocol.checkpoints;
     if let Some(resume) = &protocol.resume {

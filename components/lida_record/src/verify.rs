@@ -190,16 +190,10 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
     // Keys decode against the graph that ran (the recording's metadata holds it; the paper's
     // for recordings made before it did): the one whose modules a replay rebuilds.
     let graph = std::sync::Arc::new(recorded_graph(path, &meta)?);
-    let routes = crate::Routes::new(
-        &meta.get("run_id").cloned().unwrap_or_default(),
-        graph.clone(),
-    );
+    let run_id = meta.get("run_id").cloned().unwrap_or_default();
+    let routes = crate::Routes::new(&run_id, graph.clone());
     let commands = routes.graph().command_source().cloned();
-    // The component whose output closes the loop: its switches are the ones replayed.
-    let sms = commands
-        .as_ref()
-        .map(|c| c.component.clone())
-        .unwrap_or_default();
+    let sms = routes.graph().learner_name().to_owned(); // whose switches are replayed
     let mut frames = Vec::new();
     let mut outputs = Vec::new();
     let mut live_switches = Vec::new();

@@ -107,6 +107,9 @@ impl BuildContext<'_> {
             {
                 path = match path.as_str() {
                     "." | "" => field.to_owned(),
+                    table if table == field || table.ends_with(&format!(".{field}")) => {
+                        table.to_owned()
+                    }
                     table => format!("{table}.{field}"),
                 };
             }

@@ -88,6 +88,18 @@ fn resumed(args: &mut RunArgs) -> Result<Option<Resumed>> {
     Ok(Some((state, manifest.run_id, checkpoint)))
 }
 
+/// The protocol of `args`' run `run_id` of `graph` (whose competing codelets it counts).
+fn protocol_of(args: &RunArgs, run_id: &str, graph: &lida_graph::Graph) -> Protocol {
+    Protocol {
+        run_id: RunId::new(run_id.to_owned()),
+        seed: args.seed,
+        trials: args.trials,
+        steps: args.steps,
+        codelets: graph.competitors(),
+        ..Protocol::default()
+    }
+}
+
 /// The run's trace: a new file, or the resumed one cut back to its checkpoint's length.
 pub(crate) fn open_trace(
     args: &RunArgs,
@@ -134,14 +146,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         Some((_, id, _)) => id.clone(),
         None => format!("run-{}", args.seed),
     };
-    let protocol = Protocol {
-        run_id: RunId::new(run_id.clone()),
-        seed: args.seed,
-        trials: args.trials,
-        steps: args.steps,
-        codelets: graph.config.competitors(),
-        ..Protocol::default()
-    };
+    let protocol = protocol_of(&args, &run_id, &graph.config);
     let codelets = !protocol.codelets.is_empty();
     let mut trace = open_trace(
         &args,
