@@ -25,11 +25,13 @@ pub enum ComponentKind {
     ActionSelection,
     /// The Sensory Motor System.
     Sms,
+    /// An expectation codelet: brings a failed expectation to the Global Workspace.
+    Expectation,
 }
 
 impl ComponentKind {
     /// Every kind, in data-flow order.
-    pub const ALL: [ComponentKind; 9] = [
+    pub const ALL: [ComponentKind; 10] = [
         ComponentKind::Environment,
         ComponentKind::SensoryMemory,
         ComponentKind::Pam,
@@ -39,6 +41,7 @@ impl ComponentKind {
         ComponentKind::ProceduralMemory,
         ComponentKind::ActionSelection,
         ComponentKind::Sms,
+        ComponentKind::Expectation,
     ];
 
     /// The kind's name in graph files (and the instance name of the default graph).
@@ -53,6 +56,7 @@ impl ComponentKind {
             ComponentKind::ProceduralMemory => "procedural_memory",
             ComponentKind::ActionSelection => "action_selection",
             ComponentKind::Sms => "sms",
+            ComponentKind::Expectation => "expectation",
         }
     }
 
@@ -328,6 +332,10 @@ ports! {
         "Action Selection's behaviour.";
     SMS_OUTPUT: Sms Output "output" SmsCycle true
         "What the SMS did: the motor command and the reward the last command earned.";
+    EXPECTATION_SITUATION: Expectation Input "situation" Situation true
+        "The CSM's situation, this cycle's (the last one's it remembers).";
+    EXPECTATION_COALITION: Expectation Output "coalition" Coalition true
+        "A failed expectation's coalition (null: met, or none raised).";
 }
 
 /// The port every component (built-in or not) publishes once when the run stops: its

@@ -248,6 +248,14 @@ pub const KINDS: &[Kind] = &[
         stateful: true,
         learns: true,
     },
+    Kind {
+        kind: ComponentKind::Expectation,
+        build: Some(m::expectation::build),
+        section: None,
+        doc: "An expectation codelet: brings an action's missing result to consciousness.",
+        stateful: false,
+        learns: false,
+    },
 ];
 
 /// The row of `kind`.

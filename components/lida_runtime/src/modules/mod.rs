@@ -4,6 +4,7 @@
 pub(crate) mod action_selection;
 pub(crate) mod attention;
 pub(crate) mod csm;
+pub(crate) mod expectation;
 pub(crate) mod global_workspace;
 pub(crate) mod pam;
 pub(crate) mod procedural_memory;
