@@ -107,6 +107,9 @@ impl BuildContext<'_> {
             {
                 path = match path.as_str() {
                     "." | "" => field.to_owned(),
+                    table if table == field || table.ends_with(&format!(".{field}")) => {
+                        table.to_owned()
+                    }
                     table => format!("{table}.{field}"),
                 };
             }
@@ -244,6 +247,14 @@ pub const KINDS: &[Kind] = &[
         doc: "The Sensory Motor System: motor plans, rewards and learning (eq. 1).",
         stateful: true,
         learns: true,
+    },
+    Kind {
+        kind: ComponentKind::Expectation,
+        build: Some(m::expectation::build),
+        section: None,
+        doc: "An expectation codelet: brings an action's missing result to consciousness.",
+        stateful: false,
+        learns: false,
     },
 ];
 
