@@ -331,6 +331,7 @@ pub(crate) mod tests {
                 broadcasts: 22,
                 missed_updates: 0,
                 dropped_messages: 0,
+                codelet_wins: BTreeMap::new(),
             },
             fsm: vec![BTreeMap::new(), BTreeMap::new()],
             boxes: vec!["b".into()],

@@ -165,7 +165,11 @@ fn the_python_message_classes_are_the_ones_generated_from_lidas_schemas() {
         "tools/python/lida_component/messages.py is stale: rerun \
          `lida-python-messages --lida lida -o tools/python/lida_component/messages.py`"
     );
-    for class in ["class Situation(Message)", "class Coalition(Message)", "class Stamp"] {
+    for class in [
+        "class Situation(Message)",
+        "class Coalition(Message)",
+        "class Stamp",
+    ] {
         assert!(generated.contains(class), "{class}");
     }
 }
@@ -175,8 +179,10 @@ fn the_python_message_classes_decode_every_recorded_message_and_refuse_broken_on
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("run.mcap");
     let mut run = lida();
-    run.args(["run", "--seed", "2", "--trials", "1", "--steps", "40", "--record"])
-        .arg(&file);
+    run.args([
+        "run", "--seed", "2", "--trials", "1", "--steps", "40", "--record",
+    ])
+    .arg(&file);
     ok(run.output().unwrap(), "lida run --record");
     let out = python()
         .arg("tests/python/check_messages.py")
@@ -185,7 +191,12 @@ fn the_python_message_classes_decode_every_recorded_message_and_refuse_broken_on
         .unwrap();
     let said: serde_json::Value = serde_json::from_str(&ok(out, "check_messages.py")).unwrap();
     let checked = said["checked"].as_object().unwrap();
-    for port in ["csm/situation", "attention/coalition", "sms/output", "environment/frame"] {
+    for port in [
+        "csm/situation",
+        "attention/coalition",
+        "sms/output",
+        "environment/frame",
+    ] {
         let key = format!("lida/run-2/{port}");
         assert_eq!(checked[&key], 41, "{key}: every cycle's message decoded");
     }
@@ -205,7 +216,13 @@ fn a_malformed_message_to_a_python_component_fails_a_lockstep_run_naming_port_se
         .unwrap();
     let situation = format!("lida/{id}/csm/situation");
     let stranger = python()
-        .args(["tests/python/publish_garbage.py", &endpoint, &id, "attention", &situation])
+        .args([
+            "tests/python/publish_garbage.py",
+            &endpoint,
+            &id,
+            "attention",
+            &situation,
+        ])
         .output()
         .unwrap();
     ok(stranger, "publish_garbage.py");

@@ -1,5 +1,5 @@
 """lida's message bodies as Python classes, generated from lida's JSON schemas by
-`lida-python-messages tools/components/schemas -o tools/python/lida_component/messages.py`.
+`lida-python-messages --lida lida -o tools/python/lida_component/messages.py`.
 Do not edit: re-run the command (a test checks that this file matches the schemas)."""
 
 from __future__ import annotations
@@ -19,8 +19,6 @@ RunId = str
 @dataclass
 class Behaviour(Message):
     """A behaviour: instantiated by Procedural Memory, selected by Action Selection."""
-    stamp: Stamp
-    """The sensory cycle."""
     name: str
     """The behaviour's name (the motor plan the SMS executes for it)."""
     activation: float
@@ -30,8 +28,8 @@ class Behaviour(Message):
 @dataclass
 class Broadcast(Message):
     """The conscious broadcast (Global Workspace → SMS, → Procedural Memory)."""
-    stamp: Stamp
-    """The sensory cycle."""
+    codelet: str
+    """The attention codelet whose coalition won."""
     content: Situation
     """The winning coalition's content."""
     activation: float
@@ -41,8 +39,6 @@ class Broadcast(Message):
 @dataclass
 class Coalition(Message):
     """A coalition an attention codelet brings to the Global Workspace."""
-    stamp: Stamp
-    """The sensory cycle."""
     codelet: str
     """Name of the attention codelet that formed it."""
     content: Situation
@@ -54,8 +50,6 @@ class Coalition(Message):
 @dataclass
 class MotorCommand(Message):
     """A motor command (SMS → environment). Index into the world's command list."""
-    stamp: Stamp
-    """The sensory cycle the command answers."""
     command: int
     """Index of the command in the world's command list."""
     fsm: int
@@ -65,8 +59,6 @@ class MotorCommand(Message):
 @dataclass
 class Percept(Message):
     """The PAM nodes that feature detectors activated (PAM → CSM). Node `i` is bit `i`."""
-    stamp: Stamp
-    """The sensory cycle."""
     nodes: int
     """Active PAM nodes."""
 
@@ -89,12 +81,12 @@ class RewardEvent(Message):
     """An immediate reward obtained by an FSM for a command (every selection mode earns rewards,
     only the learned one updates Q).
     """
-    stamp: Stamp
-    """The cycle whose broadcast cued it."""
     fsm: int
     """Index of the FSM in priority order."""
     reward: float
     """The reward."""
+    codelet: Optional[Optional[str]] = None
+    """The attention codelet whose coalition won the broadcast that cued it."""
     update: Optional[Optional[RewardUpdate]] = None
     """The Q update, in the learned mode."""
 
@@ -143,8 +135,6 @@ class RewardUpdate(Message):
 @dataclass
 class SensorFrame(Message):
     """What the environment's sensors report at the end of a step (environment → Sensory Memory)."""
-    stamp: Stamp
-    """The sensory cycle."""
     bits: int
     """The sensor bits: NEAR/FAR per distance sensor, bump, stuck."""
     ranges: list[Optional[float]]
@@ -158,8 +148,6 @@ class SensorFrame(Message):
 @dataclass
 class SensoryData(Message):
     """The boolean array held by Sensory Memory (Sensory Memory → SMS dorsal stream, → FD/PAM)."""
-    stamp: Stamp
-    """The sensory cycle."""
     bits: int
     """The current bits."""
 
@@ -178,10 +166,10 @@ class Situation(Message):
 @dataclass
 class SmsCycle(Message):
     """What the SMS did in one cycle (SMS → environment, and anyone listening)."""
-    stamp: Stamp
-    """The sensory cycle."""
     broadcast: bool
     """Whether a conscious broadcast reached the SMS in this cycle."""
+    codelet: Optional[Optional[str]] = None
+    """The attention codelet whose coalition won that broadcast."""
     command: Optional[Optional[MotorCommand]] = None
     """The motor command (none on a closing cycle or without a behaviour)."""
     reward: Optional[Optional[RewardEvent]] = None
@@ -215,8 +203,6 @@ class SubstepFrame(Message):
     `time.substeps` of them per applied command. Between processes it travels as a `RawFrame`
     (iceoryx2 or Zenoh bytes); recordings hold it as this JSON message.
     """
-    stamp: Stamp
-    """The cycle whose command is being applied."""
     substep: int
     """Physics substep within the step, from 0."""
     robot: Pose2
@@ -226,31 +212,31 @@ class SubstepFrame(Message):
 
 
 # The field types, set once every class exists (fields may name later classes).
-Behaviour._spec = {'stamp': Stamp, 'name': 'str', 'activation': 'float'}
-Behaviour._required = ('stamp', 'name', 'activation')
-Broadcast._spec = {'stamp': Stamp, 'content': Situation, 'activation': 'float'}
-Broadcast._required = ('stamp', 'content', 'activation')
-Coalition._spec = {'stamp': Stamp, 'codelet': 'str', 'content': Situation, 'activation': 'float'}
-Coalition._required = ('stamp', 'codelet', 'content', 'activation')
-MotorCommand._spec = {'stamp': Stamp, 'command': 'int', 'fsm': 'int'}
-MotorCommand._required = ('stamp', 'command', 'fsm')
-Percept._spec = {'stamp': Stamp, 'nodes': 'int'}
-Percept._required = ('stamp', 'nodes')
+Behaviour._spec = {'name': 'str', 'activation': 'float'}
+Behaviour._required = ('name', 'activation')
+Broadcast._spec = {'codelet': 'str', 'content': Situation, 'activation': 'float'}
+Broadcast._required = ('codelet', 'content', 'activation')
+Coalition._spec = {'codelet': 'str', 'content': Situation, 'activation': 'float'}
+Coalition._required = ('codelet', 'content', 'activation')
+MotorCommand._spec = {'command': 'int', 'fsm': 'int'}
+MotorCommand._required = ('command', 'fsm')
+Percept._spec = {'nodes': 'int'}
+Percept._required = ('nodes',)
 Pose2._spec = {'x': 'float', 'y': 'float', 'heading': 'float'}
 Pose2._required = ('x', 'y', 'heading')
-RewardEvent._spec = {'stamp': Stamp, 'fsm': 'int', 'reward': 'float', 'update': ('optional', RewardUpdate,)}
-RewardEvent._required = ('stamp', 'fsm', 'reward')
+RewardEvent._spec = {'fsm': 'int', 'reward': 'float', 'codelet': ('optional', 'str',), 'update': ('optional', RewardUpdate,)}
+RewardEvent._required = ('fsm', 'reward')
 RewardUpdate._spec = {'trial': 'int', 'step': 'int', 'fsm': 'str', 'state': 'int', 'command': 'str', 'reward': 'float', 'next_state': 'int', 'q_before': 'float', 'max_next_q': 'float', 'delta': 'float', 'beta': 'float', 'n': 'float', 's': 'float', 'q_after': 'float', 'policy': 'str', 'visits': 'int'}
 RewardUpdate._required = ('trial', 'step', 'fsm', 'state', 'command', 'reward', 'next_state', 'q_before', 'max_next_q', 'delta', 'beta', 'n', 's', 'q_after', 'policy', 'visits')
-SensorFrame._spec = {'stamp': Stamp, 'bits': 'int', 'ranges': ('list', ('optional', 'float',),), 'robot': Pose2, 'boxes': ('list', Pose2,)}
-SensorFrame._required = ('stamp', 'bits', 'ranges', 'robot')
-SensoryData._spec = {'stamp': Stamp, 'bits': 'int'}
-SensoryData._required = ('stamp', 'bits')
+SensorFrame._spec = {'bits': 'int', 'ranges': ('list', ('optional', 'float',),), 'robot': Pose2, 'boxes': ('list', Pose2,)}
+SensorFrame._required = ('bits', 'ranges', 'robot')
+SensoryData._spec = {'bits': 'int'}
+SensoryData._required = ('bits',)
 Situation._spec = {'nodes': 'int', 'structures': 'int'}
 Situation._required = ('nodes', 'structures')
-SmsCycle._spec = {'stamp': Stamp, 'broadcast': 'bool', 'command': ('optional', MotorCommand,), 'reward': ('optional', RewardEvent,)}
-SmsCycle._required = ('stamp', 'broadcast')
+SmsCycle._spec = {'broadcast': 'bool', 'codelet': ('optional', 'str',), 'command': ('optional', MotorCommand,), 'reward': ('optional', RewardEvent,)}
+SmsCycle._required = ('broadcast',)
 Stamp._spec = {'run_id': 'str', 'trial': 'int', 'step': 'int', 'virtual_ns': 'int', 'closing': 'bool'}
 Stamp._required = ('run_id', 'trial', 'step', 'virtual_ns')
-SubstepFrame._spec = {'stamp': Stamp, 'substep': 'int', 'robot': Pose2, 'boxes': ('list', Pose2,)}
-SubstepFrame._required = ('stamp', 'substep', 'robot', 'boxes')
+SubstepFrame._spec = {'substep': 'int', 'robot': Pose2, 'boxes': ('list', Pose2,)}
+SubstepFrame._required = ('substep', 'robot', 'boxes')
