@@ -104,7 +104,9 @@ pub fn choose(plan: &Plan, scores: &Scores) -> Vec<Choice> {
 /// The conditions grouped by their values other than the shared ones, in first-seen order.
 pub fn groups(plan: &Plan) -> Vec<Vec<usize>> {
     let share = &plan.file.spec.share;
-    let mut keyed: Vec<(Vec<(String, u64)>, Vec<usize>)> = Vec::new();
+    // (the condition's other values, as bits; its members)
+    type Group = (Vec<(String, u64)>, Vec<usize>);
+    let mut keyed: Vec<Group> = Vec::new();
     for (c, condition) in plan.conditions.iter().enumerate() {
         let key: Vec<(String, u64)> = (condition.values.iter())
             .filter(|(k, _)| !share.contains(k))

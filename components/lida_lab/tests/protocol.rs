@@ -89,7 +89,7 @@ fn tuning_choice_and_held_out_runs_resume_and_agree_across_interfaces() {
     let outcomes = db.outcomes().unwrap();
     let held_out: Vec<_> = outcomes.keys().filter(|(_, s)| *s >= 30).collect();
     assert_eq!(held_out.len(), summary.ran[1]);
-    assert!(summary.ran[1] >= 2 * 2 && summary.ran[1] % 2 == 0);
+    assert!(summary.ran[1] >= 2 * 2 && summary.ran[1].is_multiple_of(2));
     // Built-in, script and remote: the same rule, the same numbers, cell by cell.
     let per = plan.cells().len() as u32 / 4;
     for ((cell, seed), o) in outcomes
