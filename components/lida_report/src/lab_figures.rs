@@ -89,13 +89,7 @@ fn slug(label: &str) -> String {
     let named = label.replace('σ', "sigma").replace('ε', "epsilon");
     named
         .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' {
-                c
-            } else {
-                '_'
-            }
-        })
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
         .collect()
 }
 
