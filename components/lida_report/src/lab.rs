@@ -245,6 +245,18 @@ pub fn render(
         options.seed,
         plan.task().metric().no_learning
     );
+    tables(&mut md, a);
+    measures(&mut md, a);
+    md.push_str("\n## Figures\n\n");
+    for f in figures {
+        let shown = f.strip_prefix(dir).unwrap_or(f);
+        let _ = writeln!(md, "![{}]({})\n", shown.display(), shown.display());
+    }
+    md
+}
+
+/// The held-out mean and IQM tables and the chosen settings.
+fn tables(md: &mut String, a: &LabAnalysis) {
     let head = |md: &mut String, title: &str| {
         let _ = writeln!(
             md,
@@ -253,7 +265,7 @@ pub fn render(
             "---|".repeat(a.conditions.len())
         );
     };
-    head(&mut md, &format!("Held-out {}: mean [95% CI]", a.metric));
+    head(md, &format!("Held-out {}: mean [95% CI]", a.metric));
     for r in &a.rows {
         let cells: Vec<String> = (r.mean.iter().zip(&r.failed))
             .map(|(e, f)| {
@@ -267,7 +279,7 @@ pub fn render(
         let _ = writeln!(md, "| {} | {} |", r.label, cells.join(" | "));
     }
     md.push('\n');
-    head(&mut md, &format!("Held-out {}: IQM [95% CI]", a.metric));
+    head(md, &format!("Held-out {}: IQM [95% CI]", a.metric));
     for r in &a.rows {
         let _ = writeln!(
             md,
@@ -277,7 +289,7 @@ pub fn render(
         );
     }
     md.push('\n');
-    head(&mut md, "Chosen settings (on the tuning seeds)");
+    head(md, "Chosen settings (on the tuning seeds)");
     for r in &a.rows {
         let _ = writeln!(
             md,
@@ -290,13 +302,6 @@ pub fn render(
                 .join(" | ")
         );
     }
-    measures(&mut md, a);
-    md.push_str("\n## Figures\n\n");
-    for f in figures {
-        let shown = f.strip_prefix(dir).unwrap_or(f);
-        let _ = writeln!(md, "![{}]({})\n", shown.display(), shown.display());
-    }
-    md
 }
 
 fn measures(md: &mut String, a: &LabAnalysis) {
