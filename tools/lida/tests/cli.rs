@@ -199,6 +199,8 @@ fn policies_lists_every_builtin_with_its_params_and_scope() {
         "delta_bar_delta",
         "idbd",
         "herzfeld",
+        "autostep",
+        "alpha_bound",
         "script",
         "remote",
     ] {
@@ -211,7 +213,7 @@ fn policies_lists_every_builtin_with_its_params_and_scope() {
     assert!(text.contains("Even-Dar & Mansour"), "{text}");
     let json: serde_json::Value = serde_json::from_str(&ok(&["policies", "--json"])).unwrap();
     let all = json.as_array().unwrap();
-    assert_eq!(all.len(), 10);
+    assert_eq!(all.len(), 12);
     let scoped: Vec<&str> = all
         .iter()
         .filter(|p| !p["scopes"].as_array().unwrap().is_empty())
