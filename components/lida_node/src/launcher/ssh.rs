@@ -273,7 +273,12 @@ impl Drop for SshHosts {
 fn unreachable_reason(destination: &str, lida: &str, out: &Output) -> String {
     let said = String::from_utf8_lossy(&out.stderr).trim().to_owned();
     match out.status.code() {
-        // ssh's own failure: connection, host key, login.
+        // ssh's own failure: connection, host key, login. BatchMode never asks about a host
+        // key: the user accepts it once by hand.
+        Some(255) if said.contains("Host key verification failed") => format!(
+            "ssh to `{destination}` failed: {said} (the launcher never asks: run `ssh \
+             {destination} true` once by hand to check and accept its host key)"
+        ),
         Some(255) => format!("ssh to `{destination}` failed: {said}"),
         Some(126 | 127) => format!(
             "`{lida}` cannot be run there ({said}): install this build there and name it in \
