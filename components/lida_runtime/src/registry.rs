@@ -276,7 +276,7 @@ pub enum BuildError {
         /// Whether the field is the graph file's (inline `params`; else the agent file's).
         in_graph: bool,
         /// The module's complaint.
-        source: InvalidConfig,
+        source: Box<InvalidConfig>,
     },
     /// It is not a module of the registry (the environment, or an external component).
     #[error("`{0}` is not a module the registry builds")]
@@ -304,7 +304,7 @@ pub fn build(
             // Inline params (or none, for a kind without a section) are the graph's.
             in_graph: !matches!(instance.params, Params::Section(_))
                 && source.path.starts_with("params"),
-            source,
+            source: Box::new(source),
         }
     })
 }

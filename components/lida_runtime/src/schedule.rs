@@ -75,7 +75,7 @@ impl Schedule {
         let frame = first[environment];
         let motor = graph
             .command_source()
-            .and_then(|from| slot_of(from))
+            .and_then(&slot_of)
             .ok_or(ScheduleError::Open)?;
         let order = topological(graph, environment)?;
         let steps = order

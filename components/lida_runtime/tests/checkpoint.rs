@@ -11,7 +11,7 @@ use lida_runtime::{
 use std::path::Path;
 
 #[derive(Default)]
-struct Rewards(Vec<RewardEvent>);
+struct Rewards(Vec<Stamped<RewardEvent>>);
 
 impl Observer for Rewards {
     fn on_reward(&mut self, stamp: &Stamp, event: &RewardEvent) {
@@ -53,7 +53,7 @@ fn protocol() -> Protocol {
     }
 }
 
-fn run(control: RunControl<'_, Rewards>) -> (RunReport, Vec<RewardEvent>) {
+fn run(control: RunControl<'_, Rewards>) -> (RunReport, Vec<Stamped<RewardEvent>>) {
     let (agent, world) = configs();
     let mut rewards = Rewards::default();
     let report = run_in_process_controlled(&agent, &world, &protocol(), &mut rewards, control)
