@@ -604,8 +604,17 @@ mod tests {
         };
         let path = dir.path().join("renamed.mcap");
         let mut recorder = Recorder::create(&path, &info).unwrap();
-        lida_runtime::run_in_process(&agent.config, &world.config, &protocol, &mut recorder)
-            .unwrap();
+        // The renamed graph itself runs, as `lida run --graph` runs it.
+        let renamed = info.graph.clone().unwrap();
+        lida_runtime::run_graph_in_process(
+            &renamed,
+            &agent.config,
+            &world.config,
+            &protocol,
+            &mut recorder,
+            lida_runtime::RunControl::default(),
+        )
+        .unwrap();
         recorder.finish().unwrap();
         let channels: BTreeMap<String, String> = crate::inspect(&path)
             .unwrap()

@@ -241,6 +241,7 @@ fn write_schemas(dir: &Path) -> Result<()> {
 /// with `dot_only`).
 fn write_declared(out: &mut impl Write, file: &Path, dot_only: bool) -> Result<()> {
     let graph = lida_config::load_graph(file)?;
+    check_inline_params(&graph)?;
     if !dot_only {
         writeln!(out, "graph {}", graph.path().display())?;
         write!(out, "{}", graph.config.describe())?;
@@ -248,6 +249,19 @@ fn write_declared(out: &mut impl Write, file: &Path, dot_only: bool) -> Result<(
     }
     write!(out, "{}", graph.config.dot())?;
     Ok(())
+}
+
+/// The params a graph file gives its instances inline must fit their kinds, as `lida run`
+/// checks them; built against the default agent and world, whose own sections are not the
+/// graph's to answer for (an error in them is left to the run that names its agent).
+fn check_inline_params(graph: &lida_config::Loaded<lida_graph::Graph>) -> Result<()> {
+    let configs = crate::defaults::Configs::default();
+    let dynamic = crate::defaults::condition("dynamic");
+    let (agent, world) = configs.load_pair(&dynamic, &crate::defaults::world())?;
+    match lida_runtime::registry::check_params(&agent, &world.config, graph) {
+        Err(e) if graph.sources.iter().any(|s| s.path == e.file) => Err(e.into()),
+        _ => Ok(()),
+    }
 }
 
 /// The live runs at `args.connect`: each run's components and their inputs as text (unless
