@@ -12,6 +12,7 @@ use lida_graph::Graph;
 use std::path::Path;
 
 /// Loads the graph at `path` and checks its params as a run of the reference agent would.
+#[allow(clippy::result_large_err)] // the config error, as the library returns it
 fn load_graph(path: &Path) -> Result<Loaded<Graph>, ConfigError> {
     let graph = lida_config::load_graph(path)?;
     let agent = lida_config::load_agent(root().join("agent_configs/reference.toml")).unwrap();

@@ -91,7 +91,7 @@ fn resumed(args: &mut RunArgs) -> Result<Option<Resumed>> {
 /// The protocol of `args`' run `run_id` of `graph` (whose competing codelets it counts).
 fn protocol_of(args: &RunArgs, run_id: &str, graph: &lida_graph::Graph) -> Protocol {
     Protocol {
-        run_id: RunId::new(run_id.to_owned()),
+        run_id: RunId::new(run_id),
         seed: args.seed,
         trials: args.trials,
         steps: args.steps,

@@ -143,7 +143,7 @@ impl Observer for TraceWriter {
                 let regime = regimes.as_mut().map(|r| r.label(update.trial, update.step));
                 let line = Line {
                     update,
-                    regime: regime.as_deref(),
+                    regime,
                     codelet,
                 };
                 serde_json::to_writer(&mut self.out, &line)
