@@ -47,7 +47,11 @@ fn each_port_name_is_a_literal_in_at_most_one_source_file() {
         .collect();
     // Words that are port names and also something else: a script's `ctx.trial` is the
     // update's trial, not the environment's `trial` port.
-    let other_uses = [("trial", "components/lida_sms/src/policy/script_context.rs")];
+    let other_uses = [
+        ("trial", "components/lida_sms/src/policy/script_context.rs"),
+        // A run report's JSON: each trial's index.
+        ("trial", "components/lida_report/src/provenance.rs"),
+    ];
     let mut found: BTreeMap<&str, Vec<String>> = BTreeMap::new();
     for file in &files {
         let text = non_test_text(file);

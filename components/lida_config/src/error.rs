@@ -56,7 +56,7 @@ impl fmt::Display for ConfigError {
 }
 
 /// The candidate closest to `name`, if it is close enough to be a likely misspelling.
-pub(crate) fn did_you_mean<'a>(
+pub fn did_you_mean<'a>(
     name: &str,
     candidates: impl IntoIterator<Item = &'a str>,
 ) -> Option<String> {

@@ -44,10 +44,14 @@ pub fn parse_graph(source: SourceFile) -> Result<Loaded<Graph>, ConfigError> {
     let sources = vec![source];
     let decl: GraphDecl = serde_path_to_error::deserialize(toml::Value::Table(table))
         .map_err(|e| locate::locate_serde(&sources, &e))?;
+    // The graph's folder is its file's, `.` for a bare file name (whose parent is ""), made
+    // absolute so that an external's working directory does not depend on who starts it.
     let dir = sources[0]
         .path
         .parent()
+        .filter(|p| !p.as_os_str().is_empty())
         .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let dir = std::path::absolute(&dir).unwrap_or(dir);
     let graph = Graph::resolve(&decl, &dir).map_err(|e| locate::locate_invalid(&sources, &e))?;
     let loaded = Loaded {
         config: graph,

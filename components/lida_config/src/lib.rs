@@ -27,9 +27,10 @@ mod modules;
 mod overrides;
 mod placement;
 mod scripts;
+pub mod shipped;
 mod validate;
 
-pub use error::ConfigError;
+pub use error::{ConfigError, did_you_mean};
 pub use graph::{
     DEFAULT_GRAPH, default_graph, external_schema, graph_or_default, load_graph, parse_graph,
 };

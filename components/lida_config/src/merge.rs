@@ -52,8 +52,11 @@ pub(crate) fn read_merged(
                     ..here
                 });
             };
-            let dir = current.parent().map(Path::to_path_buf).unwrap_or_default();
-            next = Some(dir.join(base));
+            next = Some(crate::shipped::resolve_base(
+                &current,
+                extends_line(&source.text),
+                &base,
+            )?);
         }
         chain.push((table, source));
     }
@@ -67,8 +70,19 @@ pub(crate) fn read_merged(
     Ok((merged, sources))
 }
 
+/// The line (1-based) of a file's top-level `extends`, found by its text (the parsed table
+/// keeps no positions).
+fn extends_line(text: &str) -> Option<usize> {
+    let line = text.lines().position(|l| {
+        l.trim_start()
+            .strip_prefix(EXTENDS)
+            .is_some_and(|rest| rest.trim_start().starts_with('='))
+    })?;
+    Some(line + 1)
+}
+
 pub(crate) fn read(path: &PathBuf) -> Result<SourceFile, ConfigError> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::shipped::read_to_string(path)
         .map_err(|e| ConfigError::file(path, format!("cannot read: {e}")))?;
     Ok(SourceFile {
         path: path.clone(),

@@ -45,7 +45,7 @@ pub(crate) fn read_scripts(agent: &mut Loaded<AgentConfig>) -> Result<(), Config
         let here = at(SCRIPT, String::new());
         let dir = here.file.parent().unwrap_or(Path::new("."));
         let file = dir.join(&script);
-        let source = std::fs::read_to_string(&file)
+        let source = crate::shipped::read_to_string(&file)
             .map_err(|e| at(SCRIPT, format!("cannot read `{}`: {e}", file.display())))?;
         lida_sms::policy::compile_script(&source).map_err(|e| ConfigError {
             file: file.clone(),

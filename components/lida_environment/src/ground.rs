@@ -38,6 +38,8 @@ struct Hold {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Ground {
     holds: Vec<Option<Hold>>,
+    /// Each box's friction coefficient μ.
+    friction: Vec<f64>,
     /// The boxes' poses before the substep, for the boxes with a hold.
     before: Vec<Pose>,
 }
@@ -68,8 +70,14 @@ impl Ground {
             .collect();
         Ground {
             holds,
+            friction: config.boxes.iter().map(|b| b.ground_friction).collect(),
             before: Vec::new(),
         }
+    }
+
+    /// The ground's friction coefficient under box `index` (0 if there is no such box).
+    pub fn friction(&self, index: usize) -> f64 {
+        self.friction.get(index).copied().unwrap_or(0.0)
     }
 
     /// Whether any box has ground friction (if not, [`Ground::step`] is a plain step).

@@ -193,6 +193,27 @@ impl World {
         &self.current
     }
 
+    /// What the running world uses now for `field` (a row of the world schema) of item
+    /// `index`: the physics' value of a body or collider property, a number that changes with
+    /// the motions or sensors built from the config, or the value in force. For checking that a
+    /// change mid-run reaches the simulation.
+    pub fn in_use(&self, field: &lida_core::config::schema::Field, index: usize) -> f64 {
+        use lida_core::config::schema::Live;
+        if let Some(value) = self.scene.in_use(field.live, index) {
+            return value;
+        }
+        match field.live {
+            Live::Motions => {
+                let weighted = self.motions.iter().enumerate().map(|(i, m)| {
+                    (i as f64 + 1.0) * (7.0 * f64::from(m.speed) + f64::from(m.angvel))
+                });
+                weighted.sum()
+            }
+            Live::Sensors => self.sensors.fingerprint(),
+            _ => field.number(&self.current, index),
+        }
+    }
+
     /// The regime in force now (`None`: the world has no `[[regime]]`).
     pub fn regime(&self) -> Option<String> {
         self.timeline.regime()
@@ -203,6 +224,9 @@ impl World {
         self.metrics = MetricsTracker::new(names, box_centres(&self.scene).collect());
         if let Some(regime) = self.timeline.regime() {
             self.metrics.regime(0, regime);
+        }
+        for words in self.timeline.events_at(0) {
+            self.metrics.event(words);
         }
     }
 
@@ -218,6 +242,9 @@ impl World {
         self.current = next;
         if let Some(regime) = self.timeline.regime() {
             self.metrics.regime(step, regime);
+        }
+        for words in self.timeline.events_at(step) {
+            self.metrics.event(words);
         }
     }
 

@@ -26,6 +26,10 @@ pub struct TrialMetrics {
     /// Empty, and not written, in a world without regimes.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub regimes: Vec<RegimeSpan>,
+    /// In a world with `[[event]]`s: the events that took effect in this trial, in words
+    /// (`trial 3 step 0: box.*.mass = 1000`). Empty, and not written, otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<String>,
 }
 
 /// A stretch of a trial under one regime.
@@ -81,6 +85,11 @@ impl MetricsTracker {
                 regime,
             });
         }
+    }
+
+    /// An event took effect at this trial's current step.
+    pub fn event(&mut self, words: &str) {
+        self.metrics.events.push(words.to_owned());
     }
 
     /// Records the box centres before a step.

@@ -24,6 +24,7 @@
 //!   is that an off-centre box turns the robot slightly while pushed (~1° over 40 steps).
 
 use crate::ground::Ground;
+use lida_core::config::schema::{FIELDS, Live};
 use lida_core::config::{PoseConfig, WorldConfig};
 use rapier2d::prelude::*;
 
@@ -106,41 +107,57 @@ impl Scene {
     }
 
     /// Carries the changes from `old` to `new` (the same world but for the values an event
-    /// or a regime sets) into the bodies and colliders: box mass, friction, damping and ground
-    /// friction, wall friction. Only what differs is touched; rapier takes a new mass into the body's mass
-    /// properties at the next step.
+    /// or a regime sets) into the bodies and colliders, by the world schema's [`Live`] hook of
+    /// each settable field that differs. Rapier takes a new mass into the body's mass
+    /// properties at the next step. The robot's motions and sensors are rebuilt by the world
+    /// (`World::begin_step`); the sensing noise is read at every step.
     pub fn retune(&mut self, old: &WorldConfig, new: &WorldConfig) {
-        let bodies = &mut self.physics.bodies;
-        let colliders = &mut self.physics.colliders;
-        for (i, (a, b)) in old.boxes.iter().zip(&new.boxes).enumerate() {
-            let collider = &mut colliders[self.box_colliders[i]];
-            if a.mass != b.mass {
-                collider.set_mass(b.mass as f32);
-            }
-            if a.friction != b.friction {
-                collider.set_friction(b.friction as f32);
-            }
-            let body = &mut bodies[self.boxes[i]];
-            if a.linear_damping != b.linear_damping {
-                body.set_linear_damping(b.linear_damping as f32);
-            }
-            if a.angular_damping != b.angular_damping {
-                body.set_angular_damping(b.angular_damping as f32);
+        let mut ground = false;
+        for field in FIELDS.iter().filter(|f| f.settable()) {
+            for i in 0..field.items(new) {
+                let value = field.number(new, i);
+                if field.number(old, i) == value {
+                    continue;
+                }
+                let v = value as f32;
+                let colliders = &mut self.physics.colliders;
+                let bodies = &mut self.physics.bodies;
+                match field.live {
+                    Live::BoxMass => colliders[self.box_colliders[i]].set_mass(v),
+                    Live::BoxFriction => colliders[self.box_colliders[i]].set_friction(v),
+                    Live::BoxLinearDamping => bodies[self.boxes[i]].set_linear_damping(v),
+                    Live::BoxAngularDamping => bodies[self.boxes[i]].set_angular_damping(v),
+                    Live::GroundFriction => ground = true,
+                    Live::WallFriction => {
+                        for &wall in &self.walls {
+                            colliders[wall].set_friction(v);
+                        }
+                    }
+                    Live::Motions | Live::Sensors | Live::PerStep | Live::Fixed => {}
+                }
             }
         }
-        if old
-            .boxes
-            .iter()
-            .zip(&new.boxes)
-            .any(|(a, b)| a.ground_friction != b.ground_friction)
-        {
+        if ground {
             self.ground = Ground::new(new, self.dt);
         }
-        if old.arena.wall_friction != new.arena.wall_friction {
-            for &wall in &self.walls {
-                colliders[wall].set_friction(new.arena.wall_friction as f32);
-            }
-        }
+    }
+
+    /// What the simulation holds now for a field with hook `live`, of item `index`: the
+    /// collider's mass or friction, the body's damping, the ground's friction, the walls'
+    /// friction (`None` for hooks the scene does not hold).
+    pub fn in_use(&self, live: Live, index: usize) -> Option<f64> {
+        let colliders = &self.physics.colliders;
+        let bodies = &self.physics.bodies;
+        let value = match live {
+            Live::BoxMass => colliders[self.box_colliders[index]].mass(),
+            Live::BoxFriction => colliders[self.box_colliders[index]].friction(),
+            Live::BoxLinearDamping => bodies[self.boxes[index]].linear_damping(),
+            Live::BoxAngularDamping => bodies[self.boxes[index]].angular_damping(),
+            Live::GroundFriction => return Some(self.ground.friction(index)),
+            Live::WallFriction => colliders[*self.walls.first()?].friction(),
+            Live::Motions | Live::Sensors | Live::PerStep | Live::Fixed => return None,
+        };
+        Some(f64::from(value))
     }
 
     /// One physics substep, with the ground's friction on the boxes.

@@ -46,6 +46,15 @@ pub(crate) struct SensorArray {
     bump_cos: f32,
 }
 
+impl SensorArray {
+    /// Each sensor's reach, weighted by its place (a disabled one counts −1): a number that
+    /// changes when any sensor's reach or enabled flag does.
+    pub(crate) fn fingerprint(&self) -> f64 {
+        let reach = self.reach.iter().map(|r| r.map_or(-1.0, f64::from));
+        reach.enumerate().map(|(i, r)| (i as f64 + 1.0) * r).sum()
+    }
+}
+
 fn unit(angle_rad: f64) -> Vector {
     Vector::new(angle_rad.cos() as f32, angle_rad.sin() as f32)
 }

@@ -77,6 +77,13 @@ impl Timeline {
         })
     }
 
+    /// The events that take effect at `step` of the current trial, in words.
+    pub fn events_at(&self, step: u32) -> impl Iterator<Item = &str> {
+        let at = (self.trial, step);
+        let events = self.changes.events.iter().filter(move |e| e.at == at);
+        events.map(|e| e.words.as_str())
+    }
+
     /// The regime in force (`None`: the world has no regimes).
     pub fn regime(&self) -> Option<String> {
         (!self.changes.regimes.is_empty()).then(|| self.changes.label(self.switches.switched()))

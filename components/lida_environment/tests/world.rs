@@ -61,6 +61,7 @@ fn metrics_and_poses_reset() {
             box_distance_by_name_m: [("b".to_owned(), 0.0)].into(),
             steps: 0,
             regimes: Vec::new(),
+            events: Vec::new(),
         }
     );
     assert_eq!(pose_bits(&world.robot_pose()), pose_bits(&initial_robot));
@@ -210,7 +211,7 @@ fn impossible_configs_are_errors_not_panics() {
     c.time.substeps = 0;
     assert!(matches!(
         World::new(&c),
-        Err(WorldError::InvalidConfig { ref field, .. }) if field == "time.substeps"
+        Err(WorldError::Invalid(ref e)) if e.path == "time.substeps"
     ));
 
     let mut c = config();
@@ -221,10 +222,10 @@ fn impossible_configs_are_errors_not_panics() {
             ..sensor.clone()
         })
         .collect();
-    assert_eq!(
-        World::new(&c).err(),
-        Some(WorldError::TooManySensors { count: 32, max: 31 })
-    );
+    assert!(matches!(
+        World::new(&c),
+        Err(WorldError::Invalid(ref e)) if e.path == "robot.sensor" && e.message.contains("at most 31")
+    ));
     c.robot.sensors.truncate(31);
     let world = World::new(&c).expect("31 sensors fit");
     assert_eq!(world.layout().len(), 64);

@@ -171,15 +171,18 @@ pub fn run_environment(
     )));
     let input_keys = instance.inputs.iter().map(|i| key_of(run, &i.from));
     let sink = gated_sink(&gate, input_keys.collect(), lockstep_sink(&slot, &tx));
-    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring, &dropped)?;
+    let bad = crate::bad_input::BadInput::new(name, &dropped, &tx);
+    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring, &bad)?;
     let _inbox = Reader::inbox(run, instance, wiring, sink.clone(), tx.clone())?;
     let publishers = Publishers::declare(session, run, name, wiring)?;
     let presence = Presence::watch(session, run)?;
+    let _progress = serve_progress(session, run, instance, &gate)?;
     let _announced = announce(session, run, instance, wiring)?;
     let Some(protocol) = wait_for_start(&rx, &publishers.run)? else {
         return Ok(());
     };
     gate.lock().map_err(|_| NodeError::Closed)?.start(&protocol);
+    bad.start(&protocol);
     presence.wait_for_all(
         wiring,
         &protocol.wait_for,
@@ -216,6 +219,36 @@ pub fn run_environment(
     let processed = steps - missed;
     crate::node::publish_stats(session, run, name, processed, missed, dropped.total());
     Ok(())
+}
+
+/// The environment's `@progress`: in lockstep, every input's stamp due (it steps on each).
+fn serve_progress(
+    session: &Session,
+    run: &str,
+    instance: &Instance,
+    gate: &Arc<Mutex<Gate>>,
+) -> Result<zenoh::query::Queryable<()>, TransportError> {
+    let sources: Vec<String> = instance
+        .inputs
+        .iter()
+        .map(|i| format!("{}/{}", i.from.component, i.from.port))
+        .collect();
+    let gate = gate.clone();
+    crate::progress::serve(session, run, &instance.name, move || {
+        let Ok(gate) = gate.lock() else {
+            return Vec::new();
+        };
+        let due = sources.iter().enumerate();
+        due.filter_map(|(index, from)| {
+            let (trial, step) = gate.due(index)?;
+            Some(crate::progress::Awaited {
+                from: from.clone(),
+                trial,
+                step,
+            })
+        })
+        .collect()
+    })
 }
 
 /// The world of the run and its protocol's driver: new, or going on from the checkpoint in

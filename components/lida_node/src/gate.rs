@@ -93,6 +93,15 @@ impl Gate {
         ));
     }
 
+    /// Lockstep, once started: the (trial, step) input `index` takes next (`None` before the
+    /// start, in free-run, and after the run).
+    pub(crate) fn due(&self, index: usize) -> Option<(u32, u32)> {
+        match &self.plan {
+            Some(plan) if !plan.free_run => self.cursor.get(index).copied().flatten(),
+            _ => None,
+        }
+    }
+
     /// Whether the run has started.
     pub(crate) fn started(&self) -> bool {
         self.plan.is_some()
@@ -215,6 +224,7 @@ mod tests {
             }
         }
         assert_eq!(taken, [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2)]);
+        assert_eq!(gate.due(0), None, "after the run nothing is due");
         assert_eq!(dropped.total(), 5);
         let mut wrong_closing = stamp("r", 0, 0, 2);
         wrong_closing.closing = true;

@@ -14,6 +14,7 @@
 //! - [`launcher`]: the embedded router, child processes, start, collection, clean stop.
 
 pub mod adapters;
+mod bad_input;
 pub mod environment;
 pub mod frames;
 mod gate;
@@ -24,6 +25,7 @@ pub mod placement;
 pub mod policy;
 mod presence;
 pub mod process;
+pub mod progress;
 mod reader;
 pub mod wiring;
 

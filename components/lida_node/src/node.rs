@@ -6,6 +6,7 @@
 //! per publisher), in the thread that delivered the last one.
 
 use crate::adapters::{Adapter, CycleError};
+use crate::bad_input::BadInput;
 pub(crate) use crate::gate::Dropped;
 use crate::gate::{Gate, HELD_BEFORE_START};
 pub(crate) use crate::presence::Presence;
@@ -94,6 +95,32 @@ pub enum NodeError {
     /// The session ended under the node.
     #[error("the session closed")]
     Closed,
+    /// An error already said on the component's `@failure` key (the launcher prints it).
+    #[error("{0} (said to the launcher)")]
+    Reported(Box<NodeError>),
+    /// A lockstep input's payload did not decode: its cycle can never run.
+    #[error(
+        "component `{receiver}` cannot read what component `{sender}` sent on its port `{port}`: {reason}"
+    )]
+    Undecodable {
+        /// The component that could not read it.
+        receiver: String,
+        /// The component that sent it.
+        sender: String,
+        /// The sender's port.
+        port: String,
+        /// The decoder's words (with the field).
+        reason: String,
+    },
+}
+
+/// Why a component failed, as it says on its `@failure` key before it goes.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct NodeFailure {
+    /// The component.
+    pub component: String,
+    /// Its error.
+    pub error: String,
 }
 
 /// What reaches a node's loop.
@@ -178,14 +205,14 @@ pub(crate) fn key_of(run: &str, port: &PortRef) -> String {
 }
 
 /// Subscribes on Zenoh to the inputs of `instance` that `wiring` does not put on shared
-/// memory; a payload that does not decode is counted in `dropped`.
+/// memory; a payload that does not decode goes to `bad`.
 pub(crate) fn subscribe_inputs(
     session: &Session,
     run: &str,
     instance: &Instance,
     sink: &Sink,
     wiring: &Wiring,
-    dropped: &Dropped,
+    bad: &std::sync::Arc<BadInput>,
 ) -> Result<Vec<zenoh::pubsub::Subscriber<()>>, TransportError> {
     let mut subscribers = Vec::new();
     for (index, input) in instance.inputs.iter().enumerate() {
@@ -194,14 +221,14 @@ pub(crate) fn subscribe_inputs(
         }
         let key = key_of(run, &input.from);
         let message = input_type(&input.message);
-        let (sink, dropped) = (sink.clone(), dropped.clone());
+        let (sink, bad, from) = (sink.clone(), bad.clone(), input.from.clone());
         let subscriber = session
             .declare_subscriber(&key)
             .callback(move |sample| {
                 let k = sample.key_expr().as_str();
                 match Message::decode(message, k, &sample.payload().to_bytes()) {
                     Ok(message) => sink(index, message),
-                    Err(e) => dropped.count(e),
+                    Err(e) => bad.on(&from, e),
                 }
             })
             .wait()
@@ -398,7 +425,8 @@ pub fn run_component(
     let state = Lockstep::new(run, instance, outputs, switches, &dropped, session);
     let state = std::sync::Arc::new(std::sync::Mutex::new(state));
     let sink = cycle_sink(&state, &tx);
-    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring, &dropped)?;
+    let bad = BadInput::new(&instance.name, &dropped, &tx);
+    let _inputs = subscribe_inputs(session, run, instance, &sink, wiring, &bad)?;
     let shm_frames = instance
         .inputs
         .iter()
@@ -410,6 +438,7 @@ pub fn run_component(
     };
     let _inbox = Reader::inbox(run, instance, wiring, sink.clone(), tx.clone())?;
     let presence = Presence::watch(session, run)?;
+    let _progress = serve_progress(session, run, &instance.name, &state)?;
     let _announced = announce(session, run, instance, wiring)?;
     loop {
         let event = match rx.recv_timeout(Duration::from_secs(1)) {
@@ -440,6 +469,7 @@ pub fn run_component(
                 let registry = crate::policy::registry_for(kind, run, options);
                 let modules = AgentModules::build_with(agent, world, protocol.seed, &registry)?;
                 let adapter = started_adapter(kind, modules, &protocol)?;
+                bad.start(&protocol);
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
                 state.adapter = Some(adapter);
                 state.start_gate(&protocol);
@@ -448,6 +478,19 @@ pub fn run_component(
             Event::Input(..) | Event::Finished => {}
         }
     }
+}
+
+/// A component's `@progress`: the inputs its lockstep state awaits when asked.
+fn serve_progress(
+    session: &Session,
+    run: &str,
+    name: &str,
+    state: &std::sync::Arc<std::sync::Mutex<Lockstep>>,
+) -> Result<zenoh::query::Queryable<()>, TransportError> {
+    let state = state.clone();
+    crate::progress::serve(session, run, name, move || {
+        state.lock().map_or_else(|_| Vec::new(), |s| s.awaits())
+    })
 }
 
 /// The adapter of `kind` over `modules` for the run `protocol` starts: free-run or lockstep,
@@ -530,6 +573,25 @@ impl Lockstep {
                 .map(|i| key_of(run, &i.from))
                 .collect(),
         }
+    }
+
+    /// Lockstep: the inputs with nothing queued, each with its source and the stamp due.
+    fn awaits(&self) -> Vec<crate::progress::Awaited> {
+        let sources = self.input_keys.iter().map(|k| keys::parse(k));
+        sources
+            .zip(&self.queues)
+            .enumerate()
+            .filter(|(_, (_, queue))| queue.is_empty())
+            .filter_map(|(index, (source, _))| {
+                let (_, component, port) = source?;
+                let (trial, step) = self.gate.due(index)?;
+                Some(crate::progress::Awaited {
+                    from: format!("{component}/{port}"),
+                    trial,
+                    step,
+                })
+            })
+            .collect()
     }
 
     /// The run started: the gate learns its cycles, and what each input held until now passes

@@ -163,7 +163,7 @@ impl SwitchDesk {
             if let Err(e) = sms.request_switch(request.fsm.as_deref(), request.learning_rate, id) {
                 let rejected = lida_sms::SwitchRejected {
                     request: request.request,
-                    error: e.to_string(),
+                    error: with_suggestion(&e),
                 };
                 tracing::warn!("learning-rate switch refused: {}", rejected.error);
                 self.report(&self.rejected_key, &rejected);
@@ -192,5 +192,38 @@ impl SwitchDesk {
         {
             tracing::error!("publish on {key}: {e}");
         }
+    }
+}
+
+/// A refused switch in words: for an unknown name (an FSM, a policy, a parameter), the closest
+/// one ("did you mean") and the names there are.
+fn with_suggestion(e: &lida_core::InvalidConfig) -> String {
+    let mut text = e.to_string();
+    if e.candidates.is_empty() {
+        return text;
+    }
+    let candidates = e.candidates.iter().map(String::as_str);
+    let closest = e.suggestion.clone().or_else(|| {
+        let name = e.message.split('`').nth(1).unwrap_or_default();
+        lida_config::did_you_mean(name, candidates.clone())
+    });
+    if let Some(closest) = closest {
+        text += &format!("; did you mean `{closest}`?");
+    }
+    let names: Vec<&str> = candidates.collect();
+    text += &format!(" (there are: {})", names.join(", "));
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    /// `lida policy set --fsm pushr` said only "unknown FSM".
+    #[test]
+    fn a_misspelt_fsm_gets_a_did_you_mean() {
+        let e = lida_core::InvalidConfig::unknown("fsm", "FSM", "pushr", ["pusher", "avoider"]);
+        assert_eq!(
+            super::with_suggestion(&e),
+            "fsm: unknown FSM `pushr`; did you mean `pusher`? (there are: pusher, avoider)"
+        );
     }
 }

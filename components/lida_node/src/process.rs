@@ -57,11 +57,7 @@ pub fn run_process(
                 } else {
                     run_component(&session, options, run, instance, agent, world, wiring)
                 };
-                // Said at once: the launcher sees only the component's token go.
-                if let Err(e) = &result {
-                    tracing::error!("{}: {e}", instance.name);
-                }
-                result
+                result.map_err(|e| say_failure(&session, run, &instance.name, e))
             }));
         }
         handles
@@ -70,4 +66,28 @@ pub fn run_process(
             .collect::<Result<Vec<()>, NodeError>>()
             .map(drop)
     })
+}
+
+/// Says why `component` failed, at once, on its `@failure` key for the launcher, which
+/// prints it (its liveliness token alone cannot say why): the error comes back
+/// [`NodeError::Reported`], so that the process does not print it a second time. If that put
+/// fails, the process logs it here and returns it as it was.
+fn say_failure(
+    session: &zenoh::Session,
+    run: &str,
+    component: &str,
+    error: NodeError,
+) -> NodeError {
+    let failure = crate::node::NodeFailure {
+        component: component.to_owned(),
+        error: error.to_string(),
+    };
+    let key = keys::failure(run, component);
+    match session.put(&key, lida_transport::encode(&failure)).wait() {
+        Ok(()) => NodeError::Reported(Box::new(error)),
+        Err(e) => {
+            tracing::error!("{component}: {error} (and cannot say so on `{key}`: {e})");
+            error
+        }
+    }
 }

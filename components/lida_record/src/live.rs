@@ -90,6 +90,8 @@ pub struct LiveRecorder {
     frames: Option<Box<dyn FrameSource>>,
     raw_substeps: Option<RawSubsteps>,
     phase: Phase,
+    /// The run's start said free-run, and the recording says so.
+    marked_free_run: bool,
 }
 
 impl LiveRecorder {
@@ -103,6 +105,7 @@ impl LiveRecorder {
             frames: None,
             raw_substeps: None,
             phase: Phase::Running,
+            marked_free_run: false,
         }
     }
 
@@ -201,10 +204,25 @@ impl LiveRecorder {
     fn write_bus(&mut self, key: &str, payload: &[u8]) -> Result<(), LiveError> {
         let route = self.recorder.routes().route(key);
         match route {
+            Route::Control if key.ends_with("/control/start") => self.on_start(payload),
             Route::Control | Route::Foreign => Ok(()),
             Route::Rewind => self.rewind(key, payload),
             Route::Substeps => self.write_substeps(key, payload),
             _ => self.write(key, route, payload),
+        }
+    }
+
+    /// The run's start: a free-run's recording is marked as such (it cannot be verified).
+    fn on_start(&mut self, payload: &[u8]) -> Result<(), LiveError> {
+        let Ok(protocol) = serde_json::from_slice::<lida_runtime::Protocol>(payload) else {
+            return Ok(());
+        };
+        match protocol.free_run {
+            Some(factor) if !self.marked_free_run => {
+                self.marked_free_run = true;
+                Ok(self.recorder.mark_free_run(factor)?)
+            }
+            _ => Ok(()),
         }
     }
 

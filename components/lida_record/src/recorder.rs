@@ -214,6 +214,23 @@ impl Recorder {
         self
     }
 
+    /// Marks the recording as a free-run's (real-time factor `factor`): metadata `lida.mode`,
+    /// which `lida replay --verify` reads to refuse it (a free-run's commands depend on when
+    /// messages arrived, so they cannot be recomputed).
+    pub fn mark_free_run(&mut self, factor: f64) -> Result<(), RecordError> {
+        let metadata = [
+            ("mode".to_owned(), "free-run".to_owned()),
+            ("real_time_factor".to_owned(), factor.to_string()),
+        ];
+        let record = mcap::records::Metadata {
+            name: "lida.mode".into(),
+            metadata: metadata.into_iter().collect(),
+        };
+        self.writer
+            .write_metadata(&record)
+            .map_err(|e| self.mcap_err(e))
+    }
+
     /// The run rewound to the start of `trial` (the `control/rewind` mark, `json`, arrived on
     /// `key`): drops the messages held of that trial and later, and writes the mark.
     pub fn rewind(&mut self, key: &str, trial: u32, json: &[u8]) -> Result<(), RecordError> {

@@ -123,12 +123,16 @@ pub(crate) fn run_metadata(
             (readable::metadata(bytes, &cut), Some(cut))
         }
     };
-    let meta = all.get("lida.run").cloned().ok_or_else(|| {
+    let mut meta = all.get("lida.run").cloned().ok_or_else(|| {
         let where_ = cut
             .map(|c| format!(" in its readable part ({c})"))
             .unwrap_or_default();
         format!("{}: no lida.run metadata{where_}", path.display())
     })?;
+    // A free-run's mark (`lida.mode`), written when its start was seen.
+    if let Some(mode) = all.get("lida.mode") {
+        meta.extend(mode.clone());
+    }
     Ok((meta, cut))
 }
 
@@ -163,12 +167,27 @@ fn recorded_configs(
     Ok((agent, world, seed))
 }
 
+/// A free-run's recording (marked `lida.mode`) cannot be verified: say so plainly.
+fn refuse_free_run(path: &Path, meta: &BTreeMap<String, String>) -> Result<(), String> {
+    if meta.get("mode").map(String::as_str) != Some("free-run") {
+        return Ok(());
+    }
+    let factor = meta.get("real_time_factor").cloned().unwrap_or_default();
+    Err(format!(
+        "{} is the recording of a free-run (real-time factor {factor}): what a free-run does \
+         depends on when each message arrived, so it cannot be recomputed; only lockstep \
+         recordings verify",
+        path.display()
+    ))
+}
+
 /// Reads the recording at `path`: its `lida.run` metadata and its frame and SMS output
 /// messages, which must pair up one to one. Of a recording the recorder did not finish, only
 /// the whole chunks are read, and the cycles whose frame and output both made it.
 fn read_recording(path: &Path) -> Result<Recording, String> {
     let bytes = readable::read(path)?;
     let (meta, cut) = run_metadata(path, &bytes)?;
+    refuse_free_run(path, &meta)?;
     let (agent, world, seed) = recorded_configs(&meta)?;
     // Keys decode against the paper's graph: the one whose modules a replay rebuilds.
     let routes = crate::Routes::new(

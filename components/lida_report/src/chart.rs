@@ -36,6 +36,37 @@ pub struct Figure<'a> {
     pub y_label: &'a str,
     /// Whether x is drawn on a log₁₀ scale.
     pub log_x: bool,
+    /// Whether x counts trials (from 0): ticks only at whole trials.
+    pub trials: bool,
+    /// The x values to mark with a vertical line labelled `event` (a world's events, by
+    /// trial).
+    pub marks: &'a [u64],
+}
+
+/// How many ticks a trial axis `span` wide asks for: at most one a trial, so that plotters
+/// steps by whole trials (2 trials gave ticks at 1.1, 1.2, ...).
+pub fn trial_ticks(span: f64) -> usize {
+    (span.round().max(1.0) as usize + 1).min(12)
+}
+
+/// `v` with as many decimals as a tick on an axis `span` wide needs (no float noise such as
+/// `1.7999999999999998`).
+pub fn tick_label(v: f64, span: f64) -> String {
+    let decimals = if span > 0.0 && span.is_finite() {
+        (2.0 - span.log10().floor()).clamp(0.0, 6.0) as usize
+    } else {
+        2
+    };
+    let text = format!("{v:.decimals$}");
+    // `-0.00` is 0.
+    if text
+        .trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        return text.trim_start_matches('-').to_owned();
+    }
+    text
 }
 
 fn ensure_font() {
@@ -138,6 +169,12 @@ fn plot<DB: DrawingBackend>(
     let (area, legend) = root.split_horizontally(SIZE.0 - LEGEND);
     let (x, y) = ranges(bands);
     let log_x = figure.log_x;
+    let (x_span, y_span) = (x.end - x.start, y.end - y.start);
+    let (y_low, y_high) = (y.start, y.end);
+    let x_ticks = match figure.trials {
+        true => trial_ticks(x_span),
+        false => 10,
+    };
     let mut chart = ChartBuilder::on(&area)
         .caption(figure.title, (FONT, 22))
         .margin(12)
@@ -149,14 +186,30 @@ fn plot<DB: DrawingBackend>(
         .x_desc(figure.x_label)
         .y_desc(figure.y_label)
         .label_style((FONT, 14))
+        .x_labels(x_ticks)
         .x_label_formatter(&|v| {
             if log_x {
                 format!("{:.0e}", 10f64.powf(*v))
+            } else if figure.trials {
+                match (v - v.round()).abs() < 1e-9 {
+                    true => format!("{}", v.round() as i64),
+                    false => String::new(),
+                }
             } else {
-                format!("{v}")
+                tick_label(*v, x_span)
             }
         })
+        .y_label_formatter(&|v| tick_label(*v, y_span))
         .draw()?;
+    for &mark in figure.marks {
+        let x = mark as f64;
+        let grey = RGBColor(120, 120, 120);
+        chart.draw_series(LineSeries::new(
+            [(x, y_low), (x, y_high)],
+            grey.stroke_width(1),
+        ))?;
+        chart.draw_series(std::iter::once(Text::new("event", (x, y_high), (FONT, 12))))?;
+    }
     for (i, band) in bands.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
         let area: Vec<(f64, f64)> = band
@@ -176,4 +229,27 @@ fn plot<DB: DrawingBackend>(
         legend.draw(&Text::new(band.name.clone(), (34, y - 8), (FONT, 14)))?;
     }
     root.present()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{tick_label, trial_ticks};
+
+    #[test]
+    fn a_trial_axis_asks_for_no_more_ticks_than_trials() {
+        // Two trials, 0 and 1, padded by 5%: two ticks, at 0 and 1.
+        assert_eq!(trial_ticks(1.1), 2);
+        assert_eq!(trial_ticks(9.9), 11);
+        assert_eq!(trial_ticks(99.0), 12);
+        assert_eq!(trial_ticks(0.0), 2);
+    }
+
+    /// Figure axes showed `1.7999999999999998`.
+    #[test]
+    fn tick_labels_are_rounded_to_the_axis() {
+        assert_eq!(tick_label(1.7999999999999998, 2.0), "1.80");
+        assert_eq!(tick_label(0.30000000000000004, 0.5), "0.300");
+        assert_eq!(tick_label(1250.0, 3000.0), "1250");
+        assert_eq!(tick_label(-0.0000001, 1.0), "0.00");
+    }
 }

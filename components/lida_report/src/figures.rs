@@ -74,30 +74,34 @@ pub fn draw_all(
     analysis: &Analysis,
     options: &Options,
     dir: &Path,
+    marks: &[u64],
 ) -> Result<Vec<Written>, ReportError> {
     let config = Bootstrap {
         resamples: CURVE_RESAMPLES,
         ..Bootstrap::seeded(options.seed)
     };
     let mut out = axis_figures(cells, analysis, dir)?;
-    let fig = |title, x_label, y_label| Figure {
+    let fig = |title, x_label, y_label, trials: bool| Figure {
         title,
         x_label,
         y_label,
         log_x: false,
+        trials,
+        marks: if trials { marks } else { &[] },
     };
     let learning = curves(
         cells,
         &config,
         |r| r.trial_distance.clone(),
-        |i, _| (i + 1) as f64,
+        |i, _| i as f64,
     );
     let png = chart::draw(
         &dir.join("learning_curves"),
         &fig(
             "Box distance per trial",
-            "trial number",
+            "trial (from 0)",
             "box distance (m), IQM",
+            true,
         ),
         &learning,
     )?;
@@ -117,6 +121,7 @@ pub fn draw_all(
             "Pusher's average reward (paper Fig. 5), IQM",
             "completed proportion of all steps",
             "average reward so far",
+            false,
         ),
         &reward,
     )?;
@@ -124,7 +129,7 @@ pub fn draw_all(
         png,
         caption: "The paper's Figure 5 with IQM bands across seeds".into(),
     });
-    out.extend(beta_figures(cells, &config, dir)?);
+    out.extend(beta_figures(cells, &config, dir, marks)?);
     out.push(profile_figure(cells, &config, dir)?);
     Ok(out)
 }
@@ -133,6 +138,7 @@ fn beta_figures(
     cells: &[Cell],
     config: &Bootstrap,
     dir: &Path,
+    marks: &[u64],
 ) -> Result<Vec<Written>, ReportError> {
     let fsms: BTreeSet<String> = cells
         .iter()
@@ -147,13 +153,15 @@ fn beta_figures(
                 .map(|t| t.get(&fsm).copied().unwrap_or(f64::NAN))
                 .collect()
         };
-        let bands = curves(cells, config, beta, |i, _| (i + 1) as f64);
+        let bands = curves(cells, config, beta, |i, _| i as f64);
         let title = format!("Mean β per trial: FSM {fsm}");
         let figure = Figure {
             title: &title,
-            x_label: "trial number",
+            x_label: "trial (from 0)",
             y_label: "mean β, IQM",
             log_x: false,
+            trials: true,
+            marks,
         };
         let png = chart::draw(&dir.join(format!("beta_{fsm}")), &figure, &bands)?;
         out.push(Written {
@@ -194,6 +202,8 @@ fn profile_figure(cells: &[Cell], config: &Bootstrap, dir: &Path) -> Result<Writ
         x_label: "box distance τ (m)",
         y_label: "fraction of runs > τ",
         log_x: false,
+        trials: false,
+        marks: &[],
     };
     let png = chart::draw(&dir.join("profile_box_distance"), &figure, &bands)?;
     Ok(Written {
@@ -259,6 +269,8 @@ fn axis_figures(
             x_label: path,
             y_label: "box distance (m), IQM",
             log_x: chart::spans_decades(&xs),
+            trials: false,
+            marks: &[],
         };
         let png = chart::draw(&dir.join(format!("axis_{stem}")), &figure, &lines)?;
         out.push(Written {

@@ -18,6 +18,7 @@ pub mod chart;
 pub mod db;
 pub mod figures;
 pub mod markdown;
+pub mod provenance;
 pub mod synthetic;
 
 pub use analysis::{Analysis, Options};
@@ -90,14 +91,20 @@ pub struct Report {
 /// Reads `dir/results.sqlite` and writes `dir/report.md`, `dir/report.json` and
 /// `dir/figures/`.
 pub fn report(dir: &Path, options: &Options) -> Result<Report, ReportError> {
-    let cells = db::read(&dir.join("results.sqlite"))?;
+    let db_path = dir.join("results.sqlite");
+    let cells = db::read(&db_path)?;
+    let provenance =
+        rusqlite::Connection::open_with_flags(&db_path, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+            .and_then(|db| provenance::read(&db))
+            .map_err(|e| ReportError::db(&db_path, e))?;
     let analysis = analysis::analyse(&cells, options)?;
     let figures_dir = dir.join("figures");
     std::fs::create_dir_all(&figures_dir)
         .map_err(|e| ReportError::Write(figures_dir.clone(), e))?;
-    let figures = figures::draw_all(&cells, &analysis, options, &figures_dir)?;
+    let marks = provenance::event_trials(&provenance);
+    let figures = figures::draw_all(&cells, &analysis, options, &figures_dir, &marks)?;
     let markdown = dir.join("report.md");
-    let text = markdown::render(&analysis, &figures, options, dir);
+    let text = markdown::render(&provenance, &analysis, &figures, options, dir);
     std::fs::write(&markdown, text).map_err(|e| ReportError::Write(markdown.clone(), e))?;
     let json = dir.join("report.json");
     let numbers = serde_json::to_string_pretty(&analysis).unwrap_or_default();

@@ -12,8 +12,15 @@ fn est(e: &Estimate) -> String {
 }
 
 /// The report's text; figure paths are written relative to `dir`.
-pub fn render(analysis: &Analysis, figures: &[Written], options: &Options, dir: &Path) -> String {
+pub fn render(
+    provenance: &crate::provenance::Provenance,
+    analysis: &Analysis,
+    figures: &[Written],
+    options: &Options,
+    dir: &Path,
+) -> String {
     let mut md = String::from("# Sweep report\n\n");
+    md.push_str(&crate::provenance::render(provenance));
     let _ = writeln!(
         md,
         "Made by `lida report` from `results.sqlite`: every interval is a 95% stratified \

@@ -115,6 +115,14 @@ impl ResultsDb {
         Ok(())
     }
 
+    /// Records the lida version and git revision running the sweep (the newest run's).
+    pub fn record_build(&self, version: &str, revision: &str) -> Result<(), DbError> {
+        let put = "INSERT OR REPLACE INTO sweep(key, value) VALUES (?1, ?2)";
+        self.conn.execute(put, params!["lida_version", version])?;
+        self.conn.execute(put, params!["git_revision", revision])?;
+        Ok(())
+    }
+
     /// Adds the cells the database lacks; refuses a cell whose config hash differs from the
     /// database's, and runs of another protocol.
     pub fn sync_cells(

@@ -13,22 +13,43 @@ pub fn encode<T: Serialize>(message: &T) -> Vec<u8> {
 
 /// A payload that is not the message its key promises.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot decode the message on `{key}` as {expected}: {reason}")]
+#[error("cannot decode the message on `{key}` as {expected}: {}{reason}", field_words(.field))]
 pub struct DecodeError {
     /// The key it arrived on.
     pub key: String,
-    /// The type expected.
+    /// The type expected (its name without the module path: `Coalition`).
     pub expected: &'static str,
+    /// The field the parser stopped at, as a dotted path (`coalition.codelet`), if it got
+    /// into one.
+    pub field: Option<String>,
     /// What the parser said.
     pub reason: String,
 }
 
+fn field_words(field: &Option<String>) -> String {
+    field
+        .as_ref()
+        .map(|f| format!("field `{f}`: "))
+        .unwrap_or_default()
+}
+
 /// Decodes the payload that arrived on `key`.
 pub fn decode<T: DeserializeOwned>(key: &str, payload: &[u8]) -> Result<T, DecodeError> {
-    serde_json::from_slice(payload).map_err(|e| DecodeError {
-        key: key.to_owned(),
-        expected: std::any::type_name::<T>(),
-        reason: e.to_string(),
+    serde_json::from_slice(payload).map_err(|e| {
+        // Decoded again on the error path only, to find where it failed (a missing field is
+        // named by the parser; a wrong value only by its path).
+        let mut json = serde_json::Deserializer::from_slice(payload);
+        let path = serde_path_to_error::deserialize::<_, T>(&mut json)
+            .err()
+            .map(|e| e.path().to_string())
+            .filter(|p| p != ".");
+        let expected = std::any::type_name::<T>();
+        DecodeError {
+            key: key.to_owned(),
+            expected: expected.rsplit("::").next().unwrap_or(expected),
+            field: path,
+            reason: e.to_string(),
+        }
     })
 }
 
@@ -54,5 +75,23 @@ mod tests {
             err.to_string().contains("lida/r/sensory_memory/data"),
             "{err}"
         );
+    }
+
+    /// A Coalition without its codelet hung a lockstep run: the error must say which field.
+    #[test]
+    fn a_missing_or_wrong_field_is_named() {
+        let data = SensoryData {
+            stamp: Stamp::default(),
+            bits: BitSet(1),
+        };
+        let mut value = serde_json::to_value(data).unwrap();
+        value["bits"] = serde_json::json!("many");
+        let err = decode::<SensoryData>("k", value.to_string().as_bytes()).unwrap_err();
+        assert_eq!(err.field.as_deref(), Some("bits"), "{err}");
+        assert_eq!(err.expected, "SensoryData");
+        assert!(err.to_string().contains("field `bits`"), "{err}");
+        value.as_object_mut().unwrap().remove("bits");
+        let err = decode::<SensoryData>("k", value.to_string().as_bytes()).unwrap_err();
+        assert!(err.to_string().contains("missing field `bits`"), "{err}");
     }
 }

@@ -23,6 +23,27 @@ pub fn describe(run: &str, component: &str) -> String {
     format!("{ROOT}/{run}/{component}/@describe")
 }
 
+/// `lida/<run>/<component>/@progress`: what a component awaits (asked when a run stalls).
+pub fn progress(run: &str, component: &str) -> String {
+    format!("{ROOT}/{run}/{component}/@progress")
+}
+
+/// `lida/<run>/*/@progress`: every component's [`progress`] queryable.
+pub fn progress_all(run: &str) -> String {
+    format!("{ROOT}/{run}/*/@progress")
+}
+
+/// `lida/<run>/<component>/@failure`: why a component failed, said before it goes (its
+/// liveliness token alone cannot say why). Not matched by `lida/<run>/**`: recorders skip it.
+pub fn failure(run: &str, component: &str) -> String {
+    format!("{ROOT}/{run}/{component}/@failure")
+}
+
+/// `lida/<run>/*/@failure`: every component's [`failure`].
+pub fn failure_all(run: &str) -> String {
+    format!("{ROOT}/{run}/*/@failure")
+}
+
 /// `lida/<run>/**`: everything of a run.
 pub fn run_all(run: &str) -> String {
     format!("{ROOT}/{run}/**")

@@ -10,136 +10,9 @@ use lida_core::config::{AgentConfig, WorldConfig};
 use std::cell::OnceCell;
 use std::path::{Path, PathBuf};
 
-/// Every shipped config (and script): its path in a checkout (the name it goes by), and its
-/// text.
-const BUILT_IN: &[(&str, &str)] = &[
-    (
-        "agent_configs/base.toml",
-        include_str!("../../../agent_configs/base.toml"),
-    ),
-    (
-        "agent_configs/constant_0.1.toml",
-        include_str!("../../../agent_configs/constant_0.1.toml"),
-    ),
-    (
-        "agent_configs/constant_0.5.toml",
-        include_str!("../../../agent_configs/constant_0.5.toml"),
-    ),
-    (
-        "agent_configs/constant_0.9.toml",
-        include_str!("../../../agent_configs/constant_0.9.toml"),
-    ),
-    (
-        "agent_configs/dynamic.toml",
-        include_str!("../../../agent_configs/dynamic.toml"),
-    ),
-    (
-        "agent_configs/dynamic_remote.toml",
-        include_str!("../../../agent_configs/dynamic_remote.toml"),
-    ),
-    (
-        "agent_configs/dynamic_script.toml",
-        include_str!("../../../agent_configs/dynamic_script.toml"),
-    ),
-    (
-        "agent_configs/handcoded.toml",
-        include_str!("../../../agent_configs/handcoded.toml"),
-    ),
-    (
-        "agent_configs/random.toml",
-        include_str!("../../../agent_configs/random.toml"),
-    ),
-    (
-        "agent_configs/reference.toml",
-        include_str!("../../../agent_configs/reference.toml"),
-    ),
-    (
-        "world_configs/heavy_boxes_at_4.toml",
-        include_str!("../../../world_configs/heavy_boxes_at_4.toml"),
-    ),
-    (
-        "world_configs/heavy_boxes_on_rough_ground.toml",
-        include_str!("../../../world_configs/heavy_boxes_on_rough_ground.toml"),
-    ),
-    (
-        "world_configs/layout_far.toml",
-        include_str!("../../../world_configs/layout_far.toml"),
-    ),
-    (
-        "world_configs/layout_near.toml",
-        include_str!("../../../world_configs/layout_near.toml"),
-    ),
-    (
-        "world_configs/layout_wide.toml",
-        include_str!("../../../world_configs/layout_wide.toml"),
-    ),
-    (
-        "world_configs/switching_heavy.toml",
-        include_str!("../../../world_configs/switching_heavy.toml"),
-    ),
-    (
-        "world_configs/noisy_sensors.toml",
-        include_str!("../../../world_configs/noisy_sensors.toml"),
-    ),
-    (
-        "world_configs/paper_arena.toml",
-        include_str!("../../../world_configs/paper_arena.toml"),
-    ),
-    (
-        "world_configs/switching_mirror.toml",
-        include_str!("../../../world_configs/switching_mirror.toml"),
-    ),
-    // The experiments as sweeps (`lida sweep experiments/paper.toml`, ...).
-    (
-        "experiments/ablations.toml",
-        include_str!("../../../experiments/ablations.toml"),
-    ),
-    (
-        "experiments/beta.toml",
-        include_str!("../../../experiments/beta.toml"),
-    ),
-    (
-        "experiments/layouts.toml",
-        include_str!("../../../experiments/layouts.toml"),
-    ),
-    (
-        "experiments/noise.toml",
-        include_str!("../../../experiments/noise.toml"),
-    ),
-    (
-        "experiments/policies.toml",
-        include_str!("../../../experiments/policies.toml"),
-    ),
-    (
-        "experiments/switching.toml",
-        include_str!("../../../experiments/switching.toml"),
-    ),
-    (
-        "experiments/theta.toml",
-        include_str!("../../../experiments/theta.toml"),
-    ),
-    (
-        "experiments/paper.toml",
-        include_str!("../../../experiments/paper.toml"),
-    ),
-    // The learning-rate scripts the shipped agents name (relative to them).
-    (
-        "agent_configs/policies/dynamic.rhai",
-        include_str!("../../../agent_configs/policies/dynamic.rhai"),
-    ),
-    (
-        "agent_configs/policies/sample_average.rhai",
-        include_str!("../../../agent_configs/policies/sample_average.rhai"),
-    ),
-    (
-        "agent_configs/policies/surprise.rhai",
-        include_str!("../../../agent_configs/policies/surprise.rhai"),
-    ),
-];
-
 /// What errors put in place of the private directory the built-in files are written to
 /// (gcc's and clang's name for what no file holds).
-const SHOWN_DIR: &str = "<built-in>";
+const SHOWN_DIR: &str = lida_config::shipped::BUILT_IN_DIR;
 
 /// The paper's six conditions, in the order `lida experiment` runs them.
 pub fn conditions() -> impl Iterator<Item = &'static str> {
@@ -159,7 +32,7 @@ pub fn condition(name: &str) -> PathBuf {
 /// The shipped name `path` is, if it is one.
 fn shipped_name(path: &Path) -> Option<&'static str> {
     let path = path.strip_prefix(".").unwrap_or(path);
-    BUILT_IN
+    lida_config::shipped::FILES
         .iter()
         .map(|&(name, _)| name)
         .find(|name| Path::new(name) == path)
@@ -193,7 +66,7 @@ impl Configs {
             .prefix("lida-configs-")
             .tempdir()
             .context("creating a directory for the built-in configs")?;
-        for (name, text) in BUILT_IN {
+        for (name, text) in lida_config::shipped::FILES {
             let file = dir.path().join(name);
             if let Some(parent) = file.parent() {
                 std::fs::create_dir_all(parent)
@@ -264,10 +137,13 @@ mod tests {
             }
         }
         shipped.sort();
-        let mut built_in: Vec<String> = BUILT_IN.iter().map(|(n, _)| n.to_string()).collect();
+        let mut built_in: Vec<String> = lida_config::shipped::FILES
+            .iter()
+            .map(|(n, _)| n.to_string())
+            .collect();
         built_in.sort();
         assert_eq!(built_in, shipped);
-        for (name, text) in BUILT_IN {
+        for (name, text) in lida_config::shipped::FILES {
             assert_eq!(
                 &std::fs::read_to_string(checkout().join(name)).unwrap(),
                 text

@@ -60,6 +60,10 @@ pub struct LaunchArgs {
     /// hosts to be started again.
     #[arg(long, default_value_t = 30.0, value_parser = parse_seconds)]
     ready_timeout: f64,
+    /// Seconds a lockstep run may make no cycle progress before it stops, naming which
+    /// components have not published which port for which stamp (0: never).
+    #[arg(long, default_value_t = 10.0, value_parser = parse_seconds_or_zero)]
+    stall_timeout: f64,
     /// Restart a component that dies: every node starts again and the run goes on from the
     /// start of the trial it interrupted, with every module's state as it was there (the
     /// result does not change). Checkpoints go to --state-dir (default
@@ -77,6 +81,14 @@ pub(crate) fn parse_seconds(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(s) if s.is_finite() && s > 0.0 => Ok(s),
         _ => Err(format!("`{text}` is not a positive number of seconds")),
+    }
+}
+
+/// A finite number of seconds, at least 0.
+pub(crate) fn parse_seconds_or_zero(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s.is_finite() && s >= 0.0 => Ok(s),
+        _ => Err(format!("`{text}` is not a number of seconds (0 or more)")),
     }
 }
 
@@ -146,7 +158,7 @@ impl LaunchObserver for Follow {
 
     fn on_trial(&mut self, end: &TrialEnd) {
         self.progress
-            .set_message(format!("trial {} done", end.stamp.trial + 1));
+            .set_message(format!("trial {} done", end.stamp.trial));
     }
 
     fn trace_len(&mut self) -> Option<u64> {
@@ -161,7 +173,7 @@ impl LaunchObserver for Follow {
     }
 
     fn rewind(&mut self, trial: u32, trace_len: Option<u64>) {
-        eprintln!("rewinding to the start of trial {}", trial + 1);
+        eprintln!("rewinding to the start of trial {trial} (trials count from 0)");
         if let Some(trace) = self.trace.as_mut()
             && let Err(e) = trace.truncate(trace_len.unwrap_or(0))
         {
@@ -188,9 +200,9 @@ pub fn run(mut args: LaunchArgs) -> Result<()> {
             manifest.apply(&mut args.run);
             args.run.state_dir = Some(dir);
             eprintln!(
-                "resuming run {} at trial {} of {}",
+                "resuming run {} at trial {} ({} trials, counted from 0)",
                 manifest.run_id,
-                checkpoint.trial() + 1,
+                checkpoint.trial(),
                 manifest.trials
             );
             Some(checkpoint)
@@ -236,9 +248,11 @@ pub fn run(mut args: LaunchArgs) -> Result<()> {
         .as_ref()
         .map(|p| std::path::absolute(p).unwrap_or(p.clone()));
     options.peer_timeout = Duration::from_secs_f64(args.peer_timeout);
-    options.ready_timeout = options
-        .ready_timeout
-        .max(Duration::from_secs_f64(args.ready_timeout));
+    // A viewer that waits for its client may take as long as the user does.
+    if !(args.run.view && args.run.serve.view_wait) {
+        options.ready_timeout = Duration::from_secs_f64(args.ready_timeout);
+    }
+    options.stall_timeout = Duration::from_secs_f64(args.stall_timeout);
     options.restart = restart_options(&args, &run_id, resume)?;
     follow_launch(&options, &args.run, &agent.config.name, &world.config)
 }
@@ -325,6 +339,7 @@ fn options(
         } else {
             30
         }),
+        stall_timeout: lida_node::launcher::DEFAULT_STALL_TIMEOUT,
         node_cpus: None,
         in_process: false,
         zenoh_config: None,
@@ -375,6 +390,12 @@ fn follow_launch(
         trace.finish()?;
     }
     let protocol = &options.protocol;
+    if launched.strangers > 0 {
+        tracing::info!(
+            "ignored {} liveliness token(s) under lida/{run_id}/alive/ that are not the run's",
+            launched.strangers
+        );
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(report)?);
     } else {
@@ -388,6 +409,14 @@ fn follow_launch(
                 );
             }
         }
+    }
+    if launched.recording_lost {
+        let file = options.record.as_ref().map(|f| f.display().to_string());
+        anyhow::bail!(
+            "run {run_id}: the recorder died during the run: {} misses the rest of it (the run \
+             itself finished; its report is above)",
+            file.unwrap_or_default()
+        );
     }
     Ok(())
 }

@@ -3,8 +3,10 @@
 
 mod defaults;
 mod experiment;
+mod input;
 mod policies;
 mod report;
+mod revision;
 mod run;
 mod state;
 mod sweep;
@@ -111,6 +113,7 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(colour_logs())
         .init();
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(args),
@@ -143,37 +146,74 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            // Agent, world and placement files: file:line:column, field, "did you mean".
-            if let Some(config) = error.downcast_ref::<ConfigError>() {
-                eprintln!("error: {config}");
-                return ExitCode::from(2);
-            }
-            // A placement this machine cannot run (`--node-cpus`).
-            #[cfg(feature = "bus")]
-            if error
-                .downcast_ref::<lida_node::placement::PlacementError>()
-                .is_some()
-            {
-                eprintln!("error: {}", describe(&error));
-                return ExitCode::from(2);
-            }
-            // A sweep stopped by Ctrl-C: what was written stays, a rerun resumes.
-            if let Some(stopped) = error.downcast_ref::<sweep::Interrupted>() {
-                eprintln!("{stopped}");
-                return ExitCode::from(130);
-            }
-            // A reader that went away (`lida topic echo ... | head`) is not an error.
-            if error.chain().any(|e| {
-                e.downcast_ref::<std::io::Error>()
-                    .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
-            }) {
-                return ExitCode::SUCCESS;
-            }
-            eprintln!("error: {}", describe(&error));
-            ExitCode::from(1)
-        }
+        Err(error) => exit_code(&error),
     }
+}
+
+/// What a command's error says and exits with: 2 for bad input (a config, a placement this
+/// machine cannot run, an unreadable input), 130 for an interrupted sweep, 0 for a reader that
+/// went away, 1 otherwise; an error a node already said to its launcher is not said again.
+fn exit_code(error: &anyhow::Error) -> ExitCode {
+    // Agent, world and placement files: file:line:column, field, "did you mean".
+    if let Some(config) = error.downcast_ref::<ConfigError>() {
+        eprintln!("error: {config}");
+        return ExitCode::from(2);
+    }
+    // A node's failure, already said to its launcher (which prints it): said once.
+    #[cfg(feature = "bus")]
+    if error
+        .downcast_ref::<lida_node::node::NodeError>()
+        .is_some_and(|e| matches!(e, lida_node::node::NodeError::Reported(_)))
+    {
+        return ExitCode::from(1);
+    }
+    // A recording or results folder that cannot be read or is of another format.
+    if let Some(unreadable) = error.downcast_ref::<input::Unreadable>() {
+        eprintln!("error: {unreadable}");
+        return ExitCode::from(2);
+    }
+    // A placement this machine cannot run (`--node-cpus`).
+    #[cfg(feature = "bus")]
+    if error
+        .downcast_ref::<lida_node::placement::PlacementError>()
+        .is_some()
+    {
+        eprintln!("error: {}", describe(error));
+        return ExitCode::from(2);
+    }
+    // A sweep stopped by Ctrl-C: what was written stays, a rerun resumes.
+    if let Some(stopped) = error.downcast_ref::<sweep::Interrupted>() {
+        eprintln!("{stopped}");
+        return ExitCode::from(130);
+    }
+    // A reader that went away (`lida topic echo ... | head`) is not an error.
+    if error.chain().any(|e| {
+        e.downcast_ref::<std::io::Error>()
+            .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    }) {
+        return ExitCode::SUCCESS;
+    }
+    eprintln!("error: {}", describe(error));
+    ExitCode::from(1)
+}
+
+/// A reader that went away (`lida inspect F | head`) ends the command quietly: `println!`
+/// panics on a closed standard output ("failed printing to stdout: Broken pipe"), and that
+/// panic becomes a plain exit 0 here; every other panic is reported as before.
+fn quiet_on_closed_pipe() {
+    let report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let text = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or_default();
+        if text.starts_with("failed printing to stdout") && text.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        report(info);
+    }));
 }
 
 /// Logs are coloured only on a terminal (never in a pipe or a file), and not when `NO_COLOR`

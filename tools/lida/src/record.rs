@@ -20,17 +20,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use zenoh::Wait;
 
-/// The git revision of the working directory's checkout, if any.
-fn git_revision() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
-        .unwrap_or_default()
-}
-
 /// What a recording says about its run, whose component graph is `graph`.
 pub fn run_info(
     protocol: &Protocol,
@@ -44,7 +33,7 @@ pub fn run_info(
         seed: protocol.seed,
         agent_config: toml::to_string(&agent.config).unwrap_or_default(),
         world_config: toml::to_string(&world.config).unwrap_or_default(),
-        git_revision: git_revision(),
+        git_revision: crate::revision::git_revision(),
         placement: placement.to_owned(),
         graph: Some(Arc::new(graph.clone())),
     }
@@ -103,6 +92,7 @@ fn plot_trial(file: &Path, png: &Path, trial: Option<u32>) -> Result<()> {
 
 /// Runs `lida inspect`.
 pub fn inspect(args: InspectArgs) -> Result<()> {
+    crate::input::check_mcap(&args.file)?;
     let report = lida_record::inspect(&args.file).map_err(|e| anyhow!(e))?;
     if let Some(png) = &args.plot {
         plot_trial(&args.file, png, args.trial)?;
@@ -205,6 +195,12 @@ pub struct RecordArgs {
     /// trials of messages in memory; they are written when the recording finishes.
     #[arg(long)]
     hold_trials: bool,
+    /// Declare the recorder's liveliness token once subscribed: the launcher that started
+    /// this recorder (`lida launch --record` passes it) waits for it before the run starts, and
+    /// its death is then the run's error. A recorder started by hand declares none: it may
+    /// come and go without touching the run.
+    #[arg(long, hide = true)]
+    announce: bool,
 }
 
 /// Runs `lida record` until Ctrl-C (or until the run's environment publishes its report).
@@ -236,12 +232,17 @@ pub fn record(args: RecordArgs) -> Result<()> {
     let _subscribers = subscribe(&session, &zenoh_keys, tx)?;
     let live = live_sources(LiveRecorder::new(recorder, bus), &args, &shm_ports)?;
     // Announce only once subscribed: a launcher waits for this token before starting the run.
-    let alive = keys::alive(&args.run_id, "recorder");
-    let _token = session
-        .liveliness()
-        .declare_token(&alive)
-        .wait()
-        .map_err(|e| anyhow!("token {alive}: {e}"))?;
+    let alive = keys::alive(&args.run_id, lida_node::launcher::RECORDER);
+    let _token = match args.announce {
+        true => Some(
+            session
+                .liveliness()
+                .declare_token(&alive)
+                .wait()
+                .map_err(|e| anyhow!("token {alive}: {e}"))?,
+        ),
+        false => None,
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
@@ -271,7 +272,7 @@ fn live_info(args: &RecordArgs, graph: Arc<Graph>) -> Result<RunInfo> {
         run_id: args.run_id.clone(),
         seed: args.seed,
         placement: "distributed (lida record)".into(),
-        git_revision: git_revision(),
+        git_revision: crate::revision::git_revision(),
         graph: Some(graph),
         ..RunInfo::default()
     };
@@ -398,8 +399,10 @@ fn keys_not_on_shm(routes: &Routes, shm: &[PortRef], frames: bool) -> Vec<String
     // (`**` matches the request key itself too).
     let sms = graph.name_of(lida_graph::ComponentKind::Sms);
     keys.push(routes.key(sms, &format!("{}/**", ports::SWITCH_PORT)));
-    // A restarted run's rewinds (`lida launch --restart`).
+    // A restarted run's rewinds (`lida launch --restart`), and the start (a free-run's
+    // recording is marked as such).
     keys.push(routes.key(lida_graph::graph::CONTROL, lida_graph::graph::REWIND));
+    keys.push(routes.key(lida_graph::graph::CONTROL, "start"));
     keys
 }
 
@@ -434,6 +437,7 @@ pub struct ReplayArgs {
 
 /// Runs `lida replay`.
 pub fn replay(args: ReplayArgs) -> Result<()> {
+    crate::input::check_mcap(&args.file)?;
     if args.view {
         return crate::view::replay(&args.file, args.speed, &args.serve);
     }
@@ -453,10 +457,10 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
                 v.cycles
             );
             if !v.rewinds.is_empty() {
-                let trials: Vec<String> = v.rewinds.iter().map(|t| (t + 1).to_string()).collect();
+                let trials: Vec<String> = v.rewinds.iter().map(|t| t.to_string()).collect();
                 println!(
-                    "the run restarted {} time(s), rewinding to the start of trial {}: each \
-                     rewound cycle is verified once",
+                    "the run restarted {} time(s), rewinding to the start of trial {} (trials \
+                     count from 0): each rewound cycle is verified once",
                     v.rewinds.len(),
                     trials.join(", ")
                 );

@@ -31,6 +31,7 @@ fn parse_pair(text: &str) -> Result<(String, String), String> {
 
 /// Runs `lida report`.
 pub fn run(args: ReportArgs) -> Result<()> {
+    crate::input::check_results(&args.dir)?;
     let options = lida_report::Options {
         resamples: args.resamples,
         seed: args.seed,

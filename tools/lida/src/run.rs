@@ -80,9 +80,9 @@ fn resumed(args: &mut RunArgs) -> Result<Option<Resumed>> {
     let (state, manifest, checkpoint) = crate::state::open(&dir)?;
     manifest.apply(args);
     eprintln!(
-        "resuming run {} at trial {} of {}",
+        "resuming run {} at trial {} ({} trials, counted from 0)",
         manifest.run_id,
-        checkpoint.trial() + 1,
+        checkpoint.trial(),
         manifest.trials
     );
     Ok(Some((state, manifest.run_id, checkpoint)))
@@ -196,6 +196,7 @@ pub(crate) fn print_report(name: &str, protocol: &Protocol, report: &RunReport) 
         "agent {name}, seed {}, {} trials × {} steps",
         protocol.seed, protocol.trials, protocol.steps
     );
+    // Trials count from 0 here as in stamps, traces, the JSON report and world files.
     println!("trial    box dist (m)    box displ. (m)     pusher avg reward");
     for t in &report.trials {
         let avg = if t.steps == 0 {
@@ -205,11 +206,13 @@ pub(crate) fn print_report(name: &str, protocol: &Protocol, report: &RunReport) 
         };
         println!(
             "{:>5}  {:>14.4}  {:>16.4}  {:>20.4}",
-            t.trial + 1,
-            t.metrics.box_distance_m,
-            t.metrics.box_displacement_m,
-            avg
+            t.trial, t.metrics.box_distance_m, t.metrics.box_displacement_m, avg
         );
+    }
+    for t in &report.trials {
+        for event in &t.metrics.events {
+            println!("event {event}");
+        }
     }
     let total: f64 = report.trials.iter().map(|t| t.metrics.box_distance_m).sum();
     println!(

@@ -114,6 +114,7 @@ fn open(args: &SweepArgs, file: &Path, configs: &defaults::Configs) -> Result<Op
     let mut db =
         ResultsDb::open(&db_path).with_context(|| format!("opening {}", db_path.display()))?;
     db.record_sweep(&sweep_file.path, &sweep_file.text, &now_utc())?;
+    db.record_build(env!("CARGO_PKG_VERSION"), &crate::revision::git_revision())?;
     let hashed: Vec<_> = cells
         .iter()
         .map(|c| (c.spec.clone(), c.config_hash.clone()))

@@ -7,8 +7,10 @@
 //! In a world with `[[regime]]`s each line also says which `regime` was in force at the step
 //! of the rewarded command (`base`, a regime's name, or several joined by `+`): the world's
 //! own regime process rerun for the run's seed (`lida_environment::RegimeTrace`), so it is
-//! the same in process and launched. A world without regimes writes the lines as before,
-//! byte for byte.
+//! the same in process and launched. In a world with `[[event]]`s, the first update at or
+//! after an event's (trial, step) says so in an `event` field (`trial 2 step 0: box.*.mass =
+//! 4`; several events that took effect since the update before are joined by `; `). A world
+//! without regimes and events writes the lines as before, byte for byte.
 
 use anyhow::{Context, Result};
 use lida_core::config::WorldConfig;
@@ -27,14 +29,36 @@ pub struct TraceWriter {
     error: Option<std::io::Error>,
     /// The regime of each step, in a world with regimes.
     regimes: Option<RegimeTrace>,
+    /// The world's events in the order they apply: their (trial, step) and their words.
+    events: Vec<((u32, u32), String)>,
+    /// The first event not yet in the trace.
+    next_event: usize,
+    /// Reopened for a resumed run: the events before its first update are in the part kept.
+    resumed: bool,
 }
 
-/// A trace line in a world with regimes: the update and the regime of its step.
+/// A trace line in a world with regimes or events: the update, the regime of its step, the
+/// events that took effect since the update before.
 #[derive(Serialize)]
-struct WithRegime<'a> {
+struct WithChanges<'a> {
     #[serde(flatten)]
     update: &'a RewardUpdate,
-    regime: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    regime: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    event: Option<String>,
+}
+
+/// A world's events in the order they apply.
+fn events_of(world: &WorldConfig) -> Vec<((u32, u32), String)> {
+    let mut events: Vec<((u32, u32), String)> = world
+        .events
+        .iter()
+        .map(|e| (e.at.key(), e.describe()))
+        .collect();
+    // Stable: events at one point stay in the file's order.
+    events.sort_by_key(|(at, _)| *at);
+    events
 }
 
 impl TraceWriter {
@@ -48,6 +72,9 @@ impl TraceWriter {
             out: BufWriter::new(file),
             error: None,
             regimes,
+            events: events_of(world),
+            next_event: 0,
+            resumed: false,
         })
     }
 
@@ -77,6 +104,9 @@ impl TraceWriter {
             out: BufWriter::new(file),
             error: None,
             regimes,
+            events: events_of(world),
+            next_event: 0,
+            resumed: true,
         })
     }
 
@@ -112,18 +142,43 @@ impl TraceWriter {
     }
 }
 
+impl TraceWriter {
+    /// The events that took effect at or before (`trial`, `step`) and are not in the trace
+    /// yet, joined by `; `.
+    fn events_since(&mut self, trial: u32, step: u32) -> Option<String> {
+        if std::mem::take(&mut self.resumed) {
+            let before = self.events.iter().take_while(|(at, _)| *at < (trial, 0));
+            self.next_event = before.count();
+        }
+        let due = self.events[self.next_event..]
+            .iter()
+            .take_while(|(at, _)| *at <= (trial, step));
+        let words: Vec<&str> = due.map(|(_, words)| words.as_str()).collect();
+        self.next_event += words.len();
+        (!words.is_empty()).then(|| words.join("; "))
+    }
+}
+
 impl Observer for TraceWriter {
     fn on_reward(&mut self, event: &RewardEvent) {
         let Some(update) = &event.update else { return };
         if self.error.is_some() {
             return;
         }
-        let json = match &mut self.regimes {
-            None => serde_json::to_writer(&mut self.out, update),
-            Some(regimes) => {
-                let regime = regimes.label(update.trial, update.step);
-                serde_json::to_writer(&mut self.out, &WithRegime { update, regime })
-            }
+        let json = if self.regimes.is_none() && self.events.is_empty() {
+            serde_json::to_writer(&mut self.out, update)
+        } else {
+            let event = self.events_since(update.trial, update.step);
+            let regime = self
+                .regimes
+                .as_mut()
+                .map(|r| r.label(update.trial, update.step));
+            let line = WithChanges {
+                update,
+                regime,
+                event,
+            };
+            serde_json::to_writer(&mut self.out, &line)
         };
         let written = json
             .map_err(std::io::Error::other)

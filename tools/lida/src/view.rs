@@ -188,7 +188,7 @@ pub fn view(args: ViewArgs) -> Result<()> {
         true => Some(
             session
                 .liveliness()
-                .declare_token(keys::alive(&args.run_id, "viewer"))
+                .declare_token(keys::alive(&args.run_id, lida_node::launcher::VIEWER))
                 .wait()
                 .map_err(|e| anyhow!("viewer's token: {e}"))?,
         ),

@@ -199,7 +199,7 @@ fn a_script_that_gives_1_5_or_loops_forever_stops_the_run_naming_it() {
         (
             "runaway",
             "fn beta(ctx) { if ctx.trial == 1 && ctx.step == 7 { loop {} } 0.5 }",
-            "Too many operations",
+            "more than max_operations = 10000 operations",
         ),
     ];
     for (name, source, says) in scripts {
@@ -233,6 +233,34 @@ fn a_script_that_gives_1_5_or_loops_forever_stops_the_run_naming_it() {
                 "{name}: expected {part:?} in {stderr}"
             );
         }
+        // Launched, the script's error is said once (three times at a58068f), in our words.
+        let run = common::run_id(name);
+        let out = lida()
+            .args([
+                "launch",
+                "--agent",
+                file.to_str().unwrap(),
+                "--run-id",
+                &run,
+            ])
+            .args([
+                "--listen",
+                &common::free_endpoint(),
+                "--trials",
+                "2",
+                "--steps",
+                "50",
+            ])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{name} launched: {stderr}");
+        assert_eq!(stderr.matches(says).count(), 1, "{name} launched: {stderr}");
+        assert!(
+            stderr.contains(&format!("{name}.rhai:1: in fn beta(ctx)")) || name == "too_big",
+            "{stderr}"
+        );
+        common::assert_no_orphans(&run);
     }
 }
 

@@ -3,7 +3,7 @@
 //! substep frame, and the placements record byte-identical messages; the Foxglove channels
 //! pass Foxglove's own SDK; `lida record` of a live run finishes its file on Ctrl-C, and after
 //! SIGKILL the chunks already written stay readable; a launched run whose recorder is killed
-//! goes on to the same end.
+//! goes on to the same end, and the launch then fails saying the recording misses the rest.
 
 mod common;
 
@@ -417,7 +417,7 @@ fn replay_republishes_a_recording_under_a_new_run_id() {
 }
 
 #[test]
-fn a_recorder_killed_mid_run_does_not_stop_the_run() {
+fn a_recorder_killed_mid_run_lets_the_run_finish_and_fails_the_launch_saying_data_is_lost() {
     let dir = tempfile::tempdir().unwrap();
     let args = ["--seed", "5", "--trials", "2", "--steps", "2500", "--json"];
     let expect = ok(lida().arg("run").args(args).output().unwrap(), "lida run");
@@ -455,13 +455,19 @@ fn a_recorder_killed_mid_run_does_not_stop_the_run() {
         .unwrap();
     let out = launch.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    let json = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap();
+    let json = |s: &[u8]| serde_json::from_slice::<serde_json::Value>(s).unwrap();
     assert_eq!(
-        json(&ok(out, "launch with a killed recorder")),
-        json(&expect),
+        json(&out.stdout),
+        json(expect.as_bytes()),
         "the run went on to the same end"
     );
-    assert!(stderr.contains("the recorder is gone"), "{stderr}");
+    // Data is lost: the launch says so and fails, after the run's report.
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("the recorder died during the run")
+            && stderr.contains("misses the rest of it"),
+        "{stderr}"
+    );
     assert_no_orphans(&run);
 }
 

@@ -15,6 +15,16 @@ use lida_report::synthetic::SCHEMA;
 fn database(dir: &Path) {
     let db = Connection::open(dir.join("results.sqlite")).unwrap();
     db.execute_batch(SCHEMA).unwrap();
+    let file = "# A hand-made sweep.\n# Prediction: dynamic beats other.\nname = \"hand\"\n";
+    for (key, value) in [
+        ("file", file),
+        ("path", "sweeps/hand.toml"),
+        ("lida_version", "0.1.0"),
+        ("git_revision", "0123abc"),
+    ] {
+        db.execute("INSERT INTO sweep VALUES (?1, ?2)", (key, value))
+            .unwrap();
+    }
     let theta = "agent:sms.learning_rate.params.theta";
     let cells: Vec<(&str, String, Vec<f64>)> = vec![
         ("dynamic", "{}".into(), (1..=8).map(f64::from).collect()),
@@ -46,7 +56,12 @@ fn database(dir: &Path) {
         )
         .unwrap();
         for (seed, d) in distances.iter().enumerate() {
-            let metrics = format!("{{\"tracked_reward_curve\": [0.1, 0.2, {}]}}", d / 10.0);
+            // One world's event, in the trial it took effect, as a run's report gives it.
+            let trials = r#"[{"trial": 0, "metrics": {}}, {"trial": 1, "metrics": {"events": ["trial 1 step 0: box.*.mass = 4"]}}]"#;
+            let metrics = format!(
+                "{{\"tracked_reward_curve\": [0.1, 0.2, {}], \"trials\": {trials}}}",
+                d / 10.0
+            );
             db.execute(
                 "INSERT INTO runs VALUES (?1, ?2, 2, 100, ?3, ?4, ?5, ?6, 0.1)",
                 (cell as i64, seed as i64, d, d / 2.0, -d / 10.0, metrics),
@@ -106,6 +121,23 @@ fn the_report_gives_hand_computed_iqm_and_probability_of_improvement() {
     assert!((beta.as_f64().unwrap() - 0.55).abs() < 1e-12, "{beta}");
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(md.contains("| dynamic | 8 | 4.5000 ["), "{md}");
+    // It starts with what was run (at a58068f it never said).
+    assert!(
+        md.starts_with("# Sweep report\n\n## What was run\n"),
+        "{md}"
+    );
+    for line in [
+        "- sweep: **hand** (`sweeps/hand.toml`)",
+        "- run by lida 0.1.0, git revision 0123abc",
+        "- 2 trials × 100 steps",
+        "- seeds: 0–7 (8 seeds)",
+        "- agents: agent.toml",
+        "- world world.toml",
+        "  - event in trial 1: trial 1 step 0: box.*.mass = 4",
+        "> Prediction: dynamic beats other.",
+    ] {
+        assert!(md.contains(line), "{line} in {md}");
+    }
     for figure in [
         "learning_curves",
         "figure5_iqm",

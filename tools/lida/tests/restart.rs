@@ -369,7 +369,7 @@ fn a_recorded_restarted_run_records_each_cycle_once_and_verifies() {
         let report = json(&ok(out, tag));
         assert_eq!(
             kill.is_some(),
-            stderr.contains("rewinding to the start of trial 2"),
+            stderr.contains("rewinding to the start of trial 1 (trials count from 0)"),
             "{stderr}"
         );
         assert_no_orphans(&run);
@@ -406,7 +406,9 @@ fn a_recorded_restarted_run_records_each_cycle_once_and_verifies() {
         "{said}"
     );
     assert!(
-        said.contains("restarted 1 time(s), rewinding to the start of trial 2"),
+        said.contains(
+            "restarted 1 time(s), rewinding to the start of trial 1 (trials count from 0)"
+        ),
         "{said}"
     );
 }
@@ -442,7 +444,9 @@ fn a_live_switch_in_a_rewound_trial_applies_again_where_it_did() {
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     ok(out, "the restarted launch");
     assert!(
-        stderr.contains(&format!("rewinding to the start of trial {}", trial + 1)),
+        stderr.contains(&format!(
+            "rewinding to the start of trial {trial} (trials count"
+        )),
         "the kill fell in the switch's trial: {stderr}"
     );
     assert_no_orphans(&run);

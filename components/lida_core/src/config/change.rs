@@ -42,6 +42,24 @@ pub struct EventTime {
     pub step: Option<u32>,
 }
 
+impl EventConfig {
+    /// The event in words, as a trace line or a report names it: `trial 2 step 0:
+    /// box.*.mass = 4, robot.turn_gain = -1` (trials and steps from 0, as in the file).
+    pub fn describe(&self) -> String {
+        let (trial, step) = self.at.key();
+        let sets: Vec<String> = self
+            .set
+            .iter()
+            .map(|(path, value)| match value {
+                SetValue::Bool(b) => format!("{path} = {b}"),
+                SetValue::Number(n) => format!("{path} = {n}"),
+                other => format!("{path} = {}", other.kind()),
+            })
+            .collect();
+        format!("trial {trial} step {step}: {}", sets.join(", "))
+    }
+}
+
 impl EventTime {
     /// (trial, step), the order events apply in.
     pub fn key(self) -> (u32, u32) {
@@ -172,6 +190,8 @@ pub struct Event {
     pub at: (u32, u32),
     /// What it sets, `*` entries first.
     pub settings: Vec<Setting>,
+    /// It in words ([`EventConfig::describe`]).
+    pub words: String,
 }
 
 /// A regime, resolved.
@@ -198,6 +218,7 @@ impl Changes {
                 Ok(Event {
                     at: e.at.key(),
                     settings: parse_set(world, &format!("event[{i}].set"), &e.set)?,
+                    words: e.describe(),
                 })
             })
             .collect::<Result<Vec<_>, InvalidConfig>>()?;

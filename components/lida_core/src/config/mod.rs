@@ -6,13 +6,16 @@
 
 pub mod agent;
 pub mod change;
+pub mod schema;
 pub mod setting;
 pub mod world;
+mod world_check;
 
 pub use agent::*;
 pub use change::*;
 pub use setting::{Setting, all_paths, parse_set};
 pub use world::*;
+pub use world_check::check_world;
 
 /// A config value that a module could not use, located by its path in the agent or world
 /// file (e.g. `sms.fsm.pusher.state_bits[2]`). The loader turns the path into file and line.

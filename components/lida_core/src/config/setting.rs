@@ -15,237 +15,15 @@
 //! | `robot.sensor.<name\|*>.enabled` | true or false |
 //! | `robot.sensor.<name\|*>.range_m` | number > 0 (m) |
 //!
-//! [`Setting::parse`] is the one place a path and its value are checked (validation and the
-//! environment both call it, through [`Changes::compile`]). Within one table, `*` entries
+//! The paths, their types and ranges are the world schema's settable rows
+//! ([`super::schema::FIELDS`]). [`Setting::parse`] is the one place a path and its value are
+//! checked (validation and the environment both call it, through [`Changes::compile`]). Within one table, `*` entries
 //! apply before named ones, so that a named entry overrides a `*` one whatever the key order.
 
 use super::change::{SetTable, SetValue};
+use super::schema::{FIELDS, Field, Kind, List, Value, out_of_range};
 use super::world::WorldConfig;
 use crate::InvalidConfig;
-
-/// A checked value of a path.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Value {
-    /// For `enabled`, `forward`.
-    Bool(bool),
-    /// For every other path.
-    Number(f64),
-}
-
-impl Value {
-    fn number(self) -> f64 {
-        match self {
-            Value::Number(n) => n,
-            Value::Bool(b) => f64::from(u8::from(b)),
-        }
-    }
-
-    fn flag(self) -> bool {
-        match self {
-            Value::Bool(b) => b,
-            Value::Number(n) => n != 0.0,
-        }
-    }
-}
-
-impl std::fmt::Display for Value {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Value::Bool(b) => write!(f, "{b}"),
-            Value::Number(n) => write!(f, "{n}"),
-        }
-    }
-}
-
-/// The named list a path reaches into.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum List {
-    /// A path without a name in it.
-    Fixed,
-    /// `box.<name|*>`.
-    Box,
-    /// `robot.command.<name|*>`.
-    Command,
-    /// `robot.sensor.<name|*>`.
-    Sensor,
-}
-
-impl List {
-    fn prefix(self) -> &'static str {
-        match self {
-            List::Fixed => "",
-            List::Box => "box",
-            List::Command => "robot.command",
-            List::Sensor => "robot.sensor",
-        }
-    }
-
-    fn names(self, w: &WorldConfig) -> Vec<&str> {
-        match self {
-            List::Fixed => Vec::new(),
-            List::Box => w.boxes.iter().map(|b| b.name.as_str()).collect(),
-            List::Command => w.robot.commands.iter().map(|c| c.name.as_str()).collect(),
-            List::Sensor => w.robot.sensors.iter().map(|s| s.name.as_str()).collect(),
-        }
-    }
-}
-
-/// The values a number path accepts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Range {
-    Positive,
-    NonNegative,
-    Finite,
-    Probability,
-    HalfTurn,
-}
-
-impl Range {
-    fn holds(self, v: f64) -> bool {
-        v.is_finite()
-            && match self {
-                Range::Positive => v > 0.0,
-                Range::NonNegative => v >= 0.0,
-                Range::Finite => true,
-                Range::Probability => (0.0..=1.0).contains(&v),
-                Range::HalfTurn => (-180.0..=180.0).contains(&v),
-            }
-    }
-
-    fn describe(self) -> &'static str {
-        match self {
-            Range::Positive => "a finite number > 0",
-            Range::NonNegative => "a finite number ≥ 0",
-            Range::Finite => "a finite number",
-            Range::Probability => "a number in [0, 1]",
-            Range::HalfTurn => "a number in [-180, 180]",
-        }
-    }
-}
-
-/// What a path takes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Kind {
-    Bool,
-    Number(Range),
-}
-
-/// One settable field: where it is, what it takes, how to read and write it in a config.
-struct Field {
-    list: List,
-    /// The field's name after `<list>.<name|*>.`, or the whole path of a fixed field.
-    name: &'static str,
-    kind: Kind,
-    get: fn(&WorldConfig, usize) -> Value,
-    set: fn(&mut WorldConfig, usize, Value),
-}
-
-impl Field {
-    fn path(&self, item: &str) -> String {
-        match self.list {
-            List::Fixed => self.name.to_owned(),
-            list => format!("{}.{item}.{}", list.prefix(), self.name),
-        }
-    }
-}
-
-/// Every settable field, in the order of the module's table.
-const FIELDS: &[Field] = &[
-    Field {
-        list: List::Box,
-        name: "mass",
-        kind: Kind::Number(Range::Positive),
-        get: |w, i| Value::Number(w.boxes[i].mass),
-        set: |w, i, v| w.boxes[i].mass = v.number(),
-    },
-    Field {
-        list: List::Box,
-        name: "friction",
-        kind: Kind::Number(Range::NonNegative),
-        get: |w, i| Value::Number(w.boxes[i].friction),
-        set: |w, i, v| w.boxes[i].friction = v.number(),
-    },
-    Field {
-        list: List::Box,
-        name: "linear_damping",
-        kind: Kind::Number(Range::NonNegative),
-        get: |w, i| Value::Number(w.boxes[i].linear_damping),
-        set: |w, i, v| w.boxes[i].linear_damping = v.number(),
-    },
-    Field {
-        list: List::Box,
-        name: "angular_damping",
-        kind: Kind::Number(Range::NonNegative),
-        get: |w, i| Value::Number(w.boxes[i].angular_damping),
-        set: |w, i, v| w.boxes[i].angular_damping = v.number(),
-    },
-    Field {
-        list: List::Box,
-        name: "ground_friction",
-        kind: Kind::Number(Range::NonNegative),
-        get: |w, i| Value::Number(w.boxes[i].ground_friction),
-        set: |w, i, v| w.boxes[i].ground_friction = v.number(),
-    },
-    Field {
-        list: List::Fixed,
-        name: "arena.wall_friction",
-        kind: Kind::Number(Range::NonNegative),
-        get: |w, _| Value::Number(w.arena.wall_friction),
-        set: |w, _, v| w.arena.wall_friction = v.number(),
-    },
-    Field {
-        list: List::Fixed,
-        name: "robot.forward_speed",
-        kind: Kind::Number(Range::NonNegative),
-        get: |w, _| Value::Number(w.robot.forward_speed),
-        set: |w, _, v| w.robot.forward_speed = v.number(),
-    },
-    Field {
-        list: List::Fixed,
-        name: "robot.turn_gain",
-        kind: Kind::Number(Range::Finite),
-        get: |w, _| Value::Number(w.robot.turn_gain),
-        set: |w, _, v| w.robot.turn_gain = v.number(),
-    },
-    Field {
-        list: List::Command,
-        name: "turn_deg",
-        kind: Kind::Number(Range::HalfTurn),
-        get: |w, i| Value::Number(w.robot.commands[i].turn_deg),
-        set: |w, i, v| w.robot.commands[i].turn_deg = v.number(),
-    },
-    Field {
-        list: List::Command,
-        name: "forward",
-        kind: Kind::Bool,
-        get: |w, i| Value::Bool(w.robot.commands[i].forward),
-        set: |w, i, v| w.robot.commands[i].forward = v.flag(),
-    },
-    Field {
-        list: List::Fixed,
-        name: "robot.sensing.flip_probability",
-        kind: Kind::Number(Range::Probability),
-        get: |w, _| Value::Number(w.robot.sensing.flip_probability),
-        set: |w, _, v| w.robot.sensing.flip_probability = v.number(),
-    },
-    Field {
-        list: List::Sensor,
-        name: "enabled",
-        kind: Kind::Bool,
-        get: |w, i| Value::Bool(w.robot.sensors[i].enabled),
-        set: |w, i, v| w.robot.sensors[i].enabled = v.flag(),
-    },
-    Field {
-        list: List::Sensor,
-        name: "range_m",
-        kind: Kind::Number(Range::Positive),
-        get: |w, i| {
-            let s = &w.robot.sensors[i];
-            Value::Number(s.range_m.unwrap_or(w.robot.sensing.range_m))
-        },
-        set: |w, i, v| w.robot.sensors[i].range_m = Some(v.number()),
-    },
-];
 
 /// Which items of its list a setting writes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -270,7 +48,7 @@ impl std::fmt::Debug for Setting {
             Items::All => "*".to_owned(),
             Items::One(i) => i.to_string(),
         };
-        write!(f, "{} = {}", self.field.path(&item), self.value)
+        write!(f, "{} = {}", self.field.set_path(&item), self.value)
     }
 }
 
@@ -302,7 +80,7 @@ impl Setting {
             (Kind::Number(range), SetValue::Number(n)) if range.holds(*n) => Ok(Value::Number(*n)),
             (Kind::Number(range), SetValue::Number(n)) => Err(InvalidConfig::new(
                 at,
-                format!("`{path}` takes {}, got {n}", range.describe()),
+                format!("`{path}` {}", out_of_range(range, *n)),
             )),
             (kind, other) => Err(wrong_type(world, at, path, field, items, kind, other)),
         }?;
@@ -355,7 +133,7 @@ pub fn parse_set(
 
 /// The field and items `path` names in `world`, if any.
 fn resolve(world: &WorldConfig, path: &str) -> Option<(&'static Field, Items)> {
-    FIELDS.iter().find_map(|field| {
+    FIELDS.iter().filter(|f| f.settable()).find_map(|field| {
         if field.list == List::Fixed {
             return (path == field.name).then_some((field, Items::One(0)));
         }
@@ -375,14 +153,14 @@ fn resolve(world: &WorldConfig, path: &str) -> Option<(&'static Field, Items)> {
 /// Every path `world` accepts, for "did you mean".
 pub fn all_paths(world: &WorldConfig) -> Vec<String> {
     let mut paths = Vec::new();
-    for field in FIELDS {
+    for field in FIELDS.iter().filter(|f| f.settable()) {
         if field.list == List::Fixed {
             paths.push(field.name.to_owned());
             continue;
         }
-        paths.push(field.path("*"));
+        paths.push(field.set_path("*"));
         for name in field.list.names(world) {
-            paths.push(field.path(name));
+            paths.push(field.set_path(name));
         }
     }
     paths
@@ -401,7 +179,7 @@ fn wrong_type(
     value: &SetValue,
 ) -> InvalidConfig {
     let expected = match kind {
-        Kind::Bool => "true or false",
+        Kind::Bool => "true or false".to_owned(),
         Kind::Number(range) => range.describe(),
     };
     let converted = match (kind, value) {

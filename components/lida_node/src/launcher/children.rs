@@ -70,7 +70,8 @@ impl Children {
 
     /// Waits up to `grace` for every child, calling `ask` (which tells them to stop) at once
     /// and again every [`ASK_AGAIN`] (a node still starting up may have missed it), then kills
-    /// the rest. Returns the failures.
+    /// the rest, naming each in a warning (not a failure: the run's results are in). Returns
+    /// the children that exited with an error.
     pub(super) fn stop(&mut self, grace: Duration, ask: impl Fn()) -> Vec<(String, String)> {
         let deadline = Instant::now() + grace;
         let mut failures = Vec::new();
@@ -92,11 +93,15 @@ impl Children {
                         }
                         std::thread::sleep(Duration::from_millis(10))
                     }
+                    // Its results are in (the run is over or failed already): killed, named,
+                    // and not the run's failure.
                     _ => {
-                        tracing::warn!("`{name}` did not stop in time: killing it");
+                        let seconds = grace.as_secs_f64();
+                        tracing::warn!(
+                            "`{name}` did not stop within {seconds} s of control/stop: killed"
+                        );
                         let _ = child.kill();
                         let _ = child.wait();
-                        failures.push((name.clone(), "killed after the grace period".into()));
                         break;
                     }
                 }
@@ -132,7 +137,12 @@ pub(super) fn spawn(
         super::cpus::pin(&mut command, cpus);
     }
     command.spawn().map_err(|e| LaunchError::Spawn {
+        what: args
+            .first()
+            .map_or("a child".into(), |a| format!("`lida {a}`")),
         command: format!("{} {}", exe.display(), args.join(" ")),
+        dir: std::env::current_dir()
+            .map_or_else(|e| format!("? ({e})"), |d| d.display().to_string()),
         reason: e.to_string(),
     })
 }
@@ -195,6 +205,7 @@ pub(super) fn recorder_args(
         options.world.display().to_string(),
         "--seed".into(),
         options.protocol.seed.to_string(),
+        "--announce".into(),
     ];
     args.into_iter()
         // A run that may rewind: the recorder holds the newest trials back, to drop the part

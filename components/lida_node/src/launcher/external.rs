@@ -24,7 +24,9 @@ pub const AGENT_VAR: &str = "LIDA_AGENT_JSON";
 pub(super) fn agent_json(options: &LaunchOptions) -> Result<String, LaunchError> {
     let agent = lida_config::load_agent(&options.agent).map_err(Box::new)?;
     serde_json::to_string(&agent.config).map_err(|e| LaunchError::Spawn {
+        what: "the external components".into(),
         command: options.agent.display().to_string(),
+        dir: String::new(),
         reason: format!("cannot write the agent config as JSON: {e}"),
     })
 }
@@ -51,13 +53,19 @@ pub(super) fn spawn(
             (o.port.clone(), key.into())
         })
         .collect();
+    let failed = |reason: String| LaunchError::Spawn {
+        what: format!("component `{}`", instance.name),
+        command: external.command.join(" "),
+        dir: external.dir.display().to_string(),
+        reason,
+    };
     let (program, args) = external
         .command
         .split_first()
-        .ok_or_else(|| LaunchError::Spawn {
-            command: instance.name.clone(),
-            reason: "no command".into(),
-        })?;
+        .ok_or_else(|| failed("no command".into()))?;
+    if !external.dir.is_dir() {
+        return Err(failed("that folder does not exist".into()));
+    }
     Command::new(program)
         .args(args)
         .current_dir(&external.dir)
@@ -69,13 +77,46 @@ pub(super) fn spawn(
         .env(AGENT_VAR, agent)
         .stdin(Stdio::null())
         .spawn()
-        .map_err(|e| LaunchError::Spawn {
-            command: format!(
-                "{} (component `{}`, in {})",
-                external.command.join(" "),
-                instance.name,
-                external.dir.display()
-            ),
-            reason: e.to_string(),
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => failed(format!(
+                "no program `{program}` on the PATH or in that folder ({e})"
+            )),
+            _ => failed(e.to_string()),
         })
+}
+
+/// Answers `@describe` for the external `instance` (process `pid`), as a built-in node
+/// answers for itself: an external need not know the query, yet `lida topic list` and `lida
+/// graph` show it with its ports.
+pub(super) fn describe(
+    session: &zenoh::Session,
+    run: &str,
+    instance: &Instance,
+    pid: Option<u32>,
+) -> Result<zenoh::query::Queryable<()>, lida_transport::TransportError> {
+    use zenoh::Wait;
+    let name = instance.name.as_str();
+    let key = lida_transport::keys::describe(run, name);
+    let description = serde_json::json!({
+        "component": name,
+        "pid": pid,
+        "external": true,
+        "inputs": instance.inputs.iter().map(|i| crate::node::key_of(run, &i.from)).collect::<Vec<_>>(),
+        "shm_inputs": Vec::<String>::new(),
+        "outputs": instance.outputs.iter().map(|o| serde_json::json!({
+            "key": lida_transport::keys::data(run, name, &o.port),
+            "type": o.message.name(),
+        })).collect::<Vec<_>>(),
+    })
+    .to_string();
+    let reply_key = key.clone();
+    session
+        .declare_queryable(&key)
+        .callback(move |query| {
+            if let Err(e) = query.reply(&reply_key, description.clone()).wait() {
+                tracing::debug!("describe reply failed: {e}");
+            }
+        })
+        .wait()
+        .map_err(|e| lida_transport::TransportError::declare("queryable", &key, e))
 }

@@ -21,6 +21,7 @@ mod follow;
 mod options;
 mod restart;
 mod sms;
+mod supervise;
 
 use children::{
     Children, NodeCommands, finish_recorder, node_args, recorder_args, spawn, viewer_args,
@@ -29,7 +30,8 @@ pub use cpus::{CpuPlan, allowed_cpus};
 pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
 use follow::follow;
 pub use options::{
-    DEFAULT_ENDPOINT, DEFAULT_PEER_TIMEOUT, LAUNCHER, LaunchError, LaunchObserver, LaunchOptions,
+    DEFAULT_ENDPOINT, DEFAULT_PEER_TIMEOUT, DEFAULT_STALL_TIMEOUT, LAUNCHER, LaunchError,
+    LaunchObserver, LaunchOptions, RECORDER, VIEWER,
 };
 pub use restart::RestartOptions;
 use sms::read_sms_outputs;
@@ -52,6 +54,8 @@ enum LaunchEvent {
     Checkpoint(String, Vec<u8>),
     /// A learning-rate switch the SMS applied (`sms/learning_rate/applied`).
     Applied(Vec<u8>),
+    /// Why a component failed (`<component>/@failure`).
+    Failure(Vec<u8>),
 }
 
 /// The output wired to the environment's command input (the SMS's, in the paper's graph): its
@@ -166,16 +170,16 @@ pub fn launch(
     }
     let _followed = Followed::subscribe(options, &session, tx)?;
     let (mut children, in_process) = start_children(options, &endpoint)?;
-    let result = follow(
+    let _described = describe_externals(options, &session, &children)?;
+    let bus = follow::Bus {
         options,
-        &session,
-        &endpoint,
-        &rx,
-        &mut children,
-        observer,
+        session: &session,
+        endpoint: &endpoint,
+        rx: &rx,
         interrupted,
         started,
-    );
+    };
+    let result = follow(&bus, &mut children, observer);
     // The recorder drains the bus first, while every node is still up (a node that exits may
     // take its last messages in flight with it).
     if let Some(mut child) = children.recorder.take() {
@@ -196,14 +200,19 @@ pub fn launch(
             failures.push(("in-process components".into(), status));
         }
     }
-    let report = result?;
+    let outcome = result?;
     if let Some((components, status)) = failures.into_iter().next() {
         return Err(LaunchError::ChildFailed { components, status });
     }
-    let mut report = report;
+    let mut report = outcome.report;
     let stats = collect_stats(&options.graph, &rx);
     report.dropped_messages += stats.iter().map(|s| s.dropped).sum::<u64>();
-    Ok(Launched { report, stats })
+    Ok(Launched {
+        report,
+        stats,
+        strangers: outcome.strangers,
+        recording_lost: outcome.recording_lost,
+    })
 }
 
 /// The launcher's own presence on the bus: its view of every participant's liveliness token
@@ -289,6 +298,13 @@ impl Followed {
             let key = keys::data(run, component, port);
             subscribers.push(subscribe(session, key, tx.clone(), wrap)?);
         }
+        let failures = keys::failure_all(run);
+        subscribers.push(subscribe(
+            session,
+            failures,
+            tx.clone(),
+            LaunchEvent::Failure,
+        )?);
         if options.restart.restart {
             // The live switches the SMS applies, for a rewind to replay.
             let sms = graph.name_of(ComponentKind::Sms);
@@ -399,6 +415,23 @@ fn start_children(
     Ok((children, in_process))
 }
 
+/// The launcher answers `@describe` for each external component it started.
+fn describe_externals(
+    options: &LaunchOptions,
+    session: &Session,
+    children: &Children,
+) -> Result<Vec<zenoh::query::Queryable<()>>, LaunchError> {
+    let run = options.protocol.run_id.as_str();
+    let pid = |name: &str| {
+        let child = children.children.iter().find(|(n, _)| n == name);
+        child.map(|(_, c)| c.id())
+    };
+    let described = options.graph.externals().map(|(instance, _)| {
+        external::describe(session, run, instance, pid(&instance.name)).map_err(LaunchError::from)
+    });
+    described.collect()
+}
+
 /// The stats every built-in node sent before exiting (in the channel by now, or soon), in the
 /// graph's order.
 fn collect_stats(graph: &Graph, rx: &mpsc::Receiver<LaunchEvent>) -> Vec<NodeStats> {
@@ -492,4 +525,9 @@ pub struct Launched {
     pub report: RunReport,
     /// Per component: cycles processed and steps missed.
     pub stats: Vec<NodeStats>,
+    /// Liveliness tokens under `lida/<run>/alive/` that were not the run's (a `lida topic`, a
+    /// hand-started observer, a stranger): ignored.
+    pub strangers: u64,
+    /// The launched recorder died during the run: the recording misses the rest.
+    pub recording_lost: bool,
 }

@@ -20,6 +20,13 @@ pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 /// The name of the launcher's own liveliness token: nodes exit when it goes away.
 pub const LAUNCHER: &str = "launcher";
 
+/// The name of the liveliness token of the recorder a launcher starts (`lida record
+/// --announce`): the run waits for it.
+pub const RECORDER: &str = "recorder";
+
+/// The name of the liveliness token of the viewer a launcher starts (`lida view --announce`).
+pub const VIEWER: &str = "viewer";
+
 /// What to launch.
 #[derive(Clone, Debug)]
 pub struct LaunchOptions {
@@ -50,6 +57,9 @@ pub struct LaunchOptions {
     pub view: Option<Vec<String>>,
     /// How long components may take to come up.
     pub ready_timeout: Duration,
+    /// Lockstep: how long the run may make no cycle progress before it stops, naming what it
+    /// waits for (`Duration::ZERO`: never).
+    pub stall_timeout: Duration,
     /// Pin every local node to these CPUs, whatever [`CpuPlan`] says (`None`: as it says). The
     /// bench measures a recorded run's nodes without their recorder this way.
     pub node_cpus: Option<Vec<usize>>,
@@ -66,6 +76,9 @@ pub struct LaunchOptions {
     /// Checkpoints, restarts and resuming (`--restart`, `--state-dir`, `--resume`).
     pub restart: RestartOptions,
 }
+
+/// How long a lockstep run may make no progress, unless `--stall-timeout` says otherwise.
+pub const DEFAULT_STALL_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// How long hosts may stay apart before a run stops, unless `--peer-timeout` says otherwise.
 pub const DEFAULT_PEER_TIMEOUT: Duration = Duration::from_secs(30);
@@ -96,18 +109,22 @@ pub enum LaunchError {
     #[error(transparent)]
     Transport(#[from] TransportError),
     /// A child could not be started.
-    #[error("cannot start `{command}`: {reason}")]
+    #[error("cannot start {what}: `{command}` in {dir}: {reason}")]
     Spawn {
-        /// The command line.
+        /// What it is (`component `attention``, `the recorder`, `node process sms,pam`).
+        what: String,
+        /// The command line, as run.
         command: String,
+        /// The working directory it was run in.
+        dir: String,
         /// Why.
         reason: String,
     },
     /// Components did not come up in time.
-    #[error("components not up after {seconds} s: {missing}")]
+    #[error("components not up after {seconds} s (--ready-timeout): {missing}")]
     NotReady {
         /// Seconds waited.
-        seconds: u64,
+        seconds: f64,
         /// Which.
         missing: String,
     },
@@ -124,6 +141,22 @@ pub enum LaunchError {
         component: String,
         /// Its exit status, if known.
         status: String,
+    },
+    /// A component failed and said why (a lockstep input it cannot decode, say).
+    #[error("component `{component}` failed: {error}")]
+    ComponentFailed {
+        /// Which.
+        component: String,
+        /// Its error.
+        error: String,
+    },
+    /// A lockstep run made no cycle progress for the stall timeout.
+    #[error("the run made no progress for {seconds} s (--stall-timeout): {missing}")]
+    Stalled {
+        /// The stall timeout.
+        seconds: f64,
+        /// What the components await, by source port and stamp.
+        missing: String,
     },
     /// Components on other hosts became unreachable for longer than the peer timeout (or
     /// died there).

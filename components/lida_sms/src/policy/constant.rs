@@ -35,7 +35,7 @@ impl Constant {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            beta: p.get("beta"),
+            beta: p.get("beta")?,
         }))
     }
 }

@@ -78,10 +78,10 @@ impl DeltaBarDelta {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            beta0: p.get("beta0"),
-            kappa: p.get("kappa"),
-            phi: p.get("phi"),
-            theta: p.get("theta"),
+            beta0: p.get("beta0")?,
+            kappa: p.get("kappa")?,
+            phi: p.get("phi")?,
+            theta: p.get("theta")?,
             entries: Entries::default(),
         }))
     }

@@ -93,9 +93,9 @@ impl Dynamic {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            theta: p.get("theta"),
-            decay: p.get("decay"),
-            tolerance: p.get("tolerance"),
+            theta: p.get("theta")?,
+            decay: p.get("decay")?,
+            tolerance: p.get("tolerance")?,
             scope: p.scope(),
             memory: ScopedMemory::default(),
             entries: Entries::default(),

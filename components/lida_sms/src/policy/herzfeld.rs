@@ -86,13 +86,13 @@ impl Herzfeld {
         config: &LearningRateConfig,
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
-        let beta0 = p.get("beta0");
-        let bins = p.get("bins") as usize;
+        let beta0 = p.get("beta0")?;
+        let bins = p.get("bins")? as usize;
         Ok(Box::new(Self {
             beta0,
-            sigma: p.get("sigma"),
+            sigma: p.get("sigma")?,
             bins,
-            range: p.get("range"),
+            range: p.get("range")?,
             scope: p.scope(),
             memory: Sensitivities {
                 weights: vec![beta0; bins],

@@ -62,8 +62,8 @@ impl Idbd {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            beta0: p.get("beta0"),
-            mu: p.get("mu"),
+            beta0: p.get("beta0")?,
+            mu: p.get("mu")?,
             entries: Entries::default(),
         }))
     }

@@ -58,9 +58,9 @@ impl Kalman {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            q: p.get("q"),
-            r: p.get("r"),
-            p0: p.get("p0"),
+            q: p.get("q")?,
+            r: p.get("r")?,
+            p0: p.get("p0")?,
             variance: Entries::default(),
         }))
     }

@@ -22,6 +22,7 @@ mod pearce_hall;
 mod remote;
 mod script;
 mod script_context;
+mod script_error;
 mod visit_count;
 
 pub use constant::Constant;

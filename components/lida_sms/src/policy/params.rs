@@ -130,17 +130,27 @@ impl<'a> Params<'a> {
         Ok(Self { info, config })
     }
 
-    /// The value of `name`, or its default. `name` must be one of the policy's parameters
-    /// (a required one is present after [`Params::read`]).
-    pub fn get(&self, name: &str) -> f64 {
-        let spec = self.info.params.iter().find(|p| p.name == name);
-        debug_assert!(spec.is_some(), "{} has no parameter {name}", self.info.name);
+    /// The value of `name`, or its default. A name that is not one of the policy's parameters
+    /// is an error in every build (a misspelt name in a policy's `build` would otherwise read
+    /// NaN); a required one is present after [`Params::read`].
+    pub fn get(&self, name: &str) -> Result<f64, InvalidConfig> {
+        let Some(spec) = self.info.params.iter().find(|p| p.name == name) else {
+            let known = self.info.params.iter().map(|p| p.name);
+            let mut e = InvalidConfig::unknown(format!("params.{name}"), "parameter", name, known);
+            e.message += &format!(" (policy `{}` has no such parameter)", self.info.name);
+            return Err(e);
+        };
         self.config
             .params
             .get(name)
             .copied()
-            .or_else(|| spec.and_then(|s| s.default))
-            .unwrap_or(f64::NAN)
+            .or(spec.default)
+            .ok_or_else(|| {
+                InvalidConfig::new(
+                    format!("params.{name}"),
+                    format!("missing parameter ({})", spec.doc),
+                )
+            })
     }
 
     /// The scope (default `fsm`).
@@ -183,5 +193,26 @@ mod tests {
         assert!(Range::Integer(1, 4).contains(4.0));
         assert!(!Range::Integer(1, 4).contains(2.5));
         assert_eq!(Range::LeftOpen(0.0, 1.0).to_string(), "(0, 1]");
+    }
+
+    /// `Params::get` of a name the policy does not have read NaN in release builds.
+    #[test]
+    fn a_misspelt_parameter_name_is_an_error_in_every_build() {
+        let mut config = LearningRateConfig::named("dynamic");
+        config.params.insert("theta".into(), 0.5);
+        let params = Params::read(&super::super::dynamic::INFO, &config).expect("valid");
+        assert_eq!(params.get("theta"), Ok(0.5));
+        let e = params.get("thetta").expect_err("a misspelt name");
+        assert_eq!(e.path, "params.thetta");
+        assert!(
+            e.message.contains("unknown parameter `thetta`"),
+            "{}",
+            e.message
+        );
+        assert!(
+            e.candidates.iter().any(|c| c == "theta"),
+            "{:?}",
+            e.candidates
+        );
     }
 }

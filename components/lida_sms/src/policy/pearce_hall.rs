@@ -70,10 +70,10 @@ impl PearceHall {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            alpha0: p.get("alpha0"),
-            eta: p.get("eta"),
-            kappa: p.get("kappa"),
-            scale: p.get("scale"),
+            alpha0: p.get("alpha0")?,
+            eta: p.get("eta")?,
+            kappa: p.get("kappa")?,
+            scale: p.get("scale")?,
             alpha: Entries::default(),
         }))
     }

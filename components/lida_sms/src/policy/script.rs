@@ -132,6 +132,8 @@ pub struct Script {
     initial: Dynamic,
     state: Dynamic,
     entries: Entries<Dynamic>,
+    /// Most operations one call may take (for its error).
+    max_operations: u64,
 }
 
 impl fmt::Debug for Script {
@@ -188,6 +190,7 @@ impl Script {
             initial: Dynamic::from_map(Map::new()),
             state: Dynamic::UNIT,
             entries: Entries::default(),
+            max_operations,
         };
         script.initial = script
             .init()
@@ -206,6 +209,12 @@ impl Script {
         s
     }
 
+    /// A runtime error of `fn <function>` in our words, at the script's file and line.
+    fn explain(&self, function: &str, error: &rhai::EvalAltResult) -> String {
+        let file = self.name.strip_prefix("script:").unwrap_or(&self.name);
+        super::script_error::explain(file, function, error, self.max_operations)
+    }
+
     /// The state `fn init()` gives (an empty map without one).
     fn init(&self) -> Result<Dynamic, PolicyFailure> {
         if !self.ast.iter_functions().any(|f| f.name == "init") {
@@ -215,7 +224,7 @@ impl Script {
         let state: Dynamic = self
             .engine
             .call_fn_with_options(options, &mut RhaiScope::new(), &self.ast, "init", ())
-            .map_err(|e| PolicyFailure::new(format!("fn init(): {e}")))?;
+            .map_err(|e| PolicyFailure::new(self.explain("init()", &e)))?;
         if !state.is_map() {
             let message = format!(
                 "fn init() must return an object map, got {}",
@@ -280,7 +289,7 @@ impl LearningRatePolicy for Script {
                 "beta",
                 (argument,),
             )
-            .map_err(|e| PolicyFailure::new(format!("fn beta(ctx): {e}")))?;
+            .map_err(|e| PolicyFailure::new(self.explain("beta(ctx)", &e)))?;
         rate_of(&value, ctx)
     }
 
@@ -359,9 +368,17 @@ mod tests {
         c.max_operations = Some(1000);
         let mut p = Script::build(&c).unwrap();
         let e = p.rate(&ctx(0, 1.0, 0)).unwrap_err();
-        assert!(e.0.contains("Too many operations"), "{e}");
-        let mut q = script("fn beta(ctx) { ctx.no_such.field }", &[], None);
-        assert!(q.rate(&ctx(0, 1.0, 0)).is_err());
+        assert!(
+            e.0.contains("more than max_operations = 1000 operations"),
+            "{e}"
+        );
+        let mut q = script("fn beta(ctx) {\n  ctx.no_such + 1\n}", &[], None);
+        let e = q.rate(&ctx(0, 1.0, 0)).unwrap_err();
+        // Rhai said `Function not found: get$no_such (ScriptContext)`.
+        assert!(
+            e.0.contains("test.rhai:2: in fn beta(ctx): `no_such`: ctx has no such field (it has: fsm, command, params, state"),
+            "{e}"
+        );
         let mut r = script("fn beta(ctx) { \"half\" }", &[], None);
         assert!(r.rate(&ctx(0, 1.0, 0)).unwrap_err().0.contains("string"));
     }

@@ -22,8 +22,8 @@ pub(super) struct ScriptContext {
 #[derive(Clone, Debug)]
 pub(super) struct ScriptParams(pub(super) Arc<Map>);
 
-const INTS: [&str; 5] = ["state", "entry", "visits", "trial", "step"];
-const FLOATS: [&str; 9] = [
+pub(super) const INTS: [&str; 5] = ["state", "entry", "visits", "trial", "step"];
+pub(super) const FLOATS: [&str; 9] = [
     "reward",
     "q_before",
     "max_next_q",

@@ -46,8 +46,8 @@ impl VisitCount {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            beta0: p.get("beta0"),
-            omega: p.get("omega"),
+            beta0: p.get("beta0")?,
+            omega: p.get("omega")?,
         }))
     }
 }

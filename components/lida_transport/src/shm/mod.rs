@@ -271,7 +271,8 @@ pub(crate) fn poll_then_wait<T>(
 /// run) and returns how many dead nodes were removed. Call it at start.
 ///
 /// Nodes that cannot be removed (another process is cleaning them, they belong to another user
-/// or iceoryx2 version) are skipped with a warning; creating any node also cleans dead nodes.
+/// or iceoryx2 version) are left alone (logged at debug level: nothing for a user to do);
+/// creating any node also cleans dead nodes.
 pub fn cleanup_stale() -> Result<usize, FrameError> {
     init_iceoryx2();
     let mut removed = 0;
@@ -290,16 +291,13 @@ pub fn cleanup_stale() -> Result<usize, FrameError> {
     if !failed.is_empty() {
         removed += remove_broken_node_folders(iox_config(), BROKEN_NODE_AGE);
     }
-    // Those still there are harmless; say what to do about them.
+    // Those still there are dead nodes iceoryx2 will not remove for us (another user's,
+    // another iceoryx2 version's, or being removed by another process right now): harmless to
+    // this run, and nothing a user could safely act on, so they are left alone and logged
+    // for debugging only.
     let listed = listed_nodes();
     for (id, e) in failed.into_iter().filter(|(id, _)| listed.contains(id)) {
-        tracing::warn!(
-            node = %id,
-            error = ?e,
-            "cannot remove dead iceoryx2 node: harmless, but to silence this delete its \
-             folder under the iceoryx2 root's `nodes` (by default in the system temp dir, \
-             e.g. /tmp/iceoryx2/nodes) while no lida run is up"
-        );
+        tracing::debug!(node = %id, error = ?e, "a dead iceoryx2 node that is not ours to remove: left alone");
     }
     Ok(removed)
 }

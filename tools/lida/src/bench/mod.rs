@@ -365,6 +365,7 @@ fn lockstep_options(agent: &Path, world: &Path, steps: u32) -> Result<LaunchOpti
         view: None,
         exe: std::env::current_exe()?,
         ready_timeout: Duration::from_secs(30),
+        stall_timeout: lida_node::launcher::DEFAULT_STALL_TIMEOUT,
         node_cpus: None,
         in_process: false,
         zenoh_config: None,

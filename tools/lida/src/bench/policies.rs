@@ -104,6 +104,7 @@ fn on_the_bus(agent: &Path, world: &Path, graph_file: Option<&Path>) -> Result<f
         view: None,
         exe: std::env::current_exe()?,
         ready_timeout: std::time::Duration::from_secs(30),
+        stall_timeout: lida_node::launcher::DEFAULT_STALL_TIMEOUT,
         node_cpus: None,
         in_process: true,
         zenoh_config: None,
