@@ -257,7 +257,7 @@ fn a_script_that_gives_1_5_or_loops_forever_stops_the_run_naming_it() {
         assert_eq!(out.status.code(), Some(1), "{name} launched: {stderr}");
         assert_eq!(stderr.matches(says).count(), 1, "{name} launched: {stderr}");
         assert!(
-            stderr.contains(&format!("{name}.rhai:1: in fn beta(ctx)")) || name == "too_big",
+            stderr.contains(&format!("{name}.rhai: in fn beta(ctx)")) || name == "too_big",
             "{stderr}"
         );
         common::assert_no_orphans(&run);

@@ -177,6 +177,7 @@ fn a_database_without_runs_is_a_clear_error() {
         .args(["report", "/nonexistent-dir"])
         .output()
         .unwrap();
-    assert_eq!(missing.status.code(), Some(1));
+    // An unreadable input exits 2, as a bad config does (1 at a58068f).
+    assert_eq!(missing.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("results.sqlite"));
 }
