@@ -6,12 +6,11 @@
 
 mod common;
 
-use lida_config::AgentModules;
 use lida_core::config::{AgentConfig, LearningRateConfig, Scope};
-use lida_core::{RewardEvent, RewardUpdate};
+use lida_core::{RewardEvent, RewardUpdate, Stamp};
 use lida_environment::World;
 use lida_runtime::run::run_with;
-use lida_runtime::{CognitiveCycle, Observer, Protocol, RunError, run_in_process};
+use lida_runtime::{BuildContext, Executor, Observer, Protocol, RunError, run_in_process};
 use lida_sms::policy::{PolicyFailure, PolicyProblem};
 use lida_sms::{LearningRatePolicy, PolicyRegistry, Rate, UpdateContext};
 use std::collections::HashMap;
@@ -20,7 +19,7 @@ use std::collections::HashMap;
 struct Collect(Vec<RewardUpdate>);
 
 impl Observer for Collect {
-    fn on_reward(&mut self, event: &RewardEvent) {
+    fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
         self.0.extend(event.update.clone());
     }
 }
@@ -82,6 +81,8 @@ enum Model {
     PearceHall([f64; 4], HashMap<Entry, f64>),
     DeltaBarDelta([f64; 4], HashMap<Entry, (f64, f64)>),
     Idbd(f64, f64, HashMap<Entry, (f64, f64)>),
+    /// α0, μ, τ; per entry (α, h, v).
+    Autostep([f64; 3], HashMap<Entry, (f64, f64, f64)>),
     Herzfeld {
         beta0: f64,
         sigma: f64,
@@ -148,6 +149,18 @@ impl Model {
                 let beta = l.exp();
                 *h = *h * f64::max(0.0, 1.0 - beta) + beta * d;
                 (beta, None)
+            }
+            Model::Autostep([alpha0, mu, tau], state) => {
+                // Mahmood et al. (2012), Table 1, with one-hot features (x = 1).
+                let (a, h, v) = state.entry(entry(u)).or_insert((*alpha0, 0.0, 0.0));
+                let g = d * *h;
+                *v = f64::max(g.abs(), *v + *a * (g.abs() - *v) / *tau);
+                if *v > 0.0 {
+                    *a *= (*mu * g / *v).exp();
+                }
+                *a /= f64::max(*a, 1.0);
+                *h = *h * (1.0 - *a) + *a * d;
+                (*a, None)
             }
             Model::Herzfeld {
                 beta0,
@@ -294,6 +307,20 @@ fn idbd_follows_its_formula() {
 }
 
 #[test]
+fn autostep_follows_its_formula() {
+    let params = [("alpha0", 0.3), ("mu", 0.05), ("tau", 100.0)];
+    let model = Model::Autostep([0.3, 0.05, 100.0], HashMap::new());
+    assert!(check("autostep", &trace("autostep", None, &params), model) > 10);
+}
+
+#[test]
+fn the_alpha_bound_is_the_constant_one_in_the_tabular_sms() {
+    // One-hot features: ‖x‖² = 1 at every update, so α never leaves alpha0 = 1.
+    let updates = trace("alpha_bound", None, &[]);
+    assert_eq!(check("alpha_bound", &updates, Model::Constant(1.0)), 1);
+}
+
+#[test]
 fn herzfeld_follows_its_formula_per_fsm_and_per_entry() {
     assert!(check("herzfeld", &trace("herzfeld", None, &[]), herzfeld(false)) > 3);
     let updates = trace("herzfeld", Some(Scope::Entry), &[]);
@@ -330,11 +357,13 @@ fn a_beta_out_of_range_stops_the_run_with_an_error_naming_it() {
     let mut registry = PolicyRegistry::with_builtins();
     registry.register("broken", |_| Ok(Box::new(Broken { after: 40, seen: 0 })));
     let world = common::paper_world();
-    let modules = AgentModules::build_with(&agent("broken", None, &[]), &world, 1, &registry);
+    let agent = agent("broken", None, &[]);
+    let ctx = BuildContext::new(&agent, &world, 1, &registry).unwrap();
+    let graph = lida_config::default_graph().config;
     let mut w = World::new(&world).unwrap();
     let mut collect = Collect::default();
     let error = run_with(
-        CognitiveCycle::new(modules.unwrap()),
+        Executor::new(&graph, &ctx).unwrap(),
         &mut w,
         &protocol(),
         &mut collect,

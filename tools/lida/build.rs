@@ -1,29 +1,27 @@
-//! Builds the git revision of the checkout into the binary (`LIDA_GIT_REVISION`, empty when
-//! built outside one), so that recordings and reports name the code that made them wherever
-//! the binary runs. Rebuilt when the checkout's HEAD moves.
+//! Puts the git revision of the build into `lida --version` (`LIDA_GIT_REVISION`): the
+//! launcher compares it with the remote binary's before it starts processes over ssh. Outside
+//! a git checkout (a source tarball) the revision is `unknown`.
 
 use std::process::Command;
 
 fn git(args: &[&str]) -> Option<String> {
     let out = Command::new("git").args(args).output().ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
+    let text = String::from_utf8(out.stdout).ok()?;
+    (out.status.success() && !text.trim().is_empty()).then(|| text.trim().to_owned())
 }
 
 fn main() {
-    let revision = git(&["rev-parse", "HEAD"]).unwrap_or_default();
+    let revision = git(&["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
     println!("cargo:rustc-env=LIDA_GIT_REVISION={revision}");
-    // HEAD, the branch it names, and packed refs: a commit or a checkout moves one of them.
-    if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
-        println!("cargo:rerun-if-changed={dir}/HEAD");
+    // Built again when HEAD moves: the files naming the commit checked out.
+    for path in ["HEAD", "packed-refs"] {
+        if let Some(file) = git(&["rev-parse", "--git-path", path]) {
+            println!("cargo:rerun-if-changed={file}");
+        }
     }
-    if let (Some(common), Some(branch)) = (
-        git(&["rev-parse", "--git-common-dir"]),
-        git(&["symbolic-ref", "-q", "HEAD"]),
-    ) {
-        println!("cargo:rerun-if-changed={common}/{branch}");
-        println!("cargo:rerun-if-changed={common}/packed-refs");
+    if let Some(branch) = git(&["symbolic-ref", "-q", "HEAD"])
+        && let Some(file) = git(&["rev-parse", "--git-path", &branch])
+    {
+        println!("cargo:rerun-if-changed={file}");
     }
-    println!("cargo:rerun-if-changed=build.rs");
 }

@@ -66,7 +66,7 @@ mod tests {
     use lida_graph::MessageType;
 
     fn bad_coalition() -> MessageError {
-        crate::message::Message::decode(MessageType::Coalition, "lida/r/attention/coalition", b"{}")
+        crate::message::decode(MessageType::Coalition, "lida/r/attention/coalition", b"{}")
             .expect_err("no fields")
     }
 

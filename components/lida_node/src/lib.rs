@@ -11,7 +11,9 @@
 //! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches.
 //! - [`placement`]: which components share a process, and on which host.
 //! - [`wiring`]: which messages of a process go over shared memory, which over Zenoh.
-//! - [`launcher`]: the embedded router, child processes, start, collection, clean stop.
+//! - [`launcher`]: the embedded router, child processes (local, and over ssh on other hosts),
+//!   start, collection, clean stop.
+//! - [`shipped`]: the run a node started over ssh is given on its standard input.
 
 pub mod adapters;
 mod bad_input;
@@ -27,6 +29,7 @@ mod presence;
 pub mod process;
 pub mod progress;
 mod reader;
+pub mod shipped;
 pub mod wiring;
 
 pub use lida_graph::ComponentKind;

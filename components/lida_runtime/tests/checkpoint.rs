@@ -2,8 +2,8 @@
 //! directory keeps it) gives the undisturbed run's report and rewards, for the paper's
 //! dynamic agent with a declared policy switch before the checkpoint and one after it.
 
-use lida_core::RewardEvent;
 use lida_core::config::{AgentConfig, LearningRateConfig, SwitchConfig, WorldConfig};
+use lida_core::{RewardEvent, Stamp, Stamped};
 use lida_runtime::{
     CheckpointWriter, Observer, PendingCheckpoint, Protocol, RunCheckpoint, RunControl, RunReport,
     StateDir, run_in_process_controlled,
@@ -11,11 +11,11 @@ use lida_runtime::{
 use std::path::Path;
 
 #[derive(Default)]
-struct Rewards(Vec<RewardEvent>);
+struct Rewards(Vec<Stamped<RewardEvent>>);
 
 impl Observer for Rewards {
-    fn on_reward(&mut self, event: &RewardEvent) {
-        self.0.push(event.clone());
+    fn on_reward(&mut self, stamp: &Stamp, event: &RewardEvent) {
+        self.0.push(Stamped::new(stamp.clone(), event.clone()));
     }
 }
 
@@ -53,7 +53,7 @@ fn protocol() -> Protocol {
     }
 }
 
-fn run(control: RunControl<'_, Rewards>) -> (RunReport, Vec<RewardEvent>) {
+fn run(control: RunControl<'_, Rewards>) -> (RunReport, Vec<Stamped<RewardEvent>>) {
     let (agent, world) = configs();
     let mut rewards = Rewards::default();
     let report = run_in_process_controlled(&agent, &world, &protocol(), &mut rewards, control)

@@ -9,8 +9,9 @@ use rusqlite::{Connection, OptionalExtension, params};
 use std::collections::BTreeSet;
 use std::path::Path;
 
-/// The schema, created if missing (the columns `lida report` reads).
-const SCHEMA: &str = "
+/// The schema, created if missing (the columns `lida report` reads). `lida lab` writes the
+/// same tables (`lida_lab::db`).
+pub const SCHEMA: &str = "
 CREATE TABLE IF NOT EXISTS sweep(key TEXT PRIMARY KEY, value TEXT);
 CREATE TABLE IF NOT EXISTS cells(
     cell INTEGER PRIMARY KEY, label TEXT NOT NULL, agent TEXT NOT NULL, world TEXT NOT NULL,
@@ -338,6 +339,7 @@ pub(crate) mod tests {
                 broadcasts: 22,
                 missed_updates: 0,
                 dropped_messages: 0,
+                codelet_wins: BTreeMap::new(),
             },
             fsm: vec![BTreeMap::new(), BTreeMap::new()],
             boxes: vec!["b".into()],

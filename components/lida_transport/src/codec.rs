@@ -56,21 +56,25 @@ pub fn decode<T: DeserializeOwned>(key: &str, payload: &[u8]) -> Result<T, Decod
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lida_core::{BitSet, SensoryData, Stamp};
+    use lida_core::{BitSet, SensoryData, Stamp, Stamped};
 
     #[test]
     fn messages_round_trip_and_garbage_is_an_error() {
-        let data = SensoryData {
-            stamp: Stamp {
-                step: 3,
-                virtual_ns: 150_000_000,
-                ..Stamp::default()
-            },
-            bits: BitSet(0b1010),
+        let stamp = Stamp {
+            step: 3,
+            virtual_ns: 150_000_000,
+            ..Stamp::default()
         };
+        let data = Stamped::new(
+            stamp,
+            SensoryData {
+                bits: BitSet(0b1010),
+            },
+        );
         let bytes = encode(&data);
-        assert_eq!(decode::<SensoryData>("k", &bytes).unwrap(), data);
-        let err = decode::<SensoryData>("lida/r/sensory_memory/data", b"\xff garbage").unwrap_err();
+        assert_eq!(decode::<Stamped<SensoryData>>("k", &bytes).unwrap(), data);
+        let err = decode::<Stamped<SensoryData>>("lida/r/sensory_memory/data", b"\xff garbage")
+            .unwrap_err();
         assert!(
             err.to_string().contains("lida/r/sensory_memory/data"),
             "{err}"
@@ -80,10 +84,7 @@ mod tests {
     /// A Coalition without its codelet hung a lockstep run: the error must say which field.
     #[test]
     fn a_missing_or_wrong_field_is_named() {
-        let data = SensoryData {
-            stamp: Stamp::default(),
-            bits: BitSet(1),
-        };
+        let data = SensoryData { bits: BitSet(1) };
         let mut value = serde_json::to_value(data).unwrap();
         value["bits"] = serde_json::json!("many");
         let err = decode::<SensoryData>("k", value.to_string().as_bytes()).unwrap_err();

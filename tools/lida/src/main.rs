@@ -19,6 +19,8 @@ mod bench;
 #[cfg(feature = "bus")]
 mod dispatch;
 #[cfg(feature = "bus")]
+mod lab;
+#[cfg(feature = "bus")]
 mod launch;
 #[cfg(feature = "bus")]
 mod node;
@@ -42,9 +44,18 @@ use lida_config::ConfigError;
 use std::io::IsTerminal;
 use std::process::ExitCode;
 
+/// The version and git revision of this build (`lida --version`): the launcher refuses a remote
+/// `lida` whose `--version` says otherwise.
+const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (",
+    env!("LIDA_GIT_REVISION"),
+    ")"
+);
+
 /// Sensorimotor learning in LIDA: a box-pushing robot that learns with a dynamic learning rate.
 #[derive(Parser, Debug)]
-#[command(name = "lida", version, about, long_about = None)]
+#[command(name = "lida", version = VERSION, about, long_about = None)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -60,6 +71,11 @@ enum Command {
     /// Run a sweep file's grid (agents × worlds × axis values × seeds) into
     /// DIR/results.sqlite, resuming where an earlier run of it stopped.
     Sweep(sweep::SweepArgs),
+    #[cfg(feature = "bus")]
+    /// Run the SMS's learning-rate policies on a canonical task (Herzfeld's z-switching, a
+    /// drifting bandit, Sutton 1992's tracking): tuned on one set of seeds, reported on
+    /// another, into DIR/results.sqlite (read by `lida report DIR`).
+    Lab(lab::LabArgs),
     #[cfg(feature = "bus")]
     /// Serve sweep runs over Zenoh to `lida sweep FILE --connect E --workers`.
     Worker(worker::WorkerArgs),
@@ -119,6 +135,8 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Sweep(args) => sweep::run(args),
+        #[cfg(feature = "bus")]
+        Command::Lab(args) => lab::run(args),
         #[cfg(feature = "bus")]
         Command::Worker(args) => worker::run(args),
         #[cfg(feature = "bus")]

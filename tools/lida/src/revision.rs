@@ -4,7 +4,7 @@
 /// knew none).
 pub fn git_revision() -> String {
     let built = env!("LIDA_GIT_REVISION");
-    if !built.is_empty() {
+    if !built.is_empty() && built != "unknown" {
         return built.to_owned();
     }
     std::process::Command::new("git")

@@ -7,7 +7,7 @@ use clap::Args;
 use lida_core::RunId;
 use lida_runtime::{
     CheckpointError, CheckpointHook, PendingCheckpoint, Protocol, RunCheckpoint, RunControl,
-    RunReport, run_in_process_controlled,
+    RunReport, run_graph_in_process,
 };
 
 /// What `lida run` observes a run with: its trace, its recorder and its viewer, each if asked
@@ -88,13 +88,26 @@ fn resumed(args: &mut RunArgs) -> Result<Option<Resumed>> {
     Ok(Some((state, manifest.run_id, checkpoint)))
 }
 
+/// The protocol of `args`' run `run_id` of `graph` (whose competing codelets it counts).
+fn protocol_of(args: &RunArgs, run_id: &str, graph: &lida_graph::Graph) -> Protocol {
+    Protocol {
+        run_id: RunId::new(run_id.to_owned()),
+        seed: args.seed,
+        trials: args.trials,
+        steps: args.steps,
+        codelets: graph.competitors(),
+        ..Protocol::default()
+    }
+}
+
 /// The run's trace: a new file, or the resumed one cut back to its checkpoint's length.
 pub(crate) fn open_trace(
     args: &RunArgs,
     world: &lida_core::config::WorldConfig,
     resume: Option<&RunCheckpoint>,
+    codelets: bool,
 ) -> Result<Option<TraceWriter>> {
-    Ok(match (&args.trace, resume) {
+    let trace = match (&args.trace, resume) {
         (Some(path), Some(c)) => Some(TraceWriter::resume(
             path,
             world,
@@ -103,7 +116,8 @@ pub(crate) fn open_trace(
         )?),
         (Some(path), None) => Some(TraceWriter::create(path, world, args.seed)?),
         (None, _) => None,
-    })
+    };
+    Ok(trace.map(|t| t.with_codelets(codelets)))
 }
 
 /// Runs `lida run`.
@@ -113,6 +127,7 @@ pub fn run(mut args: RunArgs) -> Result<()> {
     let (agent, world) = configs.load_pair(&args.agent, &args.world)?;
     let graph = lida_config::graph_or_default(args.graph.as_deref())?;
     lida_config::validate_agent_graph(&agent, &graph.config)?;
+    lida_runtime::registry::check_params(&agent, &world.config, &graph)?;
     if graph.config.externals().next().is_some() {
         if args.state_dir.is_some() || resume.is_some() {
             anyhow::bail!("--state-dir and --resume need a graph without external components");
@@ -125,14 +140,14 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         Some((_, id, _)) => id.clone(),
         None => format!("run-{}", args.seed),
     };
-    let protocol = Protocol {
-        run_id: RunId::new(run_id.clone()),
-        seed: args.seed,
-        trials: args.trials,
-        steps: args.steps,
-        ..Protocol::default()
-    };
-    let mut trace = open_trace(&args, &world.config, resume.as_ref().map(|r| &r.2))?;
+    let protocol = protocol_of(&args, &run_id, &graph.config);
+    let codelets = !protocol.codelets.is_empty();
+    let mut trace = open_trace(
+        &args,
+        &world.config,
+        resume.as_ref().map(|r| &r.2),
+        codelets,
+    )?;
     let mut recorder = crate::watch::recorder(&args, &protocol, &agent, &world, &graph.config)?;
     let mut viewer = crate::watch::viewer(&args, &agent.config, &world.config)?;
     let writer = checkpoint_writer(&args, resume.as_ref(), &run_id)?;
@@ -154,7 +169,9 @@ pub fn run(mut args: RunArgs) -> Result<()> {
             .is_some()
             .then_some(&mut save as CheckpointHook<'_, Observed<'_>>),
     };
-    let report = run_in_process_controlled(
+    // The graph's schedule, executed here over the registry's modules.
+    let report = run_graph_in_process(
+        &graph.config,
         &agent.config,
         &world.config,
         &protocol,

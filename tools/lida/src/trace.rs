@@ -11,10 +11,14 @@
 //! after an event's (trial, step) says so in an `event` field (`trial 2 step 0: box.*.mass =
 //! 4`; several events that took effect since the update before are joined by `; `). A world
 //! without regimes and events writes the lines as before, byte for byte.
+//!
+//! With a graph of several attention codelets competing, each line also names the `codelet`
+//! whose coalition won the broadcast that cued the update; the paper's one-codelet graph
+//! writes the lines as before.
 
 use anyhow::{Context, Result};
 use lida_core::config::WorldConfig;
-use lida_core::{RewardEvent, RewardUpdate};
+use lida_core::{RewardEvent, RewardUpdate, Stamp};
 use lida_environment::RegimeTrace;
 use lida_runtime::Observer;
 use serde::Serialize;
@@ -35,16 +39,21 @@ pub struct TraceWriter {
     next_event: usize,
     /// Reopened for a resumed run: the events before its first update are in the part kept.
     resumed: bool,
+    /// Whether lines name the winning codelet (a graph of several).
+    codelets: bool,
 }
 
-/// A trace line in a world with regimes or events: the update, the regime of its step, the
-/// events that took effect since the update before.
+/// A trace line with what the run adds to the update: the regime of its step (a world with
+/// regimes), the codelet whose broadcast cued it (a graph of several codelets), the events
+/// that took effect since the update before.
 #[derive(Serialize)]
-struct WithChanges<'a> {
+struct Line<'a> {
     #[serde(flatten)]
     update: &'a RewardUpdate,
     #[serde(skip_serializing_if = "Option::is_none")]
     regime: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    codelet: Option<&'a str>,
     #[serde(skip_serializing_if = "Option::is_none")]
     event: Option<String>,
 }
@@ -75,6 +84,7 @@ impl TraceWriter {
             events: events_of(world),
             next_event: 0,
             resumed: false,
+            codelets: false,
         })
     }
 
@@ -107,7 +117,14 @@ impl TraceWriter {
             events: events_of(world),
             next_event: 0,
             resumed: true,
+            codelets: false,
         })
+    }
+
+    /// Names the winning codelet on every line (a graph of several codelets).
+    pub fn with_codelets(mut self, codelets: bool) -> Self {
+        self.codelets = codelets;
+        self
     }
 
     /// Flushes what was written and says how long the file is now (for a checkpoint).
@@ -160,23 +177,25 @@ impl TraceWriter {
 }
 
 impl Observer for TraceWriter {
-    fn on_reward(&mut self, event: &RewardEvent) {
+    fn on_reward(&mut self, _: &Stamp, event: &RewardEvent) {
         let Some(update) = &event.update else { return };
         if self.error.is_some() {
             return;
         }
-        let json = if self.regimes.is_none() && self.events.is_empty() {
+        let codelet = event.codelet.as_deref().filter(|_| self.codelets);
+        let json = if self.regimes.is_none() && self.events.is_empty() && codelet.is_none() {
             serde_json::to_writer(&mut self.out, update)
         } else {
-            let event = self.events_since(update.trial, update.step);
+            let words = self.events_since(update.trial, update.step);
             let regime = self
                 .regimes
                 .as_mut()
                 .map(|r| r.label(update.trial, update.step));
-            let line = WithChanges {
+            let line = Line {
                 update,
-                regime,
-                event,
+                regime: regime.as_deref(),
+                codelet,
+                event: words,
             };
             serde_json::to_writer(&mut self.out, &line)
         };

@@ -8,7 +8,7 @@ use super::supervise::{Command, Drain, Event, Participant, Plan, Supervisor};
 use super::{LaunchError, LaunchEvent, LaunchObserver, LaunchOptions, RECORDER, VIEWER};
 use crate::environment::TrialEnd;
 use crate::gate::{Dropped, Gate};
-use lida_graph::{ComponentKind, ports};
+use lida_graph::ports;
 use lida_runtime::RunCheckpoint;
 use lida_runtime::{Protocol, RunReport};
 use lida_transport::{TransportError, decode, encode, keys};
@@ -56,16 +56,12 @@ impl FollowKeys {
     fn of(options: &LaunchOptions) -> Self {
         let run = options.protocol.run_id.as_str();
         let sms = super::command_source(&options.graph);
-        let environment = options.graph.name_of(ComponentKind::Environment);
+        let environment = options.graph.environment_name();
         Self {
             sms: keys::data(run, &sms.component, &sms.port),
             trial: keys::data(run, environment, ports::ENVIRONMENT_TRIAL.name),
             report: keys::data(run, environment, ports::ENVIRONMENT_REPORT.name),
-            applied: keys::data(
-                run,
-                options.graph.name_of(ComponentKind::Sms),
-                ports::APPLIED_PORT,
-            ),
+            applied: keys::data(run, options.graph.learner_name(), ports::APPLIED_PORT),
             failure: keys::failure_all(run),
         }
     }
@@ -107,8 +103,10 @@ fn plan(options: &LaunchOptions) -> Plan {
         components: graph.names().map(str::to_owned).collect(),
         remote: graph
             .names()
-            .filter(|n| options.placement.host_of(n).is_some_and(|h| h != "local"))
-            .map(str::to_owned)
+            .filter_map(|n| {
+                let host = options.placement.host_of(n).filter(|h| *h != "local")?;
+                Some((n.to_owned(), host.to_owned()))
+            })
             .collect(),
         record: options.record.is_some(),
         view: options.view.is_some(),
@@ -338,7 +336,7 @@ impl<'a> Follower<'a> {
 
     /// An SMS output: shown, and `true`, if it is the run's cycle due.
     fn on_sms(&mut self, bytes: &[u8]) -> bool {
-        match decode::<lida_core::SmsCycle>(&self.keys.sms, bytes) {
+        match decode::<lida_core::Stamped<lida_core::SmsCycle>>(&self.keys.sms, bytes) {
             Ok(cycle) if self.gate.admit(0, &cycle.stamp, &self.keys.sms) => {
                 let trial = cycle.stamp.trial;
                 if self.trial.is_none_or(|t| t < trial) {
@@ -442,14 +440,14 @@ impl<'a> Follower<'a> {
     }
 }
 
-/// The other hosts of the placement.
+/// The other hosts of the placement whose nodes are started by hand (not over ssh).
 fn remote_hosts(options: &LaunchOptions) -> Vec<String> {
-    let mut hosts: Vec<String> = options
-        .placement
+    let placement = &options.placement;
+    let mut hosts: Vec<String> = placement
         .processes
         .iter()
         .map(|p| p.host.clone())
-        .filter(|h| h != "local")
+        .filter(|h| h != "local" && placement.ssh_host(h).is_none())
         .collect();
     hosts.sort();
     hosts.dedup();

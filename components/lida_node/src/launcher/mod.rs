@@ -4,7 +4,7 @@
 //! (noticed through its liveliness token).
 
 use crate::node::NodeStats;
-use lida_graph::{ComponentKind, Graph, PortRef, ports};
+use lida_graph::{Graph, PortRef, ports};
 use lida_runtime::RunReport;
 use lida_transport::session::{concrete_endpoint, free_loopback_endpoint};
 use lida_transport::{Mode, SessionOptions, TransportError, decode, keys};
@@ -21,10 +21,12 @@ mod follow;
 mod options;
 mod restart;
 mod sms;
+mod ssh;
 mod supervise;
 
 use children::{
-    Children, NodeCommands, finish_recorder, node_args, recorder_args, spawn, viewer_args,
+    Children, NodeCommands, RemoteCommand, finish_recorder, node_args, recorder_args,
+    remote_node_args, spawn, viewer_args,
 };
 pub use cpus::{CpuPlan, allowed_cpus};
 pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
@@ -35,6 +37,7 @@ pub use options::{
 };
 pub use restart::RestartOptions;
 use sms::read_sms_outputs;
+pub use ssh::SSH_COMMAND_VAR;
 
 /// What the launcher hears while it follows a run (raw payloads: decoded where handled).
 enum LaunchEvent {
@@ -62,7 +65,7 @@ enum LaunchEvent {
 /// messages carry every cycle's command and reward.
 pub(super) fn command_source(graph: &Graph) -> PortRef {
     graph.command_source().cloned().unwrap_or_else(|| PortRef {
-        component: graph.name_of(ComponentKind::Sms).to_owned(),
+        component: graph.learner_name().to_owned(),
         port: ports::SMS_OUTPUT.name.to_owned(),
     })
 }
@@ -83,6 +86,7 @@ fn open_router_leased(
         listen: vec![endpoint.to_owned()],
         connect: Vec::new(),
         config_file: None,
+        config_text: None,
         lease,
     };
     if let Some(endpoint) = listen {
@@ -271,7 +275,7 @@ impl Followed {
     ) -> Result<Self, LaunchError> {
         let run = options.protocol.run_id.as_str();
         let graph = &options.graph;
-        let env = graph.name_of(ComponentKind::Environment);
+        let env = graph.environment_name();
         let sms_output = command_source(graph);
         let mut subscribers = Vec::with_capacity(4);
         let mut sms_reader = None;
@@ -307,7 +311,7 @@ impl Followed {
         )?);
         if options.restart.restart {
             // The live switches the SMS applies, for a rewind to replay.
-            let sms = graph.name_of(ComponentKind::Sms);
+            let sms = graph.learner_name();
             let key = keys::data(run, sms, ports::APPLIED_PORT);
             subscribers.push(subscribe(session, key, tx.clone(), LaunchEvent::Applied)?);
         }
@@ -386,20 +390,13 @@ fn start_children(
     let in_process = if options.in_process {
         Some(start_in_process(options, run, endpoint, spin_us)?)
     } else {
-        let mut commands = Vec::new();
-        for (index, group) in options.placement.processes.iter().enumerate() {
-            let args = node_args(options, index, run, endpoint, session_role, spin_us);
-            if group.host != "local" {
-                let command = format!("{} {}", options.exe.display(), args.join(" "));
-                println!("on host {}: {command}", group.host);
-                continue;
-            }
-            commands.push((group.components.join(","), args));
-        }
+        let (commands, remote) = node_commands(options, endpoint, session_role, spin_us);
+        children.ssh = ssh::connect(options, endpoint)?;
         children.nodes = Some(NodeCommands {
             exe: options.exe.clone(),
             cpus: cpus.nodes.clone(),
             commands,
+            remote,
         });
         children.respawn_nodes()?;
         None
@@ -430,6 +427,37 @@ fn describe_externals(
         external::describe(session, run, instance, pid(&instance.name)).map_err(LaunchError::from)
     });
     described.collect()
+}
+
+/// The node processes of the placement: the local ones' components and arguments, those
+/// started over ssh; the command of a process on a host without an ssh entry (or `manual`) is
+/// printed for someone to run there.
+fn node_commands(
+    options: &LaunchOptions,
+    endpoint: &str,
+    session_role: &str,
+    spin_us: Option<u64>,
+) -> (Vec<(String, Vec<String>)>, Vec<RemoteCommand>) {
+    let run = options.protocol.run_id.as_str();
+    let (mut local, mut remote) = (Vec::new(), Vec::new());
+    for (index, group) in options.placement.processes.iter().enumerate() {
+        let components = group.components.join(",");
+        if group.host == crate::placement::LOCAL_HOST {
+            let args = node_args(options, index, run, endpoint, session_role, spin_us);
+            local.push((components, args));
+        } else if options.placement.ssh_host(&group.host).is_some() {
+            remote.push(RemoteCommand {
+                host: group.host.clone(),
+                components,
+                args: remote_node_args(options, index, run, endpoint, spin_us),
+            });
+        } else {
+            let args = node_args(options, index, run, endpoint, session_role, spin_us);
+            let command = format!("{} {}", options.exe.display(), args.join(" "));
+            println!("on host {}: {command}", group.host);
+        }
+    }
+    (local, remote)
 }
 
 /// The stats every built-in node sent before exiting (in the channel by now, or soon), in the

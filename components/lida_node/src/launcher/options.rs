@@ -4,7 +4,7 @@
 
 use crate::environment::TrialEnd;
 use crate::placement::Placement;
-use lida_core::SmsCycle;
+use lida_core::{SmsCycle, Stamped};
 use lida_graph::Graph;
 use lida_runtime::Protocol;
 use lida_transport::TransportError;
@@ -88,7 +88,7 @@ pub trait LaunchObserver {
     /// Every component is up; the run starts now.
     fn on_ready(&mut self, _endpoint: &str, _startup: Duration) {}
     /// The SMS finished a cycle.
-    fn on_sms(&mut self, _cycle: &SmsCycle) {}
+    fn on_sms(&mut self, _cycle: &Stamped<SmsCycle>) {}
     /// A trial ended.
     fn on_trial(&mut self, _end: &TrialEnd) {}
     /// Flushes what it wrote of the run and says the trace's length (for a checkpoint).
@@ -161,11 +161,13 @@ pub enum LaunchError {
     /// Components on other hosts became unreachable for longer than the peer timeout (or
     /// died there).
     #[error(
-        "unreachable for more than the peer timeout ({seconds} s), or dead: {components} (their host's link to the router is down, or they exited)"
+        "unreachable for more than the peer timeout ({seconds} s), or dead: {components} on {hosts} (their host's link to the router is down, or they exited)"
     )]
     Unreachable {
         /// Which, comma-separated.
         components: String,
+        /// Their hosts, comma-separated.
+        hosts: String,
         /// The peer timeout.
         seconds: f64,
     },
@@ -190,6 +192,26 @@ pub enum LaunchError {
     /// Checkpoints could not be kept, or a restart is not possible for this launch.
     #[error("checkpoints: {0}")]
     Checkpoint(String),
+    /// A host of the placement could not be used over ssh.
+    #[error("host `{host}`: {reason}")]
+    Remote {
+        /// The host's name in the placement.
+        host: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A host runs another build of lida than the launcher.
+    #[error(
+        "host `{host}` runs {remote}, this launcher is {local}: install this build there (its `lida` in the host's entry)"
+    )]
+    VersionMismatch {
+        /// The host's name in the placement.
+        host: String,
+        /// What its `lida --version` said, and which binary.
+        remote: String,
+        /// What this launcher's `lida --version` says.
+        local: String,
+    },
     /// Interrupted (Ctrl-C); the children were stopped.
     #[error("interrupted; every component was stopped")]
     Interrupted,

@@ -18,7 +18,7 @@
 use super::{LAUNCHER, LaunchError, RECORDER, VIEWER};
 use lida_graph::Graph;
 use lida_runtime::RunReport;
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
 /// How long a failure waits for what explains it: the component's own words (its
@@ -85,8 +85,8 @@ pub(super) enum Drain {
 pub(super) struct Plan {
     /// The graph's components, in its order.
     pub components: Vec<String>,
-    /// Those on other hosts than the launcher's.
-    pub remote: BTreeSet<String>,
+    /// Those on other hosts than the launcher's, with their hosts.
+    pub remote: BTreeMap<String, String>,
     /// A recorder was started (the run waits for it).
     pub record: bool,
     /// A viewer was started (the run waits for it).
@@ -333,8 +333,9 @@ impl Supervisor {
         now: Instant,
     ) -> (Phase, Vec<Command>) {
         let first = components.split(',').next().unwrap_or_default().to_owned();
-        if self.plan.remote.contains(&first) && !self.plan.restart {
+        if let Some(host) = self.plan.remote.get(&first).filter(|_| !self.plan.restart) {
             let error = LaunchError::Unreachable {
+                hosts: host.clone(),
                 components: first,
                 seconds: self.plan.peer_timeout.as_secs_f64(),
             };
@@ -372,11 +373,19 @@ impl Supervisor {
             LaunchError::Unreachable {
                 components,
                 seconds,
-            } if self.plan.remote.contains(&component) => {
+                ..
+            } if self.plan.remote.contains_key(&component) => {
                 let mut all: Vec<&str> = components.split(", ").collect();
                 all.push(&component);
                 all.sort_by_key(|c| self.plan.components.iter().position(|n| n == c));
+                let mut hosts: Vec<&str> = all
+                    .iter()
+                    .filter_map(|c| self.plan.remote.get(*c).map(String::as_str))
+                    .collect();
+                hosts.sort_unstable();
+                hosts.dedup();
                 LaunchError::Unreachable {
+                    hosts: hosts.join(", "),
                     components: all.join(", "),
                     seconds,
                 }

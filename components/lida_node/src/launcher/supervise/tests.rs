@@ -11,7 +11,7 @@ fn plan() -> Plan {
         components: ["environment", "sms", "attention"]
             .map(String::from)
             .to_vec(),
-        remote: BTreeSet::new(),
+        remote: BTreeMap::new(),
         record: true,
         view: true,
         restart: false,
@@ -32,6 +32,7 @@ fn report() -> RunReport {
         broadcasts: 0,
         missed_updates: 0,
         dropped_messages: 0,
+        codelet_wins: BTreeMap::new(),
     }
 }
 
@@ -233,7 +234,9 @@ fn a_component_that_dies_fails_the_run_with_its_own_words_if_they_come() {
 fn unreachable_components_are_gathered_in_the_graphs_order() {
     let t0 = Instant::now();
     let mut plan = plan();
-    plan.remote = ["sms", "attention"].map(String::from).into();
+    plan.remote = [("sms", "h2"), ("attention", "h2")]
+        .map(|(c, h)| (c.to_owned(), h.to_owned()))
+        .into();
     let mut s = Supervisor::new(plan, 0, t0);
     let mut steps = all_up();
     steps.extend([
@@ -244,7 +247,7 @@ fn unreachable_components_are_gathered_in_the_graphs_order() {
             Event::Tick,
             vec![
                 "fail: unreachable for more than the peer timeout (30 s), or dead: sms, attention \
-             (their host's link to the router is down, or they exited)",
+             on h2 (their host's link to the router is down, or they exited)",
             ],
         ),
     ]);
