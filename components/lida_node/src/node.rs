@@ -424,8 +424,7 @@ pub fn run_component(
         .learns
         .then(|| SwitchDesk::open(session, run, &instance.name))
         .transpose()?;
-    // Cycles run in the callback that delivers the last missing input: no thread hand-off
-    // on the critical path.
+    // Cycles run in the callback that delivers the last input: no hand-off on the critical path.
     let outputs = (shm, publisher, output_key);
     let state = Lockstep::new(run, instance, outputs, switches, &dropped, session);
     let state = std::sync::Arc::new(std::sync::Mutex::new(state));

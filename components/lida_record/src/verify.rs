@@ -206,8 +206,7 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
     let (meta, cut) = run_metadata(path, &bytes)?;
     refuse_free_run(path, &meta)?;
     let (agent, world, seed) = recorded_configs(&meta)?;
-    // Keys decode against the graph that ran (the recording's metadata holds it; the paper's
-    // for recordings made before it did): the one whose modules a replay rebuilds.
+    // Keys decode against the graph that ran (its metadata; else the paper's), as replayed.
     let graph = std::sync::Arc::new(recorded_graph(path, &meta)?);
     let run_id = meta.get("run_id").cloned().unwrap_or_default();
     let routes = crate::Routes::new(&run_id, graph.clone());
