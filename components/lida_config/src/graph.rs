@@ -41,10 +41,14 @@ pub fn graph_or_default(path: Option<&Path>) -> Result<Loaded<Graph>, ConfigErro
 /// Parses and checks a graph from its text, merged over the graphs it `extends`
 /// ([`crate::graph_compose`]).
 pub fn parse_graph(source: SourceFile) -> Result<Loaded<Graph>, ConfigError> {
+    // The graph's folder is its file's, `.` for a bare file name (whose parent is ""), made
+    // absolute so that an external's working directory does not depend on who starts it.
     let dir = source
         .path
         .parent()
+        .filter(|p| !p.as_os_str().is_empty())
         .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let dir = std::path::absolute(&dir).unwrap_or(dir);
     let composed = graph_compose::compose(source)?;
     let mut loaded = Loaded {
         config: Graph::default(),

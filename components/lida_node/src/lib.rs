@@ -16,6 +16,7 @@
 //! - [`shipped`]: the run a node started over ssh is given on its standard input.
 
 pub mod adapters;
+mod bad_input;
 pub mod environment;
 pub mod frames;
 mod gate;
@@ -26,6 +27,7 @@ pub mod placement;
 pub mod policy;
 mod presence;
 pub mod process;
+pub mod progress;
 mod reader;
 pub mod shipped;
 pub mod wiring;

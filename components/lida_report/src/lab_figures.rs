@@ -36,6 +36,8 @@ pub fn draw_all(
                 x_label: "the policy's main parameter",
                 y_label: &y,
                 log_x: true,
+                trials: false,
+                marks: &[],
             };
             out.push(chart::draw(
                 &dir.join(format!("sensitivity_{slug}")),
@@ -51,6 +53,8 @@ pub fn draw_all(
                 x_label: "update",
                 y_label: "mean β (95% CI)",
                 log_x: false,
+                trials: false,
+                marks: &[],
             };
             out.push(chart::draw(
                 &dir.join(format!("beta_{slug}")),
@@ -72,6 +76,8 @@ pub fn draw_all(
                 x_label: &x,
                 y_label: y,
                 log_x: false,
+                trials: false,
+                marks: &[],
             };
             out.push(chart::draw(
                 &dir.join(format!("profile_{slug}")),
@@ -292,6 +298,8 @@ fn signs(
                 x_label: axis,
                 y_label: what,
                 log_x: false,
+                trials: false,
+                marks: &[],
             };
             out.push(chart::draw(
                 &dir.join(format!("signs_{measure}")),

@@ -216,6 +216,8 @@ fn lag_figure(
         x_label: "lag k (errors apart)",
         y_label: "P(same sign), mean over runs",
         log_x: false,
+        trials: false,
+        marks: &[],
     };
     chart::draw(
         &dir.join(format!("signs_lags_{}", file_name(group))),
@@ -248,6 +250,8 @@ fn t_figure(
         x_label: "the FSM's update number",
         y_label: "t, mean over runs",
         log_x: false,
+        trials: false,
+        marks: &[],
     };
     chart::draw(
         &dir.join(format!("signs_t_{}", file_name(group))),

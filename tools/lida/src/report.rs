@@ -40,6 +40,7 @@ pub fn run(args: ReportArgs) -> Result<()> {
             return Ok(());
         }
     }
+    crate::input::check_results(&args.dir)?;
     let options = lida_report::Options {
         resamples: args.resamples,
         seed: args.seed,

@@ -61,7 +61,9 @@ pub(super) fn connect(
         .arg("--version")
         .output()
         .map_err(|e| LaunchError::Spawn {
+            what: "this lida, for its version".into(),
             command: format!("{} --version", options.exe.display()),
+            dir: String::from("."),
             reason: e.to_string(),
         })?;
     let local = String::from_utf8_lossy(&local.stdout).into_owned();
@@ -240,7 +242,9 @@ impl SshHosts {
 
     fn spawn_error(&self, host: &str, e: std::io::Error) -> LaunchError {
         LaunchError::Spawn {
-            command: format!("{} (for host `{host}`)", self.program.join(" ")),
+            what: format!("ssh to host `{host}`"),
+            command: self.program.join(" "),
+            dir: String::from("."),
             reason: e.to_string(),
         }
     }

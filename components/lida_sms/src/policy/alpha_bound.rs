@@ -45,7 +45,7 @@ impl AlphaBound {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            alpha: p.get("alpha0"),
+            alpha: p.get("alpha0")?,
         }))
     }
 }

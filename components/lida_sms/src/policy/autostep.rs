@@ -81,9 +81,9 @@ impl Autostep {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            alpha0: p.get("alpha0"),
-            mu: p.get("mu"),
-            tau: p.get("tau"),
+            alpha0: p.get("alpha0")?,
+            mu: p.get("mu")?,
+            tau: p.get("tau")?,
             entries: Entries::default(),
         }))
     }

@@ -69,8 +69,8 @@ impl Consistency {
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
         let p = Params::read(&INFO, config)?;
         Ok(Box::new(Self {
-            beta0: p.get("beta0"),
-            lambda: p.get("lambda"),
+            beta0: p.get("beta0")?,
+            lambda: p.get("lambda")?,
             mass: Entries::default(),
         }))
     }
