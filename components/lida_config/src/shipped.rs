@@ -21,6 +21,14 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../agent_configs/base.toml"),
     ),
     (
+        "agent_configs/consistency.toml",
+        include_str!("../../../agent_configs/consistency.toml"),
+    ),
+    (
+        "agent_configs/consistency_script.toml",
+        include_str!("../../../agent_configs/consistency_script.toml"),
+    ),
+    (
         "agent_configs/constant_0.1.toml",
         include_str!("../../../agent_configs/constant_0.1.toml"),
     ),
@@ -89,6 +97,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../world_configs/paper_arena.toml"),
     ),
     (
+        "world_configs/paper_calibrated.toml",
+        include_str!("../../../world_configs/paper_calibrated.toml"),
+    ),
+    (
         "world_configs/switching_mirror.toml",
         include_str!("../../../world_configs/switching_mirror.toml"),
     ),
@@ -125,10 +137,58 @@ pub const FILES: &[(&str, &str)] = &[
         "experiments/paper.toml",
         include_str!("../../../experiments/paper.toml"),
     ),
+    (
+        "experiments/calibrate_world.toml",
+        include_str!("../../../experiments/calibrate_world.toml"),
+    ),
+    (
+        "experiments/calibrate_world_check.toml",
+        include_str!("../../../experiments/calibrate_world_check.toml"),
+    ),
+    (
+        "experiments/calibrate_world_refine.toml",
+        include_str!("../../../experiments/calibrate_world_refine.toml"),
+    ),
+    (
+        "experiments/calibrate_world_stage3.toml",
+        include_str!("../../../experiments/calibrate_world_stage3.toml"),
+    ),
+    (
+        "experiments/calibrate_world_stage4.toml",
+        include_str!("../../../experiments/calibrate_world_stage4.toml"),
+    ),
+    (
+        "experiments/consistency.toml",
+        include_str!("../../../experiments/consistency.toml"),
+    ),
+    (
+        "experiments/lab_bandit.toml",
+        include_str!("../../../experiments/lab_bandit.toml"),
+    ),
+    (
+        "experiments/lab_herzfeld.toml",
+        include_str!("../../../experiments/lab_herzfeld.toml"),
+    ),
+    (
+        "experiments/lab_tracking.toml",
+        include_str!("../../../experiments/lab_tracking.toml"),
+    ),
+    (
+        "experiments/lab_tracking_short.toml",
+        include_str!("../../../experiments/lab_tracking_short.toml"),
+    ),
+    (
+        "experiments/paper_calibrated.toml",
+        include_str!("../../../experiments/paper_calibrated.toml"),
+    ),
     // The learning-rate scripts the shipped agents name (relative to them).
     (
         "agent_configs/policies/dynamic.rhai",
         include_str!("../../../agent_configs/policies/dynamic.rhai"),
+    ),
+    (
+        "agent_configs/policies/consistency.rhai",
+        include_str!("../../../agent_configs/policies/consistency.rhai"),
     ),
     (
         "agent_configs/policies/sample_average.rhai",

@@ -193,7 +193,7 @@ impl Observer for TraceWriter {
                 .map(|r| r.label(update.trial, update.step));
             let line = Line {
                 update,
-                regime: regime.as_deref(),
+                regime,
                 codelet,
                 event: words,
             };
