@@ -11,7 +11,7 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    let revision = git(&["rev-parse", "--short=12", "HEAD"]).unwrap_or_else(|| "unknown".into());
+    let revision = git(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into());
     println!("cargo:rustc-env=LIDA_GIT_REVISION={revision}");
     // Built again when HEAD moves: the files naming the commit checked out.
     for path in ["HEAD", "packed-refs"] {

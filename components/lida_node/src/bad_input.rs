@@ -1,9 +1,10 @@
-//! A payload on a node's input that does not decode as its port's type. In lockstep its cycle
-//! can never run, and the run would wait for it forever: once the run has started, the node
-//! fails at once, naming the sender (component and port), the field and itself, and the
-//! launcher hears why on the node's `@failure` key. Before the start (components publish only
-//! after it, so such a payload is a stranger's) and in free-run (which goes on without any one
-//! message) it is dropped and counted in the report's `dropped_messages`.
+//! A payload on a node's input that does not decode as its port's type. From an external
+//! component, in lockstep, its cycle can never run, and the run would wait for it forever: once
+//! the run has started, the node fails at once, naming the sender (component and port), the field and itself, and the
+//! launcher hears why on the node's `@failure` key. On a built-in component's key (built-ins
+//! never send what does not decode, so it is a stranger's), before the start (components
+//! publish only after it) and in free-run (which goes on without any one message) it is
+//! dropped and counted in the report's `dropped_messages`.
 
 use crate::message::MessageError;
 use crate::node::{Dropped, Event, NodeError};
@@ -43,7 +44,12 @@ impl BadInput {
             .store(protocol.free_run.is_none(), Ordering::Relaxed);
     }
 
-    /// A payload from `from` did not decode.
+    /// A payload that did not decode on a built-in component's key: a stranger's, counted.
+    pub(crate) fn stranger(&self, error: MessageError) {
+        self.dropped.count(error);
+    }
+
+    /// A payload from the external component's output `from` did not decode.
     pub(crate) fn on(&self, from: &PortRef, error: MessageError) {
         if !self.lockstep.load(Ordering::Relaxed) {
             return self.dropped.count(error);

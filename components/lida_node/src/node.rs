@@ -225,13 +225,20 @@ pub(crate) fn subscribe_inputs(
         let key = key_of(run, &input.from);
         let message = input_type(&input.message);
         let (sink, bad, from) = (sink.clone(), bad.clone(), input.from.clone());
+        // Only an external component can send what does not decode; on a built-in's key it is
+        // a stranger's, dropped and counted like any stranger's message.
+        let external = wiring
+            .graph
+            .instance(&from.component)
+            .is_some_and(|i| matches!(i.role, lida_graph::Role::External(_)));
         let subscriber = session
             .declare_subscriber(&key)
             .callback(move |sample| {
                 let k = sample.key_expr().as_str();
                 match crate::message::decode(message, k, &sample.payload().to_bytes()) {
                     Ok(message) => sink(index, message),
-                    Err(e) => bad.on(&from, e),
+                    Err(e) if external => bad.on(&from, e),
+                    Err(e) => bad.stranger(e),
                 }
             })
             .wait()

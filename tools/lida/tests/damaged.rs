@@ -72,9 +72,10 @@ fn a_file_that_is_not_mcap_is_named_as_such() {
             .output()
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        // A wrong-format input exits 2, as every unreadable input does (issue 20).
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(
-            stderr.contains("is not an MCAP recording"),
+            stderr.contains("not an MCAP recording"),
             "{args:?}: {stderr}"
         );
     }
