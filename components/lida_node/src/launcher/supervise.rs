@@ -305,7 +305,7 @@ impl Supervisor {
                 Vec::new(),
             ),
             (phase, Participant::Component(c)) => {
-                self.component_gone(phase, c, "its liveliness token went away".into(), now)
+                self.component_gone(phase, c, "its liveliness token went away".into(), true, now)
             }
             (phase, Participant::Recorder) => {
                 self.recording_lost |=
@@ -330,10 +330,14 @@ impl Supervisor {
         phase: Phase,
         components: String,
         status: String,
+        token_lost: bool,
         now: Instant,
     ) -> (Phase, Vec<Command>) {
         let first = components.split(',').next().unwrap_or_default().to_owned();
-        if let Some(host) = self.plan.remote.get(&first).filter(|_| !self.plan.restart) {
+        // A token lost on another host may be its link, not its death; a process of ours that
+        // exited (an ssh session included) says why in its status.
+        let remote = self.plan.remote.get(&first).filter(|_| token_lost);
+        if let Some(host) = remote.filter(|_| !self.plan.restart) {
             let error = LaunchError::Unreachable {
                 hosts: host.clone(),
                 components: first,
@@ -477,7 +481,7 @@ impl Supervisor {
             }
             (phase @ Phase::Stopping { .. }, Event::Exited { .. }) => (phase, Vec::new()),
             (phase, Event::Exited { components, status }) => {
-                self.component_gone(phase, components, status, now)
+                self.component_gone(phase, components, status, false, now)
             }
             // A restart-enabled run restarts when the component's token goes.
             (phase, Event::Failed { .. }) if self.plan.restart => (phase, Vec::new()),
