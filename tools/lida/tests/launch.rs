@@ -541,3 +541,90 @@ fn garbage_on_the_bus_is_reported_and_dropped_and_changes_nothing() {
         "the error names the key: {stderr}"
     );
 }
+
+/// `lida run` and `lida launch` of the graph `graph` (seed 7, 2 trials × 250 steps), run from
+/// `dir`: their JSON reports, and whether their traces are byte-identical (and not empty).
+fn run_and_launch_graph(dir: &std::path::Path, graph: &str, tag: &str) -> (String, String) {
+    let args = ["--seed", "7", "--trials", "2", "--steps", "250", "--json"];
+    let (run_trace, launch_trace) = (dir.join("run.jsonl"), dir.join("launch.jsonl"));
+    let in_process = lida()
+        .current_dir(dir)
+        .args(["run", "--graph", graph])
+        .args(args)
+        .args(["--trace", run_trace.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let in_process = ok(in_process, "lida run --graph");
+    let run = run_id(tag);
+    let launched = lida()
+        .current_dir(dir)
+        .args(["launch", "--graph", graph, "--run-id", &run])
+        .args(args)
+        .args(["--trace", launch_trace.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let launched = ok(launched, "lida launch --graph");
+    assert_no_orphans(&run);
+    let (r, l) = (
+        std::fs::read(&run_trace).unwrap(),
+        std::fs::read(&launch_trace).unwrap(),
+    );
+    assert!(
+        !r.is_empty() && r == l,
+        "{graph}: the launched trace equals lida run's"
+    );
+    (in_process, launched)
+}
+
+/// Each codelet's wins in a JSON report.
+fn codelet_wins(report: &str) -> serde_json::Value {
+    let report: serde_json::Value = serde_json::from_str(report).unwrap();
+    report["codelet_wins"].clone()
+}
+
+#[test]
+fn two_codelets_compete_the_same_in_process_and_launched_and_both_win() {
+    let dir = tempfile::tempdir().unwrap();
+    let graph = root().join("agent_configs/graphs/two_codelets.toml");
+    let (in_process, launched) =
+        run_and_launch_graph(dir.path(), graph.to_str().unwrap(), "codelets");
+    assert_eq!(in_process, launched, "the reports are the same");
+    let wins = codelet_wins(&in_process);
+    for codelet in ["attention", "stuck_attention"] {
+        assert!(
+            wins[codelet].as_u64().unwrap() > 0,
+            "{codelet} never won: {wins}"
+        );
+    }
+    // The trace names the codelet whose broadcast cued each update, both of them.
+    let trace = std::fs::read_to_string(dir.path().join("run.jsonl")).unwrap();
+    assert!(
+        trace.contains(r#""codelet":"stuck_attention""#),
+        "no update cued by the stuck codelet"
+    );
+    assert!(trace.contains(r#""codelet":"attention""#));
+}
+
+#[test]
+fn a_graph_outside_the_checkout_extends_the_shipped_cycle_with_a_second_codelet() {
+    // The extending file is written in a temporary folder, and the commands run from there,
+    // so only the shipped name can find the base.
+    let dir = tempfile::tempdir().unwrap();
+    let graph = r#"extends = "lida_cycle"
+
+[[component]]
+name = "stuck_attention"
+kind = "attention"
+inputs = { situation = "csm/situation" }
+params = { requires = ["wedged"], content = "attended", base_activation = 1.9 }
+
+[[component]]
+name = "global_workspace"
+inputs = { coalition = ["attention/coalition", "stuck_attention/coalition"] }
+"#;
+    std::fs::write(dir.path().join("mine.toml"), graph).unwrap();
+    let (in_process, launched) = run_and_launch_graph(dir.path(), "mine.toml", "extends");
+    assert_eq!(in_process, launched, "the reports are the same");
+    let wins = codelet_wins(&in_process);
+    assert!(wins["stuck_attention"].as_u64().unwrap() > 0, "{wins}");
+}
