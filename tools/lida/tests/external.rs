@@ -132,8 +132,14 @@ fn bad_graphs_exit_2_naming_file_line_and_field() {
                 .unwrap();
             let stderr = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(2), "{command} {name}: {stderr}");
+            // `FILE:LINE`: the file's name, then the line's number.
+            let at = format!("{}:", path.display());
+            let line = stderr
+                .split(&at)
+                .nth(1)
+                .is_some_and(|rest| rest.starts_with(|c: char| c.is_ascii_digit()));
             assert!(
-                stderr.contains(&format!("{}:", path.display())) && stderr.contains("field `"),
+                line && stderr.contains("field `"),
                 "{command} {name}: {stderr}"
             );
         }
