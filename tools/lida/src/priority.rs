@@ -2,6 +2,8 @@
 //! it, so by default it runs in the background (`SCHED_IDLE`: only on CPU time nothing else
 //! wants) while it keeps up, and at nice 19 under the normal scheduler while it catches up;
 //! the run's publishers wait for it rather than drop, so falling behind loses nothing.
+//! It starts up as if catching up (nice 19): in `SCHED_IDLE` on a loaded machine a recorder
+//! can get no CPU at all before it is subscribed, and the launch waiting for it gives up.
 //! Leaving `SCHED_IDLE` needs `CAP_SYS_NICE` or an `RLIMIT_NICE` of at least 1; where it is
 //! not allowed (a probe on a throwaway thread says), the recorder stays at nice 19.
 
@@ -40,10 +42,8 @@ impl PriorityControl {
             }
         }
         let priority = match priority {
-            Priority::Background if can_leave_idle() => {
-                set_policy(0, libc::SCHED_IDLE);
-                Priority::Background
-            }
+            // Under the normal scheduler until the first tick that drains little.
+            Priority::Background if can_leave_idle() => Priority::Background,
             Priority::Background => {
                 tracing::info!(
                     "the recorder could not return from SCHED_IDLE here: it runs at nice 19"
@@ -53,8 +53,8 @@ impl PriorityControl {
             other => other,
         };
         Self {
+            catching_up: priority == Priority::Background,
             priority,
-            catching_up: false,
         }
     }
 
@@ -149,11 +149,25 @@ mod tests {
     }
 
     #[test]
-    fn background_goes_idle_and_catches_up_under_the_normal_scheduler() {
+    fn background_starts_up_normally_goes_idle_and_catches_up_under_the_normal_scheduler() {
         // In a thread of its own: the policy sticks to the thread.
         std::thread::spawn(|| {
             let mut control = PriorityControl::start(Priority::Background);
+            // Starting up: the normal scheduler, so that a loaded machine cannot starve it.
+            assert!(control.catching_up());
+            assert_eq!(policy_of(0), libc::SCHED_OTHER);
+            // A thread that is already running when the recorder goes to the background.
+            let (go, wait) = std::sync::mpsc::channel::<()>();
+            let running = std::thread::spawn(move || {
+                wait.recv().unwrap();
+                policy_of(0)
+            });
+            // A tick that drains little: every thread goes to the background.
+            control.drained(0);
+            assert!(!control.catching_up());
             assert_eq!(policy_of(0), libc::SCHED_IDLE);
+            go.send(()).unwrap();
+            assert_eq!(running.join().unwrap(), libc::SCHED_IDLE, "a running thread");
             let helper = std::thread::spawn(|| {
                 // Threads started afterwards inherit the background policy.
                 assert_eq!(policy_of(0), libc::SCHED_IDLE);
