@@ -9,6 +9,7 @@
 # Usage:
 #   tools/bench/against.sh cycle  /tmp/baseline/cycle-a58068f [THIS_BINARY] [ROUNDS]
 #   tools/bench/against.sh launch /tmp/baseline/lida-a58068f  [THIS_BINARY] [ROUNDS]
+# LIDA_BENCH_ARGS is passed to `lida bench` (e.g. "--rounds 3" for fewer launched runs a bench).
 set -eu
 mode=$1; other=$2
 target=${CARGO_TARGET_DIR:-target}
@@ -23,7 +24,7 @@ cd "$(dirname "$0")/../.."   # the benches read the configs from the checkout
 figure() {
   case $mode in
     cycle) "$1" | sed -n 's/^full in-process cognitive cycle *\([0-9.]*\).*/\1/p' ;;
-    launch) "$1" bench | sed -n 's/^cycle \/ iceoryx2 ring of [0-9]* processes *\([0-9.]*\).*/\1/p' ;;
+    launch) "$1" bench ${LIDA_BENCH_ARGS:-} | sed -n 's/^cycle \/ iceoryx2 ring of [0-9]* processes *\([0-9.]*\).*/\1/p' ;;
   esac
 }
 a=""; b=""
