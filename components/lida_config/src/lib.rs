@@ -23,6 +23,7 @@ mod error;
 mod graph;
 pub mod graph_compose;
 mod locate;
+mod located;
 mod merge;
 mod modules;
 mod overrides;
@@ -35,6 +36,7 @@ pub use error::{ConfigError, did_you_mean};
 pub use graph::{
     DEFAULT_GRAPH, default_graph, external_schema, graph_or_default, load_graph, parse_graph,
 };
+pub use located::LocatedFile;
 pub use modules::{AgentModules, check_behaviour, layout_of};
 pub use overrides::Override;
 pub use placement::{

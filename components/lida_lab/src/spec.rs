@@ -3,10 +3,10 @@
 //! its parameters. Every entry keeps its byte span, so errors name the file's line.
 
 use crate::tasks::TaskSpec;
-use lida_config::ConfigError;
+use lida_config::LocatedFile;
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+
 use toml::Spanned;
 
 /// A task file, parsed.
@@ -166,86 +166,12 @@ impl Values {
 }
 
 /// A task file read and parsed, with its text (stored in the results, and for error lines).
-#[derive(Clone, Debug)]
-pub struct LabFile {
-    /// Where it was read from.
-    pub path: PathBuf,
-    /// Its text.
-    pub text: String,
-    /// Its contents.
-    pub spec: LabSpec,
-}
-
-impl LabFile {
-    /// Reads and parses the task file at `path`.
-    pub fn read(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::file(path, format!("cannot read: {e}")))?;
-        Self::parse(path, text)
-    }
-
-    /// Parses `text`, the task file at `path`.
-    pub fn parse(path: &Path, text: String) -> Result<Self, ConfigError> {
-        let spec: LabSpec = toml::from_str(&text).map_err(|e| {
-            let (line, column) = e.span().map(|s| line_column(&text, s.start)).unzip();
-            ConfigError {
-                line,
-                column,
-                message: e.message().trim().to_owned(),
-                ..ConfigError::file(path, "")
-            }
-        })?;
-        Ok(Self {
-            path: path.to_path_buf(),
-            text,
-            spec,
-        })
-    }
-
-    /// The directory relative files are named from.
-    pub fn dir(&self) -> &Path {
-        self.path.parent().unwrap_or(Path::new(""))
-    }
-
-    /// An error at byte `offset`, about `field`.
-    pub fn error_at(&self, offset: usize, field: &str, message: impl Into<String>) -> ConfigError {
-        let (line, column) = line_column(&self.text, offset);
-        ConfigError {
-            line: Some(line),
-            column: Some(column),
-            field: Some(field.to_owned()),
-            message: message.into(),
-            ..ConfigError::file(&self.path, "")
-        }
-    }
-
-    /// An error about `field`, located at the first line that starts with `key`.
-    pub fn error_about(&self, key: &str, field: &str, message: impl Into<String>) -> ConfigError {
-        let offset = self
-            .text
-            .lines()
-            .scan(0, |at, line| {
-                let start = *at;
-                *at += line.len() + 1;
-                Some((start, line))
-            })
-            .find(|(_, line)| line.trim_start().starts_with(key))
-            .map_or(0, |(start, _)| start);
-        self.error_at(offset, field, message)
-    }
-}
-
-/// 1-based line and column of byte `offset` in `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
-}
+pub type LabFile = LocatedFile<LabSpec>;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     #[test]
     fn log_and_linear_grids_space_their_values() {

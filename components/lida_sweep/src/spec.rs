@@ -1,10 +1,10 @@
 //! The sweep file as written: agents, worlds, seeds, the protocol, `[[axis]]` and `[[cell]]`
 //! entries, each with the byte span it came from so that errors name its line.
 
-use lida_config::ConfigError;
+use lida_config::LocatedFile;
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+
 use toml::Spanned;
 
 /// A sweep file, parsed.
@@ -103,71 +103,12 @@ pub struct ExtraCell {
 }
 
 /// A sweep file read and parsed, with its text (for the results and for error lines).
-#[derive(Clone, Debug)]
-pub struct SweepFile {
-    /// Where it was read from.
-    pub path: PathBuf,
-    /// Its text, as given.
-    pub text: String,
-    /// Its contents.
-    pub spec: SweepSpec,
-}
-
-impl SweepFile {
-    /// Reads and parses the sweep file at `path`.
-    pub fn read(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::file(path, format!("cannot read: {e}")))?;
-        Self::parse(path, text)
-    }
-
-    /// Parses `text`, the sweep file at `path`.
-    pub fn parse(path: &Path, text: String) -> Result<Self, ConfigError> {
-        let spec: SweepSpec = toml::from_str(&text).map_err(|e| {
-            let (line, column) = e.span().map(|s| line_column(&text, s.start)).unzip();
-            ConfigError {
-                line,
-                column,
-                message: e.message().trim().to_owned(),
-                ..ConfigError::file(path, "")
-            }
-        })?;
-        Ok(Self {
-            path: path.to_path_buf(),
-            text,
-            spec,
-        })
-    }
-
-    /// The directory relative files are named from.
-    pub fn dir(&self) -> &Path {
-        self.path.parent().unwrap_or(Path::new(""))
-    }
-
-    /// An error at byte `offset` of the sweep file, about `field`.
-    pub fn error_at(&self, offset: usize, field: &str, message: impl Into<String>) -> ConfigError {
-        let (line, column) = line_column(&self.text, offset);
-        ConfigError {
-            line: Some(line),
-            column: Some(column),
-            field: Some(field.to_owned()),
-            message: message.into(),
-            ..ConfigError::file(&self.path, "")
-        }
-    }
-}
-
-/// 1-based line and column of byte `offset` in `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
-}
+pub type SweepFile = LocatedFile<SweepSpec>;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     #[test]
     fn a_sweep_file_parses_with_its_lines() {
@@ -178,7 +119,7 @@ mod tests {
         assert_eq!(f.spec.seeds.get_ref().list(), [3, 4]);
         assert_eq!(f.spec.sample_every, 50);
         let axis = &f.spec.axes[0];
-        assert_eq!(line_column(text, axis.span().start).0, 7);
+        assert_eq!(f.line_column(axis.span().start).0, 7);
         assert_eq!(axis.get_ref().values.len(), 2);
     }
 

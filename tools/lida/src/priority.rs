@@ -167,7 +167,11 @@ mod tests {
             assert!(!control.catching_up());
             assert_eq!(policy_of(0), libc::SCHED_IDLE);
             go.send(()).unwrap();
-            assert_eq!(running.join().unwrap(), libc::SCHED_IDLE, "a running thread");
+            assert_eq!(
+                running.join().unwrap(),
+                libc::SCHED_IDLE,
+                "a running thread"
+            );
             let helper = std::thread::spawn(|| {
                 // Threads started afterwards inherit the background policy.
                 assert_eq!(policy_of(0), libc::SCHED_IDLE);
