@@ -38,9 +38,28 @@ pub struct Figure<'a> {
     pub log_x: bool,
     /// Whether x counts trials (from 0): ticks only at whole trials.
     pub trials: bool,
-    /// The x values to mark with a vertical line labelled `event` (a world's events, by
-    /// trial).
-    pub marks: &'a [u64],
+    /// The x values to mark with a vertical line: a world's events and regime switches, by
+    /// trial.
+    pub marks: &'a [Mark],
+}
+
+/// A vertical line on a per-trial figure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Mark {
+    /// The trial (from 0).
+    pub trial: u64,
+    /// What happened there.
+    pub what: MarkKind,
+}
+
+/// What a [`Mark`] marks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum MarkKind {
+    /// A world's `[[event]]` took effect in the trial: a grey line labelled `event` at the top.
+    Event,
+    /// A `[[regime]]` switched in the trial (in some run): a blue line, the first one labelled
+    /// `regime switch` at the bottom (in a switching world nearly every trial has one).
+    RegimeSwitch,
 }
 
 /// How many ticks a trial axis `span` wide asks for: at most one a trial, so that plotters
@@ -201,14 +220,24 @@ fn plot<DB: DrawingBackend>(
         })
         .y_label_formatter(&|v| tick_label(*v, y_span))
         .draw()?;
-    for &mark in figure.marks {
-        let x = mark as f64;
-        let grey = RGBColor(120, 120, 120);
+    let mut labelled_switch = false;
+    for mark in figure.marks {
+        let x = mark.trial as f64;
+        let (colour, label, at) = match mark.what {
+            MarkKind::Event => (RGBColor(120, 120, 120), Some("event"), y_high),
+            MarkKind::RegimeSwitch => {
+                let label = (!labelled_switch).then_some("regime switch");
+                labelled_switch = true;
+                (RGBColor(70, 130, 180), label, y_low)
+            }
+        };
         chart.draw_series(LineSeries::new(
             [(x, y_low), (x, y_high)],
-            grey.stroke_width(1),
+            colour.stroke_width(1),
         ))?;
-        chart.draw_series(std::iter::once(Text::new("event", (x, y_high), (FONT, 12))))?;
+        if let Some(label) = label {
+            chart.draw_series(std::iter::once(Text::new(label, (x, at), (FONT, 12))))?;
+        }
     }
     for (i, band) in bands.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];

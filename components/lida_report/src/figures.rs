@@ -74,7 +74,7 @@ pub fn draw_all(
     analysis: &Analysis,
     options: &Options,
     dir: &Path,
-    marks: &[u64],
+    marks: &[chart::Mark],
 ) -> Result<Vec<Written>, ReportError> {
     let config = Bootstrap {
         resamples: CURVE_RESAMPLES,
@@ -138,7 +138,7 @@ fn beta_figures(
     cells: &[Cell],
     config: &Bootstrap,
     dir: &Path,
-    marks: &[u64],
+    marks: &[chart::Mark],
 ) -> Result<Vec<Written>, ReportError> {
     let fsms: BTreeSet<String> = cells
         .iter()

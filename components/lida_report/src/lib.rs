@@ -115,7 +115,7 @@ pub fn report(dir: &Path, options: &Options) -> Result<Report, ReportError> {
     let figures_dir = dir.join("figures");
     std::fs::create_dir_all(&figures_dir)
         .map_err(|e| ReportError::Write(figures_dir.clone(), e))?;
-    let marks = provenance::event_trials(&provenance);
+    let marks = provenance::marks(&provenance);
     let figures = figures::draw_all(&cells, &analysis, options, &figures_dir, &marks)?;
     let markdown = dir.join("report.md");
     let text = markdown::render(&provenance, &analysis, &figures, options, dir);

@@ -37,6 +37,9 @@ pub struct WorldChanges {
     pub events: BTreeMap<u64, BTreeSet<String>>,
     /// The regimes that held at some point (`base` included).
     pub regimes: BTreeSet<String>,
+    /// The trials (from 0) in which the regime in force changed in some run: within the trial,
+    /// or at its start from the one the run's trial before ended in.
+    pub switches: BTreeSet<u64>,
 }
 
 /// The sweep's recorded keys (`file`, `path`, `lida_version`, `git_revision`, ...).
@@ -111,9 +114,11 @@ pub fn read(db: &Connection) -> rusqlite::Result<Provenance> {
     Ok(p)
 }
 
-/// The events and regimes of one run's report.
+/// The events, regimes and regime switches of one run's report.
 fn add_changes(world: &mut WorldChanges, report: &Value) {
     let trials = report["trials"].as_array().into_iter().flatten();
+    // The regime in force at the end of the run's trial before.
+    let mut last: Option<String> = None;
     for trial in trials {
         let index = trial["trial"].as_u64().unwrap_or_default();
         let metrics = &trial["metrics"];
@@ -126,6 +131,10 @@ fn add_changes(world: &mut WorldChanges, report: &Value) {
         for span in metrics["regimes"].as_array().into_iter().flatten() {
             if let Some(regime) = span["regime"].as_str() {
                 world.regimes.insert(regime.to_owned());
+                if last.as_deref().is_some_and(|l| l != regime) {
+                    world.switches.insert(index);
+                }
+                last = Some(regime.to_owned());
             }
         }
     }
@@ -139,6 +148,26 @@ pub fn event_trials(p: &Provenance) -> Vec<u64> {
         .flat_map(|w| w.events.keys().copied())
         .collect();
     trials.into_iter().collect()
+}
+
+/// The marks of per-trial figures: the trials where any world's events took effect, and
+/// those where any world's regime switched.
+pub fn marks(p: &Provenance) -> Vec<crate::chart::Mark> {
+    use crate::chart::{Mark, MarkKind};
+    let events = event_trials(p).into_iter().map(|trial| Mark {
+        trial,
+        what: MarkKind::Event,
+    });
+    let switches: BTreeSet<u64> = p
+        .worlds
+        .values()
+        .flat_map(|w| w.switches.iter().copied())
+        .collect();
+    let switches = switches.into_iter().map(|trial| Mark {
+        trial,
+        what: MarkKind::RegimeSwitch,
+    });
+    events.chain(switches).collect()
 }
 
 /// The "What was run" section of `report.md`.
@@ -204,6 +233,7 @@ fn seeds(seeds: &BTreeSet<i64>) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::chart::{Mark, MarkKind};
 
     #[test]
     fn the_sweep_files_comment_and_name_are_read_and_rendered() {
@@ -240,5 +270,30 @@ mod tests {
             assert!(md.contains(line), "{line} in {md}");
         }
         assert_eq!(event_trials(&p), [1]);
+        assert!(marks(&p).iter().all(|m| m.what == MarkKind::Event));
+    }
+
+    #[test]
+    fn a_regime_switch_is_marked_in_its_trial_within_it_or_at_its_start() {
+        let mut p = Provenance::default();
+        let span =
+            |from: u32, regime: &str| serde_json::json!({"from_step": from, "regime": regime});
+        let report = serde_json::json!({"trials": [
+            {"trial": 0, "metrics": {"regimes": [span(0, "base")]}},
+            {"trial": 1, "metrics": {"regimes": [span(0, "base"), span(50, "heavy")]}},
+            {"trial": 2, "metrics": {"regimes": [span(0, "heavy")]}},
+            {"trial": 3, "metrics": {"regimes": [span(0, "base")]}},
+            {"trial": 4, "metrics": {"regimes": [span(0, "base")], "events": ["e"]}},
+        ]});
+        add_changes(p.worlds.entry("w.toml".into()).or_default(), &report);
+        let mark = |trial, what| Mark { trial, what };
+        assert_eq!(
+            marks(&p),
+            [
+                mark(4, MarkKind::Event),
+                mark(1, MarkKind::RegimeSwitch),
+                mark(3, MarkKind::RegimeSwitch),
+            ]
+        );
     }
 }

@@ -154,7 +154,7 @@ fn python() -> std::process::Command {
 fn the_python_message_classes_are_the_ones_generated_from_lidas_schemas() {
     let out = python()
         .args(["-m", "lida_component.generate", "--lida"])
-        .arg(env!("CARGO_BIN_EXE_lida"))
+        .arg(common::exe())
         .output()
         .unwrap();
     let generated = ok(out, "lida-python-messages --lida lida");

@@ -4,9 +4,10 @@
 //!   `a_malformed_external_fails_the_lockstep_launch_at_once_naming_sender_port_field_and_receiver`.
 //! - A run that waits for a message that never comes said nothing:
 //!   `a_stalled_lockstep_launch_names_the_port_and_stamp_it_waits_for`.
-//! - A SIGKILLed viewer and a stranger's token stopped the run:
-//!   `a_killed_viewer_and_a_strangers_token_leave_the_lockstep_trace_unchanged`,
-//!   `a_killed_viewer_and_a_strangers_token_leave_a_free_run_to_finish`.
+//! - A SIGKILLed viewer and a stranger's token stopped the run: each, mid-run,
+//!   `a_killed_viewer_leaves_the_lockstep_trace_unchanged`,
+//!   `a_strangers_token_leaves_the_lockstep_trace_unchanged`,
+//!   `a_killed_viewer_leaves_a_free_run_to_finish`, `a_strangers_token_leaves_a_free_run_to_finish`.
 //! - `--ready-timeout 5` waited 30 s: `a_mute_external_is_named_after_the_ready_timeout`.
 //! - A bare file name for a graph started its externals in an empty folder:
 //!   `a_bare_file_name_graph_runs_its_externals_in_its_folder`, and spawn errors said neither
@@ -161,8 +162,9 @@ fn an_external_that_ignores_stop_is_killed_and_named_and_the_run_stands() {
     assert_no_orphans(&run);
 }
 
-/// Declares a token `lida/<run>/alive/stranger` on the router at `endpoint` for a moment.
-fn strangers_token(endpoint: &str, run: &str) -> std::process::Child {
+/// Declares a token `lida/<run>/alive/stranger` on the router at `endpoint` for half a second
+/// and undeclares it; returns once it is gone.
+fn strangers_token(endpoint: &str, run: &str) {
     let script = format!(
         r#"
 import json, time, zenoh
@@ -176,20 +178,39 @@ token.undeclare()
 session.close()
 "#
     );
-    Command::new("python3")
-        .args(["-c", &script])
-        .spawn()
-        .unwrap()
+    let status = Command::new("python3").args(["-c", &script]).status();
+    assert!(status.unwrap().success(), "the stranger's token");
 }
 
-/// Starts a viewed launch of `run` with `args`, kills its viewer with SIGKILL once the trace
-/// grows, and has a stranger's token come and go; its output.
-fn disturbed_launch(run: &str, trace: &Path, args: &[&str]) -> Output {
+/// What disturbs a launched run mid-run.
+#[derive(Clone, Copy, Debug)]
+enum Disturbance {
+    /// Its `lida view` child (of `--view`) is killed with SIGKILL.
+    KilledViewer,
+    /// A token `lida/<run>/alive/stranger` comes and goes.
+    StrangersToken,
+}
+
+/// The pid of `run`'s viewer process, if it is up.
+fn viewer_of(run: &str) -> Option<u32> {
+    processes_of(run).into_iter().find(|pid| {
+        std::fs::read(format!("/proc/{pid}/cmdline"))
+            .is_ok_and(|c| String::from_utf8_lossy(&c).contains("\0view\0"))
+    })
+}
+
+/// Starts a launch of `run` with `args`, disturbs it by `how` once its trace grows, checks
+/// that the launch was still running after the disturbance (so it was mid-run), and returns
+/// the launch's output.
+fn disturbed_launch(run: &str, trace: &Path, args: &[&str], how: Disturbance) -> Output {
     let endpoint = free_endpoint();
-    let launch = lida()
-        .args([
-            "launch", "--run-id", run, "--listen", &endpoint, "--view", "--port", "0",
-        ])
+    let view: &[&str] = match how {
+        Disturbance::KilledViewer => &["--view", "--port", "0"],
+        Disturbance::StrangersToken => &[],
+    };
+    let mut launch = lida()
+        .args(["launch", "--run-id", run, "--listen", &endpoint])
+        .args(view)
         .args(args)
         .arg("--trace")
         .arg(trace)
@@ -198,30 +219,38 @@ fn disturbed_launch(run: &str, trace: &Path, args: &[&str]) -> Output {
         .spawn()
         .unwrap();
     let deadline = Instant::now() + Duration::from_secs(60);
-    let viewer = loop {
-        let found = processes_of(run).into_iter().find(|pid| {
-            std::fs::read(format!("/proc/{pid}/cmdline"))
-                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("\0view\0"))
-        });
-        if let Some(pid) = found
-            && std::fs::metadata(trace).is_ok_and(|m| m.len() > 0)
-        {
-            break pid;
-        }
-        assert!(Instant::now() < deadline, "no viewer of {run}, or no trace");
+    while !std::fs::metadata(trace).is_ok_and(|m| m.len() > 0) {
+        assert!(Instant::now() < deadline, "no trace from {run}");
         std::thread::sleep(Duration::from_millis(20));
-    };
-    let mut stranger = strangers_token(&endpoint, run);
-    Command::new("kill")
-        .args(["-KILL", &viewer.to_string()])
-        .status()
-        .unwrap();
-    assert!(stranger.wait().unwrap().success(), "the stranger's token");
+    }
+    match how {
+        Disturbance::KilledViewer => {
+            let viewer = loop {
+                if let Some(pid) = viewer_of(run) {
+                    break pid;
+                }
+                assert!(Instant::now() < deadline, "no viewer of {run}");
+                std::thread::sleep(Duration::from_millis(20));
+            };
+            Command::new("kill")
+                .args(["-KILL", &viewer.to_string()])
+                .status()
+                .unwrap();
+            while viewer_of(run) == Some(viewer) {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+        Disturbance::StrangersToken => strangers_token(&endpoint, run),
+    }
+    assert!(
+        launch.try_wait().unwrap().is_none(),
+        "the run ended before the disturbance ({how:?}) was over: not mid-run"
+    );
     launch.wait_with_output().unwrap()
 }
 
-#[test]
-fn a_killed_viewer_and_a_strangers_token_leave_the_lockstep_trace_unchanged() {
+/// The trace of a lockstep launch disturbed by `how` is that of the same run undisturbed.
+fn lockstep_trace_survives(how: Disturbance) {
     let dir = tempfile::tempdir().unwrap();
     let args = ["--seed", "5", "--trials", "2", "--steps", "2500"];
     let plain = dir.path().join("plain.jsonl");
@@ -235,33 +264,50 @@ fn a_killed_viewer_and_a_strangers_token_leave_the_lockstep_trace_unchanged() {
             .unwrap(),
         "lida run",
     );
-    let (run, disturbed) = (run_id("deadviewer"), dir.path().join("disturbed.jsonl"));
-    let out = disturbed_launch(&run, &disturbed, &args);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let (run, disturbed) = (run_id("disturbed"), dir.path().join("disturbed.jsonl"));
+    let out = disturbed_launch(&run, &disturbed, &args, how);
+    assert!(out.status.success(), "{how:?}: {}", stderr(&out));
     assert!(
         std::fs::read(&plain).unwrap() == std::fs::read(&disturbed).unwrap(),
-        "the disturbed launch's trace is the undisturbed run's"
+        "{how:?}: the disturbed launch's trace is the undisturbed run's"
     );
     assert_no_orphans(&run);
 }
 
-#[test]
-fn a_killed_viewer_and_a_strangers_token_leave_a_free_run_to_finish() {
+/// A free-run launch disturbed by `how` finishes with exit 0.
+fn free_run_finishes(how: Disturbance) {
     let dir = tempfile::tempdir().unwrap();
-    let args = [
-        "--seed",
-        "5",
-        "--trials",
-        "2",
-        "--steps",
-        "400",
-        "--free-run",
-        "4",
-    ];
-    let run = run_id("deadviewer-free");
-    let out = disturbed_launch(&run, &dir.path().join("free.jsonl"), &args);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let args = ["--seed", "5", "--trials", "2", "--steps", "400"];
+    let run = run_id("disturbed-free");
+    let trace = dir.path().join("free.jsonl");
+    let out = disturbed_launch(
+        &run,
+        &trace,
+        &[&args[..], &["--free-run", "4"]].concat(),
+        how,
+    );
+    assert!(out.status.success(), "{how:?}: {}", stderr(&out));
     assert_no_orphans(&run);
+}
+
+#[test]
+fn a_killed_viewer_leaves_the_lockstep_trace_unchanged() {
+    lockstep_trace_survives(Disturbance::KilledViewer);
+}
+
+#[test]
+fn a_strangers_token_leaves_the_lockstep_trace_unchanged() {
+    lockstep_trace_survives(Disturbance::StrangersToken);
+}
+
+#[test]
+fn a_killed_viewer_leaves_a_free_run_to_finish() {
+    free_run_finishes(Disturbance::KilledViewer);
+}
+
+#[test]
+fn a_strangers_token_leaves_a_free_run_to_finish() {
+    free_run_finishes(Disturbance::StrangersToken);
 }
 
 #[test]
@@ -421,6 +467,29 @@ fn unreadable_or_wrong_format_inputs_exit_2_before_anything_starts() {
             "{said}"
         );
     }
+}
+
+/// `replay notes.txt` started a router before it read the file (a58068f): with the router's
+/// port taken, it failed on the port, not on the file.
+#[test]
+fn replay_reads_the_file_before_it_starts_a_router() {
+    let dir = tempfile::tempdir().unwrap();
+    let notes = dir.path().join("notes.txt");
+    std::fs::write(&notes, "not a recording\n").unwrap();
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let endpoint = format!("tcp/{}", taken.local_addr().unwrap());
+    let out = lida()
+        .arg("replay")
+        .arg(&notes)
+        .args(["--listen", &endpoint])
+        .output()
+        .unwrap();
+    let said = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{said}");
+    assert!(
+        said.contains("notes.txt") && !said.contains(&endpoint) && !said.contains("router"),
+        "the file is refused before any router: {said}"
+    );
 }
 
 #[test]

@@ -460,3 +460,42 @@ fn a_live_switch_on_a_launched_lockstep_run_shows_in_trace_and_recording_and_ver
     );
     assert_no_orphans(&id);
 }
+
+/// `lida policy set --fsm pushr` said only "unknown FSM" (a58068f): the refusal names the
+/// closest FSM.
+#[test]
+fn a_live_switch_to_a_misspelt_fsm_is_refused_with_a_did_you_mean() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("trace.jsonl");
+    let (id, endpoint) = (run_id("misspelt-fsm"), free_endpoint());
+    let mut launch = lida()
+        .args(["launch", "--run-id", &id, "--listen", &endpoint])
+        .args(["--trials", "1", "--steps", "200000", "--trace"])
+        .arg(&trace)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !std::fs::metadata(&trace).is_ok_and(|m| m.len() > 0) {
+        assert!(Instant::now() < deadline, "the run did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let set = lida()
+        .args(["policy", "set", "--run-id", &id, "--connect", &endpoint])
+        .args(["--fsm", "pushr", "constant", "--param", "beta=0.25"])
+        .output()
+        .unwrap();
+    Command::new("kill")
+        .args(["-INT", &launch.id().to_string()])
+        .status()
+        .unwrap();
+    let _ = launch.wait();
+    let said = String::from_utf8_lossy(&set.stderr);
+    assert!(!set.status.success(), "{said}");
+    assert!(
+        said.contains("unknown FSM `pushr`") && said.contains("did you mean `pusher`?"),
+        "{said}"
+    );
+    assert_no_orphans(&id);
+}

@@ -57,7 +57,8 @@ fn database(dir: &Path) {
         .unwrap();
         for (seed, d) in distances.iter().enumerate() {
             // One world's event, in the trial it took effect, as a run's report gives it.
-            let trials = r#"[{"trial": 0, "metrics": {}}, {"trial": 1, "metrics": {"events": ["trial 1 step 0: box.*.mass = 4"]}}]"#;
+            // And a regime switch in trial 1, from base to heavy at step 50.
+            let trials = r#"[{"trial": 0, "metrics": {"regimes": [{"from_step": 0, "regime": "base"}]}}, {"trial": 1, "metrics": {"events": ["trial 1 step 0: box.*.mass = 4"], "regimes": [{"from_step": 0, "regime": "base"}, {"from_step": 50, "regime": "heavy"}]}}]"#;
             let metrics = format!(
                 "{{\"tracked_reward_curve\": [0.1, 0.2, {}], \"trials\": {trials}}}",
                 d / 10.0
@@ -155,6 +156,61 @@ fn the_report_gives_hand_computed_iqm_and_probability_of_improvement() {
         assert!(
             md.contains(&format!("figures/{figure}.png")),
             "{figure} in report.md"
+        );
+    }
+}
+
+/// The texts of an SVG figure: each `<text ...>` element's attributes and content.
+fn svg_texts(svg: &str) -> Vec<(String, String)> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let (attributes, rest) = t.split_once('>')?;
+            let (content, _) = rest.split_once("</text>")?;
+            Some((attributes.to_owned(), content.trim().to_owned()))
+        })
+        .collect()
+}
+
+/// At a58068f a 2-trial figure had ticks at trial 1.1, 1.2, ..., labels such as
+/// `1.7999999999999998`, trials counted from 1 and nothing marked; now its trial axis has a
+/// tick per trial from 0, every label is rounded, and the event and the regime switch of
+/// trial 1 are marked.
+#[test]
+fn per_trial_figures_tick_whole_trials_round_their_labels_and_mark_events_and_regime_switches() {
+    let dir = tempfile::tempdir().unwrap();
+    database(dir.path());
+    let out = lida()
+        .args(["report", dir.path().to_str().unwrap(), "--resamples", "200"])
+        .output()
+        .unwrap();
+    ok(out, "lida report");
+    for figure in ["learning_curves", "beta_pusher"] {
+        let file = dir.path().join("figures").join(format!("{figure}.svg"));
+        let texts = svg_texts(&std::fs::read_to_string(&file).unwrap());
+        let numbers: Vec<&(String, String)> = texts
+            .iter()
+            .filter(|(_, t)| t.parse::<f64>().is_ok())
+            .collect();
+        for (_, label) in &numbers {
+            let decimals = label.split_once('.').map_or(0, |(_, d)| d.len());
+            assert!(decimals <= 4, "{figure}: tick label {label} is not rounded");
+        }
+        // The x axis's labels are centred under their ticks, the y axis's right-aligned.
+        let x_ticks: Vec<&str> = numbers
+            .iter()
+            .filter(|(a, _)| a.contains("text-anchor=\"middle\""))
+            .map(|(_, t)| t.as_str())
+            .collect();
+        assert_eq!(x_ticks, ["0", "1"], "{figure}: one tick per trial, from 0");
+        let words: Vec<&str> = texts.iter().map(|(_, t)| t.as_str()).collect();
+        assert!(
+            words.contains(&"event"),
+            "{figure}: the event is marked: {words:?}"
+        );
+        assert!(
+            words.contains(&"regime switch"),
+            "{figure}: the regime switch is marked: {words:?}"
         );
     }
 }

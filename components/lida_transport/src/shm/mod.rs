@@ -40,6 +40,7 @@ use iceoryx2::port::{BackpressureAction, BackpressureInfo, SendError};
 use iceoryx2::prelude::*;
 
 mod error;
+mod stale;
 
 pub use error::FrameError;
 
@@ -270,9 +271,10 @@ pub(crate) fn poll_then_wait<T>(
 /// Removes the iceoryx2 resources of dead nodes (stale shared memory and files left by a killed
 /// run) and returns how many dead nodes were removed. Call it at start.
 ///
-/// Nodes that cannot be removed (another process is cleaning them, they belong to another user
-/// or iceoryx2 version) are left alone (logged at debug level: nothing for a user to do);
-/// creating any node also cleans dead nodes.
+/// It decides for itself which node folders are stale (their process is gone, or they are
+/// broken: see `stale`) and removes them; nodes that cannot be removed (another process is
+/// cleaning them, they belong to another user or iceoryx2 version) are left alone (logged at
+/// debug level: nothing for a user to do). Creating any node also cleans dead nodes.
 pub fn cleanup_stale() -> Result<usize, FrameError> {
     init_iceoryx2();
     let mut removed = 0;
@@ -288,9 +290,9 @@ pub fn cleanup_stale() -> Result<usize, FrameError> {
         CallbackProgression::Continue
     })
     .map_err(|e| FrameError::Cleanup(format!("listing the nodes failed: {e:?}")))?;
-    if !failed.is_empty() {
-        removed += remove_broken_node_folders(iox_config(), BROKEN_NODE_AGE);
-    }
+    // What iceoryx2 does not remove itself: folders of processes that are gone, and broken
+    // ones (see `stale`).
+    removed += stale::remove_stale_node_folders(iox_config(), stale::BROKEN_NODE_AGE);
     // Those still there are dead nodes iceoryx2 will not remove for us (another user's,
     // another iceoryx2 version's, or being removed by another process right now): harmless to
     // this run, and nothing a user could safely act on, so they are left alone and logged
@@ -301,10 +303,6 @@ pub fn cleanup_stale() -> Result<usize, FrameError> {
     }
     Ok(removed)
 }
-
-/// How old a node folder without the node's details must be to be taken for one a killed
-/// process left: a live process writes the details within moments of making the folder.
-const BROKEN_NODE_AGE: Duration = Duration::from_secs(10);
 
 /// The Debug ids of the nodes listed now.
 fn listed_nodes() -> std::collections::BTreeSet<String> {
@@ -320,68 +318,9 @@ fn listed_nodes() -> std::collections::BTreeSet<String> {
     listed
 }
 
-/// Removes the node folders iceoryx2 cannot remove itself: a process killed while it set its
-/// node up (or took it down) leaves a folder without the node's details file, which iceoryx2
-/// lists as a dead node it fails to remove. Only folders older than `age` are removed (a live
-/// process may be setting one up right now). Returns how many went.
-fn remove_broken_node_folders(config: &Config, age: Duration) -> usize {
-    let dir = std::path::PathBuf::from(config.global.root_path().to_string())
-        .join(config.global.node.directory.to_string());
-    let details = config.global.node.static_config_suffix.to_string();
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        return 0;
-    };
-    let mut removed = 0;
-    for folder in entries.flatten().map(|e| e.path()).filter(|p| p.is_dir()) {
-        let has_details = std::fs::read_dir(&folder).is_ok_and(|files| {
-            files
-                .flatten()
-                .any(|f| f.file_name().to_string_lossy().ends_with(&details))
-        });
-        let old = std::fs::metadata(&folder)
-            .and_then(|m| m.modified())
-            .ok()
-            .and_then(|t| t.elapsed().ok())
-            .is_some_and(|elapsed| elapsed >= age);
-        if !has_details && old && std::fs::remove_dir_all(&folder).is_ok() {
-            tracing::info!(
-                "removed the broken iceoryx2 node folder {}",
-                folder.display()
-            );
-            removed += 1;
-        }
-    }
-    removed
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_node_folder_without_details_is_removed_once_old_and_a_whole_one_is_kept() {
-        let root = std::env::temp_dir().join(format!("lida-broken-nodes-{}", std::process::id()));
-        let mut config = Config::default();
-        let root_path = format!("{}/", root.display());
-        config
-            .global
-            .set_root_path(&iceoryx2::prelude::Path::new(root_path.as_bytes()).unwrap());
-        let nodes = root.join("nodes");
-        let (broken, whole) = (nodes.join("1"), nodes.join("2"));
-        for folder in [&broken, &whole] {
-            std::fs::create_dir_all(folder).unwrap();
-            std::fs::write(folder.join("iox2_x.service_tag"), b"").unwrap();
-        }
-        std::fs::write(whole.join("iox2_node.details"), b"{}").unwrap();
-        // Too young: perhaps a process setting its node up.
-        assert_eq!(
-            remove_broken_node_folders(&config, Duration::from_secs(3600)),
-            0
-        );
-        assert_eq!(remove_broken_node_folders(&config, Duration::ZERO), 1);
-        assert!(!broken.exists() && whole.exists());
-        std::fs::remove_dir_all(&root).unwrap();
-    }
 
     #[test]
     fn the_global_config_is_set_to_the_defaults_without_a_search() {

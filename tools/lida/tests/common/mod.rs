@@ -17,9 +17,22 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// The `lida` binary, run from the repository root, logging errors only.
+/// The environment variable that names another `lida` binary for [`exe`]: run these tests
+/// against another build, e.g. a baseline revision
+/// (`LIDA_TEST_BIN=/tmp/baseline/lida-a58068f cargo nextest run -p lida --test first_hour`).
+pub const TEST_BIN_VAR: &str = "LIDA_TEST_BIN";
+
+/// The `lida` binary under test: this build's, or the one [`TEST_BIN_VAR`] names.
+pub fn exe() -> PathBuf {
+    match std::env::var_os(TEST_BIN_VAR) {
+        Some(bin) if !bin.is_empty() => PathBuf::from(bin),
+        _ => PathBuf::from(env!("CARGO_BIN_EXE_lida")),
+    }
+}
+
+/// The `lida` binary ([`exe`]), run from the repository root, logging errors only.
 pub fn lida() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_lida"));
+    let mut c = Command::new(exe());
     // The Python components it starts import this checkout's lida_component, not an older
     // installed copy.
     c.current_dir(root())
