@@ -14,6 +14,18 @@ use zenoh::sample::SampleKind;
 /// Exit code of a node whose launcher vanished.
 pub const LAUNCHER_GONE: i32 = 3;
 
+/// Where the launcher runs, for a node process: what its token going away means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Launcher {
+    /// In another process: its token going means it died, and this process exits
+    /// ([`LAUNCHER_GONE`]) so that no orphan survives it.
+    Elsewhere,
+    /// In this process (`lida run` of a graph with externals, `lida launch --in-process`): its
+    /// token goes when it ends, and it ends the process itself, after it has said why (exiting
+    /// here raced with that and lost its error message).
+    Here,
+}
+
 /// Runs the built-in `components` of `wiring`'s graph (by instance name) in this process until
 /// the run ends.
 pub fn run_process(
@@ -23,6 +35,7 @@ pub fn run_process(
     world: &WorldConfig,
     session: &SessionOptions,
     wiring: &Wiring,
+    launcher: Launcher,
 ) -> Result<(), NodeError> {
     let options = session;
     let session = lida_transport::open(options)?;
@@ -30,8 +43,8 @@ pub fn run_process(
     let _watch = session
         .liveliness()
         .declare_subscriber(&launcher_key)
-        .callback(|sample| {
-            if sample.kind() == SampleKind::Delete {
+        .callback(move |sample| {
+            if sample.kind() == SampleKind::Delete && launcher == Launcher::Elsewhere {
                 tracing::error!("the launcher is gone: exiting");
                 std::process::exit(LAUNCHER_GONE);
             }

@@ -189,6 +189,7 @@ pub fn run(args: NodeArgs) -> Result<()> {
         &given.world,
         &session,
         &wiring,
+        lida_node::process::Launcher::Elsewhere,
     )
     .with_context(|| format!("node {}", args.components))
 }

@@ -14,10 +14,17 @@
 //!   folder nor command: `a_spawn_error_names_the_folder_and_the_command`.
 //! - `extends` outside the checkout failed with `cannot read`:
 //!   `extends_from_an_empty_folder_finds_the_shipped_bases_and_names_every_path_tried`.
+//! - The rest of the issue's list is named on each test below (`replay` starting a router,
+//!   the git revision, free-run `--verify`, closed pipes, exit codes, events, trial numbers,
+//!   externals in `topic list` and `graph`).
+//!
+//! Against another build, e.g. the baseline: `LIDA_TEST_BIN=/tmp/baseline/lida-a58068f`, and
+//! for the tests of graphs with externals `LIDA_TEST_CHECKOUT=<a worktree at a58068f>` (an
+//! older binary reads only its own graph format and talks to its own Python components).
 
 mod common;
 
-use common::{assert_no_orphans, free_endpoint, lida, ok, processes_of, root, run_id};
+use common::{assert_no_orphans, free_endpoint, lida, ok, processes_of, root, run_id, shipped};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -25,17 +32,18 @@ use std::time::{Duration, Instant};
 /// The Python-attention graph with its external replaced by `command`, written into `dir` as
 /// `name`, with the schemas beside it.
 fn graph_with(dir: &Path, name: &str, command: &str) -> PathBuf {
-    let schemas = root().join("tools/components/schemas");
-    let text = std::fs::read_to_string(root().join("agent_configs/graphs/python_attention.toml"))
-        .unwrap()
-        .replace(
-            r#"command = ["python3", "../../tools/components/attention.py"]"#,
-            &format!("command = {command}"),
-        )
-        .replace(
-            "../../tools/components/schemas",
-            &schemas.display().to_string(),
-        );
+    let schemas = shipped().join("tools/components/schemas");
+    let text =
+        std::fs::read_to_string(shipped().join("agent_configs/graphs/python_attention.toml"))
+            .unwrap()
+            .replace(
+                r#"command = ["python3", "../../tools/components/attention.py"]"#,
+                &format!("command = {command}"),
+            )
+            .replace(
+                "../../tools/components/schemas",
+                &schemas.display().to_string(),
+            );
     let graph = dir.join(name);
     std::fs::write(&graph, text).unwrap();
     graph
@@ -65,7 +73,7 @@ fn misbehaving_launch(mode: &str, run: &str, args: &[&str]) -> (Output, Duration
             "50",
         ])
         .args(args)
-        .env("LIDA_TEST_COMPONENTS", root().join("tools/components"))
+        .env("LIDA_TEST_COMPONENTS", shipped().join("tools/components"))
         .env("LIDA_TEST_MODE", mode)
         .env("RUST_LOG", "warn")
         .output()
@@ -80,7 +88,8 @@ fn stderr(out: &Output) -> String {
 #[test]
 fn a_malformed_external_fails_the_lockstep_launch_at_once_naming_sender_port_field_and_receiver() {
     let run = run_id("malformed");
-    let (out, took) = misbehaving_launch("malformed", &run, &["--stall-timeout", "0"]);
+    // With the stall watchdog at its default (10 s): the decode error comes first, at once.
+    let (out, took) = misbehaving_launch("malformed", &run, &[]);
     let said = stderr(&out);
     // Reported, not asserted (tests assert no wall-clock times): the goal is within 15 s.
     eprintln!(
@@ -101,6 +110,7 @@ fn a_malformed_external_fails_the_lockstep_launch_at_once_naming_sender_port_fie
         1,
         "said once: {said}"
     );
+    assert!(!said.contains("no progress"), "not the watchdog: {said}");
     assert_no_orphans(&run);
 }
 
@@ -314,7 +324,7 @@ fn a_strangers_token_leaves_a_free_run_to_finish() {
 fn a_bare_file_name_graph_runs_its_externals_in_its_folder() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::copy(
-        root().join("tools/components/attention.py"),
+        shipped().join("tools/components/attention.py"),
         dir.path().join("attention.py"),
     )
     .unwrap();
@@ -419,7 +429,7 @@ fn every_printing_command_exits_quietly_when_its_reader_goes() {
         .unwrap();
     ok(out, "a recording to inspect");
     let file = recording.to_str().unwrap();
-    let graph = root().join("agent_configs/graphs/lida_cycle.toml");
+    let graph = shipped().join("agent_configs/graphs/lida_cycle.toml");
     let graph = graph.to_str().unwrap();
     for args in [
         vec!["run", "--trials", "1", "--steps", "5"],
@@ -437,6 +447,7 @@ fn every_printing_command_exits_quietly_when_its_reader_goes() {
     }
 }
 
+/// A missing report dir or MCAP exited 1, a missing config 2 (a58068f): now 2 for all.
 #[test]
 fn unreadable_or_wrong_format_inputs_exit_2_before_anything_starts() {
     let dir = tempfile::tempdir().unwrap();
@@ -492,6 +503,7 @@ fn replay_reads_the_file_before_it_starts_a_router() {
     );
 }
 
+/// Events appeared nowhere: not in the trace nor the JSON report (a58068f).
 #[test]
 fn an_event_is_named_on_the_first_update_it_affects_and_in_its_trials_report() {
     let dir = tempfile::tempdir().unwrap();
@@ -531,14 +543,14 @@ fn an_event_is_named_on_the_first_update_it_affects_and_in_its_trials_report() {
     assert_eq!(lines[marked[0]]["event"], words);
 }
 
-#[test]
-fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("free.mcap");
-    let run = run_id("free-rec");
-    // Outside any checkout: the revision comes from the build, not the working directory.
+/// A recorded free-run launch in `dir`, started outside any checkout (so the revision comes
+/// from the build, not the working directory); the recording, after its run is checked for
+/// orphans.
+fn free_run_recording(dir: &Path, tag: &str) -> PathBuf {
+    let file = dir.join("free.mcap");
+    let run = run_id(tag);
     let out = lida()
-        .current_dir(dir.path())
+        .current_dir(dir)
         .args(["launch", "--run-id", &run, "--listen", &free_endpoint()])
         .args([
             "--trials",
@@ -553,6 +565,15 @@ fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
         .output()
         .unwrap();
     ok(out, "a recorded free-run");
+    assert_no_orphans(&run);
+    file
+}
+
+/// `lida inspect` showed `git_revision =` empty (a58068f).
+#[test]
+fn a_recording_carries_the_git_revision() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = free_run_recording(dir.path(), "revision");
     let out = lida().arg("inspect").arg(&file).output().unwrap();
     let said = ok(out, "lida inspect");
     let revision = said
@@ -560,7 +581,13 @@ fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
         .find_map(|l| l.trim().strip_prefix("git_revision = "))
         .unwrap_or_default();
     assert_eq!(revision.len(), 40, "a git revision in: {said}");
-    assert!(said.contains("free-run"), "marked: {said}");
+}
+
+/// A free-run recording's `--verify` said `diverged at trial 0 step 0` (a58068f).
+#[test]
+fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = free_run_recording(dir.path(), "free-rec");
     let out = lida()
         .args(["replay", "--verify"])
         .arg(&file)
@@ -573,9 +600,12 @@ fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
             && said.contains("only lockstep recordings verify"),
         "{said}"
     );
-    assert_no_orphans(&run);
+    let out = lida().arg("inspect").arg(&file).output().unwrap();
+    let said = ok(out, "lida inspect");
+    assert!(said.contains("free-run"), "marked: {said}");
 }
 
+/// Trials counted from 1 in the table and from 0 everywhere else (a58068f).
 #[test]
 fn trials_count_from_0_in_the_table_as_everywhere() {
     let out = lida()
@@ -593,12 +623,13 @@ fn trials_count_from_0_in_the_table_as_everywhere() {
     assert_eq!(rows, ["0", "1"], "{printed}");
 }
 
+/// Externals were missing from live `lida topic list` and `lida graph` (a58068f).
 #[test]
 fn externals_appear_in_live_topic_list_and_graph() {
     let dir = tempfile::tempdir().unwrap();
     let (run, endpoint) = (run_id("listed"), free_endpoint());
     let trace = dir.path().join("trace.jsonl");
-    let graph = root().join("agent_configs/graphs/python_attention.toml");
+    let graph = shipped().join("agent_configs/graphs/python_attention.toml");
     let mut launch = lida()
         .args([
             "launch",

@@ -4,7 +4,7 @@
 //! naming file:line and field; a script that misbehaves and a server that dies stop the run
 //! saying so; switches, declared and live, show in the trace where they took effect, and a
 //! recording with live switches verifies; the `consistency` rule's script gives the built-in's
-//! trace.
+//! trace; a live switch to a misspelt FSM is refused with a did-you-mean.
 
 mod common;
 

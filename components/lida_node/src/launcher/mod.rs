@@ -541,6 +541,7 @@ fn start_in_process(
             &world.config,
             &session,
             &wiring,
+            crate::process::Launcher::Here,
         )
     });
     Ok(InProcess { thread })

@@ -30,14 +30,29 @@ pub fn exe() -> PathBuf {
     }
 }
 
-/// The `lida` binary ([`exe`]), run from the repository root, logging errors only.
+/// The environment variable that names another checkout for [`shipped`]: with
+/// [`TEST_BIN_VAR`] naming a baseline's binary, the baseline's worktree (an older binary reads
+/// only its own graph format and talks only to its own Python components).
+pub const TEST_CHECKOUT_VAR: &str = "LIDA_TEST_CHECKOUT";
+
+/// The checkout whose shipped files (configs, graphs, components, the Python package) the
+/// binary under test runs with: this one ([`root`]), or the one [`TEST_CHECKOUT_VAR`] names.
+/// Test fixtures always come from this one.
+pub fn shipped() -> PathBuf {
+    match std::env::var_os(TEST_CHECKOUT_VAR) {
+        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
+        _ => root(),
+    }
+}
+
+/// The `lida` binary ([`exe`]), run from the [`shipped`] checkout's root, logging errors only.
 pub fn lida() -> Command {
     let mut c = Command::new(exe());
     // The Python components it starts import this checkout's lida_component, not an older
     // installed copy.
-    c.current_dir(root())
+    c.current_dir(shipped())
         .env("RUST_LOG", "error")
-        .env("PYTHONPATH", root().join("tools/python"));
+        .env("PYTHONPATH", shipped().join("tools/python"));
     c
 }
 
