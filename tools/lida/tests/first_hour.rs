@@ -4,19 +4,27 @@
 //!   `a_malformed_external_fails_the_lockstep_launch_at_once_naming_sender_port_field_and_receiver`.
 //! - A run that waits for a message that never comes said nothing:
 //!   `a_stalled_lockstep_launch_names_the_port_and_stamp_it_waits_for`.
-//! - A SIGKILLed viewer and a stranger's token stopped the run:
-//!   `a_killed_viewer_and_a_strangers_token_leave_the_lockstep_trace_unchanged`,
-//!   `a_killed_viewer_and_a_strangers_token_leave_a_free_run_to_finish`.
+//! - A SIGKILLed viewer and a stranger's token stopped the run: each, mid-run,
+//!   `a_killed_viewer_leaves_the_lockstep_trace_unchanged`,
+//!   `a_strangers_token_leaves_the_lockstep_trace_unchanged`,
+//!   `a_killed_viewer_leaves_a_free_run_to_finish`, `a_strangers_token_leaves_a_free_run_to_finish`.
 //! - `--ready-timeout 5` waited 30 s: `a_mute_external_is_named_after_the_ready_timeout`.
 //! - A bare file name for a graph started its externals in an empty folder:
 //!   `a_bare_file_name_graph_runs_its_externals_in_its_folder`, and spawn errors said neither
 //!   folder nor command: `a_spawn_error_names_the_folder_and_the_command`.
 //! - `extends` outside the checkout failed with `cannot read`:
 //!   `extends_from_an_empty_folder_finds_the_shipped_bases_and_names_every_path_tried`.
+//! - The rest of the issue's list is named on each test below (`replay` starting a router,
+//!   the git revision, free-run `--verify`, closed pipes, exit codes, events, trial numbers,
+//!   externals in `topic list` and `graph`).
+//!
+//! Against another build, e.g. the baseline: `LIDA_TEST_BIN=/tmp/baseline/lida-a58068f`, and
+//! for the tests of graphs with externals `LIDA_TEST_CHECKOUT=<a worktree at a58068f>` (an
+//! older binary reads only its own graph format and talks to its own Python components).
 
 mod common;
 
-use common::{assert_no_orphans, free_endpoint, lida, ok, processes_of, root, run_id};
+use common::{assert_no_orphans, free_endpoint, lida, ok, processes_of, root, run_id, shipped};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -24,17 +32,18 @@ use std::time::{Duration, Instant};
 /// The Python-attention graph with its external replaced by `command`, written into `dir` as
 /// `name`, with the schemas beside it.
 fn graph_with(dir: &Path, name: &str, command: &str) -> PathBuf {
-    let schemas = root().join("tools/components/schemas");
-    let text = std::fs::read_to_string(root().join("agent_configs/graphs/python_attention.toml"))
-        .unwrap()
-        .replace(
-            r#"command = ["python3", "../../tools/components/attention.py"]"#,
-            &format!("command = {command}"),
-        )
-        .replace(
-            "../../tools/components/schemas",
-            &schemas.display().to_string(),
-        );
+    let schemas = shipped().join("tools/components/schemas");
+    let text =
+        std::fs::read_to_string(shipped().join("agent_configs/graphs/python_attention.toml"))
+            .unwrap()
+            .replace(
+                r#"command = ["python3", "../../tools/components/attention.py"]"#,
+                &format!("command = {command}"),
+            )
+            .replace(
+                "../../tools/components/schemas",
+                &schemas.display().to_string(),
+            );
     let graph = dir.join(name);
     std::fs::write(&graph, text).unwrap();
     graph
@@ -64,7 +73,7 @@ fn misbehaving_launch(mode: &str, run: &str, args: &[&str]) -> (Output, Duration
             "50",
         ])
         .args(args)
-        .env("LIDA_TEST_COMPONENTS", root().join("tools/components"))
+        .env("LIDA_TEST_COMPONENTS", shipped().join("tools/components"))
         .env("LIDA_TEST_MODE", mode)
         .env("RUST_LOG", "warn")
         .output()
@@ -79,7 +88,8 @@ fn stderr(out: &Output) -> String {
 #[test]
 fn a_malformed_external_fails_the_lockstep_launch_at_once_naming_sender_port_field_and_receiver() {
     let run = run_id("malformed");
-    let (out, took) = misbehaving_launch("malformed", &run, &["--stall-timeout", "0"]);
+    // With the stall watchdog at its default (10 s): the decode error comes first, at once.
+    let (out, took) = misbehaving_launch("malformed", &run, &[]);
     let said = stderr(&out);
     // Reported, not asserted (tests assert no wall-clock times): the goal is within 15 s.
     eprintln!(
@@ -100,6 +110,7 @@ fn a_malformed_external_fails_the_lockstep_launch_at_once_naming_sender_port_fie
         1,
         "said once: {said}"
     );
+    assert!(!said.contains("no progress"), "not the watchdog: {said}");
     assert_no_orphans(&run);
 }
 
@@ -161,8 +172,9 @@ fn an_external_that_ignores_stop_is_killed_and_named_and_the_run_stands() {
     assert_no_orphans(&run);
 }
 
-/// Declares a token `lida/<run>/alive/stranger` on the router at `endpoint` for a moment.
-fn strangers_token(endpoint: &str, run: &str) -> std::process::Child {
+/// Declares a token `lida/<run>/alive/stranger` on the router at `endpoint` for half a second
+/// and undeclares it; returns once it is gone.
+fn strangers_token(endpoint: &str, run: &str) {
     let script = format!(
         r#"
 import json, time, zenoh
@@ -176,20 +188,39 @@ token.undeclare()
 session.close()
 "#
     );
-    Command::new("python3")
-        .args(["-c", &script])
-        .spawn()
-        .unwrap()
+    let status = Command::new("python3").args(["-c", &script]).status();
+    assert!(status.unwrap().success(), "the stranger's token");
 }
 
-/// Starts a viewed launch of `run` with `args`, kills its viewer with SIGKILL once the trace
-/// grows, and has a stranger's token come and go; its output.
-fn disturbed_launch(run: &str, trace: &Path, args: &[&str]) -> Output {
+/// What disturbs a launched run mid-run.
+#[derive(Clone, Copy, Debug)]
+enum Disturbance {
+    /// Its `lida view` child (of `--view`) is killed with SIGKILL.
+    KilledViewer,
+    /// A token `lida/<run>/alive/stranger` comes and goes.
+    StrangersToken,
+}
+
+/// The pid of `run`'s viewer process, if it is up.
+fn viewer_of(run: &str) -> Option<u32> {
+    processes_of(run).into_iter().find(|pid| {
+        std::fs::read(format!("/proc/{pid}/cmdline"))
+            .is_ok_and(|c| String::from_utf8_lossy(&c).contains("\0view\0"))
+    })
+}
+
+/// Starts a launch of `run` with `args`, disturbs it by `how` once its trace grows, checks
+/// that the launch was still running after the disturbance (so it was mid-run), and returns
+/// the launch's output.
+fn disturbed_launch(run: &str, trace: &Path, args: &[&str], how: Disturbance) -> Output {
     let endpoint = free_endpoint();
-    let launch = lida()
-        .args([
-            "launch", "--run-id", run, "--listen", &endpoint, "--view", "--port", "0",
-        ])
+    let view: &[&str] = match how {
+        Disturbance::KilledViewer => &["--view", "--port", "0"],
+        Disturbance::StrangersToken => &[],
+    };
+    let mut launch = lida()
+        .args(["launch", "--run-id", run, "--listen", &endpoint])
+        .args(view)
         .args(args)
         .arg("--trace")
         .arg(trace)
@@ -198,30 +229,38 @@ fn disturbed_launch(run: &str, trace: &Path, args: &[&str]) -> Output {
         .spawn()
         .unwrap();
     let deadline = Instant::now() + Duration::from_secs(60);
-    let viewer = loop {
-        let found = processes_of(run).into_iter().find(|pid| {
-            std::fs::read(format!("/proc/{pid}/cmdline"))
-                .is_ok_and(|c| String::from_utf8_lossy(&c).contains("\0view\0"))
-        });
-        if let Some(pid) = found
-            && std::fs::metadata(trace).is_ok_and(|m| m.len() > 0)
-        {
-            break pid;
-        }
-        assert!(Instant::now() < deadline, "no viewer of {run}, or no trace");
+    while !std::fs::metadata(trace).is_ok_and(|m| m.len() > 0) {
+        assert!(Instant::now() < deadline, "no trace from {run}");
         std::thread::sleep(Duration::from_millis(20));
-    };
-    let mut stranger = strangers_token(&endpoint, run);
-    Command::new("kill")
-        .args(["-KILL", &viewer.to_string()])
-        .status()
-        .unwrap();
-    assert!(stranger.wait().unwrap().success(), "the stranger's token");
+    }
+    match how {
+        Disturbance::KilledViewer => {
+            let viewer = loop {
+                if let Some(pid) = viewer_of(run) {
+                    break pid;
+                }
+                assert!(Instant::now() < deadline, "no viewer of {run}");
+                std::thread::sleep(Duration::from_millis(20));
+            };
+            Command::new("kill")
+                .args(["-KILL", &viewer.to_string()])
+                .status()
+                .unwrap();
+            while viewer_of(run) == Some(viewer) {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+        Disturbance::StrangersToken => strangers_token(&endpoint, run),
+    }
+    assert!(
+        launch.try_wait().unwrap().is_none(),
+        "the run ended before the disturbance ({how:?}) was over: not mid-run"
+    );
     launch.wait_with_output().unwrap()
 }
 
-#[test]
-fn a_killed_viewer_and_a_strangers_token_leave_the_lockstep_trace_unchanged() {
+/// The trace of a lockstep launch disturbed by `how` is that of the same run undisturbed.
+fn lockstep_trace_survives(how: Disturbance) {
     let dir = tempfile::tempdir().unwrap();
     let args = ["--seed", "5", "--trials", "2", "--steps", "2500"];
     let plain = dir.path().join("plain.jsonl");
@@ -235,40 +274,57 @@ fn a_killed_viewer_and_a_strangers_token_leave_the_lockstep_trace_unchanged() {
             .unwrap(),
         "lida run",
     );
-    let (run, disturbed) = (run_id("deadviewer"), dir.path().join("disturbed.jsonl"));
-    let out = disturbed_launch(&run, &disturbed, &args);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let (run, disturbed) = (run_id("disturbed"), dir.path().join("disturbed.jsonl"));
+    let out = disturbed_launch(&run, &disturbed, &args, how);
+    assert!(out.status.success(), "{how:?}: {}", stderr(&out));
     assert!(
         std::fs::read(&plain).unwrap() == std::fs::read(&disturbed).unwrap(),
-        "the disturbed launch's trace is the undisturbed run's"
+        "{how:?}: the disturbed launch's trace is the undisturbed run's"
     );
     assert_no_orphans(&run);
 }
 
-#[test]
-fn a_killed_viewer_and_a_strangers_token_leave_a_free_run_to_finish() {
+/// A free-run launch disturbed by `how` finishes with exit 0.
+fn free_run_finishes(how: Disturbance) {
     let dir = tempfile::tempdir().unwrap();
-    let args = [
-        "--seed",
-        "5",
-        "--trials",
-        "2",
-        "--steps",
-        "400",
-        "--free-run",
-        "4",
-    ];
-    let run = run_id("deadviewer-free");
-    let out = disturbed_launch(&run, &dir.path().join("free.jsonl"), &args);
-    assert!(out.status.success(), "{}", stderr(&out));
+    let args = ["--seed", "5", "--trials", "2", "--steps", "400"];
+    let run = run_id("disturbed-free");
+    let trace = dir.path().join("free.jsonl");
+    let out = disturbed_launch(
+        &run,
+        &trace,
+        &[&args[..], &["--free-run", "4"]].concat(),
+        how,
+    );
+    assert!(out.status.success(), "{how:?}: {}", stderr(&out));
     assert_no_orphans(&run);
+}
+
+#[test]
+fn a_killed_viewer_leaves_the_lockstep_trace_unchanged() {
+    lockstep_trace_survives(Disturbance::KilledViewer);
+}
+
+#[test]
+fn a_strangers_token_leaves_the_lockstep_trace_unchanged() {
+    lockstep_trace_survives(Disturbance::StrangersToken);
+}
+
+#[test]
+fn a_killed_viewer_leaves_a_free_run_to_finish() {
+    free_run_finishes(Disturbance::KilledViewer);
+}
+
+#[test]
+fn a_strangers_token_leaves_a_free_run_to_finish() {
+    free_run_finishes(Disturbance::StrangersToken);
 }
 
 #[test]
 fn a_bare_file_name_graph_runs_its_externals_in_its_folder() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::copy(
-        root().join("tools/components/attention.py"),
+        shipped().join("tools/components/attention.py"),
         dir.path().join("attention.py"),
     )
     .unwrap();
@@ -373,7 +429,7 @@ fn every_printing_command_exits_quietly_when_its_reader_goes() {
         .unwrap();
     ok(out, "a recording to inspect");
     let file = recording.to_str().unwrap();
-    let graph = root().join("agent_configs/graphs/lida_cycle.toml");
+    let graph = shipped().join("agent_configs/graphs/lida_cycle.toml");
     let graph = graph.to_str().unwrap();
     for args in [
         vec!["run", "--trials", "1", "--steps", "5"],
@@ -391,6 +447,7 @@ fn every_printing_command_exits_quietly_when_its_reader_goes() {
     }
 }
 
+/// A missing report dir or MCAP exited 1, a missing config 2 (a58068f): now 2 for all.
 #[test]
 fn unreadable_or_wrong_format_inputs_exit_2_before_anything_starts() {
     let dir = tempfile::tempdir().unwrap();
@@ -423,6 +480,30 @@ fn unreadable_or_wrong_format_inputs_exit_2_before_anything_starts() {
     }
 }
 
+/// `replay notes.txt` started a router before it read the file (a58068f): with the router's
+/// port taken, it failed on the port, not on the file.
+#[test]
+fn replay_reads_the_file_before_it_starts_a_router() {
+    let dir = tempfile::tempdir().unwrap();
+    let notes = dir.path().join("notes.txt");
+    std::fs::write(&notes, "not a recording\n").unwrap();
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let endpoint = format!("tcp/{}", taken.local_addr().unwrap());
+    let out = lida()
+        .arg("replay")
+        .arg(&notes)
+        .args(["--listen", &endpoint])
+        .output()
+        .unwrap();
+    let said = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{said}");
+    assert!(
+        said.contains("notes.txt") && !said.contains(&endpoint) && !said.contains("router"),
+        "the file is refused before any router: {said}"
+    );
+}
+
+/// Events appeared nowhere: not in the trace nor the JSON report (a58068f).
 #[test]
 fn an_event_is_named_on_the_first_update_it_affects_and_in_its_trials_report() {
     let dir = tempfile::tempdir().unwrap();
@@ -462,14 +543,14 @@ fn an_event_is_named_on_the_first_update_it_affects_and_in_its_trials_report() {
     assert_eq!(lines[marked[0]]["event"], words);
 }
 
-#[test]
-fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("free.mcap");
-    let run = run_id("free-rec");
-    // Outside any checkout: the revision comes from the build, not the working directory.
+/// A recorded free-run launch in `dir`, started outside any checkout (so the revision comes
+/// from the build, not the working directory); the recording, after its run is checked for
+/// orphans.
+fn free_run_recording(dir: &Path, tag: &str) -> PathBuf {
+    let file = dir.join("free.mcap");
+    let run = run_id(tag);
     let out = lida()
-        .current_dir(dir.path())
+        .current_dir(dir)
         .args(["launch", "--run-id", &run, "--listen", &free_endpoint()])
         .args([
             "--trials",
@@ -484,6 +565,15 @@ fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
         .output()
         .unwrap();
     ok(out, "a recorded free-run");
+    assert_no_orphans(&run);
+    file
+}
+
+/// `lida inspect` showed `git_revision =` empty (a58068f).
+#[test]
+fn a_recording_carries_the_git_revision() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = free_run_recording(dir.path(), "revision");
     let out = lida().arg("inspect").arg(&file).output().unwrap();
     let said = ok(out, "lida inspect");
     let revision = said
@@ -491,7 +581,13 @@ fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
         .find_map(|l| l.trim().strip_prefix("git_revision = "))
         .unwrap_or_default();
     assert_eq!(revision.len(), 40, "a git revision in: {said}");
-    assert!(said.contains("free-run"), "marked: {said}");
+}
+
+/// A free-run recording's `--verify` said `diverged at trial 0 step 0` (a58068f).
+#[test]
+fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = free_run_recording(dir.path(), "free-rec");
     let out = lida()
         .args(["replay", "--verify"])
         .arg(&file)
@@ -504,9 +600,12 @@ fn a_free_run_recording_is_marked_and_verify_refuses_it_plainly() {
             && said.contains("only lockstep recordings verify"),
         "{said}"
     );
-    assert_no_orphans(&run);
+    let out = lida().arg("inspect").arg(&file).output().unwrap();
+    let said = ok(out, "lida inspect");
+    assert!(said.contains("free-run"), "marked: {said}");
 }
 
+/// Trials counted from 1 in the table and from 0 everywhere else (a58068f).
 #[test]
 fn trials_count_from_0_in_the_table_as_everywhere() {
     let out = lida()
@@ -524,12 +623,13 @@ fn trials_count_from_0_in_the_table_as_everywhere() {
     assert_eq!(rows, ["0", "1"], "{printed}");
 }
 
+/// Externals were missing from live `lida topic list` and `lida graph` (a58068f).
 #[test]
 fn externals_appear_in_live_topic_list_and_graph() {
     let dir = tempfile::tempdir().unwrap();
     let (run, endpoint) = (run_id("listed"), free_endpoint());
     let trace = dir.path().join("trace.jsonl");
-    let graph = root().join("agent_configs/graphs/python_attention.toml");
+    let graph = shipped().join("agent_configs/graphs/python_attention.toml");
     let mut launch = lida()
         .args([
             "launch",
