@@ -39,7 +39,7 @@ pub use modules::{AgentModules, check_behaviour, layout_of};
 pub use overrides::Override;
 pub use placement::{
     HostConfig, LOCAL_HOST, MANUAL_HOST, MAX_SPIN_US, PlacementConfig, ProcessGroup, RecorderCore,
-    Transport, check_placement, load_placement, validate_placement,
+    Transport, check_placement, check_placement_with, load_placement, validate_placement,
 };
 pub use validate::{check_world, validate_agent, validate_agent_graph, validate_world};
 

@@ -18,13 +18,16 @@
 //! ssh = "lida@10.0.0.2"   # the ssh destination: the user's keys, agent and ssh_config apply
 //! lida = "/opt/lida/bin/lida"   # optional: the remote binary (default `lida` on its PATH)
 //! workdir = "/tmp"        # optional: where the remote processes run (default: ssh's)
+//! env = { PYTHONPATH = "/opt/lida/python" }   # optional: for the external components there
 //! ```
 //!
 //! A process on a host with an `ssh` entry is started by the launcher over ssh; on a host
 //! without one (or `host = "manual"`) the launcher prints its command for someone to run.
+//! An external component of the graph may be placed too, alone in a `[[process]]` of its own
+//! (unplaced, it runs on the launcher's host).
 //! [`load_placement`] parses (unknown keys, bad enum values and wrong types are errors naming
 //! the field, with "did you mean"); [`validate_placement`] checks the values and that every
-//! component of the graph it is given appears exactly once.
+//! built-in component of the graph it is given appears exactly once.
 
 use crate::{ConfigError, Loaded};
 use lida_core::InvalidConfig;
@@ -55,6 +58,11 @@ pub struct HostConfig {
     /// The folder the remote processes run in (default: where ssh starts them, the home).
     #[serde(default)]
     pub workdir: Option<String>,
+    /// Environment variables for the external components placed there, on top of the
+    /// remote login's (e.g. `PYTHONPATH`, `PATH`). They travel on the remote process's
+    /// standard input, not its command line; names starting `LIDA_` are the launcher's.
+    #[serde(default)]
+    pub env: BTreeMap<String, String>,
 }
 
 /// How a stream travels between two processes of one host.
@@ -140,19 +148,31 @@ pub fn load_placement(path: impl AsRef<Path>) -> Result<Loaded<PlacementConfig>,
     crate::load(path.as_ref(), false, &[])
 }
 
-/// Validates a loaded placement against the names of the graph's `components`.
+/// Validates a loaded placement against the names of the graph's built-in `components` and
+/// its `externals`.
 pub fn validate_placement(
     placement: &Loaded<PlacementConfig>,
     components: &[&str],
+    externals: &[&str],
 ) -> Result<(), ConfigError> {
-    check_placement(&placement.config, components).map_err(|e| placement.locate(&e))
+    check_placement_with(&placement.config, components, externals).map_err(|e| placement.locate(&e))
 }
 
-/// Every check of a placement: `spin_us` in range, every process with components on a named
-/// host, every one of `components` placed exactly once and no other name.
+/// [`check_placement_with`] for a graph without external components.
 pub fn check_placement(
     placement: &PlacementConfig,
     components: &[&str],
+) -> Result<(), InvalidConfig> {
+    check_placement_with(placement, components, &[])
+}
+
+/// Every check of a placement: `spin_us` in range, every process with components on a named
+/// host, every one of `components` placed exactly once, each of `externals` at most once and
+/// alone in its process, and no other name.
+pub fn check_placement_with(
+    placement: &PlacementConfig,
+    components: &[&str],
+    externals: &[&str],
 ) -> Result<(), InvalidConfig> {
     if let Some(us) = placement.spin_us
         && us > MAX_SPIN_US
@@ -178,11 +198,24 @@ pub fn check_placement(
         }
         for (j, name) in process.components.iter().enumerate() {
             let path = format!("process[{i}].components[{j}]");
-            if !components.contains(&name.as_str()) {
-                let mut e =
-                    InvalidConfig::unknown(path, "component", name, components.iter().copied());
-                e.message = format!("{} (one of {})", e.message, components.join(", "));
+            let known = || components.iter().chain(externals).copied();
+            if !known().any(|c| c == name) {
+                let mut e = InvalidConfig::unknown(path, "component", name, known());
+                e.message = format!(
+                    "{} (one of {})",
+                    e.message,
+                    known().collect::<Vec<_>>().join(", ")
+                );
                 return Err(e);
+            }
+            if externals.contains(&name.as_str()) && process.components.len() > 1 {
+                return Err(InvalidConfig::new(
+                    path,
+                    format!(
+                        "`{name}` is an external component: it runs as a process of its own, \
+                         alone in its [[process]]"
+                    ),
+                ));
             }
             if placed.contains(&name.as_str()) {
                 return Err(InvalidConfig::new(
@@ -241,6 +274,32 @@ fn check_hosts(placement: &PlacementConfig) -> Result<(), InvalidConfig> {
             if value.as_ref().is_some_and(|v| v.trim().is_empty()) {
                 return Err(InvalidConfig::new(path(field), "must not be empty"));
             }
+        }
+        check_env(&host.env, &path("env"))?;
+    }
+    Ok(())
+}
+
+/// Every name of a host's `env` is a variable name (`[A-Za-z_][A-Za-z0-9_]*`) that is not one
+/// the launcher sets (`LIDA_...`).
+fn check_env(env: &BTreeMap<String, String>, path: &str) -> Result<(), InvalidConfig> {
+    for name in env.keys() {
+        let mut chars = name.chars();
+        let valid = chars
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && chars.all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !valid {
+            return Err(InvalidConfig::new(
+                format!("{path}.{name}"),
+                "not a variable name (letters, digits and `_`, not starting with a digit)",
+            ));
+        }
+        if name.starts_with("LIDA_") {
+            return Err(InvalidConfig::new(
+                format!("{path}.{name}"),
+                "the launcher sets the `LIDA_` variables itself (docs/components.md)",
+            ));
         }
     }
     Ok(())
@@ -349,8 +408,37 @@ mod tests {
             with("[hosts.local]\nssh = \"u@h\"\n").unwrap_err().path,
             "hosts.local"
         );
+        assert_eq!(
+            with("[hosts.h]\nssh = \"u@h\"\nenv = { PYTHONPATH = \"/opt/py\" }\n"),
+            Ok(())
+        );
+        for bad in ["LIDA_ENDPOINT", "\"2X\"", "\"A-B\""] {
+            let e = with(&format!(
+                "[hosts.h]\nssh = \"u@h\"\nenv = {{ {bad} = \"x\" }}\n"
+            ))
+            .unwrap_err();
+            assert!(e.path.starts_with("hosts.h.env."), "{bad}: {e}");
+        }
         let err = parse("process = []\n[hosts.h]\nssh = \"u@h\"\nuser = \"x\"\n").unwrap_err();
         assert!(err.to_string().contains("unknown field `user`"), "{err}");
+    }
+
+    #[test]
+    fn an_external_may_be_placed_alone_in_its_process() {
+        let externals = ["py"];
+        let mut p = three();
+        assert_eq!(check_placement_with(&p, &NAMES, &externals), Ok(()));
+        p.processes.push(ProcessGroup {
+            components: vec!["py".into()],
+            host: "h".into(),
+        });
+        assert_eq!(check_placement_with(&p, &NAMES, &externals), Ok(()));
+        let e = check_placement(&p, &NAMES).unwrap_err();
+        assert!(e.message.starts_with("unknown component `py`"), "{e}");
+        p.processes[2].components.push("sms".into());
+        let e = check_placement_with(&p, &NAMES, &externals).unwrap_err();
+        assert_eq!(e.path, "process[2].components[0]");
+        assert!(e.message.contains("alone in its [[process]]"), "{e}");
     }
 
     #[test]

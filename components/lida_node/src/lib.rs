@@ -13,11 +13,14 @@
 //! - [`wiring`]: which messages of a process go over shared memory, which over Zenoh.
 //! - [`launcher`]: the embedded router, child processes (local, and over ssh on other hosts),
 //!   start, collection, clean stop.
-//! - [`shipped`]: the run a node started over ssh is given on its standard input.
+//! - [`shipped`]: the run a node started over ssh is given on its standard input;
+//!   [`shipped_external`]: an external component's files, shipped with it;
+//!   [`external_node`]: the process that runs an external component on another host.
 
 pub mod adapters;
 mod bad_input;
 pub mod environment;
+pub mod external_node;
 pub mod frames;
 mod gate;
 pub mod launcher;
@@ -30,6 +33,7 @@ pub mod process;
 pub mod progress;
 mod reader;
 pub mod shipped;
+pub mod shipped_external;
 pub mod wiring;
 
 pub use lida_graph::ComponentKind;

@@ -12,9 +12,10 @@
 //! host = "agent-host"   # not "local": the launcher prints the command to run there
 //! ```
 //!
-//! Every built-in component of the graph appears exactly once, by its instance name; external
-//! components run as processes of their own on the launcher's host. Without a file, every
-//! component is its own local process.
+//! Every built-in component of the graph appears exactly once, by its instance name; an
+//! external component may appear alone in a process of its own, to run on that process's host
+//! (unplaced, it runs on the launcher's). Without a file, every built-in component is its own
+//! local process.
 
 use lida_config::ConfigError;
 use lida_core::InvalidConfig;
@@ -69,6 +70,11 @@ fn builtins(graph: &Graph) -> Vec<&str> {
         .collect()
 }
 
+/// The names of `graph`'s external instances, which a placement may put on a host.
+fn externals(graph: &Graph) -> Vec<&str> {
+    graph.externals().map(|(i, _)| i.name.as_str()).collect()
+}
+
 /// `processes` with the defaults for everything else.
 fn with_processes(processes: Vec<ProcessGroup>) -> Placement {
     Placement(PlacementConfig {
@@ -109,7 +115,7 @@ impl Placement {
     #[allow(clippy::result_large_err)]
     pub fn load(path: &Path, graph: &Graph) -> Result<Self, ConfigError> {
         let loaded = lida_config::load_placement(path)?;
-        lida_config::validate_placement(&loaded, &builtins(graph))?;
+        lida_config::validate_placement(&loaded, &builtins(graph), &externals(graph))?;
         Ok(Self(loaded.config))
     }
 
@@ -124,6 +130,15 @@ impl Placement {
     pub fn with(mut self, edit: impl FnOnce(&mut PlacementConfig)) -> Self {
         edit(&mut self.0);
         self
+    }
+
+    /// Whether process `index` holds an external component of `graph` (then it holds it alone)
+    /// rather than built-in ones.
+    pub fn is_external(&self, graph: &Graph, index: usize) -> bool {
+        self.processes[index]
+            .components
+            .iter()
+            .any(|c| graph.instance(c).is_some_and(|i| i.kind().is_none()))
     }
 
     /// The host that runs the component called `name`.
@@ -182,6 +197,8 @@ impl Placement {
             .enumerate()
             .filter(|(i, p)| *i != index && p.host == *host)
             .flat_map(|(_, p)| p.components.iter().cloned())
+            // Externals speak Zenoh only.
+            .filter(|c| graph.instance(c).is_some_and(|i| i.kind().is_some()))
             .collect();
         wiring
     }
@@ -196,7 +213,7 @@ impl Placement {
     pub fn local_shm_ports(&self, graph: &Arc<Graph>) -> Vec<PortRef> {
         let mut ports = Vec::new();
         for (index, process) in self.processes.iter().enumerate() {
-            if process.host != LOCAL_HOST {
+            if process.host != LOCAL_HOST || self.is_external(graph, index) {
                 continue;
             }
             let wiring = self.wiring(graph, index);
@@ -218,7 +235,7 @@ impl Placement {
     /// Every built-in component of `graph` exactly once, every name known, `spin_us` in range
     /// (what [`Placement::load`] checks, for placements built in code).
     pub fn check(&self, graph: &Graph) -> Result<(), InvalidConfig> {
-        lida_config::check_placement(&self.0, &builtins(graph))
+        lida_config::check_placement_with(&self.0, &builtins(graph), &externals(graph))
     }
 }
 

@@ -3,7 +3,8 @@
 //! (the agent merged over its bases with its scripts read in, the world, the graph's files and
 //! the Zenoh config with its credentials). Nothing has to exist at the same path there, and no
 //! secret goes on a command line. After that line the standard input stays open: its end
-//! means the ssh session closed, and the node exits (`lida node --run-stdin`).
+//! means the ssh session closed, and the node exits (`lida node --run-stdin`). The process of
+//! an external component is also given the files its command names (`shipped_external.rs`).
 
 use lida_core::config::{AgentConfig, WorldConfig};
 use lida_graph::{Graph, Role};
@@ -21,6 +22,9 @@ pub struct ShippedRun {
     pub graph: Option<ShippedFiles>,
     /// The text of the run's Zenoh config (`--zenoh-config`), credentials included.
     pub zenoh_config: Option<String>,
+    /// For the process of an external component: its files and its host's `env`.
+    #[serde(default)]
+    pub external: Option<crate::shipped_external::ShippedExternal>,
 }
 
 /// A graph file with every file it reads (its bases, its externals' schemas), by their
@@ -69,6 +73,7 @@ impl ShippedRun {
             world: world.config,
             graph,
             zenoh_config,
+            external: None,
         })
     }
 
@@ -157,7 +162,7 @@ fn schema_files(graph: &Graph) -> Vec<PathBuf> {
 }
 
 /// `path` without `.` and `..` (lexically: the files are read by these paths).
-fn normal(path: &Path) -> PathBuf {
+pub(crate) fn normal(path: &Path) -> PathBuf {
     let mut out = PathBuf::new();
     for part in path.components() {
         match part {
@@ -172,7 +177,7 @@ fn normal(path: &Path) -> PathBuf {
 }
 
 /// `path` (absolute) under `root`.
-fn rerooted(root: &Path, path: &Path) -> PathBuf {
+pub(crate) fn rerooted(root: &Path, path: &Path) -> PathBuf {
     let relative: PathBuf = path
         .components()
         .filter(|c| matches!(c, Component::Normal(_)))

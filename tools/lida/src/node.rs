@@ -12,7 +12,9 @@ use std::path::PathBuf;
 pub struct NodeArgs {
     /// Component(s) to run, comma-separated, by their names in the graph (the paper's:
     /// environment, sensory_memory, pam, csm, attention, global_workspace, procedural_memory,
-    /// action_selection, sms).
+    /// action_selection, sms); or one external component of the graph, whose command it then
+    /// runs with the run in its environment (how `lida launch` places an external on another
+    /// host).
     components: String,
     /// The run's component graph (default: the paper's, built in).
     #[arg(long)]
@@ -113,15 +115,10 @@ impl Given {
         })
     }
 
-    /// The first line of standard input; the rest is watched on a thread: its end (the ssh
-    /// session closed) ends the process.
-    fn from_stdin() -> Result<Self> {
+    /// The run `shipped` on standard input; the rest of it is watched on a thread: its end
+    /// (the ssh session closed) ends the process.
+    fn from_shipped(shipped: lida_node::shipped::ShippedRun) -> Result<Self> {
         use std::io::Read;
-        let mut line = String::new();
-        std::io::stdin()
-            .read_line(&mut line)
-            .context("reading the run from standard input")?;
-        let shipped = lida_node::shipped::ShippedRun::from_line(&line)?;
         let graph = match &shipped.graph {
             Some(files) => {
                 let dir = tempfile::tempdir().context("a folder for the shipped graph")?;
@@ -144,12 +141,73 @@ impl Given {
     }
 }
 
+/// The first line of standard input, as the shipped run.
+fn read_shipped() -> Result<lida_node::shipped::ShippedRun> {
+    let mut line = String::new();
+    std::io::stdin()
+        .read_line(&mut line)
+        .context("reading the run from standard input")?;
+    Ok(lida_node::shipped::ShippedRun::from_line(&line)?)
+}
+
+/// Where an external component's run comes from.
+enum ExternalRun<'a> {
+    /// Standard input (started over ssh).
+    Shipped(&'a lida_node::shipped::ShippedRun),
+    /// Files at their paths here (started by hand).
+    Files(&'a Given),
+}
+
+/// Runs an external component of the graph as its command, with the run in its environment
+/// (`lida_node::external_node`), and exits as the command did.
+fn run_external(args: &NodeArgs, from: ExternalRun) -> Result<()> {
+    use lida_node::external_node::{self, Ended};
+    let name = args.components.trim();
+    let endpoint = args
+        .connect
+        .first()
+        .map_or(DEFAULT_ENDPOINT, String::as_str);
+    let context = || format!("external component {name}");
+    let status = match from {
+        ExternalRun::Shipped(shipped) => {
+            match external_node::run_shipped(shipped, name, &args.run_id, endpoint)
+                .with_context(context)?
+            {
+                Ended::Exited(status) => status,
+                Ended::SessionClosed => std::process::exit(SESSION_CLOSED),
+            }
+        }
+        ExternalRun::Files(given) => external_node::run_in_place(
+            &given.graph,
+            &given.agent,
+            name,
+            &args.run_id,
+            endpoint,
+            args.zenoh_config.as_deref(),
+        )
+        .with_context(context)?,
+    };
+    match status.code() {
+        Some(0) => Ok(()),
+        Some(code) => std::process::exit(code),
+        None => bail!("external component {name}: {status}"),
+    }
+}
+
 /// Runs `lida node`.
 pub fn run(args: NodeArgs) -> Result<()> {
     let given = if args.run_stdin {
-        Given::from_stdin()?
+        let shipped = read_shipped()?;
+        if shipped.external.is_some() {
+            return run_external(&args, ExternalRun::Shipped(&shipped));
+        }
+        Given::from_shipped(shipped)?
     } else {
-        Given::from_files(&args)?
+        let given = Given::from_files(&args)?;
+        if lida_node::external_node::is_external(&given.graph, args.components.trim()) {
+            return run_external(&args, ExternalRun::Files(&given));
+        }
+        given
     };
     let graph = given.graph;
     let names = components(&graph, args.components.split(','), "")?;

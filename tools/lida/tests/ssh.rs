@@ -4,19 +4,20 @@
 //! with `--restart` a SIGKILLed SMS on B is started again over ssh with the same result; a
 //! killed ssh session fails the launch naming the host; a `lida` of another build on B is
 //! refused before anything starts, and what a remote node says comes back prefixed
-//! `host/components`. No process's command line ever holds the Zenoh password, and no process
-//! of the run is left afterwards. Needs root, iproute2, `zenohd`, openssh-server and
+//! `host/components`. An external component (the Python attention codelet) placed on B runs
+//! there from the files shipped to it, with the built-in's trace. No process's command line
+//! (nor an external's environment) ever holds the Zenoh password, and no process of the run
+//! is left afterwards. Needs root, iproute2, `zenohd`, openssh-server and
 //! openssh-client (`.ci/run` installs them).
 
 mod common;
 
+use common::argv::ArgvWatch;
 use common::sshnet::SshNet;
 use common::{assert_no_orphans, root, run_id};
 use std::io::Read;
 use std::path::Path;
 use std::process::{Child, Command};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// The agent modules' process on B, as the launcher starts it.
@@ -38,58 +39,6 @@ fn reference(protocol: &[&str], trace: &Path) -> serde_json::Value {
 
 fn strings(words: &[&str]) -> Vec<String> {
     words.iter().map(|w| w.to_string()).collect()
-}
-
-/// Watches every process's command line until dropped: whether one ever held `secret`, and
-/// how many scans saw a node started over ssh (so the watch saw the run).
-struct ArgvWatch {
-    stop: Arc<AtomicBool>,
-    leaked: Arc<std::sync::Mutex<Vec<String>>>,
-    remote_seen: Arc<AtomicUsize>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl ArgvWatch {
-    fn start(secret: String) -> Self {
-        let stop = Arc::new(AtomicBool::new(false));
-        let leaked = Arc::new(std::sync::Mutex::new(Vec::new()));
-        let remote_seen = Arc::new(AtomicUsize::new(0));
-        let (s, l, r) = (stop.clone(), leaked.clone(), remote_seen.clone());
-        let thread = std::thread::spawn(move || {
-            while !s.load(Ordering::Relaxed) {
-                for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-                    let Ok(raw) = std::fs::read(entry.path().join("cmdline")) else {
-                        continue;
-                    };
-                    let line = String::from_utf8_lossy(&raw).replace('\0', " ");
-                    if line.contains(&secret) {
-                        l.lock().unwrap().push(line.clone());
-                    }
-                    if line.contains("--run-stdin") {
-                        r.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-        });
-        Self {
-            stop,
-            leaked,
-            remote_seen,
-            thread: Some(thread),
-        }
-    }
-
-    /// Stops watching; the command lines that held the secret, and the scans that saw a
-    /// remote node.
-    fn finish(mut self) -> (Vec<String>, usize) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            t.join().unwrap();
-        }
-        let leaked = self.leaked.lock().unwrap().clone();
-        (leaked, self.remote_seen.load(Ordering::Relaxed))
-    }
 }
 
 /// Waits up to `seconds` for `child` to exit (else kills it and fails); its status, standard
@@ -173,7 +122,7 @@ fn one_launch_puts_the_agent_on_host_b_over_ssh_and_gives_lida_runs_trace() {
             .unwrap()
             .contains(&password)
     );
-    let watch = ArgvWatch::start(password);
+    let watch = ArgvWatch::start(password, &run);
     let launcher = net.launch(&args);
     let (status, stdout, stderr) = finish(launcher, 120);
     let (leaked, remote_seen) = watch.finish();
@@ -336,5 +285,175 @@ fn a_lida_of_another_build_on_host_b_is_refused_and_a_remote_nodes_words_come_ba
         stderr.contains("ssh session to host `agent-host` ended"),
         "{stderr}"
     );
+    assert_no_orphans(&run);
+}
+
+/// A placement of `python_attention.toml` with every built-in component on A and the Python
+/// attention codelet on B, whose `env` names this machine's Python (with eclipse-zenoh) and
+/// this checkout's `lida_component`.
+fn external_placement(net: &SshNet) -> std::path::PathBuf {
+    let python = Command::new("python3")
+        .args(["-c", "import sys, zenoh; print(sys.executable)"])
+        .output()
+        .unwrap();
+    assert!(python.status.success(), "python3 with eclipse-zenoh");
+    let python = String::from_utf8(python.stdout).unwrap();
+    let bin = Path::new(python.trim())
+        .parent()
+        .unwrap()
+        .display()
+        .to_string();
+    let text = format!(
+        "[[process]]\ncomponents = [\"environment\", \"sensory_memory\", \"pam\", \"csm\", \
+         \"global_workspace\", \"procedural_memory\", \"action_selection\", \"sms\"]\n\n\
+         [[process]]\ncomponents = [\"attention\"]\nhost = \"agent-host\"\n\n\
+         [hosts.agent-host]\nssh = \"{}\"\nlida = {:?}\nworkdir = {:?}\n\
+         env = {{ PATH = {:?}, PYTHONPATH = {:?} }}\n",
+        common::sshnet::B_ALIAS,
+        env!("CARGO_BIN_EXE_lida"),
+        net.dir.path().display().to_string(),
+        format!("{bin}:/usr/bin:/bin"),
+        root().join("tools/python").display().to_string(),
+    );
+    let path = net.file("external_on_b.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn an_external_component_on_host_b_runs_from_its_shipped_files_and_gives_lida_runs_trace() {
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "60"];
+    let mut net = SshNet::new();
+    // The built-in attention codelet, in one process.
+    let want = reference(&protocol, &net.file("want.jsonl"));
+    let run = run_id("sshext");
+    let graph = root().join("agent_configs/graphs/python_attention.toml");
+    let trace = net.file("got.jsonl");
+    let mut args = strings(&protocol);
+    args.extend(strings(&["--json", "--run-id", &run, "--graph"]));
+    args.push(graph.display().to_string());
+    args.push("--placement".into());
+    args.push(external_placement(&net).display().to_string());
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    // What the component's folder must hold on B: its graph, its command's script, its ports'
+    // schema files.
+    let files = [
+        "python_attention.toml",
+        "../../tools/components/attention.py",
+        "../../tools/components/schemas/situation.json",
+        "../../tools/components/schemas/coalition.json",
+    ];
+    let password = net.logins.lida_password.clone();
+    let watch = ArgvWatch::with_files(password, &run, &files);
+    let (status, stdout, stderr) = finish(net.launch(&args), 120);
+    let (leaked, remote_seen, externals) = watch.finish_all();
+    assert!(status.success(), "launcher: {status}: {stderr}");
+    let got: serde_json::Value =
+        serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    assert_eq!(
+        got, want,
+        "the Python codelet on host b gives the built-in's run"
+    );
+    assert_eq!(
+        std::fs::read(&trace).unwrap(),
+        std::fs::read(net.file("want.jsonl")).unwrap(),
+        "the trace with the Python codelet on host b"
+    );
+    assert!(remote_seen > 0, "the watch never saw the process on host b");
+    assert_eq!(
+        leaked,
+        Vec::<String>::new(),
+        "the password on a command line"
+    );
+    let python: Vec<_> = externals
+        .values()
+        .filter(|s| s.cmdline.contains("attention.py"))
+        .collect();
+    assert!(!python.is_empty(), "no attention.py seen: {externals:?}");
+    for seen in &python {
+        assert!(
+            !seen.cwd.starts_with(root().canonicalize().unwrap()),
+            "it ran in the checkout, not from shipped files: {seen:?}"
+        );
+        assert!(seen.files.values().all(|&f| f), "shipped: {seen:?}");
+        assert_eq!(
+            seen.zenoh_config_mode,
+            Some(0o600),
+            "its credentials in a file of its own: {seen:?}"
+        );
+        assert!(!seen.cwd.exists(), "its folder outlived it: {seen:?}");
+    }
+    assert_no_orphans(&run);
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while externals
+        .keys()
+        .any(|pid| Path::new(&format!("/proc/{pid}")).exists())
+    {
+        assert!(
+            Instant::now() < deadline,
+            "a process of the component outlived the run"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn a_killed_ssh_session_stops_the_external_on_host_b_and_leaves_nothing_there() {
+    let protocol = ["--seed", "5", "--trials", "2", "--steps", "5000"];
+    let mut net = SshNet::new();
+    let run = run_id("sshextcut");
+    let graph = root().join("agent_configs/graphs/python_attention.toml");
+    let trace = net.file("got.jsonl");
+    let mut args = strings(&protocol);
+    args.extend(strings(&[
+        "--run-id",
+        &run,
+        "--peer-timeout",
+        "20",
+        "--graph",
+    ]));
+    args.push(graph.display().to_string());
+    args.push("--placement".into());
+    args.push(external_placement(&net).display().to_string());
+    args.extend(["--trace".into(), trace.display().to_string()]);
+    let watch = ArgvWatch::start(net.logins.lida_password.clone(), &run);
+    net.launch(&args);
+    let index = net.children.len() - 1;
+    wait_for_trace(&trace, 10);
+    let sessions = net.sshd_sessions();
+    assert!(!sessions.is_empty(), "no ssh session on host b");
+    for pid in sessions {
+        kill(pid);
+    }
+    let (status, _, stderr) = finish(&mut net.children[index], 20);
+    let (leaked, _, externals) = watch.finish_all();
+    assert!(!status.success(), "the run went on without its codelet");
+    assert!(stderr.contains("agent-host"), "the host is named: {stderr}");
+    assert_eq!(
+        leaked,
+        Vec::<String>::new(),
+        "the password on a command line"
+    );
+    assert!(
+        externals
+            .values()
+            .any(|s| s.cmdline.contains("attention.py")),
+        "no attention.py seen: {externals:?}"
+    );
+    // Its `lida node` stops its processes, then removes its folder.
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let left = || {
+        let alive = externals
+            .keys()
+            .any(|pid| Path::new(&format!("/proc/{pid}")).exists());
+        alive || externals.values().any(|s| s.cwd.exists())
+    };
+    while left() {
+        assert!(
+            Instant::now() < deadline,
+            "the component outlived its session: {externals:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
     assert_no_orphans(&run);
 }

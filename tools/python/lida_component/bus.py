@@ -13,10 +13,11 @@ from typing import Any, Callable, Mapping, Optional
 import zenoh
 
 
-def open_session(endpoint: str) -> zenoh.Session:
+def open_session(endpoint: str, config_file: Optional[str] = None) -> zenoh.Session:
     """A Zenoh client of `endpoint` (the launcher's router): the router routes every message,
-    so nothing is published before it knows the subscribers."""
-    conf = zenoh.Config()
+    so nothing is published before it knows the subscribers. `config_file` (the run's
+    `LIDA_ZENOH_CONFIG`: logins, TLS) is the config it starts from."""
+    conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
     conf.insert_json5("mode", '"client"')
     conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
     conf.insert_json5("scouting/multicast/enabled", "false")
@@ -34,6 +35,8 @@ class Participant:
         self.run_id = env["LIDA_RUN_ID"]
         self.name = env["LIDA_COMPONENT"]
         self.endpoint = env["LIDA_ENDPOINT"]
+        # The run's Zenoh config file, when its router wants logins or TLS.
+        self.zenoh_config: Optional[str] = env.get("LIDA_ZENOH_CONFIG") or None
         self.inputs: dict[str, str] = json.loads(env.get("LIDA_INPUTS", "{}"))
         self.outputs: dict[str, str] = json.loads(env.get("LIDA_OUTPUTS", "{}"))
         self.config: dict[str, Any] = json.loads(env.get("LIDA_AGENT_JSON", "{}"))

@@ -58,7 +58,7 @@ class Component(Participant):
         """Serves until `control/stop` or the launcher goes, then exits the process."""
         if self._handler is None:
             raise SystemExit(f"{self.name}: no handler: decorate one with @component.on(...)")
-        session = open_session(self.endpoint)
+        session = open_session(self.endpoint, self.zenoh_config)
 
         def declare() -> list:
             for port, key in self.outputs.items():

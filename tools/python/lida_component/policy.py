@@ -33,7 +33,7 @@ class PolicyServer(Participant):
     record of the memory it came from (e.g. "n", "s")."""
 
     def serve(self, beta: Callable[[Context], Union[float, dict]]) -> None:
-        session = open_session(self.endpoint)
+        session = open_session(self.endpoint, self.zenoh_config)
 
         def on_query(query: zenoh.Query) -> None:
             try:

@@ -28,6 +28,8 @@ pub(super) struct Children {
     pub(super) ssh: Option<SshHosts>,
     /// The threads copying each remote node's output here, by its components.
     streams: Vec<(String, Vec<JoinHandle<()>>)>,
+    /// The external components started over ssh, with their hosts.
+    remote_externals: Vec<(String, String)>,
 }
 
 /// The command lines of the node processes.
@@ -67,20 +69,48 @@ impl Children {
         Some(status.to_string())
     }
 
+    /// Adds the process of external component `name`, started over ssh on `host` (its
+    /// output copied here by `streams`).
+    pub(super) fn add_remote(
+        &mut self,
+        name: &str,
+        host: &str,
+        child: Child,
+        streams: Vec<JoinHandle<()>>,
+    ) {
+        self.children.push((name.to_owned(), child));
+        self.streams.push((name.to_owned(), streams));
+        self.remote_externals
+            .push((name.to_owned(), host.to_owned()));
+    }
+
+    /// The host a process of `components` (a node's, or an external's) was started on over
+    /// ssh.
+    pub(super) fn remote_host(&self, components: &str) -> Option<String> {
+        let node = self.nodes.as_ref().and_then(|n| n.remote_host(components));
+        let external = || {
+            let found = self.remote_externals.iter().find(|(n, _)| n == components);
+            found.map(|(_, host)| host.as_str())
+        };
+        node.or_else(external).map(str::to_owned)
+    }
+
     /// The group whose process has exited, with its status (for one on another host: that
     /// its ssh session ended, naming the host).
     pub(super) fn exited(&mut self) -> Option<(String, String)> {
-        for (name, child) in &mut self.children {
+        for index in 0..self.children.len() {
+            let (name, child) = &mut self.children[index];
             if let Ok(Some(status)) = child.try_wait() {
-                let status = match self.nodes.as_ref().and_then(|n| n.remote_host(name)) {
+                let name = name.clone();
+                let status = match self.remote_host(&name) {
                     Some(host) => {
                         // What it said last, before the failure is reported.
-                        drain_streams(&mut self.streams, name);
+                        drain_streams(&mut self.streams, &name);
                         format!("its ssh session to host `{host}` ended: {status}")
                     }
                     None => status.to_string(),
                 };
-                return Some((name.clone(), status));
+                return Some((name, status));
             }
         }
         None
@@ -106,7 +136,8 @@ impl Children {
         }
         for remote in &nodes.remote {
             let Some(ssh) = &self.ssh else { break };
-            let (child, streams) = ssh.spawn(&remote.host, &remote.components, &remote.args)?;
+            let (child, streams) =
+                ssh.spawn(&remote.host, &remote.components, &remote.args, None)?;
             self.children.push((remote.components.clone(), child));
             self.streams.push((remote.components.clone(), streams));
         }

@@ -1,8 +1,14 @@
 //! External components: any process, in any language, that speaks the documented bus
 //! (`docs/components.md`). The launcher starts each with its run in the environment, waits for
-//! its liveliness token like any node's, and names it if it dies.
+//! its liveliness token like any node's, and names it if it dies. One placed on a host with
+//! an ssh entry runs there, under a `lida node` that the launcher starts over ssh
+//! (`crate::external_node`); on a host without one, that command is printed.
 
+use super::children::Children;
 use super::{LaunchError, LaunchOptions};
+use crate::placement::LOCAL_HOST;
+use crate::shipped::ShippedRun;
+use crate::shipped_external::ShippedExternal;
 use lida_graph::{External, Instance};
 use std::process::{Child, Command, Stdio};
 
@@ -31,15 +37,30 @@ pub(super) fn agent_json(options: &LaunchOptions) -> Result<String, LaunchError>
     })
 }
 
-/// Starts `instance` as its command, in its graph's folder, with the run and the agent config
-/// (`agent`, from [`agent_json`]) in its environment.
-pub(super) fn spawn(
-    agent: &str,
-    run: &str,
-    endpoint: &str,
+/// A Zenoh config file to open its session from (credentials, TLS), when the run has one.
+pub const ZENOH_CONFIG_VAR: &str = "LIDA_ZENOH_CONFIG";
+
+/// What every external component of a run is given in its environment.
+pub(crate) struct RunEnv<'a> {
+    /// The agent config as JSON ([`agent_json`]).
+    pub(crate) agent: &'a str,
+    /// The run id.
+    pub(crate) run: &'a str,
+    /// The router, as seen from the component's host.
+    pub(crate) endpoint: &'a str,
+    /// The run's Zenoh config file on the component's host.
+    pub(crate) zenoh_config: Option<&'a std::path::Path>,
+}
+
+/// Starts `instance` as its command, in its graph's folder, with the run (`env`) in its
+/// environment; `edit` may add to the command first.
+pub(crate) fn spawn(
+    env: &RunEnv,
     instance: &Instance,
     external: &External,
+    edit: impl FnOnce(&mut Command),
 ) -> Result<Child, LaunchError> {
+    let run = env.run;
     let inputs: serde_json::Map<String, serde_json::Value> = instance
         .inputs
         .iter()
@@ -66,23 +87,123 @@ pub(super) fn spawn(
     if !external.dir.is_dir() {
         return Err(failed("that folder does not exist".into()));
     }
-    Command::new(program)
+    let mut command = Command::new(program);
+    command
         .args(args)
         .current_dir(&external.dir)
         .env(RUN_ID_VAR, run)
-        .env(ENDPOINT_VAR, endpoint)
+        .env(ENDPOINT_VAR, env.endpoint)
         .env(COMPONENT_VAR, &instance.name)
         .env(INPUTS_VAR, serde_json::Value::Object(inputs).to_string())
         .env(OUTPUTS_VAR, serde_json::Value::Object(outputs).to_string())
-        .env(AGENT_VAR, agent)
-        .stdin(Stdio::null())
-        .spawn()
-        .map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => failed(format!(
-                "no program `{program}` on the PATH or in that folder ({e})"
-            )),
-            _ => failed(e.to_string()),
-        })
+        .env(AGENT_VAR, env.agent)
+        .stdin(Stdio::null());
+    if let Some(file) = env.zenoh_config {
+        command.env(ZENOH_CONFIG_VAR, file);
+    }
+    edit(&mut command);
+    command.spawn().map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => failed(format!(
+            "no program `{program}` on the PATH or in that folder ({e})"
+        )),
+        _ => failed(e.to_string()),
+    })
+}
+
+/// Starts the graph's external components where the placement puts them: on this host; on a
+/// host with an ssh entry, as `lida node NAME --run-stdin` there, given the run and the
+/// component's files ([`ShippedExternal`]) on its standard input; elsewhere, its command is
+/// printed for someone to run there.
+pub(super) fn start_all(
+    options: &LaunchOptions,
+    endpoint: &str,
+    children: &mut Children,
+) -> Result<(), LaunchError> {
+    let graph = &options.graph;
+    if graph.externals().next().is_none() {
+        return Ok(());
+    }
+    let run = options.protocol.run_id.as_str();
+    let agent = agent_json(options)?;
+    let zenoh_config = options
+        .zenoh_config
+        .as_deref()
+        .map(|p| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf()));
+    let env = RunEnv {
+        agent: &agent,
+        run,
+        endpoint,
+        zenoh_config: zenoh_config.as_deref(),
+    };
+    for (instance, external) in graph.externals() {
+        let name = instance.name.as_str();
+        let host = options.placement.host_of(name).unwrap_or(LOCAL_HOST);
+        if host == LOCAL_HOST {
+            let child = spawn(&env, instance, external, |_| {})?;
+            children.children.push((name.to_owned(), child));
+            continue;
+        }
+        let Some((entry, ssh)) = options.placement.ssh_host(host).zip(children.ssh.as_ref()) else {
+            println!(
+                "on host {host}: {}",
+                manual_command(options, run, endpoint, name)
+            );
+            continue;
+        };
+        let shipped = |e: crate::shipped::ShipError| LaunchError::Remote {
+            host: host.to_owned(),
+            reason: format!("cannot ship component `{name}`: {e}"),
+        };
+        let mut line = ShippedRun::read(
+            &options.agent,
+            &options.world,
+            options.graph_file.as_deref(),
+            options.zenoh_config.as_deref(),
+        )
+        .map_err(shipped)?;
+        line.external =
+            Some(ShippedExternal::of(name, external, entry.env.clone()).map_err(shipped)?);
+        let args = [
+            "node",
+            name,
+            "--run-id",
+            run,
+            "--connect",
+            endpoint,
+            "--run-stdin",
+        ]
+        .map(String::from);
+        let (child, streams) = ssh.spawn(host, name, &args, Some(&line.to_line()))?;
+        children.add_remote(name, host, child, streams);
+    }
+    Ok(())
+}
+
+/// The command that runs external component `name` by hand on another host, from the same
+/// files at the same paths there.
+fn manual_command(options: &LaunchOptions, run: &str, endpoint: &str, name: &str) -> String {
+    let mut words = vec![
+        options.exe.display().to_string(),
+        "node".into(),
+        name.into(),
+        "--agent".into(),
+        options.agent.display().to_string(),
+        "--world".into(),
+        options.world.display().to_string(),
+        "--run-id".into(),
+        run.into(),
+        "--connect".into(),
+        endpoint.into(),
+    ];
+    for (flag, file) in [
+        ("--graph", &options.graph_file),
+        ("--zenoh-config", &options.zenoh_config),
+    ] {
+        if let Some(file) = file {
+            words.extend([flag.to_owned(), file.display().to_string()]);
+        }
+    }
+    words.join(" ")
 }
 
 /// Answers `@describe` for the external `instance` (process `pid`), as a built-in node

@@ -29,7 +29,10 @@ use children::{
     remote_node_args, spawn, viewer_args,
 };
 pub use cpus::{CpuPlan, allowed_cpus};
-pub use external::{AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR};
+pub use external::{
+    AGENT_VAR, COMPONENT_VAR, ENDPOINT_VAR, INPUTS_VAR, OUTPUTS_VAR, RUN_ID_VAR, ZENOH_CONFIG_VAR,
+};
+pub(crate) use external::{RunEnv, spawn as spawn_external};
 use follow::follow;
 pub use options::{
     DEFAULT_ENDPOINT, DEFAULT_PEER_TIMEOUT, DEFAULT_STALL_TIMEOUT, LAUNCHER, LaunchError,
@@ -401,14 +404,7 @@ fn start_children(
         children.respawn_nodes()?;
         None
     };
-    let agent = match graph.externals().next() {
-        Some(_) => external::agent_json(options)?,
-        None => String::new(),
-    };
-    for (instance, external) in graph.externals() {
-        let child = external::spawn(&agent, run, endpoint, instance, external)?;
-        children.children.push((instance.name.clone(), child));
-    }
+    external::start_all(options, endpoint, &mut children)?;
     Ok((children, in_process))
 }
 
@@ -419,9 +415,12 @@ fn describe_externals(
     children: &Children,
 ) -> Result<Vec<zenoh::query::Queryable<()>>, LaunchError> {
     let run = options.protocol.run_id.as_str();
+    // The pid of a local one (a remote one's is on its host).
     let pid = |name: &str| {
         let child = children.children.iter().find(|(n, _)| n == name);
-        child.map(|(_, c)| c.id())
+        child
+            .filter(|_| children.remote_host(name).is_none())
+            .map(|(_, c)| c.id())
     };
     let described = options.graph.externals().map(|(instance, _)| {
         external::describe(session, run, instance, pid(&instance.name)).map_err(LaunchError::from)
@@ -441,6 +440,9 @@ fn node_commands(
     let run = options.protocol.run_id.as_str();
     let (mut local, mut remote) = (Vec::new(), Vec::new());
     for (index, group) in options.placement.processes.iter().enumerate() {
+        if options.placement.is_external(&options.graph, index) {
+            continue; // started by `external::start_all`
+        }
         let components = group.components.join(",");
         if group.host == crate::placement::LOCAL_HOST {
             let args = node_args(options, index, run, endpoint, session_role, spin_us);

@@ -201,14 +201,16 @@ impl SshHosts {
         Ok(())
     }
 
-    /// Starts `lida ARGS` on `host` over its shared connection, writes the shipped run to its
-    /// standard input (kept open: the node's end of the session) and streams its output back
-    /// prefixed `host/label` (on the threads returned, which end with the session).
+    /// Starts `lida ARGS` on `host` over its shared connection, writes the shipped run (or
+    /// `line`, the run of an external component) to its standard input (kept open: the
+    /// node's end of the session) and streams its output back prefixed `host/label` (on the
+    /// threads returned, which end with the session).
     pub(super) fn spawn(
         &self,
         host: &str,
         label: &str,
         args: &[String],
+        line: Option<&str>,
     ) -> Result<(Child, Vec<JoinHandle<()>>), LaunchError> {
         let (mut command, entry) = self.command(host)?;
         let words: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -228,7 +230,7 @@ impl SshHosts {
             streams.push(stream(prefix, err));
         }
         if let Some(stdin) = child.stdin.as_mut()
-            && let Err(e) = stdin.write_all(self.line.as_bytes())
+            && let Err(e) = stdin.write_all(line.unwrap_or(&self.line).as_bytes())
         {
             let _ = child.kill();
             let _ = child.wait();
@@ -311,6 +313,7 @@ mod tests {
             ssh: "u@h".into(),
             lida: lida.map(Into::into),
             workdir: workdir.map(Into::into),
+            env: Default::default(),
         }
     }
 

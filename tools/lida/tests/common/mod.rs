@@ -4,6 +4,7 @@
 
 #![allow(dead_code)]
 
+pub mod argv;
 pub mod logins;
 pub mod results;
 pub mod sshnet;
