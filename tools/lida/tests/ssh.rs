@@ -5,10 +5,10 @@
 //! killed ssh session fails the launch naming the host; a `lida` of another build on B is
 //! refused before anything starts, and what a remote node says comes back prefixed
 //! `host/components`. An external component (the Python attention codelet) placed on B runs
-//! there from the files shipped to it, with the built-in's trace. No process's command line
-//! (nor an external's environment) ever holds the Zenoh password, and no process of the run
-//! is left afterwards. Needs root, iproute2, `zenohd`, openssh-server and
-//! openssh-client (`.ci/run` installs them).
+//! there from the files shipped to it, with the built-in's trace; when its session closes, its
+//! `lida node` stops it and removes its folder. No process's command line (nor an external's
+//! environment) ever holds the Zenoh password, and no process of the run is left afterwards.
+//! Needs root, iproute2, `zenohd`, openssh-server and openssh-client (`.ci/run` installs them).
 
 mod common;
 
@@ -456,4 +456,93 @@ fn a_killed_ssh_session_stops_the_external_on_host_b_and_leaves_nothing_there() 
         std::thread::sleep(Duration::from_millis(50));
     }
     assert_no_orphans(&run);
+}
+
+#[test]
+fn an_externals_node_stops_its_command_and_removes_its_folder_when_its_session_closes() {
+    use lida_node::shipped::ShippedRun;
+    use lida_node::shipped_external::ShippedExternal;
+    use zenoh::Wait;
+    // No launcher (whose token's end would stop the codelet too): only its standard input.
+    let endpoint = common::free_endpoint();
+    let mut router = common::zenohd(&endpoint);
+    let run = run_id("sshextstdin");
+    let graph = root().join("agent_configs/graphs/python_attention.toml");
+    let mut shipped = ShippedRun::read(
+        &root().join("agent_configs/dynamic.toml"),
+        &root().join("world_configs/paper_arena.toml"),
+        Some(graph.as_path()),
+        None,
+    )
+    .unwrap();
+    let loaded = lida_config::load_graph(&graph).unwrap().config;
+    let (_, external) = loaded.externals().next().unwrap();
+    let python = root().join("tools/python").display().to_string();
+    let env = [("PYTHONPATH".to_owned(), python)].into();
+    shipped.external = Some(ShippedExternal::of("attention", external, env).unwrap());
+    let mut node = Command::new(env!("CARGO_BIN_EXE_lida"))
+        .args([
+            "node",
+            "attention",
+            "--run-id",
+            &run,
+            "--connect",
+            &endpoint,
+        ])
+        .arg("--run-stdin")
+        .env("RUST_LOG", "error")
+        .stdin(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = node.stdin.take().unwrap();
+    std::io::Write::write_all(&mut stdin, shipped.to_line().as_bytes()).unwrap();
+    // Up and serving: its liveliness token.
+    let session = common::zenoh_session(&endpoint);
+    let token = format!("lida/{run}/alive/attention");
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while session
+        .liveliness()
+        .get(&token)
+        .wait()
+        .unwrap()
+        .recv()
+        .is_err()
+    {
+        assert!(Instant::now() < deadline, "the codelet never came up");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let seen = common::argv::externals_of(&run, &["python_attention.toml"]);
+    assert!(
+        seen.values()
+            .any(|s| s.cmdline.contains("attention.py") && s.files.values().all(|&f| f)),
+        "attention.py in its shipped folder: {seen:?}"
+    );
+    drop(stdin);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(status) = node.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "`lida node` outlived its standard input"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(
+        status.code(),
+        Some(4),
+        "the ssh session's end, as for a node"
+    );
+    assert!(
+        common::argv::externals_of(&run, &[]).is_empty(),
+        "a process of the codelet outlived its node"
+    );
+    assert!(
+        seen.values().all(|s| !s.cwd.exists()),
+        "its folder outlived it: {seen:?}"
+    );
+    drop(session);
+    let _ = router.kill();
+    let _ = router.wait();
 }

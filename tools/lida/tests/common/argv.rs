@@ -98,6 +98,19 @@ impl ArgvWatch {
     }
 }
 
+/// The processes of run `run`'s external components now, by pid (`files`: as for
+/// [`ArgvWatch::with_files`]).
+pub fn externals_of(run: &str, files: &[&str]) -> BTreeMap<u32, Seen> {
+    let scan = Scan {
+        secret: "\0".into(), // in no command line
+        run_env: format!("LIDA_RUN_ID={run}").into_bytes(),
+        files: files.iter().map(|f| f.to_string()).collect(),
+    };
+    let seen = Mutex::new(BTreeMap::new());
+    scan.once(&Mutex::new(Vec::new()), &AtomicUsize::new(0), &seen);
+    seen.into_inner().unwrap()
+}
+
 impl Scan {
     fn once(
         &self,
