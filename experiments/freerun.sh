@@ -28,6 +28,15 @@
 # What was run within the session is stated in docs/findings.md ("Asynchrony and delay"): not
 # the 30 seeds below but 2–5 per cell, 2 launches at a time under SCHED_IDLE (`chrt --idle 0`),
 # on a loaded machine; the commands below finish the plan (the script resumes).
+#
+# The second session's run (written before it): fresh databases, out/exp/freerun30 and
+# out/exp/freerun30_delay, so that every run of a cell shares one regime (the first session's
+# 2–5 seeds a cell stay in out/exp/freerun and out/exp/freerun_delay). Launches at normal
+# priority (steps missed depend on the load; builds around them run at nice 19), started
+# only after the lead's timing benches ended; lockstep, 10×, 4× and 1× first (PARALLEL=8),
+# the delay cells beside them (PARALLEL=4), seed after seed, until the session's time ends.
+# The 1-minute load average is kept with every run (metrics.load_average_1min) and sampled
+# every 30 s into OUT/load.log. The predictions above stand unchanged.
 set -euo pipefail
 LIDA=${LIDA:?path to a lida binary}
 PARALLEL=${PARALLEL:-3}
