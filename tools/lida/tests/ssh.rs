@@ -17,7 +17,7 @@ use common::sshnet::SshNet;
 use common::{assert_no_orphans, root, run_id};
 use std::io::Read;
 use std::path::Path;
-use std::process::{Child, Command};
+use std::process::{Child, Command, ExitStatus};
 use std::time::{Duration, Instant};
 
 /// The agent modules' process on B, as the launcher starts it.
@@ -43,7 +43,7 @@ fn strings(words: &[&str]) -> Vec<String> {
 
 /// Waits up to `seconds` for `child` to exit (else kills it and fails); its status, standard
 /// output and error.
-fn finish(child: &mut Child, seconds: u64) -> (std::process::ExitStatus, String, String) {
+fn finish(child: &mut Child, seconds: u64) -> (ExitStatus, String, String) {
     let read = |mut from: Box<dyn Read + Send>| {
         std::thread::spawn(move || {
             let mut text = String::new();
@@ -198,6 +198,22 @@ fn a_sigkilled_sms_on_host_b_is_started_again_over_ssh_with_the_same_result() {
     assert_no_orphans(&run);
 }
 
+/// Launches `args` on `net`, and once its trace has 10 lines kills every ssh session on host
+/// B; the launch's exit status and standard error, within 20 s (the peer timeout: the
+/// launcher hears of it from ssh, not from a lease).
+fn cut_sessions_mid_run(net: &mut SshNet, args: &[String], trace: &Path) -> (ExitStatus, String) {
+    net.launch(args);
+    let index = net.children.len() - 1;
+    wait_for_trace(trace, 10);
+    let sessions = net.sshd_sessions();
+    assert!(!sessions.is_empty(), "no ssh session on host b");
+    for pid in sessions {
+        kill(pid);
+    }
+    let (status, _, stderr) = finish(&mut net.children[index], 20);
+    (status, stderr)
+}
+
 #[test]
 fn a_killed_ssh_session_fails_the_launch_naming_the_host() {
     let protocol = ["--seed", "5", "--trials", "2", "--steps", "5000"];
@@ -215,16 +231,7 @@ fn a_killed_ssh_session_fails_the_launch_naming_the_host() {
     ]));
     args.push(placement.display().to_string());
     args.extend(["--trace".into(), trace.display().to_string()]);
-    net.launch(&args);
-    let index = net.children.len() - 1;
-    wait_for_trace(&trace, 10);
-    let sessions = net.sshd_sessions();
-    assert!(!sessions.is_empty(), "no ssh session on host b");
-    for pid in sessions {
-        kill(pid);
-    }
-    // Within the peer timeout: the launcher hears of it from ssh, not from a lease.
-    let (status, _, stderr) = finish(&mut net.children[index], 20);
+    let (status, stderr) = cut_sessions_mid_run(&mut net, &args, &trace);
     assert!(!status.success(), "the run went on without its agent");
     assert!(stderr.contains("agent-host"), "the host is named: {stderr}");
     assert_no_orphans(&run);
@@ -417,15 +424,7 @@ fn a_killed_ssh_session_stops_the_external_on_host_b_and_leaves_nothing_there() 
     args.push(external_placement(&net).display().to_string());
     args.extend(["--trace".into(), trace.display().to_string()]);
     let watch = ArgvWatch::start(net.logins.lida_password.clone(), &run);
-    net.launch(&args);
-    let index = net.children.len() - 1;
-    wait_for_trace(&trace, 10);
-    let sessions = net.sshd_sessions();
-    assert!(!sessions.is_empty(), "no ssh session on host b");
-    for pid in sessions {
-        kill(pid);
-    }
-    let (status, _, stderr) = finish(&mut net.children[index], 20);
+    let (status, stderr) = cut_sessions_mid_run(&mut net, &args, &trace);
     let (leaked, _, externals) = watch.finish_all();
     assert!(!status.success(), "the run went on without its codelet");
     assert!(stderr.contains("agent-host"), "the host is named: {stderr}");
