@@ -32,30 +32,8 @@ pub struct LabSpec {
     pub policies: Vec<Spanned<PolicyEntry>>,
 }
 
-/// The seeds: a list, or `count` consecutive seeds from `from`.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged, deny_unknown_fields)]
-pub enum Seeds {
-    /// `[0, 1, 2]`.
-    List(Vec<u64>),
-    /// `{ from = 0, count = 30 }`.
-    Range {
-        /// The first seed.
-        from: u64,
-        /// How many.
-        count: u64,
-    },
-}
-
-impl Seeds {
-    /// The seeds, in order.
-    pub fn list(&self) -> Vec<u64> {
-        match self {
-            Seeds::List(seeds) => seeds.clone(),
-            Seeds::Range { from, count } => (0..*count).map(|k| from + k).collect(),
-        }
-    }
-}
+/// The seeds, written as in a sweep file: a list, or `{ from, count }`.
+pub use lida_sweep::spec::Seeds;
 
 /// One policy and the grid it is tuned over.
 #[derive(Clone, Debug, Deserialize)]

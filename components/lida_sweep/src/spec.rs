@@ -52,7 +52,7 @@ fn default_sample_every() -> u32 {
 }
 
 /// The seeds: a list, or `count` consecutive seeds from `from`.
-#[derive(Clone, Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(untagged, deny_unknown_fields)]
 pub enum Seeds {
     /// `seeds = [0, 1, 2]`.
