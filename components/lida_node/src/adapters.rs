@@ -171,11 +171,11 @@ impl Adapter {
                 self.checkpoint = self.checkpoint_at(stamp.trial)?;
             }
         }
-        let slots: Vec<Option<Body>> = inputs.into_iter().map(|m| Some(m.body)).collect();
+        let (stamps, slots): (Vec<_>, Vec<_>) =
+            inputs.into_iter().map(|m| (m.stamp, Some(m.body))).unzip();
         self.out.clear();
-        let processed =
-            self.module
-                .process(&stamp, &Inputs::new(&slots, &self.ports), &mut self.out);
+        let inputs = Inputs::with_stamps(&slots, &self.ports, &stamps);
+        let processed = self.module.process(&stamp, &inputs, &mut self.out);
         match processed {
             Ok(()) => {}
             Err(ModuleError::Policy(e)) => return Err(e.into()),

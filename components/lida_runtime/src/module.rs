@@ -109,12 +109,39 @@ impl Body {
 pub struct Inputs<'a> {
     slots: &'a [Option<Body>],
     ports: &'a [Vec<usize>],
+    /// Each slot's own stamp, where it may differ from the cycle's (free-run); empty: every
+    /// input is of the cycle.
+    stamps: &'a [Stamp],
 }
 
 impl<'a> Inputs<'a> {
-    /// The inputs of port `p` are `slots[i]` for each `i` of `ports[p]`.
+    /// The inputs of port `p` are `slots[i]` for each `i` of `ports[p]`, all of the cycle.
     pub fn new(slots: &'a [Option<Body>], ports: &'a [Vec<usize>]) -> Self {
-        Self { slots, ports }
+        Self {
+            slots,
+            ports,
+            stamps: &[],
+        }
+    }
+
+    /// As [`Inputs::new`], with `stamps[i]` the stamp `slots[i]` came with (free-run combines
+    /// inputs of different cycles).
+    pub fn with_stamps(
+        slots: &'a [Option<Body>],
+        ports: &'a [Vec<usize>],
+        stamps: &'a [Stamp],
+    ) -> Self {
+        Self {
+            slots,
+            ports,
+            stamps,
+        }
+    }
+
+    /// The stamp the (first) message on `port` came with, if it is not simply the cycle's.
+    pub fn stamp(&self, port: usize) -> Option<&'a Stamp> {
+        let first = *self.ports.get(port)?.first()?;
+        self.stamps.get(first)
     }
 
     /// The (first) body on input port `port`.

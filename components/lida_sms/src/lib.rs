@@ -16,6 +16,7 @@ pub mod errors;
 pub mod fsm;
 pub mod network;
 pub mod noise;
+mod pending;
 pub mod policy;
 pub mod rewards;
 pub mod schedule;

@@ -2,14 +2,17 @@
 //! (the FSM priority network) on the dorsal stream's bits, and learns when the conscious
 //! broadcast arrives.
 //!
-//! Per cycle k: (1) if a broadcast arrived, the command of cycle k−1 is rewarded from the
-//! broadcast content (the percepts it led to) by the FSM that issued it, and that FSM's rewards
-//! and errors databases are updated (learned mode); without a broadcast the pending transition
-//! is dropped: no broadcast, no update. (2) If the cycle is not the trial's closing one, the
-//! network picks the FSM in control and that FSM chooses a command.
+//! Per cycle k: (1) if a broadcast arrived, the command of the step before the broadcast's
+//! own is rewarded from the broadcast content (the percepts it led to) by the FSM that issued
+//! it, and that FSM's rewards and errors databases are updated (learned mode). In lockstep
+//! the broadcast is of step k and rewards the command of cycle k−1; free-running it may be
+//! older (`pending.rs`). A command whose broadcast never comes is dropped and counted: no
+//! broadcast, no update. (2) If the cycle is not the trial's closing one, the network picks
+//! the FSM in control and that FSM chooses a command.
 
 use crate::fsm::{Fsm, Transition};
 use crate::network::{Layer, PriorityNetwork};
+use crate::pending::{Pending, PendingCommands};
 use crate::policy::{PolicyError, PolicyRegistry};
 use crate::switch::{AppliedSwitch, Switches};
 use lida_core::config::{FsmConfig, LearningRateConfig, SelectionMode, SmsConfig, TieBreak};
@@ -32,6 +35,8 @@ pub struct SmsInput<'a> {
     pub dorsal: &'a SensoryData,
     /// The conscious broadcast of this cycle, if any.
     pub broadcast: Option<&'a Broadcast>,
+    /// The broadcast's own stamp: the cycle's in lockstep, older when free-running.
+    pub broadcast_stamp: &'a Stamp,
     /// The behaviour Action Selection sent this cycle, if any.
     pub behaviour: Option<&'a Behaviour>,
 }
@@ -52,16 +57,8 @@ pub struct SmsStats {
     pub rewards: u64,
     /// Q updates made (learned mode).
     pub updates: u64,
-    /// Pending commands dropped because no broadcast came.
+    /// Pending commands dropped because no broadcast of the step after theirs came.
     pub missed: u64,
-}
-
-#[derive(Clone, Debug)]
-struct Pending {
-    stamp: Stamp,
-    fsm: usize,
-    state: usize,
-    local_command: usize,
 }
 
 /// The Sensory Motor System.
@@ -76,7 +73,7 @@ pub struct SensoryMotorSystem {
     behaviour: String,
     command_names: Vec<String>,
     executing: bool,
-    pending: Option<Pending>,
+    pending: PendingCommands,
     seed: u64,
     rng: ChaCha8Rng,
     stats: SmsStats,
@@ -137,7 +134,7 @@ impl SensoryMotorSystem {
             behaviour: config.behaviour.clone(),
             command_names: world_commands.iter().map(|c| c.to_string()).collect(),
             executing: false,
-            pending: None,
+            pending: PendingCommands::default(),
             seed,
             rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, NAME, 0)),
             stats: SmsStats::default(),
@@ -205,10 +202,12 @@ impl SensoryMotorSystem {
 
     fn learn(
         &mut self,
-        stamp: &Stamp,
+        broadcast_stamp: &Stamp,
         broadcast: &Broadcast,
     ) -> Result<Option<RewardEvent>, PolicyError> {
-        let Some(pending) = self.pending.take() else {
+        let (pending, dropped) = self.pending.take_for(broadcast_stamp);
+        self.stats.missed += dropped;
+        let Some(pending) = pending else {
             return Ok(None);
         };
         let fsm = &mut self.fsms[pending.fsm];
@@ -220,7 +219,7 @@ impl SensoryMotorSystem {
         let reward = fsm.noise.perturb(reward);
         self.stats.rewards += 1;
         let update = if self.mode == SelectionMode::Learned {
-            let (trial, step) = (stamp.trial, pending.stamp.step);
+            let (trial, step) = (pending.stamp.trial, pending.stamp.step);
             self.switches.apply_due(trial, step, &mut self.fsms)?;
             let fsm = &mut self.fsms[pending.fsm];
             let next_state = fsm.state(content.nodes);
@@ -231,7 +230,7 @@ impl SensoryMotorSystem {
                 reward,
                 next_state,
                 gamma: self.gamma,
-                trial: stamp.trial,
+                trial,
                 step: pending.stamp.step,
             };
             let learned = fsm.learn(&transition)?;
@@ -402,7 +401,7 @@ impl Component for SensoryMotorSystem {
 
     fn start_trial(&mut self, trial: u32) {
         self.network.reset();
-        self.pending = None;
+        self.stats.missed += self.pending.clear();
         self.executing = false;
         self.rng = ChaCha8Rng::seed_from_u64(derive_seed(self.seed, NAME, trial));
         for fsm in &mut self.fsms {
@@ -412,13 +411,8 @@ impl Component for SensoryMotorSystem {
 
     fn process(&mut self, input: SmsInput<'_>) -> Result<SmsOutput, PolicyError> {
         let reward = match input.broadcast {
-            Some(broadcast) => self.learn(input.stamp, broadcast)?,
-            None => {
-                if self.pending.take().is_some() {
-                    self.stats.missed += 1;
-                }
-                None
-            }
+            Some(broadcast) => self.learn(input.broadcast_stamp, broadcast)?,
+            None => None,
         };
         if let Some(b) = input.behaviour
             && b.name == self.behaviour
@@ -426,6 +420,9 @@ impl Component for SensoryMotorSystem {
             self.executing = true;
         }
         let stamp = input.stamp;
+        if stamp.closing {
+            self.stats.missed += self.pending.clear();
+        }
         if stamp.closing || !self.executing {
             return Ok(SmsOutput {
                 command: None,
@@ -441,7 +438,7 @@ impl Component for SensoryMotorSystem {
         };
         let state = self.fsms[fsm].state(bits);
         let local_command = self.choose(fsm, bits, state);
-        self.pending = Some(Pending {
+        self.stats.missed += self.pending.push(Pending {
             stamp: stamp.clone(),
             fsm,
             state,

@@ -50,6 +50,7 @@ impl Module for SensoryMotorSystem {
                 stamp,
                 dorsal,
                 broadcast: broadcast.as_ref(),
+                broadcast_stamp: inputs.stamp(1).unwrap_or(stamp),
                 behaviour: behaviour.as_ref(),
             },
         )?;

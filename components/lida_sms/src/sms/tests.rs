@@ -76,6 +76,7 @@ fn choices(sms: &mut SensoryMotorSystem, cycles: u32) -> (Vec<usize>, Vec<f64>) 
                     bits: BitSet::EMPTY,
                 },
                 broadcast: Some(&broadcast),
+                broadcast_stamp: &stamp,
                 behaviour: Some(&behaviour),
             })
             .expect("β = 0 is valid");
@@ -131,4 +132,59 @@ fn reward_noise_moves_rewards_but_not_choices() {
     let e = SensoryMotorSystem::new(&bad, &layout, &[], &COMMANDS, &PolicyRegistry::default(), 0)
         .unwrap_err();
     assert_eq!(e.path, "sms.fsm.only.rewards.noise_sd");
+}
+
+/// Free-running, the SMS's newest broadcast at cycle k is of step k − 1 (the dorsal stream
+/// outruns the broadcast's four hops): it rewards the command of step k − 2, whose
+/// consequences it shows, and never the one of step k − 1 (sensed before that command moved
+/// anything). The closing cycle drops the commands whose broadcasts did not come, and counts them.
+#[test]
+fn a_lagging_broadcast_rewards_the_command_before_its_own_step() {
+    let mut sms = sms(&config(TieBreak::First, 0.0), 3);
+    let behaviour = Behaviour {
+        name: "go".into(),
+        activation: 1.0,
+    };
+    let broadcast = Broadcast {
+        codelet: "c".into(),
+        content: Default::default(),
+        activation: 1.0,
+    };
+    let dorsal = SensoryData {
+        bits: BitSet::EMPTY,
+    };
+    let mut rewarded = Vec::new();
+    for step in 0..=6 {
+        let stamp = Stamp {
+            step,
+            closing: step == 6,
+            ..Stamp::default()
+        };
+        let older = Stamp {
+            step: step.saturating_sub(1),
+            ..Stamp::default()
+        };
+        let out = sms
+            .process(SmsInput {
+                stamp: &stamp,
+                dorsal: &dorsal,
+                broadcast: (step > 0).then_some(&broadcast),
+                broadcast_stamp: &older,
+                behaviour: Some(&behaviour),
+            })
+            .expect("β = 0 is valid");
+        assert_eq!(out.command.is_some(), step < 6, "step {step}");
+        rewarded.extend(out.reward.and_then(|r| r.update).map(|u| u.step));
+    }
+    assert_eq!(
+        rewarded,
+        [0, 1, 2, 3, 4],
+        "broadcast k-1 at cycle k rewards k-2"
+    );
+    let stats = sms.stats();
+    assert_eq!(
+        (stats.updates, stats.missed),
+        (5, 1),
+        "step 5's broadcast never came"
+    );
 }
