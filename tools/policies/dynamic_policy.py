@@ -1,8 +1,8 @@
 """The paper's dynamic learning rate (section 3, eq. (2)-(3)), served to lida's SMS by a Python
 process: beta = 1 / (1 + e^(-theta t)), t = n - 2s, from each FSM's own memory of errors (n
 errors, s switches of their sign; an error of exactly 0 is no error), kept across trials as the
-built-in `dynamic` keeps it; the reply names the n and s beta came from (the trace records them).
-Used by agent_configs/graphs/python_policy.toml. Needs `pip install ./tools/python`."""
+built-in `dynamic` keeps it; the reply names the rule and the n and s beta came from, so the trace
+is the built-in's byte for byte. Used by agent_configs/graphs/python_policy.toml. Needs `pip install ./tools/python`."""
 
 import math
 
@@ -22,4 +22,4 @@ def beta(ctx):
 
 
 if __name__ == "__main__":
-    PolicyServer().serve(beta)
+    PolicyServer(rule="dynamic").serve(beta)

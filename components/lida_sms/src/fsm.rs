@@ -133,11 +133,12 @@ impl Fsm {
             x: 1.0,
             x_norm_sq: 1.0,
         };
+        // The name after the rate: a remote policy's is the one its server's reply gave.
         let (policy, rate) = match self.policy.as_mut() {
-            Some(p) => (
-                p.name().to_owned(),
-                p.rate(&ctx).map_err(PolicyProblem::Failed),
-            ),
+            Some(p) => {
+                let rate = p.rate(&ctx).map_err(PolicyProblem::Failed);
+                (p.name().to_owned(), rate)
+            }
             None => (NO_POLICY.to_owned(), Ok(Rate::with_fsm_memory(0.0, &ctx))),
         };
         let rate = rate.and_then(|rate| {

@@ -1,6 +1,6 @@
 //! Learning-rate policies without recompiling, end to end through the `lida` binary: the
-//! paper's rule as a Rhai script and as a Python server gives the built-in `dynamic`'s trace
-//! byte for byte (but the `policy` field), in process and launched; bad policy configs exit 2
+//! paper's rule as a Rhai script gives the built-in `dynamic`'s trace byte for byte but the
+//! `policy` field, as a Python server naming its rule byte for byte, in process and launched; bad policy configs exit 2
 //! naming file:line and field; a script that misbehaves and a server that dies stop the run
 //! saying so; switches, declared and live, show in the trace where they took effect, and a
 //! recording with live switches verifies; the `consistency` rule's script gives the built-in's
@@ -19,11 +19,15 @@ fn path(relative: &str) -> String {
     root().join(relative).display().to_string()
 }
 
-/// The trace of `command` run under `protocol`, with each line's `policy` field taken out.
-fn trace_without_policy(mut command: Command, protocol: &[&str], trace: &Path) -> String {
+/// The trace of `command` run under `protocol`.
+fn trace_of(mut command: Command, protocol: &[&str], trace: &Path) -> String {
     command.args(protocol).arg("--trace").arg(trace);
     ok(command.output().unwrap(), &format!("{command:?}"));
-    let text = std::fs::read_to_string(trace).unwrap();
+    std::fs::read_to_string(trace).unwrap()
+}
+
+/// `text`, a trace, with each line's `policy` field taken out.
+fn without_policy(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for line in text.lines() {
         let start = line
@@ -35,6 +39,11 @@ fn trace_without_policy(mut command: Command, protocol: &[&str], trace: &Path) -
         out.push('\n');
     }
     out
+}
+
+/// The trace of `command` run under `protocol`, with each line's `policy` field taken out.
+fn trace_without_policy(command: Command, protocol: &[&str], trace: &Path) -> String {
+    without_policy(&trace_of(command, protocol, trace))
 }
 
 /// The policy names of a trace, in order.
@@ -61,9 +70,11 @@ fn the_papers_rule_as_a_script_and_as_a_python_server_gives_the_builtin_trace() 
     let trace = |name: &str| dir.path().join(name);
     let mut builtin = lida();
     builtin.args(["run", "--agent", "agent_configs/dynamic.toml"]);
-    let reference = trace_without_policy(builtin, &PAPER, &trace("builtin.jsonl"));
+    let reference = trace_of(builtin, &PAPER, &trace("builtin.jsonl"));
     assert_eq!(reference.lines().count(), 5000, "10 × 500 updates");
     let remote_graph = path("agent_configs/graphs/python_policy.toml");
+    // The script's trace names its file; the server names its rule, "dynamic", so its trace
+    // is the built-in's byte for byte, `policy` field and all.
     for (agent, graph, what) in [
         ("agent_configs/dynamic_script.toml", None, "script"),
         (
@@ -72,20 +83,32 @@ fn the_papers_rule_as_a_script_and_as_a_python_server_gives_the_builtin_trace() 
             "remote",
         ),
     ] {
+        let want = match graph {
+            None => without_policy(&reference),
+            Some(_) => reference.clone(),
+        };
+        let seen = |text: String| match graph {
+            None => without_policy(&text),
+            Some(_) => text,
+        };
         let graph_args = graph.map(|g| ["--graph", g.as_str()]);
         let mut run = lida();
         run.args(["run", "--agent", agent])
             .args(graph_args.iter().flatten());
-        let got = trace_without_policy(run, &PAPER, &trace(&format!("{what}-run.jsonl")));
-        assert!(got == reference, "{what}, lida run: the trace differs");
+        let got = seen(trace_of(run, &PAPER, &trace(&format!("{what}-run.jsonl"))));
+        assert!(got == want, "{what}, lida run: the trace differs");
         let id = run_id(what);
         let mut launch = lida();
         launch.args(["launch", "--agent", agent, "--run-id", &id]);
         launch
             .args(["--listen", &free_endpoint()])
             .args(graph_args.iter().flatten());
-        let got = trace_without_policy(launch, &PAPER, &trace(&format!("{what}-launch.jsonl")));
-        assert!(got == reference, "{what}, lida launch: the trace differs");
+        let got = seen(trace_of(
+            launch,
+            &PAPER,
+            &trace(&format!("{what}-launch.jsonl")),
+        ));
+        assert!(got == want, "{what}, lida launch: the trace differs");
         assert_no_orphans(&id);
     }
     let names = policies(&trace("script-run.jsonl"));
@@ -93,7 +116,7 @@ fn the_papers_rule_as_a_script_and_as_a_python_server_gives_the_builtin_trace() 
     assert!(
         policies(&trace("remote-launch.jsonl"))
             .iter()
-            .all(|p| p.3 == "remote")
+            .all(|p| p.3 == "dynamic")
     );
 }
 

@@ -30,7 +30,12 @@ class Context(dict):
 
 class PolicyServer(Participant):
     """`serve(beta)`: `beta(ctx)` returns β, or a dict with "beta" and what the trace should
-    record of the memory it came from (e.g. "n", "s")."""
+    record of the memory it came from (e.g. "n", "s"). `rule`, if given, is the name the trace
+    records for every β (e.g. "dynamic"; without it the trace says "remote")."""
+
+    def __init__(self, *args: Any, rule: str | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.rule = rule
 
     def serve(self, beta: Callable[[Context], Union[float, dict]]) -> None:
         session = open_session(self.endpoint, self.zenoh_config)
@@ -42,6 +47,8 @@ class PolicyServer(Participant):
                     answer = beta(ctx)
                     self.stats["processed"] += 1
                 reply = answer if isinstance(answer, dict) else {"beta": float(answer)}
+                if self.rule is not None:
+                    reply = {**reply, "policy": self.rule}
             except (ValueError, TypeError, DecodeError) as e:
                 self.warn(f"bad query on {query.key_expr}: {e}")
                 reply = {"error": f"{self.name}: bad query: {e}"}

@@ -1,6 +1,8 @@
 //! `remote`: β from another process. The SMS sends each update's context as JSON to the
 //! server of the FSM and uses the `{"beta": x}` it replies (optionally with `n` and `s`, the
-//! memory β was computed from, for the trace). The transport is not this crate's: a
+//! memory β was computed from, and `policy`, the rule's name, for the trace: a server of the
+//! paper's rule that says `"policy": "dynamic"` gives the built-in's trace byte for byte; one
+//! that names no rule is traced as `remote`). The transport is not this crate's: a
 //! [`PolicyServer`] (Zenoh queries on `lida/<run>/policy/<fsm>`, in `lida_node`) is plugged
 //! in with [`PolicyRegistry::connect_remote`](super::PolicyRegistry::connect_remote).
 //!
@@ -100,6 +102,9 @@ pub struct RemoteReply {
     /// Sign switches in that memory (default: the FSM's).
     #[serde(default)]
     pub s: Option<f64>,
+    /// The name of the rule β came from, for the trace (default: `remote`).
+    #[serde(default)]
+    pub policy: Option<String>,
     /// The server could not give β, and says why.
     #[serde(default)]
     pub error: Option<String>,
@@ -111,6 +116,8 @@ pub struct Remote {
     server: Option<Arc<dyn PolicyServer>>,
     timeout: Duration,
     params: BTreeMap<String, f64>,
+    /// The rule the last reply named (none: `remote`).
+    rule: Option<String>,
 }
 
 impl Remote {
@@ -146,6 +153,7 @@ impl Remote {
             server,
             timeout: Duration::from_millis(timeout_ms as u64),
             params,
+            rule: None,
         }))
     }
 
@@ -176,10 +184,11 @@ impl Remote {
 
 impl LearningRatePolicy for Remote {
     fn name(&self) -> &str {
-        INFO.name
+        self.rule.as_deref().unwrap_or(INFO.name)
     }
 
     fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
+        self.rule = None;
         let Some(server) = &self.server else {
             return Err(PolicyFailure::new(
                 "no policy server is connected: a remote policy runs only on the bus, with its \
@@ -203,6 +212,7 @@ impl LearningRatePolicy for Remote {
         let beta = reply
             .beta
             .ok_or_else(|| PolicyFailure::new("the server's reply has no `beta`"))?;
+        self.rule = reply.policy.map(rule_name).transpose()?;
         let fsm = Rate::with_fsm_memory(beta, ctx);
         Ok(Rate {
             beta,
@@ -217,6 +227,20 @@ impl LearningRatePolicy for Remote {
 
     fn restore(&mut self, _: serde_json::Value) -> Result<(), serde_json::Error> {
         Ok(())
+    }
+}
+
+/// A rule's name as a reply gave it, if it is one: 1–64 letters, digits, `_`, `-`, `.`, `:`
+/// or `/` (the built-ins' names and `script:<file>` are).
+fn rule_name(name: String) -> Result<String, PolicyFailure> {
+    let fits = |c: char| c.is_ascii_alphanumeric() || "_-.:/".contains(c);
+    if (1..=64).contains(&name.len()) && name.chars().all(fits) {
+        Ok(name)
+    } else {
+        Err(PolicyFailure::new(format!(
+            "the server's reply names its rule {name:?}: `policy` must be 1–64 letters, \
+             digits, `_`, `-`, `.`, `:` or `/`"
+        )))
     }
 }
 
@@ -259,5 +283,39 @@ mod tests {
             Remote::build(&bad, None).unwrap_err().path,
             "params.timeout_ms"
         );
+    }
+
+    /// A server that replies `reply` to every query.
+    #[derive(Debug)]
+    struct Says(&'static str);
+
+    impl PolicyServer for Says {
+        fn ask(&self, _: &str, _: Vec<u8>, _: Duration) -> Result<Vec<u8>, String> {
+            Ok(self.0.as_bytes().to_vec())
+        }
+    }
+
+    #[test]
+    fn the_trace_names_the_rule_the_server_names_else_remote() {
+        let c = config("remote", None, &[]);
+        let named = |reply| {
+            let mut p = Remote::build(&c, Some(Arc::new(Says(reply)))).unwrap();
+            p.rate(&ctx(0, 1.0, 0)).map(|_| p.name().to_owned())
+        };
+        assert_eq!(named(r#"{"beta": 0.5}"#).unwrap(), "remote");
+        assert_eq!(
+            named(r#"{"beta": 0.5, "policy": "dynamic"}"#).unwrap(),
+            "dynamic"
+        );
+        let e = named(r#"{"beta": 0.5, "policy": "two words"}"#).unwrap_err();
+        assert!(
+            e.0.contains("\"two words\"") && e.0.contains("`policy`"),
+            "{}",
+            e.0
+        );
+        // A failed reply leaves no name of an earlier one behind.
+        let mut p = Remote::build(&c, Some(Arc::new(Says(r#"{"error": "x"}"#)))).unwrap();
+        assert!(p.rate(&ctx(0, 1.0, 0)).is_err());
+        assert_eq!(p.name(), "remote");
     }
 }
