@@ -27,9 +27,16 @@ pub fn draw_all(
     let mut out = signs(runs, a, &config, dir)?;
     for (c, condition) in a.conditions.iter().enumerate() {
         let slug = slug(condition);
-        let bands = sensitivity(runs, c, &config);
+        let mut bands = sensitivity(runs, c, &config);
         if !bands.is_empty() {
-            let title = format!("Sensitivity, {condition} (tuning seeds)");
+            let clipped = clip_worse(&mut bands, a.higher_is_better);
+            let title = match clipped {
+                Some(cap) => format!(
+                    "Sensitivity, {condition} (tuning seeds; worse than {} drawn at it)",
+                    crate::chart::tick_label(cap, cap)
+                ),
+                None => format!("Sensitivity, {condition} (tuning seeds)"),
+            };
             let y = format!("mean {} (95% CI)", a.metric);
             let figure = Figure {
                 title: &title,
@@ -149,6 +156,39 @@ fn sensitivity(runs: &LabRuns, c: usize, config: &Bootstrap) -> Vec<Band> {
         }
     }
     bands
+}
+
+/// How far past the median point a lower-is-better sensitivity curve is drawn: a setting
+/// whose mean is worse than `CLIP` × the (lower) median of every point's mean is drawn at that value.
+const CLIP: f64 = 5.0;
+
+/// Keeps a sensitivity figure readable when some settings diverge (a mean of 1e275 would set
+/// the scale and flatten every other curve): for a lower-is-better score, every estimate and
+/// bound above [`CLIP`] × the median of the points' estimates is drawn at that cap. Returns
+/// the cap if any point was clipped. A higher-is-better score (a bandit's reward) is bounded
+/// by its task and left alone.
+fn clip_worse(bands: &mut [Band], higher_is_better: bool) -> Option<f64> {
+    if higher_is_better {
+        return None;
+    }
+    let mut means: Vec<f64> = (bands.iter().flat_map(|b| &b.points))
+        .map(|p| p.1)
+        .filter(|m| m.is_finite())
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let median = *means.get(means.len().checked_sub(1)? / 2)?;
+    let cap = CLIP * median;
+    if !(cap > 0.0) || !(bands.iter().flat_map(|b| &b.points)).any(|p| p.1.max(p.3) > cap) {
+        return None;
+    }
+    for point in bands.iter_mut().flat_map(|b| &mut b.points) {
+        for v in [&mut point.1, &mut point.2, &mut point.3] {
+            if *v > cap {
+                *v = cap;
+            }
+        }
+    }
+    Some(cap)
 }
 
 /// Per policy at its per-condition choice: the mean β of each bin over the held-out runs.
@@ -309,4 +349,50 @@ fn signs(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn band(means: &[f64]) -> Band {
+        let points = (means.iter().enumerate())
+            .map(|(i, &m)| (i as f64, m, m * 0.9, m * 1.1))
+            .collect();
+        Band {
+            name: "b".into(),
+            points,
+        }
+    }
+
+    #[test]
+    fn diverged_settings_are_drawn_at_five_times_the_median_and_said() {
+        // (means, higher is better, the cap, the drawn means)
+        type Case = (&'static [f64], bool, Option<f64>, &'static [f64]);
+        let cases: &[Case] = &[
+            (
+                &[3.4, 3.6, 4.0, 1e275],
+                false,
+                Some(18.0),
+                &[3.4, 3.6, 4.0, 18.0],
+            ),
+            (&[3.4, 3.6, 4.0, 5.0], false, None, &[3.4, 3.6, 4.0, 5.0]),
+            (&[0.1, 0.2, 1e9], true, None, &[0.1, 0.2, 1e9]),
+            (
+                &[f64::NAN, 2.0, 1e300],
+                false,
+                Some(10.0),
+                &[f64::NAN, 2.0, 10.0],
+            ),
+            (&[], false, None, &[]),
+        ];
+        for (means, higher, cap, drawn) in cases {
+            let mut bands = vec![band(means)];
+            assert_eq!(clip_worse(&mut bands, *higher), *cap, "{means:?}");
+            let got: Vec<f64> = bands[0].points.iter().map(|p| p.1).collect();
+            assert_eq!(format!("{got:?}"), format!("{drawn:?}"), "{means:?}");
+            let bounded = cap.is_none_or(|c| bands[0].points.iter().all(|p| !(p.3 > c)));
+            assert!(bounded, "{means:?}: a bound above the cap");
+        }
+    }
 }
