@@ -24,6 +24,12 @@
 # (constant 0.5 5.186, dynamic 4.512 m, means over seeds 0–29), a check that the fix leaves
 # lockstep alone.
 #
+# Disclosed: after the prediction below was written and before this file was committed, the
+# fixed code ran seed 0 of constant 0.1 against constant 0.9 at 1× (1 × 200 and 2 × 500 steps):
+# the two now part at trial 0 step 421 (lockstep: step 92), and 113 of 198 updates have the
+# state they were chosen in as their next state (lockstep 150 of 200). Nothing of constant 0.5
+# or dynamic, and no cell below, was run.
+#
 # Prediction, written before any run of the fixed code:
 # - steps missed as before (the fix changes what the SMS learns from, not when anything runs):
 #   about 1 of 5000 at 1×, 15 at 4×, 100 at 10×; 20 ms of delay about 140;
