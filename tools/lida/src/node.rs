@@ -268,8 +268,18 @@ fn components<'a>(
     names
         .map(|name| {
             let name = name.trim();
+            let external = graph
+                .instances
+                .iter()
+                .any(|i| i.name == name && i.kind().is_none());
             if builtins.contains(&name) {
                 Ok(name.to_owned())
+            } else if external {
+                Err(anyhow::anyhow!(
+                    "{what}`{name}` is an external component: it runs alone, \
+                     `lida node {name}` (the built-ins: {})",
+                    builtins.join(", ")
+                ))
             } else {
                 Err(anyhow::anyhow!(
                     "{what}unknown component `{name}` (one of {})",

@@ -203,6 +203,21 @@ fn bad_placements_and_configs_are_refused_before_anything_starts() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown component `pamm`"));
+    // An external among built-ins: it runs alone, and the error says so.
+    let graph = root().join("agent_configs/graphs/python_attention.toml");
+    let out = lida()
+        .args(["node", "pam,attention", "--run-id", "never-started"])
+        .args(["--agent", "agent_configs/dynamic.toml"])
+        .args(["--world", "world_configs/paper_arena.toml", "--graph"])
+        .arg(&graph)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("`attention` is an external component: it runs alone"),
+        "{err}"
+    );
     let out = lida()
         .args(["launch", "--agent", "nope.toml"])
         .output()
