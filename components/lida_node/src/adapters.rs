@@ -73,6 +73,9 @@ pub struct Adapter {
     pub checkpoints: bool,
     /// The checkpoint taken at the start of the trial of the last cycle, to publish.
     checkpoint: Option<ComponentCheckpoint>,
+    /// The cycle's input bodies and their own stamps (kept to reuse their allocations).
+    slots: Vec<Option<Body>>,
+    stamps: Vec<lida_core::Stamp>,
     out: Vec<Body>,
 }
 
@@ -97,6 +100,8 @@ impl Adapter {
             asynchronous: false,
             checkpoints: false,
             checkpoint: None,
+            slots: Vec::new(),
+            stamps: Vec::new(),
             out: Vec::with_capacity(1),
         }
     }
@@ -171,10 +176,14 @@ impl Adapter {
                 self.checkpoint = self.checkpoint_at(stamp.trial)?;
             }
         }
-        let (stamps, slots): (Vec<_>, Vec<_>) =
-            inputs.into_iter().map(|m| (m.stamp, Some(m.body))).unzip();
+        self.slots.clear();
+        self.stamps.clear();
+        for message in inputs {
+            self.stamps.push(message.stamp);
+            self.slots.push(Some(message.body));
+        }
         self.out.clear();
-        let inputs = Inputs::with_stamps(&slots, &self.ports, &stamps);
+        let inputs = Inputs::with_stamps(&self.slots, &self.ports, &self.stamps);
         let processed = self.module.process(&stamp, &inputs, &mut self.out);
         match processed {
             Ok(()) => {}
