@@ -298,6 +298,23 @@ fn free_run_finishes(how: Disturbance) {
     );
     assert!(out.status.success(), "{how:?}: {}", stderr(&out));
     assert_no_orphans(&run);
+    // Each update learns from what its command did: the broadcast of the step after it. (The
+    // SMS once rewarded its last command from the newest broadcast it held, sensed before
+    // that command moved anything, so every next state was the state chosen in.)
+    let updates: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let moved = updates
+        .iter()
+        .filter(|u| u["next_state"] != u["state"])
+        .count();
+    assert!(
+        moved * 10 >= updates.len() && updates.len() > 100,
+        "{how:?}: {moved} of {} updates have a next state other than their own",
+        updates.len()
+    );
 }
 
 #[test]
