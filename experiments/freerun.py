@@ -188,6 +188,19 @@ def store(args, cell, seed, trials, stats, beta):
                        (cell, seed, i, t[0], t[1], None, t[2], json.dumps(b)))
 
 
+def provenance(args):
+    """What `lida report` prints under "What was run": the procedure file (its text and path)
+    and the lida that ran (`lida --version`: `lida 0.1.0 (<revision>)`)."""
+    keys = {"path": args.procedure}
+    with open(os.path.join(ROOT, args.procedure)) as f:
+        keys["file"] = f.read()
+    version = subprocess.run([args.lida, "--version"], capture_output=True, text=True).stdout
+    m = re.match(r"lida (\S+) \((\w+)\)", version.strip())
+    if m:
+        keys["lida_version"], keys["git_revision"] = m.group(1), m.group(2)
+    return keys
+
+
 def seeds_of(text):
     lo, _, hi = text.partition("-")
     return list(range(int(lo), int(hi or lo) + 1))
@@ -204,12 +217,17 @@ def main():
     p.add_argument("--trials", type=int, default=10)
     p.add_argument("--steps", type=int, default=500)
     p.add_argument("--parallel", type=int, default=2)
+    p.add_argument("--procedure", default="experiments/freerun.sh",
+                   help="the file whose leading comment states the procedure and prediction "
+                        "(kept in the database; `lida report` prints it)")
     args = p.parse_args()
     os.makedirs(args.out, exist_ok=True)
     args.db = os.path.join(args.out, "results.sqlite")
     with sqlite3.connect(args.db) as db:
         db.executescript(SCHEMA)
         db.execute("INSERT OR REPLACE INTO sweep VALUES ('command', ?)", (" ".join(sys.argv),))
+        for key, value in provenance(args).items():
+            db.execute("INSERT OR REPLACE INTO sweep VALUES (?, ?)", (key, value))
     tasks = []
     for mode in args.modes.split(","):
         for name in args.agents.split(","):

@@ -49,10 +49,10 @@ set -euo pipefail
 LIDA=${LIDA:?path to a lida binary}
 nice -n 0 python3 experiments/freerun.py --lida "$LIDA" --out out/exp/freerun_fixed \
   --agents constant_0.5,dynamic --modes lockstep,10x,4x,1x --seeds "${SEEDS:-0-29}" \
-  --parallel "${PARALLEL:-8}" &
+  --parallel "${PARALLEL:-8}" --procedure experiments/freerun_fixed.sh &
 nice -n 0 python3 experiments/freerun.py --lida "$LIDA" --out out/exp/freerun_fixed_delay \
   --agents constant_0.5,dynamic --modes "1x@0ms,1x@5ms,1x@20ms" --seeds "${DELAY_SEEDS:-0-29}" \
-  --parallel "${DELAY_PARALLEL:-10}" &
+  --parallel "${DELAY_PARALLEL:-10}" --procedure experiments/freerun_fixed.sh &
 wait
 "${REPORT:-$LIDA}" report out/exp/freerun_fixed --pair "dynamic 1x,constant_0.5 1x"
 "${REPORT:-$LIDA}" report out/exp/freerun_fixed_delay --pair "dynamic 1x@20ms,constant_0.5 1x@20ms"
