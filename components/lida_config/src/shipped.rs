@@ -162,6 +162,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../experiments/calibrate_world_stage5.toml"),
     ),
     (
+        "experiments/calibrate_world_stage6.toml",
+        include_str!("../../../experiments/calibrate_world_stage6.toml"),
+    ),
+    (
         "experiments/consistency.toml",
         include_str!("../../../experiments/consistency.toml"),
     ),
