@@ -43,11 +43,13 @@ fn rewards_follow_broadcasts_and_only_the_issuer_learns() {
     m.sms.start_trial(0);
     let cycle = |m: &mut AgentModules, step: u32, with_broadcast: bool| {
         let b = broadcast(step);
+        let at = stamp(step);
         m.sms
             .process(SmsInput {
-                stamp: &stamp(step),
+                stamp: &at,
                 dorsal: &SensoryData { bits },
                 broadcast: with_broadcast.then_some(&b),
+                broadcast_stamp: &at,
                 behaviour: Some(&behaviour),
             })
             .expect("the dynamic policy's β is valid")

@@ -178,7 +178,7 @@ fn clip_worse(bands: &mut [Band], higher_is_better: bool) -> Option<f64> {
     means.sort_by(f64::total_cmp);
     let median = *means.get(means.len().checked_sub(1)? / 2)?;
     let cap = CLIP * median;
-    if !(cap > 0.0) || !(bands.iter().flat_map(|b| &b.points)).any(|p| p.1.max(p.3) > cap) {
+    if cap <= 0.0 || !(bands.iter().flat_map(|b| &b.points)).any(|p| p.1.max(p.3) > cap) {
         return None;
     }
     for point in bands.iter_mut().flat_map(|b| &mut b.points) {
@@ -391,7 +391,8 @@ mod tests {
             assert_eq!(clip_worse(&mut bands, *higher), *cap, "{means:?}");
             let got: Vec<f64> = bands[0].points.iter().map(|p| p.1).collect();
             assert_eq!(format!("{got:?}"), format!("{drawn:?}"), "{means:?}");
-            let bounded = cap.is_none_or(|c| bands[0].points.iter().all(|p| !(p.3 > c)));
+            let bounded =
+                cap.is_none_or(|c| bands[0].points.iter().all(|p| p.3.is_nan() || p.3 <= c));
             assert!(bounded, "{means:?}: a bound above the cap");
         }
     }
