@@ -27,31 +27,7 @@ pub fn draw_all(
     let mut out = signs(runs, a, &config, dir)?;
     for (c, condition) in a.conditions.iter().enumerate() {
         let slug = slug(condition);
-        let mut bands = sensitivity(runs, c, &config);
-        if !bands.is_empty() {
-            let clipped = clip_worse(&mut bands, a.higher_is_better);
-            let title = match clipped {
-                Some(cap) => format!(
-                    "Sensitivity, {condition} (tuning seeds; worse than {} drawn at it)",
-                    crate::chart::tick_label(cap, cap)
-                ),
-                None => format!("Sensitivity, {condition} (tuning seeds)"),
-            };
-            let y = format!("mean {} (95% CI)", a.metric);
-            let figure = Figure {
-                title: &title,
-                x_label: "the policy's main parameter",
-                y_label: &y,
-                log_x: true,
-                trials: false,
-                marks: &[],
-            };
-            out.push(chart::draw(
-                &dir.join(format!("sensitivity_{slug}")),
-                &figure,
-                &bands,
-            )?);
-        }
+        out.extend(sensitivity_figure(runs, a, c, &config, dir)?);
         let bands = beta_curves(runs, a, c, &config);
         if !bands.is_empty() {
             let title = format!("β over the run, {condition} (held-out, chosen setting)");
@@ -94,6 +70,39 @@ pub fn draw_all(
         }
     }
     Ok(out)
+}
+
+/// The sensitivity curves of condition `c`, if any policy has a main parameter.
+fn sensitivity_figure(
+    runs: &LabRuns,
+    a: &LabAnalysis,
+    c: usize,
+    config: &Bootstrap,
+    dir: &Path,
+) -> Result<Option<PathBuf>, ReportError> {
+    let condition = &a.conditions[c];
+    let mut bands = sensitivity(runs, c, config);
+    if bands.is_empty() {
+        return Ok(None);
+    }
+    let title = match clip_worse(&mut bands, a.higher_is_better) {
+        Some(cap) => format!(
+            "Sensitivity, {condition} (tuning seeds; worse than {} drawn at it)",
+            chart::tick_label(cap, cap)
+        ),
+        None => format!("Sensitivity, {condition} (tuning seeds)"),
+    };
+    let y = format!("mean {} (95% CI)", a.metric);
+    let figure = Figure {
+        title: &title,
+        x_label: "the policy's main parameter",
+        y_label: &y,
+        log_x: true,
+        trials: false,
+        marks: &[],
+    };
+    let stem = dir.join(format!("sensitivity_{}", slug(condition)));
+    Ok(Some(chart::draw(&stem, &figure, &bands)?))
 }
 
 /// A file stem for a condition's label, with no dot (the figure's extension is set on it):
