@@ -16,6 +16,16 @@
 #   so its within-entry P(same) is nearer 0.5 than under constant 0.5;
 # - the calibrated world (heavier boxes, nearer start) changes these little (within 0.1).
 #
+#
+# Stage 6's world (2026-12-18): paper_calibrated.toml is now stage 6's (stuck sensor over 4
+# cycles, robot radius 0.047 m, boxes turned 10°); the calibrated-world traces reported before
+# were of stage 4's world, seeds 0–9. Prediction for seeds 0–29 in stage 6's world, written
+# before any of its traces was read, from the measured paper arena and stage 4's world:
+# - every FSM's pooled and within-entry P(same) within 0.1 of the paper arena's, under both
+#   rules; the pusher's within-entry P(same) above its pooled one, as in both worlds before;
+# - t's drift per update positive in every FSM, 0.3–0.9, so β saturates under dynamic;
+# - the paper arena's traces (same seeds, same code) give its earlier table to the last digit.
+#
 # LIDA=path/to/lida REPORT=path/to/lida bash experiments/signs.sh  (REPORT: a lida with the
 # sign report, this branch or later; the traces are the same from any lida since a58068f)
 set -euo pipefail
