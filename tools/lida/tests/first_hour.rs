@@ -228,11 +228,8 @@ fn disturbed_launch(run: &str, trace: &Path, args: &[&str], how: Disturbance) ->
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    common::wait_for_trace(trace, &format!("no trace from {run}"));
     let deadline = Instant::now() + Duration::from_secs(60);
-    while !std::fs::metadata(trace).is_ok_and(|m| m.len() > 0) {
-        assert!(Instant::now() < deadline, "no trace from {run}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
     match how {
         Disturbance::KilledViewer => {
             let viewer = loop {
@@ -663,11 +660,7 @@ fn externals_appear_in_live_topic_list_and_graph() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !std::fs::metadata(&trace).is_ok_and(|m| m.len() > 0) {
-        assert!(Instant::now() < deadline, "the run did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    common::wait_for_trace(&trace, "the run did not start");
     let listed = ok(
         lida()
             .args(["topic", "list", "--connect", &endpoint])

@@ -499,11 +499,7 @@ fn a_live_switch_to_a_misspelt_fsm_is_refused_with_a_did_you_mean() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !std::fs::metadata(&trace).is_ok_and(|m| m.len() > 0) {
-        assert!(Instant::now() < deadline, "the run did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    common::wait_for_trace(&trace, "the run did not start");
     let set = lida()
         .args(["policy", "set", "--run-id", &id, "--connect", &endpoint])
         .args(["--fsm", "pushr", "constant", "--param", "beta=0.25"])

@@ -94,6 +94,16 @@ pub fn zenohd(endpoint: &str) -> std::process::Child {
     child
 }
 
+/// Waits up to 60 s for a launched run's trace at `path` to get its first line; fails the test
+/// with `what` if it does not.
+pub fn wait_for_trace(path: &std::path::Path, what: &str) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while !std::fs::metadata(path).is_ok_and(|m| m.len() > 0) {
+        assert!(std::time::Instant::now() < deadline, "{what}");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 /// The (trial, step, fsm, β) of each line of a trace file: what a Foxglove client of `--view`
 /// hears on the FSMs' channels (`tests/python/view_client.py`).
 pub fn trace_betas(path: &std::path::Path) -> Vec<serde_json::Value> {
