@@ -5,7 +5,8 @@ usage: read_mcap.py FILE [--truncated]
 Validates every chunk's CRC, decodes every JSON message as JSON (the Foxglove channels are
 protobuf with protobuf schemas: check_foxglove.py decodes those), checks the schema encoding and
 the metadata, and prints {"counts": {topic: n}, "metadata": {...}, "schemas": [...],
-"channels": {topic: {"schema": name, "schema_data": text}}, "sha256": {topic: digest}} as JSON.
+"channels": {topic: {"schema": name, "schema_data": text}}, "sha256": {topic: digest},
+"log_times": {topic: [log time ns, ...] in sequence order}} as JSON.
 With --truncated (a recorder killed before finishing), reads the file as a stream and counts
 the messages of the chunks that were completely written.
 """
@@ -20,7 +21,7 @@ from mcap.records import Channel, Chunk, Message, Schema
 
 
 def read_finished(path):
-    counts, schemas, metadata, digests, channels = {}, set(), {}, {}, {}
+    counts, schemas, metadata, digests, channels, times = {}, set(), {}, {}, {}, {}
     with open(path, "rb") as f:
         reader = make_reader(f, validate_crcs=True)
         for schema, channel, message in reader.iter_messages():
@@ -33,6 +34,7 @@ def read_finished(path):
                 body = json.loads(message.data)
                 assert isinstance(body, dict), channel.topic
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            times.setdefault(channel.topic, []).append((message.sequence, message.log_time))
             digests.setdefault(channel.topic, hashlib.sha256()).update(message.data)
             schemas.add(schema.name)
             channels.setdefault(
@@ -47,6 +49,7 @@ def read_finished(path):
         "metadata": metadata,
         "channels": channels,
         "sha256": {t: d.hexdigest() for t, d in digests.items()},
+        "log_times": {t: [time for _, time in sorted(ts)] for t, ts in times.items()},
     }
 
 

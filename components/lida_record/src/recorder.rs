@@ -276,8 +276,11 @@ impl Recorder {
         if !self.channels.contains_key(key) {
             self.add_channel(key)?;
         }
-        let time = virtual_ns.unwrap_or(self.last_time).max(self.last_time);
-        self.last_time = time;
+        // On the virtual clock: a message at its stamp's time, whatever order the sources
+        // delivered it in; one without a stamp (stats, reports, rewinds) at the newest
+        // virtual time before it.
+        let time = virtual_ns.unwrap_or(self.last_time);
+        self.last_time = self.last_time.max(time);
         let Some(channel) = self.channels.get_mut(key) else {
             return Ok(());
         };

@@ -214,6 +214,55 @@ fn in_process_and_distributed_recordings_hold_the_same_messages() {
     }
 }
 
+/// A launched recording's log times were the order messages reached the recorder (never going
+/// back in time), up to seconds after their stamps; in process they were the stamps'.
+#[test]
+fn a_launched_recording_logs_every_message_at_its_stamps_virtual_time_as_in_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("run.mcap"), dir.path().join("launch.mcap"));
+    let common = ["--seed", "4", "--trials", "3", "--steps", "60"];
+    succeed(lida().arg("run").args(common).arg("--record").arg(&a));
+    succeed(
+        lida()
+            .arg("launch")
+            .args(common)
+            .args(["--run-id", "run-4", "--listen"])
+            .arg(free_endpoint())
+            .arg("--record")
+            .arg(&b),
+    );
+    let (ra, rb) = (python_read(&a, false), python_read(&b, false));
+    let (want, got) = (&ra["log_times"], &rb["log_times"]);
+    let topics = want.as_object().unwrap();
+    // Every channel of the in-process recording: the cycle's ports, the frames and substeps,
+    // the trial ends, and the Foxglove channels drawn from them.
+    for topic in [
+        "lida/run-4/environment/trial",
+        "lida/run-4/sms/output",
+        "/lida/scene",
+    ] {
+        assert!(topics.contains_key(topic), "{topic} in {:?}", topics.keys());
+    }
+    for (topic, times) in topics {
+        assert_eq!(
+            &got[topic], times,
+            "{topic}: log times launched vs in process"
+        );
+    }
+    // The launched recording's own channels (stats, the start) come at the virtual time of
+    // the messages before them: within the run's span.
+    let end = topics["lida/run-4/environment/frame"].as_array().unwrap();
+    let last = end.last().unwrap().as_u64().unwrap();
+    for (topic, times) in got.as_object().unwrap() {
+        for t in times.as_array().unwrap() {
+            assert!(
+                t.as_u64().unwrap() <= last,
+                "{topic}: {t} after the last frame {last}"
+            );
+        }
+    }
+}
+
 #[test]
 fn an_external_components_channel_has_its_declared_schema_file() {
     let dir = tempfile::tempdir().unwrap();
