@@ -13,6 +13,10 @@ pub const CONTROL: &str = "control";
 /// The `<what>` of the control key that marks a rewind (`lida/<run>/control/rewind`: a
 /// restarted run goes on from the start of a trial).
 pub const REWIND: &str = "rewind";
+/// The `<what>` of the control key on which a launched recorder acknowledges a rewind
+/// (`lida/<run>/control/rewound`, `{"trial": N}`): it has written what the dead run left and
+/// dropped the part rewound, so the launcher may clean up and start the new nodes.
+pub const REWOUND: &str = "rewound";
 /// The `<component>` under which recorders once drew Foxglove's channels
 /// (`lida/<run>/foxglove/..`; they are `/lida/..` topics now): still no component's name.
 pub const FOXGLOVE: &str = "foxglove";

@@ -92,6 +92,8 @@ pub struct LiveRecorder {
     phase: Phase,
     /// The run's start said free-run, and the recording says so.
     marked_free_run: bool,
+    /// Told the trial of each rewind once the recording has dropped the part rewound.
+    rewound: Option<Box<dyn FnMut(u32)>>,
 }
 
 impl LiveRecorder {
@@ -106,7 +108,17 @@ impl LiveRecorder {
             raw_substeps: None,
             phase: Phase::Running,
             marked_free_run: false,
+            rewound: None,
         }
+    }
+
+    /// Calls `ack` with the trial of each rewind once everything the dead run left in shared
+    /// memory is written and the part rewound dropped: `lida launch` waits for it before it
+    /// cleans up the dead nodes' shared memory (which would take their unread messages with
+    /// it) and starts the new ones.
+    pub fn with_rewind_ack(mut self, ack: Box<dyn FnMut(u32)>) -> Self {
+        self.rewound = Some(ack);
+        self
     }
 
     /// Also records `ports`, read from `source` (message `i` of the source is on `ports[i]`).
@@ -227,8 +239,9 @@ impl LiveRecorder {
     }
 
     /// A rewind's mark: what the dead run left in shared memory is drained first (the
-    /// launcher marks the rewind once its nodes are gone, and starts the new ones after), then
-    /// the recording drops the part rewound.
+    /// launcher marks the rewind once its nodes are gone, and cleans up their shared memory and
+    /// starts the new ones only once the recorder acknowledges it), then the recording drops
+    /// the part rewound.
     fn rewind(&mut self, key: &str, payload: &[u8]) -> Result<(), LiveError> {
         let mark = match serde_json::from_slice::<crate::hold::RewindMark>(payload) {
             Ok(mark) => mark,
@@ -237,9 +250,13 @@ impl LiveRecorder {
                 return Ok(());
             }
         };
-        self.drain_ports()?;
+        while self.drain_ports()? > 0 {}
         self.drain_frames()?;
-        Ok(self.recorder.rewind(key, mark.trial, payload)?)
+        self.recorder.rewind(key, mark.trial, payload)?;
+        if let Some(ack) = &mut self.rewound {
+            ack(mark.trial);
+        }
+        Ok(())
     }
 
     fn write(&mut self, key: &str, route: Route, payload: &[u8]) -> Result<(), LiveError> {

@@ -422,5 +422,47 @@ fn follow_launch(
             file.unwrap_or_default()
         );
     }
+    if let Some(why) = &launched.recording_unfinished {
+        let file = options.record.as_ref().map(|f| f.display().to_string());
+        anyhow::bail!(
+            "run {run_id}: the recorder did not finish {}: {why} (the run itself finished; its \
+             report is above)",
+            file.unwrap_or_default()
+        );
+    }
+    if let (Some(file), false) = (&options.record, launched.recording_lost) {
+        let done = resumed.map_or(0, |c| u64::from(c.trial()) * (u64::from(args.steps) + 1));
+        check_recording(file, cycles - done).with_context(|| {
+            format!("run {run_id}: the run itself finished; its report is above")
+        })?;
+    }
+    Ok(())
+}
+
+/// A launched recording holds every cycle the run went through once: its summary is written
+/// and its sensory frames number `cycles` (a rewound part is in it once). Otherwise an error
+/// saying how much is missing.
+fn check_recording(file: &std::path::Path, cycles: u64) -> Result<()> {
+    let inspection = lida_record::inspect(file).map_err(|e| anyhow::anyhow!(e))?;
+    let frames: u64 = inspection
+        .channels
+        .iter()
+        .filter(|c| {
+            c.topic
+                .ends_with(&format!("/{}", lida_graph::ports::ENVIRONMENT_FRAME.name))
+        })
+        .map(|c| c.messages)
+        .sum();
+    let unfinished = match inspection.has_summary {
+        true => "",
+        false => " and has no summary (the recorder did not finish it)",
+    };
+    if frames != cycles || !inspection.has_summary {
+        anyhow::bail!(
+            "the recording {} is incomplete: it holds {frames} of the run's {cycles} cycles' \
+             sensory frames{unfinished}",
+            file.display()
+        );
+    }
     Ok(())
 }

@@ -1,9 +1,12 @@
-//! The live recorder's CPU priority. A recorder that competes with the run for two cores slows
-//! it, so by default it runs in the background (`SCHED_IDLE`: only on CPU time nothing else
-//! wants) while it keeps up, and at nice 19 under the normal scheduler while it catches up;
-//! the run's publishers wait for it rather than drop, so falling behind loses nothing.
-//! It starts up as if catching up (nice 19): in `SCHED_IDLE` on a loaded machine a recorder
-//! can get no CPU at all before it is subscribed, and the launch waiting for it gives up.
+//! The live recorder's CPU priority. By default the recorder is a process like any other
+//! (`normal`): the run's publishers wait for a recorder that falls behind rather than drop,
+//! so a recorder starved of CPU slows the run to its own pace, and under a load that never
+//! idles a recorder in the background barely advances (a restarted run's recording then lost
+//! the frames still queued for it when the dead nodes' shared memory was cleaned up).
+//! `background` runs it in `SCHED_IDLE` (only on CPU time nothing else wants) while it keeps
+//! up, and at nice 19 under the normal scheduler while it catches up: for a machine with time
+//! to spare. It starts up as if catching up (nice 19): in `SCHED_IDLE` on a loaded machine a
+//! recorder can get no CPU at all before it is subscribed, and the launch waiting for it gives up.
 //! Leaving `SCHED_IDLE` needs `CAP_SYS_NICE` or an `RLIMIT_NICE` of at least 1; where it is
 //! not allowed (a probe on a throwaway thread says), the recorder stays at nice 19.
 
@@ -12,11 +15,11 @@ use clap::ValueEnum;
 /// How the recorder shares the CPU with the run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Priority {
-    /// `SCHED_IDLE` while keeping up, nice 19 while catching up (the default).
+    /// `SCHED_IDLE` while keeping up, nice 19 while catching up.
     Background,
     /// Nice 19 under the normal scheduler.
     Low,
-    /// Unchanged.
+    /// Unchanged (the default).
     Normal,
 }
 

@@ -179,11 +179,12 @@ pub struct RecordArgs {
     /// The run's component graph (default: the paper's, built in): which ports there are.
     #[arg(long)]
     graph: Option<PathBuf>,
-    /// How the recorder shares the CPU with the run: `background` (the default) takes only CPU
-    /// time nothing else wants while it keeps up, and nice 19 while it catches up; `low` is
-    /// nice 19 throughout. The run's publishers wait for a recorder that falls behind rather
-    /// than drop messages.
-    #[arg(long, value_enum, default_value_t = Priority::Background)]
+    /// How the recorder shares the CPU with the run: `normal` (the default) as any process;
+    /// `background` takes only CPU time nothing else wants while it keeps up, and nice 19
+    /// while it catches up; `low` is nice 19 throughout. The run's publishers wait for a
+    /// recorder that falls behind rather than drop messages, so under a load that never idles
+    /// `background` and `low` slow the run to the little CPU they get.
+    #[arg(long, value_enum, default_value_t = Priority::Normal)]
     priority: Priority,
     /// A Zenoh JSON5 config to start from: credentials (the recorder then joins as a client
     /// of the router), TLS. `lida launch --zenoh-config` passes its own. docs/distributed.md.
@@ -230,7 +231,20 @@ pub fn record(args: RecordArgs) -> Result<()> {
     };
     let (tx, bus) = std::sync::mpsc::channel::<(String, Vec<u8>)>();
     let _subscribers = subscribe(&session, &zenoh_keys, tx)?;
-    let live = live_sources(LiveRecorder::new(recorder, bus), &args, &shm_ports)?;
+    let mut live = live_sources(LiveRecorder::new(recorder, bus), &args, &shm_ports)?;
+    if args.announce {
+        // The launcher that started this recorder waits for each rewind's acknowledgement.
+        let (ack_session, run) = (session.clone(), args.run_id.clone());
+        live = live.with_rewind_ack(Box::new(move |trial| {
+            let key = lida_node::node::control_key(&run, lida_graph::graph::REWOUND);
+            if let Err(e) = ack_session
+                .put(key, format!("{{\"trial\":{trial}}}"))
+                .wait()
+            {
+                tracing::warn!("acknowledging the rewind to trial {trial}: {e}");
+            }
+        }));
+    }
     // Announce only once subscribed: a launcher waits for this token before starting the run.
     let alive = keys::alive(&args.run_id, lida_node::launcher::RECORDER);
     let _token = match args.announce {

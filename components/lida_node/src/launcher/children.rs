@@ -235,36 +235,69 @@ pub(super) fn spawn(
     })
 }
 
+/// How long an observer (the recorder, the viewer) may go without using any CPU before the
+/// launcher asks it to stop, and after that before it is killed. It is never cut off while it
+/// works: on a loaded machine a recorder catching up may need much longer than the run did.
+const OBSERVER_IDLE: Duration = Duration::from_secs(10);
+
 /// Lets the recorder finish its file (or the viewer its clients' queues): it stops by itself
-/// after the report; otherwise (an interrupted or failed run) it is asked to stop like Ctrl-C
-/// would.
-pub(super) fn finish_recorder(child: &mut Child, completed: bool) {
-    let deadline = Instant::now() + Duration::from_secs(if completed { 10 } else { 0 });
-    loop {
-        if let Ok(Some(_)) = child.try_wait() {
-            return;
-        }
-        if Instant::now() >= deadline {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(10));
+/// after the report, and the launcher waits for it as long as it keeps working (its CPU time
+/// grows). An interrupted or failed run's recorder, or one that stopped working, is asked to
+/// stop as Ctrl-C would, then killed if it still stops working. `Err` says why it did not
+/// finish by itself with success: the file then misses what it had not written.
+pub(super) fn finish_recorder(child: &mut Child, completed: bool) -> Result<(), String> {
+    let pid = child.id();
+    if completed && let Some(done) = wait_while_working(child, pid) {
+        return done;
     }
     let _ = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args(["-INT", &pid.to_string()])
         .stderr(Stdio::null())
         .status();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while Instant::now() < deadline {
-        if let Ok(Some(_)) = child.try_wait() {
-            return;
+    if let Some(done) = wait_while_working(child, pid) {
+        return match (completed, done) {
+            (true, Ok(())) => Err("it stopped working and had to be interrupted".into()),
+            (_, done) => done,
+        };
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    Err(format!(
+        "it did no work for {} s after being interrupted and was killed",
+        OBSERVER_IDLE.as_secs()
+    ))
+}
+
+/// Waits for `child` to exit while it keeps using CPU: `Some` with how it exited, `None` once
+/// it has used none for [`OBSERVER_IDLE`].
+fn wait_while_working(child: &mut Child, pid: u32) -> Option<Result<(), String>> {
+    let mut last = (cpu_ticks(pid), Instant::now());
+    loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            return Some(match status.success() {
+                true => Ok(()),
+                false => Err(format!("it exited with {status}")),
+            });
+        }
+        let ticks = cpu_ticks(pid);
+        if ticks != last.0 {
+            last = (ticks, Instant::now());
+        } else if last.1.elapsed() >= OBSERVER_IDLE {
+            return None;
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    tracing::warn!(
-        "the recorder did not finish in time: killing it (its finished chunks stay readable)"
-    );
-    let _ = child.kill();
-    let _ = child.wait();
+}
+
+/// The CPU time (user and system, in clock ticks) process `pid` has used, from
+/// `/proc/PID/stat` (`None` where it cannot be read: then only exiting counts as progress).
+fn cpu_ticks(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The fields after the command name (which may hold spaces, in parentheses): utime and
+    // stime are the 12th and 13th of them.
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    let field = |i: usize| fields.get(i)?.parse::<u64>().ok();
+    Some(field(11)? + field(12)?)
 }
 
 /// The command line of the recorder of `run`: the configs and seed to store, and what of the

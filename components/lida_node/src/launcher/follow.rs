@@ -93,6 +93,67 @@ struct Follower<'a> {
     next_trial: u32,
     /// Messages dropped: undecodable, another run's, out of step.
     dropped: Dropped,
+    /// The launched recorder's acknowledgements of rewinds, where it records a run that may
+    /// rewind.
+    rewound: Option<RewindAcks>,
+}
+
+/// How long the launcher waits for the recorder to acknowledge a rewind: it writes what the
+/// dead run left in shared memory first, which on a loaded machine takes a while.
+const REWIND_ACK_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// The recorder's acknowledgements of rewinds (`control/rewound`), as the trials rewound to.
+struct RewindAcks {
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+    trials: mpsc::Receiver<u32>,
+}
+
+impl RewindAcks {
+    fn subscribe(session: &Session, run: &str) -> Result<Self, LaunchError> {
+        #[derive(serde::Deserialize)]
+        struct Ack {
+            trial: u32,
+        }
+        let (tx, trials) = mpsc::channel();
+        let key = crate::node::control_key(run, lida_graph::graph::REWOUND);
+        let subscriber = session
+            .declare_subscriber(&key)
+            .callback(move |sample| {
+                if let Ok(ack) =
+                    decode::<Ack>(sample.key_expr().as_str(), &sample.payload().to_bytes())
+                {
+                    let _ = tx.send(ack.trial);
+                }
+            })
+            .wait()
+            .map_err(|e| TransportError::declare("subscribe", &key, e))?;
+        Ok(Self {
+            _subscriber: subscriber,
+            trials,
+        })
+    }
+
+    /// Waits until the recorder has acknowledged the rewind to `trial` (or has exited, or
+    /// [`REWIND_ACK_TIMEOUT`] has passed, which is logged: the recording may then keep part
+    /// of what was rewound, and the launch's check of the file says so).
+    fn wait(&self, trial: u32, children: &mut Children) {
+        let deadline = Instant::now() + REWIND_ACK_TIMEOUT;
+        while Instant::now() < deadline {
+            match self.trials.recv_timeout(Duration::from_millis(50)) {
+                Ok(t) if t == trial => return,
+                Ok(_) | Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => return,
+            }
+            if children.recorder_exited().is_some() {
+                return;
+            }
+        }
+        tracing::warn!(
+            "the recorder did not acknowledge the rewind to trial {trial} within {} s: the \
+             recording may keep part of the rewound trial",
+            REWIND_ACK_TIMEOUT.as_secs()
+        );
+    }
 }
 
 /// The supervisor's plan of the run `options` describe.
@@ -173,7 +234,15 @@ impl<'a> Follower<'a> {
         let outputs = resume
             .as_ref()
             .map_or(0, |c| cycles_before(&options.protocol, c));
+        let rewound = match options.record.is_some() && options.restart.restart {
+            true => Some(RewindAcks::subscribe(
+                bus.session,
+                options.protocol.run_id.as_str(),
+            )?),
+            false => None,
+        };
         Ok(Follower {
+            rewound,
             bus,
             observer,
             supervisor: Supervisor::new(plan(options), outputs, Instant::now()),
@@ -408,13 +477,14 @@ impl<'a> Follower<'a> {
         Ok(())
     }
 
-    /// The killed nodes are gone: the rewind is marked, the trace cut back, and the nodes
-    /// started again (once they are all up, they go on from the checkpoint).
+    /// The killed nodes are gone: the rewind is marked, the recorder's acknowledgement awaited
+    /// (it drains what the dead nodes left in shared memory first), their shared memory
+    /// cleaned up, the trace cut back, and the nodes started again (once they are all up,
+    /// they go on from the checkpoint).
     fn respawn(&mut self, children: &mut Children) -> Result<(), LaunchError> {
         let Some(Rewinding { trial, dead }) = self.rewinding.take() else {
             return Ok(());
         };
-        remove_dead_shm_nodes();
         let run = self.bus.options.protocol.run_id.as_str();
         let mark = Rewind {
             trial,
@@ -428,6 +498,12 @@ impl<'a> Follower<'a> {
                 encode(&mark),
             )
             .wait();
+        // The recorder writes what the dead nodes left in shared memory before their dead
+        // iceoryx2 nodes are removed, which would discard it.
+        if let Some(acks) = &self.rewound {
+            acks.wait(trial, children);
+        }
+        remove_dead_shm_nodes();
         let checkpoint = self.resume.as_ref();
         self.observer
             .rewind(trial, checkpoint.and_then(|c| c.trace_len));

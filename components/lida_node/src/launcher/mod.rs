@@ -189,11 +189,17 @@ pub fn launch(
     let result = follow(&bus, &mut children, observer);
     // The recorder drains the bus first, while every node is still up (a node that exits may
     // take its last messages in flight with it).
-    if let Some(mut child) = children.recorder.take() {
-        finish_recorder(&mut child, result.is_ok());
+    let recording = children
+        .recorder
+        .take()
+        .map(|mut child| finish_recorder(&mut child, result.is_ok()));
+    if let Some(Err(why)) = &recording {
+        tracing::error!("the recorder did not finish its file: {why}");
     }
-    if let Some(mut child) = children.viewer.take() {
-        finish_recorder(&mut child, result.is_ok());
+    if let Some(mut child) = children.viewer.take()
+        && let Err(why) = finish_recorder(&mut child, result.is_ok())
+    {
+        tracing::warn!("the viewer did not finish: {why}");
     }
     // Stop: tell every node, give them a moment, then make sure.
     let stop_key = crate::node::control_key(&run, "stop");
@@ -219,6 +225,7 @@ pub fn launch(
         stats,
         strangers: outcome.strangers,
         recording_lost: outcome.recording_lost,
+        recording_unfinished: recording.and_then(Result::err),
     })
 }
 
@@ -561,4 +568,7 @@ pub struct Launched {
     pub strangers: u64,
     /// The launched recorder died during the run: the recording misses the rest.
     pub recording_lost: bool,
+    /// The launched recorder did not finish its file by itself after the run (why): the file
+    /// misses what it had not written.
+    pub recording_unfinished: Option<String>,
 }
