@@ -34,7 +34,8 @@ mod validate;
 
 pub use error::{ConfigError, did_you_mean};
 pub use graph::{
-    DEFAULT_GRAPH, default_graph, external_schema, graph_or_default, load_graph, parse_graph,
+    DEFAULT_GRAPH, default_graph, external_schema, graph_or_default, is_graph_name, load_graph,
+    parse_graph, shipped_graph, unread_outputs,
 };
 pub use located::LocatedFile;
 pub use modules::{AgentModules, check_behaviour, layout_of};

@@ -114,6 +114,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../experiments/beta.toml"),
     ),
     (
+        "experiments/graphs.toml",
+        include_str!("../../../experiments/graphs.toml"),
+    ),
+    (
         "experiments/layouts.toml",
         include_str!("../../../experiments/layouts.toml"),
     ),

@@ -62,6 +62,20 @@ pub struct CellStats {
     /// Free-run launches: per component, the steps it missed (mean over runs, interval).
     /// Empty for runs without them.
     pub missed: BTreeMap<String, Estimate>,
+    /// A graph of several attention codelets: per codelet, its share of the broadcasts that
+    /// cued reward updates. Empty (and left out of the JSON) for the paper's one codelet.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub codelets: BTreeMap<String, CodeletShare>,
+}
+
+/// One codelet's part in a cell's learning.
+#[derive(Clone, Debug, Serialize)]
+pub struct CodeletShare {
+    /// The reward updates its broadcasts cued, summed over the cell's runs.
+    pub updates: u64,
+    /// Its share of the cued updates: each run's share, their mean over runs with its
+    /// interval.
+    pub share: Estimate,
 }
 
 /// A comparison of two cells on one metric.
@@ -151,7 +165,47 @@ fn cell_stats(cell: &Cell, config: &Bootstrap) -> Result<CellStats, ReportError>
         metrics,
         beta: beta_stats(cell, config)?,
         missed: missed_stats(cell, config)?,
+        codelets: codelet_stats(cell, config)?,
     })
+}
+
+/// Per codelet, the updates its broadcasts cued and its share of each run's (runs without
+/// any cued update have no share).
+fn codelet_stats(
+    cell: &Cell,
+    config: &Bootstrap,
+) -> Result<BTreeMap<String, CodeletShare>, ReportError> {
+    let codelets: std::collections::BTreeSet<&String> = cell
+        .runs
+        .iter()
+        .flat_map(|r| r.codelet_updates.keys())
+        .collect();
+    let mut out = BTreeMap::new();
+    for c in codelets {
+        let mut updates = 0;
+        let mut shares = Vec::new();
+        for run in &cell.runs {
+            let total: u64 = run.codelet_updates.values().sum();
+            let mine = run.codelet_updates.get(c).copied().unwrap_or(0);
+            updates += mine;
+            if total > 0 {
+                shares.push(mine as f64 / total as f64);
+            }
+        }
+        let what = format!("the share of codelet {c}");
+        let sample =
+            Sample::from_runs(shares).map_err(|e| ReportError::stats(&cell.label, &what, e))?;
+        let e = interval_estimates(&sample, &[Statistic::Mean], config)
+            .map_err(|e| ReportError::stats(&cell.label, &what, e))?;
+        out.insert(
+            c.clone(),
+            CodeletShare {
+                updates,
+                share: e[0],
+            },
+        );
+    }
+    Ok(out)
 }
 
 /// Per component, the mean over runs of the steps it missed, with its interval.

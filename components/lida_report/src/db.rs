@@ -36,6 +36,9 @@ pub struct Run {
     /// A free-run launch's steps missed per component (`free_run.<component>.missed` of the
     /// run's metrics JSON, written by experiments/freerun.py); empty for other runs.
     pub missed: BTreeMap<String, f64>,
+    /// A graph of several attention codelets: per codelet, the reward updates its broadcasts
+    /// cued over the run (the `codelets` table); empty for other runs.
+    pub codelet_updates: BTreeMap<String, u64>,
 }
 
 /// The run metrics every report covers, in order, as the `runs` table names them.
@@ -48,9 +51,11 @@ pub fn read(path: &Path) -> Result<Vec<Cell>, ReportError> {
     let mut cells = read_cells(&db).map_err(|e| ReportError::db(path, e))?;
     let mut runs = read_runs(&db).map_err(|e| ReportError::db(path, e))?;
     let mut trials = read_trials(&db).map_err(|e| ReportError::db(path, e))?;
+    let mut codelets = read_codelets(&db).map_err(|e| ReportError::db(path, e))?;
     for cell in &mut cells {
         cell.runs = runs.remove(&cell.cell).unwrap_or_default();
         for run in &mut cell.runs {
+            run.codelet_updates = codelets.remove(&(cell.cell, run.seed)).unwrap_or_default();
             if let Some((distance, beta)) = trials.remove(&(cell.cell, run.seed)) {
                 (run.trial_distance, run.trial_beta) = (distance, beta);
             }
@@ -102,6 +107,7 @@ fn read_runs(db: &Connection) -> rusqlite::Result<BTreeMap<i64, Vec<Run>>> {
             trial_distance: Vec::new(),
             trial_beta: Vec::new(),
             missed,
+            codelet_updates: BTreeMap::new(),
         });
     }
     Ok(out)
@@ -117,6 +123,31 @@ fn missed_of(report: &Value) -> BTreeMap<String, f64> {
                 .collect()
         })
         .unwrap_or_default()
+}
+
+/// Per (cell, seed), per codelet, the reward updates its broadcasts cued (none in a database
+/// written before sweeps took graphs, which has no `codelets` table).
+fn read_codelets(db: &Connection) -> rusqlite::Result<BTreeMap<(i64, i64), BTreeMap<String, u64>>> {
+    let mut out: BTreeMap<(i64, i64), BTreeMap<String, u64>> = BTreeMap::new();
+    let exists: i64 = db.query_row(
+        "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'codelets'",
+        [],
+        |r| r.get(0),
+    )?;
+    if exists == 0 {
+        return Ok(out);
+    }
+    let mut query = db.prepare(
+        "SELECT cell, seed, codelet, SUM(updates) FROM codelets GROUP BY cell, seed, codelet",
+    )?;
+    let mut rows = query.query([])?;
+    while let Some(row) = rows.next()? {
+        let updates: i64 = row.get(3)?;
+        out.entry((row.get(0)?, row.get(1)?))
+            .or_default()
+            .insert(row.get(2)?, updates.unsigned_abs());
+    }
+    Ok(out)
 }
 
 type Trials = BTreeMap<(i64, i64), (Vec<f64>, Vec<BTreeMap<String, f64>>)>;

@@ -188,7 +188,7 @@ fn row(runs: &LabRuns, choice: &Choice, metric: Metric, config: &Bootstrap, shar
         policy: p,
         mode: choice.mode,
         chosen: (0..n)
-            .map(|c| plan.setting_label(p, choice.settings[c]))
+            .map(|c| crate::glossary::round_setting(&plan.setting_label(p, choice.settings[c])))
             .collect(),
         mean: est.iter().map(|e| e.map(|e| e[0])).collect(),
         iqm: est.iter().map(|e| e.map(|e| e[1])).collect(),
@@ -245,9 +245,20 @@ pub fn render(
         options.seed,
         plan.task().metric().no_learning
     );
+    let fewest = [plan.eval.len(), plan.tune.len()]
+        .into_iter()
+        .min()
+        .unwrap_or(0);
+    crate::glossary::few_seeds(&mut md, fewest);
     tables(&mut md, a);
     measures(&mut md, a);
-    md.push_str("\n## Figures\n\n");
+    md.push('\n');
+    let names: std::collections::BTreeSet<&String> =
+        a.rows.iter().flat_map(|r| r.measures.keys()).collect();
+    let mut named: Vec<&String> = names.into_iter().collect();
+    named.insert(0, &a.metric);
+    crate::glossary::lab_statistics(&mut md, &named);
+    md.push_str("## Figures\n\n");
     for f in figures {
         let shown = f.strip_prefix(dir).unwrap_or(f);
         let _ = writeln!(md, "![{}]({})\n", shown.display(), shown.display());

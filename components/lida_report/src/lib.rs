@@ -21,6 +21,7 @@ pub mod arena;
 pub mod chart;
 pub mod db;
 pub mod figures;
+pub mod glossary;
 pub mod lab;
 pub mod lab_figures;
 pub mod markdown;

@@ -28,6 +28,8 @@ pub fn render(
          middle 50% of runs (rliable). Rerun any time: the numbers come from the database.\n",
         options.resamples, options.seed
     );
+    let fewest = analysis.cells.iter().map(|c| c.runs).min().unwrap_or(0);
+    crate::glossary::few_seeds(&mut md, fewest);
     for metric in METRICS {
         let _ = writeln!(
             md,
@@ -45,23 +47,9 @@ pub fn render(
         md.push('\n');
     }
     beta_table(&mut md, analysis);
+    codelet_table(&mut md, analysis);
     missed_table(&mut md, analysis);
-    if !analysis.pairs.is_empty() {
-        md.push_str("## Comparisons (box distance)\n\n| X | Y | P(X > Y) | Welch t | p | Holm p |\n|---|---|---|---|---|---|\n");
-        for p in &analysis.pairs {
-            let _ = writeln!(
-                md,
-                "| {} | {} | {} | {:.3} | {:.3e} | {:.3e} |",
-                p.x,
-                p.y,
-                est(&p.improvement),
-                p.welch.t,
-                p.welch.p_value,
-                p.holm_p
-            );
-        }
-        md.push('\n');
-    }
+    pairs_table(&mut md, analysis);
     if let Some(paper) = &analysis.paper {
         md.push_str("## The paper's ordering (box distance)\n\n| condition (paper's order) | ours: mean (m) | paper (m) |\n|---|---|---|\n");
         for (name, ours, theirs) in &paper.conditions {
@@ -81,12 +69,36 @@ pub fn render(
             paper.kendall_tau
         );
     }
+    let codelets = analysis.cells.iter().any(|c| !c.codelets.is_empty());
+    let (pairs, paper) = (!analysis.pairs.is_empty(), analysis.paper.is_some());
+    crate::glossary::sweep_statistics(&mut md, pairs, paper, codelets);
     md.push_str("## Figures\n\n");
     for f in figures {
         let rel = f.png.strip_prefix(dir).unwrap_or(&f.png);
         let _ = writeln!(md, "{}\n\n![{}]({})\n", f.caption, f.caption, rel.display());
     }
     md
+}
+
+/// The comparisons of pairs of cells, if any.
+fn pairs_table(md: &mut String, analysis: &Analysis) {
+    if analysis.pairs.is_empty() {
+        return;
+    }
+    md.push_str("## Comparisons (box distance)\n\n| X | Y | P(X > Y) | Welch t | p | Holm p |\n|---|---|---|---|---|---|\n");
+    for p in &analysis.pairs {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.3} | {:.3e} | {:.3e} |",
+            p.x,
+            p.y,
+            est(&p.improvement),
+            p.welch.t,
+            p.welch.p_value,
+            p.holm_p
+        );
+    }
+    md.push('\n');
 }
 
 /// The mean β per FSM of every cell, if any cell learned.
@@ -111,6 +123,30 @@ fn beta_table(md: &mut String, analysis: &Analysis) {
         }
         md.push('\n');
     }
+}
+
+/// Per cell of a graph of several attention codelets: each codelet's share of the
+/// broadcasts that cued reward updates.
+fn codelet_table(md: &mut String, analysis: &Analysis) {
+    if analysis.cells.iter().all(|c| c.codelets.is_empty()) {
+        return;
+    }
+    md.push_str(
+        "## Codelets: whose broadcasts cued the updates\n\n\
+         | cell | codelet | updates cued | share (mean over runs) |\n|---|---|---|---|\n",
+    );
+    for cell in &analysis.cells {
+        for (codelet, share) in &cell.codelets {
+            let _ = writeln!(
+                md,
+                "| {} | {codelet} | {} | {} |",
+                cell.label,
+                share.updates,
+                est(&share.share)
+            );
+        }
+    }
+    md.push('\n');
 }
 
 /// The steps missed per component of every free-run cell, if any.

@@ -1,5 +1,6 @@
 //! The results database (`results.sqlite`): the sweep file, the cells, one row per run and one
-//! per trial. A run's rows are written in one transaction, so a sweep killed at any moment
+//! per trial (and, for a graph of several attention codelets, one per trial and codelet: the
+//! reward updates its broadcasts cued). A run's rows are written in one transaction, so a sweep killed at any moment
 //! leaves whole runs only, and resuming skips the (cell, seed) pairs `runs` holds.
 
 use crate::grid::CellSpec;
@@ -24,6 +25,9 @@ CREATE TABLE IF NOT EXISTS trials(
     cell INTEGER NOT NULL, seed INTEGER NOT NULL, trial INTEGER NOT NULL,
     box_distance_m REAL, box_displacement_m REAL, per_box TEXT, pusher_reward REAL, fsm TEXT,
     PRIMARY KEY(cell, seed, trial));
+CREATE TABLE IF NOT EXISTS codelets(
+    cell INTEGER NOT NULL, seed INTEGER NOT NULL, trial INTEGER NOT NULL, codelet TEXT NOT NULL,
+    updates INTEGER NOT NULL, PRIMARY KEY(cell, seed, trial, codelet));
 ";
 
 /// What can go wrong with the results database.
@@ -288,6 +292,16 @@ impl ResultsDb {
                 ],
             )?;
         }
+        for (trial, codelets) in report.trials.iter().zip(&outcome.codelets) {
+            for (codelet, &updates) in codelets {
+                let updates = i64::try_from(updates).unwrap_or(i64::MAX);
+                tx.execute(
+                    "INSERT INTO codelets(cell, seed, trial, codelet, updates) \
+                     VALUES (?1, ?2, ?3, ?4, ?5)",
+                    params![cell, seed, trial.trial, codelet, updates],
+                )?;
+            }
+        }
         tx.commit()?;
         Ok(())
     }
@@ -314,6 +328,8 @@ pub(crate) mod tests {
             world: "w.toml".into(),
             overrides: Vec::new(),
             offset: 0,
+            graph: None,
+            graph_offset: 0,
         }
     }
 
@@ -342,6 +358,10 @@ pub(crate) mod tests {
                 codelet_wins: BTreeMap::new(),
             },
             fsm: vec![BTreeMap::new(), BTreeMap::new()],
+            codelets: vec![
+                BTreeMap::from([("a".into(), 6), ("b".into(), 4)]),
+                BTreeMap::from([("a".into(), 10), ("b".into(), 0)]),
+            ],
             boxes: vec!["b".into()],
             elapsed_s: 0.01,
         }
@@ -374,6 +394,15 @@ pub(crate) mod tests {
             })
             .unwrap();
         assert_eq!(per_box, r#"{"b":0.5}"#);
+        let cued: i64 = db
+            .conn
+            .query_row(
+                "SELECT SUM(updates) FROM codelets WHERE codelet = 'a'",
+                [],
+                |r| r.get(0),
+            )
+            .unwrap();
+        assert_eq!(cued, 16);
         let means = db.cell_means().unwrap();
         assert_eq!(means.len(), 1);
         assert_eq!((means[0].runs, means[0].box_distance_m), (1, Some(0.75)));

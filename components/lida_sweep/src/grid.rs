@@ -2,7 +2,7 @@
 //! agent file, a world file and the overrides of each, with the place in the sweep file it
 //! came from. Cells are numbered in this order (the `cell` column of the results).
 
-use crate::spec::SweepFile;
+use crate::spec::{GRAPH_AXIS, SweepFile};
 use lida_config::{ConfigError, Override};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -44,6 +44,11 @@ pub struct CellSpec {
     pub overrides: Vec<CellOverride>,
     /// Byte offset of the entry naming the cell's agent (or of its `[[cell]]`).
     pub offset: usize,
+    /// The graph as written (a path relative to the sweep file or a shipped graph's name);
+    /// none: the paper's.
+    pub graph: Option<String>,
+    /// Byte offset of the entry naming the graph.
+    pub graph_offset: usize,
 }
 
 impl CellSpec {
@@ -56,13 +61,17 @@ impl CellSpec {
             .collect()
     }
 
-    /// The overrides as a JSON object, path as written → value.
+    /// The overrides as a JSON object, path as written → value, and the graph (if the cell
+    /// names one) as `"graph"`.
     pub fn overrides_json(&self) -> String {
-        let map: serde_json::Map<String, serde_json::Value> = self
+        let mut map: serde_json::Map<String, serde_json::Value> = self
             .overrides
             .iter()
             .map(|o| (o.written.clone(), toml_to_json(&o.set.value)))
             .collect();
+        if let Some(graph) = &self.graph {
+            map.insert(GRAPH_AXIS.to_owned(), graph.clone().into());
+        }
         serde_json::Value::Object(map).to_string()
     }
 }
@@ -112,6 +121,25 @@ fn stem(written: &str) -> String {
         .map_or_else(|| written.to_owned(), |s| s.to_string_lossy().into_owned())
 }
 
+/// One combination of the axes' values: the overrides, the graph of a graph axis, and the
+/// label's words, in the axes' order.
+#[derive(Clone, Debug, Default)]
+struct Combo {
+    overrides: Vec<CellOverride>,
+    graph: Option<(String, usize)>,
+    words: Vec<String>,
+}
+
+/// What a cell is made of, before it is numbered.
+struct Parts<'a> {
+    label: String,
+    agent: &'a str,
+    world: &'a str,
+    overrides: Vec<CellOverride>,
+    offset: usize,
+    graph: Option<(String, usize)>,
+}
+
 /// Every cell of the sweep, numbered; errors name the sweep file's line.
 pub fn cells(file: &SweepFile) -> Result<Vec<CellSpec>, ConfigError> {
     let spec = &file.spec;
@@ -120,6 +148,10 @@ pub fn cells(file: &SweepFile) -> Result<Vec<CellSpec>, ConfigError> {
     }
     let combos = axis_combinations(file)?;
     let many_worlds = spec.worlds.len() > 1;
+    let sweep_graph = spec
+        .graph
+        .as_ref()
+        .map(|g| (g.get_ref().clone(), g.span().start));
     let mut out: Vec<CellSpec> = Vec::new();
     for agent in &spec.agents {
         for world in &spec.worlds {
@@ -128,18 +160,18 @@ pub fn cells(file: &SweepFile) -> Result<Vec<CellSpec>, ConfigError> {
                 if many_worlds {
                     label = format!("{label}@{}", stem(world.get_ref()));
                 }
-                for o in combo {
-                    label = format!("{label} {}={}", o.written, o.set.value);
+                for word in &combo.words {
+                    label = format!("{label} {word}");
                 }
-                push(
-                    &mut out,
-                    file,
+                let parts = Parts {
                     label,
-                    agent.get_ref(),
-                    world.get_ref(),
-                    combo.clone(),
-                    agent.span().start,
-                )?;
+                    agent: agent.get_ref(),
+                    world: world.get_ref(),
+                    overrides: combo.overrides.clone(),
+                    offset: agent.span().start,
+                    graph: combo.graph.clone().or_else(|| sweep_graph.clone()),
+                };
+                push(&mut out, file, parts)?;
             }
         }
     }
@@ -154,21 +186,25 @@ pub fn cells(file: &SweepFile) -> Result<Vec<CellSpec>, ConfigError> {
             Some(w) => vec![w.as_str()],
             None => spec.worlds.iter().map(|w| w.get_ref().as_str()).collect(),
         };
+        let graph = match &cell.graph {
+            Some(g) => Some((g.clone(), offset)),
+            None => sweep_graph.clone(),
+        };
         for world in worlds {
             let label = if many_worlds && cell.world.is_none() {
                 format!("{}@{}", cell.label, stem(world))
             } else {
                 cell.label.clone()
             };
-            push(
-                &mut out,
-                file,
+            let parts = Parts {
                 label,
-                &cell.agent,
+                agent: &cell.agent,
                 world,
-                overrides.clone(),
+                overrides: overrides.clone(),
                 offset,
-            )?;
+                graph: graph.clone(),
+            };
+            push(&mut out, file, parts)?;
         }
     }
     if out.is_empty() {
@@ -182,20 +218,21 @@ pub fn cells(file: &SweepFile) -> Result<Vec<CellSpec>, ConfigError> {
 }
 
 /// Adds a cell, refusing a label already taken.
-fn push(
-    out: &mut Vec<CellSpec>,
-    file: &SweepFile,
-    label: String,
-    agent: &str,
-    world: &str,
-    overrides: Vec<CellOverride>,
-    offset: usize,
-) -> Result<(), ConfigError> {
+fn push(out: &mut Vec<CellSpec>, file: &SweepFile, parts: Parts<'_>) -> Result<(), ConfigError> {
+    let Parts {
+        label,
+        agent,
+        world,
+        overrides,
+        offset,
+        graph,
+    } = parts;
     if out.iter().any(|c| c.label == label) {
         return Err(file.error_at(offset, "label", format!("two cells are labelled `{label}`")));
     }
     let cell = u32::try_from(out.len())
         .map_err(|_| file.error_at(offset, "axis", "more than 2^32 cells"))?;
+    let (graph, graph_offset) = graph.map_or((None, offset), |(g, at)| (Some(g), at));
     out.push(CellSpec {
         cell,
         label,
@@ -203,14 +240,56 @@ fn push(
         world: world.to_owned(),
         overrides,
         offset,
+        graph,
+        graph_offset,
     });
     Ok(())
 }
 
+/// The choices of one axis, each as a combination of one.
+fn axis_choices(
+    file: &SweepFile,
+    axis: &crate::spec::Axis,
+    offset: usize,
+) -> Result<Vec<Combo>, ConfigError> {
+    if axis.path != GRAPH_AXIS {
+        return axis
+            .values
+            .iter()
+            .map(|v| {
+                let o = split_path(file, &axis.path, v, offset)?;
+                let words = vec![format!("{}={}", o.written, o.set.value)];
+                Ok(Combo {
+                    overrides: vec![o],
+                    graph: None,
+                    words,
+                })
+            })
+            .collect();
+    }
+    axis.values
+        .iter()
+        .map(|v| match v.as_str() {
+            Some(graph) => Ok(Combo {
+                overrides: Vec::new(),
+                graph: Some((graph.to_owned(), offset)),
+                words: vec![format!("graph={}", stem(graph))],
+            }),
+            None => Err(file.error_at(
+                offset,
+                "values",
+                format!(
+                    "a graph axis takes graph files or shipped graphs' names (strings), got {v}"
+                ),
+            )),
+        })
+        .collect()
+}
+
 /// The product of the axes' values (the last axis varying fastest); one empty combination
 /// without axes.
-fn axis_combinations(file: &SweepFile) -> Result<Vec<Vec<CellOverride>>, ConfigError> {
-    let mut combos: Vec<Vec<CellOverride>> = vec![Vec::new()];
+fn axis_combinations(file: &SweepFile) -> Result<Vec<Combo>, ConfigError> {
+    let mut combos: Vec<Combo> = vec![Combo::default()];
     let mut seen: BTreeMap<&str, ()> = BTreeMap::new();
     for axis in &file.spec.axes {
         let (offset, a) = (axis.span().start, axis.get_ref());
@@ -224,17 +303,17 @@ fn axis_combinations(file: &SweepFile) -> Result<Vec<Vec<CellOverride>>, ConfigE
         if seen.insert(a.path.as_str(), ()).is_some() {
             return Err(file.error_at(offset, "path", format!("two axes vary `{}`", a.path)));
         }
-        let overrides = a
-            .values
-            .iter()
-            .map(|v| split_path(file, &a.path, v, offset))
-            .collect::<Result<Vec<_>, _>>()?;
+        let choices = axis_choices(file, a, offset)?;
         combos = combos
             .into_iter()
             .flat_map(|combo| {
-                overrides.iter().map(move |o| {
+                choices.iter().map(move |choice| {
                     let mut next = combo.clone();
-                    next.push(o.clone());
+                    next.overrides.extend(choice.overrides.iter().cloned());
+                    next.words.extend(choice.words.iter().cloned());
+                    if choice.graph.is_some() {
+                        next.graph.clone_from(&choice.graph);
+                    }
                     next
                 })
             })
@@ -282,6 +361,37 @@ mod tests {
             cells[1].overrides_json(),
             r#"{"agent:sms.initial_q":0.0,"world:box.*.mass":0.2}"#
         );
+    }
+
+    #[test]
+    fn a_graph_axis_and_a_cell_graph_name_each_cell_s_graph() {
+        let f = file(&format!(
+            "{HEAD}graph = \"mine.toml\"\n[[axis]]\npath = \"graph\"\n\
+             values = [\"lida_cycle\", \"g/two.toml\"]\n\
+             [[cell]]\nlabel = \"ctl\"\nagent = \"a/dyn.toml\"\ngraph = \"two_codelets\"\n\
+             [[cell]]\nlabel = \"plain\"\nagent = \"a/dyn.toml\"\n"
+        ));
+        let cells = cells(&f).unwrap();
+        let got: Vec<(&str, Option<&str>)> = cells
+            .iter()
+            .map(|c| (c.label.as_str(), c.graph.as_deref()))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("dyn graph=lida_cycle", Some("lida_cycle")),
+                ("dyn graph=two", Some("g/two.toml")),
+                ("c graph=lida_cycle", Some("lida_cycle")),
+                ("c graph=two", Some("g/two.toml")),
+                ("ctl", Some("two_codelets")),
+                ("plain", Some("mine.toml")),
+            ]
+        );
+        assert_eq!(cells[1].overrides_json(), r#"{"graph":"g/two.toml"}"#);
+        assert_eq!(f.line_column(cells[1].graph_offset).0, 8);
+        let bad = file(&format!("{HEAD}[[axis]]\npath = \"graph\"\nvalues = [1]\n"));
+        let e = cells(&bad).unwrap_err();
+        assert!(e.message.contains("a graph axis takes graph files"), "{e}");
     }
 
     #[test]

@@ -26,13 +26,15 @@ pub mod spec;
 
 pub use db::{CellMeans, DbError, ResultsDb};
 pub use grid::{CellSpec, Target};
-pub use measure::{FsmTrial, RunOutcome, RunPlan, run_one};
+pub use measure::{FsmTrial, RunOutcome, RunPlan, run_graph, run_one};
 pub use merge::Merged;
 pub use shard::Shard;
 pub use spec::{SweepFile, SweepSpec};
 
-use lida_config::ConfigError;
+use lida_config::{ConfigError, Loaded};
 use lida_core::config::{AgentConfig, WorldConfig};
+use lida_graph::Graph;
+use lida_runtime::RunError;
 use std::path::{Path, PathBuf};
 
 /// How a file named in a sweep file becomes a file to read, and how errors show it.
@@ -63,8 +65,24 @@ pub struct PreparedCell {
     pub agent: AgentConfig,
     /// Its world, overrides applied.
     pub world: WorldConfig,
-    /// FNV-1a 64 of the canonical JSON of agent and world, 16 hex digits.
+    /// Its graph, when it names one (none: the paper's, built in).
+    pub graph: Option<Graph>,
+    /// FNV-1a 64 of the canonical JSON of agent, world (and graph, if it names one), 16 hex
+    /// digits.
     pub config_hash: String,
+}
+
+impl PreparedCell {
+    /// Runs the cell for `seed` under `plan`, in process.
+    pub fn run(&self, plan: RunPlan, seed: u64) -> Result<RunOutcome, RunError> {
+        let graph = self.graph.as_ref();
+        run_graph(&self.agent, &self.world, graph, plan, self.spec.cell, seed)
+    }
+
+    /// Its graph as a self-contained graph file (what a worker gets).
+    pub fn graph_text(&self) -> Option<String> {
+        self.graph.as_ref().map(Graph::to_toml)
+    }
 }
 
 /// Loads and validates every cell of `file`; the first error names the sweep file's line (of
@@ -105,13 +123,61 @@ fn prepare_cell(
     let agent = lida_config::load_agent_with(&agent_file, &spec.overrides_of(Target::Agent))
         .map_err(within)?;
     lida_config::validate_agent(&agent, &world.config).map_err(within)?;
-    let config_hash = config_hash(&agent.config, &world.config);
+    let graph = match &spec.graph {
+        None => None,
+        Some(written) => {
+            let graph = load_cell_graph(file, resolve, &spec, written)?;
+            lida_config::validate_agent_graph(&agent, &graph.config).map_err(within)?;
+            lida_runtime::registry::check_params(&agent, &world.config, &graph).map_err(within)?;
+            Some(graph.config)
+        }
+    };
+    let config_hash = config_hash_of(&agent.config, &world.config, graph.as_ref());
     Ok(PreparedCell {
         spec,
         agent: agent.config,
         world: world.config,
+        graph,
         config_hash,
     })
+}
+
+/// The graph a cell names: a shipped graph by name, or a file relative to the sweep file;
+/// errors at the sweep file's line that names it. A sweep runs its cells in process, so a
+/// graph with an external component is refused.
+fn load_cell_graph(
+    file: &SweepFile,
+    resolve: &impl Resolve,
+    spec: &CellSpec,
+    written: &str,
+) -> Result<Loaded<Graph>, ConfigError> {
+    let at = |message: String| {
+        let message = format!("cell `{}`: {message}", spec.label);
+        file.error_at(spec.graph_offset, "graph", message)
+    };
+    let loaded = if lida_config::is_graph_name(written) {
+        lida_config::shipped_graph(written).ok_or_else(|| {
+            let names = lida_config::graph_compose::SHIPPED.iter().map(|(n, _)| *n);
+            let mut e = at(format!(
+                "no shipped graph `{written}` (shipped: {}; a path ends in .toml)",
+                names.clone().collect::<Vec<_>>().join(", ")
+            ));
+            e.suggestion = lida_config::did_you_mean(written, names);
+            e
+        })?
+    } else {
+        lida_config::load_graph(resolve.resolve(written, file.dir()))
+    };
+    let loaded = loaded.map_err(|e| at(resolve.shown(e).to_string()))?;
+    if let Some((external, _)) = loaded.config.externals().next() {
+        return Err(at(format!(
+            "graph `{written}`: component `{}` is external; a sweep runs its cells in \
+             process, so their graphs hold built-in components only (run an external with \
+             `lida run --graph` or `lida launch`)",
+            external.name
+        )));
+    }
+    Ok(loaded)
 }
 
 /// A config error of a cell, located at the sweep file's entry it is most likely about.
@@ -139,7 +205,17 @@ fn same_path(path: &str, field: &str) -> bool {
 /// FNV-1a 64 over the canonical JSON (keys sorted) of `agent` and `world`: stable across
 /// builds and Rust versions, unlike `std::hash`.
 pub fn config_hash(agent: &AgentConfig, world: &WorldConfig) -> String {
-    let canonical = serde_json::json!({ "agent": agent, "world": world }).to_string();
+    config_hash_of(agent, world, None)
+}
+
+/// [`config_hash`], with the graph's file text ([`Graph::to_toml`]) when a cell names one
+/// (without one, the hash is the one cells had before sweeps took graphs).
+pub fn config_hash_of(agent: &AgentConfig, world: &WorldConfig, graph: Option<&Graph>) -> String {
+    let canonical = match graph {
+        None => serde_json::json!({ "agent": agent, "world": world }),
+        Some(g) => serde_json::json!({ "agent": agent, "world": world, "graph": g.to_toml() }),
+    }
+    .to_string();
     format!("{:016x}", fnv1a64(canonical.as_bytes()))
 }
 

@@ -95,6 +95,18 @@ impl ResultsDb {
              box_distance_m, box_displacement_m, per_box, pusher_reward, fsm FROM shard.trials",
             [],
         )?;
+        let has_codelets: i64 = tx.query_row(
+            "SELECT COUNT(*) FROM shard.sqlite_master WHERE type = 'table' AND name = 'codelets'",
+            [],
+            |r| r.get(0),
+        )?;
+        if has_codelets > 0 {
+            tx.execute(
+                "INSERT OR IGNORE INTO main.codelets(cell, seed, trial, codelet, updates) \
+                 SELECT cell, seed, trial, codelet, updates FROM shard.codelets",
+                [],
+            )?;
+        }
         tx.commit()?;
         Ok(Merged {
             runs: runs.unsigned_abs(),
@@ -201,6 +213,11 @@ mod tests {
             .query_row("SELECT COUNT(*) FROM trials", [], |r| r.get(0))
             .unwrap();
         assert_eq!(trials, 3 * 2);
+        let codelets: i64 = out
+            .conn
+            .query_row("SELECT COUNT(*) FROM codelets", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(codelets, 3 * 2 * 2, "every run's codelet rows");
         let other_file = shard(dir.path(), "c.sqlite", "t", "00ff", &[3]);
         let other_cells = shard(dir.path(), "d.sqlite", "s", "0100", &[3]);
         for (path, why) in [

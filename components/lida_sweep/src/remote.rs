@@ -8,8 +8,10 @@
 //! than return other numbers. JSON carries every f64 exactly, so a job's outcome is the outcome
 //! of the same run in process, bit for bit.
 
-use crate::measure::{RunOutcome, RunPlan, run_one};
+use crate::PreparedCell;
+use crate::measure::{RunOutcome, RunPlan, run_graph};
 use lida_core::config::{AgentConfig, WorldConfig};
+use lida_graph::Graph;
 use serde::{Deserialize, Serialize};
 
 /// One run handed to a worker.
@@ -29,7 +31,11 @@ pub struct Job {
     pub agent: AgentConfig,
     /// The cell's world, overrides applied.
     pub world: WorldConfig,
-    /// [`crate::config_hash`] of agent and world, as the sweep computed it.
+    /// The cell's graph as a self-contained graph file, when it names one (none: the
+    /// paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub graph: Option<String>,
+    /// [`crate::config_hash_of`] agent, world (and graph), as the sweep computed it.
     pub config_hash: String,
 }
 
@@ -59,14 +65,38 @@ pub enum Status {
 }
 
 impl Job {
+    /// The job of running `cell` for `seed` under `plan`, for sweep `sweep`.
+    pub fn new(sweep: &str, cell: &PreparedCell, seed: u64, plan: RunPlan) -> Self {
+        Self {
+            sweep: sweep.to_owned(),
+            cell: cell.spec.cell,
+            label: cell.spec.label.clone(),
+            seed,
+            plan,
+            agent: cell.agent.clone(),
+            world: cell.world.clone(),
+            graph: cell.graph_text(),
+            config_hash: cell.config_hash.clone(),
+        }
+    }
+
     /// Runs the job (after checking its configs' hash) and gives the worker's reply.
     pub fn run(&self, worker: &str) -> Reply {
         let status = match self.check() {
             Err(why) => Status::Failed(why),
-            Ok(()) => match run_one(&self.agent, &self.world, self.plan, self.cell, self.seed) {
-                Ok(outcome) => Status::Done(Box::new(outcome)),
-                Err(e) => Status::Failed(e.to_string()),
-            },
+            Ok(graph) => {
+                match run_graph(
+                    &self.agent,
+                    &self.world,
+                    graph.as_ref(),
+                    self.plan,
+                    self.cell,
+                    self.seed,
+                ) {
+                    Ok(outcome) => Status::Done(Box::new(outcome)),
+                    Err(e) => Status::Failed(e.to_string()),
+                }
+            }
         };
         self.reply(worker, status)
     }
@@ -81,11 +111,23 @@ impl Job {
         }
     }
 
-    /// Refuses configs that do not hash to the job's hash.
-    fn check(&self) -> Result<(), String> {
-        let hash = crate::config_hash(&self.agent, &self.world);
+    /// Refuses configs that do not hash to the job's hash; the job's graph, parsed.
+    fn check(&self) -> Result<Option<Graph>, String> {
+        let graph = self
+            .graph
+            .as_ref()
+            .map(|text| {
+                let source = lida_config::SourceFile {
+                    path: format!("cell `{}`'s graph", self.label).into(),
+                    text: text.clone(),
+                };
+                lida_config::parse_graph(source).map(|g| g.config)
+            })
+            .transpose()
+            .map_err(|e| e.to_string())?;
+        let hash = crate::config_hash_of(&self.agent, &self.world, graph.as_ref());
         if hash == self.config_hash {
-            Ok(())
+            Ok(graph)
         } else {
             Err(format!(
                 "the configs received hash to {hash}, the sweep's to {}: this worker's lida \
@@ -123,12 +165,13 @@ mod tests {
             config_hash: crate::config_hash(&agent, &world),
             agent,
             world,
+            graph: None,
         };
         let wire: Job = serde_json::from_slice(&serde_json::to_vec(&job).unwrap()).unwrap();
         let Status::Done(outcome) = wire.run("w").status else {
             panic!("the job runs")
         };
-        let direct = run_one(&job.agent, &job.world, plan, 3, 4).unwrap();
+        let direct = crate::run_one(&job.agent, &job.world, plan, 3, 4).unwrap();
         assert_eq!(outcome.report, direct.report);
         assert_eq!(outcome.fsm, direct.fsm);
         job.agent.sms.initial_q += 1.0;

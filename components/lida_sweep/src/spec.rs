@@ -18,6 +18,11 @@ pub struct SweepSpec {
     pub agents: Vec<Spanned<String>>,
     /// World files, as agents.
     pub worlds: Vec<Spanned<String>>,
+    /// The component graph every cell runs (a path relative to the sweep file, or a shipped
+    /// graph's name: `lida_cycle`, `two_codelets`); default the paper's. A `[[cell]]`'s
+    /// `graph`, or an axis `path = "graph"`, overrides it.
+    #[serde(default)]
+    pub graph: Option<Spanned<String>>,
     /// The seeds every cell runs.
     pub seeds: Spanned<Seeds>,
     /// Trials per run.
@@ -76,15 +81,20 @@ impl Seeds {
     }
 }
 
-/// One axis: a path into the agent (`agent:...`) or the world (`world:...`) and its values.
+/// One axis: a path into the agent (`agent:...`) or the world (`world:...`), or `graph` (its
+/// values graphs, as the sweep's `graph`), and its values.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Axis {
-    /// `agent:<dotted path>` or `world:<dotted path>` (see `lida_config::Override`).
+    /// `agent:<dotted path>` or `world:<dotted path>` (see `lida_config::Override`), or
+    /// [`GRAPH_AXIS`].
     pub path: String,
     /// The values the path takes, one cell each.
     pub values: Vec<toml::Value>,
 }
+
+/// The axis path whose values are graphs (`[[axis]] path = "graph"`).
+pub const GRAPH_AXIS: &str = "graph";
 
 /// A named cell beside the grid.
 #[derive(Clone, Debug, Deserialize)]
@@ -97,6 +107,9 @@ pub struct ExtraCell {
     /// Its world file (default: one cell per world of the sweep).
     #[serde(default)]
     pub world: Option<String>,
+    /// Its graph (default: the sweep's `graph`, else the paper's).
+    #[serde(default)]
+    pub graph: Option<String>,
     /// Overrides: path (`agent:...`, `world:...`) → value.
     #[serde(default)]
     pub set: BTreeMap<String, toml::Value>,

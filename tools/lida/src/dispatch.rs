@@ -211,16 +211,7 @@ impl Dispatch<'_> {
                     return Ok(());
                 };
                 let (cell, seed) = self.tasks[k];
-                let job = Job {
-                    sweep: self.sweep.clone(),
-                    cell: cell.spec.cell,
-                    label: cell.spec.label.clone(),
-                    seed,
-                    plan: self.plan,
-                    agent: cell.agent.clone(),
-                    world: cell.world.clone(),
-                    config_hash: cell.config_hash.clone(),
-                };
+                let job = Job::new(&self.sweep, cell, seed, self.plan);
                 let key = keys::worker_jobs(name);
                 session
                     .put(&key, lida_transport::encode(&job))

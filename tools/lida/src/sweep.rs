@@ -340,9 +340,9 @@ pub(crate) fn run_tasks(
                     return Ok(());
                 }
                 let label = &cell.spec.label;
-                let outcome =
-                    lida_sweep::run_one(&cell.agent, &cell.world, plan, cell.spec.cell, seed)
-                        .with_context(|| format!("cell `{label}` seed {seed}"))?;
+                let outcome = cell
+                    .run(plan, seed)
+                    .with_context(|| format!("cell `{label}` seed {seed}"))?;
                 db.lock()
                     .map_err(|_| anyhow::anyhow!("a worker panicked while writing"))?
                     .write_run(cell.spec.cell, seed, plan, &outcome)

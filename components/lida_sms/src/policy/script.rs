@@ -120,6 +120,109 @@ pub fn compile(source: &str) -> Result<AST, ScriptSyntaxError> {
     Ok(ast)
 }
 
+/// The parameter names a script reads: every `params.NAME`, `params?.NAME` and
+/// `params["NAME"]` outside comments and strings; none (unknown) when the script uses
+/// `params` in any other way (passes it on, keeps it in a variable), so that a check against
+/// this list never refuses a parameter the script may read.
+pub fn params_read(source: &str) -> Option<std::collections::BTreeSet<String>> {
+    let (code, strings) = strip_comments_and_strings(source);
+    let bytes = code.as_bytes();
+    let is_ident = |b: u8| b.is_ascii_alphanumeric() || b == b'_';
+    let mut names = std::collections::BTreeSet::new();
+    let mut at = 0;
+    while let Some(found) = code[at..].find("params") {
+        let (start, end) = (at + found, at + found + "params".len());
+        at = end;
+        if start > 0 && is_ident(bytes[start - 1]) || end < bytes.len() && is_ident(bytes[end]) {
+            continue;
+        }
+        let rest = code[end..].trim_start();
+        let rest = rest.strip_prefix('?').unwrap_or(rest);
+        if let Some(field) = rest.strip_prefix('.') {
+            let field = field.trim_start();
+            let len = field.bytes().take_while(|&b| is_ident(b)).count();
+            if len == 0 {
+                return None;
+            }
+            names.insert(field[..len].to_owned());
+        } else if let Some(index) = rest.strip_prefix('[') {
+            // A string literal was replaced by `"K"`, K its number in `strings`.
+            let quoted = index.trim_start().strip_prefix('"')?;
+            let k: usize = quoted.split('"').next()?.parse().ok()?;
+            names.insert(strings.get(k)?.clone());
+        } else {
+            return None;
+        }
+    }
+    Some(names)
+}
+
+/// `source` with its comments blanked and each string literal replaced by `"K"`, K its
+/// number in the list of their texts (so that a `params` inside one is not code).
+fn strip_comments_and_strings(source: &str) -> (String, Vec<String>) {
+    let mut out = String::with_capacity(source.len());
+    let mut strings = Vec::new();
+    let mut chars = source.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '/' if chars.peek() == Some(&'/') => {
+                for c in chars.by_ref() {
+                    if c == '\n' {
+                        out.push('\n');
+                        break;
+                    }
+                }
+            }
+            '/' if chars.peek() == Some(&'*') => {
+                chars.next();
+                let mut last = ' ';
+                for c in chars.by_ref() {
+                    if last == '*' && c == '/' {
+                        break;
+                    }
+                    last = c;
+                }
+                out.push(' ');
+            }
+            '"' | '`' | '\'' => {
+                let mut text = String::new();
+                while let Some(inner) = chars.next() {
+                    match inner {
+                        '\\' => text.extend(chars.next()),
+                        q if q == c => break,
+                        other => text.push(other),
+                    }
+                }
+                out.push_str(&format!("\"{}\"", strings.len()));
+                strings.push(text);
+            }
+            other => out.push(other),
+        }
+    }
+    (out, strings)
+}
+
+/// The error for a parameter the script never reads, with the names it does.
+fn unknown_param(
+    path: &str,
+    name: &str,
+    read: &std::collections::BTreeSet<String>,
+) -> InvalidConfig {
+    let mut e = InvalidConfig::unknown(
+        format!("params.{name}"),
+        "parameter",
+        name,
+        read.iter().map(String::as_str),
+    );
+    let names: Vec<&str> = read.iter().map(String::as_str).collect();
+    e.message += &if names.is_empty() {
+        format!(" (`{path}` reads no ctx.params)")
+    } else {
+        format!(" (`{path}` reads: {})", names.join(", "))
+    };
+    e
+}
+
 /// A script policy: the compiled script, its params and its state per scope.
 pub struct Script {
     name: String,
@@ -172,8 +275,12 @@ impl Script {
         }
         let ast =
             compile(source).map_err(|e| InvalidConfig::new("script", format!("{path}:{e}")))?;
+        let read = params_read(source);
         let mut params = Map::new();
         for (name, &value) in &config.params {
+            if let Some(read) = read.as_ref().filter(|read| !read.contains(name)) {
+                return Err(unknown_param(path, name, read));
+            }
             if !value.is_finite() {
                 let message = format!("must be a finite number, got {value}");
                 return Err(InvalidConfig::new(format!("params.{name}"), message));
@@ -393,6 +500,35 @@ mod tests {
         }";
         let mut p = script(source, &[], None);
         assert_eq!(p.rate(&ctx(0, 1.0, 0)).unwrap().beta, 1.0);
+    }
+
+    #[test]
+    fn the_params_a_script_reads_are_found_and_others_refused() {
+        let source = "// params.commented is not read\n\
+                      fn beta(ctx) { let s = \"params.quoted\"; /* params.x */\n\
+                      (ctx.params.lambda ?? 0.9) * (ctx.params?.floor ?? 0.1) + ctx.params[\"k\"] }";
+        let read = params_read(source).unwrap();
+        assert_eq!(
+            read.into_iter().collect::<Vec<_>>(),
+            ["floor", "k", "lambda"]
+        );
+        assert_eq!(
+            params_read("fn beta(ctx) { let p = ctx.params; p.x }"),
+            None
+        );
+        assert_eq!(params_read("fn beta(ctx) { 0.5 }").unwrap().len(), 0);
+        let mut c = config("script", None, &[("lamda", 0.8)]);
+        c.script = Some("agreement.rhai".into());
+        c.script_source = Some("fn beta(ctx) { ctx.params.lambda ?? 0.9 }".into());
+        let e = Script::build(&c).unwrap_err();
+        assert_eq!(e.path, "params.lamda");
+        assert_eq!(
+            e.message,
+            "unknown parameter `lamda` (`agreement.rhai` reads: lambda)"
+        );
+        assert_eq!(e.candidates, ["lambda"]);
+        c.params = [("lambda".to_owned(), 0.8)].into();
+        assert!(Script::build(&c).is_ok());
     }
 
     #[test]
