@@ -118,12 +118,12 @@ fn a_sweep_of_two_graphs_over_five_seeds_runs_each_graph_and_reports_codelet_sha
     let shares: Vec<(&str, i64, f64)> = md
         .lines()
         .filter(|l| l.starts_with("| dynamic graph=two_codelets | "))
-        .map(|l| {
-            let cols: Vec<&str> = l.split('|').map(str::trim).collect();
+        .map(|l| l.split('|').map(str::trim).collect::<Vec<&str>>())
+        .filter(|cols| cols[2].ends_with("attention"))
+        .map(|cols| {
             let share = cols[4].split(' ').next().unwrap().parse().unwrap();
             (cols[2], cols[3].parse().unwrap(), share)
         })
-        .filter(|(codelet, _, _)| codelet.contains("attention"))
         .collect();
     assert_eq!(shares.len(), 2, "{md}");
     assert_eq!(shares[0].0, "attention");
