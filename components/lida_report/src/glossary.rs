@@ -96,8 +96,16 @@ pub fn lab_statistics(md: &mut String, measures: &[&String]) {
 /// What a lab measure means (see docs/findings.md for the sign measures' use).
 fn measure_meaning(name: &str) -> Option<&'static str> {
     Some(match name {
-        "mse" => "the mean squared error of the estimate over the run.",
-        "avg_reward" => "the reward per step, averaged over the run.",
+        "mse" => {
+            "the mean squared error: Herzfeld's task, of the estimate over the run; tracking, \
+             of δ over the `measure` examples after `burn_in`."
+        }
+        "avg_reward" => "the bandit's reward per step over the second half of the steps.",
+        "optimal" => "the share of the second half's steps that pulled the best arm.",
+        "beta_relevant" | "beta_irrelevant" => {
+            "tracking: the mean β of the weights of the relevant (first 5) and the irrelevant \
+             inputs."
+        }
         "mean_beta" => "the mean learning rate β over the run's updates.",
         "final_beta" => "β at the run's last update.",
         "p_same" => {

@@ -390,7 +390,7 @@ mod tests {
         assert_eq!(cells[1].overrides_json(), r#"{"graph":"g/two.toml"}"#);
         assert_eq!(f.line_column(cells[1].graph_offset).0, 8);
         let bad = file(&format!("{HEAD}[[axis]]\npath = \"graph\"\nvalues = [1]\n"));
-        let e = cells(&bad).unwrap_err();
+        let e = super::cells(&bad).unwrap_err();
         assert!(e.message.contains("a graph axis takes graph files"), "{e}");
     }
 
