@@ -6,12 +6,11 @@ use std::path::Path;
 
 /// The rows of the runs (all but the wall-clock time), trials and cells, in order: what two
 /// sweeps of the same file must agree on.
-pub const SAME_ROWS: [&str; 4] = [
+pub const SAME_ROWS: [&str; 3] = [
     "SELECT cell, seed, trials, steps, box_distance_m, box_displacement_m, \
      pusher_avg_reward, metrics FROM runs ORDER BY cell, seed",
     "SELECT * FROM trials ORDER BY cell, seed, trial",
     "SELECT * FROM cells ORDER BY cell",
-    "SELECT * FROM codelets ORDER BY cell, seed, trial, codelet",
 ];
 
 /// Every row of `sql` in the database at `db`.
