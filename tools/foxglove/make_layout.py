@@ -1,7 +1,9 @@
 """Writes lida-layout.json, the Foxglove layout of a lida run, with the Foxglove SDK's own
 layout model (PyPI `foxglove-sdk`, `foxglove.layouts`): a 3D panel on the arena scene
 (`/lida/scene`, fixed frame `arena`), plots of β and of the reward per FSM (`/lida/fsm/<name>`),
-of the box distance per trial (`/lida/trial`) and of Q before and after the pusher's updates.
+of the box distance per trial (`/lida/trial`), of Q before and after the pusher's updates, and
+of each component's metrics (`/lida/metrics`, one sample per component per second: processing
+time p99, input wait p50, CPU).
 
 Usage: make_layout.py [OUT.json]   (default: lida-layout.json beside this file). A test checks
 that the shipped file is what this script writes.
@@ -14,6 +16,15 @@ import foxglove.layouts as fl
 
 # The FSMs of the shipped agents (agent_configs/base.toml, `priority`).
 FSMS = ["unwedger", "pusher", "finder"]
+# The instances of the paper's graph (agent_configs/graphs/lida_cycle.toml).
+COMPONENTS = [
+    "environment", "sensory_memory", "pam", "csm", "attention", "global_workspace",
+    "procedural_memory", "action_selection", "sms",
+]
+
+
+def per_component(field):
+    return [(f'/lida/metrics{{component=="{c}"}}.{field}', c) for c in COMPONENTS]
 
 
 def plot(title, paths, x_axis="timestamp"):
@@ -48,10 +59,21 @@ def layout():
         direction="column",
         items=[fl.SplitItem(content=p) for p in (beta, reward, q, distance)],
     )
+    processing = plot("processing p99 per component (s)", per_component("processing.p99_s"))
+    wait = plot("input wait p50 per component (s)", per_component("wait.p50_s"))
+    cpu = plot("CPU per component's process (%)", per_component("cpu_percent"))
+    metrics = fl.SplitContainer(
+        direction="column",
+        items=[fl.SplitItem(content=p) for p in (processing, wait, cpu)],
+    )
     return fl.Layout(
         content=fl.SplitContainer(
             direction="row",
-            items=[fl.SplitItem(proportion=1, content=arena), fl.SplitItem(proportion=1, content=column)],
+            items=[
+                fl.SplitItem(proportion=1, content=arena),
+                fl.SplitItem(proportion=1, content=column),
+                fl.SplitItem(proportion=1, content=metrics),
+            ],
         )
     )
 

@@ -3,6 +3,7 @@
 //! own; a scraper that does not send its request within 2 s is dropped.
 
 use crate::MetricsError;
+use crate::meter::{Registry, Sampler};
 use crate::prometheus::CONTENT_TYPE;
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
@@ -68,6 +69,18 @@ impl MetricsServer {
                 source,
             })?;
         Ok(Self { addr: local, stop })
+    }
+
+    /// Serves the page of run `run`'s components metered in `registry` (a process's own:
+    /// `lida run` and `lida node`).
+    pub fn registry(
+        addr: &str,
+        registry: &'static Registry,
+        run: &str,
+    ) -> Result<Self, MetricsError> {
+        let run = run.to_owned();
+        let page = move || crate::prometheus::render(&Sampler::new().sample(registry, &run, false));
+        Self::start(addr, Arc::new(page))
     }
 
     /// Where it listens.

@@ -7,8 +7,8 @@ use crate::sample::{ComponentSample, HistogramSample};
 use lida_core::Stamp;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, OnceLock};
-use std::time::Instant;
+use std::sync::{Arc, Condvar, Mutex, OnceLock};
+use std::time::{Duration, Instant};
 
 /// Everything one component measured since it started: cumulative.
 #[derive(Clone, Debug, Default)]
@@ -46,6 +46,20 @@ pub struct Cycle<'a> {
     pub late_total: u64,
     /// Dropped inputs since the start (cumulative).
     pub dropped_total: u64,
+}
+
+impl<'a> Cycle<'a> {
+    /// A cycle of `stamp` that published `published` messages, with nothing queued, late or
+    /// dropped (the in-process executor's).
+    pub fn of(stamp: &'a Stamp, published: usize) -> Self {
+        Self {
+            stamp,
+            published: published as u64,
+            queue_depth: 0,
+            late_total: 0,
+            dropped_total: 0,
+        }
+    }
 }
 
 /// One component instance's meter: cheap to tick (a clock read at each end and an uncontended
@@ -105,6 +119,9 @@ impl Meter {
 pub struct Registry {
     enabled: AtomicBool,
     meters: Mutex<Vec<(String, String, Meter)>>,
+    /// Runs whose samples are asked for now ([`Registry::flush`]).
+    flushes: Mutex<Vec<String>>,
+    flushed: Condvar,
 }
 
 impl Default for Registry {
@@ -112,6 +129,8 @@ impl Default for Registry {
         Self {
             enabled: AtomicBool::new(true),
             meters: Mutex::new(Vec::new()),
+            flushes: Mutex::new(Vec::new()),
+            flushed: Condvar::new(),
         }
     }
 }
@@ -159,6 +178,31 @@ impl Registry {
             .filter(|(r, ..)| r == run)
             .filter_map(|(_, c, m)| Some((c.clone(), m.tally()?)))
             .collect()
+    }
+
+    /// Asks run `run`'s publisher for its samples now, not at the next second: a component
+    /// that ran its last cycle says so while the run's recorder still listens.
+    pub fn flush(&self, run: &str) {
+        if let Ok(mut flushes) = self.flushes.lock() {
+            flushes.push(run.to_owned());
+            self.flushed.notify_all();
+        }
+    }
+
+    /// Waits up to `timeout` for a [`Registry::flush`] of `run`: `true` if one came.
+    pub fn wait_for_flush(&self, run: &str, timeout: Duration) -> bool {
+        let Ok(flushes) = self.flushes.lock() else {
+            return false;
+        };
+        let Ok((mut flushes, _)) = self
+            .flushed
+            .wait_timeout_while(flushes, timeout, |f| !f.iter().any(|r| r == run))
+        else {
+            return false;
+        };
+        let asked = flushes.iter().any(|r| r == run);
+        flushes.retain(|r| r != run);
+        asked
     }
 
     /// Forgets run `run`'s meters.
@@ -284,6 +328,18 @@ mod tests {
         assert!(second[0].last);
         assert_eq!(second[0].processing.p50_s, None, "nothing in the window");
         assert!(sampler.sample(&registry, "other", false).is_empty());
+    }
+
+    #[test]
+    fn a_flush_wakes_the_run_it_names_only() {
+        let registry = Arc::new(Registry::default());
+        assert!(!registry.wait_for_flush("r", Duration::from_millis(1)));
+        let asker = registry.clone();
+        let thread = std::thread::spawn(move || asker.flush("r"));
+        assert!(registry.wait_for_flush("r", Duration::from_secs(60)));
+        thread.join().unwrap();
+        registry.flush("other");
+        assert!(!registry.wait_for_flush("r", Duration::from_millis(1)));
     }
 
     #[test]

@@ -7,10 +7,13 @@ use std::fmt::Write;
 /// The `Content-Type` of the text format.
 pub const CONTENT_TYPE: &str = "text/plain; version=0.0.4; charset=utf-8";
 
+/// A family's value in a sample (`None`: no series for it).
+type Value = fn(&ComponentSample) -> Option<f64>;
+
 /// Every sample's series, one metric family after another.
 pub fn render(samples: &[ComponentSample]) -> String {
     let mut out = String::with_capacity(4096 + samples.len() * 8192);
-    let counters: [(&str, &str, fn(&ComponentSample) -> Option<f64>); 4] = [
+    let counters: [(&str, &str, Value); 4] = [
         ("lida_cycles_total", "Cycles a component processed.", |s| {
             Some(s.cycles_total as f64)
         }),
@@ -80,7 +83,7 @@ fn family(
     help: &str,
     kind: &str,
     samples: &[ComponentSample],
-    value: fn(&ComponentSample) -> Option<f64>,
+    value: Value,
 ) {
     let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} {kind}");
     for sample in samples {

@@ -204,7 +204,8 @@ pub fn run_environment(
             // lockstep is in place waits for it instead of missing it.
             let mut slot = slot.lock().map_err(|_| NodeError::Closed)?;
             // No trial at all: over already, the report is out.
-            let (lockstep, over) = EnvironmentLockstep::start(world, driver, publishers)?;
+            let (mut lockstep, over) = EnvironmentLockstep::start(world, driver, publishers)?;
+            lockstep.meter = lida_metrics::global().meter(run, name); // metrics
             *slot = Some(lockstep);
             drop(slot);
             (over || wait_for_the_end(&rx)?, 0)

@@ -102,6 +102,13 @@ impl Gate {
         }
     }
 
+    /// Whether `stamp` is the run's last cycle (the closing one of its last trial).
+    pub(crate) fn is_last(&self, stamp: &Stamp) -> bool {
+        self.plan
+            .as_ref()
+            .is_some_and(|p| stamp.closing && stamp.step == p.steps && stamp.trial + 1 == p.trials)
+    }
+
     /// Whether the run has started.
     pub(crate) fn started(&self) -> bool {
         self.plan.is_some()

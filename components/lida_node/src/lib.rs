@@ -9,6 +9,7 @@
 //!   of strangers a node drops (and counts).
 //! - [`environment`]: the environment node that owns time and drives the lockstep.
 //! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches.
+//! - [`metrics`]: a process's per-component metrics, sampled onto the bus once a second.
 //! - [`placement`]: which components share a process, and on which host.
 //! - [`wiring`]: which messages of a process go over shared memory, which over Zenoh.
 //! - [`launcher`]: the embedded router, child processes (local, and over ssh on other hosts),
@@ -25,6 +26,7 @@ pub mod frames;
 mod gate;
 pub mod launcher;
 pub mod message;
+pub mod metrics;
 pub mod node;
 pub mod placement;
 pub mod policy;

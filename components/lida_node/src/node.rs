@@ -551,6 +551,8 @@ struct Lockstep {
     gate: Gate,
     /// Each input's key (for the log of drops).
     input_keys: Vec<String>,
+    meter: lida_metrics::Meter, // metrics
+    dropped: Dropped,           // metrics
 }
 
 impl Lockstep {
@@ -592,6 +594,23 @@ impl Lockstep {
                 .iter()
                 .map(|i| key_of(run, &i.from))
                 .collect(),
+            meter: lida_metrics::global().meter(run, &instance.name), // metrics
+            dropped: dropped.clone(),                                 // metrics
+        }
+    }
+
+    /// What the cycle of `stamp` did, for the meter (metrics).
+    fn metered<'a>(
+        &self,
+        stamp: &'a lida_core::Stamp,
+        published: usize,
+    ) -> lida_metrics::Cycle<'a> {
+        lida_metrics::Cycle {
+            stamp,
+            published: published as u64,
+            queue_depth: self.queues.iter().map(VecDeque::len).sum::<usize>() as u64,
+            late_total: self.missed,
+            dropped_total: self.dropped.total(),
         }
     }
 
@@ -679,6 +698,7 @@ impl Lockstep {
             if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
                 desk.hand_over(sms);
             }
+            let (started, stamp) = (self.meter.start(), inputs.first().map(|m| m.stamp.clone())); // metrics
             let outputs = adapter.cycle(inputs).inspect_err(|_| self.failed = true)?;
             if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
                 desk.report_applied(sms);
@@ -693,6 +713,7 @@ impl Lockstep {
                         reason: e.to_string(),
                     })?;
             }
+            let published = outputs.len(); // metrics
             for payload in outputs {
                 // The consumers on this host first: they are the critical path.
                 if let Some(shm) = &self.shm {
@@ -708,6 +729,12 @@ impl Lockstep {
                         key: self.output_key.clone(),
                         reason: e.to_string(),
                     })?;
+            }
+            if let Some(stamp) = &stamp {
+                self.meter.end(started, self.metered(stamp, published)); // metrics
+                if self.gate.is_last(stamp) {
+                    lida_metrics::global().flush(stamp.run_id.as_str()); // metrics
+                }
             }
         }
         Ok(())

@@ -39,6 +39,7 @@ pub fn run_process(
 ) -> Result<(), NodeError> {
     let options = session;
     let session = lida_transport::open(options)?;
+    let _metrics = crate::metrics::Publishing::start(&session, run); // metrics
     let launcher_key = keys::alive(run, LAUNCHER);
     let _watch = session
         .liveliness()

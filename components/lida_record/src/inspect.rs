@@ -31,6 +31,9 @@ pub struct Inspection {
     pub has_summary: bool,
     /// For a file the recorder did not finish: where its whole records end.
     pub cut: Option<crate::readable::Cut>,
+    /// Per component, its `/lida/metrics` samples summed up (none recorded: empty).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub metrics: Vec<crate::metrics_summary::MetricsSummary>,
 }
 
 /// Reads `path`: every message (with CRC checks), the summary and the metadata. A file that is
@@ -39,6 +42,7 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
     let bytes = crate::readable::read(path)?;
     let mut channels: BTreeMap<String, (String, u64, u32, u32, u64, u64)> = BTreeMap::new();
     let mut total = 0;
+    let mut metrics = crate::metrics_summary::MetricsCollector::default();
     let stream =
         mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     for message in stream {
@@ -63,6 +67,9 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
         entry.4 = entry.4.min(m.log_time);
         entry.5 = entry.5.max(m.log_time);
         total += 1;
+        if m.channel.topic == lida_metrics::METRICS_TOPIC {
+            metrics.add(&m.data);
+        }
     }
     let summary = mcap::Summary::read(&bytes).ok().flatten();
     let cut = crate::readable::cut(&bytes);
@@ -91,5 +98,6 @@ pub fn inspect(path: &Path) -> Result<Inspection, String> {
         metadata,
         has_summary: summary.is_some(),
         cut: cut.filter(|_| summary.is_none()),
+        metrics: metrics.finish(),
     })
 }

@@ -27,6 +27,7 @@ pub mod foxglove;
 mod hold;
 mod inspect;
 mod live;
+mod metrics_summary;
 mod paths;
 pub mod readable;
 mod recorder;
@@ -42,6 +43,7 @@ pub use live::{
     DRAIN_PERIOD, FrameSource, LiveError, LiveFrame, LiveRecorder, PortSource, QUIET_AFTER_REPORT,
     RawSubsteps, SourceError,
 };
+pub use metrics_summary::MetricsSummary;
 pub use paths::{RecordedPaths, TrialPaths, read_paths};
 pub use recorder::{RecordError, Recorder, RunInfo};
 pub use route::{PortId, Route, Routes};

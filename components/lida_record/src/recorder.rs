@@ -438,6 +438,12 @@ impl Recorder {
         virtual_ns: Option<u64>,
         json: &[u8],
     ) -> Result<(), RecordError> {
+        // metrics: every component's samples on the one channel.
+        let key = if route == Route::Metrics {
+            lida_metrics::METRICS_TOPIC
+        } else {
+            key
+        };
         let frame = match route {
             Route::Frame => serde_json::from_slice::<Stamped<SensorFrame>>(json).ok(),
             _ => None,

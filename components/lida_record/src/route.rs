@@ -40,6 +40,9 @@ pub enum Route {
     Port(PortId),
     /// A component's stats (every component, built-in or not, publishes them at the end).
     Stats,
+    /// A component's metrics sample (`<component>/metrics`, once a second): recorded on the
+    /// one channel [`lida_metrics::METRICS_TOPIC`].
+    Metrics,
     /// A key of this run that the graph does not name: recorded with an "object" schema.
     Other,
     /// Not a key of this run: another run's, or not `lida/<run>/<component>/<port>` at all.
@@ -88,6 +91,9 @@ impl Routes {
 
     /// Decodes `key`.
     pub fn route(&self, key: &str) -> Route {
+        if key == lida_metrics::METRICS_TOPIC {
+            return Route::Metrics;
+        }
         let Some((component, port)) = self.split(key) else {
             return Route::Foreign;
         };
@@ -100,6 +106,9 @@ impl Routes {
         }
         if port == ports::STATS_PORT {
             return Route::Stats;
+        }
+        if port == lida_metrics::METRICS_PORT {
+            return Route::Metrics;
         }
         let graph = &self.graph;
         let Some(instance) = graph.instances.iter().position(|i| i.name == component) else {
@@ -142,6 +151,7 @@ impl Routes {
             Route::Substeps => schemas::schema_of(MessageType::SubstepFrame),
             Route::Report => schemas::schema_of(MessageType::RunReport),
             Route::Stats => schemas::schema_of(MessageType::NodeStats),
+            Route::Metrics => schemas::metrics(),
             Route::Port(id) => self.port_schema(id),
             Route::Control | Route::Rewind | Route::Other | Route::Foreign => {
                 let (component, port) = self.split(key).unwrap_or(("?", "?"));
@@ -205,6 +215,8 @@ mod tests {
         assert_eq!(r.route("lida/r1/environment/report"), Route::Report);
         assert_eq!(r.route("lida/r1/pam/stats"), Route::Stats);
         assert_eq!(r.route("lida/r1/my_external/stats"), Route::Stats);
+        assert_eq!(r.route("lida/r1/pam/metrics"), Route::Metrics);
+        assert_eq!(r.route(lida_metrics::METRICS_TOPIC), Route::Metrics);
         assert_eq!(
             port(&r, "lida/r1/environment/trial").as_deref(),
             Some("environment/trial")

@@ -14,6 +14,16 @@ pub fn schema_of(message: MessageType) -> (String, String) {
     }
 }
 
+/// (schema name, JSON schema) of the `/lida/metrics` channel: one component's
+/// [`lida_metrics::ComponentSample`].
+pub fn metrics() -> (String, String) {
+    let schema = schemars::schema_for!(lida_metrics::ComponentSample);
+    (
+        "lida.ComponentSample".to_owned(),
+        serde_json::to_string(&schema).unwrap_or_default(),
+    )
+}
+
 /// A schema that says only "an object", for types without a generated one.
 pub(crate) fn object(name: String) -> (String, String) {
     let schema = serde_json::json!({"title": name, "type": "object"}).to_string();

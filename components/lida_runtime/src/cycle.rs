@@ -103,6 +103,7 @@ struct Turn {
     name: String,
     module: Box<dyn Module>,
     stateful: bool,
+    meter: lida_metrics::Meter, // metrics
 }
 
 /// The graph's modules, run in process in the schedule's order.
@@ -127,6 +128,7 @@ impl Executor {
                     name: instance.name.clone(),
                     module: registry::build(graph, step.instance, ctx)?,
                     stateful: instance.kind().is_some_and(|k| registry::kind(k).stateful),
+                    meter: lida_metrics::Meter::off(), // metrics
                 })
             })
             .collect::<Result<_, BuildError>>()?;
@@ -136,6 +138,13 @@ impl Executor {
             schedule,
             turns,
         })
+    }
+
+    /// Meters every instance's cycles in `registry`, as components of run `run` (metrics).
+    pub fn metered(&mut self, registry: &lida_metrics::Registry, run: &str) {
+        for turn in &mut self.turns {
+            turn.meter = registry.meter(run, &turn.name);
+        }
     }
 
     /// Tells every module a trial starts.
@@ -177,7 +186,10 @@ impl Executor {
         for (step, turn) in self.schedule.steps.iter().zip(&mut self.turns) {
             self.out.clear();
             let inputs = Inputs::new(&self.slots, &step.inputs);
+            let started = turn.meter.start(); // metrics
             turn.module.process(stamp, &inputs, &mut self.out)?;
+            turn.meter
+                .end(started, lida_metrics::Cycle::of(stamp, self.out.len())); // metrics
             let slots = &mut self.slots[step.outputs..step.outputs + step.output_count];
             for (slot, body) in slots.iter_mut().zip(self.out.drain(..)) {
                 *slot = Some(body);

@@ -348,6 +348,10 @@ fn options(
         zenoh_config: None,
         peer_timeout: lida_node::launcher::DEFAULT_PEER_TIMEOUT,
         restart: Default::default(),
+        metrics: lida_node::launcher::MetricsOptions {
+            on: true,
+            serve: args.metrics.clone(),
+        },
     })
 }
 

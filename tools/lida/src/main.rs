@@ -33,6 +33,8 @@ mod record;
 #[cfg(feature = "bus")]
 mod shm_sources;
 #[cfg(feature = "bus")]
+mod top;
+#[cfg(feature = "bus")]
 mod topic;
 #[cfg(feature = "bus")]
 mod view;
@@ -90,6 +92,10 @@ enum Command {
     /// Look at the topics of live runs: list, echo, hz.
     Topic(topic::TopicArgs),
     #[cfg(feature = "bus")]
+    /// A live run's components, one row each, refreshed every second: processing and input
+    /// wait (p50, p99), late and dropped inputs, queue depth, CPU, RSS.
+    Top(top::TopArgs),
+    #[cfg(feature = "bus")]
     /// Print the running components, their liveliness and their wiring (text and Graphviz DOT).
     Graph(topic::GraphArgs),
     #[cfg(feature = "bus")]
@@ -145,6 +151,8 @@ fn main() -> ExitCode {
         Command::Node(args) => node::run(args),
         #[cfg(feature = "bus")]
         Command::Topic(args) => topic::topic(args),
+        #[cfg(feature = "bus")]
+        Command::Top(args) => top::run(args),
         #[cfg(feature = "bus")]
         Command::Graph(args) => topic::graph(args),
         #[cfg(feature = "bus")]

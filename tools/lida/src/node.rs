@@ -58,6 +58,13 @@ pub struct NodeArgs {
     /// pauses the run and loses nothing). `lida launch` passes its `--peer-timeout`.
     #[arg(long, default_value_t = 30.0, value_parser = crate::launch::parse_seconds)]
     peer_timeout: f64,
+    /// Serve this process's components' metrics in the Prometheus text format at
+    /// http://ADDR/metrics (`HOST:PORT`; port 0 picks a free one, printed on standard error).
+    #[arg(long, value_name = "ADDR")]
+    metrics: Option<String>,
+    /// Measure nothing and put no metrics on the bus (`lida bench`'s run without them).
+    #[arg(long, hide = true, conflicts_with = "metrics")]
+    no_metrics: bool,
 }
 
 /// `--frames`: the command line's names of [`FramesMode`].
@@ -239,6 +246,19 @@ pub fn run(args: NodeArgs) -> Result<()> {
         frames: args.frames.into(),
         shm_peers,
         spin: std::time::Duration::from_micros(args.spin_us),
+    };
+    lida_metrics::global().set_enabled(!args.no_metrics);
+    let _served = match &args.metrics {
+        Some(addr) => {
+            let served = lida_metrics::http::MetricsServer::registry(
+                addr,
+                lida_metrics::global(),
+                &args.run_id,
+            )?;
+            eprintln!("metrics: http://{}/metrics", served.addr());
+            Some(served)
+        }
+        None => None,
     };
     lida_node::process::run_process(
         &names,

@@ -127,6 +127,7 @@ pub fn inspect(args: InspectArgs) -> Result<()> {
             c.time_range.1 as f64 * 1e-9
         );
     }
+    print_metrics(&report.metrics);
     for (name, values) in &report.metadata {
         println!("metadata {name}:");
         for (k, v) in values {
@@ -140,6 +141,45 @@ pub fn inspect(args: InspectArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The summary of the recording's `/lida/metrics` channel, if it has one.
+fn print_metrics(metrics: &[lida_record::MetricsSummary]) {
+    if metrics.is_empty() {
+        return;
+    }
+    let us = |s: Option<f64>| s.map_or("-".to_owned(), |s| format!("{:.0}", s * 1e6));
+    println!(
+        "{} ({} samples):\n{:<20} {:>8} {:>12} {:>12} {:>12} {:>12} {:>6} {:>8} {:>6} {:>8}",
+        lida_metrics::METRICS_TOPIC,
+        metrics.iter().map(|m| m.samples).sum::<u64>(),
+        "component",
+        "cycles",
+        "proc p50 µs",
+        "proc p99 µs",
+        "wait p50 µs",
+        "wait p99 µs",
+        "late",
+        "dropped",
+        "queue",
+        "RSS MiB"
+    );
+    for m in metrics {
+        println!(
+            "{:<20} {:>8} {:>12} {:>12} {:>12} {:>12} {:>6} {:>8} {:>6} {:>8}",
+            m.component,
+            m.cycles,
+            us(m.processing_p50_s),
+            us(m.processing_p99_s),
+            us(m.wait_p50_s),
+            us(m.wait_p99_s),
+            m.late,
+            m.dropped,
+            m.max_queue_depth,
+            m.max_rss_bytes
+                .map_or("-".to_owned(), |b| format!("{:.1}", b as f64 / 1048576.0)),
+        );
+    }
 }
 
 /// `lida record`.
@@ -395,6 +435,7 @@ fn keys_not_on_shm(routes: &Routes, shm: &[PortRef], frames: bool) -> Vec<String
         keys.push(routes.environment_key(&ports::ENVIRONMENT_SUBSTEPS));
     }
     keys.push(routes.key("*", ports::STATS_PORT));
+    keys.push(routes.key("*", lida_metrics::METRICS_PORT)); // metrics
     // The SMS's live learning-rate switches: requests, and the stamps they took effect at
     // (`**` matches the request key itself too).
     let sms = graph.learner_name();

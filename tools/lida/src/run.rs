@@ -61,6 +61,10 @@ pub struct RunArgs {
     /// arguments are the directory's; the trace is cut back to that trial and continued).
     #[arg(long, conflicts_with_all = ["state_dir", "record"])]
     pub resume: Option<PathBuf>,
+    /// Serve per-component metrics in the Prometheus text format at http://ADDR/metrics
+    /// (`HOST:PORT`, e.g. 127.0.0.1:9464; port 0 picks a free one, printed on standard error).
+    #[arg(long, value_name = "ADDR")]
+    pub metrics: Option<String>,
     /// Serve the run live to Foxglove (connect Foxglove to ws://localhost:8765; --port,
     /// --view-wait). Watching changes nothing of the run: a slow viewer misses messages.
     #[arg(long)]
@@ -170,12 +174,13 @@ pub fn run(mut args: RunArgs) -> Result<()> {
             .then_some(&mut save as CheckpointHook<'_, Observed<'_>>),
     };
     // The graph's schedule, executed here over the registry's modules.
-    let report = run_graph_in_process(
-        &graph.config,
-        &agent.config,
-        &world.config,
+    let observer = &mut (&mut trace, (&mut recorder, &mut viewer));
+    let configs = (&graph.config, &agent.config, &world.config);
+    let report = execute(
+        args.metrics.as_deref(),
+        configs,
         &protocol,
-        &mut (&mut trace, (&mut recorder, &mut viewer)),
+        observer,
         control,
     )?;
     if let Some(trace) = trace {
@@ -190,6 +195,51 @@ pub fn run(mut args: RunArgs) -> Result<()> {
         print_report(&agent.config.name, &protocol, &report);
     }
     saved.context("a checkpoint was not written (the one before it stays)")
+}
+
+/// Runs the graph's schedule here over the registry's modules; with `metrics` (`--metrics
+/// ADDR`), every instance metered and served there while it runs.
+fn execute<O: lida_runtime::Observer>(
+    metrics: Option<&str>,
+    (graph, agent, world): (
+        &lida_graph::Graph,
+        &lida_core::config::AgentConfig,
+        &lida_core::config::WorldConfig,
+    ),
+    protocol: &Protocol,
+    observer: &mut O,
+    control: RunControl<'_, O>,
+) -> Result<RunReport> {
+    let Some(addr) = metrics else {
+        return Ok(run_graph_in_process(
+            graph, agent, world, protocol, observer, control,
+        )?);
+    };
+    let (executor, mut world) = metered(graph, agent, world, protocol)?;
+    let run = protocol.run_id.as_str();
+    let served = lida_metrics::http::MetricsServer::registry(addr, lida_metrics::global(), run)?;
+    eprintln!("metrics: http://{}/metrics", served.addr());
+    Ok(lida_runtime::run_controlled(
+        executor, &mut world, protocol, observer, control,
+    )?)
+}
+
+/// The run's executor with every instance metered (`--metrics`), and its world: what
+/// `run_graph_in_process` builds.
+fn metered(
+    graph: &lida_graph::Graph,
+    agent: &lida_core::config::AgentConfig,
+    world: &lida_core::config::WorldConfig,
+    protocol: &Protocol,
+) -> Result<(lida_runtime::Executor, lida_environment::World)> {
+    let policies = lida_sms::PolicyRegistry::with_builtins();
+    let ctx = lida_runtime::BuildContext::new(agent, world, protocol.seed, &policies)?;
+    let mut executor = lida_runtime::Executor::new(graph, &ctx)?;
+    executor.metered(lida_metrics::global(), protocol.run_id.as_str());
+    Ok((
+        executor,
+        lida_environment::World::seeded(world, protocol.seed)?,
+    ))
 }
 
 /// The writer of the run's checkpoints into its state directory (the resumed one's, or a new

@@ -18,6 +18,8 @@ pub(super) struct EnvironmentLockstep {
     publishers: Publishers<'static>,
     /// Finished or failed: later messages are ignored.
     pub(super) ended: bool,
+    /// Its cycles' meter: from an SMS output in to the next frame out (metrics).
+    pub(super) meter: lida_metrics::Meter,
 }
 
 impl EnvironmentLockstep {
@@ -33,6 +35,7 @@ impl EnvironmentLockstep {
             driver,
             publishers,
             ended: false,
+            meter: lida_metrics::Meter::off(), // metrics
         };
         let over = lockstep.advance()?;
         Ok((lockstep, over))
@@ -40,8 +43,15 @@ impl EnvironmentLockstep {
 
     /// The SMS's output for the cycle in flight; `Ok(true)` once the run is over.
     pub(super) fn on_sms(&mut self, stamp: &Stamp, out: &SmsCycle) -> Result<bool, NodeError> {
+        let started = self.meter.start(); // metrics
         self.driver.outcome(Outcome::of(stamp, out))?;
-        self.advance()
+        let over = self.advance()?;
+        // metrics: the frame it published (the substeps ride with it).
+        self.meter.end(started, lida_metrics::Cycle::of(stamp, 1));
+        if over {
+            lida_metrics::global().flush(stamp.run_id.as_str());
+        }
+        Ok(over)
     }
 
     /// Does what the driver says until it awaits the SMS's next output (`false`) or the run

@@ -404,6 +404,9 @@ pub(super) fn node_args(
     if let Some(us) = spin_us {
         args.extend(["--spin-us".to_owned(), us.to_string()]);
     }
+    if !options.metrics.on {
+        args.push("--no-metrics".into()); // metrics
+    }
     args
 }
 

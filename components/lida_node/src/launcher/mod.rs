@@ -18,6 +18,7 @@ mod children;
 pub mod cpus;
 mod external;
 mod follow;
+mod metrics;
 mod options;
 mod restart;
 mod sms;
@@ -34,6 +35,7 @@ pub use external::{
 };
 pub(crate) use external::{RunEnv, spawn as spawn_external};
 use follow::follow;
+pub use metrics::MetricsOptions;
 pub use options::{
     DEFAULT_ENDPOINT, DEFAULT_PEER_TIMEOUT, DEFAULT_STALL_TIMEOUT, LAUNCHER, LaunchError,
     LaunchObserver, LaunchOptions, RECORDER, VIEWER,
@@ -167,6 +169,7 @@ pub fn launch(
     let run = options.protocol.run_id.as_str().to_owned();
     check_restart(options)?;
     let (session, endpoint) = open_session(options)?;
+    let _metrics = metrics::serve(&options.metrics, &session, &run)?; // metrics
     let (tx, rx) = mpsc::channel();
     let _presence = LauncherPresence::declare(&session, &run, tx.clone())?;
     // A killed earlier run may have left iceoryx2 resources behind.

@@ -75,6 +75,8 @@ pub struct LaunchOptions {
     pub peer_timeout: Duration,
     /// Checkpoints, restarts and resuming (`--restart`, `--state-dir`, `--resume`).
     pub restart: RestartOptions,
+    /// Per-component metrics: measured or not, served or not (`--metrics ADDR`).
+    pub metrics: super::metrics::MetricsOptions,
 }
 
 /// How long a lockstep run may make no progress, unless `--stall-timeout` says otherwise.
@@ -218,6 +220,9 @@ pub enum LaunchError {
     /// A message could not be decoded.
     #[error(transparent)]
     Decode(#[from] lida_transport::DecodeError),
+    /// The metrics page could not be served.
+    #[error(transparent)]
+    Metrics(#[from] lida_metrics::MetricsError),
     /// Shared memory (iceoryx2) could not be set up.
     #[error(transparent)]
     Shm(#[from] lida_transport::frames::FrameError),

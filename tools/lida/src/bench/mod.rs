@@ -30,6 +30,7 @@ use std::time::{Duration, Instant};
 
 mod hops;
 mod load;
+mod metrics;
 mod policies;
 mod recording;
 mod restart;
@@ -77,6 +78,10 @@ pub struct BenchArgs {
     /// attached against without, and their ratio.
     #[arg(long)]
     view: bool,
+    /// Measure only what per-component metrics cost: the lockstep launch with them (and
+    /// its `--metrics` page scraped once a second) against without, alternating in rounds.
+    #[arg(long)]
+    metrics: bool,
     /// Measure only the start-up of a launch over ssh: launch to first cycle with this
     /// placement (its `[hosts.NAME] ssh` entries) against one on this host alone. Needs
     /// `--listen` at an address the other hosts reach (`tools/bench/ssh_namespaces.sh` sets
@@ -216,6 +221,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let world = configs.resolve(&defaults::world())?;
         let options = lockstep_options(&agent, &world, 20)?;
         return ssh::run(&options, placement, listen, args.rounds);
+    }
+    if args.metrics {
+        let configs = defaults::Configs::default();
+        let agent = configs.resolve(&defaults::condition("dynamic"))?;
+        let world = configs.resolve(&defaults::world())?;
+        return metrics::run(&lockstep_options(&agent, &world, args.steps)?, args.rounds);
     }
     if args.view {
         let configs = defaults::Configs::default();
@@ -389,6 +400,7 @@ fn lockstep_options(agent: &Path, world: &Path, steps: u32) -> Result<LaunchOpti
         zenoh_config: None,
         peer_timeout: lida_node::launcher::DEFAULT_PEER_TIMEOUT,
         restart: Default::default(),
+        metrics: Default::default(),
     })
 }
 

@@ -110,6 +110,7 @@ fn on_the_bus(agent: &Path, world: &Path, graph_file: Option<&Path>) -> Result<f
         zenoh_config: None,
         peer_timeout: lida_node::launcher::DEFAULT_PEER_TIMEOUT,
         restart: Default::default(),
+        metrics: Default::default(),
     };
     let started = Instant::now();
     let launched = launch(&options, &mut (), &AtomicBool::new(false))?;
