@@ -51,28 +51,51 @@ impl Learner {
         }
     }
 
+    /// Whether the policy couples the weights of an example (see
+    /// [`LearningRatePolicy::couples_weights`]): then ask [`Self::rate_example`].
+    pub fn couples_weights(&self) -> bool {
+        self.policy.couples_weights()
+    }
+
+    /// β for each weight of one example (`updates[i].entry` the weight, δ the same for all),
+    /// asked of the policy at once and checked as [`Self::rate`] checks one; then δ goes into
+    /// the FSM's memory once (one error of the example) and into each weight's memory.
+    pub fn rate_example(&mut self, updates: &[Update]) -> Result<Vec<f64>, String> {
+        let ctxs: Vec<UpdateContext<'_>> = updates
+            .iter()
+            .map(|u| context(&self.fsm, &self.commands, self.memory, &self.entries, u))
+            .collect();
+        let name = self.policy.name().to_owned();
+        let step = updates.first().map_or(0, |u| u.step);
+        let rates = self.policy.rate_example(&ctxs).map_err(|e| {
+            format!(
+                "learning-rate policy `{name}` failed for `{}` at update {step}: {e}",
+                self.fsm
+            )
+        })?;
+        let betas: Vec<f64> = rates.iter().map(|r| r.beta).collect();
+        if let Some(bad) = betas.iter().find(|b| !(0.0..=1.0).contains(*b)) {
+            return Err(format!(
+                "learning-rate policy `{name}` gave β = {bad} for `{}` at update {step} (β must \
+                 be a finite number in [0, 1])",
+                self.fsm
+            ));
+        }
+        if let Some(u) = updates.first() {
+            self.memory.record(u.delta);
+        }
+        for u in updates {
+            let entry = &mut self.entries[u.entry];
+            entry.0.record(u.delta);
+            entry.1 += 1;
+        }
+        Ok(betas)
+    }
+
     /// β for `u`, checked as the SMS checks it (a finite number in [0, 1]); then δ goes into
     /// the memories. An error says which policy failed where, and why.
     pub fn rate(&mut self, u: &Update) -> Result<f64, String> {
-        let (entry_memory, visits) = self.entries[u.entry];
-        let ctx = UpdateContext {
-            fsm: &self.fsm,
-            state: 0,
-            command: &self.commands[u.entry],
-            entry: u.entry as u64,
-            reward: u.reward,
-            q_before: u.q_before,
-            max_next_q: 0.0,
-            gamma: 0.0,
-            delta: u.delta,
-            fsm_memory: self.memory,
-            entry_memory,
-            visits,
-            trial: 0,
-            step: u.step,
-            x: u.x,
-            x_norm_sq: u.x_norm_sq,
-        };
+        let ctx = context(&self.fsm, &self.commands, self.memory, &self.entries, u);
         let name = self.policy.name().to_owned();
         let rate = self.policy.rate(&ctx).map_err(|e| {
             format!(
@@ -92,6 +115,35 @@ impl Learner {
         entry.0.record(u.delta);
         entry.1 += 1;
         Ok(rate.beta)
+    }
+}
+
+/// The context of `u` for the learner whose fields are given (disjoint from its policy).
+fn context<'a>(
+    fsm: &'a str,
+    commands: &'a [String],
+    memory: ErrorMemory,
+    entries: &[(ErrorMemory, u64)],
+    u: &Update,
+) -> UpdateContext<'a> {
+    let (entry_memory, visits) = entries[u.entry];
+    UpdateContext {
+        fsm,
+        state: 0,
+        command: &commands[u.entry],
+        entry: u.entry as u64,
+        reward: u.reward,
+        q_before: u.q_before,
+        max_next_q: 0.0,
+        gamma: 0.0,
+        delta: u.delta,
+        fsm_memory: memory,
+        entry_memory,
+        visits,
+        trial: 0,
+        step: u.step,
+        x: u.x,
+        x_norm_sq: u.x_norm_sq,
     }
 }
 

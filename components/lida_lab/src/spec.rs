@@ -47,8 +47,11 @@ pub struct PolicyEntry {
     /// `fsm` or `entry`, for the policies with a scoped memory.
     #[serde(default)]
     pub scope: Option<lida_core::config::Scope>,
-    /// Parameters held fixed.
-    #[serde(default)]
+    /// Parameters held fixed (a flag as `true`/`false`, read as 1 and 0).
+    #[serde(
+        default,
+        deserialize_with = "lida_core::config::agent::numbers_or_flags"
+    )]
     pub params: BTreeMap<String, f64>,
     /// `policy = "script"`: the Rhai file, relative to the task file.
     #[serde(default)]

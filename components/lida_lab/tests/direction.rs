@@ -80,6 +80,7 @@ fn the_dynamic_rule_raises_beta_where_perturbations_persist() {
             z: vec![z],
             noise_sd: vec![0.0],
             bins: 10,
+            bias: vec![],
         });
         mean(&task, &config("dynamic", &[("theta", 0.1)]), 3, "mean_beta")
     };

@@ -8,6 +8,19 @@
 //!   (missing when either member is constant); both also at lags k > 1 (pairs k apart);
 //! - t's drift per update = (n − 2s after the last update) / updates, n and s of the paper's
 //!   rule (FSM-wide, no decay), every update counted (δ = 0 adds 0).
+//!
+//! Against independent signs, per entry e with nₑ errors of which a fraction p̂ₑ is positive
+//! ([`EntryNulls`]); each entry's term weighted by its pairs nₑ − 1, as the observed
+//! within-entry P(same) pools them:
+//! - the independent-signs expectation p̂ₑ² + (1 − p̂ₑ)²;
+//! - the within-entry shuffle: the mean P(same) when each entry's signs are permuted (exactly
+//!   [kₑ(kₑ − 1) + (nₑ − kₑ)(nₑ − kₑ − 1)] / [nₑ(nₑ − 1)], kₑ positives), and the fraction of
+//!   seeded shuffles whose pooled within-entry P(same) reaches the observed one (a one-sided
+//!   permutation p-value);
+//! - the lag-1 correlation demeaned per entry: rₑ = Σₖ (aₖ − āₑ)(aₖ₊₁ − āₑ) / Σₖ (aₖ − āₑ)²
+//!   over the entry's signs, averaged over entries with weights nₑ (entries with one sign
+//!   only, or fewer than 3 errors, have no rₑ). Unlike Pearson's r over the pooled pairs, it
+//!   does not read differences of bias between entries as correlation in time.
 
 use std::collections::BTreeMap;
 
@@ -86,6 +99,87 @@ pub struct FsmSigns {
     pub entry: Vec<Pairs>,
     /// t = n − 2s after each update.
     pub t: Vec<f64>,
+    /// The within-entry nulls of independent signs.
+    pub nulls: EntryNulls,
+}
+
+/// Shuffles per run for the permutation p-value.
+pub const SHUFFLES: usize = 200;
+
+/// The within-entry measures against independent signs (see the module's doc).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EntryNulls {
+    /// Σₑ (nₑ − 1)·(p̂ₑ² + (1 − p̂ₑ)²) / Σₑ (nₑ − 1); `None` without pairs.
+    pub independent: Option<f64>,
+    /// The exact mean of the within-entry shuffle's P(same); `None` without pairs.
+    pub shuffle: Option<f64>,
+    /// The fraction of [`SHUFFLES`] seeded shuffles with P(same) ≥ the observed; `None`
+    /// without pairs.
+    pub shuffle_p: Option<f64>,
+    /// The lag-1 correlation demeaned per entry, visit-weighted; `None` if no entry has one.
+    pub r1_demeaned: Option<f64>,
+}
+
+impl EntryNulls {
+    /// The nulls of the entries' sign sequences `entries`, shuffled from `seed`.
+    pub fn of(entries: &[&[i8]], seed: u64) -> Self {
+        let mut pairs = 0.0;
+        let (mut independent, mut shuffle, mut same) = (0.0, 0.0, 0.0);
+        let (mut r_sum, mut r_weight) = (0.0, 0.0);
+        for e in entries.iter().filter(|e| e.len() >= 2) {
+            let n = e.len() as f64;
+            let k = e.iter().filter(|&&x| x > 0).count() as f64;
+            let p = k / n;
+            independent += (n - 1.0) * (p * p + (1.0 - p) * (1.0 - p));
+            shuffle += (k * (k - 1.0) + (n - k) * (n - k - 1.0)) / n;
+            same += e.windows(2).filter(|w| w[0] == w[1]).count() as f64;
+            pairs += n - 1.0;
+            if let Some(r) = demeaned_r1(e) {
+                r_sum += n * r;
+                r_weight += n;
+            }
+        }
+        if pairs == 0.0 {
+            return Self::default();
+        }
+        Self {
+            independent: Some(independent / pairs),
+            shuffle: Some(shuffle / pairs),
+            shuffle_p: Some(shuffle_p(entries, same, seed)),
+            r1_demeaned: (r_weight > 0.0).then(|| r_sum / r_weight),
+        }
+    }
+}
+
+/// rₑ of one entry's signs: `None` with fewer than 3 or with one sign only.
+pub fn demeaned_r1(signs: &[i8]) -> Option<f64> {
+    if signs.len() < 3 {
+        return None;
+    }
+    let m = signs.iter().map(|&x| f64::from(x)).sum::<f64>() / signs.len() as f64;
+    let d: Vec<f64> = signs.iter().map(|&x| f64::from(x) - m).collect();
+    let var: f64 = d.iter().map(|x| x * x).sum();
+    let cov: f64 = d.windows(2).map(|w| w[0] * w[1]).sum();
+    (var > 1e-12).then(|| cov / var)
+}
+
+/// The fraction of [`SHUFFLES`] shuffles (each entry's signs permuted, seeded) whose pairs of
+/// equal signs reach `observed`.
+fn shuffle_p(entries: &[&[i8]], observed: f64, seed: u64) -> f64 {
+    use rand::SeedableRng;
+    use rand::seq::SliceRandom;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut copies: Vec<Vec<i8>> = entries.iter().map(|e| e.to_vec()).collect();
+    let mut reached = 0;
+    for _ in 0..SHUFFLES {
+        let mut same = 0;
+        for c in copies.iter_mut() {
+            c.shuffle(&mut rng);
+            same += c.windows(2).filter(|w| w[0] == w[1]).count();
+        }
+        reached += usize::from(same as f64 >= observed);
+    }
+    reached as f64 / SHUFFLES as f64
 }
 
 impl FsmSigns {
@@ -105,8 +199,18 @@ fn sign(delta: f64) -> Option<i8> {
     }
 }
 
-/// The measures of one FSM's `updates` (in trace order), at lags 1..=`lags`.
+/// The measures of one FSM's `updates` (in trace order), at lags 1..=`lags` (the shuffles
+/// seeded by 0).
 pub fn measure<'a>(updates: impl IntoIterator<Item = &'a Update>, lags: usize) -> FsmSigns {
+    measure_seeded(updates, lags, 0)
+}
+
+/// [`measure`], the shuffles seeded by `seed`.
+pub fn measure_seeded<'a>(
+    updates: impl IntoIterator<Item = &'a Update>,
+    lags: usize,
+    seed: u64,
+) -> FsmSigns {
     let mut signs: Vec<i8> = Vec::new();
     let mut per_entry: BTreeMap<(u64, &str), Vec<i8>> = BTreeMap::new();
     let mut t = Vec::new();
@@ -140,10 +244,14 @@ pub fn measure<'a>(updates: impl IntoIterator<Item = &'a Update>, lags: usize) -
             .map(|k| lagged(k, &mut per_entry.values()))
             .collect(),
         t,
+        nulls: EntryNulls::of(
+            &per_entry.values().map(Vec::as_slice).collect::<Vec<_>>(),
+            seed,
+        ),
     }
 }
 
-/// The measures of every FSM of one run's `updates`, by FSM name.
+/// The measures of every FSM of one run's `updates`, by FSM name (the shuffles seeded by 0).
 pub fn measure_run(updates: &[Update], lags: usize) -> BTreeMap<String, FsmSigns> {
     let mut by_fsm: BTreeMap<&str, Vec<&Update>> = BTreeMap::new();
     for u in updates {
@@ -151,7 +259,7 @@ pub fn measure_run(updates: &[Update], lags: usize) -> BTreeMap<String, FsmSigns
     }
     by_fsm
         .into_iter()
-        .map(|(fsm, us)| (fsm.to_owned(), measure(us, lags)))
+        .map(|(fsm, us)| (fsm.to_owned(), measure_seeded(us, lags, 0)))
         .collect()
 }
 
@@ -205,6 +313,56 @@ mod tests {
         c.add_lagged(&[1, 1, 1], 1);
         assert_eq!((c.p_same(), c.r()), (Some(1.0), None));
         assert_eq!(Pairs::default().p_same(), None);
+    }
+
+    #[test]
+    fn nulls_by_hand() {
+        // A: + + + −  (n 4, k 3, p̂ ¾): independent ⅝; shuffle (3·2 + 0)/(4·3) = ½; pairs 3.
+        // B: − − +    (n 3, k 1, p̂ ⅓): independent 5/9; shuffle (0 + 2·1)/(3·2) = ⅓; pairs 2.
+        let (a, b): (&[i8], &[i8]) = (&[1, 1, 1, -1], &[-1, -1, 1]);
+        let nulls = EntryNulls::of(&[a, b], 7);
+        let close = |x: Option<f64>, w: f64| assert!((x.unwrap() - w).abs() < 1e-12, "{x:?} {w}");
+        close(nulls.independent, (3.0 * 0.625 + 2.0 * 5.0 / 9.0) / 5.0);
+        close(nulls.shuffle, (3.0 * 0.5 + 2.0 / 3.0) / 5.0);
+        // A demeaned (ā = ½): d = ½ ½ ½ −3/2; Σd² = 3; Σ dₖdₖ₊₁ = ¼ + ¼ − ¾ = −¼: r = −1/12.
+        // B (ā = −⅓): d = −⅔ −⅔ 4/3; Σd² = 8/3; Σ dd = 4/9 − 8/9 = −4/9: r = −1/6.
+        close(demeaned_r1(a), -1.0 / 12.0);
+        close(demeaned_r1(b), -1.0 / 6.0);
+        close(
+            nulls.r1_demeaned,
+            (4.0 * (-1.0 / 12.0) + 3.0 * (-1.0 / 6.0)) / 7.0,
+        );
+        // Observed same pairs: A 2, B 1 = 3 of 5; a shuffle of A gives 2 same pairs unless
+        // the − is inside (1), B gives 1 unless the + is in the middle (0): the p-value is a
+        // fraction in (0, 1).
+        let p = nulls.shuffle_p.unwrap();
+        assert!(p > 0.0 && p < 1.0, "{p}");
+        assert_eq!(EntryNulls::of(&[a, b], 7), nulls, "seeded");
+        assert_eq!(EntryNulls::of(&[&[1]], 7), EntryNulls::default());
+    }
+
+    #[test]
+    fn per_entry_bias_is_not_correlation_in_time() {
+        // Two entries, each of independent signs with its own bias (+ 95%, − 95%), interleaved:
+        // the pooled-pairs r reads the bias difference as correlation, the demeaned one not.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut us = Vec::new();
+        for _ in 0..4000 {
+            for (state, bias) in [(0, 0.95), (1, 0.05)] {
+                let d = if rng.random::<f64>() < bias {
+                    1.0
+                } else {
+                    -1.0
+                };
+                us.push(up(state, "f", d));
+            }
+        }
+        let m = measure(&us, 1);
+        assert!(m.entry[0].r().unwrap() > 0.7, "{:?}", m.entry[0].r());
+        assert!(m.nulls.r1_demeaned.unwrap().abs() < 0.05, "{:?}", m.nulls);
+        let (obs, ind) = (m.entry[0].p_same().unwrap(), m.nulls.independent.unwrap());
+        assert!((obs - ind).abs() < 0.02, "{obs} vs {ind}");
     }
 
     #[test]

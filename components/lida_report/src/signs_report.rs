@@ -36,8 +36,17 @@ pub struct FsmSummary {
     pub r1_pooled: Option<Estimate>,
     /// Within-entry P(same), lag 1.
     pub p_same_entry: Option<Estimate>,
-    /// Within-entry r₁.
+    /// Within-entry r₁ of the pooled pairs around one mean (reads bias differences between
+    /// entries as correlation; kept for the record, not printed).
     pub r1_entry: Option<Estimate>,
+    /// Within-entry P(same) if each entry's signs were independent with its own bias.
+    pub p_same_independent: Option<Estimate>,
+    /// The within-entry shuffle's mean P(same).
+    pub p_same_shuffle: Option<Estimate>,
+    /// The permutation p-value of the within-entry P(same), per run.
+    pub shuffle_p: Option<Estimate>,
+    /// The lag-1 correlation demeaned per entry, visit-weighted.
+    pub r1_demeaned: Option<Estimate>,
     /// t's drift per update.
     pub drift: Option<Estimate>,
 }
@@ -100,6 +109,10 @@ fn summarise(runs: &[&FsmSigns], config: &Bootstrap) -> FsmSummary {
         r1_pooled: of(|r| r.pooled[0].r()),
         p_same_entry: of(|r| r.entry[0].p_same()),
         r1_entry: of(|r| r.entry[0].r()),
+        p_same_independent: of(|r| r.nulls.independent),
+        p_same_shuffle: of(|r| r.nulls.shuffle),
+        shuffle_p: of(|r| r.nulls.shuffle_p),
+        r1_demeaned: of(|r| r.nulls.r1_demeaned),
         drift: of(FsmSigns::drift),
     }
 }
@@ -280,22 +293,29 @@ fn render(
     let mut md = String::from(
         "# Sign measures of the errors\n\nMade by `lida report` from `traces/<group>/*.jsonl` \
          (definitions: docs/findings.md, \"Sign measures of the errors\"). Mean over runs, \
-         95% bootstrap interval.\n\n| group | FSM | runs | updates | errors | P(same) pooled \
-         | r₁ pooled | P(same) in an entry | r₁ in an entry | t's drift per update |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+         95% bootstrap interval. Within an entry: the observed P(same); what independent signs \
+         with each entry's own bias would give, p̂² + (1 − p̂)²; the mean of a within-entry \
+         shuffle and the fraction of 200 shuffles reaching the observed (per run, averaged); \
+         r₁ demeaned per entry, visit-weighted.\n\n| group | FSM | runs | updates | errors \
+         | P(same) pooled | r₁ pooled | P(same) in an entry | independent p̂² + (1 − p̂)² \
+         | shuffle mean | shuffle p | r₁ demeaned per entry | t's drift per update |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (group, fsms) in groups {
         for (fsm, s) in fsms {
             let _ = writeln!(
                 md,
-                "| {group} | {fsm} | {} | {:.0} | {:.0} | {} | {} | {} | {} | {} |",
+                "| {group} | {fsm} | {} | {:.0} | {:.0} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 s.runs,
                 s.updates,
                 s.errors,
                 cell(&s.p_same_pooled),
                 cell(&s.r1_pooled),
                 cell(&s.p_same_entry),
-                cell(&s.r1_entry),
+                cell(&s.p_same_independent),
+                cell(&s.p_same_shuffle),
+                cell(&s.shuffle_p),
+                cell(&s.r1_demeaned),
                 cell(&s.drift)
             );
         }

@@ -244,8 +244,9 @@ pub struct LearningRateConfig {
     /// paper's, the default) or one per Q entry. Rejected by policies that keep no such memory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scope: Option<Scope>,
-    /// The policy's numeric parameters (`beta` for constant, `theta` for dynamic, ...).
-    #[serde(default)]
+    /// The policy's numeric parameters (`beta` for constant, `theta` for dynamic, ...); a
+    /// flag may be written `true`/`false` (read as 1 and 0: `debiased = true`).
+    #[serde(default, deserialize_with = "numbers_or_flags")]
     pub params: BTreeMap<String, f64>,
     /// `policy = "script"`: the Rhai file defining `fn beta(ctx)`, relative to the agent file
     /// that names it.
@@ -272,6 +273,43 @@ impl LearningRateConfig {
             max_operations: None,
             script_source: None,
         }
+    }
+}
+
+/// Reads a policy's parameters: numbers, or `true`/`false` as 1 and 0 (a flag such as
+/// `dynamic`'s `debiased`).
+pub fn numbers_or_flags<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<BTreeMap<String, f64>, D::Error> {
+    let raw = BTreeMap::<String, NumberOrFlag>::deserialize(d)?;
+    Ok(raw.into_iter().map(|(k, v)| (k, v.0)).collect())
+}
+
+/// A parameter's value: a number, or a flag read as 1 or 0.
+struct NumberOrFlag(f64);
+
+impl<'de> Deserialize<'de> for NumberOrFlag {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl serde::de::Visitor<'_> for Visit {
+            type Value = NumberOrFlag;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number (or true/false for a flag)")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<NumberOrFlag, E> {
+                Ok(NumberOrFlag(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<NumberOrFlag, E> {
+                Ok(NumberOrFlag(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<NumberOrFlag, E> {
+                Ok(NumberOrFlag(v as f64))
+            }
+            fn visit_bool<E>(self, v: bool) -> Result<NumberOrFlag, E> {
+                Ok(NumberOrFlag(f64::from(u8::from(v))))
+            }
+        }
+        d.deserialize_any(Visit)
     }
 }
 

@@ -39,6 +39,10 @@ pub struct HerzfeldSpec {
     /// Bins of the β curve (20: 100 trials each).
     #[serde(default = "default_bins")]
     pub bins: usize,
+    /// Constant biases b added to the perturbation (p = b ± 1), one condition each; none by
+    /// default (then the conditions and their labels are z and σ alone, b = 0).
+    #[serde(default)]
+    pub bias: Vec<f64>,
 }
 
 fn default_trials() -> u32 {
@@ -66,6 +70,9 @@ impl HerzfeldSpec {
         if self.noise_sd.is_empty() || self.noise_sd.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
             return bad("noise_sd", "must be one or more finite numbers ≥ 0");
         }
+        if self.bias.iter().any(|b| !b.is_finite()) {
+            return bad("bias", "must be finite numbers");
+        }
         if self.bins == 0 || self.bins > self.trials as usize {
             return bad("bins", "must be between 1 and the trials");
         }
@@ -76,10 +83,21 @@ impl HerzfeldSpec {
         let mut out = Vec::new();
         for &sd in &self.noise_sd {
             for &z in &self.z {
-                out.push(Condition {
-                    label: format!("z={z} σ={sd}"),
-                    values: BTreeMap::from([("z".into(), z), ("noise_sd".into(), sd)]),
-                });
+                let values = BTreeMap::from([("z".into(), z), ("noise_sd".into(), sd)]);
+                if self.bias.is_empty() {
+                    out.push(Condition {
+                        label: format!("z={z} σ={sd}"),
+                        values: values.clone(),
+                    });
+                }
+                for &b in &self.bias {
+                    let mut values = values.clone();
+                    values.insert("bias".into(), b);
+                    out.push(Condition {
+                        label: format!("z={z} σ={sd} b={b}"),
+                        values,
+                    });
+                }
             }
         }
         out
@@ -87,6 +105,7 @@ impl HerzfeldSpec {
 
     pub(super) fn run(&self, condition: &Condition, make: MakePolicy<'_>, seed: u64) -> Outcome {
         let (z, sd) = (condition.values["z"], condition.values["noise_sd"]);
+        let bias = condition.values.get("bias").copied().unwrap_or(0.0);
         let mut outcome = Outcome::default();
         let mut learner = match make() {
             Ok(policy) => Learner::new("estimate", 1, policy),
@@ -102,13 +121,16 @@ impl HerzfeldSpec {
         let (mut x, mut squared) = (0.0_f64, 0.0);
         let mut betas = Vec::with_capacity(self.trials as usize);
         let mut signs = SignStats::default();
+        let mut tiny = Tiny::default();
         for t in 0..self.trials {
-            squared += (p - x) * (p - x);
-            let observed = p + if sd > 0.0 {
-                sd * normal(&mut noise)
-            } else {
-                0.0
-            };
+            squared += (bias + p - x) * (bias + p - x);
+            let observed = bias
+                + p
+                + if sd > 0.0 {
+                    sd * normal(&mut noise)
+                } else {
+                    0.0
+                };
             let delta = observed - x;
             let update = Update {
                 entry: 0,
@@ -124,6 +146,7 @@ impl HerzfeldSpec {
                 Err(e) => return failed(outcome, e),
             };
             signs.push(delta);
+            tiny.push(delta);
             betas.push(beta);
             x += beta * delta;
             if switching.random::<f64>() >= z {
@@ -138,12 +161,37 @@ impl HerzfeldSpec {
             ("p_same", signs.p_same()),
             ("sign_lag1", signs.lag1()),
             ("t_drift", signs.t_drift()),
+            ("tiny_errors", tiny.share()),
         ];
         outcome.scores = scores.iter().map(|(k, v)| (k.to_string(), *v)).collect();
         outcome
             .curves
             .insert("beta".into(), binned(&betas, self.bins));
         outcome
+    }
+}
+
+/// Counts the nonzero errors and those below [`Tiny::BELOW`] in size: float residues of an
+/// estimate updated at β ≈ 1 (the paper's rule counts them as errors).
+#[derive(Default)]
+struct Tiny {
+    nonzero: u32,
+    tiny: u32,
+}
+
+impl Tiny {
+    const BELOW: f64 = 1e-6;
+
+    fn push(&mut self, delta: f64) {
+        if delta != 0.0 && !delta.is_nan() {
+            self.nonzero += 1;
+            self.tiny += u32::from(delta.abs() < Self::BELOW);
+        }
+    }
+
+    /// The share of nonzero errors below 1e-6 (NaN without errors).
+    fn share(&self) -> f64 {
+        f64::from(self.tiny) / f64::from(self.nonzero)
     }
 }
 

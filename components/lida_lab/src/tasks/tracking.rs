@@ -4,7 +4,8 @@
 //! chosen at random, flips its sign; no noise. A linear learner ŷ = Σ wᵢ·xᵢ (w starts at 0)
 //! updates wᵢ ← wᵢ + βᵢ·δ·xᵢ with δ = y − ŷ. **Every weight has its own policy instance**,
 //! asked with the context's `x` = xᵢ and `x_norm_sq` = Σ xⱼ²; all βᵢ are asked before any
-//! weight moves.
+//! weight moves. A policy that couples the weights (`autostep`'s normaliser sums over the
+//! example) is one instance asked for the whole example, weight i its entry i.
 //!
 //! Score: the mean of δ² over `measure` examples after `burn_in` (Sutton: 20,000 then 10,000;
 //! best LMS ≈ 3.5 at α ≈ 0.04, IDBD ≈ 1.5 at θ ≈ 0.01, its relevant α → ≈ 0.13 and the
@@ -65,12 +66,9 @@ impl TrackingSpec {
 
     pub(super) fn run(&self, make: MakePolicy<'_>, seed: u64) -> Outcome {
         let mut outcome = Outcome::default();
-        let learners: Result<Vec<Learner>, _> = (0..INPUTS)
-            .map(|i| make().map(|p| Learner::new(&format!("w{i}"), 1, p)))
-            .collect();
-        let mut learners = match learners {
+        let mut learners = match learners(make) {
             Ok(l) => l,
-            Err(e) => return failed(outcome, e.to_string()),
+            Err(e) => return failed(outcome, e),
         };
         let mut inputs = stream(seed, "lab.tracking.inputs");
         let mut flips = stream(seed, "lab.tracking.flips");
@@ -92,20 +90,19 @@ impl TrackingSpec {
                 squared += delta * delta;
             }
             let norm: f64 = x.iter().map(|v| v * v).sum();
-            for (i, learner) in learners.iter_mut().enumerate() {
-                let update = Update {
-                    entry: 0,
+            let updates: Vec<Update> = (0..INPUTS)
+                .map(|i| Update {
+                    entry: if learners.len() == 1 { i } else { 0 },
                     reward: y,
                     q_before: prediction,
                     delta,
                     x: x[i],
                     x_norm_sq: norm,
                     step: t,
-                };
-                match learner.rate(&update) {
-                    Ok(b) => beta[i] = b,
-                    Err(e) => return failed(outcome, e),
-                }
+                })
+                .collect();
+            if let Err(e) = ask(&mut learners, &updates, &mut beta) {
+                return failed(outcome, e);
             }
             for ((w, b), x) in w.iter_mut().zip(&beta).zip(&x) {
                 *w += b * delta * x;
@@ -129,6 +126,33 @@ impl TrackingSpec {
         ]);
         outcome
     }
+}
+
+/// One learner per weight (each its own policy instance), or one learner of 20 entries when
+/// the policy couples the weights of an example (Autostep's summed normaliser).
+fn learners(make: MakePolicy<'_>) -> Result<Vec<Learner>, String> {
+    let first = make().map_err(|e| e.to_string())?;
+    if first.couples_weights() {
+        return Ok(vec![Learner::new("w", INPUTS, first)]);
+    }
+    let mut all = vec![Learner::new("w0", 1, first)];
+    for i in 1..INPUTS {
+        let p = make().map_err(|e| e.to_string())?;
+        all.push(Learner::new(&format!("w{i}"), 1, p));
+    }
+    Ok(all)
+}
+
+/// Every weight's β for the example `updates`, into `beta`.
+fn ask(learners: &mut [Learner], updates: &[Update], beta: &mut [f64]) -> Result<(), String> {
+    if let [one] = learners {
+        beta.copy_from_slice(&one.rate_example(updates)?);
+        return Ok(());
+    }
+    for ((learner, u), b) in learners.iter_mut().zip(updates).zip(beta.iter_mut()) {
+        *b = learner.rate(u)?;
+    }
+    Ok(())
 }
 
 fn failed(mut outcome: Outcome, why: String) -> Outcome {

@@ -1,53 +1,70 @@
 //! `autostep`: IDBD's meta-gradient step size, normalised so that it needs no tuning of its
 //! meta rate to the scale of the errors, and bounded so that a step never overshoots (Mahmood,
-//! Sutton, Degris & Pilarski, *Tuning-free step-size adaptation*, ICASSP 2012, Table 1). Per
-//! entry, with x the weight's input (1 in the tabular SMS) and g = δ·x·h:
-//! v ← max(|g|, v + (1/τ)·α·x²·(|g| − v)); if v > 0: α ← α·e^(μ·g/v);
-//! α ← min(1, α / max(α·x², 1)); β = α; then h ← h·(1 − α·x²) + α·δ·x.
+//! Sutton, Degris & Pilarski, *Tuning-free step-size adaptation*, ICASSP 2012, Table 1). For
+//! one example with inputs x (x = 1 for the one active feature of the tabular SMS), per weight
+//! i with gᵢ = δ·xᵢ·hᵢ: vᵢ ← max(|gᵢ|, vᵢ + (1/τ)·αᵢ·xᵢ²·(|gᵢ| − vᵢ)); if vᵢ > 0:
+//! αᵢ ← αᵢ·e^(μ·gᵢ/vᵢ); then **one** normaliser for the example, M = max(Σⱼ αⱼ·xⱼ², 1), and
+//! αᵢ ← αᵢ/M for every i; βᵢ = αᵢ; hᵢ ← hᵢ·(1 − αᵢ·xᵢ²) + αᵢ·δ·xᵢ.
 //!
-//! The paper normalises by M = max(Σⱼ αⱼ·xⱼ², 1) over all the inputs of the example. An
-//! instance sees one weight, so M here is that weight's own term, max(α·x², 1): exactly the
-//! paper's M with one-hot features (the tabular SMS, where one feature is active), and a
-//! weaker bound where many inputs are active at once (each weight alone cannot overshoot; all
-//! together can). The cap at 1 keeps β a rate in [0, 1] when |x| < 1; with x = 1 it is M.
+//! A linear learner asks for a whole example at once ([`LearningRatePolicy::rate_example`]);
+//! the SMS asks for one entry at a time, the one active feature, where M is that entry's own
+//! term. β is capped at 1 (the SMS's range of β); with x = 1 the cap never binds (M ≥ α).
+//!
+//! `autostep_per_weight` is this project's earlier variant: each weight normalised by its own
+//! term, M = max(αᵢ·xᵢ², 1). The same as the paper's with one-hot inputs; a weaker bound where
+//! many inputs are active at once (each weight alone cannot overshoot, all together can).
 
 use super::{
-    Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
-    UpdateContext,
+    Entries, EntryKey, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range,
+    Rate, UpdateContext,
 };
 use lida_core::InvalidConfig;
 use lida_core::config::LearningRateConfig;
 use serde::{Deserialize, Serialize};
 
-/// The description of `autostep`.
+const PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        name: "alpha0",
+        default: Some(0.5),
+        range: Range::LeftOpen(0.0, 1.0),
+        doc: "an entry's initial step size α",
+    },
+    ParamSpec {
+        name: "mu",
+        default: Some(0.01),
+        range: Range::AtLeast(0.0),
+        doc: "μ: the meta step size",
+    },
+    ParamSpec {
+        name: "tau",
+        default: Some(10_000.0),
+        range: Range::Above(0.0),
+        doc: "τ: the time scale of v, the running bound on |δ·x·h|",
+    },
+];
+
+/// The description of `autostep` (Mahmood et al.'s, the normaliser summed over the example).
 pub const INFO: PolicyInfo = PolicyInfo {
     name: "autostep",
-    rule: "per entry, g = δ·x·h (x = 1 in the tabular SMS): v ← max(|g|, v + α·x²·(|g| − v)/tau); \
-           if v > 0: α ← α·e^(mu·g/v); α ← min(1, α/max(α·x², 1)); β = α; \
-           then h ← h·(1 − α·x²) + α·δ·x; α starts at alpha0, h and v at 0",
+    rule: "per weight i of an example, gᵢ = δ·xᵢ·hᵢ (x = 1 in the tabular SMS): \
+           vᵢ ← max(|gᵢ|, vᵢ + αᵢ·xᵢ²·(|gᵢ| − vᵢ)/tau); if vᵢ > 0: αᵢ ← αᵢ·e^(mu·gᵢ/vᵢ); \
+           M = max(Σⱼ αⱼ·xⱼ², 1); αᵢ ← min(1, αᵢ/M); β = α; \
+           then hᵢ ← hᵢ·(1 − αᵢ·xᵢ²) + αᵢ·δ·xᵢ; α starts at alpha0, h and v at 0",
     source: "Mahmood, Sutton, Degris & Pilarski, Tuning-free step-size adaptation, ICASSP (2012), \
-             Table 1 (M over the one weight: exact for one-hot features)",
+             Table 1, as published (one normaliser M summed over the example's inputs)",
     scoped: false,
-    params: &[
-        ParamSpec {
-            name: "alpha0",
-            default: Some(0.5),
-            range: Range::LeftOpen(0.0, 1.0),
-            doc: "an entry's initial step size α",
-        },
-        ParamSpec {
-            name: "mu",
-            default: Some(0.01),
-            range: Range::AtLeast(0.0),
-            doc: "μ: the meta step size",
-        },
-        ParamSpec {
-            name: "tau",
-            default: Some(10_000.0),
-            range: Range::Above(0.0),
-            doc: "τ: the time scale of v, the running bound on |δ·x·h|",
-        },
-    ],
+    params: PARAMS,
+};
+
+/// The description of `autostep_per_weight` (this project's variant).
+pub const INFO_PER_WEIGHT: PolicyInfo = PolicyInfo {
+    name: "autostep_per_weight",
+    rule: "autostep with each weight normalised by its own term, M = max(αᵢ·xᵢ², 1), instead of \
+           the sum over the example (the same with one-hot inputs, as in the SMS)",
+    source: "this project's variant of Mahmood, Sutton, Degris & Pilarski (2012) Table 1; \
+             not the published algorithm where several inputs are active",
+    scoped: false,
+    params: PARAMS,
 };
 
 /// An entry's step size α, trace h and normaliser v.
@@ -61,7 +78,7 @@ pub struct AutostepEntry {
     pub v: f64,
 }
 
-/// Autostep per entry.
+/// Autostep per entry (a weight of a linear learner, a Q entry of the SMS).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Autostep {
     /// Initial α.
@@ -70,85 +87,111 @@ pub struct Autostep {
     pub mu: f64,
     /// τ.
     pub tau: f64,
+    /// `true`: this project's variant, each weight normalised alone (`autostep_per_weight`).
+    #[serde(default)]
+    pub per_weight: bool,
     /// Each entry's α, h and v.
     pub entries: Entries<AutostepEntry>,
 }
 
 impl Autostep {
-    /// Builds it from its config.
+    /// Builds Mahmood et al.'s from its config.
     pub fn build(
         config: &LearningRateConfig,
     ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
-        let p = Params::read(&INFO, config)?;
-        Ok(Box::new(Self {
+        Self::build_as(&INFO, config, false).map(|p| Box::new(p) as _)
+    }
+
+    /// Builds the per-weight variant from its config.
+    pub fn build_per_weight(
+        config: &LearningRateConfig,
+    ) -> Result<Box<dyn LearningRatePolicy>, InvalidConfig> {
+        Self::build_as(&INFO_PER_WEIGHT, config, true).map(|p| Box::new(p) as _)
+    }
+
+    fn build_as(
+        info: &'static PolicyInfo,
+        config: &LearningRateConfig,
+        per_weight: bool,
+    ) -> Result<Self, InvalidConfig> {
+        let p = Params::read(info, config)?;
+        Ok(Self {
             alpha0: p.get("alpha0")?,
             mu: p.get("mu")?,
             tau: p.get("tau")?,
+            per_weight,
             entries: Entries::default(),
-        }))
-    }
-}
-
-impl LearningRatePolicy for Autostep {
-    fn name(&self) -> &str {
-        INFO.name
+        })
     }
 
-    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
+    /// The step before normalising: v and α of `entry` moved by the error `delta` on input `x`.
+    fn meta_step(&mut self, entry: EntryKey, delta: f64, x: f64) -> f64 {
         let alpha0 = self.alpha0;
-        let e = self.entries.get_or(ctx.entry, || AutostepEntry {
+        let e = self.entries.get_or(entry, || AutostepEntry {
             alpha: alpha0,
             h: 0.0,
             v: 0.0,
         });
-        let (delta, x) = (ctx.delta, ctx.x);
         let xx = x * x;
         let g = delta * x * e.h;
         e.v = g.abs().max(e.v + e.alpha * xx * (g.abs() - e.v) / self.tau);
         if e.v > 0.0 {
             e.alpha *= (self.mu * g / e.v).exp();
         }
-        e.alpha = (e.alpha / (e.alpha * xx).max(1.0)).min(1.0);
-        let beta = e.alpha;
-        e.h = e.h * (1.0 - beta * xx) + beta * delta * x;
+        e.alpha * xx
+    }
+
+    /// α of `entry` divided by `m` (capped at 1), then its trace moved: β.
+    fn normalise(&mut self, entry: EntryKey, m: f64, delta: f64, x: f64) -> f64 {
+        let alpha0 = self.alpha0;
+        let e = self.entries.get_or(entry, || AutostepEntry {
+            alpha: alpha0,
+            h: 0.0,
+            v: 0.0,
+        });
+        e.alpha = (e.alpha / m).min(1.0);
+        e.h = e.h * (1.0 - e.alpha * x * x) + e.alpha * delta * x;
+        e.alpha
+    }
+}
+
+impl LearningRatePolicy for Autostep {
+    fn name(&self) -> &str {
+        if self.per_weight {
+            INFO_PER_WEIGHT.name
+        } else {
+            INFO.name
+        }
+    }
+
+    fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure> {
+        let term = self.meta_step(ctx.entry, ctx.delta, ctx.x);
+        let beta = self.normalise(ctx.entry, term.max(1.0), ctx.delta, ctx.x);
         Ok(Rate::with_fsm_memory(beta, ctx))
+    }
+
+    fn couples_weights(&self) -> bool {
+        !self.per_weight
+    }
+
+    fn rate_example(&mut self, ctxs: &[UpdateContext<'_>]) -> Result<Vec<Rate>, PolicyFailure> {
+        if self.per_weight {
+            return ctxs.iter().map(|c| self.rate(c)).collect();
+        }
+        let terms: Vec<f64> = ctxs
+            .iter()
+            .map(|c| self.meta_step(c.entry, c.delta, c.x))
+            .collect();
+        let m = terms.iter().sum::<f64>().max(1.0);
+        Ok(ctxs
+            .iter()
+            .map(|c| Rate::with_fsm_memory(self.normalise(c.entry, m, c.delta, c.x), c))
+            .collect())
     }
 
     super::serde_state!();
 }
 
 #[cfg(test)]
-mod tests {
-    use super::super::testing::*;
-
-    #[test]
-    fn the_step_size_follows_the_normalised_correlation_of_errors() {
-        let mut p = build(
-            "autostep",
-            None,
-            &[("alpha0", 0.1), ("mu", 0.5), ("tau", 10.0)],
-        );
-        // δ = 1: h = 0, g = 0, v = max(0, 0) = 0, α = 0.1, h = 0.1.
-        // δ = 2: g = 0.2, v = max(0.2, 0 + 0.1·0.2/10) = 0.2, α = 0.1·e^(0.5), h = 0.1(1 − α) + 2α.
-        // δ = −1: g = −h, v = max(h, 0.2 + α·(h − 0.2)/10), α ← α·e^(−0.5·h/v).
-        let a2 = 0.1 * 0.5_f64.exp();
-        let h2 = 0.1 * (1.0 - a2) + 2.0 * a2;
-        let v3 = h2.max(0.2 + a2 * (h2 - 0.2) / 10.0);
-        let a3 = a2 * (-0.5 * h2 / v3).exp();
-        let got = betas(p.as_mut(), &[(0, 1.0), (1, 5.0), (0, 2.0), (0, -1.0)]);
-        assert_close(&got, &[0.1, 0.1, a2, a3]);
-    }
-
-    #[test]
-    fn a_step_never_overshoots() {
-        // μ = 10 drives α up: e^(10·g/v) with g = v is e^10, and M = max(α, 1) brings it to 1.
-        let mut p = build("autostep", None, &[("mu", 10.0)]);
-        let got = betas(p.as_mut(), &[(0, 1.0), (0, 1.0), (0, 1.0)]);
-        assert_close(&got, &[0.5, 1.0, 1.0]);
-        // x = 2 with α = 0.5: α·x² = 2, so α = 0.5/2 = 0.25 and the step is α·x² = 1.
-        let mut p = build("autostep", None, &[]);
-        let mut c = ctx(0, 1.0, 0);
-        c.x = 2.0;
-        assert_eq!(p.rate(&c).unwrap().beta, 0.25);
-    }
-}
+#[path = "autostep_tests.rs"]
+mod tests;

@@ -2,8 +2,10 @@
 //! β = 1/(1 + e^(−θt)), t = n − 2s, where n counts the errors and s the switches of their sign
 //! (*Modeling Sensorimotor Learning in LIDA Using a Dynamic Learning Rate*, section 3, after
 //! Herzfeld et al. 2014). Generalized by a scope (one memory per FSM, the paper's, or per
-//! entry), a decay λ of the memory and a tolerance below which an error is no error; the
-//! defaults are the paper's rule.
+//! entry), a decay λ of the memory, a tolerance below which an error is no error, and
+//! `debiased`: a switch is counted on δ minus the scope's running mean error (the mean of the
+//! errors counted before, decayed by λ as n is), so that a steady bias of the errors no longer
+//! reads as persistence. The defaults are the paper's rule.
 
 use super::{
     Entries, LearningRatePolicy, ParamSpec, Params, PolicyFailure, PolicyInfo, Range, Rate,
@@ -17,7 +19,8 @@ use serde::{Deserialize, Serialize};
 pub const INFO: PolicyInfo = PolicyInfo {
     name: "dynamic",
     rule: "β = 1/(1 + e^(−θt)), t = n − 2s; on each error with |δ| > tolerance: \
-           n ← λn + 1, s ← λs + [sign switched]",
+           n ← λn + 1, s ← λs + [sign switched]; debiased = 1: the sign is that of δ − m, \
+           m the scope's running (λ-decayed) mean of the errors counted before",
     source: "Modeling Sensorimotor Learning in LIDA Using a Dynamic Learning Rate, section 3, \
              eq. (2)-(3) (memory of errors after Herzfeld et al. 2014)",
     scoped: true,
@@ -40,6 +43,12 @@ pub const INFO: PolicyInfo = PolicyInfo {
             range: Range::AtLeast(0.0),
             doc: "an error with |δ| ≤ tolerance is no error (0: only δ = 0, the paper's)",
         },
+        ParamSpec {
+            name: "debiased",
+            default: Some(0.0),
+            range: Range::Integer(0, 1),
+            doc: "1 (or true): count a switch on δ minus the running mean error (0: the paper's)",
+        },
     ],
 };
 
@@ -52,6 +61,18 @@ pub struct ScopedMemory {
     pub s: f64,
     /// Sign of the last counted error (`true`: positive), `None` before the first.
     pub last_positive: Option<bool>,
+    /// (Decayed) sum of the counted errors, kept by a debiased memory only: the running mean
+    /// is `sum / n`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub sum: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+fn is_false(x: &bool) -> bool {
+    !*x
 }
 
 impl ScopedMemory {
@@ -67,6 +88,23 @@ impl ScopedMemory {
         self.s = decay * self.s + if switched { 1.0 } else { 0.0 };
         self.last_positive = Some(positive);
     }
+
+    /// [`Self::record`] with the sign of δ − m, m = `sum / n` the running mean of the errors
+    /// counted before (0 before the first); then the sum takes δ.
+    #[inline]
+    pub fn record_debiased(&mut self, delta: f64, decay: f64, tolerance: f64) {
+        if delta.is_nan() || delta.abs() <= tolerance {
+            return;
+        }
+        let mean = if self.n > 0.0 { self.sum / self.n } else { 0.0 };
+        let centred = delta - mean;
+        let positive = centred > 0.0;
+        let switched = self.last_positive.is_some_and(|last| last != positive);
+        self.n = decay * self.n + 1.0;
+        self.s = decay * self.s + if switched { 1.0 } else { 0.0 };
+        self.sum = decay * self.sum + delta;
+        self.last_positive = Some(positive);
+    }
 }
 
 /// The paper's dynamic learning rate, with its scope, decay and tolerance.
@@ -78,6 +116,9 @@ pub struct Dynamic {
     pub decay: f64,
     /// Errors with |δ| at most this are no errors.
     pub tolerance: f64,
+    /// Whether a switch is counted on δ minus the running mean error.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub debiased: bool,
     /// One memory per FSM or per entry.
     pub scope: Scope,
     /// The FSM's memory (scope `fsm`).
@@ -96,6 +137,7 @@ impl Dynamic {
             theta: p.get("theta")?,
             decay: p.get("decay")?,
             tolerance: p.get("tolerance")?,
+            debiased: p.get("debiased")? == 1.0,
             scope: p.scope(),
             memory: ScopedMemory::default(),
             entries: Entries::default(),
@@ -119,7 +161,11 @@ impl LearningRatePolicy for Dynamic {
             n: memory.n,
             s: memory.s,
         };
-        memory.record(ctx.delta, self.decay, self.tolerance);
+        if self.debiased {
+            memory.record_debiased(ctx.delta, self.decay, self.tolerance);
+        } else {
+            memory.record(ctx.delta, self.decay, self.tolerance);
+        }
         Ok(rate)
     }
 
@@ -169,5 +215,38 @@ mod tests {
         // before each: (0,0) (1,0) (1,0) (1,0) (1.5,1) (1.75,1.5)
         let want = [0.0, 1.0, 1.0, 1.0, -0.5, -1.25].map(sigmoid);
         assert_close(&betas(p.as_mut(), &ERRORS), &want);
+    }
+
+    #[test]
+    fn debiased_counts_switches_around_the_running_mean() {
+        // Errors 1, 3, 1, 3 (one sign, biased): the paper's rule counts no switch, t = 0 1 2 3.
+        // Debiased (m before: 0, 1, 2, 5/3): δ − m = 1, 2, −1, 4/3: signs + + − +, so
+        // (n, s) before each = (0,0) (1,0) (2,0) (3,1): t = 0 1 2 1.
+        let errors = [(0, 1.0), (0, 3.0), (0, 1.0), (0, 3.0)];
+        let mut paper = build("dynamic", None, &[]);
+        assert_close(
+            &betas(paper.as_mut(), &errors),
+            &[0.0, 1.0, 2.0, 3.0].map(sigmoid),
+        );
+        let mut p = build("dynamic", None, &[("debiased", 1.0)]);
+        assert_close(
+            &betas(p.as_mut(), &errors),
+            &[0.0, 1.0, 2.0, 1.0].map(sigmoid),
+        );
+        // Per entry, each entry has its own mean: entry 1's first error is centred on 0.
+        let mixed = [(0, 1.0), (1, -5.0), (0, 3.0), (1, -4.0), (0, 1.0)];
+        let mut e = build("dynamic", Some(Scope::Entry), &[("debiased", 1.0)]);
+        // entry 0: 1 (+), 3 − 1 = 2 (+), 1 − 2 = −1 (−): before = (0,0) (1,0) (2,0);
+        // entry 1: −5 (−), −4 + 5 = 1 (+): before = (0,0) (1,0).
+        assert_close(
+            &betas(e.as_mut(), &mixed),
+            &[0.0, 0.0, 1.0, 1.0, 2.0].map(sigmoid),
+        );
+        // Default off: the snapshot carries no new field, so checkpoints are unchanged.
+        let snap = build("dynamic", None, &[]).snapshot().unwrap().to_string();
+        assert!(
+            !snap.contains("debiased") && !snap.contains("sum"),
+            "{snap}"
+        );
     }
 }

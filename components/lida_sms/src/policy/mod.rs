@@ -8,7 +8,7 @@
 //!
 //! Built in (see [`PolicyInfo`] of each, listed by `lida policies`): `constant`, `dynamic` (the
 //! paper's), `visit_count`, `kalman`, `pearce_hall`, `delta_bar_delta`, `idbd`, `herzfeld`,
-//! `autostep`, `alpha_bound`, and `consistency` (this project's, from the box task's errors).
+//! `autostep` (Mahmood et al.'s), `autostep_per_weight` (our earlier variant), `alpha_bound`, and `consistency` (this project's, from the box task's errors).
 //! Open: `script` (a Rhai script's `fn beta(ctx)`) and `remote` (another process's reply).
 
 mod alpha_bound;
@@ -127,6 +127,20 @@ pub trait LearningRatePolicy: Debug + Send {
     /// β for the update `ctx` describes. Called once per update, before Q changes; the
     /// policy advances its own state here (δ is already known).
     fn rate(&mut self, ctx: &UpdateContext<'_>) -> Result<Rate, PolicyFailure>;
+
+    /// Whether β of one weight depends on the other weights of the same example (Autostep's
+    /// normaliser sums over them): then a linear learner asks one instance for the whole
+    /// example with [`Self::rate_example`] rather than one instance per weight. `false` by
+    /// default; the tabular SMS, one feature active per update, never needs it.
+    fn couples_weights(&self) -> bool {
+        false
+    }
+
+    /// β for every weight of one example (one context per weight, its `entry` the weight), in
+    /// order, before any weight moves. By default each context is [`Self::rate`]d in turn.
+    fn rate_example(&mut self, ctxs: &[UpdateContext<'_>]) -> Result<Vec<Rate>, PolicyFailure> {
+        ctxs.iter().map(|c| self.rate(c)).collect()
+    }
 
     /// The policy's state (memories, traces), as JSON.
     fn snapshot(&self) -> Result<serde_json::Value, serde_json::Error>;
@@ -254,6 +268,7 @@ pub const BUILTINS: &[(&PolicyInfo, BuiltinFactory)] = &[
     (&idbd::INFO, Idbd::build),
     (&herzfeld::INFO, Herzfeld::build),
     (&autostep::INFO, Autostep::build),
+    (&autostep::INFO_PER_WEIGHT, Autostep::build_per_weight),
     (&alpha_bound::INFO, AlphaBound::build),
     (&consistency::INFO, Consistency::build),
 ];
