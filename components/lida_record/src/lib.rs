@@ -18,6 +18,8 @@
 //!   by the recorder and served live by `lida view`.
 //! - [`serve`]: the live viewer, a Foxglove WebSocket server fed the [`Drawer`]'s channels
 //!   on a thread of its own, never making the run wait.
+//! - [`playback`]: a recording's Foxglove channels played back interactively (play, pause,
+//!   seek, speed from the Foxglove app) on the recording's virtual time.
 //! - [`inspect`]: channels, schemas, counts, time range, sequence gaps and configs of a file.
 //! - [`verify`]: rebuilds the agent from the recorded configs, feeds it the recorded frames and
 //!   checks every motor command and reward update against the recording.
@@ -28,6 +30,7 @@ mod hold;
 mod inspect;
 mod live;
 mod paths;
+pub mod playback;
 pub mod readable;
 mod recorder;
 mod route;
@@ -46,6 +49,6 @@ pub use paths::{RecordedPaths, TrialPaths, read_paths};
 pub use recorder::{RecordError, Recorder, RunInfo};
 pub use route::{PortId, Route, Routes};
 pub use schemas::schema_of;
-pub use serve::{Feed, FeedSender, ViewError, ViewFeed, ViewServer};
+pub use serve::{Feed, FeedSender, Offers, ViewError, ViewFeed, ViewServer};
 pub use verify::{Divergence, Verification, verify};
 pub use view::{Drawer, Emit, ViewChannel};

@@ -5,9 +5,15 @@
 //! there is room in its queue and drops it otherwise, and the SDK keeps at most a bounded
 //! backlog per client, dropping the oldest. Watching therefore changes nothing of the run.
 
+use crate::playback::{self, SharedPlayer};
 use crate::view::{Drawer, Input, ViewChannel};
-use foxglove::websocket::{ChannelView, Client, ServerListener};
-use foxglove::{ChannelBuilder, Context, RawChannel, WebSocketServer, WebSocketServerHandle};
+use foxglove::websocket::{
+    Capability, ChannelView, Client, ParameterHandler, PlaybackControlRequest, PlaybackState,
+    ServerListener,
+};
+use foxglove::{
+    ChannelBuilder, Context, PartialMetadata, RawChannel, WebSocketServer, WebSocketServerHandle,
+};
 use lida_runtime::{CycleMessages, Observer, TrialReport};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -52,14 +58,18 @@ pub enum ViewError {
     Thread(#[from] std::io::Error),
 }
 
-/// When the server's clients first subscribed (shared with its listener).
+/// The server's listener: when its clients subscribed, whether one has just connected, and
+/// the player its playback requests go to.
 #[derive(Default)]
-struct Subscriptions {
+struct Listener {
     first: Mutex<Option<Instant>>,
     last: Mutex<Option<Instant>>,
+    /// A client connected since [`ViewServer::take_new_client`] last looked.
+    connected: AtomicBool,
+    player: Option<SharedPlayer>,
 }
 
-impl ServerListener for Subscriptions {
+impl ServerListener for Listener {
     fn on_subscribe(&self, _client: Client, _channel: ChannelView) {
         let now = Instant::now();
         if let Ok(mut first) = self.first.lock() {
@@ -69,6 +79,29 @@ impl ServerListener for Subscriptions {
             *last = Some(now);
         }
     }
+
+    fn on_client_connect(&self) {
+        self.connected.store(true, Ordering::Relaxed);
+    }
+
+    fn on_playback_control_request(
+        &self,
+        request: PlaybackControlRequest,
+    ) -> Option<PlaybackState> {
+        let player = self.player.as_ref()?;
+        let state = playback::lock(player).control(&request, Instant::now());
+        tracing::debug!(?request, ?state, "playback control");
+        Some(state)
+    }
+}
+
+/// What a [`ViewServer`] offers beyond its channels.
+#[derive(Default)]
+pub struct Offers {
+    /// Playback control of a recording, by this player.
+    pub player: Option<SharedPlayer>,
+    /// The `Parameters` capability, answered by this handler.
+    pub parameters: Option<Arc<dyn ParameterHandler>>,
 }
 
 /// A Foxglove WebSocket server with the [`Drawer`]'s channels, in a context of its own.
@@ -76,30 +109,68 @@ pub struct ViewServer {
     handle: Option<WebSocketServerHandle>,
     context: Arc<Context>,
     channels: HashMap<String, Arc<RawChannel>>,
-    subscriptions: Arc<Subscriptions>,
+    listener: Arc<Listener>,
 }
 
 impl ViewServer {
     /// Serves on `host:port` (port 0: a free one) and advertises `channels` at once.
     pub fn start(host: &str, port: u16, channels: &[ViewChannel]) -> Result<Self, ViewError> {
+        Self::start_offering(host, port, channels, Offers::default())
+    }
+
+    /// As [`ViewServer::start`], for playing a recording back: advertises `PlaybackControl`
+    /// (with the player's time range as the data's start and end) and the server's `Time`,
+    /// and hands the clients' playback requests to `player`.
+    pub fn start_playback(
+        host: &str,
+        port: u16,
+        channels: &[ViewChannel],
+        player: SharedPlayer,
+    ) -> Result<Self, ViewError> {
+        let offers = Offers {
+            player: Some(player),
+            ..Offers::default()
+        };
+        Self::start_offering(host, port, channels, offers)
+    }
+
+    /// As [`ViewServer::start`], with what `offers` adds.
+    pub fn start_offering(
+        host: &str,
+        port: u16,
+        channels: &[ViewChannel],
+        offers: Offers,
+    ) -> Result<Self, ViewError> {
+        let Offers { player, parameters } = offers;
         let context = Context::new();
-        let subscriptions = Arc::new(Subscriptions::default());
-        let handle = WebSocketServer::new()
+        let range = player.as_ref().map(|p| playback::lock(p).range());
+        let listener = Arc::new(Listener {
+            player,
+            ..Listener::default()
+        });
+        let mut builder = WebSocketServer::new()
             .name("lida")
             .bind(host, port)
             .context(&context)
-            .listener(subscriptions.clone())
-            .start_blocking()
-            .map_err(|e| ViewError::Serve {
-                host: host.to_owned(),
-                port,
-                reason: e.to_string(),
-            })?;
+            .listener(listener.clone());
+        if let Some((start, end)) = range {
+            builder = builder
+                .capabilities([Capability::PlaybackControl, Capability::Time])
+                .playback_time_range(start, end);
+        }
+        if let Some(parameters) = parameters {
+            builder = builder.parameter_handler(parameters);
+        }
+        let handle = builder.start_blocking().map_err(|e| ViewError::Serve {
+            host: host.to_owned(),
+            port,
+            reason: e.to_string(),
+        })?;
         let mut server = Self {
             handle: Some(handle),
             context,
             channels: HashMap::new(),
-            subscriptions,
+            listener,
         };
         for channel in channels {
             server.channel(channel)?;
@@ -143,16 +214,49 @@ impl ViewServer {
         }
     }
 
+    /// Sends one message on `channel` with log time `log_time` (ns), as a recording holds it.
+    pub fn log_at(&mut self, channel: &ViewChannel, log_time: u64, bytes: &[u8]) {
+        let meta = PartialMetadata {
+            log_time: Some(log_time),
+        };
+        match self.channel(channel) {
+            Ok(raw) => raw.log_with_meta(bytes, meta),
+            Err(e) => tracing::warn!("{e}"),
+        }
+    }
+
+    /// Says the playback's `state` to every client.
+    pub fn broadcast_state(&self, state: PlaybackState) {
+        if let Some(handle) = &self.handle {
+            handle.broadcast_playback_state(state);
+        }
+    }
+
+    /// Says the server's time (ns of log time) to every client.
+    pub fn broadcast_time(&self, time: u64) {
+        if let Some(handle) = &self.handle {
+            handle.broadcast_time(time);
+        }
+    }
+
+    /// Whether a client has connected since the last call.
+    pub fn take_new_client(&self) -> bool {
+        self.listener.connected.swap(false, Ordering::Relaxed)
+    }
+
     /// Waits until a client has subscribed and [`SETTLE`] has passed without another
     /// subscription, or until `give_up` says so.
     pub fn wait_for_subscriber(&self, give_up: &dyn Fn() -> bool) {
-        loop {
-            let last = self.subscriptions.last.lock().ok().and_then(|l| *l);
-            if last.is_some_and(|l| l.elapsed() >= SETTLE) || give_up() {
-                return;
-            }
+        while !self.settled() && !give_up() {
             std::thread::sleep(Duration::from_millis(20));
         }
+    }
+
+    /// Whether a client has subscribed and [`SETTLE`] has passed since the last
+    /// subscription.
+    pub fn settled(&self) -> bool {
+        let last = self.listener.last.lock().ok().and_then(|l| *l);
+        last.is_some_and(|l| l.elapsed() >= SETTLE)
     }
 
     /// Lets the clients read what is queued for up to [`LINGER`], then stops the server.

@@ -26,7 +26,17 @@ pub use crate::watch::ServeArgs;
 /// Starts the server for `drawer`'s channels, prints where it listens, waits for a client if
 /// asked (until `give_up`), and starts its thread.
 pub fn serve(args: &ServeArgs, drawer: Drawer, give_up: &dyn Fn() -> bool) -> Result<ViewFeed> {
-    let server = ViewServer::start(&args.view_host, args.port, drawer.channels())?;
+    serve_offering(args, drawer, give_up, lida_record::Offers::default())
+}
+
+/// As [`serve`], the server offering `offers` too.
+fn serve_offering(
+    args: &ServeArgs,
+    drawer: Drawer,
+    give_up: &dyn Fn() -> bool,
+    offers: lida_record::Offers,
+) -> Result<ViewFeed> {
+    let server = ViewServer::start_offering(&args.view_host, args.port, drawer.channels(), offers)?;
     eprintln!("foxglove: ws://{}:{}", args.view_host, server.port());
     if args.view_wait {
         eprintln!("waiting for a Foxglove client to subscribe (--view-wait)");
@@ -295,54 +305,86 @@ fn subscribe(
 }
 
 /// `lida replay F.mcap --view`: the recording's Foxglove channels (`/lida/..`, drawn when it
-/// was recorded) served live at `speed` times the recorded virtual time (0: at once).
+/// was recorded) served to Foxglove with playback control (play, pause, seek, speed from the
+/// app) on the recording's virtual time. It starts playing at `speed` (0: as fast as it
+/// goes) unless a client has taken control first; at the end it stops, or, once a client has
+/// controlled it, when no client has been connected for a moment (Ctrl-C stops it too).
 pub fn replay(file: &std::path::Path, speed: f64, serve_args: &ServeArgs) -> Result<()> {
+    use lida_record::playback::{self, Player};
     let bytes = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
-    let stream =
-        || mcap::MessageStream::new(&bytes).map_err(|e| anyhow!("{}: {e}", file.display()));
-    // Every channel first, so that a client sees them all advertised when it connects.
-    let mut channels: Vec<lida_record::ViewChannel> = Vec::new();
-    for message in stream()? {
-        let m = message.map_err(|e| anyhow!("{}: {e}", file.display()))?;
-        if let Some(channel) = view_channel(&m.channel)
-            && !channels.iter().any(|c| c.topic == channel.topic)
-        {
-            channels.push(channel);
-        }
-    }
-    if channels.is_empty() {
+    let (channels, messages) = recorded_view(&bytes, file)?;
+    let Some(player) = Player::new(messages, Instant::now()) else {
         anyhow::bail!(
             "{}: no Foxglove channels (/lida/..) to show: it was recorded without them",
             file.display()
         );
-    }
-    let server = ViewServer::start(&serve_args.view_host, serve_args.port, &channels)?;
+    };
+    let player = Arc::new(std::sync::Mutex::new(player));
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let stopped = || stop.load(Ordering::Relaxed);
+    let mut server = ViewServer::start_playback(
+        &serve_args.view_host,
+        serve_args.port,
+        &channels,
+        player.clone(),
+    )?;
     eprintln!("foxglove: ws://{}:{}", serve_args.view_host, server.port());
     if serve_args.view_wait {
         eprintln!("waiting for a Foxglove client to subscribe (--view-wait)");
-        server.wait_for_subscriber(&|| false);
     }
-    let mut server = server;
-    let (start, mut first) = (Instant::now(), None);
-    let mut shown = 0u64;
-    for message in stream()? {
-        let m = message.map_err(|e| anyhow!("{}: {e}", file.display()))?;
-        let Some(channel) = channels.iter().find(|c| c.topic == m.channel.topic) else {
-            continue;
-        };
-        let t0 = *first.get_or_insert(m.log_time);
-        if speed > 0.0 {
-            let due = Duration::from_secs_f64(m.log_time.saturating_sub(t0) as f64 * 1e-9 / speed);
-            if let Some(wait) = due.checked_sub(start.elapsed()) {
-                std::thread::sleep(wait);
-            }
-        }
-        server.log(channel, &m.data);
-        shown += 1;
-    }
+    // Served from now on: a client that takes control while the replay waits is played to
+    // at once.
+    let auto = playback::AutoStart {
+        speed,
+        wait: serve_args.view_wait,
+    };
+    let shown = playback::play(&mut server, &player, &channels, auto, &stopped);
     eprintln!("showed {shown} messages");
     server.finish();
     Ok(())
+}
+
+/// The drawn channels of a recording (`/lida/..`) and their messages.
+fn recorded_view(
+    bytes: &[u8],
+    file: &std::path::Path,
+) -> Result<(
+    Vec<lida_record::ViewChannel>,
+    Vec<lida_record::playback::Recorded>,
+)> {
+    let mut channels: Vec<lida_record::ViewChannel> = Vec::new();
+    // The served channel of each recorded one, if it is drawn.
+    let mut served = std::collections::HashMap::<u16, Option<usize>>::new();
+    let mut messages = Vec::new();
+    for message in
+        mcap::MessageStream::new(bytes).map_err(|e| anyhow!("{}: {e}", file.display()))?
+    {
+        let m = message.map_err(|e| anyhow!("{}: {e}", file.display()))?;
+        let index = *served.entry(m.channel.id).or_insert_with(|| {
+            let channel = view_channel(&m.channel)?;
+            Some(
+                match channels.iter().position(|c| c.topic == channel.topic) {
+                    Some(i) => i,
+                    None => {
+                        channels.push(channel);
+                        channels.len() - 1
+                    }
+                },
+            )
+        });
+        let Some(index) = index else {
+            continue;
+        };
+        messages.push(lida_record::playback::Recorded {
+            channel: index,
+            log_time: m.log_time,
+            data: m.data.into_owned(),
+        });
+    }
+    Ok((channels, messages))
 }
 
 /// The Foxglove channel a recorded channel is, if it is one of the drawn ones.

@@ -2,7 +2,8 @@
 //! `foxglove.sdk.v1`) connects to `lida run --view` and `lida launch --view`, takes the
 //! advertised channels, subscribes, decodes the scene (protobuf) and the β of every update;
 //! the β it hears are the trace's, and the trace with a viewer (attached throughout, or gone
-//! mid-run) is byte for byte the trace without one.
+//! mid-run) is byte for byte the trace without one. `lida replay --view` is driven through the
+//! PlaybackControl capability (`playback_client.py`): pause, seek to trial 1, 4x.
 
 mod common;
 
@@ -219,4 +220,126 @@ fn a_foxglove_client_of_lida_replay_hears_the_recorded_run() {
     let client = client(port, None);
     succeeded(replay, &stderr, "lida replay --view");
     assert_heard_the_run(&heard(client), &trace);
+}
+
+/// The data messages `heard` in `step` of the playback client: (wall s, log time ns, topic,
+/// trial).
+fn heard_in(heard: &serde_json::Value, step: &str) -> Vec<(f64, u64, String, Option<u64>)> {
+    heard["heard"][step]
+        .as_array()
+        .map(|v| {
+            v.iter()
+                .map(|m| {
+                    let t = m[1].as_u64().unwrap();
+                    (m[0].as_f64().unwrap(), t, m[2].to_string(), m[3].as_u64())
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Virtual time per wall time over `messages`, from the first heard a quarter of a second
+/// into them (past what a start may send at once) to the last.
+fn pace(messages: &[(f64, u64, String, Option<u64>)], what: &str) -> f64 {
+    let settled = messages.first().map_or(0.0, |m| m.0 + 0.25);
+    let messages: Vec<_> = messages.iter().filter(|m| m.0 >= settled).collect();
+    assert!(messages.len() >= 20, "{what}: {} messages", messages.len());
+    let (first, last) = (messages[0], messages[messages.len() - 1]);
+    (last.1 - first.1) as f64 * 1e-9 / (last.0 - first.0)
+}
+
+#[test]
+fn replay_view_plays_pauses_seeks_and_plays_four_times_as_fast() {
+    let dir = tempfile::tempdir().unwrap();
+    let (trace, file) = (dir.path().join("run.jsonl"), dir.path().join("run.mcap"));
+    ok(
+        lida()
+            .args(["run", "--trials", "3", "--steps", "200", "--seed", "5"])
+            .arg("--trace")
+            .arg(&trace)
+            .arg("--record")
+            .arg(&file)
+            .output()
+            .unwrap(),
+        "lida run --record",
+    );
+    let (replay, port, stderr) = start_viewed(lida().arg("replay").arg(&file).args([
+        "--view",
+        "--port",
+        "0",
+        "--view-wait",
+    ]));
+    let client = Command::new("python3")
+        .arg(root().join("tests/python/playback_client.py"))
+        .arg(port.to_string())
+        .arg(&file)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let report: serde_json::Value = serde_json::from_str(&ok(
+        client.wait_with_output().unwrap(),
+        "playback_client.py",
+    ))
+    .unwrap();
+    // The client left: the replay it controlled ends by itself.
+    succeeded(replay, &stderr, "lida replay --view");
+
+    let caps = report["capabilities"].to_string();
+    assert!(
+        caps.contains("\"playbackControl\"") && caps.contains("\"time\""),
+        "{caps}"
+    );
+    let rec = &report["recorded"];
+    assert_eq!(report["data_start"], rec["start"], "{report}");
+    assert_eq!(report["data_end"], rec["end"], "{report}");
+    let states = &report["states"];
+    for (step, status) in [
+        ("play", "playing"),
+        ("pause", "paused"),
+        ("seek", "paused"),
+        ("play4", "playing"),
+    ] {
+        assert_eq!(states[step]["status"], status, "{step}: {states}");
+        assert_eq!(states[step]["request_id"], step, "{states}");
+    }
+    assert_eq!(states["play"]["time"], rec["start"], "{states}");
+
+    // Pause holds: nothing later than the paused clock comes while paused.
+    let paused_at = states["pause"]["time"].as_u64().unwrap();
+    let late: Vec<_> = heard_in(&report, "pause")
+        .into_iter()
+        .filter(|m| m.1 > paused_at)
+        .collect();
+    assert!(
+        late.is_empty(),
+        "sent while paused at {paused_at}: {late:?}"
+    );
+    assert!(
+        heard_in(&report, "seek").is_empty(),
+        "sent while paused after the seek"
+    );
+
+    // The seek lands on trial 1's first cycle, and playing goes on from there in trial 1.
+    let trial1 = rec["trial1"].as_u64().unwrap();
+    assert!(
+        trial1 > paused_at,
+        "the pause was in trial 0: {paused_at} < {trial1}"
+    );
+    assert_eq!(states["seek"]["time"], trial1, "{states}");
+    assert_eq!(states["seek"]["did_seek"], true, "{states}");
+    let fast = heard_in(&report, "play4");
+    assert_eq!(fast.first().map(|m| m.1), Some(trial1), "{fast:?}");
+    assert!(fast.iter().all(|m| m.1 >= trial1), "{fast:?}");
+    assert!(fast.iter().all(|m| m.3.is_none_or(|t| t == 1)), "{fast:?}");
+    assert!(fast.iter().any(|m| m.3 == Some(1)), "{fast:?}");
+
+    // 4x plays four times as fast as 1x (within 20%), both measured here, on virtual time
+    // against this machine's wall time.
+    let (slow, quick) = (pace(&heard_in(&report, "play"), "1x"), pace(&fast, "4x"));
+    let ratio = quick / slow;
+    assert!(
+        (3.2..=4.8).contains(&ratio),
+        "4x against 1x: {quick:.3} / {slow:.3} = {ratio:.3}"
+    );
 }
