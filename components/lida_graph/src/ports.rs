@@ -355,6 +355,18 @@ pub const APPLIED_PORT: &str = "learning_rate/applied";
 /// The SMS's port for the switch requests it refused (`lida_sms::SwitchRejected`).
 pub const REJECTED_PORT: &str = "learning_rate/rejected";
 
+/// Every built-in instance's port for live parameter requests (`lida param set`): JSON
+/// `lida_runtime::ParamRequest`s, outside the cycle.
+pub const PARAM_PORT: &str = "param";
+/// The changes an instance made, each with the stamp of its first cycle under the new value
+/// (`lida_runtime::ParamChange`): events of the trace, the report and the recording, which a
+/// replay applies again there.
+pub const PARAM_APPLIED_PORT: &str = "param/applied";
+/// The parameter requests an instance refused (`lida_runtime::ParamRejected`).
+pub const PARAM_REJECTED_PORT: &str = "param/rejected";
+/// The queryable of an instance's parameters as they are now (`lida param get`).
+pub const PARAM_QUERY: &str = "@params";
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -119,6 +119,11 @@ impl Adapter {
         self.checkpoint.take()
     }
 
+    /// The module (for a live parameter change to take its place).
+    pub fn module_mut(&mut self) -> &mut Box<dyn Module> {
+        &mut self.module
+    }
+
     /// The SMS, if this module is one.
     pub fn sms(&mut self) -> Option<&mut lida_sms::SensoryMotorSystem> {
         self.module.sms()

@@ -8,7 +8,8 @@
 //! - [`node`]: the lockstep node runner, liveliness, `@describe`; `gate.rs`: which messages
 //!   of strangers a node drops (and counts).
 //! - [`environment`]: the environment node that owns time and drives the lockstep.
-//! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches.
+//! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches;
+//!   `params.rs`: any instance's live parameters (`lida param set`).
 //! - [`placement`]: which components share a process, and on which host.
 //! - [`wiring`]: which messages of a process go over shared memory, which over Zenoh.
 //! - [`launcher`]: the embedded router, child processes (local, and over ssh on other hosts),
@@ -26,6 +27,7 @@ mod gate;
 pub mod launcher;
 pub mod message;
 pub mod node;
+mod params;
 pub mod placement;
 pub mod policy;
 mod presence;

@@ -13,6 +13,7 @@ pub(crate) use crate::presence::Presence;
 pub(crate) use crate::reader::Reader;
 
 use crate::message::Message;
+use crate::params::ParamDesk;
 use crate::policy::SwitchDesk;
 use crate::wiring::Wiring;
 use lida_core::InvalidConfig;
@@ -427,13 +428,10 @@ pub fn run_component(
     let _control = subscribe_control(session, run, tx.clone(), &dropped)?;
     let (shm, publisher, output_key) = output_publishers(session, run, instance, wiring)?;
     let row = lida_runtime::registry::kind(kind);
-    let switches = row
-        .learns
-        .then(|| SwitchDesk::open(session, run, &instance.name))
-        .transpose()?;
+    let desks = desks(session, run, instance, row, wiring)?;
     // Cycles run in the callback that delivers the last input: no hand-off on the critical path.
     let outputs = (shm, publisher, output_key);
-    let state = Lockstep::new(run, instance, outputs, switches, &dropped, session);
+    let state = Lockstep::new(run, instance, outputs, desks, &dropped, session);
     let state = std::sync::Arc::new(std::sync::Mutex::new(state));
     let sink = cycle_sink(&state, &tx);
     let bad = BadInput::new(&instance.name, &dropped, &tx);
@@ -482,6 +480,9 @@ pub fn run_component(
                 let adapter = started_adapter(instance, wiring, &ctx, &protocol)?;
                 bad.start(&protocol);
                 let mut state = state.lock().map_err(|_| NodeError::Closed)?;
+                state
+                    .params
+                    .start(agent, world, protocol.seed, policies.clone());
                 state.adapter = Some(adapter);
                 state.start_gate(&protocol);
                 state.run_ready_cycles()?;
@@ -489,6 +490,23 @@ pub fn run_component(
             Event::Input(..) | Event::Finished => {}
         }
     }
+}
+
+/// The desks of `instance` (of kind `row`): the SMS's live policy switches, if it learns,
+/// and its live parameters.
+fn desks(
+    session: &Session,
+    run: &str,
+    instance: &Instance,
+    row: &lida_runtime::Kind,
+    wiring: &Wiring,
+) -> Result<(Option<SwitchDesk>, ParamDesk), NodeError> {
+    let switches = row
+        .learns
+        .then(|| SwitchDesk::open(session, run, &instance.name))
+        .transpose()?;
+    let params = ParamDesk::open(session, run, &instance.name, &wiring.graph)?;
+    Ok((switches, params))
 }
 
 /// A component's `@progress`: the inputs its lockstep state awaits when asked.
@@ -544,6 +562,8 @@ struct Lockstep {
     session: Session,
     /// The SMS's live policy switches.
     switches: Option<SwitchDesk>,
+    /// Its live parameters.
+    params: ParamDesk,
     failed: bool,
     processed: u64,
     missed: u64,
@@ -565,7 +585,7 @@ impl Lockstep {
             zenoh::pubsub::Publisher<'static>,
             String,
         ),
-        switches: Option<SwitchDesk>,
+        (switches, params): (Option<SwitchDesk>, ParamDesk),
         dropped: &Dropped,
         session: &Session,
     ) -> Self {
@@ -583,6 +603,7 @@ impl Lockstep {
             checkpoint_key: keys::data(run, &instance.name, lida_graph::ports::CHECKPOINT_PORT),
             session: session.clone(),
             switches,
+            params,
             failed: false,
             processed: 0,
             missed: 0,
@@ -678,6 +699,9 @@ impl Lockstep {
             }
             if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {
                 desk.hand_over(sms);
+            }
+            if let Some(first) = inputs.first() {
+                self.params.before_cycle(&first.stamp, adapter.module_mut());
             }
             let outputs = adapter.cycle(inputs).inspect_err(|_| self.failed = true)?;
             if let (Some(desk), Some(sms)) = (&self.switches, adapter.sms()) {

@@ -198,7 +198,7 @@ impl SwitchDesk {
 
 /// A refused switch in words: for an unknown name (an FSM, a policy, a parameter), the closest
 /// one ("did you mean") and the names there are.
-fn with_suggestion(e: &lida_core::InvalidConfig) -> String {
+pub(crate) fn with_suggestion(e: &lida_core::InvalidConfig) -> String {
     let mut text = e.to_string();
     if e.candidates.is_empty() {
         return text;

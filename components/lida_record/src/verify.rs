@@ -1,7 +1,8 @@
 //! `lida replay --verify`: rebuild the agent from the configs a recording holds, feed it the
 //! recorded frames in order, and check that every SMS output — motor command and reward update
 //! — equals the recorded one; report the first divergence. Live learning-rate switches the SMS
-//! reported (with the stamp each took effect at) are declared in the recomputation there.
+//! reported (with the stamp each took effect at) are declared in the recomputation there, and
+//! live parameter changes (`lida param set`) are made again at the cycles they took effect.
 
 use crate::readable::{self, Cut};
 use lida_core::config::{AgentConfig, SwitchConfig, WorldConfig};
@@ -37,6 +38,9 @@ pub struct Verification {
     /// Live learning-rate switches the recording holds, declared in the recomputation at the
     /// stamps the SMS reported.
     pub live_switches: usize,
+    /// Live parameter changes the recording holds, made again in the recomputation at the
+    /// cycles they took effect.
+    pub param_changes: usize,
     /// For a recording the recorder did not finish: where its whole records end (the cycles
     /// checked are those before).
     pub cut: Option<Cut>,
@@ -94,6 +98,8 @@ struct Recording {
     outputs: Vec<Value>,
     /// The live policy switches the SMS reported applied, as declared switches.
     live_switches: Vec<SwitchConfig>,
+    /// The live parameter changes the instances reported applied.
+    param_changes: Vec<lida_runtime::ParamChange>,
     /// For a recording the recorder did not finish: where its whole records end.
     cut: Option<Cut>,
     /// The trials rewound to.
@@ -215,6 +221,7 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
     let mut frames = Vec::new();
     let mut outputs = Vec::new();
     let mut live_switches = Vec::new();
+    let mut param_changes = Vec::new();
     let mut rewinds = Vec::new();
     for message in mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())? {
         let m = match message {
@@ -231,15 +238,13 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
             crate::Route::Port(id) if routes.port_ref(id) == commands => outputs.push(
                 serde_json::from_slice::<Value>(&m.data).map_err(|e| format!("sms output: {e}"))?,
             ),
-            crate::Route::Other
-                if routes.split(&m.channel.topic) == Some((sms.as_str(), ports::APPLIED_PORT)) =>
-            {
-                let applied: AppliedSwitch = serde_json::from_slice(&m.data)
-                    .map_err(|e| format!("learning-rate switch: {e}"))?;
-                if applied.source == SwitchSource::Live {
-                    live_switches.push(applied.as_declared());
-                }
-            }
+            crate::Route::Other => live_change(
+                routes.split(&m.channel.topic),
+                &sms,
+                &m.data,
+                &mut live_switches,
+                &mut param_changes,
+            )?,
             crate::Route::Rewind => {
                 rewinds.push(rewind(
                     &m.data,
@@ -277,9 +282,35 @@ fn read_recording(path: &Path) -> Result<Recording, String> {
         frames,
         outputs,
         live_switches,
+        param_changes,
         cut,
         rewinds,
     })
+}
+
+/// A message of `component/port` (`split`) that is a live change: a learning-rate switch
+/// the SMS `sms` applied (kept as the switch to declare), or a parameter change an instance
+/// made; anything else is left.
+fn live_change(
+    split: Option<(&str, &str)>,
+    sms: &str,
+    data: &[u8],
+    live_switches: &mut Vec<SwitchConfig>,
+    param_changes: &mut Vec<lida_runtime::ParamChange>,
+) -> Result<(), String> {
+    match split {
+        Some((component, ports::APPLIED_PORT)) if component == sms => {
+            let applied: AppliedSwitch =
+                serde_json::from_slice(data).map_err(|e| format!("learning-rate switch: {e}"))?;
+            if applied.source == SwitchSource::Live {
+                live_switches.push(applied.as_declared());
+            }
+        }
+        Some((_, ports::PARAM_APPLIED_PORT)) => param_changes
+            .push(serde_json::from_slice(data).map_err(|e| format!("live parameter change: {e}"))?),
+        _ => {}
+    }
+    Ok(())
 }
 
 /// Verifies the recording at `path`.
@@ -292,6 +323,7 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
         frames,
         outputs,
         live_switches,
+        param_changes,
         cut,
         rewinds,
     } = read_recording(path)?;
@@ -302,12 +334,17 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
     let ctx = BuildContext::new(&agent, &world, seed, &policies)
         .map_err(|e| format!("recorded configs: {e}"))?;
     let mut cycle = Executor::new(&graph, &ctx).map_err(|e| format!("recorded graph: {e}"))?;
+    let changes = param_changes.len();
+    let mut retuner = retuner(&graph, &ctx, param_changes)?;
     let mut trial = None;
     for (i, (frame, recorded)) in frames.iter().zip(&outputs).enumerate() {
         if trial != Some(frame.stamp.trial) {
             trial = Some(frame.stamp.trial);
             cycle.start_trial(frame.stamp.trial);
         }
+        cycle
+            .retune(&mut retuner, &frame.stamp)
+            .map_err(|e| e.to_string())?;
         let out = cycle.step(frame.clone()).map_err(|e| {
             format!(
                 "recomputing trial {} step {}: {e}",
@@ -327,6 +364,7 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
             return Ok(Verification {
                 cycles: i as u64,
                 live_switches: switches,
+                param_changes: changes,
                 cut,
                 last,
                 rewinds,
@@ -343,9 +381,33 @@ pub fn verify(path: &Path) -> Result<Verification, String> {
     Ok(Verification {
         cycles: frames.len() as u64,
         live_switches: switches,
+        param_changes: changes,
         cut,
         last,
         rewinds,
         divergence: None,
     })
+}
+
+/// The recorded live parameter changes, each to be made again at the cycle it took effect.
+fn retuner(
+    graph: &lida_graph::Graph,
+    ctx: &BuildContext<'_>,
+    changes: Vec<lida_runtime::ParamChange>,
+) -> Result<lida_runtime::Retuner, String> {
+    let mut retuner = lida_runtime::Retuner::new(graph);
+    for c in changes {
+        let at = (c.trial, c.step);
+        let what = c.describe();
+        let request = lida_runtime::ParamRequest {
+            instance: c.instance,
+            field: c.field,
+            value: c.value,
+            request: c.request,
+        };
+        retuner
+            .ask(request, ctx, Some(at))
+            .map_err(|e| format!("the recorded change {what}: {e}"))?;
+    }
+    Ok(retuner)
 }

@@ -208,6 +208,26 @@ impl Executor {
         })
     }
 
+    /// Puts in place the live parameter changes `retuner` has due before the cycle `stamp`
+    /// (see [`crate::params`]); returns those made.
+    pub fn retune(
+        &mut self,
+        retuner: &mut crate::params::Retuner,
+        stamp: &Stamp,
+    ) -> Result<Vec<crate::params::ParamChange>, CheckpointError> {
+        let mut made = Vec::new();
+        if retuner.is_idle() {
+            return Ok(made);
+        }
+        for ready in retuner.due(stamp) {
+            let name = &ready.change.instance;
+            if let Some(turn) = self.turns.iter_mut().find(|t| &t.name == name) {
+                made.push(ready.install(&mut turn.module)?);
+            }
+        }
+        Ok(made)
+    }
+
     /// The Sensory Motor System among the modules (the first, if several).
     pub fn sms(&mut self) -> Option<&mut lida_sms::SensoryMotorSystem> {
         self.turns.iter_mut().find_map(|t| t.module.sms())

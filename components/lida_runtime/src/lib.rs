@@ -12,6 +12,8 @@
 //!   that every executor drives: in process, the lockstep environment node, free-run.
 //! - [`run`]: the paper's protocol (trials × steps, the world reset at each trial, memories
 //!   kept), lockstep, with an [`Observer`] for traces and recordings, and its [`RunReport`].
+//! - [`params`]: live parameters: an instance rebuilt with one field changed, validated as
+//!   at load, in place at a stamp the run chooses; each change an event.
 //! - [`state_dir`]: where a run keeps its newest checkpoint, written atomically off the run's
 //!   thread.
 
@@ -20,6 +22,7 @@ pub mod cycle;
 pub mod driver;
 pub mod module;
 mod modules;
+pub mod params;
 pub mod registry;
 pub mod report;
 pub mod run;
@@ -30,6 +33,7 @@ pub use checkpoint::{CheckpointError, ComponentCheckpoint, PendingCheckpoint, Ru
 pub use cycle::{CycleMessages, CycleOutput, Executor, ExecutorError};
 pub use driver::{Action, DriverError, Outcome, ProtocolDriver};
 pub use module::{Body, Inputs, Message, Module, ModuleError};
+pub use params::{ParamChange, ParamRejected, ParamRequest, Retuner};
 pub use registry::{BuildContext, BuildError, Kind};
 pub use report::ReportBuilder;
 pub use run::{

@@ -35,6 +35,7 @@ impl ReportBuilder {
                 missed_updates: 0,
                 dropped_messages: 0,
                 codelet_wins: BTreeMap::new(),
+                param_changes: Vec::new(),
             },
             tracked,
             sample_every: u64::from(sample_every.max(1)),

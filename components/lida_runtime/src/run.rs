@@ -187,6 +187,10 @@ pub struct RunReport {
     /// one differs from it by this field only.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub dropped_messages: u64,
+    /// Live parameter changes (`lida param set`), each from the cycle it took effect at, in
+    /// that order; left out of the JSON when there were none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub param_changes: Vec<crate::params::ParamChange>,
 }
 
 fn is_zero(n: &u64) -> bool {

@@ -340,6 +340,7 @@ pub(crate) mod tests {
                 missed_updates: 0,
                 dropped_messages: 0,
                 codelet_wins: BTreeMap::new(),
+                param_changes: Vec::new(),
             },
             fsm: vec![BTreeMap::new(), BTreeMap::new()],
             boxes: vec!["b".into()],

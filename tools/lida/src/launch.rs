@@ -161,6 +161,18 @@ impl LaunchObserver for Follow {
             .set_message(format!("trial {} done", end.stamp.trial));
     }
 
+    fn on_param_change(&mut self, change: &lida_runtime::ParamChange) {
+        self.progress.println(format!(
+            "{} from trial {} step {}",
+            change.describe(),
+            change.trial,
+            change.step
+        ));
+        if let Some(trace) = self.trace.as_mut() {
+            trace.on_param_change(change);
+        }
+    }
+
     fn trace_len(&mut self) -> Option<u64> {
         let trace = self.trace.as_mut()?;
         match trace.len() {

@@ -25,6 +25,8 @@ mod launch;
 #[cfg(feature = "bus")]
 mod node;
 #[cfg(feature = "bus")]
+mod param;
+#[cfg(feature = "bus")]
 mod policy;
 #[cfg(feature = "bus")]
 mod priority;
@@ -36,6 +38,8 @@ mod shm_sources;
 mod topic;
 #[cfg(feature = "bus")]
 mod view;
+#[cfg(feature = "bus")]
+mod view_params;
 #[cfg(feature = "bus")]
 mod worker;
 
@@ -115,6 +119,10 @@ enum Command {
     #[cfg(feature = "bus")]
     /// Switch a live run's learning-rate policy (`lida policy set`).
     Policy(policy::PolicyArgs),
+    #[cfg(feature = "bus")]
+    /// Get or change any instance's parameters in a live run (`lida param set`), each change
+    /// an event of its trace, report and recording.
+    Param(param::ParamArgs),
     /// Statistics, tables and figures of a sweep's results.sqlite (report.md, report.json,
     /// figures/): rerun any time.
     Report(report::ReportArgs),
@@ -160,6 +168,8 @@ fn main() -> ExitCode {
         Command::Policies(args) => policies::run(args),
         #[cfg(feature = "bus")]
         Command::Policy(args) => policy::run(args),
+        #[cfg(feature = "bus")]
+        Command::Param(args) => param::run(args),
         Command::Report(args) => report::run(args),
     };
     match result {

@@ -399,6 +399,8 @@ fn keys_not_on_shm(routes: &Routes, shm: &[PortRef], frames: bool) -> Vec<String
     // (`**` matches the request key itself too).
     let sms = graph.learner_name();
     keys.push(routes.key(sms, &format!("{}/**", ports::SWITCH_PORT)));
+    // Every instance's live parameters: requests, changes made (with their stamps), refusals.
+    keys.push(routes.key("*", &format!("{}/**", ports::PARAM_PORT)));
     // A restarted run's rewinds (`lida launch --restart`), and the start (a free-run's
     // recording is marked as such).
     keys.push(routes.key(lida_graph::graph::CONTROL, lida_graph::graph::REWIND));
@@ -447,10 +449,16 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
     let v = lida_record::verify(&args.file).map_err(|e| anyhow!(e))?;
     match v.divergence {
         None => {
-            let switches = match v.live_switches {
+            let mut switches = match v.live_switches {
                 0 => String::new(),
                 n => format!(" (with the {n} live learning-rate switch(es) it records)"),
             };
+            if v.param_changes > 0 {
+                switches += &format!(
+                    " (with the {} live parameter change(s) it records, made again where                      they took effect)",
+                    v.param_changes
+                );
+            }
             println!(
                 "verified {} cycles: every motor command and reward update equals the \
                  recording{switches}",

@@ -247,4 +247,12 @@ pub(crate) fn print_report(name: &str, protocol: &Protocol, report: &RunReport) 
             report.dropped_messages
         );
     }
+    for change in &report.param_changes {
+        println!(
+            "live change: {} from trial {} step {}",
+            change.describe(),
+            change.trial,
+            change.step
+        );
+    }
 }

@@ -12,6 +12,10 @@
 //! 4`; several events that took effect since the update before are joined by `; `). A world
 //! without regimes and events writes the lines as before, byte for byte.
 //!
+//! A live parameter change (`lida param set`) is said the same way, in the `event` field of
+//! the first update at or after the cycle it took effect at (`trial 1 step 40:
+//! attention.base_activation = 0.2 (live)`).
+//!
 //! With a graph of several attention codelets competing, each line also names the `codelet`
 //! whose coalition won the broadcast that cued the update; the paper's one-codelet graph
 //! writes the lines as before.
@@ -160,6 +164,22 @@ impl TraceWriter {
 }
 
 impl TraceWriter {
+    /// A live parameter change (`lida param set`): said, as an event is, on the first update
+    /// at or after the cycle it took effect at that is not written yet.
+    #[cfg(feature = "bus")]
+    pub fn on_param_change(&mut self, change: &lida_runtime::ParamChange) {
+        let at = (change.trial, change.step);
+        let words = format!(
+            "trial {} step {}: {} (live)",
+            change.trial,
+            change.step,
+            change.describe()
+        );
+        let position = self.events.partition_point(|(a, _)| *a <= at);
+        self.events
+            .insert(position.max(self.next_event), (at, words));
+    }
+
     /// The events that took effect at or before (`trial`, `step`) and are not in the trace
     /// yet, joined by `; `.
     fn events_since(&mut self, trial: u32, step: u32) -> Option<String> {

@@ -5,6 +5,8 @@
 //! `lida view --run-id R` joins a live run as an observer from any host: it only subscribes
 //! (so it works with the read-only `viewer` login of examples/zenoh/viewer-client.json5),
 //! and hands what it hears to the server's thread without ever blocking the subscription.
+//! Its Foxglove Parameters panel shows and changes the instances' live parameters
+//! (`view_params.rs`, as `lida param` does); a read-only login can only read them.
 
 use crate::shm_sources::{ShmFrames, ShmPorts};
 use anyhow::{Context, Result, anyhow};
@@ -181,9 +183,20 @@ pub fn view(args: ViewArgs) -> Result<()> {
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let drawer = Drawer::new(Some(world.config), agent.config.sms.priority.clone());
-    let feed = serve(&args.serve, drawer, &|| stop.load(Ordering::Relaxed))?;
     let session = lida_transport::open(&options)
         .with_context(|| format!("connecting to {:?}", args.connect))?;
+    // The Parameters panel: every instance's live parameters (`lida param`).
+    let parameters = crate::view_params::BusParameters::new(&session, &args.run_id, routes.graph());
+    let offers = lida_record::Offers {
+        parameters: Some(Arc::new(crate::view_params::Handler(Arc::new(parameters)))),
+        ..lida_record::Offers::default()
+    };
+    let feed = serve_offering(
+        &args.serve,
+        drawer,
+        &|| stop.load(Ordering::Relaxed),
+        offers,
+    )?;
     let watch = Watch::default();
     let sender = feed
         .sender()

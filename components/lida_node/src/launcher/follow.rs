@@ -93,6 +93,8 @@ struct Follower<'a> {
     next_trial: u32,
     /// Messages dropped: undecodable, another run's, out of step.
     dropped: Dropped,
+    /// The live parameter changes heard, for the report.
+    param_changes: Vec<lida_runtime::ParamChange>,
 }
 
 /// The supervisor's plan of the run `options` describe.
@@ -185,6 +187,7 @@ impl<'a> Follower<'a> {
             gate,
             next_trial: 0,
             dropped,
+            param_changes: Vec::new(),
         })
     }
 
@@ -213,6 +216,10 @@ impl<'a> Follower<'a> {
             LaunchEvent::Report(bytes) => self.on_report(&bytes).map(Event::Report),
             LaunchEvent::Applied(bytes) => {
                 self.keeper.on_applied(&self.keys.applied, &bytes);
+                None
+            }
+            LaunchEvent::Param(bytes) => {
+                self.on_param(&bytes);
                 None
             }
             LaunchEvent::Checkpoint(component, bytes) => {
@@ -312,7 +319,10 @@ impl<'a> Follower<'a> {
     fn on_report(&mut self, bytes: &[u8]) -> Option<RunReport> {
         let trials = self.bus.options.protocol.trials as usize;
         match decode::<RunReport>(&self.keys.report, bytes) {
-            Ok(report) if report.trials.len() == trials => return Some(report),
+            Ok(mut report) if report.trials.len() == trials => {
+                report.param_changes = std::mem::take(&mut self.param_changes);
+                return Some(report);
+            }
             Ok(report) => {
                 let key = &self.keys.report;
                 let got = report.trials.len();
@@ -323,6 +333,18 @@ impl<'a> Follower<'a> {
             Err(e) => self.dropped.count(e),
         }
         None
+    }
+
+    /// A live parameter change: told to the observer, kept for the report, in the order
+    /// heard (garbage is counted as dropped).
+    fn on_param(&mut self, bytes: &[u8]) {
+        match decode::<lida_runtime::ParamChange>("param/applied", bytes) {
+            Ok(change) => {
+                self.observer.on_param_change(&change);
+                self.param_changes.push(change);
+            }
+            Err(e) => self.dropped.count(e),
+        }
     }
 
     /// The launcher's gate and the trial end due, from the start or the checkpoint the run

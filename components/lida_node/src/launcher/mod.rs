@@ -60,6 +60,8 @@ enum LaunchEvent {
     Checkpoint(String, Vec<u8>),
     /// A learning-rate switch the SMS applied (`sms/learning_rate/applied`).
     Applied(Vec<u8>),
+    /// A live parameter change an instance made (`<instance>/param/applied`).
+    Param(Vec<u8>),
     /// Why a component failed (`<component>/@failure`).
     Failure(Vec<u8>),
 }
@@ -300,6 +302,7 @@ impl Followed {
             ),
             (ports::ENVIRONMENT_REPORT.name, env, LaunchEvent::Report),
             (ports::STATS_PORT, "*", LaunchEvent::Stats),
+            (ports::PARAM_APPLIED_PORT, "*", LaunchEvent::Param),
         ];
         for (port, component, wrap) in followed {
             let key = keys::data(run, component, port);

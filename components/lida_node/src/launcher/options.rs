@@ -91,6 +91,8 @@ pub trait LaunchObserver {
     fn on_sms(&mut self, _cycle: &Stamped<SmsCycle>) {}
     /// A trial ended.
     fn on_trial(&mut self, _end: &TrialEnd) {}
+    /// An instance made a live parameter change (`lida param set`).
+    fn on_param_change(&mut self, _change: &lida_runtime::ParamChange) {}
     /// Flushes what it wrote of the run and says the trace's length (for a checkpoint).
     fn trace_len(&mut self) -> Option<u64> {
         None

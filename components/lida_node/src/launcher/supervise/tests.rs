@@ -33,6 +33,7 @@ fn report() -> RunReport {
         missed_updates: 0,
         dropped_messages: 0,
         codelet_wins: BTreeMap::new(),
+        param_changes: Vec::new(),
     }
 }
 
