@@ -8,7 +8,8 @@
 //! - [`node`]: the lockstep node runner, liveliness, `@describe`; `gate.rs`: which messages
 //!   of strangers a node drops (and counts).
 //! - [`environment`]: the environment node that owns time and drives the lockstep.
-//! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches.
+//! - [`policy`]: remote learning-rate policies (Zenoh queries) and live policy switches;
+//!   `params.rs`: any instance's live parameters (`lida param set`).
 //! - [`metrics`]: a process's per-component metrics, sampled onto the bus once a second.
 //! - [`placement`]: which components share a process, and on which host.
 //! - [`wiring`]: which messages of a process go over shared memory, which over Zenoh.
@@ -28,6 +29,7 @@ pub mod launcher;
 pub mod message;
 pub mod metrics;
 pub mod node;
+mod params;
 pub mod placement;
 pub mod policy;
 mod presence;

@@ -356,6 +356,7 @@ pub(crate) mod tests {
                 missed_updates: 0,
                 dropped_messages: 0,
                 codelet_wins: BTreeMap::new(),
+                param_changes: Vec::new(),
             },
             fsm: vec![BTreeMap::new(), BTreeMap::new()],
             codelets: vec![
