@@ -216,6 +216,7 @@ mod tests {
             z: vec![z],
             noise_sd: vec![sd],
             bins: 4,
+            bias: vec![],
         };
         spec.run(&spec.conditions()[0], &make, seed)
     }
