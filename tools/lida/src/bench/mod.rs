@@ -33,6 +33,7 @@ mod load;
 mod policies;
 mod recording;
 mod restart;
+mod soak;
 mod ssh;
 mod sweep;
 mod view;
@@ -73,6 +74,19 @@ pub struct BenchArgs {
     /// and the time from a SIGKILLed SMS to the restarted run's first cycle.
     #[arg(long)]
     restart: bool,
+    /// Soak instead of measuring: a recorded lockstep launch with `--restart`, about this many
+    /// minutes long, in which a component drawn by a seeded stream is SIGKILLed every
+    /// `--soak-every` seconds; prints restarts, cycles, the recording's completeness (every
+    /// cycle once) and the processes' memory and open files at start and end. Fails if the
+    /// run fails or the recording is incomplete.
+    #[arg(long, value_name = "MINUTES")]
+    soak: Option<f64>,
+    /// With `--soak`: seconds between kills.
+    #[arg(long, default_value_t = 5.0, requires = "soak")]
+    soak_every: f64,
+    /// With `--soak`: the seed of the choice of the component killed.
+    #[arg(long, default_value_t = 1, requires = "soak")]
+    soak_seed: u64,
     /// Measure only `--view`: lockstep cycles per second with a Foxglove viewer and a client
     /// attached against without, and their ratio.
     #[arg(long)]
@@ -201,6 +215,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let _ = std::fs::remove_dir_all(&dir);
         return result;
     }
+    if let Some(minutes) = args.soak {
+        return soak_bench(minutes, &args);
+    }
     if args.restart {
         let configs = defaults::Configs::default();
         let agent = configs.resolve(&defaults::condition("dynamic"))?;
@@ -246,6 +263,22 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let _ = std::fs::remove_dir_all(&dir);
     print_ratios(&hops, &lockstep, &placements);
     Ok(())
+}
+
+/// `lida bench --soak MINUTES` of the dynamic agent in the paper's arena.
+fn soak_bench(minutes: f64, args: &BenchArgs) -> Result<()> {
+    let configs = defaults::Configs::default();
+    let agent = configs.resolve(&defaults::condition("dynamic"))?;
+    let world = configs.resolve(&defaults::world())?;
+    let dir = scratch_dir()?;
+    let plan = soak::SoakPlan {
+        minutes,
+        every: args.soak_every,
+        seed: args.soak_seed,
+    };
+    let result = soak::run(&agent, &world, &dir, &plan);
+    let _ = std::fs::remove_dir_all(&dir);
+    result
 }
 
 /// `lida bench --report`: `lida report` on 10,000 synthetic runs, median of 3.
