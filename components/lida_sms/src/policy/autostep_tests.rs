@@ -1,5 +1,5 @@
+use super::super::UpdateContext;
 use super::super::testing::*;
-use super::super::{LearningRatePolicy, UpdateContext};
 
 #[test]
 fn the_step_size_follows_the_normalised_correlation_of_errors() {
