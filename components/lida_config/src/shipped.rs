@@ -178,6 +178,26 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../../experiments/lab_bandit.toml"),
     ),
     (
+        "experiments/bias_tune.toml",
+        include_str!("../../../experiments/bias_tune.toml"),
+    ),
+    (
+        "experiments/bias_tune_mirror.toml",
+        include_str!("../../../experiments/bias_tune_mirror.toml"),
+    ),
+    (
+        "experiments/lab_bandit_beta.toml",
+        include_str!("../../../experiments/lab_bandit_beta.toml"),
+    ),
+    (
+        "experiments/lab_bias.toml",
+        include_str!("../../../experiments/lab_bias.toml"),
+    ),
+    (
+        "experiments/lab_tracking_autostep.toml",
+        include_str!("../../../experiments/lab_tracking_autostep.toml"),
+    ),
+    (
         "experiments/lab_herzfeld.toml",
         include_str!("../../../experiments/lab_herzfeld.toml"),
     ),

@@ -14,7 +14,7 @@ pub const CONTROL: &str = "control";
 /// restarted run goes on from the start of a trial).
 pub const REWIND: &str = "rewind";
 /// The `<what>` of the control key on which a launched recorder acknowledges a rewind
-/// (`lida/<run>/control/rewound`, `{"trial": N}`): it has written what the dead run left and
+/// (`lida/<run>/control/rewound`, JSON naming the trial rewound to): it has written what the dead run left and
 /// dropped the part rewound, so the launcher may clean up and start the new nodes.
 pub const REWOUND: &str = "rewound";
 /// The `<component>` under which recorders once drew Foxglove's channels

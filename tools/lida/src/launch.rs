@@ -7,7 +7,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use lida_core::{RunId, SmsCycle, Stamped};
 use lida_node::environment::TrialEnd;
-use lida_node::launcher::{LaunchObserver, LaunchOptions, launch};
+use lida_node::launcher::{LaunchObserver, LaunchOptions, Launched, launch};
 use lida_node::placement::Placement;
 use lida_runtime::{Observer, Protocol};
 use std::path::PathBuf;
@@ -430,29 +430,28 @@ fn follow_launch(
             }
         }
     }
+    let done = resumed.map_or(0, |c| u64::from(c.trial()) * (u64::from(args.steps) + 1));
+    recording_outcome(options, &launched, cycles - done)
+        .with_context(|| format!("run {run_id}: the run itself finished; its report is above"))
+}
+
+/// Whether a launch's recording (if it recorded) is whole: its recorder neither died during
+/// the run nor had to be stopped after it, and the file holds each of the `cycles` the run
+/// went through once.
+fn recording_outcome(options: &LaunchOptions, launched: &Launched, cycles: u64) -> Result<()> {
+    let Some(file) = &options.record else {
+        return Ok(());
+    };
     if launched.recording_lost {
-        let file = options.record.as_ref().map(|f| f.display().to_string());
         anyhow::bail!(
-            "run {run_id}: the recorder died during the run: {} misses the rest of it (the run \
-             itself finished; its report is above)",
-            file.unwrap_or_default()
+            "the recorder died during the run: {} misses the rest of it",
+            file.display()
         );
     }
     if let Some(why) = &launched.recording_unfinished {
-        let file = options.record.as_ref().map(|f| f.display().to_string());
-        anyhow::bail!(
-            "run {run_id}: the recorder did not finish {}: {why} (the run itself finished; its \
-             report is above)",
-            file.unwrap_or_default()
-        );
+        anyhow::bail!("the recorder did not finish {}: {why}", file.display());
     }
-    if let (Some(file), false) = (&options.record, launched.recording_lost) {
-        let done = resumed.map_or(0, |c| u64::from(c.trial()) * (u64::from(args.steps) + 1));
-        check_recording(file, cycles - done).with_context(|| {
-            format!("run {run_id}: the run itself finished; its report is above")
-        })?;
-    }
-    Ok(())
+    check_recording(file, cycles)
 }
 
 /// A launched recording holds every cycle the run went through once: its summary is written

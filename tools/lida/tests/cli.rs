@@ -200,6 +200,7 @@ fn policies_lists_every_builtin_with_its_params_and_scope() {
         "idbd",
         "herzfeld",
         "autostep",
+        "autostep_per_weight",
         "alpha_bound",
         "consistency",
         "script",
@@ -214,7 +215,24 @@ fn policies_lists_every_builtin_with_its_params_and_scope() {
     assert!(text.contains("Even-Dar & Mansour"), "{text}");
     let json: serde_json::Value = serde_json::from_str(&ok(&["policies", "--json"])).unwrap();
     let all = json.as_array().unwrap();
-    assert_eq!(all.len(), 13);
+    assert_eq!(all.len(), 14);
+    // Autostep as Mahmood et al. 2012 publish it; the per-weight normaliser under its own name.
+    let about = |name: &str| {
+        all.iter()
+            .find(|p| p["name"] == name)
+            .map(|p| p.to_string())
+            .unwrap_or_default()
+    };
+    assert!(
+        about("autostep").contains("Mahmood") && !about("autostep").contains("variant"),
+        "{}",
+        about("autostep")
+    );
+    assert!(
+        about("autostep_per_weight").contains("not the published algorithm"),
+        "{}",
+        about("autostep_per_weight")
+    );
     let scoped: Vec<&str> = all
         .iter()
         .filter(|p| !p["scopes"].as_array().unwrap().is_empty())

@@ -278,7 +278,13 @@ impl Script {
         let read = params_read(source);
         let mut params = Map::new();
         for (name, &value) in &config.params {
-            if let Some(read) = read.as_ref().filter(|read| !read.contains(name)) {
+            // A script that reads no parameter at all may still be given some (an agent that
+            // extends another keeps its policy's params): only a script that reads some of
+            // them has a misspelling to catch.
+            if let Some(read) = read
+                .as_ref()
+                .filter(|read| !read.is_empty() && !read.contains(name))
+            {
                 return Err(unknown_param(path, name, read));
             }
             if !value.is_finite() {
