@@ -459,13 +459,11 @@ fn recording_outcome(options: &LaunchOptions, launched: &Launched, cycles: u64) 
 /// saying how much is missing.
 fn check_recording(file: &std::path::Path, cycles: u64) -> Result<()> {
     let inspection = lida_record::inspect(file).map_err(|e| anyhow::anyhow!(e))?;
+    let frame = format!("/{}", lida_graph::ports::ENVIRONMENT_FRAME.name);
     let frames: u64 = inspection
         .channels
         .iter()
-        .filter(|c| {
-            c.topic
-                .ends_with(&format!("/{}", lida_graph::ports::ENVIRONMENT_FRAME.name))
-        })
+        .filter(|c| c.topic.ends_with(&frame))
         .map(|c| c.messages)
         .sum();
     let unfinished = match inspection.has_summary {
